@@ -1,0 +1,10 @@
+//! Shared pieces of isocline-fleet: geometry, the seeded RNG, scenario and
+//! configuration types, the message structs exchanged over iceoryx2 and the
+//! IPC plumbing (the only place that touches iceoryx2).
+
+pub mod control;
+pub mod geom;
+pub mod rng;
+
+pub use geom::Vec2;
+pub mod scenario;

@@ -1,0 +1,685 @@
+//! Scenario and configuration types: everything a run depends on, parsed
+//! strictly from TOML (`deny_unknown_fields`) and validated, so that a bad
+//! file gets one error naming the offending key.
+//!
+//! Units: lengths in field units (metres on real bathymetry), times in s,
+//! angles in rad, speeds in units/s, turn rates in rad/s.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Largest fleet the message formats carry.
+pub const MAX_VEHICLES: usize = 64;
+
+/// A whole run's configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scenario {
+    /// Name used in the run directory and the summary.
+    pub name: String,
+    /// Master seed: vehicle placement, sensor noise, the rugged lattice.
+    pub seed: u64,
+    /// Number of vehicles N (3..=MAX_VEHICLES).
+    pub vehicles: usize,
+    /// Isocline level c_d to track.
+    pub level: f64,
+    /// Simulated duration, s.
+    pub duration: f64,
+    /// Control period and integration step, s.
+    pub dt: f64,
+    pub terrain: TerrainConfig,
+    pub start: StartConfig,
+    pub vehicle: VehicleConfig,
+    pub sensor: SensorConfig,
+    pub formation: FormationConfig,
+    pub tracking: TrackingConfig,
+}
+
+/// Which field the world serves (ARCHITECTURE.md "Terrain input").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TerrainConfig {
+    /// `hills`, `rugged` or `grid`.
+    pub kind: TerrainKind,
+    /// ESRI ASCII grid file for `grid` (relative paths are relative to the
+    /// scenario file, or to the working directory for command-line options).
+    pub file: Option<String>,
+    /// Seed of the rugged lattice.
+    pub rugged_seed: u64,
+    /// Half-width of the rugged perturbation (the paper's ±60).
+    pub rugged_amplitude: f64,
+    /// Lattice spacing of the rugged perturbation, field units.
+    pub rugged_cell: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TerrainKind {
+    Hills,
+    Rugged,
+    Grid,
+}
+
+/// Where the fleet starts: vehicles uniformly at random in a disc around
+/// `centre` with random headings, drawn from the scenario seed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StartConfig {
+    pub centre: [f64; 2],
+    /// Radius of the start disc.
+    pub spread: f64,
+}
+
+/// Vehicle limits (enforced by the world) and point-tracking gains (eqs 25-27).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VehicleConfig {
+    pub v_max: f64,
+    pub omega_max: f64,
+    pub allow_reverse: bool,
+    /// k_v of eq 25, 1/s.
+    pub k_v: f64,
+    /// k_ω of eq 26, 1/s. Needs k_ω·dt < 2 for the discrete loop.
+    pub k_omega: f64,
+    /// Time constant of the filter on the leader bearing rate θ̇_id, s.
+    pub bearing_rate_tau: f64,
+    /// Below this distance to its leader a vehicle holds its heading.
+    pub hold_radius: f64,
+}
+
+/// The sensor model of each vehicle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorConfig {
+    pub noise: NoiseKind,
+    /// Half-width for `uniform`, standard deviation for `gaussian`.
+    pub noise_level: f64,
+    /// Constant bias added to every reading.
+    pub bias: f64,
+    /// Probability in [0, 1) that a reading is missing.
+    pub dropout: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NoiseKind {
+    Exact,
+    Uniform,
+    Gaussian,
+}
+
+/// Forming (phase 1) and keeping (phase 2) the polygon.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FormationConfig {
+    /// Desired radius r_P.
+    pub radius: f64,
+    /// Time scale of cyclic pursuit: k_ω of eq 10 (k_v follows from the
+    /// critical ratio k_v/k_ω = π/(2N sin(π/N))).
+    pub pursuit_k_omega: f64,
+    /// Gain of the radius regulation added to pursuit (see vehicle::pursuit).
+    pub pursuit_radius_gain: f64,
+    /// Shape error (RMS angle error, rad, and RMS relative radius spread)
+    /// below which pursuit has formed the polygon.
+    pub shape_threshold: f64,
+    /// How long the shape must stay below the threshold, s.
+    pub shape_hold: f64,
+    /// Longest time spent in pursuit before switching anyway, s.
+    pub pursuit_timeout: f64,
+    /// β1, β2, β3 of eq 15 (radial, side-equalising, centre-translation).
+    pub beta_radial: f64,
+    pub beta_side: f64,
+    pub beta_centre: f64,
+    /// Saturation u0 of η(u) = u0 tanh(u/u0); 0 means η = identity.
+    pub eta_saturation: f64,
+    /// c of eq 29 (leader path speed scale).
+    pub leader_speed: f64,
+    /// α_i of eq 29: leader waits for a lagging vehicle, 1/units.
+    pub leader_wait: f64,
+    /// α_0 of eq 30: the virtual centre slows while out of shape, 1/units.
+    pub centre_wait: f64,
+    /// Add the virtual centre's velocity to every leader (ALGORITHM.md §4).
+    pub feed_forward: bool,
+}
+
+/// Isocline reconstruction and the tracking strategy (ALGORITHM.md §7-8).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackingConfig {
+    pub strategy: Strategy,
+    /// β1 (normal) and β2 (tangential) of eq 58, units/s.
+    pub beta1: f64,
+    pub beta2: f64,
+    /// β3 of the level-climb fallback of eq 58.
+    pub beta3: f64,
+    /// Speed cap of the level climb, units/s.
+    pub climb_speed_max: f64,
+    /// Distance below which the normal term of strategy 1 is scaled by d/
+    /// softening (0 keeps the paper's constant-magnitude normal term).
+    pub normal_softening: f64,
+    /// Strategy 2 (eqs 61-64): v_N, v_T, ε, Δ, δ.
+    pub sigmoid_v_n: f64,
+    pub sigmoid_v_t: f64,
+    pub sigmoid_epsilon: f64,
+    pub sigmoid_delta_band: f64,
+    pub sigmoid_delta: f64,
+    /// Strategy 3 (eqs 65-68): nominal speed v_n, desired lookahead distance
+    /// ρ_T, lookahead length τ_l along γ, heading gain k.
+    pub lookahead_v_n: f64,
+    pub lookahead_rho: f64,
+    pub lookahead_length: f64,
+    pub lookahead_k: f64,
+    /// Trace step h of eq 56, units.
+    pub trace_step: f64,
+    pub trace_newton_iters: usize,
+    pub trace_max_steps: usize,
+    /// m_s of eq 57, units.
+    pub safety_margin: f64,
+    /// ε of eq 41, units.
+    pub edge_eps: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Strategy {
+    NormalTangent,
+    Sigmoid,
+    Lookahead,
+}
+
+impl Strategy {
+    pub fn parse(s: &str) -> Option<Strategy> {
+        match s {
+            "normal-tangent" => Some(Strategy::NormalTangent),
+            "sigmoid" => Some(Strategy::Sigmoid),
+            "lookahead" => Some(Strategy::Lookahead),
+            _ => None,
+        }
+    }
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Strategy::NormalTangent => "normal-tangent",
+            Strategy::Sigmoid => "sigmoid",
+            Strategy::Lookahead => "lookahead",
+        }
+    }
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Scenario {
+            name: "paper-fig5a".into(),
+            seed: 1,
+            vehicles: 5,
+            level: 4000.0,
+            duration: 80.0,
+            dt: 0.01,
+            terrain: TerrainConfig::default(),
+            start: StartConfig::default(),
+            vehicle: VehicleConfig::default(),
+            sensor: SensorConfig::default(),
+            formation: FormationConfig::default(),
+            tracking: TrackingConfig::default(),
+        }
+    }
+}
+
+impl Default for TerrainConfig {
+    fn default() -> Self {
+        TerrainConfig {
+            kind: TerrainKind::Hills,
+            file: None,
+            rugged_seed: 1,
+            rugged_amplitude: 60.0,
+            rugged_cell: 5.0,
+        }
+    }
+}
+
+impl Default for StartConfig {
+    fn default() -> Self {
+        StartConfig {
+            centre: [-2300.0, -1100.0],
+            spread: 200.0,
+        }
+    }
+}
+
+impl Default for VehicleConfig {
+    fn default() -> Self {
+        VehicleConfig {
+            v_max: 600.0,
+            omega_max: 20.0,
+            allow_reverse: false,
+            k_v: 5.5,
+            k_omega: 50.0,
+            bearing_rate_tau: 0.05,
+            hold_radius: 1.0,
+        }
+    }
+}
+
+impl Default for SensorConfig {
+    fn default() -> Self {
+        SensorConfig {
+            noise: NoiseKind::Exact,
+            noise_level: 0.0,
+            bias: 0.0,
+            dropout: 0.0,
+        }
+    }
+}
+
+impl Default for FormationConfig {
+    fn default() -> Self {
+        FormationConfig {
+            radius: 100.0,
+            pursuit_k_omega: 1.0,
+            pursuit_radius_gain: 1.0,
+            shape_threshold: 0.01,
+            shape_hold: 1.0,
+            pursuit_timeout: 30.0,
+            beta_radial: 2.0,
+            beta_side: 2.0,
+            beta_centre: 2.0,
+            eta_saturation: 0.0,
+            leader_speed: 1.0,
+            leader_wait: 0.0,
+            centre_wait: 1e-4,
+            feed_forward: true,
+        }
+    }
+}
+
+impl Default for TrackingConfig {
+    fn default() -> Self {
+        TrackingConfig {
+            strategy: Strategy::NormalTangent,
+            beta1: 40.0,
+            beta2: 400.0,
+            beta3: 0.1,
+            climb_speed_max: 400.0,
+            normal_softening: 0.0,
+            sigmoid_v_n: 200.0,
+            sigmoid_v_t: 200.0,
+            sigmoid_epsilon: 10.0,
+            sigmoid_delta_band: 5.0,
+            sigmoid_delta: 1e-5,
+            lookahead_v_n: 400.0,
+            lookahead_rho: 50.0,
+            lookahead_length: 50.0,
+            lookahead_k: 5.0,
+            trace_step: 5.0,
+            trace_newton_iters: 2,
+            trace_max_steps: 4000,
+            safety_margin: 10.0,
+            edge_eps: 1e-6,
+        }
+    }
+}
+
+/// What is wrong with a scenario; the message names the key.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ScenarioError {
+    /// The TOML did not parse or named an unknown key.
+    Parse {
+        line: Option<usize>,
+        message: String,
+    },
+    /// A key has a value out of range.
+    Invalid { key: String, reason: String },
+    /// A named built-in scenario does not exist.
+    UnknownName { name: String },
+    /// The scenario file could not be read.
+    Io { path: String, reason: String },
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ScenarioError::Parse {
+                line: Some(l),
+                message,
+            } => write!(f, "line {l}: {message}"),
+            ScenarioError::Parse {
+                line: None,
+                message,
+            } => write!(f, "{message}"),
+            ScenarioError::Invalid { key, reason } => write!(f, "`{key}`: {reason}"),
+            ScenarioError::UnknownName { name } => write!(
+                f,
+                "no scenario file or built-in scenario named `{name}` (built-ins: {})",
+                BUILTIN_NAMES.join(", ")
+            ),
+            ScenarioError::Io { path, reason } => write!(f, "cannot read {path}: {reason}"),
+        }
+    }
+}
+
+impl std::error::Error for ScenarioError {}
+
+fn invalid(key: &str, reason: impl Into<String>) -> ScenarioError {
+    ScenarioError::Invalid {
+        key: key.to_string(),
+        reason: reason.into(),
+    }
+}
+
+impl Scenario {
+    /// Parses a scenario from TOML text; unknown keys are errors. Keys left
+    /// out take the defaults of `paper-fig5a`. The result is validated.
+    pub fn from_toml(text: &str) -> Result<Scenario, ScenarioError> {
+        let sc: Scenario = toml::from_str(text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+            ScenarioError::Parse {
+                line,
+                message: e.message().to_string(),
+            }
+        })?;
+        sc.validate()?;
+        Ok(sc)
+    }
+
+    /// Serialises to TOML (round-trips through [`Scenario::from_toml`]).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a scenario always serialises")
+    }
+
+    /// The ratio of pursuit gains at which the regular polygon neither grows
+    /// nor shrinks: k_v/k_ω = π / (2N sin(π/N)) (ALGORITHM.md §3).
+    pub fn critical_pursuit_ratio(n: usize) -> f64 {
+        let n = n as f64;
+        std::f64::consts::PI / (2.0 * n * (std::f64::consts::PI / n).sin())
+    }
+
+    /// Checks every value that a run depends on; the error names the key.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let finite: [(&str, f64); 40] = [
+            ("level", self.level),
+            ("duration", self.duration),
+            ("dt", self.dt),
+            ("terrain.rugged_amplitude", self.terrain.rugged_amplitude),
+            ("terrain.rugged_cell", self.terrain.rugged_cell),
+            ("start.centre", self.start.centre[0]),
+            ("start.centre", self.start.centre[1]),
+            ("start.spread", self.start.spread),
+            ("vehicle.v_max", self.vehicle.v_max),
+            ("vehicle.omega_max", self.vehicle.omega_max),
+            ("vehicle.k_v", self.vehicle.k_v),
+            ("vehicle.k_omega", self.vehicle.k_omega),
+            ("vehicle.bearing_rate_tau", self.vehicle.bearing_rate_tau),
+            ("vehicle.hold_radius", self.vehicle.hold_radius),
+            ("sensor.noise_level", self.sensor.noise_level),
+            ("sensor.bias", self.sensor.bias),
+            ("sensor.dropout", self.sensor.dropout),
+            ("formation.radius", self.formation.radius),
+            ("formation.pursuit_k_omega", self.formation.pursuit_k_omega),
+            (
+                "formation.pursuit_radius_gain",
+                self.formation.pursuit_radius_gain,
+            ),
+            ("formation.shape_threshold", self.formation.shape_threshold),
+            ("formation.shape_hold", self.formation.shape_hold),
+            ("formation.pursuit_timeout", self.formation.pursuit_timeout),
+            ("formation.beta_radial", self.formation.beta_radial),
+            ("formation.beta_side", self.formation.beta_side),
+            ("formation.beta_centre", self.formation.beta_centre),
+            ("formation.eta_saturation", self.formation.eta_saturation),
+            ("formation.leader_speed", self.formation.leader_speed),
+            ("formation.leader_wait", self.formation.leader_wait),
+            ("formation.centre_wait", self.formation.centre_wait),
+            ("tracking.beta1", self.tracking.beta1),
+            ("tracking.beta2", self.tracking.beta2),
+            ("tracking.beta3", self.tracking.beta3),
+            ("tracking.climb_speed_max", self.tracking.climb_speed_max),
+            ("tracking.normal_softening", self.tracking.normal_softening),
+            ("tracking.sigmoid_v_n", self.tracking.sigmoid_v_n),
+            ("tracking.sigmoid_v_t", self.tracking.sigmoid_v_t),
+            ("tracking.sigmoid_epsilon", self.tracking.sigmoid_epsilon),
+            (
+                "tracking.sigmoid_delta_band",
+                self.tracking.sigmoid_delta_band,
+            ),
+            ("tracking.sigmoid_delta", self.tracking.sigmoid_delta),
+        ];
+        let more: [(&str, f64); 7] = [
+            ("tracking.lookahead_v_n", self.tracking.lookahead_v_n),
+            ("tracking.lookahead_rho", self.tracking.lookahead_rho),
+            ("tracking.lookahead_length", self.tracking.lookahead_length),
+            ("tracking.lookahead_k", self.tracking.lookahead_k),
+            ("tracking.trace_step", self.tracking.trace_step),
+            ("tracking.safety_margin", self.tracking.safety_margin),
+            ("tracking.edge_eps", self.tracking.edge_eps),
+        ];
+        for (key, v) in finite.iter().chain(more.iter()) {
+            if !v.is_finite() {
+                return Err(invalid(key, format!("must be a finite number, got {v}")));
+            }
+        }
+        let positive: [(&str, f64); 12] = [
+            ("duration", self.duration),
+            ("dt", self.dt),
+            ("vehicle.v_max", self.vehicle.v_max),
+            ("vehicle.omega_max", self.vehicle.omega_max),
+            ("vehicle.k_v", self.vehicle.k_v),
+            ("vehicle.k_omega", self.vehicle.k_omega),
+            ("formation.radius", self.formation.radius),
+            ("formation.pursuit_k_omega", self.formation.pursuit_k_omega),
+            ("formation.shape_threshold", self.formation.shape_threshold),
+            ("formation.leader_speed", self.formation.leader_speed),
+            ("tracking.trace_step", self.tracking.trace_step),
+            ("terrain.rugged_cell", self.terrain.rugged_cell),
+        ];
+        for (key, v) in positive {
+            if v <= 0.0 {
+                return Err(invalid(key, format!("must be > 0, got {v}")));
+            }
+        }
+        let non_negative: [(&str, f64); 16] = [
+            ("start.spread", self.start.spread),
+            ("vehicle.bearing_rate_tau", self.vehicle.bearing_rate_tau),
+            ("vehicle.hold_radius", self.vehicle.hold_radius),
+            ("sensor.noise_level", self.sensor.noise_level),
+            ("sensor.dropout", self.sensor.dropout),
+            ("terrain.rugged_amplitude", self.terrain.rugged_amplitude),
+            (
+                "formation.pursuit_radius_gain",
+                self.formation.pursuit_radius_gain,
+            ),
+            ("formation.shape_hold", self.formation.shape_hold),
+            ("formation.pursuit_timeout", self.formation.pursuit_timeout),
+            ("formation.eta_saturation", self.formation.eta_saturation),
+            ("formation.leader_wait", self.formation.leader_wait),
+            ("formation.centre_wait", self.formation.centre_wait),
+            ("tracking.beta1", self.tracking.beta1),
+            ("tracking.beta2", self.tracking.beta2),
+            ("tracking.beta3", self.tracking.beta3),
+            ("tracking.edge_eps", self.tracking.edge_eps),
+        ];
+        for (key, v) in non_negative {
+            if v < 0.0 {
+                return Err(invalid(key, format!("must be ≥ 0, got {v}")));
+            }
+        }
+        if self.vehicles < 3 || self.vehicles > MAX_VEHICLES {
+            return Err(invalid(
+                "vehicles",
+                format!(
+                    "must be between 3 and {MAX_VEHICLES} (a polygon needs three), got {}",
+                    self.vehicles
+                ),
+            ));
+        }
+        if self.vehicle.k_omega * self.dt >= 2.0 {
+            return Err(invalid(
+                "vehicle.k_omega",
+                format!(
+                    "k_omega·dt = {}·{} = {} must be < 2 for the discrete heading loop to be stable",
+                    self.vehicle.k_omega,
+                    self.dt,
+                    self.vehicle.k_omega * self.dt
+                ),
+            ));
+        }
+        if self.vehicle.k_v * self.dt >= 1.0 {
+            return Err(invalid(
+                "vehicle.k_v",
+                format!("k_v·dt must be < 1, got {}", self.vehicle.k_v * self.dt),
+            ));
+        }
+        if self.sensor.dropout >= 1.0 {
+            return Err(invalid("sensor.dropout", "must be in [0, 1)"));
+        }
+        let ticks = self.duration / self.dt;
+        if ticks > 1e9 {
+            return Err(invalid(
+                "duration",
+                format!("duration/dt = {ticks:.0} ticks is more than 10^9"),
+            ));
+        }
+        if self.terrain.kind == TerrainKind::Grid && self.terrain.file.is_none() {
+            return Err(invalid(
+                "terrain.file",
+                "a `grid` terrain needs a file (an ESRI ASCII .asc grid)",
+            ));
+        }
+        if self.tracking.trace_newton_iters > 20 {
+            return Err(invalid("tracking.trace_newton_iters", "must be ≤ 20"));
+        }
+        if self.tracking.trace_max_steps == 0 || self.tracking.trace_max_steps > 1_000_000 {
+            return Err(invalid(
+                "tracking.trace_max_steps",
+                "must be between 1 and 10^6",
+            ));
+        }
+        if !(self.tracking.sigmoid_delta > 0.0 && self.tracking.sigmoid_delta < 0.5) {
+            return Err(invalid("tracking.sigmoid_delta", "must be in (0, 0.5)"));
+        }
+        if self.tracking.sigmoid_delta_band <= 0.0 {
+            return Err(invalid("tracking.sigmoid_delta_band", "must be > 0"));
+        }
+        if self.tracking.lookahead_rho <= 0.0 {
+            return Err(invalid("tracking.lookahead_rho", "must be > 0"));
+        }
+        Ok(())
+    }
+
+    /// Number of control ticks in the run.
+    pub fn ticks(&self) -> u64 {
+        (self.duration / self.dt).round() as u64
+    }
+
+    /// A built-in scenario by name (ALGORITHM.md §9).
+    pub fn builtin(name: &str) -> Option<Scenario> {
+        let base = Scenario::default();
+        let mut s = match name {
+            "paper-fig5a" => base,
+            "paper-fig5b" => {
+                let mut s = base;
+                s.terrain.kind = TerrainKind::Rugged;
+                s
+            }
+            "paper-fig5c" => {
+                let mut s = base;
+                s.tracking.beta1 = 200.0;
+                s
+            }
+            "paper-fig6a" => {
+                let mut s = base;
+                s.tracking.strategy = Strategy::Sigmoid;
+                s.duration = 110.0;
+                s
+            }
+            "paper-fig6b" => {
+                let mut s = base;
+                s.tracking.strategy = Strategy::Lookahead;
+                s
+            }
+            _ => return None,
+        };
+        s.name = name.to_string();
+        Some(s)
+    }
+}
+
+/// Names of the built-in scenarios.
+pub const BUILTIN_NAMES: [&str; 5] = [
+    "paper-fig5a",
+    "paper-fig5b",
+    "paper-fig5c",
+    "paper-fig6a",
+    "paper-fig6b",
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn key_of(err: ScenarioError) -> String {
+        match err {
+            ScenarioError::Invalid { key, .. } => key,
+            other => panic!("expected an Invalid error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn builtins_validate_and_round_trip() {
+        for name in BUILTIN_NAMES {
+            let s = Scenario::builtin(name).unwrap();
+            s.validate().unwrap();
+            let back = Scenario::from_toml(&s.to_toml()).unwrap();
+            assert_eq!(back, s, "{name}");
+        }
+        assert!(Scenario::builtin("nope").is_none());
+    }
+
+    #[test]
+    fn unknown_key_is_named_with_its_line() {
+        let err = Scenario::from_toml("vehicles = 5\n[formation]\nradiuss = 3\n").unwrap_err();
+        let msg = err.to_string();
+        assert!(msg.contains("radiuss"), "{msg}");
+        assert!(msg.starts_with("line 3"), "{msg}");
+    }
+
+    #[test]
+    fn bad_values_name_their_key() {
+        let cases = [
+            ("vehicles = 2", "vehicles"),
+            ("[formation]\nradius = 0.0", "formation.radius"),
+            ("[formation]\nradius = -5.0", "formation.radius"),
+            ("dt = 0.0", "dt"),
+            ("dt = -0.01", "dt"),
+            ("dt = 0.05", "vehicle.k_omega"),
+            ("[vehicle]\nk_omega = 200.0", "vehicle.k_omega"),
+            ("level = nan", "level"),
+            ("[tracking]\nbeta2 = inf", "tracking.beta2"),
+            ("[sensor]\ndropout = 1.0", "sensor.dropout"),
+            ("[terrain]\nkind = \"grid\"", "terrain.file"),
+        ];
+        for (text, key) in cases {
+            let err = Scenario::from_toml(text).unwrap_err();
+            assert_eq!(key_of(err), key, "for {text:?}");
+        }
+    }
+
+    #[test]
+    fn wrong_type_is_a_parse_error_with_line() {
+        let err = Scenario::from_toml("seed = 1\nvehicles = \"five\"\n").unwrap_err();
+        match err {
+            ScenarioError::Parse { line, message } => {
+                assert_eq!(line, Some(2));
+                assert!(message.contains("invalid type"), "{message}");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn critical_ratio_matches_closed_form() {
+        // N = 4: π/(8 sin(π/4)) = π/(4√2)
+        let r = Scenario::critical_pursuit_ratio(4);
+        assert!((r - std::f64::consts::PI / (4.0 * 2f64.sqrt())).abs() < 1e-12);
+    }
+}

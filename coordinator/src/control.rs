@@ -1,0 +1,361 @@
+//! The coordinator's tick: membership, the phase switch, cyclic pursuit
+//! setpoints (phase 1), virtual-leader formation keeping (phase 2, eqs
+//! 12-30) and the tracking strategy. Pure: `(state, reports, dt) ->
+//! (setpoints, status)`.
+
+use crate::formation::{ccw_angle, ccw_order, formation_error, FormationError};
+use crate::interp::{PolygonError, Wachspress};
+use crate::isocline::{reconstruct, TraceParams};
+use crate::strategy::{StrategyState, TrackInput};
+use fleet_common::control::{Phase, Setpoint};
+use fleet_common::geom::{centroid, unit, Vec2};
+use fleet_common::scenario::{Scenario, MAX_VEHICLES};
+
+/// What one vehicle reported this tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Report {
+    pub id: usize,
+    pub pos: Vec2,
+    pub theta: f64,
+    /// None on dropout or where the world has no reading.
+    pub measurement: Option<f64>,
+}
+
+/// What the coordinator knows after a tick; published as `Status`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Status {
+    pub tick: u64,
+    pub phase: Phase,
+    /// Vehicle centroid q̄.
+    pub centroid: Vec2,
+    /// Virtual centre q̄_d.
+    pub desired_centre: Vec2,
+    /// Active vehicles in cyclic (counter-clockwise) order.
+    pub active: Vec<usize>,
+    /// The reconstructed isocline γ (empty when none).
+    pub curve: Vec<Vec2>,
+    pub isocline_found: bool,
+    /// Curve pieces found (> 1: the formation is too large for the field).
+    pub pieces: usize,
+    pub error: FormationError,
+    /// f̃(q̄), the interpolated field at the centroid.
+    pub field_at_centre: Option<f64>,
+    /// Why the polygon could not be interpolated, if it could not.
+    pub polygon_error: Option<PolygonError>,
+}
+
+/// Coordinator state.
+#[derive(Debug, Clone)]
+pub struct Coordinator {
+    sc: Scenario,
+    phase: Phase,
+    /// Active vehicle ids in cyclic CCW order.
+    order: Vec<usize>,
+    shape_ok_ticks: u64,
+    forming_ticks: u64,
+    centre_d: Vec2,
+    leaders: Vec<Option<Vec2>>,
+    values: Vec<Option<f64>>,
+    strategy: StrategyState,
+    /// Phase to return to when a Holding fleet has three vehicles again.
+    resume: Phase,
+}
+
+impl Coordinator {
+    pub fn new(sc: &Scenario) -> Self {
+        Coordinator {
+            sc: sc.clone(),
+            phase: Phase::Forming,
+            order: Vec::new(),
+            shape_ok_ticks: 0,
+            forming_ticks: 0,
+            centre_d: Vec2::zeros(),
+            leaders: vec![None; MAX_VEHICLES],
+            values: vec![None; MAX_VEHICLES],
+            strategy: StrategyState::default(),
+            resume: Phase::Forming,
+        }
+    }
+
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// Starts directly in phase 2 around the vehicles as they are (a
+    /// restarted coordinator rebuilding its state from the reports).
+    pub fn resume_keeping(&mut self, reports: &[Report]) {
+        self.set_order_from(reports);
+        self.enter_keeping(reports);
+    }
+
+    fn set_order_from(&mut self, reports: &[Report]) {
+        let members: Vec<(usize, Vec2)> = reports.iter().map(|r| (r.id, r.pos)).collect();
+        self.order = ccw_order(&members);
+    }
+
+    fn enter_keeping(&mut self, reports: &[Report]) {
+        self.phase = Phase::Keeping;
+        let pts: Vec<Vec2> = reports.iter().map(|r| r.pos).collect();
+        self.centre_d = centroid(&pts).unwrap_or_else(Vec2::zeros);
+        for r in reports {
+            self.leaders[r.id] = Some(r.pos);
+        }
+    }
+
+    /// Updates the active set from this tick's reports: lost vehicles leave
+    /// the cycle (order of the others kept); a new vehicle is inserted into
+    /// the largest angular gap (re-sorted while forming).
+    fn update_membership(&mut self, reports: &[Report]) {
+        let has = |id: usize| reports.iter().any(|r| r.id == id);
+        self.order.retain(|&id| has(id));
+        let new: Vec<&Report> = reports
+            .iter()
+            .filter(|r| !self.order.contains(&r.id))
+            .collect();
+        if new.is_empty() {
+            return;
+        }
+        if self.phase == Phase::Forming || self.order.len() < 2 {
+            self.set_order_from(reports);
+            for r in new {
+                self.leaders[r.id] = Some(r.pos);
+            }
+            return;
+        }
+        for r in new {
+            let pos_of = |id: usize| reports.iter().find(|x| x.id == id).map(|x| x.pos);
+            let pts: Vec<Vec2> = self.order.iter().filter_map(|&id| pos_of(id)).collect();
+            let c = centroid(&pts).unwrap_or_else(Vec2::zeros);
+            let n = self.order.len();
+            let mut best = (0usize, -1.0f64);
+            for k in 0..n {
+                let a = ccw_angle(pts[k] - c, pts[(k + 1) % n] - c);
+                if a > best.1 {
+                    best = (k, a);
+                }
+            }
+            self.order.insert(best.0 + 1, r.id);
+            // The newcomer's leader starts on the circle in the middle of
+            // the gap, so it flies there instead of dragging the centroid.
+            let x = pts[best.0] - c;
+            let half = best.1 / 2.0;
+            let dir = unit(x, 1e-9).unwrap_or(Vec2::new(1.0, 0.0));
+            let rot = Vec2::new(
+                dir.x * half.cos() - dir.y * half.sin(),
+                dir.x * half.sin() + dir.y * half.cos(),
+            );
+            self.leaders[r.id] = Some(self.centre_d + rot * self.sc.formation.radius);
+        }
+    }
+
+    /// One tick. `reports` holds one entry per live vehicle (any order).
+    pub fn step(&mut self, tick: u64, reports: &[Report]) -> (Vec<(usize, Setpoint)>, Status) {
+        let mut rep: Vec<Report> = reports.to_vec();
+        rep.sort_by_key(|r| r.id);
+        rep.dedup_by_key(|r| r.id);
+        for r in &rep {
+            if let Some(m) = r.measurement {
+                self.values[r.id] = Some(m);
+            }
+        }
+        self.update_membership(&rep);
+        let by_id = |id: usize| rep.iter().find(|r| r.id == id).copied();
+        let ordered: Vec<Report> = self.order.iter().filter_map(|&id| by_id(id)).collect();
+        let pts: Vec<Vec2> = ordered.iter().map(|r| r.pos).collect();
+        let c = centroid(&pts).unwrap_or_else(Vec2::zeros);
+        let r_p = self.sc.formation.radius;
+        let error = formation_error(&pts, r_p);
+        let mut status = Status {
+            tick,
+            phase: self.phase,
+            centroid: c,
+            desired_centre: self.centre_d,
+            active: self.order.clone(),
+            curve: Vec::new(),
+            isocline_found: false,
+            pieces: 0,
+            error,
+            field_at_centre: None,
+            polygon_error: None,
+        };
+        if ordered.len() < 3 {
+            if self.phase != Phase::Holding {
+                self.resume = self.phase;
+                self.phase = Phase::Holding;
+            }
+            status.phase = self.phase;
+            let sp = ordered
+                .iter()
+                .map(|r| {
+                    let p = self.leaders[r.id].unwrap_or(r.pos);
+                    (
+                        r.id,
+                        Setpoint::Leader {
+                            point: p,
+                            velocity: Vec2::zeros(),
+                        },
+                    )
+                })
+                .collect();
+            return (sp, status);
+        }
+        if self.phase == Phase::Holding {
+            if self.resume == Phase::Forming {
+                self.phase = Phase::Forming;
+            } else {
+                self.enter_keeping(&ordered);
+            }
+        }
+        if self.phase == Phase::Forming {
+            let sp = self.forming(&ordered, &error);
+            if self.phase == Phase::Forming {
+                status.phase = self.phase;
+                status.desired_centre = c;
+                return (sp, status);
+            }
+            self.enter_keeping(&ordered);
+        }
+        let sp = self.keeping(&ordered, c, &mut status);
+        status.phase = self.phase;
+        status.desired_centre = self.centre_d;
+        (sp, status)
+    }
+
+    /// Phase 1: cyclic pursuit with radius regulation (see
+    /// `fleet_vehicle::pursuit`); switches to phase 2 once the shape error
+    /// has stayed below `shape_threshold` for `shape_hold` seconds, or at
+    /// `pursuit_timeout`.
+    fn forming(&mut self, ordered: &[Report], e: &FormationError) -> Vec<(usize, Setpoint)> {
+        let f = &self.sc.formation;
+        let n = ordered.len();
+        let dt = self.sc.dt;
+        self.forming_ticks += 1;
+        let ok = e.angle_rms < f.shape_threshold && e.spread_rel < f.shape_threshold;
+        self.shape_ok_ticks = if ok { self.shape_ok_ticks + 1 } else { 0 };
+        if self.shape_ok_ticks as f64 * dt >= f.shape_hold
+            || self.forming_ticks as f64 * dt >= f.pursuit_timeout
+        {
+            self.phase = Phase::Keeping;
+            return Vec::new();
+        }
+        let ratio = Scenario::critical_pursuit_ratio(n);
+        let scale =
+            (1.0 + f.pursuit_radius_gain * (f.radius - e.mean_radius) / f.radius).clamp(0.5, 1.5);
+        let k_omega = f.pursuit_k_omega;
+        (0..n)
+            .map(|k| {
+                let target = ordered[(k + 1) % n].pos;
+                (
+                    ordered[k].id,
+                    Setpoint::Pursuit {
+                        target,
+                        k_v: ratio * k_omega * scale,
+                        k_omega,
+                    },
+                )
+            })
+            .collect()
+    }
+
+    /// Phase 2: strategy velocity of the virtual centre, then every leader
+    /// by eq 15 with the speed of eq 29 (plus the feed-forward).
+    fn keeping(
+        &mut self,
+        ordered: &[Report],
+        c: Vec2,
+        status: &mut Status,
+    ) -> Vec<(usize, Setpoint)> {
+        let sc = &self.sc;
+        let f = &sc.formation;
+        let dt = sc.dt;
+        let n = ordered.len();
+        let pts: Vec<Vec2> = ordered.iter().map(|r| r.pos).collect();
+        let values: Option<Vec<f64>> = ordered.iter().map(|r| self.values[r.id]).collect();
+        // Tracking: velocity of the virtual centre.
+        let mut v_c = Vec2::zeros();
+        match (Wachspress::new(&pts, sc.tracking.edge_eps, 1e-3), values) {
+            (Ok(w), Some(vals)) => {
+                status.field_at_centre = w.value(&vals, c);
+                let params = TraceParams {
+                    level: sc.level,
+                    step: sc.tracking.trace_step,
+                    newton_iters: sc.tracking.trace_newton_iters,
+                    max_steps: sc.tracking.trace_max_steps,
+                    safety_margin: sc.tracking.safety_margin,
+                };
+                let iso = reconstruct(&w, &vals, &params);
+                if let Some(iso) = &iso {
+                    status.isocline_found = true;
+                    status.pieces = iso.pieces;
+                }
+                let inp = TrackInput {
+                    centroid: c,
+                    desired_centre: self.centre_d,
+                    interp: &w,
+                    values: &vals,
+                    curve: iso.as_ref().map(|i| i.points.as_slice()),
+                    level: sc.level,
+                    dt,
+                };
+                v_c = self.strategy.velocity(&sc.tracking, &inp);
+                if let Some(iso) = iso {
+                    status.curve = iso.points;
+                }
+            }
+            (Err(e), _) => status.polygon_error = Some(e),
+            (Ok(_), None) => {}
+        }
+        if !v_c.iter().all(|x| x.is_finite()) {
+            v_c = Vec2::zeros();
+        }
+        // Eq 30: slow down while out of shape.
+        let lag: f64 = ordered
+            .iter()
+            .map(|r| (self.leaders[r.id].unwrap_or(r.pos) - r.pos).norm())
+            .sum();
+        v_c *= (-f.centre_wait * lag).exp();
+        self.centre_d += v_c * dt;
+        let eta = |u: f64| {
+            if f.eta_saturation > 0.0 {
+                f.eta_saturation * (u / f.eta_saturation).tanh()
+            } else {
+                u
+            }
+        };
+        let to_centre = self.centre_d - c;
+        let centre_term = unit(to_centre, 1e-12)
+            .map(|u| u * (f.beta_centre * eta(to_centre.norm())))
+            .unwrap_or_else(Vec2::zeros);
+        let side = |a: usize, b: usize| (pts[a % n] - pts[b % n]).norm();
+        let mut out = Vec::with_capacity(n);
+        for k in 0..n {
+            let id = ordered[k].id;
+            let q = pts[k];
+            let x = q - c;
+            let radial = unit(x, 1e-9)
+                .map(|u| u * (f.beta_radial * eta(f.radius - x.norm())))
+                .unwrap_or_else(Vec2::zeros);
+            let z_i = side(k, k + 1);
+            let z_prev = side(k + n - 1, k);
+            let tangential = unit(pts[(k + 1) % n] - pts[(k + n - 1) % n], 1e-9)
+                .map(|u| u * (f.beta_side * eta(z_i - z_prev)))
+                .unwrap_or_else(Vec2::zeros);
+            let leader = self.leaders[id].unwrap_or(q);
+            let s_dot = f.leader_speed * (-f.leader_wait * (leader - q).norm()).exp();
+            let mut vel = (radial + tangential + centre_term) * s_dot;
+            if f.feed_forward {
+                vel += v_c;
+            }
+            let next = leader + vel * dt;
+            self.leaders[id] = Some(next);
+            out.push((
+                id,
+                Setpoint::Leader {
+                    point: next,
+                    velocity: vel,
+                },
+            ));
+        }
+        out
+    }
+}

@@ -1,0 +1,11 @@
+//! The coordinator's mathematics: formation geometry, Wachspress
+//! interpolation on the polygon, isocline reconstruction, formation control
+//! and the tracking strategies. No IPC here; `main.rs` is the adapter.
+
+pub mod control;
+pub mod formation;
+pub mod interp;
+pub mod isocline;
+pub mod strategy;
+
+pub use control::{Coordinator, Report, Status};

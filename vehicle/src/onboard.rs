@@ -1,0 +1,79 @@
+//! A vehicle's whole on-board loop as one plain struct: sense, then act on
+//! the coordinator's setpoint. The process adapter and the in-process
+//! reference loop both drive exactly this.
+
+use crate::{pursuit_command, PointTracker, Sensor, TrackerGains};
+use fleet_common::control::Setpoint;
+use fleet_common::scenario::Scenario;
+use fleet_common::Vec2;
+
+/// One vehicle's controller state.
+#[derive(Debug, Clone)]
+pub struct Onboard {
+    pub id: usize,
+    gains: TrackerGains,
+    tracker: PointTracker,
+    sensor: Sensor,
+    /// Last leader point received: where to hold station without setpoints.
+    last_leader: Option<Vec2>,
+}
+
+impl Onboard {
+    pub fn new(sc: &Scenario, id: usize) -> Self {
+        Onboard {
+            id,
+            gains: TrackerGains {
+                k_v: sc.vehicle.k_v,
+                k_omega: sc.vehicle.k_omega,
+                hold_radius: sc.vehicle.hold_radius,
+                omega_max: sc.vehicle.omega_max,
+                v_max: sc.vehicle.v_max,
+            },
+            tracker: PointTracker::new(),
+            sensor: Sensor::new(&sc.sensor, sc.seed, id),
+            last_leader: None,
+        }
+    }
+
+    /// The sensor reading of the true field value at the vehicle.
+    pub fn sense(&mut self, true_value: Option<f64>) -> Option<f64> {
+        self.sensor.measure(true_value)
+    }
+
+    /// The command `(v, ω)` for this tick. `setpoint` is None when the
+    /// coordinator's setpoint did not arrive: the vehicle then holds station
+    /// at its last leader point (or stops if it never had one).
+    pub fn command(&mut self, pos: Vec2, theta: f64, setpoint: Option<&Setpoint>) -> (f64, f64) {
+        match setpoint {
+            Some(Setpoint::Hold) => {
+                self.tracker.reset();
+                (0.0, 0.0)
+            }
+            Some(Setpoint::Pursuit {
+                target,
+                k_v,
+                k_omega,
+            }) => {
+                self.last_leader = None;
+                self.tracker.reset();
+                let (v, w) = pursuit_command(pos, theta, *target, *k_v, *k_omega, 1.0);
+                (
+                    v.clamp(-self.gains.v_max, self.gains.v_max),
+                    w.clamp(-self.gains.omega_max, self.gains.omega_max),
+                )
+            }
+            Some(Setpoint::Leader { point, velocity }) => {
+                self.last_leader = Some(*point);
+                self.tracker
+                    .step(&self.gains, pos, theta, *point, *velocity)
+            }
+            None => match self.last_leader {
+                Some(p) => self.tracker.step(&self.gains, pos, theta, p, Vec2::zeros()),
+                None => {
+                    self.tracker.reset();
+                    (0.0, 0.0)
+                }
+            },
+        }
+    }
+}

@@ -1,0 +1,15 @@
+//! The world: terrain fields, unicycle dynamics and the truth (true
+//! isoclines and tracking metrics), and the run directory. No IPC here;
+//! `main.rs` is the adapter.
+
+pub mod asc;
+pub mod contour;
+pub mod dynamics;
+pub mod metrics;
+pub mod rundir;
+pub mod sim;
+pub mod terrain;
+
+pub use dynamics::Pose;
+pub use sim::World;
+pub use terrain::Terrain;

@@ -1,0 +1,270 @@
+//! Figures of merit of a run (ALGORITHM.md §10), measured against the true
+//! field, never the interpolant.
+
+use crate::contour::{coverage, marching_squares, DistanceIndex, Polyline};
+use crate::terrain::Terrain;
+use fleet_common::geom::Vec2;
+
+/// The true isocline of a terrain at a level.
+pub struct TrueIsocline {
+    pub index: DistanceIndex,
+    pub level: f64,
+}
+
+impl TrueIsocline {
+    /// Marching squares on the truth field (`Terrain::truth_value`) at the
+    /// terrain's truth spacing.
+    pub fn extract(terrain: &Terrain, level: f64) -> Self {
+        let f = |p: Vec2| terrain.truth_value(p);
+        let lines = marching_squares(&f, terrain.bounds(), terrain.truth_spacing(), level);
+        TrueIsocline {
+            index: DistanceIndex::new(&lines),
+            level,
+        }
+    }
+
+    pub fn lines(&self) -> &[Polyline] {
+        self.index.lines()
+    }
+}
+
+/// Accumulates per-tick measurements; `finish` turns them into numbers.
+#[derive(Debug, Clone, Default)]
+pub struct MetricsAccumulator {
+    r_p: f64,
+    contact_distance: f64,
+    /// Per tick: (t, centroid, distance, level error, radius err, angle err, keeping).
+    ticks: Vec<TickSample>,
+    omegas_sq: Vec<(f64, f64)>,
+    first_contact: Option<usize>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct TickSample {
+    t: f64,
+    c: Vec2,
+    distance: f64,
+    level_error: f64,
+    radius_error: f64,
+    angle_error: f64,
+    keeping: bool,
+}
+
+/// The numbers of `summary.json`'s `tracking`, `formation` and
+/// `smoothness` objects.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Figures {
+    pub first_contact_s: Option<f64>,
+    pub mean_distance: f64,
+    pub rms_distance: f64,
+    pub p95_distance: f64,
+    pub max_distance: f64,
+    pub mean_level_error: f64,
+    pub coverage: f64,
+    /// Time from first contact until the centre's progress along the true
+    /// isocline first reached one full loop.
+    pub loop_time_s: Option<f64>,
+    pub isocline_length: f64,
+    pub rms_radius_error_rel: f64,
+    pub rms_angle_error_rad: f64,
+    pub rms_path_curvature: f64,
+    pub rms_omega: f64,
+}
+
+impl MetricsAccumulator {
+    /// `r_p` the formation radius; first contact is distance ≤ 5 % of it.
+    pub fn new(r_p: f64) -> Self {
+        MetricsAccumulator {
+            r_p,
+            contact_distance: 0.05 * r_p,
+            ..Default::default()
+        }
+    }
+
+    /// One tick's formation sample; returns (distance to the isocline,
+    /// level error) for the CSV.
+    #[allow(clippy::too_many_arguments)]
+    pub fn tick(
+        &mut self,
+        truth: &TrueIsocline,
+        terrain: &Terrain,
+        t: f64,
+        c: Vec2,
+        radius_error: f64,
+        angle_error: f64,
+        keeping: bool,
+    ) -> (f64, f64) {
+        let distance = truth.index.distance(c);
+        let level_error = terrain
+            .truth_value(c)
+            .map(|f| (f - truth.level).abs())
+            .unwrap_or(f64::NAN);
+        if self.first_contact.is_none() && keeping && distance <= self.contact_distance {
+            self.first_contact = Some(self.ticks.len());
+        }
+        self.ticks.push(TickSample {
+            t,
+            c,
+            distance,
+            level_error,
+            radius_error,
+            angle_error,
+            keeping,
+        });
+        (distance, level_error)
+    }
+
+    /// Turn rates of the live vehicles this tick (after `tick`).
+    pub fn omegas(&mut self, omegas: impl Iterator<Item = f64>) {
+        if self.first_contact.is_some() {
+            let (mut s, mut n) = (0.0, 0.0);
+            for w in omegas {
+                s += w * w;
+                n += 1.0;
+            }
+            self.omegas_sq.push((s, n));
+        }
+    }
+
+    pub fn finish(&self, truth: &TrueIsocline) -> Figures {
+        let mut fig = Figures::default();
+        let Some(k0) = self.first_contact else {
+            fig.max_distance = self
+                .ticks
+                .iter()
+                .map(|s| s.distance)
+                .fold(f64::NAN, f64::min);
+            return fig;
+        };
+        let after = &self.ticks[k0..];
+        fig.first_contact_s = Some(after[0].t);
+        let n = after.len() as f64;
+        let mut d: Vec<f64> = after.iter().map(|s| s.distance).collect();
+        fig.mean_distance = d.iter().sum::<f64>() / n;
+        fig.rms_distance = (d.iter().map(|x| x * x).sum::<f64>() / n).sqrt();
+        d.sort_by(|a, b| a.total_cmp(b));
+        fig.max_distance = *d.last().unwrap_or(&0.0);
+        fig.p95_distance = d[((0.95 * (n - 1.0)).round() as usize).min(d.len() - 1)];
+        let le: Vec<f64> = after
+            .iter()
+            .map(|s| s.level_error)
+            .filter(|x| x.is_finite())
+            .collect();
+        fig.mean_level_error = le.iter().sum::<f64>() / le.len().max(1) as f64;
+        let keep: Vec<&TickSample> = after.iter().filter(|s| s.keeping).collect();
+        let kn = keep.len().max(1) as f64;
+        fig.rms_radius_error_rel =
+            (keep.iter().map(|s| s.radius_error.powi(2)).sum::<f64>() / kn).sqrt();
+        fig.rms_angle_error_rad =
+            (keep.iter().map(|s| s.angle_error.powi(2)).sum::<f64>() / kn).sqrt();
+        let path: Vec<Vec2> = after.iter().map(|s| s.c).collect();
+        if let Some((_, line_idx, s0)) = truth.index.nearest(after[0].c) {
+            let line = &truth.lines()[line_idx];
+            fig.isocline_length = line.length();
+            fig.coverage = coverage(line, &path, self.r_p);
+            fig.loop_time_s = loop_time(truth, line_idx, s0, after);
+        }
+        fig.rms_path_curvature = rms_curvature(&path, 10);
+        let (s, c) = self
+            .omegas_sq
+            .iter()
+            .fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        fig.rms_omega = if c > 0.0 { (s / c).sqrt() } else { 0.0 };
+        fig
+    }
+}
+
+/// First time the unwrapped progress of the centre's nearest point along a
+/// closed true isocline reaches its length.
+fn loop_time(truth: &TrueIsocline, line_idx: usize, s0: f64, after: &[TickSample]) -> Option<f64> {
+    let line = &truth.lines()[line_idx];
+    if !line.closed {
+        return None;
+    }
+    let len = line.length();
+    let (mut prev, mut progress) = (s0, 0.0f64);
+    for s in after.iter().step_by(5) {
+        let Some((_, li, pos)) = truth.index.nearest(s.c) else {
+            continue;
+        };
+        if li != line_idx {
+            continue;
+        }
+        let mut ds = pos - prev;
+        if ds > len / 2.0 {
+            ds -= len;
+        } else if ds < -len / 2.0 {
+            ds += len;
+        }
+        progress += ds;
+        prev = pos;
+        if progress.abs() >= len {
+            return Some(s.t - after[0].t);
+        }
+    }
+    None
+}
+
+/// RMS curvature of a path sampled every `stride` points (three-point
+/// circle through consecutive samples; straight pieces give 0).
+pub fn rms_curvature(path: &[Vec2], stride: usize) -> f64 {
+    let pts: Vec<Vec2> = path.iter().step_by(stride.max(1)).copied().collect();
+    if pts.len() < 3 {
+        return 0.0;
+    }
+    let mut s = 0.0;
+    let mut n = 0.0;
+    for w in pts.windows(3) {
+        let (a, b, c) = (w[0], w[1], w[2]);
+        let ab = (b - a).norm();
+        let bc = (c - b).norm();
+        let ca = (a - c).norm();
+        let denom = ab * bc * ca;
+        if denom > 1e-12 {
+            let k = 2.0 * fleet_common::geom::cross(b - a, c - a).abs() / denom;
+            s += k * k;
+            n += 1.0;
+        }
+    }
+    if n > 0.0 {
+        (s / n).sqrt()
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fleet_common::geom::v2;
+
+    #[test]
+    fn curvature_of_a_circle() {
+        let path: Vec<Vec2> = (0..1000)
+            .map(|i| {
+                let a = i as f64 * 0.01;
+                v2(50.0 * a.cos(), 50.0 * a.sin())
+            })
+            .collect();
+        assert!((rms_curvature(&path, 10) - 0.02).abs() < 1e-4);
+    }
+
+    #[test]
+    fn a_centre_riding_the_true_isocline_scores_zero_and_full_coverage() {
+        let terrain = Terrain::Hills;
+        let truth = TrueIsocline::extract(&terrain, 4000.0);
+        let line = truth.lines()[0].clone();
+        let mut acc = MetricsAccumulator::new(100.0);
+        let pts = &line.points;
+        let reps = 3;
+        for (k, p) in pts.iter().cycle().take(pts.len() * reps / 2).enumerate() {
+            acc.tick(&truth, &terrain, k as f64 * 0.01, *p, 0.0, 0.0, true);
+        }
+        let f = acc.finish(&truth);
+        assert_eq!(f.first_contact_s, Some(0.0));
+        assert!(f.rms_distance < 1e-9 && f.max_distance < 1e-9, "{f:?}");
+        assert!(f.coverage > 0.999, "{f:?}");
+        assert!(f.loop_time_s.is_some());
+        assert!(f.mean_level_error < 0.1, "{f:?}");
+    }
+}
