@@ -100,6 +100,18 @@ pub struct SensorConfig {
     pub dropout: f64,
 }
 
+/// Phase-1 method (see `fleet_coordinator::forming`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Forming {
+    /// Deviated cyclic pursuit of holonomic virtual points with radius
+    /// regulation; each vehicle tracks its point (eqs 25-27).
+    VirtualPursuit,
+    /// The paper's unicycle cyclic pursuit (eqs 9-11) with the radius
+    /// regulated through the gain k_v.
+    Pursuit,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum NoiseKind {
@@ -114,6 +126,11 @@ pub enum NoiseKind {
 pub struct FormationConfig {
     /// Desired radius r_P.
     pub radius: f64,
+    /// How phase 1 forms the polygon: `virtual-pursuit` (default, robust)
+    /// or `pursuit` (the paper's unicycle cyclic pursuit, eqs 9-11).
+    pub forming: Forming,
+    /// Gain k of the deviated cyclic pursuit of the virtual points, 1/s.
+    pub virtual_pursuit_gain: f64,
     /// Time scale of cyclic pursuit: k_ω of eq 10 (k_v follows from the
     /// critical ratio k_v/k_ω = π/(2N sin(π/N))).
     pub pursuit_k_omega: f64,
@@ -212,7 +229,7 @@ impl Default for Scenario {
             seed: 1,
             vehicles: 5,
             level: 4000.0,
-            duration: 80.0,
+            duration: 60.0,
             dt: 0.01,
             terrain: TerrainConfig::default(),
             start: StartConfig::default(),
@@ -254,7 +271,7 @@ impl Default for VehicleConfig {
             k_v: 5.5,
             k_omega: 50.0,
             bearing_rate_tau: 0.05,
-            hold_radius: 1.0,
+            hold_radius: 0.1,
         }
     }
 }
@@ -274,6 +291,8 @@ impl Default for FormationConfig {
     fn default() -> Self {
         FormationConfig {
             radius: 100.0,
+            forming: Forming::VirtualPursuit,
+            virtual_pursuit_gain: 1.0,
             pursuit_k_omega: 1.0,
             pursuit_radius_gain: 1.0,
             shape_threshold: 0.01,
@@ -396,7 +415,7 @@ impl Scenario {
 
     /// Checks every value that a run depends on; the error names the key.
     pub fn validate(&self) -> Result<(), ScenarioError> {
-        let finite: [(&str, f64); 40] = [
+        let finite: [(&str, f64); 41] = [
             ("level", self.level),
             ("duration", self.duration),
             ("dt", self.dt),
@@ -416,6 +435,10 @@ impl Scenario {
             ("sensor.dropout", self.sensor.dropout),
             ("formation.radius", self.formation.radius),
             ("formation.pursuit_k_omega", self.formation.pursuit_k_omega),
+            (
+                "formation.virtual_pursuit_gain",
+                self.formation.virtual_pursuit_gain,
+            ),
             (
                 "formation.pursuit_radius_gain",
                 self.formation.pursuit_radius_gain,
@@ -458,7 +481,11 @@ impl Scenario {
                 return Err(invalid(key, format!("must be a finite number, got {v}")));
             }
         }
-        let positive: [(&str, f64); 12] = [
+        let positive: [(&str, f64); 13] = [
+            (
+                "formation.virtual_pursuit_gain",
+                self.formation.virtual_pursuit_gain,
+            ),
             ("duration", self.duration),
             ("dt", self.dt),
             ("vehicle.v_max", self.vehicle.v_max),
@@ -589,7 +616,8 @@ impl Scenario {
             "paper-fig6a" => {
                 let mut s = base;
                 s.tracking.strategy = Strategy::Sigmoid;
-                s.duration = 110.0;
+                // v_T = 200: a loop takes about 53 s.
+                s.duration = 80.0;
                 s
             }
             "paper-fig6b" => {
@@ -643,26 +671,56 @@ mod tests {
         assert!(msg.starts_with("line 3"), "{msg}");
     }
 
-    #[test]
-    fn bad_values_name_their_key() {
-        let cases = [
-            ("vehicles = 2", "vehicles"),
-            ("[formation]\nradius = 0.0", "formation.radius"),
-            ("[formation]\nradius = -5.0", "formation.radius"),
-            ("dt = 0.0", "dt"),
-            ("dt = -0.01", "dt"),
-            ("dt = 0.05", "vehicle.k_omega"),
-            ("[vehicle]\nk_omega = 200.0", "vehicle.k_omega"),
-            ("level = nan", "level"),
-            ("[tracking]\nbeta2 = inf", "tracking.beta2"),
-            ("[sensor]\ndropout = 1.0", "sensor.dropout"),
-            ("[terrain]\nkind = \"grid\"", "terrain.file"),
-        ];
-        for (text, key) in cases {
-            let err = Scenario::from_toml(text).unwrap_err();
-            assert_eq!(key_of(err), key, "for {text:?}");
-        }
+    macro_rules! rejects {
+        ($name:ident, $text:expr, $key:expr) => {
+            #[test]
+            fn $name() {
+                let err = Scenario::from_toml($text).unwrap_err();
+                let msg = err.to_string();
+                assert_eq!(key_of(err), $key, "for {:?}", $text);
+                assert!(msg.contains($key), "{msg}");
+            }
+        };
     }
+    rejects!(rejects_two_vehicles, "vehicles = 2", "vehicles");
+    rejects!(
+        rejects_zero_radius,
+        "[formation]\nradius = 0.0",
+        "formation.radius"
+    );
+    rejects!(
+        rejects_negative_radius,
+        "[formation]\nradius = -5.0",
+        "formation.radius"
+    );
+    rejects!(rejects_zero_dt, "dt = 0.0", "dt");
+    rejects!(rejects_negative_dt, "dt = -0.01", "dt");
+    rejects!(
+        rejects_unstable_heading_loop_by_dt,
+        "dt = 0.05",
+        "vehicle.k_omega"
+    );
+    rejects!(
+        rejects_unstable_heading_loop_by_gain,
+        "[vehicle]\nk_omega = 200.0",
+        "vehicle.k_omega"
+    );
+    rejects!(rejects_nan, "level = nan", "level");
+    rejects!(
+        rejects_infinity,
+        "[tracking]\nbeta2 = inf",
+        "tracking.beta2"
+    );
+    rejects!(
+        rejects_certain_dropout,
+        "[sensor]\ndropout = 1.0",
+        "sensor.dropout"
+    );
+    rejects!(
+        rejects_grid_without_file,
+        "[terrain]\nkind = \"grid\"",
+        "terrain.file"
+    );
 
     #[test]
     fn wrong_type_is_a_parse_error_with_line() {

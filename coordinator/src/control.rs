@@ -9,7 +9,7 @@ use crate::isocline::{reconstruct, TraceParams};
 use crate::strategy::{StrategyState, TrackInput};
 use fleet_common::control::{Phase, Setpoint};
 use fleet_common::geom::{centroid, unit, Vec2};
-use fleet_common::scenario::{Scenario, MAX_VEHICLES};
+use fleet_common::scenario::{Forming, Scenario, MAX_VEHICLES};
 
 /// What one vehicle reported this tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -59,6 +59,8 @@ pub struct Coordinator {
     strategy: StrategyState,
     /// Phase to return to when a Holding fleet has three vehicles again.
     resume: Phase,
+    /// Phase-1 virtual points (virtual-pursuit forming), by vehicle id.
+    pursuit_points: Vec<Option<Vec2>>,
 }
 
 impl Coordinator {
@@ -74,6 +76,7 @@ impl Coordinator {
             values: vec![None; MAX_VEHICLES],
             strategy: StrategyState::default(),
             resume: Phase::Forming,
+            pursuit_points: vec![None; MAX_VEHICLES],
         }
     }
 
@@ -95,6 +98,7 @@ impl Coordinator {
 
     fn enter_keeping(&mut self, reports: &[Report]) {
         self.phase = Phase::Keeping;
+        self.pursuit_points.iter_mut().for_each(|p| *p = None);
         let pts: Vec<Vec2> = reports.iter().map(|r| r.pos).collect();
         self.centre_d = centroid(&pts).unwrap_or_else(Vec2::zeros);
         for r in reports {
@@ -221,8 +225,8 @@ impl Coordinator {
         (sp, status)
     }
 
-    /// Phase 1: cyclic pursuit with radius regulation (see
-    /// `fleet_vehicle::pursuit`); switches to phase 2 once the shape error
+    /// Phase 1: forms the polygon's shape (see [`virtual_pursuit_velocity`]
+    /// and `fleet_vehicle::pursuit`); switches to phase 2 once the shape error
     /// has stayed below `shape_threshold` for `shape_hold` seconds, or at
     /// `pursuit_timeout`.
     fn forming(&mut self, ordered: &[Report], e: &FormationError) -> Vec<(usize, Setpoint)> {
@@ -238,23 +242,55 @@ impl Coordinator {
             self.phase = Phase::Keeping;
             return Vec::new();
         }
-        let ratio = Scenario::critical_pursuit_ratio(n);
-        let scale =
-            (1.0 + f.pursuit_radius_gain * (f.radius - e.mean_radius) / f.radius).clamp(0.5, 1.5);
-        let k_omega = f.pursuit_k_omega;
-        (0..n)
-            .map(|k| {
-                let target = ordered[(k + 1) % n].pos;
-                (
-                    ordered[k].id,
-                    Setpoint::Pursuit {
-                        target,
-                        k_v: ratio * k_omega * scale,
-                        k_omega,
-                    },
-                )
-            })
-            .collect()
+        match f.forming {
+            Forming::Pursuit => {
+                let ratio = Scenario::critical_pursuit_ratio(n);
+                let scale = (1.0 + f.pursuit_radius_gain * (f.radius - e.mean_radius) / f.radius)
+                    .clamp(0.5, 1.5);
+                let k_omega = f.pursuit_k_omega;
+                (0..n)
+                    .map(|k| {
+                        let target = ordered[(k + 1) % n].pos;
+                        (
+                            ordered[k].id,
+                            Setpoint::Pursuit {
+                                target,
+                                k_v: ratio * k_omega * scale,
+                                k_omega,
+                            },
+                        )
+                    })
+                    .collect()
+            }
+            Forming::VirtualPursuit => {
+                let mut pts: Vec<Vec2> = ordered
+                    .iter()
+                    .map(|r| *self.pursuit_points[r.id].get_or_insert(r.pos))
+                    .collect();
+                let vel = virtual_pursuit_velocity(
+                    &pts,
+                    f.virtual_pursuit_gain,
+                    f.pursuit_radius_gain,
+                    f.radius,
+                    0.5 * self.sc.vehicle.v_max,
+                );
+                ordered
+                    .iter()
+                    .zip(pts.iter_mut().zip(vel))
+                    .map(|(r, (p, v))| {
+                        *p += v * dt;
+                        self.pursuit_points[r.id] = Some(*p);
+                        (
+                            r.id,
+                            Setpoint::Leader {
+                                point: *p,
+                                velocity: v,
+                            },
+                        )
+                    })
+                    .collect()
+            }
+        }
     }
 
     /// Phase 2: strategy velocity of the virtual centre, then every leader
@@ -358,4 +394,52 @@ impl Coordinator {
         }
         out
     }
+}
+
+/// Velocities of the phase-1 virtual points (our robust start; the README
+/// explains it). The points, in CCW order, run a *deviated* cyclic
+/// pursuit with radius regulation:
+///
+/// `ṗ_j = k R(-π/N)(p_{j+1} - p_j) - ω₁ R(π/2)(p_j - c) + κ (r_P - ‖p_j - c‖) n(p_j - c)`,
+///
+/// with c the points' centroid and `ω₁ = 2k sin(π/N)`. Writing the points
+/// as complex numbers, the linear part has eigenvalues
+/// `λ_m = 2ik sin(πm/N) e^{iπ(m-1)/N} - iω₁`, whose real parts
+/// `-2k sin(πm/N) sin(π(m-1)/N)` are negative for every mode but m = 0
+/// (the centroid, fixed) and m = 1 (the regular CCW polygon, made
+/// stationary by the ω₁ term); the radial term then sets its size to r_P.
+/// So the points converge to the regular N-gon of radius r_P in their
+/// start order, whatever the vehicles' headings — unicycle pursuit at the
+/// critical gain, by contrast, collapses from random starts about half the
+/// time. Each vehicle tracks its point with the controller of eqs 25-27.
+/// Speeds are capped at `v_cap`.
+pub fn virtual_pursuit_velocity(
+    pts: &[Vec2],
+    k: f64,
+    kappa: f64,
+    r_p: f64,
+    v_cap: f64,
+) -> Vec<Vec2> {
+    let n = pts.len();
+    let c = centroid(pts).unwrap_or_else(Vec2::zeros);
+    let a = std::f64::consts::PI / n as f64;
+    let (s, co) = (-a).sin_cos();
+    let rot = |v: Vec2| Vec2::new(co * v.x - s * v.y, s * v.x + co * v.y);
+    let omega1 = 2.0 * k * a.sin();
+    (0..n)
+        .map(|j| {
+            let d = pts[(j + 1) % n] - pts[j];
+            let x = pts[j] - c;
+            let mut v = rot(d) * k - Vec2::new(-x.y, x.x) * omega1;
+            if let Some(u) = unit(x, 1e-9) {
+                v += u * (kappa * (r_p - x.norm()));
+            }
+            let sp = v.norm();
+            if sp > v_cap {
+                v * (v_cap / sp)
+            } else {
+                v
+            }
+        })
+        .collect()
 }

@@ -8,7 +8,9 @@
 //! Departures from the paper, all allowed or required by ALGORITHM.md §7:
 //! - eq 56's corrector `α2 sign(c_d - f̃) ∇f̃` chatters; a Newton step
 //!   `(c_d - f̃) ∇f̃ / ‖∇f̃‖²` (its length capped at the step h) is used.
-//! - the predictor is a fixed step h along the unit tangent (not `α1 ∇f̃^⊥`).
+//! - the predictor is a fixed step h along the unit tangent (not `α1 ∇f̃^⊥`);
+//!   from a boundary entry its first tangent is taken just inside the ε band
+//!   of eq 41 (the band's blend gradient, eq 49, has no normal component).
 //! - several bracketing edges may mean several pieces: all are traced, the
 //!   one nearest the centroid is kept and their number reported.
 //!
@@ -130,6 +132,9 @@ pub fn reconstruct(interp: &Wachspress, values: &[f64], params: &TraceParams) ->
 ///    An edge whose ends do not bracket is not searched, so an edge cut twice
 ///    by a nonlinear field is missed.
 /// 2. Direction (eq 55): the sign of `∇f̃^⊥` pointing into the polygon.
+///    The gradient for this and for the first predictor is sampled a little
+///    inside (max(100 ε, 1e-6 h) towards `q̄`), out of the ε band whose
+///    blend gradient (eq 49) is along the edge only.
 /// 3. Trace (eq 56): see the module doc; stop when the predicted (or
 ///    corrected) point leaves the polygon, when the curve comes back within h
 ///    of its start heading the same way (closed; the start is appended), at

@@ -26,14 +26,12 @@ pub struct TrackInput<'a> {
     pub dt: f64,
 }
 
-/// Time constant of the filter on the lookahead bearing rate φ̇_d, s.
-
 /// Per-run strategy state (only the lookahead strategy keeps any).
 #[derive(Debug, Clone, Default)]
 pub struct StrategyState {
     /// Heading φ_c of the virtual centre (strategy 3).
     heading: Option<f64>,
-    /// Last bearing φ_d to the lookahead point, and its filtered rate.
+    /// Last bearing φ_d to the lookahead point, and its rate.
     last_bearing: Option<f64>,
     bearing_rate: f64,
 }
@@ -148,7 +146,6 @@ impl StrategyState {
 
     /// Strategy 3 (eqs 65-68): the virtual centre is a unicycle with heading
     /// φ_c steering at the lookahead point L = γ(τ_c + D τ_l).
-
     fn lookahead(
         &mut self,
         cfg: &TrackingConfig,

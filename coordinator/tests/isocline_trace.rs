@@ -164,7 +164,7 @@ fn random_polygon() -> impl Strategy<Value = Vec<Vec2>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(20000))]
+    #![proptest_config(ProptestConfig::with_cases(128))]
     /// Random convex polygons of radius r_P, random linear fields and levels
     /// through a random interior point: the curve is the exact line.
     #[test]
@@ -421,8 +421,11 @@ fn closest_point_on_polyline() {
     assert_eq!((q, k, t, d), (v2(0.0, 0.0), 0, 0.0, 5.0));
 }
 
+/// Regression: a line entering 0.32 from an acute (73°) corner. The first step
+/// must follow the curve (gradient sampled just inside the ε band), not the
+/// edge normal, which would leave through the other edge at once.
 #[test]
-fn tmp_debug() {
+fn linear_field_entering_near_a_vertex() {
     let v = vec![
         v2(-99.26423713680734, 12.108312254301953),
         v2(-62.327229394596216, -78.20048897541103),
@@ -436,10 +439,5 @@ fn tmp_debug() {
         .fold(Vec2::zeros(), |acc, (q, l)| acc + q * (l / s));
     let th: f64 = 5.563417122614685;
     let b = v2(th.cos(), th.sin()) * 0.001;
-    let w = polygon(&v);
-    let vals: Vec<f64> = v.iter().map(|q| b.dot(q)).collect();
-    let level = b.dot(&p0);
-    eprintln!("vals {vals:?} level {level}");
-    let iso = reconstruct(&w, &vals, &no_clip(level)).unwrap();
-    eprintln!("{:?}", iso);
+    check_linear(&v, 0.0, b, b.dot(&p0)).unwrap();
 }

@@ -2,3 +2,4 @@
 //! the integration tests that spawn the real binaries.
 
 pub mod reference;
+pub mod scratch;

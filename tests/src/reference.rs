@@ -14,8 +14,9 @@
 use fleet_common::control::Setpoint;
 use fleet_common::geom::v2;
 use fleet_common::scenario::Scenario;
-use fleet_coordinator::{Coordinator, Report};
+use fleet_coordinator::{Coordinator, Report, Status};
 use fleet_vehicle::Onboard;
+use fleet_world::dynamics::Limits;
 use fleet_world::rundir::{FormationRow, RunInfo, RunRecorder, VehicleRow};
 use fleet_world::{Terrain, World};
 use serde_json::Value;
@@ -30,6 +31,108 @@ pub struct RefKill {
     pub tick: u64,
 }
 
+/// The whole fleet in one process.
+pub struct RefSim {
+    pub world: World,
+    pub vehicles: Vec<Onboard>,
+    pub coordinator: Coordinator,
+    limits: Limits,
+    pub tick: u64,
+    reports: Vec<Report>,
+    commands: Vec<Option<(f64, f64)>>,
+    /// This tick's rows (after `step`).
+    pub rows: Vec<VehicleRow>,
+}
+
+impl RefSim {
+    pub fn new(sc: &Scenario, terrain: Terrain) -> Self {
+        let n = sc.vehicles;
+        RefSim {
+            world: World::new(sc, terrain),
+            vehicles: (0..n).map(|i| Onboard::new(sc, i)).collect(),
+            coordinator: Coordinator::new(sc),
+            limits: Limits {
+                v_max: sc.vehicle.v_max,
+                omega_max: sc.vehicle.omega_max,
+                allow_reverse: sc.vehicle.allow_reverse,
+            },
+            tick: 0,
+            reports: Vec::with_capacity(n),
+            commands: vec![None; n],
+            rows: Vec::with_capacity(n),
+        }
+    }
+
+    /// Runs one tick up to (not including) the world's integration; the
+    /// rows and the status describe tick `self.tick`. Call `advance` next.
+    pub fn control(&mut self) -> Status {
+        let n = self.vehicles.len();
+        self.reports.clear();
+        self.rows.clear();
+        for i in 0..n {
+            let p = self.world.poses[i];
+            let alive = self.world.alive[i];
+            let (value, m) = if alive {
+                let value = self.world.reading(i);
+                (value, self.vehicles[i].sense(value))
+            } else {
+                (None, None)
+            };
+            if alive {
+                self.reports.push(Report {
+                    id: i,
+                    pos: v2(p.x, p.y),
+                    theta: p.theta,
+                    measurement: m,
+                });
+            }
+            self.rows.push(VehicleRow {
+                id: i,
+                pose: p,
+                v: 0.0,
+                omega: 0.0,
+                measured: m,
+                true_value: value,
+                alive,
+            });
+        }
+        let (setpoints, status) = self.coordinator.step(self.tick, &self.reports);
+        for i in 0..n {
+            self.commands[i] = None;
+            if !self.world.alive[i] {
+                continue;
+            }
+            let sp: Option<&Setpoint> = setpoints.iter().find(|s| s.0 == i).map(|s| &s.1);
+            let p = self.world.poses[i];
+            let cmd = self.vehicles[i].command(v2(p.x, p.y), p.theta, sp);
+            self.commands[i] = Some(cmd);
+            let (v, w) = self.limits.apply(cmd.0, cmd.1);
+            self.rows[i].v = v;
+            self.rows[i].omega = w;
+        }
+        status
+    }
+
+    /// Integrates the world to the next tick.
+    pub fn advance(&mut self) {
+        self.world.step(&self.commands);
+        self.tick += 1;
+    }
+}
+
+/// The formation row of the run directory from a coordinator status.
+pub fn formation_row(status: &Status) -> FormationRow {
+    FormationRow {
+        centroid: status.centroid,
+        desired_centre: status.desired_centre,
+        phase: status.phase as u32,
+        active: status.active.len(),
+        isocline_found: status.isocline_found,
+        radius_error: status.error.radius_rms_rel,
+        angle_error: status.error.angle_rms,
+    }
+}
+
 /// Runs the whole scenario in-process and writes the run directory `out`.
 /// `progress` is called every 100 simulated ticks with (tick, distance).
 pub fn run_reference(
@@ -40,75 +143,17 @@ pub fn run_reference(
     mut progress: impl FnMut(u64, f64),
 ) -> std::io::Result<Value> {
     let wall = Instant::now();
-    let n = sc.vehicles;
-    let mut world = World::new(sc, terrain.clone());
-    let mut vehicles: Vec<Onboard> = (0..n).map(|i| Onboard::new(sc, i)).collect();
-    let mut coord = Coordinator::new(sc);
+    let mut sim = RefSim::new(sc, terrain.clone());
     let mut rec = RunRecorder::create(out, sc, &terrain)?;
-    let mut reports = Vec::with_capacity(n);
-    let mut rows = Vec::with_capacity(n);
-    let mut commands: Vec<Option<(f64, f64)>> = vec![None; n];
-    let ticks = sc.ticks();
-    for tick in 0..ticks {
+    for tick in 0..sc.ticks() {
         for k in kills.iter().filter(|k| k.tick == tick) {
-            if k.id < n {
-                world.alive[k.id] = false;
+            if k.id < sc.vehicles {
+                sim.world.alive[k.id] = false;
             }
         }
-        reports.clear();
-        let mut measured = vec![None; n];
-        let mut truths = vec![None; n];
-        for i in 0..n {
-            if !world.alive[i] {
-                continue;
-            }
-            let value = world.reading(i);
-            truths[i] = value;
-            let m = vehicles[i].sense(value);
-            measured[i] = m;
-            let p = world.poses[i];
-            reports.push(Report {
-                id: i,
-                pos: v2(p.x, p.y),
-                theta: p.theta,
-                measurement: m,
-            });
-        }
-        let (setpoints, status) = coord.step(tick, &reports);
-        for (i, c) in commands.iter_mut().enumerate() {
-            *c = None;
-            if !world.alive[i] {
-                continue;
-            }
-            let sp: Option<&Setpoint> = setpoints.iter().find(|s| s.0 == i).map(|s| &s.1);
-            let p = world.poses[i];
-            *c = Some(vehicles[i].command(v2(p.x, p.y), p.theta, sp));
-        }
-        let limits_applied = world_applied(&world, &commands, sc);
-        rows.clear();
-        for i in 0..n {
-            let (v, omega) = limits_applied[i];
-            rows.push(VehicleRow {
-                id: i,
-                pose: world.poses[i],
-                v,
-                omega,
-                measured: measured[i],
-                true_value: truths[i],
-                alive: world.alive[i],
-            });
-        }
-        let frow = FormationRow {
-            centroid: status.centroid,
-            desired_centre: status.desired_centre,
-            phase: status.phase as u32,
-            active: status.active.len(),
-            isocline_found: status.isocline_found,
-            radius_error: status.error.radius_rms_rel,
-            angle_error: status.error.angle_rms,
-        };
-        let d = rec.tick(tick, &rows, &frow)?;
-        world.step(&commands);
+        let status = sim.control();
+        let d = rec.tick(tick, &sim.rows, &formation_row(&status))?;
+        sim.advance();
         if tick % 100 == 0 {
             progress(tick, d);
         }
@@ -116,28 +161,10 @@ pub fn run_reference(
     let info = RunInfo {
         mode: "reference".into(),
         wall_time_s: wall.elapsed().as_secs_f64(),
-        started: n,
-        final_active: world.alive.iter().filter(|a| **a).count(),
+        started: sc.vehicles,
+        final_active: sim.world.alive.iter().filter(|a| **a).count(),
         status: "completed".into(),
         ..Default::default()
     };
     rec.finish(sc, &info)
-}
-
-/// The commands as the world will apply them (after its limits), for the
-/// CSV.
-fn world_applied(
-    _world: &World,
-    commands: &[Option<(f64, f64)>],
-    sc: &Scenario,
-) -> Vec<(f64, f64)> {
-    let limits = fleet_world::dynamics::Limits {
-        v_max: sc.vehicle.v_max,
-        omega_max: sc.vehicle.omega_max,
-        allow_reverse: sc.vehicle.allow_reverse,
-    };
-    commands
-        .iter()
-        .map(|c| c.map(|(v, w)| limits.apply(v, w)).unwrap_or((0.0, 0.0)))
-        .collect()
 }
