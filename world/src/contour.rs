@@ -271,7 +271,7 @@ impl SegmentGrid {
         };
         // A segment goes into every cell it passes through (tested
         // conservatively: cell centre within half a diagonal of the segment).
-        let half_diag = cell * std::f64::consts::FRAC_1_SQRT_2 * (1.0 + 1e-9);
+        let half_diag = cell * std::f64::consts::FRAC_1_SQRT_2 * (1.0 + 1e-6);
         let cells_of = |k: usize, f: &mut dyn FnMut(usize)| {
             let (a, b) = segs[k];
             if !finite(&segs[k]) {
@@ -282,7 +282,8 @@ impl SegmentGrid {
             for j in j0..=j1 {
                 for i in i0..=i1 {
                     let c = grid.origin + v2((i as f64 + 0.5) * cell, (j as f64 + 0.5) * cell);
-                    if seg_dist(c, a, b).0 <= half_diag {
+                    if seg_dist(c, a, b).0 <= half_diag || (i, j) == (i0, j0) || (i, j) == (i1, j1)
+                    {
                         f(j * nx + i);
                     }
                 }
