@@ -4,6 +4,9 @@
 
 pub mod control;
 pub mod geom;
+pub mod ipc;
+pub mod msg;
+pub mod process;
 pub mod rng;
 
 pub use geom::Vec2;

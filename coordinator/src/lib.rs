@@ -6,6 +6,7 @@ pub mod control;
 pub mod formation;
 pub mod interp;
 pub mod isocline;
+pub mod process;
 pub mod strategy;
 
 pub use control::{Coordinator, Report, Status};

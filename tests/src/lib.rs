@@ -1,5 +1,7 @@
-//! The in-process reference loop, the launcher's pieces and helpers for
-//! the integration tests that spawn the real binaries.
+//! The in-process reference loop, the launcher behind `launch.sh`, and
+//! helpers for the integration tests that spawn the real binaries.
 
+pub mod bench;
+pub mod launcher;
 pub mod reference;
 pub mod scratch;

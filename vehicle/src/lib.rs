@@ -3,6 +3,7 @@
 //! `main.rs` is the adapter.
 
 pub mod onboard;
+pub mod process;
 pub mod pursuit;
 pub mod sensor;
 pub mod tracking;

@@ -1,0 +1,202 @@
+//! What every fleet process is told on its command line by the launcher,
+//! and the timing rules of the two time modes.
+
+use crate::scenario::Scenario;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// Time mode of an IPC run (ARCHITECTURE.md "Two time modes").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TimeMode {
+    /// Deterministic: the world advances when every live vehicle answered.
+    Lockstep,
+    /// The world advances on the wall clock, `speed` × real time.
+    Realtime { speed: f64 },
+}
+
+impl TimeMode {
+    pub fn parse(mode: &str, speed: f64) -> Result<TimeMode, String> {
+        match mode {
+            "lockstep" => Ok(TimeMode::Lockstep),
+            "realtime" => {
+                if !(speed.is_finite() && speed > 0.0 && speed <= 1000.0) {
+                    return Err(format!("--speed must be in (0, 1000], got {speed}"));
+                }
+                Ok(TimeMode::Realtime { speed })
+            }
+            other => Err(format!(
+                "unknown mode `{other}` (expected lockstep, realtime or reference)"
+            )),
+        }
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            TimeMode::Lockstep => "lockstep",
+            TimeMode::Realtime { .. } => "realtime",
+        }
+    }
+
+    /// Wall-clock length of one tick in realtime mode.
+    pub fn tick_period(&self, dt: f64) -> Option<Duration> {
+        match self {
+            TimeMode::Lockstep => None,
+            TimeMode::Realtime { speed } => Some(Duration::from_secs_f64(dt / speed)),
+        }
+    }
+
+    /// How long a vehicle waits for the setpoint answering its report
+    /// before acting without it: generous in lockstep (only a dead or
+    /// overloaded coordinator makes it expire), half a tick in realtime.
+    pub fn setpoint_wait(&self, dt: f64) -> Duration {
+        match self {
+            TimeMode::Lockstep => Duration::from_secs(5),
+            TimeMode::Realtime { speed } => Duration::from_secs_f64(0.5 * dt / speed),
+        }
+    }
+
+    /// How long the coordinator waits for the rest of a tick's reports once
+    /// the first arrived.
+    pub fn report_wait(&self, dt: f64) -> Duration {
+        match self {
+            TimeMode::Lockstep => Duration::from_secs(5),
+            TimeMode::Realtime { speed } => Duration::from_secs_f64(0.3 * dt / speed),
+        }
+    }
+}
+
+/// Slice of a blocking wait after which a process re-checks peers'
+/// liveness (dead-node detection) and termination requests.
+pub const LIVENESS_SLICE: Duration = Duration::from_millis(20);
+
+/// How long without any sign of the world a vehicle or the coordinator
+/// waits before concluding the world is gone.
+pub const WORLD_SILENCE: Duration = Duration::from_secs(2);
+
+/// Node names.
+pub fn vehicle_node(id: usize) -> String {
+    format!("vehicle-{id}")
+}
+pub const WORLD_NODE: &str = "world";
+pub const COORDINATOR_NODE: &str = "coordinator";
+pub const LAUNCHER_NODE: &str = "launcher";
+
+/// Exit status of a process that stopped because the world went away.
+pub const EXIT_WORLD_LOST: i32 = 3;
+/// Exit status of a process stopped by SIGINT/SIGTERM.
+pub const EXIT_INTERRUPTED: i32 = 130;
+
+/// Loads the scenario a process was given (the launcher writes the fully
+/// resolved scenario into the run directory and passes that file).
+pub fn load_scenario(path: &Path) -> Result<Scenario, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    Scenario::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Where a process writes its IPC counters at exit (merged into
+/// `summary.json` by the launcher).
+pub fn ipc_stats_path(out: &Path, node: &str) -> PathBuf {
+    out.join(format!("ipc-{node}.json"))
+}
+
+/// Message counters of one port, for `summary.json`'s `ipc` object.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PortStats {
+    pub service: String,
+    pub sent: u64,
+    pub received: u64,
+    pub rejected: u64,
+}
+
+/// What a process counted over its run.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct IpcStats {
+    pub node: String,
+    pub ports: Vec<PortStats>,
+    /// Why messages were rejected (first few reasons, for the log).
+    pub reject_reasons: Vec<String>,
+    /// Sensor-to-command latencies, µs (the world, realtime mode only).
+    pub latency_us: Option<LatencyStats>,
+    /// Ticks whose deadline passed without every live vehicle answering.
+    pub missed_deadlines: u64,
+}
+
+/// Latency percentiles, µs.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LatencyStats {
+    pub samples: u64,
+    pub p50: f64,
+    pub p99: f64,
+    pub max: f64,
+}
+
+impl LatencyStats {
+    pub fn from_samples(mut v: Vec<f64>) -> Option<LatencyStats> {
+        if v.is_empty() {
+            return None;
+        }
+        v.sort_by(|a, b| a.total_cmp(b));
+        let q = |f: f64| v[((f * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)];
+        Some(LatencyStats {
+            samples: v.len() as u64,
+            p50: q(0.5),
+            p99: q(0.99),
+            max: *v.last().unwrap(),
+        })
+    }
+}
+
+impl IpcStats {
+    pub fn write(&self, out: &Path) {
+        let path = ipc_stats_path(out, &self.node);
+        if let Ok(text) = serde_json::to_string_pretty(self) {
+            let _ = std::fs::write(path, text);
+        }
+    }
+
+    pub fn note_reject(&mut self, service: &str, why: impl std::fmt::Display) {
+        if self.reject_reasons.len() < 20 {
+            self.reject_reasons.push(format!("{service}: {why}"));
+        }
+    }
+}
+
+/// The command line every fleet process shares (set by the launcher).
+#[derive(clap::Args, Debug, Clone)]
+pub struct ProcessArgs {
+    /// Fleet name: the iceoryx2 namespace.
+    #[arg(long)]
+    pub fleet: String,
+    /// The resolved scenario file (the launcher writes it into the run directory).
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// lockstep or realtime.
+    #[arg(long, default_value = "lockstep")]
+    pub mode: String,
+    /// Realtime speed-up factor.
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// Run directory.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+impl ProcessArgs {
+    pub fn time_mode(&self) -> Result<TimeMode, String> {
+        TimeMode::parse(&self.mode, self.speed)
+    }
+}
+
+/// `tracing` to stderr (the launcher sends each process's stderr to its
+/// log file in the run directory), level from RUST_LOG (default info).
+pub fn init_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(false)
+        .try_init();
+    crate::ipc::init_iceoryx_logging();
+}

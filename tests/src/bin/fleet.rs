@@ -1,0 +1,39 @@
+//! `fleet`: the launcher behind `launch.sh` (see `fleet --help`).
+
+use clap::Parser;
+use fleet_tests::launcher::cli::{Cli, Sub};
+use fleet_tests::launcher::run::{execute, plan, Outcome};
+
+fn main() {
+    fleet_common::process::init_logging();
+    let cli = Cli::parse();
+    if let Some(Sub::Bench { quick }) = cli.command {
+        std::process::exit(fleet_tests::bench::run(quick));
+    }
+    let plan = match plan(&cli.run) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(2);
+        }
+    };
+    match execute(&cli.run, plan) {
+        Outcome::Completed(dir) => {
+            let summary = std::fs::read_to_string(dir.join("summary.json"))
+                .ok()
+                .and_then(|t| serde_json::from_str(&t).ok());
+            match summary {
+                Some(s) => fleet_tests::launcher::report::print_table(&s, &dir),
+                None => println!("Results: {}", dir.display()),
+            }
+        }
+        Outcome::Failed(why) => {
+            eprintln!("error: {why}");
+            std::process::exit(1);
+        }
+        Outcome::Interrupted => {
+            eprintln!("interrupted: the fleet was stopped");
+            std::process::exit(130);
+        }
+    }
+}

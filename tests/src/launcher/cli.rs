@@ -1,0 +1,270 @@
+//! The launcher's command line (ARCHITECTURE.md "Command line contract")
+//! and how it resolves into one validated scenario.
+
+use clap::{Args, Parser, Subcommand};
+use fleet_common::scenario::{Scenario, ScenarioError, Strategy, TerrainKind, BUILTIN_NAMES};
+use std::path::{Path, PathBuf};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "launch.sh",
+    about = "Run an isocline-tracking fleet: one world, one coordinator and one process per vehicle over iceoryx2",
+    args_conflicts_with_subcommands = true
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Sub>,
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Sub {
+    /// Measure throughput and latency (one JSON object per line).
+    Bench {
+        /// A shorter run (under a minute).
+        #[arg(long)]
+        quick: bool,
+    },
+}
+
+/// Options of a run; each also settable in a scenario file.
+#[derive(Args, Debug, Clone, Default)]
+pub struct RunArgs {
+    /// A scenario TOML file, or a built-in name (paper-fig5a ... paper-fig6b).
+    #[arg(long, value_name = "FILE|NAME")]
+    pub scenario: Option<String>,
+    /// Run directory (default runs/<scenario>-<time>).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Number of vehicles N.
+    #[arg(long, value_name = "N")]
+    pub vehicles: Option<usize>,
+    /// Level c_d of the isocline to track.
+    #[arg(long, value_name = "C")]
+    pub level: Option<f64>,
+    /// An ESRI ASCII grid (.asc) to use as the terrain.
+    #[arg(long, value_name = "FILE.asc")]
+    pub terrain: Option<PathBuf>,
+    /// Start centre of the fleet, `X,Y`.
+    #[arg(long, value_name = "X,Y", allow_hyphen_values = true)]
+    pub start: Option<String>,
+    /// Simulated duration, s.
+    #[arg(long, value_name = "S")]
+    pub duration: Option<f64>,
+    /// normal-tangent | sigmoid | lookahead.
+    #[arg(long)]
+    pub strategy: Option<String>,
+    /// lockstep | realtime | reference.
+    #[arg(long, default_value = "lockstep")]
+    pub mode: String,
+    /// Realtime speed-up factor.
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// Seed of every random draw.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Fleet name: the iceoryx2 namespace (two fleets never mix).
+    #[arg(long, default_value = "fleet")]
+    pub fleet: String,
+    /// SIGKILL process P (vehicle id, `coordinator` or `world`) at simulated time T.
+    #[arg(long, value_name = "P@T")]
+    pub kill: Vec<String>,
+    /// Start a fresh process for P (vehicle id or `coordinator`) at simulated time T.
+    #[arg(long, value_name = "P@T")]
+    pub restart: Vec<String>,
+    /// No progress line.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// What a user got wrong, in one line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UsageError(pub String);
+
+impl std::fmt::Display for UsageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl From<ScenarioError> for UsageError {
+    fn from(e: ScenarioError) -> Self {
+        UsageError(format!("scenario: {e}"))
+    }
+}
+
+/// Who a fault is aimed at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Target {
+    Vehicle(usize),
+    Coordinator,
+    World,
+}
+
+impl Target {
+    pub fn label(&self) -> String {
+        match self {
+            Target::Vehicle(i) => format!("vehicle-{i}"),
+            Target::Coordinator => "coordinator".into(),
+            Target::World => "world".into(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FaultKind {
+    Kill,
+    Restart,
+}
+
+impl FaultKind {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            FaultKind::Kill => "kill",
+            FaultKind::Restart => "restart",
+        }
+    }
+}
+
+/// One scheduled fault.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fault {
+    pub target: Target,
+    pub kind: FaultKind,
+    pub at_s: f64,
+    pub tick: u64,
+}
+
+/// Parses `P@T`.
+pub fn parse_fault(spec: &str, kind: FaultKind, sc: &Scenario) -> Result<Fault, UsageError> {
+    let flag = format!("--{}", kind.as_str());
+    let (p, t) = spec.split_once('@').ok_or_else(|| {
+        UsageError(format!(
+            "{flag} {spec}: expected P@T, e.g. 2@30 or coordinator@40"
+        ))
+    })?;
+    let target = match p {
+        "coordinator" => Target::Coordinator,
+        "world" => Target::World,
+        id => {
+            let i: usize = id.parse().map_err(|_| {
+                UsageError(format!(
+                    "{flag} {spec}: `{id}` is not a vehicle id, `coordinator` or `world`"
+                ))
+            })?;
+            if i >= sc.vehicles {
+                return Err(UsageError(format!(
+                    "{flag} {spec}: vehicle {i} does not exist (the fleet has vehicles 0..{})",
+                    sc.vehicles - 1
+                )));
+            }
+            Target::Vehicle(i)
+        }
+    };
+    if kind == FaultKind::Restart && target == Target::World {
+        return Err(UsageError(format!(
+            "{flag} {spec}: the world cannot be restarted (it owns the truth)"
+        )));
+    }
+    let at_s: f64 = t
+        .parse()
+        .map_err(|_| UsageError(format!("{flag} {spec}: `{t}` is not a time in seconds")))?;
+    if !(at_s.is_finite() && at_s >= 0.0 && at_s < sc.duration) {
+        return Err(UsageError(format!(
+            "{flag} {spec}: the time must be within the run, 0 ≤ T < {} s",
+            sc.duration
+        )));
+    }
+    let tick = (at_s / sc.dt).round().max(1.0) as u64;
+    Ok(Fault {
+        target,
+        kind,
+        at_s: tick as f64 * sc.dt,
+        tick,
+    })
+}
+
+/// Loads `--scenario` (a file if it exists or ends in `.toml`, else a
+/// built-in name) and applies the command-line overrides; validates.
+pub fn resolve_scenario(a: &RunArgs) -> Result<(Scenario, PathBuf), UsageError> {
+    let (mut sc, base) = match a.scenario.as_deref() {
+        None => (
+            Scenario::builtin("paper-fig5a").expect("built-in"),
+            PathBuf::from("."),
+        ),
+        Some(s) if s.ends_with(".toml") || Path::new(s).is_file() => {
+            let text = std::fs::read_to_string(s)
+                .map_err(|e| UsageError(format!("scenario file {s}: {e}")))?;
+            let sc = Scenario::from_toml(&text)
+                .map_err(|e| UsageError(format!("scenario file {s}: {e}")))?;
+            let base = Path::new(s)
+                .parent()
+                .map(Path::to_path_buf)
+                .unwrap_or_default();
+            (sc, base)
+        }
+        Some(name) => (
+            Scenario::builtin(name).ok_or_else(|| {
+                UsageError(format!(
+                    "--scenario {name}: no such file, and not a built-in scenario ({})",
+                    BUILTIN_NAMES.join(", ")
+                ))
+            })?,
+            PathBuf::from("."),
+        ),
+    };
+    if let Some(n) = a.vehicles {
+        sc.vehicles = n;
+    }
+    if let Some(c) = a.level {
+        sc.level = c;
+    }
+    if let Some(d) = a.duration {
+        sc.duration = d;
+    }
+    if let Some(s) = a.seed {
+        sc.seed = s;
+    }
+    if let Some(s) = &a.strategy {
+        sc.tracking.strategy = Strategy::parse(s).ok_or_else(|| {
+            UsageError(format!(
+                "--strategy {s}: expected normal-tangent, sigmoid or lookahead"
+            ))
+        })?;
+    }
+    if let Some(s) = &a.start {
+        let xy: Vec<&str> = s.split(',').collect();
+        let parsed: Vec<Option<f64>> = xy.iter().map(|v| v.trim().parse::<f64>().ok()).collect();
+        match parsed.as_slice() {
+            [Some(x), Some(y)] if x.is_finite() && y.is_finite() => sc.start.centre = [*x, *y],
+            _ => {
+                return Err(UsageError(format!(
+                    "--start {s}: expected X,Y, e.g. --start -2300,-1100"
+                )))
+            }
+        }
+    }
+    if let Some(t) = &a.terrain {
+        sc.terrain.kind = TerrainKind::Grid;
+        sc.terrain.file = Some(t.to_string_lossy().to_string());
+    }
+    // Terrain paths become absolute so every process finds the file.
+    let base_for_file = if a.terrain.is_some() {
+        PathBuf::from(".")
+    } else {
+        base
+    };
+    if let Some(f) = &sc.terrain.file {
+        let p = Path::new(f);
+        let abs = if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            base_for_file.join(p)
+        };
+        let abs = std::fs::canonicalize(&abs).unwrap_or(abs);
+        sc.terrain.file = Some(abs.to_string_lossy().to_string());
+    }
+    sc.validate()?;
+    Ok((sc, PathBuf::from(".")))
+}

@@ -1,0 +1,160 @@
+//! Starting, watching and stopping the processes of one fleet.
+
+use super::cli::Target;
+use fleet_common::ipc::Fleet;
+use fleet_common::process;
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+/// The binaries of the fleet: next to the launcher's own executable.
+pub fn bin_dir() -> PathBuf {
+    std::env::current_exe()
+        .ok()
+        .and_then(|p| p.parent().map(Path::to_path_buf))
+        .unwrap_or_else(|| PathBuf::from("."))
+}
+
+/// One child process and what we expect of it.
+pub struct Proc {
+    pub target: Target,
+    pub child: Child,
+    /// Killed on purpose (fault injection): its death is not a failure.
+    pub expected_death: bool,
+    pub exit: Option<ExitStatus>,
+}
+
+/// How a fleet process is started.
+pub struct Spawner {
+    pub bin_dir: PathBuf,
+    pub fleet: String,
+    pub scenario: PathBuf,
+    pub mode: String,
+    pub speed: f64,
+    pub out: PathBuf,
+    pub hold_ticks: Vec<u64>,
+}
+
+impl Spawner {
+    fn common(&self, cmd: &mut Command) {
+        cmd.arg("--fleet")
+            .arg(&self.fleet)
+            .arg("--scenario")
+            .arg(&self.scenario)
+            .arg("--mode")
+            .arg(&self.mode)
+            .arg("--speed")
+            .arg(self.speed.to_string())
+            .arg("--out")
+            .arg(&self.out);
+    }
+
+    /// Starts `target`; its stdout and stderr go to `<out>/<name>.log`
+    /// (appended, so a restarted process keeps the earlier log).
+    pub fn spawn(&self, target: Target, resume: bool) -> Result<Proc, String> {
+        let (bin, name) = match target {
+            Target::World => ("world", "world".to_string()),
+            Target::Coordinator => ("coordinator", "coordinator".to_string()),
+            Target::Vehicle(i) => ("vehicle", process::vehicle_node(i)),
+        };
+        let exe = self.bin_dir.join(bin);
+        if !exe.is_file() {
+            return Err(format!(
+                "cannot find the `{bin}` binary next to the launcher ({}); build the workspace first (cargo build --release)",
+                exe.display()
+            ));
+        }
+        let log = File::options()
+            .create(true)
+            .append(true)
+            .open(self.out.join(format!("{name}.log")))
+            .map_err(|e| format!("log file for {name}: {e}"))?;
+        let log2 = log.try_clone().map_err(|e| e.to_string())?;
+        let mut cmd = Command::new(&exe);
+        match target {
+            Target::Vehicle(i) => {
+                cmd.arg("--id").arg(i.to_string());
+            }
+            Target::Coordinator if resume => {
+                cmd.arg("--resume");
+            }
+            Target::World if !self.hold_ticks.is_empty() => {
+                let t: Vec<String> = self.hold_ticks.iter().map(u64::to_string).collect();
+                cmd.arg("--hold-ticks").arg(t.join(","));
+            }
+            _ => {}
+        }
+        self.common(&mut cmd);
+        // Each child in its own process group: a Ctrl-C reaches the launcher
+        // only, which then stops the fleet in order.
+        use std::os::unix::process::CommandExt;
+        cmd.process_group(0);
+        let child = cmd
+            .stdin(Stdio::null())
+            .stdout(Stdio::from(log))
+            .stderr(Stdio::from(log2))
+            .spawn()
+            .map_err(|e| format!("cannot start {}: {e}", exe.display()))?;
+        Ok(Proc {
+            target,
+            child,
+            expected_death: false,
+            exit: None,
+        })
+    }
+}
+
+/// Sends SIGTERM (a polite stop: the process cleans up its resources).
+pub fn terminate(child: &Child) {
+    // SAFETY: kill(2) on a pid we own; no memory is touched.
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGTERM);
+    }
+}
+
+/// SIGKILL and reap (the node's file lock is released when this returns).
+pub fn kill_now(p: &mut Proc) {
+    let _ = p.child.kill();
+    if let Ok(st) = p.child.wait() {
+        p.exit = Some(st);
+    }
+}
+
+/// Stops every process still running: SIGTERM, up to `grace` to exit, then
+/// SIGKILL; then removes what dead nodes left behind.
+pub fn stop_all(procs: &mut [Proc], fleet: &Fleet, grace: Duration) {
+    for p in procs.iter_mut().filter(|p| p.exit.is_none()) {
+        terminate(&p.child);
+    }
+    let end = Instant::now() + grace;
+    while Instant::now() < end && procs.iter().any(|p| p.exit.is_none()) {
+        reap(procs);
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    for p in procs.iter_mut().filter(|p| p.exit.is_none()) {
+        kill_now(p);
+    }
+    fleet.cleanup_dead_nodes();
+}
+
+/// Records the exit status of every process that has ended.
+pub fn reap(procs: &mut [Proc]) {
+    for p in procs.iter_mut().filter(|p| p.exit.is_none()) {
+        if let Ok(Some(st)) = p.child.try_wait() {
+            p.exit = Some(st);
+        }
+    }
+}
+
+/// Waits until the node `name` is alive, or `timeout`.
+pub fn wait_node(fleet: &Fleet, name: &str, timeout: Duration) -> bool {
+    let end = Instant::now() + timeout;
+    while Instant::now() < end {
+        if fleet.is_alive(name) {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    false
+}

@@ -1,0 +1,407 @@
+//! One run: resolve, start the fleet (or the reference loop), show
+//! progress, inject faults, stop cleanly, complete `summary.json` and print
+//! the result table.
+
+use super::cli::{parse_fault, resolve_scenario, Fault, FaultKind, RunArgs, Target, UsageError};
+use super::fleet::{bin_dir, kill_now, reap, stop_all, wait_node, Proc, Spawner};
+use super::progress::Progress;
+use super::report;
+use crate::reference::{run_reference, RefKill};
+use fleet_common::control::Phase;
+use fleet_common::ipc::{self, Fleet};
+use fleet_common::msg::{Bounds, FaultSignal, StatusMsg, TruthFrame, Validate};
+use fleet_common::process::{self, TimeMode};
+use fleet_common::scenario::Scenario;
+use fleet_world::metrics::TrueIsocline;
+use fleet_world::sim::{check_start, load_terrain};
+use fleet_world::Terrain;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// How a run ended, for the exit status.
+#[derive(Debug)]
+pub enum Outcome {
+    Completed(PathBuf),
+    Failed(String),
+    Interrupted,
+}
+
+/// Everything checked before a single process starts.
+pub struct Plan {
+    pub sc: Scenario,
+    pub terrain: Terrain,
+    pub faults: Vec<Fault>,
+    pub out: PathBuf,
+    pub mode: String,
+    pub time_mode: Option<TimeMode>,
+}
+
+/// Resolves and validates everything; any error is one line for the user.
+pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
+    let (sc, _) = resolve_scenario(a)?;
+    let terrain = load_terrain(&sc.terrain, Path::new("."))
+        .map_err(|e| UsageError(format!("terrain: {e}")))?;
+    check_start(&sc, &terrain)?;
+    let time_mode = match a.mode.as_str() {
+        "reference" => None,
+        m => Some(TimeMode::parse(m, a.speed).map_err(UsageError)?),
+    };
+    Fleet::new(&a.fleet).map_err(|e| UsageError(e.to_string()))?;
+    let mut faults = Vec::new();
+    for k in &a.kill {
+        faults.push(parse_fault(k, FaultKind::Kill, &sc)?);
+    }
+    for r in &a.restart {
+        faults.push(parse_fault(r, FaultKind::Restart, &sc)?);
+    }
+    faults.sort_by(|x, y| x.tick.cmp(&y.tick));
+    if time_mode.is_none()
+        && faults
+            .iter()
+            .any(|f| f.kind == FaultKind::Restart || !matches!(f.target, Target::Vehicle(_)))
+    {
+        return Err(UsageError(
+            "--mode reference simulates vehicle kills only (no processes to restart or kill)"
+                .into(),
+        ));
+    }
+    let out = match &a.out {
+        Some(o) => o.clone(),
+        None => PathBuf::from("runs").join(format!("{}-{}", sc.name, report::timestamp())),
+    };
+    Ok(Plan {
+        sc,
+        terrain,
+        faults,
+        out,
+        mode: a.mode.clone(),
+        time_mode,
+    })
+}
+
+/// Runs a planned run to the end.
+pub fn execute(a: &RunArgs, plan: Plan) -> Outcome {
+    if let Err(e) = std::fs::create_dir_all(&plan.out) {
+        return Outcome::Failed(format!(
+            "cannot create the run directory {}: {e}",
+            plan.out.display()
+        ));
+    }
+    let scenario_file = plan.out.join("scenario.toml");
+    if let Err(e) = std::fs::write(&scenario_file, plan.sc.to_toml()) {
+        return Outcome::Failed(format!("cannot write {}: {e}", scenario_file.display()));
+    }
+    let show = !a.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
+    match plan.time_mode {
+        None => run_ref(&plan, show),
+        Some(tm) => run_fleet(a, &plan, tm, &scenario_file, show),
+    }
+}
+
+fn run_ref(plan: &Plan, show: bool) -> Outcome {
+    let kills: Vec<RefKill> = plan
+        .faults
+        .iter()
+        .filter_map(|f| match f.target {
+            Target::Vehicle(id) => Some(RefKill { id, tick: f.tick }),
+            _ => None,
+        })
+        .collect();
+    let mut prog = Progress::new(show, plan.sc.ticks(), plan.sc.dt);
+    let res = run_reference(
+        &plan.sc,
+        plan.terrain.clone(),
+        &plan.out,
+        &kills,
+        |tick, d| prog.update(tick, "", 0, Some(d)),
+    );
+    prog.finish();
+    match res {
+        Ok(_) => finish_summary(plan, &[], None)
+            .map_or_else(Outcome::Failed, |_| Outcome::Completed(plan.out.clone())),
+        Err(e) => Outcome::Failed(format!("reference run: {e}")),
+    }
+}
+
+struct Injected {
+    fault: Fault,
+    done: bool,
+}
+
+fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show: bool) -> Outcome {
+    let wall = Instant::now();
+    let fleet = Fleet::new(&a.fleet).expect("validated");
+    // Leftovers of an earlier fleet of this name that was SIGKILLed.
+    let cleaned = fleet.cleanup_dead_nodes();
+    if cleaned > 0 {
+        tracing::info!(cleaned, "removed stale resources of dead nodes");
+    }
+    let alive: Vec<String> = fleet
+        .nodes()
+        .into_iter()
+        .filter(|n| n.alive)
+        .map(|n| n.name)
+        .collect();
+    if !alive.is_empty() {
+        return Outcome::Failed(format!(
+            "fleet `{}` is already running on this machine (nodes: {}); pick another --fleet",
+            a.fleet,
+            alive.join(", ")
+        ));
+    }
+    let node = match fleet.node(process::LAUNCHER_NODE) {
+        Ok(n) => n,
+        Err(e) => return Outcome::Failed(e.to_string()),
+    };
+    let outcome = (|| -> Result<Outcome, String> {
+        // Create every service with its QoS before anyone opens it.
+        let e = |e: ipc::IpcError| e.to_string();
+        node.ensure_service::<TruthFrame>(&ipc::TRUTH).map_err(e)?;
+        node.ensure_service::<fleet_common::msg::Report>(&ipc::REPORT)
+            .map_err(e)?;
+        node.ensure_service::<fleet_common::msg::SetpointFrame>(&ipc::SETPOINT)
+            .map_err(e)?;
+        node.ensure_service::<fleet_common::msg::Command>(&ipc::COMMAND)
+            .map_err(e)?;
+        let mut status = node.subscriber::<StatusMsg>(&ipc::STATUS).map_err(e)?;
+        let mut fault_sub = node.subscriber::<FaultSignal>(&ipc::FAULT).map_err(e)?;
+        let mut fault_ack = node.publisher::<FaultSignal>(&ipc::FAULT_ACK).map_err(e)?;
+        let lockstep = matches!(tm, TimeMode::Lockstep);
+        let spawner = Spawner {
+            bin_dir: bin_dir(),
+            fleet: a.fleet.clone(),
+            scenario: std::fs::canonicalize(scenario_file).unwrap_or(scenario_file.to_path_buf()),
+            mode: tm.name().into(),
+            speed: a.speed,
+            out: std::fs::canonicalize(&plan.out).unwrap_or(plan.out.clone()),
+            hold_ticks: if lockstep {
+                plan.faults.iter().map(|f| f.tick).collect()
+            } else {
+                Vec::new()
+            },
+        };
+        let mut procs: Vec<Proc> = Vec::new();
+        let start = |procs: &mut Vec<Proc>, t: Target, resume: bool| -> Result<(), String> {
+            procs.push(spawner.spawn(t, resume)?);
+            Ok(())
+        };
+        let started = (|| {
+            start(&mut procs, Target::Coordinator, false)?;
+            for i in 0..plan.sc.vehicles {
+                start(&mut procs, Target::Vehicle(i), false)?;
+            }
+            start(&mut procs, Target::World, false)
+        })();
+        if let Err(msg) = started {
+            stop_all(&mut procs, &fleet, Duration::from_secs(3));
+            return Ok(Outcome::Failed(msg));
+        }
+        let truth = TrueIsocline::extract(&plan.terrain, plan.sc.level);
+        let bounds = Bounds::for_scenario(&plan.sc);
+        let mut prog = Progress::new(show, plan.sc.ticks(), plan.sc.dt);
+        let mut injected: Vec<Injected> = plan
+            .faults
+            .iter()
+            .map(|&fault| Injected { fault, done: false })
+            .collect();
+        let mut newest_tick = 0u64;
+        let result = loop {
+            if ipc::termination_requested() {
+                break Outcome::Interrupted;
+            }
+            status.wait(Duration::from_millis(100)).map_err(e)?;
+            let mut newest: Option<StatusMsg> = None;
+            status
+                .drain(|s, _| {
+                    if s.validate(&bounds).is_ok() && newest.is_none_or(|n| s.tick >= n.tick) {
+                        newest = Some(*s);
+                    }
+                })
+                .map_err(e)?;
+            if let Some(s) = newest {
+                newest_tick = newest_tick.max(s.tick);
+                let c = fleet_common::geom::v2(s.centroid[0], s.centroid[1]);
+                let phase = Phase::from_u32(s.phase).map(|p| p.as_str()).unwrap_or("?");
+                prog.update(
+                    s.tick,
+                    phase,
+                    s.n_active as usize,
+                    Some(truth.index.distance(c)),
+                );
+            }
+            // Faults: lockstep on the world's hold signal, realtime by the status tick.
+            let mut holds: Vec<FaultSignal> = Vec::new();
+            fault_sub.drain(|f, _| holds.push(*f)).map_err(e)?;
+            for h in holds {
+                if let Some(inj) = injected.get_mut(h.index as usize) {
+                    if !inj.done && inj.fault.tick == h.tick {
+                        inject(&spawner, &mut procs, &fleet, &inj.fault)?;
+                        inj.done = true;
+                    }
+                }
+                // Acknowledge even a repeated signal: the world is waiting.
+                fault_ack.send(&h).map_err(e)?;
+            }
+            if !lockstep {
+                for inj in injected
+                    .iter_mut()
+                    .filter(|i| !i.done && newest_tick >= i.fault.tick)
+                {
+                    inject(&spawner, &mut procs, &fleet, &inj.fault)?;
+                    inj.done = true;
+                }
+            }
+            reap(&mut procs);
+            if let Some(w) = procs
+                .iter()
+                .find(|p| p.target == Target::World && p.exit.is_some() && !p.expected_death)
+            {
+                let st = w.exit.expect("exited");
+                if st.success() {
+                    break Outcome::Completed(plan.out.clone());
+                }
+                break Outcome::Failed(format!(
+                    "the world process failed ({st}); see {}",
+                    plan.out.join("world.log").display()
+                ));
+            }
+            if procs
+                .iter()
+                .any(|p| p.target == Target::World && p.expected_death)
+            {
+                break Outcome::Failed(
+                    "the world was killed (fault injection): the run stopped".into(),
+                );
+            }
+            if let Some(bad) = procs
+                .iter()
+                .find(|p| p.exit.is_some_and(|s| !s.success()) && !p.expected_death)
+            {
+                let name = bad.target.label();
+                break Outcome::Failed(format!(
+                    "{name} failed ({}); see {}",
+                    bad.exit.expect("exited"),
+                    plan.out.join(format!("{name}.log")).display()
+                ));
+            }
+        };
+        prog.finish();
+        // Completed: the others saw the world's stop and are exiting.
+        let grace = if matches!(result, Outcome::Completed(_)) {
+            Duration::from_secs(10)
+        } else {
+            Duration::from_secs(3)
+        };
+        if matches!(result, Outcome::Completed(_)) {
+            let end = Instant::now() + grace;
+            while Instant::now() < end && procs.iter().any(|p| p.exit.is_none()) {
+                reap(&mut procs);
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        }
+        stop_all(&mut procs, &fleet, Duration::from_secs(3));
+        if let Outcome::Completed(_) = &result {
+            let faults: Vec<Fault> = injected
+                .iter()
+                .filter(|i| i.done)
+                .map(|i| i.fault)
+                .collect();
+            finish_summary(plan, &faults, Some(wall.elapsed().as_secs_f64()))?;
+        }
+        Ok(result)
+    })();
+    drop(node);
+    fleet.remove_domain_if_unused();
+    let left = fleet.leftover_files();
+    if !left.is_empty() {
+        tracing::warn!(files = ?left, "shared-memory resources of the fleet are left behind");
+    }
+    match outcome {
+        Ok(o) => o,
+        Err(e) => Outcome::Failed(e),
+    }
+}
+
+/// SIGKILLs or restarts a process now.
+fn inject(
+    spawner: &Spawner,
+    procs: &mut Vec<Proc>,
+    fleet: &Fleet,
+    f: &Fault,
+) -> Result<(), String> {
+    tracing::info!(
+        target = f.target.label(),
+        kind = f.kind.as_str(),
+        at = f.at_s,
+        "injecting fault"
+    );
+    match f.kind {
+        FaultKind::Kill => {
+            for p in procs
+                .iter_mut()
+                .filter(|p| p.target == f.target && p.exit.is_none())
+            {
+                p.expected_death = true;
+                kill_now(p);
+            }
+            Ok(())
+        }
+        FaultKind::Restart => {
+            if procs
+                .iter()
+                .any(|p| p.target == f.target && p.exit.is_none())
+            {
+                return Ok(()); // still running: nothing to restart
+            }
+            let name = match f.target {
+                Target::Vehicle(i) => process::vehicle_node(i),
+                Target::Coordinator => process::COORDINATOR_NODE.to_string(),
+                Target::World => unreachable!("refused by the command line"),
+            };
+            let p = spawner.spawn(f.target, f.target == Target::Coordinator)?;
+            procs.push(p);
+            if !wait_node(fleet, &name, Duration::from_secs(20)) {
+                return Err(format!("restarted {name} did not come up within 20 s"));
+            }
+            Ok(())
+        }
+    }
+}
+
+/// Adds the faults (with detection and re-forming times), the IPC
+/// counters of every process and the launcher's wall time to
+/// `summary.json`.
+fn finish_summary(plan: &Plan, faults: &[Fault], wall: Option<f64>) -> Result<Value, String> {
+    let path = plan.out.join("summary.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut s: Value =
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let rows = report::read_formation(&plan.out).unwrap_or_default();
+    s["faults"] = Value::Array(
+        faults
+            .iter()
+            .map(|f| report::fault_json(f, &rows, plan.sc.formation.radius))
+            .collect(),
+    );
+    if let Some(w) = wall {
+        s["wall_time_s"] = serde_json::json!(w);
+    }
+    let ticks = s["ticks"].as_f64().unwrap_or(0.0);
+    let wall_s = s["wall_time_s"].as_f64().unwrap_or(0.0);
+    if wall_s > 0.0 {
+        s["ticks_per_s"] = serde_json::json!(ticks / wall_s);
+    }
+    if plan.time_mode.is_some() {
+        let (ipc_v, rejected, by_service) = report::merge_ipc(&plan.out);
+        s["ipc"] = ipc_v;
+        s["messages"]["rejected"] = serde_json::json!(rejected);
+        s["messages"]["rejected_by_service"] = by_service;
+    }
+    std::fs::write(
+        &path,
+        serde_json::to_string_pretty(&s).expect("json") + "\n",
+    )
+    .map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(s)
+}

@@ -1,0 +1,240 @@
+//! The vehicle process: the adapter between the fleet's services and
+//! [`Onboard`]. Per tick: wait for the world's truth, report the sensor
+//! reading, wait (bounded) for the coordinator's setpoint, send the
+//! command. Sleeps on iceoryx2 events throughout.
+
+use crate::Onboard;
+use fleet_common::control::Setpoint;
+use fleet_common::ipc::{self, Fleet, Pub, Sub};
+use fleet_common::msg::{Bounds, Command, Report, SetpointFrame, TruthFrame, Validate};
+use fleet_common::process::{
+    self, IpcStats, PortStats, ProcessArgs, TimeMode, EXIT_INTERRUPTED, EXIT_WORLD_LOST,
+};
+use fleet_common::Vec2;
+use std::time::{Duration, Instant};
+use tracing::{debug, info, warn};
+
+struct Ports {
+    truth: Sub<TruthFrame>,
+    setpoint: Sub<SetpointFrame>,
+    report: Pub<Report>,
+    command: Pub<Command>,
+}
+
+/// Runs vehicle `id` until the world says stop; returns the exit status.
+pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
+    let sc = process::load_scenario(&args.scenario)?;
+    if id >= sc.vehicles {
+        return Err(format!(
+            "--id {id}: the scenario has {} vehicles (ids 0..{})",
+            sc.vehicles,
+            sc.vehicles - 1
+        ));
+    }
+    let mode = args.time_mode()?;
+    let fleet = Fleet::new(&args.fleet).map_err(|e| e.to_string())?;
+    let node_name = process::vehicle_node(id);
+    let node = fleet.node(&node_name).map_err(|e| e.to_string())?;
+    let mut p = Ports {
+        truth: node.subscriber(&ipc::TRUTH).map_err(|e| e.to_string())?,
+        setpoint: node.subscriber(&ipc::SETPOINT).map_err(|e| e.to_string())?,
+        report: node.publisher(&ipc::REPORT).map_err(|e| e.to_string())?,
+        command: node.publisher(&ipc::COMMAND).map_err(|e| e.to_string())?,
+    };
+    let bounds = Bounds::for_scenario(&sc);
+    let mut onboard = Onboard::new(&sc, id);
+    let mut stats = IpcStats {
+        node: node_name.clone(),
+        ..Default::default()
+    };
+    info!(vehicle = id, mode = mode.name(), "vehicle up");
+    let mut last_tick: Option<u64> = None;
+    let mut last_sign_of_world = Instant::now();
+    // Newest setpoint seen (realtime acts on it when this tick's is late).
+    let mut newest_sp: Option<(u64, Setpoint)> = None;
+    let mut coordinator_seen_dead = false;
+    let code = loop {
+        if ipc::termination_requested() {
+            break EXIT_INTERRUPTED;
+        }
+        let mut frame: Option<TruthFrame> = None;
+        let mut stop = false;
+        let mut rejected = 0;
+        p.truth
+            .drain(|f, _| {
+                if let Err(why) = f.validate(&bounds) {
+                    rejected += 1;
+                    stats.note_reject("truth", why);
+                    return;
+                }
+                if f.stop() {
+                    stop = true;
+                }
+                if frame.is_none_or(|g| f.tick > g.tick) {
+                    frame = Some(*f);
+                }
+            })
+            .map_err(|e| e.to_string())?;
+        p.truth.rejected += rejected;
+        if stop {
+            break 0;
+        }
+        let Some(f) = frame.filter(|f| last_tick.is_none_or(|t| f.tick > t)) else {
+            if !p
+                .truth
+                .wait(process::LIVENESS_SLICE)
+                .map_err(|e| e.to_string())?
+            {
+                if last_sign_of_world.elapsed() > process::WORLD_SILENCE
+                    && !fleet.is_alive(process::WORLD_NODE)
+                {
+                    warn!(vehicle = id, "the world is gone; stopping");
+                    break EXIT_WORLD_LOST;
+                }
+            } else {
+                last_sign_of_world = Instant::now();
+            }
+            continue;
+        };
+        last_sign_of_world = Instant::now();
+        last_tick = Some(f.tick);
+        let me = f.vehicles[id];
+        let m = onboard.sense(me.value());
+        let report = Report {
+            tick: f.tick,
+            vehicle: id as u32,
+            flags: if m.is_some() {
+                Report::HAS_MEASUREMENT
+            } else {
+                0
+            },
+            x: me.x,
+            y: me.y,
+            theta: me.theta,
+            measurement: m.unwrap_or(0.0),
+        };
+        p.report.send(&report).map_err(|e| e.to_string())?;
+        let sp = wait_setpoint(
+            &mut p,
+            &fleet,
+            &bounds,
+            &mut stats,
+            mode,
+            sc.dt,
+            f.tick,
+            id,
+            &mut coordinator_seen_dead,
+        )?;
+        let sp = match (sp, mode) {
+            (Some(s), _) => {
+                newest_sp = Some((f.tick, s));
+                Some(s)
+            }
+            // Realtime: act on the newest setpoint while it is fresh (1 s).
+            (None, TimeMode::Realtime { .. }) => newest_sp
+                .filter(|(t, _)| (f.tick.saturating_sub(*t) as f64) * sc.dt <= 1.0)
+                .map(|(_, s)| s),
+            (None, TimeMode::Lockstep) => None,
+        };
+        let (v, omega) = onboard.command(Vec2::new(me.x, me.y), me.theta, sp.as_ref());
+        p.command
+            .send(&Command {
+                tick: f.tick,
+                vehicle: id as u32,
+                _pad: 0,
+                v,
+                omega,
+            })
+            .map_err(|e| e.to_string())?;
+    };
+    stats.ports = vec![
+        port(&p.truth.name, 0, p.truth.received, p.truth.rejected),
+        port(
+            &p.setpoint.name,
+            0,
+            p.setpoint.received,
+            p.setpoint.rejected,
+        ),
+        port(p.report.name, p.report.sent, 0, 0),
+        port(p.command.name, p.command.sent, 0, 0),
+    ];
+    stats.write(&args.out);
+    info!(vehicle = id, code, "vehicle down");
+    Ok(code)
+}
+
+fn port(name: &str, sent: u64, received: u64, rejected: u64) -> PortStats {
+    PortStats {
+        service: name.to_string(),
+        sent,
+        received,
+        rejected,
+    }
+}
+
+/// Waits for the setpoint of `tick`. Returns None when it does not come in
+/// time, or at once while the coordinator is known dead (lockstep: holding
+/// station costs no waiting).
+#[allow(clippy::too_many_arguments)]
+fn wait_setpoint(
+    p: &mut Ports,
+    fleet: &Fleet,
+    bounds: &Bounds,
+    stats: &mut IpcStats,
+    mode: TimeMode,
+    dt: f64,
+    tick: u64,
+    id: usize,
+    coordinator_dead: &mut bool,
+) -> Result<Option<Setpoint>, String> {
+    let deadline = Instant::now() + mode.setpoint_wait(dt);
+    loop {
+        let mut got = None;
+        let sub = &mut p.setpoint;
+        let mut rejected = 0;
+        sub.drain(|f, _| match f.validate(bounds) {
+            Ok(()) if f.tick == tick => got = f.entries[id].to_setpoint(),
+            Ok(()) => {}
+            Err(why) => {
+                rejected += 1;
+                stats.note_reject("setpoint", why);
+            }
+        })
+        .map_err(|e| e.to_string())?;
+        sub.rejected += rejected;
+        if got.is_some() {
+            if *coordinator_dead {
+                info!(vehicle = id, tick, "setpoints are back");
+                *coordinator_dead = false;
+            }
+            return Ok(got);
+        }
+        if *coordinator_dead && matches!(mode, TimeMode::Lockstep) {
+            // Known dead: give a restarted coordinator a moment, no more.
+            if !sub
+                .wait(Duration::from_millis(2))
+                .map_err(|e| e.to_string())?
+            {
+                return Ok(None);
+            }
+            continue;
+        }
+        let now = Instant::now();
+        if now >= deadline {
+            debug!(vehicle = id, tick, "no setpoint in time");
+            return Ok(None);
+        }
+        let slice = process::LIVENESS_SLICE.min(deadline - now);
+        if !sub.wait(slice).map_err(|e| e.to_string())?
+            && matches!(mode, TimeMode::Lockstep)
+            && !fleet.is_alive(process::COORDINATOR_NODE)
+        {
+            warn!(
+                vehicle = id,
+                tick, "coordinator is not alive: holding station"
+            );
+            *coordinator_dead = true;
+            return Ok(None);
+        }
+    }
+}

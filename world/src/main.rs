@@ -1,0 +1,26 @@
+//! `world`: the world process of a fleet (started by the launcher).
+
+use clap::Parser;
+
+#[derive(Parser)]
+#[command(about = "The world process of an isocline-fleet (started by launch.sh)")]
+struct Args {
+    /// Lockstep ticks before which the world waits for the launcher to
+    /// inject a fault (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    hold_ticks: Vec<u64>,
+    #[command(flatten)]
+    common: fleet_common::process::ProcessArgs,
+}
+
+fn main() {
+    fleet_common::process::init_logging();
+    let args = Args::parse();
+    match fleet_world::process::run(&args.common, &args.hold_ticks) {
+        Ok(code) => std::process::exit(code),
+        Err(e) => {
+            eprintln!("world: {e}");
+            std::process::exit(2);
+        }
+    }
+}

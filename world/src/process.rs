@@ -1,0 +1,454 @@
+//! The world process: owns the truth, integrates the dynamics, records the
+//! run directory. Lockstep: tick k+1 starts when every live vehicle's
+//! command for tick k is in (dead vehicles are found through iceoryx2's
+//! dead-node detection, so they never stall the fleet). Realtime: ticks on
+//! the wall clock, zero-order hold of each vehicle's newest command.
+
+use crate::rundir::{FormationRow, RunInfo, RunRecorder, VehicleRow};
+use crate::sim::{check_start, load_terrain};
+use crate::World;
+use fleet_common::control::Phase;
+use fleet_common::geom::{centroid, v2, Vec2};
+use fleet_common::ipc::{self, Fleet, Pub, Sub};
+use fleet_common::msg::{
+    Bounds, Command, FaultSignal, Report, StatusMsg, TruthFrame, Validate, VehicleTruth,
+};
+use fleet_common::process::{
+    self, IpcStats, LatencyStats, PortStats, ProcessArgs, TimeMode, EXIT_INTERRUPTED,
+};
+use fleet_common::scenario::Scenario;
+use std::path::Path;
+use std::time::{Duration, Instant};
+use tracing::{info, warn};
+
+/// How long the world waits in lockstep for a live vehicle's command.
+const COMMAND_DEADLINE: Duration = Duration::from_secs(10);
+/// How often the world re-sends the current truth while waiting (covers a
+/// reader that subscribed just after the send).
+const RESEND: Duration = Duration::from_millis(50);
+/// Realtime: a command older than this many ticks is no longer applied.
+const STALE_TICKS: u64 = 50;
+
+struct Ports {
+    truth: Pub<TruthFrame>,
+    fault: Pub<FaultSignal>,
+    command: Sub<Command>,
+    report: Sub<Report>,
+    status: Sub<StatusMsg>,
+    fault_ack: Sub<FaultSignal>,
+}
+
+struct Rejects {
+    stats: IpcStats,
+    command: u64,
+    report: u64,
+    status: u64,
+}
+
+/// Runs the world; `hold_ticks` are the ticks before which it waits for
+/// the launcher to inject a fault (lockstep). Returns the exit status.
+pub fn run(args: &ProcessArgs, hold_ticks: &[u64]) -> Result<i32, String> {
+    let wall = Instant::now();
+    let sc = process::load_scenario(&args.scenario)?;
+    let mode = args.time_mode()?;
+    let base = args.scenario.parent().unwrap_or(Path::new("."));
+    let terrain = load_terrain(&sc.terrain, base).map_err(|e| format!("terrain: {e}"))?;
+    check_start(&sc, &terrain).map_err(|e| e.to_string())?;
+    let fleet = Fleet::new(&args.fleet).map_err(|e| e.to_string())?;
+    let node = fleet.node(process::WORLD_NODE).map_err(|e| e.to_string())?;
+    let e = |e: ipc::IpcError| e.to_string();
+    let mut p = Ports {
+        truth: node.publisher(&ipc::TRUTH).map_err(e)?,
+        fault: node.publisher(&ipc::FAULT).map_err(e)?,
+        command: node.subscriber(&ipc::COMMAND).map_err(e)?,
+        report: node.subscriber(&ipc::REPORT).map_err(e)?,
+        status: node.subscriber(&ipc::STATUS).map_err(e)?,
+        fault_ack: node.subscriber(&ipc::FAULT_ACK).map_err(e)?,
+    };
+    let bounds = Bounds::for_scenario(&sc);
+    let n = sc.vehicles;
+    let mut world = World::new(&sc, terrain.clone());
+    let mut rec =
+        RunRecorder::create(&args.out, &sc, &terrain).map_err(|e| format!("run directory: {e}"))?;
+    let mut rj = Rejects {
+        stats: IpcStats {
+            node: process::WORLD_NODE.into(),
+            ..Default::default()
+        },
+        command: 0,
+        report: 0,
+        status: 0,
+    };
+    refresh_alive(&fleet, &mut world);
+    info!(
+        mode = mode.name(),
+        vehicles = n,
+        ticks = sc.ticks(),
+        "world up"
+    );
+    let mut latencies: Vec<f64> = Vec::new();
+    let mut sent_ns = vec![0u64; 1024];
+    let mut status_of: Option<StatusMsg> = None;
+    let mut measured: Vec<Option<f64>> = vec![None; n];
+    let mut cmds: Vec<Option<(u64, f64, f64)>> = vec![None; n];
+    let period = mode.tick_period(sc.dt);
+    let mut next_tick_at = Instant::now();
+    let mut interrupted = false;
+    'ticks: for tick in 0..sc.ticks() {
+        if let Some(index) = hold_ticks.iter().position(|&t| t == tick) {
+            if matches!(mode, TimeMode::Lockstep) {
+                hold_for_fault(&mut p, tick, index as u32)?;
+                refresh_alive(&fleet, &mut world);
+            }
+        }
+        let mut frame = TruthFrame::new(tick, n);
+        for i in 0..n {
+            let pose = world.poses[i];
+            let value = world.reading(i);
+            frame.vehicles[i] = VehicleTruth {
+                x: pose.x,
+                y: pose.y,
+                theta: pose.theta,
+                value: value.unwrap_or(0.0),
+                flags: (if world.alive[i] {
+                    VehicleTruth::ALIVE
+                } else {
+                    0
+                }) | (if value.is_some() {
+                    VehicleTruth::HAS_VALUE
+                } else {
+                    0
+                }),
+                _pad: 0,
+            };
+        }
+        frame.sent_ns = ipc::monotonic_ns();
+        sent_ns[(tick % 1024) as usize] = frame.sent_ns;
+        p.truth.send(&frame).map_err(e)?;
+        if matches!(mode, TimeMode::Lockstep) {
+            for c in cmds.iter_mut() {
+                *c = None;
+            }
+            measured.iter_mut().for_each(|m| *m = None);
+        }
+        // Collect commands (and the reports and status that precede them).
+        let started = Instant::now();
+        let mut last_send = started;
+        loop {
+            if ipc::termination_requested() {
+                interrupted = true;
+                break 'ticks;
+            }
+            drain_inputs(
+                &mut p,
+                &bounds,
+                &mut rj,
+                tick,
+                &mut cmds,
+                &mut measured,
+                &mut status_of,
+                &sent_ns,
+                &mut latencies,
+            )?;
+            match (mode, period) {
+                (TimeMode::Lockstep, _) => {
+                    let missing: Vec<usize> = (0..n)
+                        .filter(|&i| world.alive[i] && cmds[i].is_none_or(|c| c.0 != tick))
+                        .collect();
+                    if missing.is_empty() {
+                        break;
+                    }
+                    if !p.command.wait(process::LIVENESS_SLICE).map_err(e)? {
+                        // Quiet for a slice: is anyone we wait for dead?
+                        let before = world.alive.clone();
+                        refresh_alive(&fleet, &mut world);
+                        for i in missing {
+                            if before[i] && !world.alive[i] {
+                                warn!(vehicle = i, tick, "vehicle process is dead");
+                            }
+                        }
+                        if last_send.elapsed() >= RESEND {
+                            p.truth.send(&frame).map_err(e)?;
+                            last_send = Instant::now();
+                        }
+                        if started.elapsed() > COMMAND_DEADLINE {
+                            rj.stats.missed_deadlines += 1;
+                            warn!(tick, "command deadline passed; going on without");
+                            break;
+                        }
+                    }
+                }
+                (TimeMode::Realtime { .. }, Some(period)) => {
+                    let now = Instant::now();
+                    let due = next_tick_at + period;
+                    if now >= due {
+                        break;
+                    }
+                    p.command
+                        .wait((due - now).min(process::LIVENESS_SLICE))
+                        .map_err(e)?;
+                }
+                (TimeMode::Realtime { .. }, None) => unreachable!("realtime has a period"),
+            }
+        }
+        if let Some(period) = period {
+            next_tick_at += period;
+            let now = Instant::now();
+            if now > next_tick_at + 10 * period {
+                next_tick_at = now; // overloaded: do not try to catch up
+            }
+            if tick % 10 == 0 {
+                refresh_alive(&fleet, &mut world);
+            }
+        }
+        // Commands to apply this tick.
+        let apply: Vec<Option<(f64, f64)>> = (0..n)
+            .map(|i| {
+                cmds[i]
+                    .filter(|c| world.alive[i] && tick.saturating_sub(c.0) <= STALE_TICKS)
+                    .map(|c| (c.1, c.2))
+            })
+            .collect();
+        let limits = crate::dynamics::Limits {
+            v_max: sc.vehicle.v_max,
+            omega_max: sc.vehicle.omega_max,
+            allow_reverse: sc.vehicle.allow_reverse,
+        };
+        let rows: Vec<VehicleRow> = (0..n)
+            .map(|i| {
+                let (v, omega) = apply[i]
+                    .map(|(v, w)| limits.apply(v, w))
+                    .unwrap_or((0.0, 0.0));
+                VehicleRow {
+                    id: i,
+                    pose: world.poses[i],
+                    v,
+                    omega,
+                    measured: if world.alive[i] { measured[i] } else { None },
+                    true_value: if world.alive[i] {
+                        world.reading(i)
+                    } else {
+                        None
+                    },
+                    alive: world.alive[i],
+                }
+            })
+            .collect();
+        let frow = formation_row(&status_of, tick, mode, &world);
+        rec.tick(tick, &rows, &frow)
+            .map_err(|e| format!("run directory: {e}"))?;
+        world.step(&apply);
+    }
+    // Tell everyone the run is over.
+    let mut stop = TruthFrame::new(sc.ticks(), n);
+    stop.flags = TruthFrame::STOP;
+    p.truth.send(&stop).map_err(e)?;
+    let info = RunInfo {
+        mode: mode.name().into(),
+        wall_time_s: wall.elapsed().as_secs_f64(),
+        started: n,
+        final_active: world.alive.iter().filter(|a| **a).count(),
+        status: if interrupted {
+            "interrupted".into()
+        } else {
+            "completed".into()
+        },
+        ..Default::default()
+    };
+    rec.finish(&sc, &info)
+        .map_err(|e| format!("run directory: {e}"))?;
+    rj.stats.latency_us = LatencyStats::from_samples(latencies);
+    rj.stats.ports = vec![
+        port(p.truth.name, p.truth.sent, 0, 0),
+        port(p.command.name, 0, p.command.received, rj.command),
+        port(p.report.name, 0, p.report.received, rj.report),
+        port(p.status.name, 0, p.status.received, rj.status),
+        port(p.fault.name, p.fault.sent, 0, 0),
+        port(p.fault_ack.name, 0, p.fault_ack.received, 0),
+    ];
+    rj.stats.write(&args.out);
+    info!(interrupted, "world down");
+    Ok(if interrupted { EXIT_INTERRUPTED } else { 0 })
+}
+
+fn port(name: &str, sent: u64, received: u64, rejected: u64) -> PortStats {
+    PortStats {
+        service: name.to_string(),
+        sent,
+        received,
+        rejected,
+    }
+}
+
+/// A vehicle is alive while its node is (dead or missing nodes are not).
+fn refresh_alive(fleet: &Fleet, world: &mut World) {
+    let nodes = fleet.nodes();
+    for (i, a) in world.alive.iter_mut().enumerate() {
+        let name = process::vehicle_node(i);
+        *a = nodes.iter().any(|n| n.alive && n.name == name);
+    }
+}
+
+/// Lockstep fault injection: announce the hold, wait for the launcher's ack.
+fn hold_for_fault(p: &mut Ports, tick: u64, index: u32) -> Result<(), String> {
+    let sig = FaultSignal {
+        tick,
+        index,
+        _pad: 0,
+    };
+    p.fault.send(&sig).map_err(|e| e.to_string())?;
+    let start = Instant::now();
+    let mut last = start;
+    loop {
+        let mut acked = false;
+        p.fault_ack
+            .drain(|a, _| acked |= a.tick == tick && a.index == index)
+            .map_err(|e| e.to_string())?;
+        if acked {
+            return Ok(());
+        }
+        if ipc::termination_requested() {
+            return Err("interrupted while holding for a fault".into());
+        }
+        if start.elapsed() > Duration::from_secs(60) {
+            return Err(format!(
+                "no fault acknowledgement for tick {tick} within 60 s"
+            ));
+        }
+        if !p
+            .fault_ack
+            .wait(process::LIVENESS_SLICE)
+            .map_err(|e| e.to_string())?
+            && last.elapsed() > RESEND
+        {
+            p.fault.send(&sig).map_err(|e| e.to_string())?;
+            last = Instant::now();
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn drain_inputs(
+    p: &mut Ports,
+    b: &Bounds,
+    rj: &mut Rejects,
+    tick: u64,
+    cmds: &mut [Option<(u64, f64, f64)>],
+    measured: &mut [Option<f64>],
+    status_of: &mut Option<StatusMsg>,
+    sent_ns: &[u64],
+    latencies: &mut Vec<f64>,
+) -> Result<(), String> {
+    let now = ipc::monotonic_ns();
+    p.command
+        .drain(|c, _| {
+            let ok = c
+                .validate(b)
+                .and_then(|_| fleet_common::msg::check_tick(c.tick, tick, STALE_TICKS, 0));
+            match ok {
+                Ok(()) => {
+                    let i = c.vehicle as usize;
+                    if cmds[i].is_none_or(|old| c.tick > old.0) {
+                        if c.tick + 1024 > tick && sent_ns[(c.tick % 1024) as usize] > 0 {
+                            latencies.push(
+                                now.saturating_sub(sent_ns[(c.tick % 1024) as usize]) as f64 / 1e3,
+                            );
+                        }
+                        cmds[i] = Some((c.tick, c.v, c.omega));
+                    }
+                }
+                Err(why) => {
+                    rj.command += 1;
+                    rj.stats.note_reject("command", why);
+                }
+            }
+        })
+        .map_err(|e| e.to_string())?;
+    p.report
+        .drain(|r, _| {
+            match r
+                .validate(b)
+                .and_then(|_| fleet_common::msg::check_tick(r.tick, tick, STALE_TICKS, 0))
+            {
+                Ok(()) => {
+                    if r.tick == tick || measured[r.vehicle as usize].is_none() {
+                        measured[r.vehicle as usize] = r.measurement();
+                    }
+                }
+                Err(why) => {
+                    rj.report += 1;
+                    rj.stats.note_reject("report", why);
+                }
+            }
+        })
+        .map_err(|e| e.to_string())?;
+    p.status
+        .drain(|s, _| {
+            match s
+                .validate(b)
+                .and_then(|_| fleet_common::msg::check_tick(s.tick, tick, STALE_TICKS, 0))
+            {
+                Ok(()) => {
+                    if status_of.is_none_or(|o| s.tick >= o.tick) {
+                        *status_of = Some(*s);
+                    }
+                }
+                Err(why) => {
+                    rj.status += 1;
+                    rj.stats.note_reject("status", why);
+                }
+            }
+        })
+        .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// The formation row of tick `tick`: from the coordinator's status of that
+/// tick (lockstep) or its newest (realtime); without one, the world's own
+/// centroid of the live vehicles, phase 0.
+fn formation_row(
+    status: &Option<StatusMsg>,
+    tick: u64,
+    mode: TimeMode,
+    world: &World,
+) -> FormationRow {
+    let fresh = status.filter(|s| match mode {
+        TimeMode::Lockstep => s.tick == tick,
+        TimeMode::Realtime { .. } => tick.saturating_sub(s.tick) <= STALE_TICKS,
+    });
+    match fresh {
+        Some(s) => FormationRow {
+            centroid: v2(s.centroid[0], s.centroid[1]),
+            desired_centre: v2(s.desired[0], s.desired[1]),
+            phase: s.phase,
+            active: s.n_active as usize,
+            isocline_found: s.isocline_found(),
+            radius_error: s.radius_error,
+            angle_error: s.angle_error,
+        },
+        None => {
+            let pts: Vec<Vec2> = (0..world.poses.len())
+                .filter(|&i| world.alive[i])
+                .map(|i| v2(world.poses[i].x, world.poses[i].y))
+                .collect();
+            let c = centroid(&pts).unwrap_or_else(|| v2(f64::NAN, f64::NAN));
+            FormationRow {
+                centroid: c,
+                desired_centre: v2(f64::NAN, f64::NAN),
+                phase: 0,
+                active: pts.len(),
+                isocline_found: false,
+                radius_error: f64::NAN,
+                angle_error: f64::NAN,
+            }
+        }
+    }
+}
+
+#[allow(dead_code)]
+fn _phase_name(p: u32) -> &'static str {
+    Phase::from_u32(p).map(|p| p.as_str()).unwrap_or("unknown")
+}
+
+#[allow(dead_code)]
+fn _scenario(_: &Scenario) {}
