@@ -42,6 +42,8 @@ pub struct Status {
     pub field_at_centre: Option<f64>,
     /// Why the polygon could not be interpolated, if it could not.
     pub polygon_error: Option<PolygonError>,
+    /// Vehicles flying to their slot before they join the polygon.
+    pub joining: Vec<usize>,
 }
 
 /// Coordinator state.
@@ -61,7 +63,18 @@ pub struct Coordinator {
     resume: Phase,
     /// Phase-1 virtual points (virtual-pursuit forming), by vehicle id.
     pursuit_points: Vec<Option<Vec2>>,
+    /// Vehicles that (re)appeared far from the formation: they fly to the
+    /// slot in the largest angular gap and join the polygon on arrival.
+    joining: Vec<usize>,
+    /// Velocity of the virtual centre last tick.
+    last_vc: Vec2,
 }
+
+/// A newcomer farther than this (× r_P) from the centroid first flies to
+/// its slot instead of joining the polygon at once.
+const JOIN_DISTANCE: f64 = 1.5;
+/// A joining vehicle enters the polygon within this (× r_P) of its slot.
+const JOIN_ARRIVAL: f64 = 0.2;
 
 impl Coordinator {
     pub fn new(sc: &Scenario) -> Self {
@@ -77,6 +90,8 @@ impl Coordinator {
             strategy: StrategyState::default(),
             resume: Phase::Forming,
             pursuit_points: vec![None; MAX_VEHICLES],
+            joining: Vec::new(),
+            last_vc: Vec2::zeros(),
         }
     }
 
@@ -107,48 +122,124 @@ impl Coordinator {
     }
 
     /// Updates the active set from this tick's reports: lost vehicles leave
-    /// the cycle (order of the others kept); a new vehicle is inserted into
-    /// the largest angular gap (re-sorted while forming).
+    /// the cycle (order of the others kept); a newcomer near the formation
+    /// is inserted into the largest angular gap at once (re-sorted while
+    /// forming), one far from it joins on arrival at its slot.
     fn update_membership(&mut self, reports: &[Report]) {
         let has = |id: usize| reports.iter().any(|r| r.id == id);
         self.order.retain(|&id| has(id));
-        let new: Vec<&Report> = reports
+        self.joining.retain(|&id| has(id));
+        let new: Vec<Report> = reports
             .iter()
-            .filter(|r| !self.order.contains(&r.id))
+            .filter(|r| !self.order.contains(&r.id) && !self.joining.contains(&r.id))
+            .copied()
             .collect();
-        if new.is_empty() {
-            return;
-        }
         if self.phase == Phase::Forming || self.order.len() < 2 {
-            self.set_order_from(reports);
-            for r in new {
-                self.leaders[r.id] = Some(r.pos);
+            if !new.is_empty() {
+                let members: Vec<Report> = reports
+                    .iter()
+                    .filter(|r| !self.joining.contains(&r.id))
+                    .copied()
+                    .collect();
+                self.set_order_from(&members);
+                for r in &new {
+                    self.leaders[r.id] = Some(r.pos);
+                }
             }
             return;
         }
         for r in new {
-            let pos_of = |id: usize| reports.iter().find(|x| x.id == id).map(|x| x.pos);
-            let pts: Vec<Vec2> = self.order.iter().filter_map(|&id| pos_of(id)).collect();
-            let c = centroid(&pts).unwrap_or_else(Vec2::zeros);
-            let n = self.order.len();
-            let mut best = (0usize, -1.0f64);
-            for k in 0..n {
-                let a = ccw_angle(pts[k] - c, pts[(k + 1) % n] - c);
-                if a > best.1 {
-                    best = (k, a);
-                }
+            let c = self.active_centroid(reports);
+            if (r.pos - c).norm() > JOIN_DISTANCE * self.sc.formation.radius {
+                self.joining.push(r.id);
+            } else {
+                let (k, _) = self.largest_gap(reports);
+                self.order.insert(k + 1, r.id);
+                self.leaders[r.id] = Some(r.pos);
             }
-            self.order.insert(best.0 + 1, r.id);
-            // The newcomer's leader starts on the circle in the middle of
-            // the gap, so it flies there instead of dragging the centroid.
-            let x = pts[best.0] - c;
-            let half = best.1 / 2.0;
-            let dir = unit(x, 1e-9).unwrap_or(Vec2::new(1.0, 0.0));
-            let rot = Vec2::new(
-                dir.x * half.cos() - dir.y * half.sin(),
-                dir.x * half.sin() + dir.y * half.cos(),
-            );
-            self.leaders[r.id] = Some(self.centre_d + rot * self.sc.formation.radius);
+        }
+        // Joiners that reached their slot enter the polygon there.
+        let r_p = self.sc.formation.radius;
+        let arrived: Vec<usize> = self
+            .joining
+            .iter()
+            .copied()
+            .filter(|&id| {
+                let pos = reports.iter().find(|r| r.id == id).map(|r| r.pos);
+                pos.is_some_and(|p| (p - self.slot(reports)).norm() < JOIN_ARRIVAL * r_p)
+            })
+            .collect();
+        for id in arrived {
+            let (k, _) = self.largest_gap(reports);
+            self.order.insert(k + 1, id);
+            self.joining.retain(|&j| j != id);
+            self.leaders[id] = reports.iter().find(|r| r.id == id).map(|r| r.pos);
+        }
+    }
+
+    fn active_centroid(&self, reports: &[Report]) -> Vec2 {
+        let pts: Vec<Vec2> = self
+            .order
+            .iter()
+            .filter_map(|&id| reports.iter().find(|x| x.id == id).map(|x| x.pos))
+            .collect();
+        centroid(&pts).unwrap_or_else(Vec2::zeros)
+    }
+
+    /// Index k and angle of the largest angular gap, between order[k] and
+    /// order[k+1].
+    fn largest_gap(&self, reports: &[Report]) -> (usize, f64) {
+        let pts: Vec<Vec2> = self
+            .order
+            .iter()
+            .filter_map(|&id| reports.iter().find(|x| x.id == id).map(|x| x.pos))
+            .collect();
+        let c = centroid(&pts).unwrap_or_else(Vec2::zeros);
+        let n = pts.len();
+        let mut best = (0usize, -1.0f64);
+        for k in 0..n {
+            let a = ccw_angle(pts[k] - c, pts[(k + 1) % n] - c);
+            if a > best.1 {
+                best = (k, a);
+            }
+        }
+        best
+    }
+
+    /// The slot a joiner flies to: on the circle of radius r_P around the
+    /// virtual centre, in the middle of the largest angular gap.
+    fn slot(&self, reports: &[Report]) -> Vec2 {
+        let (k, gap) = self.largest_gap(reports);
+        let c = self.active_centroid(reports);
+        let id = self.order[k];
+        let p = reports
+            .iter()
+            .find(|x| x.id == id)
+            .map(|x| x.pos)
+            .unwrap_or(c);
+        let dir = unit(p - c, 1e-9).unwrap_or(Vec2::new(1.0, 0.0));
+        let (s, co) = (gap / 2.0).sin_cos();
+        let rot = Vec2::new(dir.x * co - dir.y * s, dir.x * s + dir.y * co);
+        self.centre_d + rot * self.sc.formation.radius
+    }
+
+    /// Setpoints of the joiners: fly to the slot, moving with the centre.
+    fn joiner_setpoints(&self, reports: &[Report], out: &mut Vec<(usize, Setpoint)>) {
+        if self.joining.is_empty() || self.order.len() < 2 {
+            for &id in &self.joining {
+                out.push((id, Setpoint::Hold));
+            }
+            return;
+        }
+        let slot = self.slot(reports);
+        for &id in &self.joining {
+            out.push((
+                id,
+                Setpoint::Leader {
+                    point: slot,
+                    velocity: self.last_vc,
+                },
+            ));
         }
     }
 
@@ -181,6 +272,7 @@ impl Coordinator {
             error,
             field_at_centre: None,
             polygon_error: None,
+            joining: self.joining.clone(),
         };
         if ordered.len() < 3 {
             if self.phase != Phase::Holding {
@@ -188,7 +280,7 @@ impl Coordinator {
                 self.phase = Phase::Holding;
             }
             status.phase = self.phase;
-            let sp = ordered
+            let mut sp: Vec<(usize, Setpoint)> = ordered
                 .iter()
                 .map(|r| {
                     let p = self.leaders[r.id].unwrap_or(r.pos);
@@ -201,6 +293,7 @@ impl Coordinator {
                     )
                 })
                 .collect();
+            self.joiner_setpoints(&rep, &mut sp);
             return (sp, status);
         }
         if self.phase == Phase::Holding {
@@ -219,7 +312,8 @@ impl Coordinator {
             }
             self.enter_keeping(&ordered);
         }
-        let sp = self.keeping(&ordered, c, &mut status);
+        let mut sp = self.keeping(&ordered, c, &rep, &mut status);
+        self.joiner_setpoints(&rep, &mut sp);
         status.phase = self.phase;
         status.desired_centre = self.centre_d;
         (sp, status)
@@ -299,6 +393,7 @@ impl Coordinator {
         &mut self,
         ordered: &[Report],
         c: Vec2,
+        all: &[Report],
         status: &mut Status,
     ) -> Vec<(usize, Setpoint)> {
         let sc = &self.sc;
@@ -344,12 +439,20 @@ impl Coordinator {
         if !v_c.iter().all(|x| x.is_finite()) {
             v_c = Vec2::zeros();
         }
-        // Eq 30: slow down while out of shape.
-        let lag: f64 = ordered
+        // Eq 30: slow down while out of shape (a joiner's distance to its
+        // slot counts too: the formation waits for it).
+        let mut lag: f64 = ordered
             .iter()
             .map(|r| (self.leaders[r.id].unwrap_or(r.pos) - r.pos).norm())
             .sum();
+        if !self.joining.is_empty() {
+            let slot = self.slot(all);
+            for r in all.iter().filter(|r| self.joining.contains(&r.id)) {
+                lag += (slot - r.pos).norm();
+            }
+        }
         v_c *= (-f.centre_wait * lag).exp();
+        self.last_vc = v_c;
         self.centre_d += v_c * dt;
         let eta = |u: f64| {
             if f.eta_saturation > 0.0 {

@@ -49,6 +49,7 @@ pub fn status_msg(s: &Status) -> StatusMsg {
         m.field_at_centre = f;
     }
     m.pieces = s.pieces as u32;
+    m.n_joining = s.joining.len() as u32;
     let n = s.curve.len();
     let cap = msg::coordinator_status::MAX_CURVE;
     let stride = n.div_ceil(cap).max(1);

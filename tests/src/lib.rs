@@ -2,6 +2,7 @@
 //! helpers for the integration tests that spawn the real binaries.
 
 pub mod bench;
+pub mod harness;
 pub mod launcher;
 pub mod reference;
 pub mod scratch;

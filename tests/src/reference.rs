@@ -130,6 +130,7 @@ pub fn formation_row(status: &Status) -> FormationRow {
         isocline_found: status.isocline_found,
         radius_error: status.error.radius_rms_rel,
         angle_error: status.error.angle_rms,
+        joining: status.joining.len(),
     }
 }
 

@@ -148,9 +148,9 @@ pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
             .map_err(|e| e.to_string())?;
     };
     stats.ports = vec![
-        port(&p.truth.name, 0, p.truth.received, p.truth.rejected),
+        port(p.truth.name, 0, p.truth.received, p.truth.rejected),
         port(
-            &p.setpoint.name,
+            p.setpoint.name,
             0,
             p.setpoint.received,
             p.setpoint.rejected,

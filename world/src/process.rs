@@ -26,6 +26,8 @@ const COMMAND_DEADLINE: Duration = Duration::from_secs(10);
 /// How often the world re-sends the current truth while waiting (covers a
 /// reader that subscribed just after the send).
 const RESEND: Duration = Duration::from_millis(50);
+/// Realtime: how often (in ticks) the world re-checks which vehicles live.
+const REALTIME_LIVENESS_TICKS: u64 = 50;
 /// Realtime: a command older than this many ticks is no longer applied.
 const STALE_TICKS: u64 = 50;
 
@@ -197,7 +199,9 @@ pub fn run(args: &ProcessArgs, hold_ticks: &[u64]) -> Result<i32, String> {
             if now > next_tick_at + 10 * period {
                 next_tick_at = now; // overloaded: do not try to catch up
             }
-            if tick % 10 == 0 {
+            // Listing nodes costs about a millisecond: twice a second is
+            // enough here (the coordinator notices a silent vehicle itself).
+            if tick % REALTIME_LIVENESS_TICKS == 0 {
                 refresh_alive(&fleet, &mut world);
             }
         }
@@ -425,6 +429,7 @@ fn formation_row(
             isocline_found: s.isocline_found(),
             radius_error: s.radius_error,
             angle_error: s.angle_error,
+            joining: s.n_joining as usize,
         },
         None => {
             let pts: Vec<Vec2> = (0..world.poses.len())
@@ -440,6 +445,7 @@ fn formation_row(
                 isocline_found: false,
                 radius_error: f64::NAN,
                 angle_error: f64::NAN,
+                joining: 0,
             }
         }
     }

@@ -38,6 +38,8 @@ pub struct FormationRow {
     pub isocline_found: bool,
     pub radius_error: f64,
     pub angle_error: f64,
+    /// Vehicles flying to their slot before joining (an extra column).
+    pub joining: usize,
 }
 
 /// Everything about a run that is not per tick, for `summary.json`.
@@ -88,7 +90,7 @@ impl RunRecorder {
             BufWriter::with_capacity(1 << 18, File::create(dir.join("formation.csv"))?);
         writeln!(
             formation,
-            "t,cx,cy,desired_cx,desired_cy,phase,active,isocline_found,distance_to_isocline,level_error,radius_error,angle_error"
+            "t,cx,cy,desired_cx,desired_cy,phase,active,isocline_found,distance_to_isocline,level_error,radius_error,angle_error,joining"
         )?;
         std::fs::write(dir.join("scenario.toml"), sc.to_toml())?;
         Ok(RunRecorder {
@@ -151,7 +153,7 @@ impl RunRecorder {
             .omegas(vehicles.iter().filter(|r| r.alive).map(|r| r.omega));
         writeln!(
             self.formation,
-            "{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
             t,
             f.centroid.x,
             f.centroid.y,
@@ -163,7 +165,8 @@ impl RunRecorder {
             d,
             le,
             f.radius_error,
-            f.angle_error
+            f.angle_error,
+            f.joining
         )?;
         self.ticks = tick + 1;
         Ok(d)

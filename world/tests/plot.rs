@@ -6,10 +6,13 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use std::sync::Arc;
+
 use fleet_common::geom::{v2, Vec2};
+use fleet_world::asc::AscGrid;
 use fleet_world::metrics::TrueIsocline;
 use fleet_world::plot::{write_plots, FaultMark, PlotError};
-use fleet_world::terrain::Terrain;
+use fleet_world::terrain::{Rugged, Terrain};
 
 const DT: f64 = 0.01;
 const R: f64 = 100.0;
@@ -271,6 +274,18 @@ fn missing_files_are_io_errors() {
     assert!(matches!(err, PlotError::Io(_)), "{err}");
 }
 
+#[test]
+fn a_run_without_ticks_still_plots() {
+    let dir = scratch("empty");
+    let terrain = Terrain::Hills;
+    let truth = TrueIsocline::extract(&terrain, 4000.0);
+    synthetic_run(&dir, &truth, 3, 0, None);
+    write_plots(&dir, &terrain, &truth, "empty", &[]).unwrap();
+    let svg = std::fs::read_to_string(dir.join("plot.svg")).unwrap();
+    assert!(svg.contains("no contact with the isocline"));
+    assert!(dir.join("tracking.svg").exists() && dir.join("plot.png").exists());
+}
+
 /// A 60 s, 5-vehicle run (6000 ticks) with a kill, left in the test's
 /// scratch directory to look at; prints how long `write_plots` took.
 #[test]
@@ -292,4 +307,60 @@ fn example_sixty_seconds_five_vehicles() {
     for f in ["plot.svg", "plot.png", "tracking.svg"] {
         assert!(dir.join(f).metadata().unwrap().len() > 10_000, "{f}");
     }
+}
+
+/// The rugged terrain and a dozen vehicles: the legend names the first eight
+/// and counts the rest.
+#[test]
+fn rugged_terrain_with_many_vehicles() {
+    let dir = scratch("rugged");
+    let terrain = Terrain::Rugged(Rugged::default());
+    let truth = TrueIsocline::extract(&terrain, 4000.0);
+    synthetic_run(&dir, &truth, 12, 3000, None);
+    write_plots(&dir, &terrain, &truth, "rugged · 12 vehicles", &[]).unwrap();
+    let svg = std::fs::read_to_string(dir.join("plot.svg")).unwrap();
+    assert!(svg.contains("vehicle-7") && !svg.contains("vehicle-8<"));
+    assert!(svg.contains("4 more vehicles"));
+    assert_eq!(
+        png_size(&std::fs::read(dir.join("plot.png")).unwrap()),
+        (1400, 1100)
+    );
+}
+
+/// A grid with NODATA (land) next to the path: land is grey and in the
+/// legend; a fault without a position is marked at the centre.
+#[test]
+fn grid_terrain_with_land() {
+    let dir = scratch("grid");
+    let (n, cell) = (81usize, 25.0);
+    let mut asc = format!(
+        "ncols {n}\nnrows {n}\nxllcenter -1000\nyllcenter -1000\ncellsize {cell}\nNODATA_value -9999\n"
+    );
+    for row in (0..n).rev() {
+        let line: Vec<String> = (0..n)
+            .map(|col| {
+                let (x, y) = (-1000.0 + col as f64 * cell, -1000.0 + row as f64 * cell);
+                if (x - 650.0).hypot(y - 500.0) < 220.0 {
+                    "-9999".to_string()
+                } else {
+                    format!("{}", 500.0 - 0.4 * x.hypot(y))
+                }
+            })
+            .collect();
+        asc.push_str(&line.join(" "));
+        asc.push('\n');
+    }
+    let grid = AscGrid::parse(&asc, "bowl").unwrap();
+    let terrain = Terrain::Grid(Arc::new(grid));
+    let truth = TrueIsocline::extract(&terrain, 300.0);
+    synthetic_run(&dir, &truth, 4, 3000, None);
+    let faults = [FaultMark {
+        label: "coordinator restarted".into(),
+        t: 20.0,
+        at: None,
+    }];
+    write_plots(&dir, &terrain, &truth, "grid · land", &faults).unwrap();
+    let svg = std::fs::read_to_string(dir.join("plot.svg")).unwrap();
+    assert!(svg.contains("land / no data"));
+    assert!(svg.contains("coordinator restarted 20.0 s"));
 }

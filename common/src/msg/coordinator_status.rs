@@ -8,11 +8,11 @@ use iceoryx2::prelude::ZeroCopySend;
 /// Most curve points a status carries (the curve is subsampled to fit).
 pub const MAX_CURVE: usize = 256;
 
-/// Field order: tick, phase, n_active, flags, pieces, curve_len, active,
+/// Field order: tick, phase, n_active, flags, pieces, curve_len, n_joining, active,
 /// centroid, desired, radius_error, angle_error, field_at_centre, curve.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("isocline_fleet::Status::v1")]
+#[type_name("isocline_fleet::Status::v2")]
 pub struct StatusMsg {
     pub tick: u64,
     pub phase: u32,
@@ -20,7 +20,8 @@ pub struct StatusMsg {
     pub flags: u32,
     pub pieces: u32,
     pub curve_len: u32,
-    pub _pad: u32,
+    /// Vehicles flying to their slot before joining the polygon.
+    pub n_joining: u32,
     /// Active vehicle ids in cyclic (CCW) order; first `n_active` valid.
     pub active: [u32; MAX_VEHICLES],
     pub centroid: [f64; 2],
@@ -45,7 +46,7 @@ impl StatusMsg {
             flags: 0,
             pieces: 0,
             curve_len: 0,
-            _pad: 0,
+            n_joining: 0,
             active: [0; MAX_VEHICLES],
             centroid: [0.0; 2],
             desired: [0.0; 2],
@@ -68,6 +69,9 @@ impl Validate for StatusMsg {
         }
         if self.n_active as usize > b.vehicles {
             return Err(Reject::OutOfRange("n_active"));
+        }
+        if (self.n_active + self.n_joining.min(MAX_VEHICLES as u32)) as usize > b.vehicles {
+            return Err(Reject::OutOfRange("n_joining"));
         }
         if self.curve_len as usize > MAX_CURVE {
             return Err(Reject::OutOfRange("curve_len"));

@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 #[command(
     name = "launch.sh",
     about = "Run an isocline-tracking fleet: one world, one coordinator and one process per vehicle over iceoryx2",
-    args_conflicts_with_subcommands = true
+    args_conflicts_with_subcommands = true,
+    allow_negative_numbers = true
 )]
 pub struct Cli {
     #[command(subcommand)]

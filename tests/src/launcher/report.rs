@@ -39,6 +39,7 @@ pub struct Row {
     pub distance: f64,
     pub radius_error: f64,
     pub angle_error: f64,
+    pub joining: usize,
 }
 
 pub fn read_formation(dir: &Path) -> Option<Vec<Row>> {
@@ -57,16 +58,19 @@ pub fn read_formation(dir: &Path) -> Option<Vec<Row>> {
             distance: num(8),
             radius_error: num(10),
             angle_error: num(11),
+            joining: f.get(12).and_then(|v| v.parse().ok()).unwrap_or(0),
         });
     }
     Some(rows)
 }
 
 /// `{target, kind, at_s, detected_s, reformed_s}` (ARCHITECTURE.md):
-/// detected when the coordinator's active set (or, for the coordinator
-/// itself, the presence of its status) changed; re-formed at the first
-/// tick after detection with radius error < 2 % of r_P, angle error
-/// < 0.05 rad and the centre within 5 % of r_P of the true isocline.
+/// detected when the coordinator's set of vehicles (active or joining;
+/// for the coordinator itself, the presence of its status) changed;
+/// re-formed at the first tick after detection at which the polygon has
+/// its new membership with nobody still joining, radius error < 2 % of
+/// r_P, angle error < 0.05 rad, and the centre within 5 % of r_P of the
+/// true isocline (tracking).
 pub fn fault_json(f: &Fault, rows: &[Row], r_p: f64) -> Value {
     let before = rows.iter().rev().find(|r| r.t < f.at_s - 1e-9);
     let after: Vec<&Row> = rows.iter().filter(|r| r.t >= f.at_s - 1e-9).collect();
@@ -82,9 +86,9 @@ pub fn fault_json(f: &Fault, rows: &[Row], r_p: f64) -> Value {
                 .find(|r| {
                     r.phase != 0
                         && if kind == FaultKind::Kill {
-                            r.active < b.active
+                            r.active + r.joining < b.active + b.joining
                         } else {
-                            r.active > b.active
+                            r.active + r.joining > b.active + b.joining
                         }
                 })
                 .map(|r| r.t)
@@ -96,6 +100,13 @@ pub fn fault_json(f: &Fault, rows: &[Row], r_p: f64) -> Value {
             .find(|r| {
                 r.t >= td
                     && r.phase == 2
+                    && r.joining == 0
+                    && before.is_none_or(|b| match f.kind {
+                        FaultKind::Kill => r.active < b.active || f.target == Target::Coordinator,
+                        FaultKind::Restart => {
+                            r.active > b.active || f.target == Target::Coordinator
+                        }
+                    })
                     && r.radius_error < 0.02
                     && r.angle_error < 0.05
                     && r.distance <= 0.05 * r_p
@@ -268,4 +279,25 @@ pub fn print_table(s: &Value, dir: &Path) {
     );
     println!();
     println!("Results: {}", dir.display());
+}
+
+/// Position of vehicle `id` at time `t` from `vehicles.csv` (the last row
+/// at or before t).
+pub fn vehicle_position(dir: &Path, id: usize, t: f64) -> Option<fleet_common::Vec2> {
+    let text = std::fs::read_to_string(dir.join("vehicles.csv")).ok()?;
+    let mut found = None;
+    for line in text.lines().skip(1) {
+        let mut f = line.split(',');
+        let (Some(tt), Some(v), Some(x), Some(y)) = (f.next(), f.next(), f.next(), f.next()) else {
+            continue;
+        };
+        let tt: f64 = tt.parse().unwrap_or(f64::NAN);
+        if tt > t + 1e-9 {
+            break;
+        }
+        if v.parse::<usize>().ok() == Some(id) {
+            found = Some((x.parse().ok()?, y.parse().ok()?));
+        }
+    }
+    found.map(|(x, y): (f64, f64)| fleet_common::Vec2::new(x, y))
 }

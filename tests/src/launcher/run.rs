@@ -55,7 +55,7 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
     for r in &a.restart {
         faults.push(parse_fault(r, FaultKind::Restart, &sc)?);
     }
-    faults.sort_by(|x, y| x.tick.cmp(&y.tick));
+    faults.sort_by_key(|f| f.tick);
     if time_mode.is_none()
         && faults
             .iter()
@@ -210,7 +210,9 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
             if ipc::termination_requested() {
                 break Outcome::Interrupted;
             }
-            status.wait(Duration::from_millis(100)).map_err(e)?;
+            // Sleep until the world holds for a fault, or 100 ms: progress
+            // needs no more than ten updates a second.
+            fault_sub.wait(Duration::from_millis(100)).map_err(e)?;
             let mut newest: Option<StatusMsg> = None;
             status
                 .drain(|s, _| {
@@ -403,5 +405,37 @@ fn finish_summary(plan: &Plan, faults: &[Fault], wall: Option<f64>) -> Result<Va
         serde_json::to_string_pretty(&s).expect("json") + "\n",
     )
     .map_err(|e| format!("{}: {e}", path.display()))?;
+    write_plots(plan, faults, &s)?;
     Ok(s)
+}
+
+/// `plot.svg`, `plot.png` and `tracking.svg` in the run directory.
+fn write_plots(plan: &Plan, faults: &[Fault], s: &Value) -> Result<(), String> {
+    let truth = TrueIsocline::extract(&plan.terrain, plan.sc.level);
+    let marks: Vec<fleet_world::plot::FaultMark> = faults
+        .iter()
+        .map(|f| fleet_world::plot::FaultMark {
+            label: format!(
+                "{} {}",
+                f.target.label(),
+                match f.kind {
+                    FaultKind::Kill => "killed",
+                    FaultKind::Restart => "restarted",
+                }
+            ),
+            t: f.at_s,
+            at: match f.target {
+                Target::Vehicle(id) => report::vehicle_position(&plan.out, id, f.at_s),
+                _ => None,
+            },
+        })
+        .collect();
+    let title = format!(
+        "{} — strategy {}, {} mode",
+        plan.sc.name,
+        plan.sc.tracking.strategy.as_str(),
+        s["mode"].as_str().unwrap_or("?")
+    );
+    fleet_world::plot::write_plots(&plan.out, &plan.terrain, &truth, &title, &marks)
+        .map_err(|e| format!("plots: {e}"))
 }

@@ -2,8 +2,8 @@
 
 use super::data::{Run, P};
 use super::{
-    clip_polyline, de, draw_title, nice_step, thin, vehicle_colour, FaultMark, PlotError, Win,
-    FAULT, FONT, ISOCLINE, LAND,
+    clip_polyline, de, draw_title, fmt_step, nice_step, thin, vehicle_colour, FaultMark, PlotError,
+    Win, FAULT, FONT, ISOCLINE, LAND,
 };
 use crate::contour::marching_squares;
 use crate::metrics::TrueIsocline;
@@ -18,14 +18,14 @@ pub(super) const SIZE: (u32, u32) = (1400, 1100);
 const TITLE_H: u32 = 84;
 /// Right column: colour bar above, legend below.
 const SIDE_W: u32 = 290;
-const BAR_H: u32 = 560;
+const BAR_H: u32 = 520;
 const MARGIN: u32 = 20;
 const X_LABELS: u32 = 60;
 const Y_LABELS: u32 = 95;
 /// Terrain raster columns across the window.
 const COLS: usize = 300;
 /// Vehicles named one by one in the legend up to this many.
-const LEGEND_VEHICLES: usize = 10;
+const LEGEND_VEHICLES: usize = 8;
 
 /// Everything the figure shows, in data coordinates, clipped to the window.
 pub(super) struct Scene {
@@ -158,6 +158,15 @@ fn window(run: &Run, truth: &TrueIsocline, terrain: &Terrain, faults: &[(P, Stri
 }
 
 impl Scene {
+    /// Vehicle paths are thinner when there are many.
+    fn path_width(&self) -> u32 {
+        if self.vehicles.len() > LEGEND_VEHICLES {
+            1
+        } else {
+            2
+        }
+    }
+
     pub fn new(run: &Run, terrain: &Terrain, truth: &TrueIsocline, faults: &[FaultMark]) -> Self {
         let faults: Vec<(P, String)> = faults
             .iter()
@@ -209,7 +218,7 @@ impl Scene {
         if let Some(last) = run
             .formation
             .last()
-            .filter(|_| (run.formation.len() - 1) % stride != 0)
+            .filter(|_| !(run.formation.len() - 1).is_multiple_of(stride))
         {
             centre.push(last.c);
         }
@@ -293,16 +302,6 @@ impl Scene {
     }
 }
 
-fn axis_decimals(extent: f64) -> usize {
-    if extent >= 50.0 {
-        0
-    } else if extent >= 5.0 {
-        1
-    } else {
-        2
-    }
-}
-
 pub(super) fn render<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     s: &Scene,
@@ -325,8 +324,8 @@ pub(super) fn render<DB: DrawingBackend>(
         chart.plotting_area().dim_in_pixel(),
         (plot_px().0 as u32, plot_px().1 as u32)
     );
-    let d = axis_decimals(w.x1 - w.x0);
-    let fmt = move |v: &f64| format!("{v:.d$}");
+    let step = nice_step(w.x1 - w.x0, 8.0);
+    let fmt = move |v: &f64| fmt_step(*v, step);
     chart
         .configure_mesh()
         .disable_mesh()
@@ -356,7 +355,10 @@ pub(super) fn render<DB: DrawingBackend>(
         .map_err(de)?;
     for (k, (_, pieces, _)) in s.vehicles.iter().enumerate() {
         chart
-            .draw_series(lines(pieces, vehicle_colour(k).stroke_width(2)))
+            .draw_series(lines(
+                pieces,
+                vehicle_colour(k).stroke_width(s.path_width()),
+            ))
             .map_err(de)?;
     }
     let poly = RGBColor(30, 30, 30).mix(0.75).stroke_width(1);
@@ -448,12 +450,12 @@ fn draw_colour_bar<DB: DrawingBackend>(
         .build_cartesian_2d(0.0..1.0, s.vmin..s.vmax)
         .map_err(de)?;
     let step = nice_step(s.vmax - s.vmin, 10.0);
-    let d = (-step.log10().floor()).clamp(0.0, 6.0) as usize;
-    let fmt = move |v: &f64| format!("{v:.d$}");
+    let fmt = move |v: &f64| fmt_step(*v, step);
     cb.configure_mesh()
         .disable_mesh()
         .disable_x_axis()
         .y_labels(12)
+        .set_all_tick_mark_size(6)
         .y_label_formatter(&fmt)
         .label_style((FONT, 17))
         .axis_desc_style((FONT, 19))
@@ -518,13 +520,13 @@ fn draw_legend<DB: DrawingBackend>(
     let nv = s.vehicles.len();
     for (k, (id, _, _)) in s.vehicles.iter().enumerate().take(LEGEND_VEHICLES) {
         keys.push((
-            Key::Line(vehicle_colour(k).stroke_width(2)),
+            Key::Line(vehicle_colour(k).stroke_width(s.path_width())),
             format!("vehicle-{id}"),
         ));
     }
     if nv > LEGEND_VEHICLES {
         keys.push((
-            Key::Line(vehicle_colour(LEGEND_VEHICLES).stroke_width(2)),
+            Key::Line(vehicle_colour(LEGEND_VEHICLES).stroke_width(s.path_width())),
             format!("… {} more vehicles", nv - LEGEND_VEHICLES),
         ));
     }
@@ -566,7 +568,7 @@ fn draw_legend<DB: DrawingBackend>(
         res.map_err(de)?;
         area.draw(&Text::new(text, (x + 44, y), style.clone()))
             .map_err(de)?;
-        y += 28;
+        y += 26;
     }
     Ok(())
 }

@@ -189,6 +189,18 @@ fn nice_step(span: f64, n: f64) -> f64 {
     m * mag
 }
 
+/// A tick value with as many decimals as `step` needs.
+fn fmt_step(v: f64, step: f64) -> String {
+    let d = (-step.log10().floor()).clamp(0.0, 6.0) as usize;
+    let s = format!("{v:.d$}");
+    // No "-0".
+    if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
+        s[1..].to_string()
+    } else {
+        s
+    }
+}
+
 /// An axis-aligned window in data coordinates.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Win {

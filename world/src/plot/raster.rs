@@ -45,12 +45,16 @@ impl BackendStyle for Pen {
     }
 }
 
-/// A supersampled RGB surface, or a coverage mask when `mask` is set.
+/// Pixel bounds (x0, y0, x1, y1), inclusive.
+type Bounds = (i32, i32, i32, i32);
+
+/// A supersampled RGB surface, or a coverage mask (and the bounds of what
+/// was drawn into it) when `mask` is set.
 struct Surface<'b> {
     w: i32,
     h: i32,
     rgb: &'b mut [u8],
-    mask: Option<(&'b mut [u8], &'b mut (i32, i32, i32, i32))>,
+    mask: Option<(&'b mut [u8], &'b mut Bounds)>,
 }
 
 impl DrawingBackend for Surface<'_> {

@@ -3,7 +3,7 @@
 //! (shaded, dotted lines at changes, labelled) and the faults (red lines).
 
 use super::data::{FormationRow, Run, P};
-use super::{de, draw_title, FaultMark, PlotError, FAULT, FONT};
+use super::{de, draw_title, fmt_step, nice_step, FaultMark, PlotError, FAULT, FONT};
 use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
@@ -55,6 +55,12 @@ fn quantile(v: impl Iterator<Item = f64>, q: f64) -> Option<f64> {
     }
     v.sort_by(f64::total_cmp);
     Some(v[((q * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)])
+}
+
+/// Three significant digits.
+fn sig3(v: f64) -> String {
+    let d = (2.0 - v.abs().log10().floor()).clamp(0.0, 9.0) as usize;
+    format!("{v:.d$}")
 }
 
 /// One panel's content.
@@ -116,7 +122,12 @@ pub(super) fn render<DB: DrawingBackend>(
             .map(|f| (f.t, f.distance))
             .collect(),
         colour: BLACK,
-        reference: r.map(|r| (0.05 * r, format!("contact: 5 % of r_P = {:.3}", 0.05 * r))),
+        reference: r.map(|r| {
+            (
+                0.05 * r,
+                format!("contact: 5 % of r_P = {}", sig3(0.05 * r)),
+            )
+        }),
         labels: true,
         x_desc: false,
     };
@@ -158,8 +169,13 @@ fn panel<DB: DrawingBackend>(
             chart.plotting_area().draw(&rect).map_err(de)?;
         }
     }
+    let (xs, ys) = (nice_step(t1 - t0, 10.0), nice_step(y1 - y0, 6.0));
+    let fx = move |v: &f64| fmt_step(*v, xs);
+    let fy = move |v: &f64| fmt_step(*v, ys);
     let mut mesh = chart.configure_mesh();
     mesh.light_line_style(WHITE.mix(0.0))
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
         .bold_line_style(BLACK.mix(0.12))
         .label_style((FONT, 17))
         .axis_desc_style((FONT, 19))
@@ -218,7 +234,7 @@ fn panel<DB: DrawingBackend>(
         let style = TextStyle::from((FONT, 15))
             .color(&RGBColor(100, 100, 100))
             .pos(Pos::new(HPos::Right, VPos::Top));
-        let note = format!("axis clipped at {:.3}", y1);
+        let note = format!("axis clipped at {}", sig3(y1));
         let text = EmptyElement::at((t1, y1)) + Text::new(note, (-6, 4), style);
         chart.plotting_area().draw(&text).map_err(de)?;
     }

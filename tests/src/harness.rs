@@ -1,0 +1,105 @@
+//! Running the real launcher (and through it the real fleet processes)
+//! from tests: a watchdog on every run, a fleet name per test, and checks
+//! that nothing is left behind.
+
+use fleet_common::ipc::Fleet;
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitStatus, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+/// A finished launcher run.
+#[derive(Debug)]
+pub struct Finished {
+    pub status: ExitStatus,
+    pub stdout: String,
+    pub stderr: String,
+    pub wall: Duration,
+}
+
+/// A fleet name unique to this test process and tag.
+pub fn fleet_name(tag: &str) -> String {
+    format!("{tag}-{}", std::process::id())
+}
+
+/// Runs `exe args...` and waits for it with a watchdog: past `deadline`
+/// the launcher gets SIGTERM (it stops its fleet), then SIGKILL, and the
+/// test fails.
+pub fn run_launcher(exe: &str, args: &[String], deadline: Duration) -> Finished {
+    let start = Instant::now();
+    let mut cmd = Command::new(exe);
+    cmd.args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .env("RUST_LOG", "info");
+    cmd.process_group(0);
+    let child = cmd
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot start {exe}: {e}"));
+    let pid = child.id() as i32;
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        let out = child.wait_with_output();
+        let _ = tx.send(out);
+    });
+    match rx.recv_timeout(deadline) {
+        Ok(out) => {
+            let out = out.expect("wait for the launcher");
+            Finished {
+                status: out.status,
+                stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+                stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+                wall: start.elapsed(),
+            }
+        }
+        Err(_) => {
+            // SAFETY: signalling a child we started.
+            unsafe {
+                libc::kill(pid, libc::SIGTERM);
+            }
+            if rx.recv_timeout(Duration::from_secs(10)).is_err() {
+                unsafe {
+                    libc::kill(pid, libc::SIGKILL);
+                }
+            }
+            panic!(
+                "watchdog: `{exe} {}` did not finish within {deadline:?}",
+                args.join(" ")
+            );
+        }
+    }
+}
+
+/// Builds an argument list from `&str`s.
+pub fn args(list: &[&str]) -> Vec<String> {
+    list.iter().map(|s| s.to_string()).collect()
+}
+
+/// Asserts the fleet left no node and no shared-memory file.
+pub fn assert_nothing_left(fleet: &str) {
+    let f = Fleet::new(fleet).expect("fleet name");
+    let nodes = f.nodes();
+    assert!(
+        nodes.is_empty(),
+        "fleet {fleet} left nodes behind: {nodes:?}"
+    );
+    let files = f.leftover_files();
+    assert!(
+        files.is_empty(),
+        "fleet {fleet} left files behind: {files:?}"
+    );
+}
+
+/// Reads a run directory's `summary.json`.
+pub fn summary(dir: &Path) -> serde_json::Value {
+    let p = dir.join("summary.json");
+    let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    serde_json::from_str(&text).expect("summary.json parses")
+}
+
+/// `dir/name`.
+pub fn file(dir: &Path, name: &str) -> PathBuf {
+    dir.join(name)
+}

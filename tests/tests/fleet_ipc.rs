@@ -1,0 +1,208 @@
+//! The fleet over iceoryx2, run through the real launcher and the real
+//! binaries (built by `cargo test --workspace`): lockstep equals the
+//! reference loop byte for byte (so lockstep meets the reference's
+//! accuracy bounds), two fleets side by side, and bad input that leaves
+//! nothing behind. Realtime runs are in `realtime.rs`.
+
+use fleet_tests::harness::{args, assert_nothing_left, fleet_name, run_launcher, summary};
+use fleet_tests::scratch::Scratch;
+use std::time::Duration;
+
+const FLEET: &str = env!("CARGO_BIN_EXE_fleet");
+
+fn run_ok(mut a: Vec<String>, deadline: Duration) -> fleet_tests::harness::Finished {
+    a.push("--quiet".into());
+    let f = run_launcher(FLEET, &a, deadline);
+    assert!(
+        f.status.success(),
+        "launcher failed: {}\n{}",
+        f.status,
+        f.stderr
+    );
+    f
+}
+
+fn lockstep_equals_reference(scenario: &str) {
+    let dir = Scratch::new(scenario);
+    let fleet = fleet_name(&format!("eq{}", &scenario[scenario.len() - 2..]));
+    let ipc = dir.join("lockstep");
+    let reference = dir.join("reference");
+    let f = run_ok(
+        args(&[
+            "--scenario",
+            scenario,
+            "--mode",
+            "lockstep",
+            "--fleet",
+            &fleet,
+            "--out",
+            ipc.to_str().unwrap(),
+        ]),
+        Duration::from_secs(300),
+    );
+    assert!(f.stdout.contains("Results:"), "{}", f.stdout);
+    run_ok(
+        args(&[
+            "--scenario",
+            scenario,
+            "--mode",
+            "reference",
+            "--out",
+            reference.to_str().unwrap(),
+        ]),
+        Duration::from_secs(120),
+    );
+    let a = std::fs::read(ipc.join("vehicles.csv")).unwrap();
+    let b = std::fs::read(reference.join("vehicles.csv")).unwrap();
+    assert!(
+        a.len() > 1_000_000,
+        "vehicles.csv is only {} bytes",
+        a.len()
+    );
+    assert!(
+        a == b,
+        "{scenario}: lockstep vehicles.csv differs from the reference run"
+    );
+    let s = summary(&ipc);
+    assert_eq!(s["mode"], "lockstep");
+    assert_eq!(s["messages"]["rejected"], 0);
+    // 6000 ticks: every vehicle sent a report and a command per tick.
+    let services = &s["ipc"]["services"];
+    assert!(
+        services["report"]["sent"].as_u64().unwrap() >= 5 * 6000,
+        "{services}"
+    );
+    assert!(
+        services["command"]["received"].as_u64().unwrap() >= 5 * 6000,
+        "{services}"
+    );
+    println!(
+        "{scenario}: lockstep over IPC {:.0} ticks/s, identical vehicles.csv ({} bytes); RMS {:.4} r_P",
+        s["ticks_per_s"].as_f64().unwrap(),
+        a.len(),
+        s["tracking"]["rms_distance_rel"].as_f64().unwrap()
+    );
+    assert_nothing_left(&fleet);
+}
+
+#[test]
+fn lockstep_equals_reference_paper_fig5a() {
+    lockstep_equals_reference("paper-fig5a");
+}
+
+#[test]
+fn lockstep_equals_reference_paper_fig5b() {
+    lockstep_equals_reference("paper-fig5b");
+}
+
+/// Two fleets with different names at the same time: both complete, and
+/// each writes exactly the reference run's vehicles.csv (nothing mixed).
+#[test]
+fn two_fleets_side_by_side() {
+    let dir = Scratch::new("two");
+    let names = [fleet_name("sideA"), fleet_name("sideB")];
+    let outs = [dir.join("a"), dir.join("b")];
+    let handles: Vec<_> = names
+        .iter()
+        .zip(outs.iter())
+        .map(|(n, o)| {
+            let a = args(&[
+                "--duration",
+                "8",
+                "--fleet",
+                n,
+                "--out",
+                o.to_str().unwrap(),
+                "--quiet",
+            ]);
+            std::thread::spawn(move || run_launcher(FLEET, &a, Duration::from_secs(200)))
+        })
+        .collect();
+    for h in handles {
+        let f = h.join().unwrap();
+        assert!(f.status.success(), "{}", f.stderr);
+    }
+    let reference = dir.join("ref");
+    run_ok(
+        args(&[
+            "--duration",
+            "8",
+            "--mode",
+            "reference",
+            "--out",
+            reference.to_str().unwrap(),
+        ]),
+        Duration::from_secs(60),
+    );
+    let r = std::fs::read(reference.join("vehicles.csv")).unwrap();
+    for o in &outs {
+        assert!(
+            std::fs::read(o.join("vehicles.csv")).unwrap() == r,
+            "{} differs from the reference",
+            o.display()
+        );
+    }
+    for n in &names {
+        assert_nothing_left(n);
+    }
+}
+
+/// A bad option or scenario: one clear line naming what is wrong, a
+/// non-zero exit, and no process or shared-memory resource left.
+#[test]
+fn bad_input_gets_one_clear_line_and_leaves_nothing() {
+    let dir = Scratch::new("bad");
+    let bad_toml = dir.join("bad.toml");
+    std::fs::write(&bad_toml, "vehicles = 5\n[formation]\nradiuss = 100.0\n").unwrap();
+    let bad_asc = dir.join("bad.asc");
+    std::fs::write(
+        &bad_asc,
+        "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize -1\n1 2\n3 4\n",
+    )
+    .unwrap();
+    let fleet = fleet_name("bad");
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (args(&["--vehicles", "2"]), "vehicles"),
+        (
+            args(&["--scenario", "no-such-scenario"]),
+            "no-such-scenario",
+        ),
+        (args(&["--scenario", bad_toml.to_str().unwrap()]), "radiuss"),
+        (args(&["--terrain", bad_asc.to_str().unwrap()]), "cellsize"),
+        (
+            args(&["--terrain", "/nonexistent/grid.asc"]),
+            "/nonexistent/grid.asc",
+        ),
+        (args(&["--kill", "9@3"]), "vehicle 9"),
+        (args(&["--kill", "2"]), "P@T"),
+        (args(&["--start", "1e9,0"]), "start.centre"),
+        (args(&["--strategy", "zigzag"]), "zigzag"),
+        (args(&["--mode", "warp"]), "warp"),
+        (args(&["--duration", "-1"]), "duration"),
+        (args(&["--fleet", "no spaces allowed"]), "fleet name"),
+        (args(&["--frobnicate"]), "--frobnicate"),
+    ];
+    for (mut a, key) in cases {
+        if !a.contains(&"--fleet".to_string()) {
+            a.extend(args(&["--fleet", &fleet]));
+        }
+        a.extend(args(&["--out", dir.join("run").to_str().unwrap()]));
+        let f = run_launcher(FLEET, &a, Duration::from_secs(60));
+        assert!(!f.status.success(), "{a:?} succeeded");
+        let lines: Vec<&str> = f.stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+        assert!(
+            lines.iter().any(|l| l.contains(key)),
+            "{a:?}: stderr does not name `{key}`:\n{}",
+            f.stderr
+        );
+        if !key.starts_with("--") {
+            assert_eq!(
+                lines.len(),
+                1,
+                "{a:?}: expected one line, got:\n{}",
+                f.stderr
+            );
+        }
+        assert_nothing_left(&fleet);
+    }
+}
