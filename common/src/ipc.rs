@@ -140,6 +140,8 @@ pub struct Fleet {
 pub struct NodeInfo {
     pub name: String,
     pub alive: bool,
+    /// iceoryx2's unique node id (what a sample's header names as sender).
+    pub id: u128,
 }
 
 impl Fleet {
@@ -209,6 +211,7 @@ impl Fleet {
                         .map(|d| d.name().to_string())
                         .unwrap_or_default(),
                     alive: true,
+                    id: v.id().value(),
                 }),
                 NodeState::Dead(v) => out.push(NodeInfo {
                     name: v
@@ -217,6 +220,7 @@ impl Fleet {
                         .map(|d| d.name().to_string())
                         .unwrap_or_default(),
                     alive: false,
+                    id: v.id().value(),
                 }),
                 _ => {}
             }
@@ -376,7 +380,25 @@ impl FleetNode {
         })
     }
 
+    /// A subscriber that can sleep until its publishers notify.
     pub fn subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        spec: &ServiceSpec,
+    ) -> Result<Sub<T>, IpcError> {
+        let mut sub = self.quiet_subscriber(spec)?;
+        sub.listener = Some(
+            self.event(spec)?
+                .listener_builder()
+                .create()
+                .map_err(|e| err(format!("cannot listen on `{}`", spec.name), e))?,
+        );
+        Ok(sub)
+    }
+
+    /// A subscriber without a listener: for a reader that only drains at
+    /// times of its own choosing. Publishers then do not wake it (each
+    /// listener costs the publisher a syscall per notification).
+    pub fn quiet_subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
         spec: &ServiceSpec,
     ) -> Result<Sub<T>, IpcError> {
@@ -386,14 +408,9 @@ impl FleetNode {
             .buffer_size(spec.buffer)
             .create()
             .map_err(|e| err(format!("cannot subscribe to `{}`", spec.name), e))?;
-        let listener = self
-            .event(spec)?
-            .listener_builder()
-            .create()
-            .map_err(|e| err(format!("cannot listen on `{}`", spec.name), e))?;
         Ok(Sub {
             subscriber,
-            listener,
+            listener: None,
             name: spec.name,
             received: 0,
             rejected: 0,
@@ -436,7 +453,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Pub<T> {
 /// Subscriber + listener of one service.
 pub struct Sub<T: Debug + ZeroCopySend + Copy + 'static> {
     subscriber: Subscriber<ipc::Service, T, ()>,
-    listener: Listener<ipc::Service>,
+    listener: Option<Listener<ipc::Service>>,
     pub name: &'static str,
     pub received: u64,
     pub rejected: u64,
@@ -445,9 +462,13 @@ pub struct Sub<T: Debug + ZeroCopySend + Copy + 'static> {
 impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
     /// Sleeps until a notification arrives or `timeout` passes; true if
     /// woken by a notification. Pending notifications are consumed.
+    /// A quiet subscriber sleeps for the whole timeout.
     pub fn wait(&self, timeout: Duration) -> Result<bool, IpcError> {
-        let n = self
-            .listener
+        let Some(listener) = &self.listener else {
+            std::thread::sleep(timeout);
+            return Ok(false);
+        };
+        let n = listener
             .timed_wait(|_| {}, timeout)
             .map_err(|e| err(format!("wait on `{}`", self.name), e))?;
         Ok(n > 0)
@@ -455,16 +476,18 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
 
     /// Consumes pending notifications without sleeping.
     pub fn clear_events(&self) {
-        let _ = self.listener.try_wait(|_| {});
+        if let Some(l) = &self.listener {
+            let _ = l.try_wait(|_| {});
+        }
     }
 
-    /// Receives every pending sample: `f(payload, publisher id)`.
+    /// Receives every pending sample: `f(payload, sender's node id)`.
     pub fn drain(&mut self, mut f: impl FnMut(&T, u128)) -> Result<usize, IpcError> {
         let mut n = 0;
         loop {
             match self.subscriber.receive() {
                 Ok(Some(sample)) => {
-                    let id = sample.header().publisher_id().value();
+                    let id = sample.header().node_id().value();
                     f(sample.payload(), id);
                     n += 1;
                 }
@@ -484,4 +507,58 @@ pub fn monotonic_ns() -> u64 {
     Time::now_with_clock(ClockType::Monotonic)
         .map(|t| t.as_duration().as_nanos() as u64)
         .unwrap_or(0)
+}
+
+/// Who sent a message: maps a sample's node id to the node's name, so a
+/// receiver can insist that `vehicle-3`'s report comes from the node named
+/// `vehicle-3` (a rogue process in the fleet's namespace is refused even
+/// when its values are plausible). Node names are looked up again when an
+/// unknown id appears, at most every 20 ms.
+pub struct Senders {
+    fleet: Fleet,
+    names: std::collections::HashMap<u128, String>,
+    /// The first node seen under each name owns it (names are not unique).
+    owner: std::collections::HashMap<String, u128>,
+    last_refresh: Option<std::time::Instant>,
+}
+
+impl Senders {
+    pub fn new(fleet: &Fleet) -> Self {
+        Senders {
+            fleet: fleet.clone(),
+            names: Default::default(),
+            owner: Default::default(),
+            last_refresh: None,
+        }
+    }
+
+    fn refresh(&mut self) {
+        if self
+            .last_refresh
+            .is_some_and(|t| t.elapsed() < Duration::from_millis(20))
+        {
+            return;
+        }
+        self.last_refresh = Some(std::time::Instant::now());
+        let nodes = self.fleet.nodes();
+        // An owner whose node is gone (dead or removed) gives its name up.
+        self.owner
+            .retain(|_, id| nodes.iter().any(|n| n.id == *id && n.alive));
+        self.names.clear();
+        for n in nodes.iter().filter(|n| n.alive) {
+            self.names.insert(n.id, n.name.clone());
+        }
+        for n in nodes.iter().filter(|n| n.alive) {
+            self.owner.entry(n.name.clone()).or_insert(n.id);
+        }
+    }
+
+    /// True if node `id` is the owner of the name `expected`.
+    pub fn is(&mut self, id: u128, expected: &str) -> bool {
+        if self.owner.get(expected) == Some(&id) {
+            return true;
+        }
+        self.refresh();
+        self.owner.get(expected) == Some(&id)
+    }
 }

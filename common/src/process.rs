@@ -47,11 +47,14 @@ impl TimeMode {
 
     /// How long a vehicle waits for the setpoint answering its report
     /// before acting without it: generous in lockstep (only a dead or
-    /// overloaded coordinator makes it expire), half a tick in realtime.
+    /// overloaded coordinator makes it expire); in realtime two ticks but at
+    /// least 10 ms, since the coordinator answers every tick promptly (a
+    /// listener's timeout is only as fine as the kernel's jiffies, so short
+    /// timeouts would come several milliseconds late anyway).
     pub fn setpoint_wait(&self, dt: f64) -> Duration {
         match self {
             TimeMode::Lockstep => Duration::from_secs(5),
-            TimeMode::Realtime { speed } => Duration::from_secs_f64(0.5 * dt / speed),
+            TimeMode::Realtime { speed } => Duration::from_secs_f64((2.0 * dt / speed).max(0.01)),
         }
     }
 
@@ -120,6 +123,14 @@ pub struct IpcStats {
     pub latency_us: Option<LatencyStats>,
     /// Ticks whose deadline passed without every live vehicle answering.
     pub missed_deadlines: u64,
+    /// CPU seconds (user + system) over the whole process life.
+    pub cpu_total_s: f64,
+    /// CPU seconds from the first warm tick to exit, and the wall time over
+    /// which they were spent.
+    pub cpu_steady_s: Option<f64>,
+    pub steady_wall_s: Option<f64>,
+    /// Peak resident memory, kB.
+    pub max_rss_kb: u64,
 }
 
 /// Latency percentiles, µs.
@@ -199,4 +210,57 @@ pub fn init_logging() {
         .with_ansi(false)
         .try_init();
     crate::ipc::init_iceoryx_logging();
+}
+
+/// CPU time and peak memory of this process, for the steady-state CPU
+/// figure: `mark()` once the run is warm (tick ≥ [`CpuMeter::WARM_TICK`]),
+/// `record()` at exit. Start-up (node creation, service opening) and
+/// shutdown are left out of the steady figure on purpose; the totals stay
+/// in `cpu_total_s`.
+#[derive(Debug, Clone, Default)]
+pub struct CpuMeter {
+    mark: Option<(f64, std::time::Instant)>,
+    stop: Option<(f64, std::time::Instant)>,
+}
+
+/// (user + system CPU seconds, peak RSS in kB) of this process.
+pub fn self_usage() -> (f64, u64) {
+    // SAFETY: getrusage fills the struct we pass it.
+    let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+    unsafe {
+        libc::getrusage(libc::RUSAGE_SELF, &mut ru);
+    }
+    let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    (tv(ru.ru_utime) + tv(ru.ru_stime), ru.ru_maxrss as u64)
+}
+
+impl CpuMeter {
+    /// Ticks after which a run counts as warm.
+    pub const WARM_TICK: u64 = 100;
+
+    /// Notes the CPU time at the first warm tick.
+    pub fn tick(&mut self, tick: u64) {
+        if self.mark.is_none() && tick >= Self::WARM_TICK {
+            self.mark = Some((self_usage().0, std::time::Instant::now()));
+        }
+    }
+
+    /// Ends the steady window (at the last tick, before shutdown work).
+    pub fn stop(&mut self) {
+        if self.stop.is_none() {
+            self.stop = Some((self_usage().0, std::time::Instant::now()));
+        }
+    }
+
+    /// Fills the CPU and memory fields of `stats`.
+    pub fn record(&self, stats: &mut IpcStats) {
+        let (cpu, rss) = self_usage();
+        stats.cpu_total_s = cpu;
+        stats.max_rss_kb = rss;
+        if let Some((c0, t0)) = self.mark {
+            let (c1, t1) = self.stop.unwrap_or((cpu, std::time::Instant::now()));
+            stats.cpu_steady_s = Some(c1 - c0);
+            stats.steady_wall_s = Some((t1 - t0).as_secs_f64());
+        }
+    }
 }

@@ -73,7 +73,7 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
     let e = |e: ipc::IpcError| e.to_string();
     let mut p = Ports {
         report: node.subscriber(&ipc::REPORT).map_err(e)?,
-        truth: node.subscriber(&ipc::TRUTH).map_err(e)?,
+        truth: node.quiet_subscriber(&ipc::TRUTH).map_err(e)?,
         setpoint: node.publisher(&ipc::SETPOINT).map_err(e)?,
         status: node.publisher(&ipc::STATUS).map_err(e)?,
     };
@@ -96,14 +96,14 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
                     .any(|x| x.alive && x.name == process::vehicle_node(i))
         })
         .collect();
-    // The publisher each vehicle id speaks through (a second one is an impostor).
-    let mut speaker: Vec<Option<u128>> = vec![None; n];
+    let mut senders = ipc::Senders::new(&fleet);
     let mut pending: BTreeMap<u64, Vec<Option<Report>>> = BTreeMap::new();
     let mut latest: Vec<Option<(u64, Report)>> = vec![None; n];
     let mut last_done: Option<u64> = None;
     let mut first_seen: Option<Instant> = None;
     let mut need_resume = resume;
     let mut world_tick = 0u64;
+    let mut cpu = process::CpuMeter::default();
     let mut last_sign_of_world = Instant::now();
     info!(mode = mode.name(), resume, "coordinator up");
     let code = loop {
@@ -112,7 +112,11 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
         }
         let mut stop = false;
         p.truth
-            .drain(|f, _| match f.validate(&bounds) {
+            .drain(|f, sender| match f.validate(&bounds) {
+                Ok(()) if !senders.is(sender, process::WORLD_NODE) => {
+                    rejected_truth += 1;
+                    stats.note_reject("truth", "not sent by the world's node");
+                }
                 Ok(()) => {
                     stop |= f.stop();
                     world_tick = world_tick.max(f.tick);
@@ -124,6 +128,7 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
             })
             .map_err(e)?;
         if stop {
+            cpu.stop();
             break 0;
         }
         let horizon = last_done.map_or(world_tick, |t| t.max(world_tick));
@@ -138,13 +143,10 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
                     return;
                 }
                 let id = r.vehicle as usize;
-                match speaker[id] {
-                    Some(s) if s != publisher && expected[id] => {
-                        rejected_reports += 1;
-                        stats.note_reject("report", msg::Reject::Impostor(r.vehicle));
-                        return;
-                    }
-                    _ => speaker[id] = Some(publisher),
+                if !senders.is(publisher, &process::vehicle_node(id)) {
+                    rejected_reports += 1;
+                    stats.note_reject("report", msg::Reject::Impostor(r.vehicle));
+                    return;
                 }
                 if last_done.is_some_and(|d| r.tick <= d) {
                     return; // late or repeated: already decided
@@ -163,8 +165,17 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
                 pending.entry(r.tick).or_insert_with(|| vec![None; n])[id] = Some(rep);
             })
             .map_err(e)?;
-        // The newest tick with reports is the one to decide.
-        let Some((&target, _)) = pending.iter().next_back() else {
+        // Lockstep: the one pending tick. Realtime: the oldest pending tick,
+        // decided at once when a newer tick has begun (a late vehicle must
+        // not hold up the others; it acts on the newest setpoint it has).
+        let realtime = matches!(mode, TimeMode::Realtime { .. });
+        let chosen = if realtime {
+            pending.iter().next()
+        } else {
+            pending.iter().next_back()
+        };
+        let newer_begun = realtime && pending.len() > 1;
+        let Some((&target, _)) = chosen else {
             if !p.report.wait(process::LIVENESS_SLICE).map_err(e)? {
                 if last_sign_of_world.elapsed() > process::WORLD_SILENCE
                     && !fleet.is_alive(process::WORLD_NODE)
@@ -181,9 +192,14 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
         let got = pending[&target].clone();
         let first = *first_seen.get_or_insert_with(Instant::now);
         let complete = (0..n).all(|i| !expected[i] || got[i].is_some());
-        let timed_out = first.elapsed() > mode.report_wait(sc.dt);
+        let timed_out = first.elapsed() > mode.report_wait(sc.dt) || newer_begun;
         if !complete && !timed_out {
-            if !p.report.wait(process::LIVENESS_SLICE).map_err(e)? {
+            let left = mode.report_wait(sc.dt).saturating_sub(first.elapsed());
+            if !p
+                .report
+                .wait(left.min(process::LIVENESS_SLICE))
+                .map_err(e)?
+            {
                 let nodes = fleet.nodes();
                 for i in 0..n {
                     if expected[i]
@@ -194,7 +210,6 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
                     {
                         warn!(vehicle = i, tick = target, "vehicle lost");
                         expected[i] = false;
-                        speaker[i] = None;
                     }
                 }
             }
@@ -230,6 +245,7 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
         }
         p.setpoint.send(&frame).map_err(e)?;
         last_done = Some(target);
+        cpu.tick(target);
         first_seen = None;
         pending = pending.split_off(&(target + 1));
     };
@@ -259,6 +275,7 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
             rejected: 0,
         },
     ];
+    cpu.record(&mut stats);
     stats.write(&args.out);
     info!(code, "coordinator down");
     Ok(code)

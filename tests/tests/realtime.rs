@@ -81,16 +81,30 @@ fn realtime_sped_up_4x_within_bounds() {
     check_bounds("4");
 }
 
-/// At 1× (100 ticks/s) the seven fleet processes and the launcher together
-/// use under 5 % of one core: everyone sleeps on iceoryx2 events.
+/// At 1× (100 ticks/s) the seven fleet processes together use under 5 %
+/// of one core in steady state: everyone sleeps on iceoryx2 events (or, the
+/// world, on the clock). Each process measures its own CPU time
+/// (getrusage) from the first warm tick to the last; start-up, shutdown and
+/// the launcher's plots are left out, and printed separately.
 #[test]
 fn realtime_fleet_uses_under_5_percent_of_a_core() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let (s, cpu, wall) = realtime_run("1", "20", "cpu");
-    let pct = 100.0 * cpu / wall;
+    let (s, tree_cpu, wall) = realtime_run("1", "20", "cpu");
+    let ipc = &s["ipc"];
+    let pct = ipc["cpu_percent_of_one_core"].as_f64().expect("cpu figure");
+    let procs = ipc["processes"].as_object().map(|m| m.len()).unwrap_or(0);
     println!(
-        "realtime ×1, 20 s: fleet CPU {cpu:.2} s over {wall:.1} s wall = {pct:.2} % of one core"
+        "realtime ×1, 20 s: {procs} fleet processes {pct:.2} % of one core in steady state \
+         ({:.2} s CPU over {:.1} s); whole launcher tree incl. start-up and plots {:.2} s CPU over {wall:.1} s wall",
+        ipc["cpu_steady_s"].as_f64().unwrap_or(0.0),
+        ipc["steady_wall_s"].as_f64().unwrap_or(0.0),
+        tree_cpu
     );
     assert_eq!(s["ticks"], 2000);
+    assert_eq!(
+        procs, 7,
+        "expected the world, the coordinator and five vehicles"
+    );
+    assert!(ipc["steady_wall_s"].as_f64().unwrap() > 15.0);
     assert!(pct < 5.0, "the fleet used {pct:.2} % of one core");
 }

@@ -37,11 +37,18 @@ pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
     let node = fleet.node(&node_name).map_err(|e| e.to_string())?;
     let mut p = Ports {
         truth: node.subscriber(&ipc::TRUTH).map_err(|e| e.to_string())?,
-        setpoint: node.subscriber(&ipc::SETPOINT).map_err(|e| e.to_string())?,
+        // Realtime: the setpoint is only read when the next truth arrives
+        // (no second wake-up per tick).
+        setpoint: match mode {
+            TimeMode::Lockstep => node.subscriber(&ipc::SETPOINT),
+            TimeMode::Realtime { .. } => node.quiet_subscriber(&ipc::SETPOINT),
+        }
+        .map_err(|e| e.to_string())?,
         report: node.publisher(&ipc::REPORT).map_err(|e| e.to_string())?,
         command: node.publisher(&ipc::COMMAND).map_err(|e| e.to_string())?,
     };
     let bounds = Bounds::for_scenario(&sc);
+    let mut senders = ipc::Senders::new(&fleet);
     let mut onboard = Onboard::new(&sc, id);
     let mut stats = IpcStats {
         node: node_name.clone(),
@@ -49,6 +56,7 @@ pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
     };
     info!(vehicle = id, mode = mode.name(), "vehicle up");
     let mut last_tick: Option<u64> = None;
+    let mut cpu = process::CpuMeter::default();
     let mut last_sign_of_world = Instant::now();
     // Newest setpoint seen (realtime acts on it when this tick's is late).
     let mut newest_sp: Option<(u64, Setpoint)> = None;
@@ -61,7 +69,12 @@ pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
         let mut stop = false;
         let mut rejected = 0;
         p.truth
-            .drain(|f, _| {
+            .drain(|f, sender| {
+                if !senders.is(sender, process::WORLD_NODE) {
+                    rejected += 1;
+                    stats.note_reject("truth", "not sent by the world's node");
+                    return;
+                }
                 if let Err(why) = f.validate(&bounds) {
                     rejected += 1;
                     stats.note_reject("truth", why);
@@ -77,6 +90,7 @@ pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
             .map_err(|e| e.to_string())?;
         p.truth.rejected += rejected;
         if stop {
+            cpu.stop();
             break 0;
         }
         let Some(f) = frame.filter(|f| last_tick.is_none_or(|t| f.tick > t)) else {
@@ -98,6 +112,7 @@ pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
         };
         last_sign_of_world = Instant::now();
         last_tick = Some(f.tick);
+        cpu.tick(f.tick);
         let me = f.vehicles[id];
         let m = onboard.sense(me.value());
         let report = Report {
@@ -114,27 +129,30 @@ pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
             measurement: m.unwrap_or(0.0),
         };
         p.report.send(&report).map_err(|e| e.to_string())?;
-        let sp = wait_setpoint(
-            &mut p,
-            &fleet,
-            &bounds,
-            &mut stats,
-            mode,
-            sc.dt,
-            f.tick,
-            id,
-            &mut coordinator_seen_dead,
-        )?;
-        let sp = match (sp, mode) {
-            (Some(s), _) => {
-                newest_sp = Some((f.tick, s));
-                Some(s)
+        let sp = match mode {
+            // Lockstep: wait for the coordinator's answer to this report.
+            TimeMode::Lockstep => wait_setpoint(
+                &mut p,
+                &fleet,
+                &mut senders,
+                &bounds,
+                &mut stats,
+                mode,
+                sc.dt,
+                f.tick,
+                id,
+                &mut coordinator_seen_dead,
+            )?,
+            // Realtime: act at once on the newest setpoint, while it is
+            // fresh (1 s); then the vehicle holds station.
+            TimeMode::Realtime { .. } => {
+                if let Some(s) = newest_setpoint(&mut p, &mut senders, &bounds, &mut stats, id)? {
+                    newest_sp = Some(s);
+                }
+                newest_sp
+                    .filter(|(t, _)| (f.tick.saturating_sub(*t) as f64) * sc.dt <= 1.0)
+                    .map(|(_, s)| s)
             }
-            // Realtime: act on the newest setpoint while it is fresh (1 s).
-            (None, TimeMode::Realtime { .. }) => newest_sp
-                .filter(|(t, _)| (f.tick.saturating_sub(*t) as f64) * sc.dt <= 1.0)
-                .map(|(_, s)| s),
-            (None, TimeMode::Lockstep) => None,
         };
         let (v, omega) = onboard.command(Vec2::new(me.x, me.y), me.theta, sp.as_ref());
         p.command
@@ -142,6 +160,7 @@ pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
                 tick: f.tick,
                 vehicle: id as u32,
                 _pad: 0,
+                sent_ns: ipc::monotonic_ns(),
                 v,
                 omega,
             })
@@ -149,15 +168,11 @@ pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
     };
     stats.ports = vec![
         port(p.truth.name, 0, p.truth.received, p.truth.rejected),
-        port(
-            p.setpoint.name,
-            0,
-            p.setpoint.received,
-            p.setpoint.rejected,
-        ),
+        port(p.setpoint.name, 0, p.setpoint.received, p.setpoint.rejected),
         port(p.report.name, p.report.sent, 0, 0),
         port(p.command.name, p.command.sent, 0, 0),
     ];
+    cpu.record(&mut stats);
     stats.write(&args.out);
     info!(vehicle = id, code, "vehicle down");
     Ok(code)
@@ -172,6 +187,38 @@ fn port(name: &str, sent: u64, received: u64, rejected: u64) -> PortStats {
     }
 }
 
+/// The newest valid setpoint from the coordinator's node waiting in the
+/// queue, with its tick.
+fn newest_setpoint(
+    p: &mut Ports,
+    senders: &mut ipc::Senders,
+    bounds: &Bounds,
+    stats: &mut IpcStats,
+    id: usize,
+) -> Result<Option<(u64, Setpoint)>, String> {
+    let mut got: Option<(u64, Setpoint)> = None;
+    let mut rejected = 0;
+    p.setpoint
+        .drain(|f, sender| match f.validate(bounds) {
+            Ok(()) if senders.is(sender, process::COORDINATOR_NODE) => {
+                if got.is_none_or(|(t, _)| f.tick > t) {
+                    got = f.entries[id].to_setpoint().map(|s| (f.tick, s));
+                }
+            }
+            Ok(()) => {
+                rejected += 1;
+                stats.note_reject("setpoint", "not sent by the coordinator's node");
+            }
+            Err(why) => {
+                rejected += 1;
+                stats.note_reject("setpoint", why);
+            }
+        })
+        .map_err(|e| e.to_string())?;
+    p.setpoint.rejected += rejected;
+    Ok(got)
+}
+
 /// Waits for the setpoint of `tick`. Returns None when it does not come in
 /// time, or at once while the coordinator is known dead (lockstep: holding
 /// station costs no waiting).
@@ -179,6 +226,7 @@ fn port(name: &str, sent: u64, received: u64, rejected: u64) -> PortStats {
 fn wait_setpoint(
     p: &mut Ports,
     fleet: &Fleet,
+    senders: &mut ipc::Senders,
     bounds: &Bounds,
     stats: &mut IpcStats,
     mode: TimeMode,
@@ -192,8 +240,16 @@ fn wait_setpoint(
         let mut got = None;
         let sub = &mut p.setpoint;
         let mut rejected = 0;
-        sub.drain(|f, _| match f.validate(bounds) {
-            Ok(()) if f.tick == tick => got = f.entries[id].to_setpoint(),
+        sub.drain(|f, sender| match f.validate(bounds) {
+            Ok(()) if !senders.is(sender, process::COORDINATOR_NODE) => {
+                rejected += 1;
+                stats.note_reject("setpoint", "not sent by the coordinator's node");
+            }
+            // This tick's setpoint; in realtime a newer one means this vehicle
+            // is behind: act on it and catch up.
+            Ok(()) if f.tick == tick || (f.tick > tick && !matches!(mode, TimeMode::Lockstep)) => {
+                got = f.entries[id].to_setpoint()
+            }
             Ok(()) => {}
             Err(why) => {
                 rejected += 1;

@@ -26,8 +26,6 @@ const COMMAND_DEADLINE: Duration = Duration::from_secs(10);
 /// How often the world re-sends the current truth while waiting (covers a
 /// reader that subscribed just after the send).
 const RESEND: Duration = Duration::from_millis(50);
-/// Realtime: how often (in ticks) the world re-checks which vehicles live.
-const REALTIME_LIVENESS_TICKS: u64 = 50;
 /// Realtime: a command older than this many ticks is no longer applied.
 const STALE_TICKS: u64 = 50;
 
@@ -41,6 +39,7 @@ struct Ports {
 }
 
 struct Rejects {
+    senders: ipc::Senders,
     stats: IpcStats,
     command: u64,
     report: u64,
@@ -62,9 +61,13 @@ pub fn run(args: &ProcessArgs, hold_ticks: &[u64]) -> Result<i32, String> {
     let mut p = Ports {
         truth: node.publisher(&ipc::TRUTH).map_err(e)?,
         fault: node.publisher(&ipc::FAULT).map_err(e)?,
-        command: node.subscriber(&ipc::COMMAND).map_err(e)?,
-        report: node.subscriber(&ipc::REPORT).map_err(e)?,
-        status: node.subscriber(&ipc::STATUS).map_err(e)?,
+        command: match mode {
+            TimeMode::Lockstep => node.subscriber(&ipc::COMMAND),
+            TimeMode::Realtime { .. } => node.quiet_subscriber(&ipc::COMMAND),
+        }
+        .map_err(e)?,
+        report: node.quiet_subscriber(&ipc::REPORT).map_err(e)?,
+        status: node.quiet_subscriber(&ipc::STATUS).map_err(e)?,
         fault_ack: node.subscriber(&ipc::FAULT_ACK).map_err(e)?,
     };
     let bounds = Bounds::for_scenario(&sc);
@@ -73,6 +76,7 @@ pub fn run(args: &ProcessArgs, hold_ticks: &[u64]) -> Result<i32, String> {
     let mut rec =
         RunRecorder::create(&args.out, &sc, &terrain).map_err(|e| format!("run directory: {e}"))?;
     let mut rj = Rejects {
+        senders: ipc::Senders::new(&fleet),
         stats: IpcStats {
             node: process::WORLD_NODE.into(),
             ..Default::default()
@@ -96,6 +100,7 @@ pub fn run(args: &ProcessArgs, hold_ticks: &[u64]) -> Result<i32, String> {
     let period = mode.tick_period(sc.dt);
     let mut next_tick_at = Instant::now();
     let mut interrupted = false;
+    let mut cpu = process::CpuMeter::default();
     'ticks: for tick in 0..sc.ticks() {
         if let Some(index) = hold_ticks.iter().position(|&t| t == tick) {
             if matches!(mode, TimeMode::Lockstep) {
@@ -103,6 +108,7 @@ pub fn run(args: &ProcessArgs, hold_ticks: &[u64]) -> Result<i32, String> {
                 refresh_alive(&fleet, &mut world);
             }
         }
+        cpu.tick(tick);
         let mut frame = TruthFrame::new(tick, n);
         for i in 0..n {
             let pose = world.poses[i];
@@ -180,15 +186,33 @@ pub fn run(args: &ProcessArgs, hold_ticks: &[u64]) -> Result<i32, String> {
                         }
                     }
                 }
+                // Realtime, first tick: wait like lockstep until everyone has
+                // answered once (processes are still connecting), then run
+                // on the clock from there.
+                (TimeMode::Realtime { .. }, Some(_)) if tick == 0 => {
+                    let all_in = (0..n).all(|i| !world.alive[i] || cmds[i].is_some());
+                    if all_in || started.elapsed() > COMMAND_DEADLINE {
+                        next_tick_at = Instant::now();
+                        break;
+                    }
+                    if !p.command.wait(process::LIVENESS_SLICE).map_err(e)?
+                        && last_send.elapsed() >= RESEND
+                    {
+                        p.truth.send(&frame).map_err(e)?;
+                        last_send = Instant::now();
+                    }
+                }
                 (TimeMode::Realtime { .. }, Some(period)) => {
                     let now = Instant::now();
                     let due = next_tick_at + period;
                     if now >= due {
                         break;
                     }
-                    p.command
-                        .wait((due - now).min(process::LIVENESS_SLICE))
-                        .map_err(e)?;
+                    // Sleep on the clock to the next tick (a listener's timeout
+                    // is rounded up to the kernel's jiffies, up to several ms
+                    // late); the commands wait in their queue meanwhile and
+                    // carry their own send times for the latency.
+                    std::thread::sleep(due - now);
                 }
                 (TimeMode::Realtime { .. }, None) => unreachable!("realtime has a period"),
             }
@@ -199,10 +223,11 @@ pub fn run(args: &ProcessArgs, hold_ticks: &[u64]) -> Result<i32, String> {
             if now > next_tick_at + 10 * period {
                 next_tick_at = now; // overloaded: do not try to catch up
             }
-            // Listing nodes costs about a millisecond: twice a second is
-            // enough here (the coordinator notices a silent vehicle itself).
-            if tick % REALTIME_LIVENESS_TICKS == 0 {
-                refresh_alive(&fleet, &mut world);
+            // Realtime liveness without listing nodes (a listing costs about
+            // 3 ms here): a vehicle is alive while its commands keep coming.
+            for (i, a) in world.alive.iter_mut().enumerate() {
+                *a = cmds[i].is_some_and(|c| tick.saturating_sub(c.0) <= STALE_TICKS)
+                    || (tick < STALE_TICKS && *a);
             }
         }
         // Commands to apply this tick.
@@ -243,6 +268,7 @@ pub fn run(args: &ProcessArgs, hold_ticks: &[u64]) -> Result<i32, String> {
             .map_err(|e| format!("run directory: {e}"))?;
         world.step(&apply);
     }
+    cpu.stop();
     // Tell everyone the run is over.
     let mut stop = TruthFrame::new(sc.ticks(), n);
     stop.flags = TruthFrame::STOP;
@@ -270,6 +296,7 @@ pub fn run(args: &ProcessArgs, hold_ticks: &[u64]) -> Result<i32, String> {
         port(p.fault.name, p.fault.sent, 0, 0),
         port(p.fault_ack.name, 0, p.fault_ack.received, 0),
     ];
+    cpu.record(&mut rj.stats);
     rj.stats.write(&args.out);
     info!(interrupted, "world down");
     Ok(if interrupted { EXIT_INTERRUPTED } else { 0 })
@@ -343,68 +370,109 @@ fn drain_inputs(
     sent_ns: &[u64],
     latencies: &mut Vec<f64>,
 ) -> Result<(), String> {
-    let now = ipc::monotonic_ns();
+    let senders = &mut rj.senders;
+    let stats = &mut rj.stats;
+    let (rc, rr, rs) = (&mut rj.command, &mut rj.report, &mut rj.status);
     p.command
-        .drain(|c, _| {
-            let ok = c
-                .validate(b)
-                .and_then(|_| fleet_common::msg::check_tick(c.tick, tick, STALE_TICKS, 0));
-            match ok {
+        .drain(|c, sender| {
+            match accept(
+                c,
+                c.tick,
+                tick,
+                b,
+                senders,
+                sender,
+                &process::vehicle_node(c.vehicle as usize),
+            ) {
                 Ok(()) => {
                     let i = c.vehicle as usize;
                     if cmds[i].is_none_or(|old| c.tick > old.0) {
-                        if c.tick + 1024 > tick && sent_ns[(c.tick % 1024) as usize] > 0 {
-                            latencies.push(
-                                now.saturating_sub(sent_ns[(c.tick % 1024) as usize]) as f64 / 1e3,
-                            );
+                        // From the truth frame's send to the command's send.
+                        let sent = sent_ns[(c.tick % 1024) as usize];
+                        if sent > 0 && c.sent_ns >= sent && tick - c.tick < 1024 {
+                            latencies.push((c.sent_ns - sent) as f64 / 1e3);
                         }
                         cmds[i] = Some((c.tick, c.v, c.omega));
                     }
                 }
                 Err(why) => {
-                    rj.command += 1;
-                    rj.stats.note_reject("command", why);
+                    *rc += 1;
+                    stats.note_reject("command", why);
                 }
             }
         })
         .map_err(|e| e.to_string())?;
     p.report
-        .drain(|r, _| {
-            match r
-                .validate(b)
-                .and_then(|_| fleet_common::msg::check_tick(r.tick, tick, STALE_TICKS, 0))
-            {
+        .drain(|r, sender| {
+            match accept(
+                r,
+                r.tick,
+                tick,
+                b,
+                senders,
+                sender,
+                &process::vehicle_node(r.vehicle as usize),
+            ) {
                 Ok(()) => {
                     if r.tick == tick || measured[r.vehicle as usize].is_none() {
                         measured[r.vehicle as usize] = r.measurement();
                     }
                 }
                 Err(why) => {
-                    rj.report += 1;
-                    rj.stats.note_reject("report", why);
+                    *rr += 1;
+                    stats.note_reject("report", why);
                 }
             }
         })
         .map_err(|e| e.to_string())?;
     p.status
-        .drain(|s, _| {
-            match s
-                .validate(b)
-                .and_then(|_| fleet_common::msg::check_tick(s.tick, tick, STALE_TICKS, 0))
-            {
+        .drain(|s, sender| {
+            match accept(
+                s,
+                s.tick,
+                tick,
+                b,
+                senders,
+                sender,
+                process::COORDINATOR_NODE,
+            ) {
                 Ok(()) => {
                     if status_of.is_none_or(|o| s.tick >= o.tick) {
                         *status_of = Some(*s);
                     }
                 }
                 Err(why) => {
-                    rj.status += 1;
-                    rj.stats.note_reject("status", why);
+                    *rs += 1;
+                    stats.note_reject("status", why);
                 }
             }
         })
         .map_err(|e| e.to_string())?;
     Ok(())
+}
+
+/// A received message is used only if its fields are valid, its tick is
+/// plausible (at most `STALE_TICKS` old, never ahead of the world) and it
+/// comes from the node entitled to send it (`name`; its id is in the
+/// message for vehicles, so a message for `vehicle-3` must come from the
+/// node `vehicle-3`).
+#[allow(clippy::too_many_arguments)]
+fn accept<M: Validate>(
+    m: &M,
+    msg_tick: u64,
+    tick: u64,
+    b: &Bounds,
+    senders: &mut ipc::Senders,
+    sender: u128,
+    name: &str,
+) -> Result<(), fleet_common::msg::Reject> {
+    m.validate(b)?;
+    fleet_common::msg::check_tick(msg_tick, tick, STALE_TICKS, 0)?;
+    if senders.is(sender, name) {
+        Ok(())
+    } else {
+        Err(fleet_common::msg::Reject::Impostor(u32::MAX))
+    }
 }
 
 /// The formation row of tick `tick`: from the coordinator's status of that

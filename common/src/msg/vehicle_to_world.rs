@@ -3,14 +3,17 @@
 use super::{check, check_vehicle, Bounds, Reject, Validate};
 use iceoryx2::prelude::ZeroCopySend;
 
-/// Field order: tick, vehicle, v, omega.
+/// Field order: tick, vehicle, sent_ns, v, omega.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("isocline_fleet::Command::v1")]
+#[type_name("isocline_fleet::Command::v2")]
 pub struct Command {
     pub tick: u64,
     pub vehicle: u32,
     pub _pad: u32,
+    /// CLOCK_MONOTONIC when sent, ns: with the truth frame's `sent_ns`, the
+    /// sensor-to-command latency.
+    pub sent_ns: u64,
     /// Forward speed, units/s.
     pub v: f64,
     /// Turn rate, rad/s.

@@ -129,6 +129,8 @@ pub fn merge_ipc(dir: &Path) -> (Value, u64, Value) {
     let mut processes = serde_json::Map::new();
     let mut latency = Value::Null;
     let mut missed = 0u64;
+    let (mut cpu_steady, mut steady_wall, mut cpu_total, mut peak_rss) =
+        (0.0f64, 0.0f64, 0.0f64, 0u64);
     if let Ok(rd) = std::fs::read_dir(dir) {
         let mut files: Vec<_> = rd.flatten().map(|e| e.path()).collect();
         files.sort();
@@ -156,6 +158,12 @@ pub fn merge_ipc(dir: &Path) -> (Value, u64, Value) {
                 latency = json!({"samples": l.samples, "p50_us": l.p50, "p99_us": l.p99, "max_us": l.max});
             }
             missed += st.missed_deadlines;
+            cpu_total += st.cpu_total_s;
+            cpu_steady += st.cpu_steady_s.unwrap_or(0.0);
+            if st.node == fleet_common::process::WORLD_NODE {
+                steady_wall = st.steady_wall_s.unwrap_or(0.0);
+            }
+            peak_rss = peak_rss.max(st.max_rss_kb);
             processes.insert(
                 st.node.clone(),
                 json!({"ports": st.ports, "reject_reasons": st.reject_reasons}),
@@ -181,6 +189,11 @@ pub fn merge_ipc(dir: &Path) -> (Value, u64, Value) {
             "services": services,
             "sensor_to_command_latency": latency,
             "missed_deadlines": missed,
+            "cpu_total_s": cpu_total,
+            "cpu_steady_s": cpu_steady,
+            "steady_wall_s": steady_wall,
+            "cpu_percent_of_one_core": if steady_wall > 0.0 { json!(100.0 * cpu_steady / steady_wall) } else { Value::Null },
+            "peak_rss_mb": peak_rss as f64 / 1024.0,
             "processes": processes,
         }),
         rejected,
@@ -270,6 +283,9 @@ pub fn print_table(s: &Value, dir: &Path) {
             f(&fault["detected_s"]),
             f(&fault["reformed_s"])
         );
+    }
+    if let Some(since) = s["holding_since_s"].as_f64() {
+        println!("  status                      holding since {since:.2} s: fewer than three vehicles left");
     }
     println!(
         "  {} ticks in {:.2} s wall ({:.0} ticks/s)",

@@ -82,6 +82,12 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
 
 /// Runs a planned run to the end.
 pub fn execute(a: &RunArgs, plan: Plan) -> Outcome {
+    if std::fs::read_dir(&plan.out).is_ok_and(|mut d| d.next().is_some()) {
+        return Outcome::Failed(format!(
+            "the run directory {} already exists and is not empty; choose another --out",
+            plan.out.display()
+        ));
+    }
     if let Err(e) = std::fs::create_dir_all(&plan.out) {
         return Outcome::Failed(format!(
             "cannot create the run directory {}: {e}",
@@ -164,7 +170,9 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
             .map_err(e)?;
         node.ensure_service::<fleet_common::msg::Command>(&ipc::COMMAND)
             .map_err(e)?;
-        let mut status = node.subscriber::<StatusMsg>(&ipc::STATUS).map_err(e)?;
+        let mut status = node
+            .quiet_subscriber::<StatusMsg>(&ipc::STATUS)
+            .map_err(e)?;
         let mut fault_sub = node.subscriber::<FaultSignal>(&ipc::FAULT).map_err(e)?;
         let mut fault_ack = node.publisher::<FaultSignal>(&ipc::FAULT_ACK).map_err(e)?;
         let lockstep = matches!(tm, TimeMode::Lockstep);
@@ -206,6 +214,7 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
             .map(|&fault| Injected { fault, done: false })
             .collect();
         let mut newest_tick = 0u64;
+        let mut senders = ipc::Senders::new(&fleet);
         let result = loop {
             if ipc::termination_requested() {
                 break Outcome::Interrupted;
@@ -215,8 +224,11 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
             fault_sub.wait(Duration::from_millis(100)).map_err(e)?;
             let mut newest: Option<StatusMsg> = None;
             status
-                .drain(|s, _| {
-                    if s.validate(&bounds).is_ok() && newest.is_none_or(|n| s.tick >= n.tick) {
+                .drain(|s, sender| {
+                    if s.validate(&bounds).is_ok()
+                        && senders.is(sender, process::COORDINATOR_NODE)
+                        && newest.is_none_or(|n| s.tick >= n.tick)
+                    {
                         newest = Some(*s);
                     }
                 })
@@ -234,7 +246,13 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
             }
             // Faults: lockstep on the world's hold signal, realtime by the status tick.
             let mut holds: Vec<FaultSignal> = Vec::new();
-            fault_sub.drain(|f, _| holds.push(*f)).map_err(e)?;
+            fault_sub
+                .drain(|f, sender| {
+                    if senders.is(sender, process::WORLD_NODE) {
+                        holds.push(*f)
+                    }
+                })
+                .map_err(e)?;
             for h in holds {
                 if let Some(inj) = injected.get_mut(h.index as usize) {
                     if !inj.done && inj.fault.tick == h.tick {
@@ -290,17 +308,21 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
         };
         prog.finish();
         // Completed: the others saw the world's stop and are exiting.
-        let grace = if matches!(result, Outcome::Completed(_)) {
-            Duration::from_secs(10)
-        } else {
-            Duration::from_secs(3)
+        // After a completed run (the world said stop) and after the world's
+        // death, the others stop by themselves: give them time to, then
+        // stop whoever is left.
+        let world_gone = procs
+            .iter()
+            .any(|p| p.target == Target::World && p.exit.is_some());
+        let grace = match &result {
+            Outcome::Completed(_) => Duration::from_secs(10),
+            _ if world_gone => process::WORLD_SILENCE + Duration::from_secs(3),
+            _ => Duration::ZERO,
         };
-        if matches!(result, Outcome::Completed(_)) {
-            let end = Instant::now() + grace;
-            while Instant::now() < end && procs.iter().any(|p| p.exit.is_none()) {
-                reap(&mut procs);
-                std::thread::sleep(Duration::from_millis(5));
-            }
+        let end = Instant::now() + grace;
+        while Instant::now() < end && procs.iter().any(|p| p.exit.is_none()) {
+            reap(&mut procs);
+            std::thread::sleep(Duration::from_millis(5));
         }
         stop_all(&mut procs, &fleet, Duration::from_secs(3));
         if let Outcome::Completed(_) = &result {
@@ -388,6 +410,24 @@ fn finish_summary(plan: &Plan, faults: &[Fault], wall: Option<f64>) -> Result<Va
     );
     if let Some(w) = wall {
         s["wall_time_s"] = serde_json::json!(w);
+    }
+    // How the formation ended: a fleet that fell below three vehicles holds
+    // its centre; say so, and since when.
+    if let Some(last) = rows.last() {
+        let phase = Phase::from_u32(last.phase)
+            .map(|p| p.as_str())
+            .unwrap_or("unknown");
+        s["final_phase"] = serde_json::json!(phase);
+        if last.phase == Phase::Holding as u32 {
+            let since = rows
+                .iter()
+                .rev()
+                .take_while(|r| r.phase == Phase::Holding as u32)
+                .last()
+                .map(|r| r.t);
+            s["status"] = serde_json::json!("holding: fewer than three vehicles left");
+            s["holding_since_s"] = serde_json::json!(since);
+        }
     }
     let ticks = s["ticks"].as_f64().unwrap_or(0.0);
     let wall_s = s["wall_time_s"].as_f64().unwrap_or(0.0);

@@ -1,0 +1,154 @@
+//! `rogue`: a hostile process for tests. It joins a fleet's namespace and
+//! publishes garbage on every service at a high rate: NaN and infinite
+//! numbers, unknown vehicle ids, stale and far-future ticks, out-of-range
+//! values, and plausible-looking messages that impersonate the world, the
+//! coordinator and the vehicles. Every one must be rejected and counted.
+//!
+//! `rogue --fleet NAME --vehicles N [--rate HZ] [--seconds S]`
+
+use clap::Parser;
+use fleet_common::ipc::{self, Fleet};
+use fleet_common::msg::{
+    Command, FaultSignal, Report, SetpointEntry, SetpointFrame, StatusMsg, TruthFrame, VehicleTruth,
+};
+use std::time::{Duration, Instant};
+
+#[derive(Parser)]
+struct Args {
+    #[arg(long)]
+    fleet: String,
+    #[arg(long)]
+    vehicles: usize,
+    /// Bursts per second (each burst: one of every kind on every service).
+    #[arg(long, default_value_t = 500.0)]
+    rate: f64,
+    /// Stop after this long, or when the fleet's world is gone.
+    #[arg(long, default_value_t = 600.0)]
+    seconds: f64,
+}
+
+fn main() {
+    let a = Args::parse();
+    fleet_common::process::init_logging();
+    let fleet = Fleet::new(&a.fleet).expect("fleet name");
+    let node = fleet.node("rogue").expect("node");
+    let mut truth = node.publisher::<TruthFrame>(&ipc::TRUTH).expect("truth");
+    let mut report = node.publisher::<Report>(&ipc::REPORT).expect("report");
+    let mut setpoint = node
+        .publisher::<SetpointFrame>(&ipc::SETPOINT)
+        .expect("setpoint");
+    let mut command = node.publisher::<Command>(&ipc::COMMAND).expect("command");
+    let mut status = node.publisher::<StatusMsg>(&ipc::STATUS).expect("status");
+    let mut fault = node.publisher::<FaultSignal>(&ipc::FAULT).expect("fault");
+    let mut ack = node.publisher::<FaultSignal>(&ipc::FAULT_ACK).expect("ack");
+    let n = a.vehicles;
+    let start = Instant::now();
+    let period = Duration::from_secs_f64(1.0 / a.rate);
+    let mut sent = 0u64;
+    let mut k = 0u64;
+    while start.elapsed().as_secs_f64() < a.seconds && !ipc::termination_requested() {
+        k += 1;
+        if k.is_multiple_of(100) && !fleet.is_alive(fleet_common::process::WORLD_NODE) {
+            break;
+        }
+        let bad = [f64::NAN, f64::INFINITY, -f64::INFINITY, 1e300];
+        let x = bad[(k % 4) as usize];
+        let tick = [0u64, 1 << 40, k][(k % 3) as usize];
+        let v = (k % (n as u64 + 3)) as u32; // sometimes an unknown id
+                                             // Reports and commands: broken values, and plausible impostors.
+        let _ = report.send(&Report {
+            tick,
+            vehicle: v,
+            flags: 1,
+            x,
+            y: 0.0,
+            theta: 0.0,
+            measurement: x,
+        });
+        let _ = report.send(&Report {
+            tick: k,
+            vehicle: (k % n as u64) as u32,
+            flags: 1,
+            x: -2300.0,
+            y: -1100.0,
+            theta: 0.1,
+            measurement: 4000.0,
+        });
+        let _ = command.send(&Command {
+            tick,
+            vehicle: v,
+            _pad: 0,
+            sent_ns: 0,
+            v: x,
+            omega: x,
+        });
+        let _ = command.send(&Command {
+            tick: k,
+            vehicle: (k % n as u64) as u32,
+            _pad: 0,
+            sent_ns: 0,
+            v: 600.0,
+            omega: 3.0,
+        });
+        // Frames: wrong sizes, NaNs, and a plausible fake.
+        let mut t = TruthFrame::new(tick, n + (k % 2) as usize);
+        t.vehicles[0] = VehicleTruth {
+            x,
+            y: x,
+            theta: x,
+            value: x,
+            flags: 3,
+            _pad: 0,
+        };
+        let _ = truth.send(&t);
+        let mut fake = TruthFrame::new(k, n);
+        for e in fake.vehicles.iter_mut().take(n) {
+            *e = VehicleTruth {
+                x: 0.0,
+                y: 0.0,
+                theta: 0.0,
+                value: 4000.0,
+                flags: 3,
+                _pad: 0,
+            };
+        }
+        let _ = truth.send(&fake);
+        let mut sp = SetpointFrame::new(tick, (k % 5) as u32, n);
+        sp.entries[0] = SetpointEntry {
+            kind: (k % 7) as u32,
+            _pad: 0,
+            a: [x, x],
+            b: [x, -1.0],
+        };
+        let _ = setpoint.send(&sp);
+        let mut fake_sp = SetpointFrame::new(k, 2, n);
+        for e in fake_sp.entries.iter_mut().take(n) {
+            *e = SetpointEntry {
+                kind: 3,
+                _pad: 0,
+                a: [0.0, 0.0],
+                b: [0.0, 0.0],
+            };
+        }
+        let _ = setpoint.send(&fake_sp);
+        let mut st = StatusMsg::empty();
+        st.tick = tick;
+        st.phase = (k % 5) as u32;
+        st.centroid = [x, x];
+        st.curve_len = 1000;
+        let _ = status.send(&st);
+        let _ = fault.send(&FaultSignal {
+            tick,
+            index: 77,
+            _pad: 0,
+        });
+        let _ = ack.send(&FaultSignal {
+            tick,
+            index: 77,
+            _pad: 0,
+        });
+        sent += 13;
+        std::thread::sleep(period); // pacing of a load generator, not synchronisation
+    }
+    println!("rogue sent {sent} messages");
+}
