@@ -103,6 +103,10 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
     let mut first_seen: Option<Instant> = None;
     let mut need_resume = resume;
     let mut world_tick = 0u64;
+    // Which vehicles the world counts as alive at each tick (lockstep: the
+    // reports to wait for, so that a joining vehicle joins at the same tick
+    // in every run).
+    let mut alive_at: BTreeMap<u64, Vec<bool>> = BTreeMap::new();
     let mut cpu = process::CpuMeter::default();
     let mut last_sign_of_world = Instant::now();
     info!(mode = mode.name(), resume, "coordinator up");
@@ -120,6 +124,8 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
                 Ok(()) => {
                     stop |= f.stop();
                     world_tick = world_tick.max(f.tick);
+                    let alive: Vec<bool> = f.vehicles[..n].iter().map(|v| v.alive()).collect();
+                    alive_at.insert(f.tick, alive);
                 }
                 Err(why) => {
                     rejected_truth += 1;
@@ -191,6 +197,17 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
         last_sign_of_world = Instant::now();
         let got = pending[&target].clone();
         let first = *first_seen.get_or_insert_with(Instant::now);
+        if !realtime {
+            if let Some(alive) = alive_at.get(&target) {
+                for i in 0..n {
+                    if alive[i] && !expected[i] {
+                        info!(vehicle = i, tick = target, "vehicle joined");
+                        expected[i] = true;
+                    }
+                }
+            }
+            alive_at = alive_at.split_off(&target.saturating_sub(1));
+        }
         let complete = (0..n).all(|i| !expected[i] || got[i].is_some());
         let timed_out = first.elapsed() > mode.report_wait(sc.dt) || newer_begun;
         if !complete && !timed_out {

@@ -103,3 +103,57 @@ pub fn summary(dir: &Path) -> serde_json::Value {
 pub fn file(dir: &Path, name: &str) -> PathBuf {
     dir.join(name)
 }
+
+/// Waits (on the fleet's status events, with a deadline) until the
+/// coordinator of `fleet` has published a status for tick ≥ `tick`.
+pub fn wait_for_tick(fleet: &str, tick: u64, deadline: Duration) -> bool {
+    let f = Fleet::new(fleet).expect("fleet name");
+    let end = Instant::now() + deadline;
+    // The fleet may not exist yet: retry the node until its services do.
+    let node = loop {
+        if let Ok(n) = f.node("observer") {
+            break n;
+        }
+        if Instant::now() > end {
+            return false;
+        }
+    };
+    let Ok(mut status) =
+        node.subscriber::<fleet_common::msg::StatusMsg>(&fleet_common::ipc::STATUS)
+    else {
+        return false;
+    };
+    while Instant::now() < end {
+        let mut newest = 0;
+        let _ = status.drain(|s, _| newest = newest.max(s.tick));
+        if newest >= tick {
+            return true;
+        }
+        let _ = status.wait(Duration::from_millis(100));
+    }
+    false
+}
+
+/// Pids of every process whose command line names `--fleet <fleet>`.
+pub fn fleet_pids(fleet: &str) -> Vec<i32> {
+    let mut out = Vec::new();
+    let Ok(rd) = std::fs::read_dir("/proc") else {
+        return out;
+    };
+    for e in rd.flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
+            continue;
+        };
+        let args: Vec<&[u8]> = cmd.split(|b| *b == 0).collect();
+        if args
+            .windows(2)
+            .any(|w| w[0] == b"--fleet" && w[1] == fleet.as_bytes())
+        {
+            out.push(pid);
+        }
+    }
+    out
+}

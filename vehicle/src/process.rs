@@ -14,6 +14,9 @@ use fleet_common::Vec2;
 use std::time::{Duration, Instant};
 use tracing::{debug, info, warn};
 
+/// How often an unanswered report is sent again (lockstep).
+const RESEND: Duration = Duration::from_millis(50);
+
 struct Ports {
     truth: Sub<TruthFrame>,
     setpoint: Sub<SetpointFrame>,
@@ -137,9 +140,7 @@ pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
                 &mut senders,
                 &bounds,
                 &mut stats,
-                mode,
-                sc.dt,
-                f.tick,
+                &report,
                 id,
                 &mut coordinator_seen_dead,
             )?,
@@ -219,9 +220,12 @@ fn newest_setpoint(
     Ok(got)
 }
 
-/// Waits for the setpoint of `tick`. Returns None when it does not come in
-/// time, or at once while the coordinator is known dead (lockstep: holding
-/// station costs no waiting).
+/// Lockstep: waits for the setpoint answering `report`, re-sending the
+/// report every [`RESEND`] (a coordinator that has just started may not
+/// have been listening yet; the coordinator ignores repeats). Returns None
+/// when none comes in time, or at once while the coordinator is known dead
+/// (holding station costs no waiting); a restarted coordinator is noticed
+/// by its node.
 #[allow(clippy::too_many_arguments)]
 fn wait_setpoint(
     p: &mut Ports,
@@ -229,51 +233,41 @@ fn wait_setpoint(
     senders: &mut ipc::Senders,
     bounds: &Bounds,
     stats: &mut IpcStats,
-    mode: TimeMode,
-    dt: f64,
-    tick: u64,
+    report: &Report,
     id: usize,
     coordinator_dead: &mut bool,
 ) -> Result<Option<Setpoint>, String> {
-    let deadline = Instant::now() + mode.setpoint_wait(dt);
+    let tick = report.tick;
+    if *coordinator_dead {
+        if !fleet.is_alive(process::COORDINATOR_NODE) {
+            return Ok(None);
+        }
+        info!(vehicle = id, tick, "the coordinator is back");
+        *coordinator_dead = false;
+    }
+    let start = Instant::now();
+    let deadline = start + TimeMode::Lockstep.setpoint_wait(0.0);
+    let mut last_send = start;
     loop {
         let mut got = None;
-        let sub = &mut p.setpoint;
         let mut rejected = 0;
-        sub.drain(|f, sender| match f.validate(bounds) {
-            Ok(()) if !senders.is(sender, process::COORDINATOR_NODE) => {
-                rejected += 1;
-                stats.note_reject("setpoint", "not sent by the coordinator's node");
-            }
-            // This tick's setpoint; in realtime a newer one means this vehicle
-            // is behind: act on it and catch up.
-            Ok(()) if f.tick == tick || (f.tick > tick && !matches!(mode, TimeMode::Lockstep)) => {
-                got = f.entries[id].to_setpoint()
-            }
-            Ok(()) => {}
-            Err(why) => {
-                rejected += 1;
-                stats.note_reject("setpoint", why);
-            }
-        })
-        .map_err(|e| e.to_string())?;
-        sub.rejected += rejected;
+        p.setpoint
+            .drain(|f, sender| match f.validate(bounds) {
+                Ok(()) if !senders.is(sender, process::COORDINATOR_NODE) => {
+                    rejected += 1;
+                    stats.note_reject("setpoint", "not sent by the coordinator's node");
+                }
+                Ok(()) if f.tick == tick => got = f.entries[id].to_setpoint(),
+                Ok(()) => {}
+                Err(why) => {
+                    rejected += 1;
+                    stats.note_reject("setpoint", why);
+                }
+            })
+            .map_err(|e| e.to_string())?;
+        p.setpoint.rejected += rejected;
         if got.is_some() {
-            if *coordinator_dead {
-                info!(vehicle = id, tick, "setpoints are back");
-                *coordinator_dead = false;
-            }
             return Ok(got);
-        }
-        if *coordinator_dead && matches!(mode, TimeMode::Lockstep) {
-            // Known dead: give a restarted coordinator a moment, no more.
-            if !sub
-                .wait(Duration::from_millis(2))
-                .map_err(|e| e.to_string())?
-            {
-                return Ok(None);
-            }
-            continue;
         }
         let now = Instant::now();
         if now >= deadline {
@@ -281,16 +275,19 @@ fn wait_setpoint(
             return Ok(None);
         }
         let slice = process::LIVENESS_SLICE.min(deadline - now);
-        if !sub.wait(slice).map_err(|e| e.to_string())?
-            && matches!(mode, TimeMode::Lockstep)
-            && !fleet.is_alive(process::COORDINATOR_NODE)
-        {
-            warn!(
-                vehicle = id,
-                tick, "coordinator is not alive: holding station"
-            );
-            *coordinator_dead = true;
-            return Ok(None);
+        if !p.setpoint.wait(slice).map_err(|e| e.to_string())? {
+            if !fleet.is_alive(process::COORDINATOR_NODE) {
+                warn!(
+                    vehicle = id,
+                    tick, "coordinator is not alive: holding station"
+                );
+                *coordinator_dead = true;
+                return Ok(None);
+            }
+            if last_send.elapsed() >= RESEND {
+                p.report.send(report).map_err(|e| e.to_string())?;
+                last_send = Instant::now();
+            }
         }
     }
 }

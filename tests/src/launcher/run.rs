@@ -143,10 +143,18 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
     if cleaned > 0 {
         tracing::info!(cleaned, "removed stale resources of dead nodes");
     }
+    // Another fleet of this name is running if any of its own processes
+    // is (observers and tools in the namespace do not count).
+    let ours = |name: &str| {
+        name == process::WORLD_NODE
+            || name == process::COORDINATOR_NODE
+            || name == process::LAUNCHER_NODE
+            || name.starts_with("vehicle-")
+    };
     let alive: Vec<String> = fleet
         .nodes()
         .into_iter()
-        .filter(|n| n.alive)
+        .filter(|n| n.alive && ours(&n.name))
         .map(|n| n.name)
         .collect();
     if !alive.is_empty() {

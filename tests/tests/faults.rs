@@ -1,0 +1,359 @@
+//! Faults the fleet survives (ARCHITECTURE.md "Faults the fleet survives"),
+//! injected for real: SIGKILL of OS processes, fresh processes started
+//! again, a rogue process on the bus. Every run has a watchdog and its own
+//! fleet name; every test checks that nothing is left behind.
+
+use fleet_tests::harness::{
+    args, assert_nothing_left, fleet_name, fleet_pids, run_launcher, summary, wait_for_tick,
+};
+use fleet_tests::launcher::report::{read_formation, Row};
+use fleet_tests::scratch::Scratch;
+use serde_json::Value;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+const FLEET: &str = env!("CARGO_BIN_EXE_fleet");
+const ROGUE: &str = env!("CARGO_BIN_EXE_rogue");
+const R_P: f64 = 100.0;
+
+fn run(tag: &str, extra: &[&str], dir: &Path) -> (Value, fleet_tests::harness::Finished) {
+    let fleet = fleet_name(tag);
+    let mut a = args(&["--fleet", &fleet, "--out", dir.to_str().unwrap(), "--quiet"]);
+    a.extend(args(extra));
+    let f = run_launcher(FLEET, &a, Duration::from_secs(300));
+    assert!(f.status.success(), "{tag}: {}\n{}", f.status, f.stderr);
+    assert_nothing_left(&fleet);
+    (summary(dir), f)
+}
+
+fn fault(s: &Value, i: usize) -> (f64, f64, Option<f64>) {
+    let f = &s["faults"][i];
+    (
+        f["at_s"].as_f64().unwrap(),
+        f["detected_s"].as_f64().expect("fault detected"),
+        f["reformed_s"].as_f64(),
+    )
+}
+
+/// RMS distance to the true isocline over the rows from `t0` on.
+fn rms_after(rows: &[Row], t0: f64) -> f64 {
+    let d: Vec<f64> = rows
+        .iter()
+        .filter(|r| r.t >= t0)
+        .map(|r| r.distance)
+        .collect();
+    (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt()
+}
+
+#[test]
+fn killing_one_vehicle_mid_loop_reforms_a_square_and_keeps_tracking() {
+    let dir = Scratch::new("kill1");
+    let (s, _) = run("kill1", &["--kill", "2@25"], dir.path());
+    let (at, detected, reformed) = fault(&s, 0);
+    let reformed = reformed.expect("re-formed");
+    let rows = read_formation(dir.path()).unwrap();
+    let after = rms_after(&rows, reformed);
+    println!(
+        "kill vehicle 2 at {at} s: detected after {:.2} s, 4-gon re-formed after {:.2} s, RMS after {:.4} r_P, coverage {}",
+        detected - at,
+        reformed - at,
+        after / R_P,
+        s["tracking"]["coverage"]
+    );
+    assert!(detected - at <= 1.0);
+    assert!(reformed - at <= 30.0);
+    assert!(after <= 0.04 * R_P, "RMS after re-forming {after}");
+    assert!(s["tracking"]["coverage"].as_f64().unwrap() >= 0.98);
+    assert_eq!(s["vehicles"]["final_active"], 4);
+    let last = rows.last().unwrap();
+    assert_eq!(last.active, 4);
+    assert!(
+        last.radius_error < 0.02 && last.angle_error < 0.05,
+        "{last:?}"
+    );
+}
+
+#[test]
+fn two_kills_still_track_and_a_third_holds() {
+    let dir = Scratch::new("kill2");
+    let (s, _) = run("kill2", &["--kill", "1@20", "--kill", "3@30"], dir.path());
+    let (at, detected, reformed) = fault(&s, 1);
+    let reformed = reformed.expect("re-formed as a triangle");
+    let rows = read_formation(dir.path()).unwrap();
+    let after = rms_after(&rows, reformed);
+    println!(
+        "5 → 3: second kill detected after {:.2} s, re-formed after {:.2} s, RMS after {:.4} r_P",
+        detected - at,
+        reformed - at,
+        after / R_P
+    );
+    assert_eq!(s["vehicles"]["final_active"], 3);
+    assert!(after <= 0.04 * R_P, "RMS after re-forming {after}");
+    assert!(s["tracking"]["coverage"].as_f64().unwrap() >= 0.98);
+    assert_eq!(s["final_phase"], "keeping");
+
+    let dir3 = Scratch::new("kill3");
+    let (s3, f3) = run(
+        "kill3",
+        &["--kill", "1@20", "--kill", "3@30", "--kill", "4@40"],
+        dir3.path(),
+    );
+    println!(
+        "5 → 2: status `{}`, since {} s",
+        s3["status"], s3["holding_since_s"]
+    );
+    assert_eq!(s3["final_phase"], "holding");
+    assert_eq!(s3["status"], "holding: fewer than three vehicles left");
+    assert!((s3["holding_since_s"].as_f64().unwrap() - 40.0).abs() <= 1.0);
+    assert!(f3.stdout.contains("holding since"), "{}", f3.stdout);
+}
+
+#[test]
+fn a_restarted_vehicle_rejoins_and_the_pentagon_comes_back() {
+    let dir = Scratch::new("rejoin");
+    let (s, _) = run(
+        "rejoin",
+        &["--kill", "2@20", "--restart", "2@28"],
+        dir.path(),
+    );
+    let (at, detected, reformed) = fault(&s, 1);
+    let reformed = reformed.expect("pentagon re-formed");
+    println!(
+        "restart vehicle 2 at {at} s: noticed after {:.2} s, regular pentagon after {:.2} s",
+        detected - at,
+        reformed - at
+    );
+    assert!(reformed - at <= 30.0);
+    assert_eq!(s["vehicles"]["final_active"], 5);
+    let last = read_formation(dir.path()).unwrap().pop().unwrap();
+    assert_eq!(last.active, 5);
+    assert!(
+        last.radius_error < 0.02 && last.angle_error < 0.05,
+        "{last:?}"
+    );
+}
+
+#[test]
+fn a_restarted_coordinator_resumes_tracking_without_restarting_vehicles() {
+    let dir = Scratch::new("coord");
+    let (s, _) = run(
+        "coord",
+        &["--kill", "coordinator@20", "--restart", "coordinator@25"],
+        dir.path(),
+    );
+    let (at, _, reformed) = fault(&s, 1);
+    let reformed = reformed.expect("tracking again");
+    println!(
+        "coordinator restarted at {at} s: tracking again after {:.2} s",
+        reformed - at
+    );
+    assert!(reformed - at <= 10.0);
+    for i in 0..5 {
+        let log = std::fs::read_to_string(dir.join(&format!("vehicle-{i}.log"))).unwrap();
+        assert_eq!(
+            log.matches("vehicle up").count(),
+            1,
+            "vehicle {i} was restarted:\n{log}"
+        );
+        assert!(
+            log.contains("holding station"),
+            "vehicle {i} never held station:\n{log}"
+        );
+    }
+    let coord = std::fs::read_to_string(dir.join("coordinator.log")).unwrap();
+    assert!(coord.contains("state rebuilt from reports"), "{coord}");
+    assert!(s["tracking"]["coverage"].as_f64().unwrap() >= 0.98);
+}
+
+#[test]
+fn killing_the_world_stops_everything_quickly() {
+    let dir = Scratch::new("world");
+    let fleet = fleet_name("world");
+    let start = Instant::now();
+    let f = run_launcher(
+        FLEET,
+        &args(&[
+            "--kill",
+            "world@5",
+            "--fleet",
+            &fleet,
+            "--out",
+            dir.path().to_str().unwrap(),
+            "--quiet",
+        ]),
+        Duration::from_secs(120),
+    );
+    let wall = start.elapsed();
+    println!(
+        "world killed at t = 5 s: launcher exited {} after {:.2} s in all",
+        f.status,
+        wall.as_secs_f64()
+    );
+    assert!(!f.status.success());
+    assert!(f.stderr.contains("world"), "{}", f.stderr);
+    // Reaching t = 5 s takes well under a second in lockstep; then ≤ 5 s.
+    assert!(wall < Duration::from_secs(7), "took {wall:?}");
+    for i in 0..5 {
+        let log = std::fs::read_to_string(dir.join(&format!("vehicle-{i}.log"))).unwrap();
+        assert!(
+            log.contains("the world is gone"),
+            "vehicle {i} did not notice:\n{log}"
+        );
+    }
+    assert_nothing_left(&fleet);
+}
+
+#[test]
+fn after_sigkill_of_every_process_the_next_launch_works() {
+    let dir = Scratch::new("sigkill");
+    let fleet = fleet_name("sigkill");
+    let out1 = dir.join("first");
+    let mut launcher = std::process::Command::new(FLEET)
+        .args([
+            "--fleet",
+            &fleet,
+            "--out",
+            out1.to_str().unwrap(),
+            "--quiet",
+            "--mode",
+            "realtime",
+            "--speed",
+            "4",
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    assert!(
+        wait_for_tick(&fleet, 300, Duration::from_secs(60)),
+        "the first fleet never got going"
+    );
+    let pids = fleet_pids(&fleet);
+    assert_eq!(
+        pids.len(),
+        8,
+        "launcher + 7 fleet processes, found {pids:?}"
+    );
+    // SAFETY: SIGKILL to processes this test started (directly or not).
+    unsafe {
+        libc::kill(launcher.id() as i32, libc::SIGKILL);
+        for p in &pids {
+            libc::kill(*p, libc::SIGKILL);
+        }
+    }
+    let _ = launcher.wait();
+    // The orphans are reaped by init; wait (with a deadline) until gone.
+    let end = Instant::now() + Duration::from_secs(10);
+    while !fleet_pids(&fleet).is_empty() {
+        assert!(Instant::now() < end, "killed processes linger");
+        std::thread::yield_now();
+    }
+    let out2 = dir.join("second");
+    let f = run_launcher(
+        FLEET,
+        &args(&[
+            "--fleet",
+            &fleet,
+            "--out",
+            out2.to_str().unwrap(),
+            "--quiet",
+            "--duration",
+            "20",
+        ]),
+        Duration::from_secs(120),
+    );
+    assert!(f.status.success(), "{}", f.stderr);
+    let s = summary(&out2);
+    assert_eq!(s["ticks"], 2000);
+    assert!(s["tracking"]["rms_distance_rel"].as_f64().unwrap() <= 0.025);
+    assert_nothing_left(&fleet);
+}
+
+#[test]
+fn a_rogue_publisher_is_rejected_counted_and_changes_nothing() {
+    let dir = Scratch::new("rogue");
+    let fleet = fleet_name("rogue");
+    let out = dir.join("run");
+    let a = args(&["--fleet", &fleet, "--out", out.to_str().unwrap(), "--quiet"]);
+    let launcher = std::thread::spawn(move || run_launcher(FLEET, &a, Duration::from_secs(300)));
+    assert!(
+        wait_for_tick(&fleet, 100, Duration::from_secs(60)),
+        "the fleet never got going"
+    );
+    let rogue = std::process::Command::new(ROGUE)
+        .args([
+            "--fleet",
+            &fleet,
+            "--vehicles",
+            "5",
+            "--rate",
+            "2000",
+            "--seconds",
+            "120",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let f = launcher.join().unwrap();
+    let rogue_out = rogue.wait_with_output().unwrap();
+    assert!(f.status.success(), "{}", f.stderr);
+    println!("{}", String::from_utf8_lossy(&rogue_out.stdout).trim());
+    let s = summary(&out);
+    let rej = &s["messages"]["rejected_by_service"];
+    println!(
+        "rejected: total {}, by service {rej}",
+        s["messages"]["rejected"]
+    );
+    for service in ["truth", "report", "setpoint", "command", "status"] {
+        assert!(
+            rej[service].as_u64().unwrap_or(0) > 0,
+            "nothing rejected on {service}: {rej}"
+        );
+    }
+    assert!(s["messages"]["rejected"].as_u64().unwrap() > 1000);
+    let t = &s["tracking"];
+    assert!(t["rms_distance_rel"].as_f64().unwrap() <= 0.025);
+    assert!(t["p95_distance_rel"].as_f64().unwrap() <= 0.04);
+    // The control law never saw the garbage: the run is the reference run.
+    let reference = dir.join("reference");
+    let r = run_launcher(
+        FLEET,
+        &args(&[
+            "--mode",
+            "reference",
+            "--out",
+            reference.to_str().unwrap(),
+            "--quiet",
+        ]),
+        Duration::from_secs(60),
+    );
+    assert!(r.status.success());
+    assert!(
+        std::fs::read(out.join("vehicles.csv")).unwrap()
+            == std::fs::read(reference.join("vehicles.csv")).unwrap()
+    );
+    assert_nothing_left(&fleet);
+}
+
+#[test]
+fn a_fault_run_in_lockstep_is_reproducible() {
+    let extra = [
+        "--kill",
+        "2@20",
+        "--restart",
+        "2@28",
+        "--kill",
+        "coordinator@35",
+        "--restart",
+        "coordinator@38",
+    ];
+    let a = Scratch::new("repro-a");
+    let b = Scratch::new("repro-b");
+    run("reproA", &extra, a.path());
+    run("reproB", &extra, b.path());
+    let va = std::fs::read(a.join("vehicles.csv")).unwrap();
+    assert!(
+        va == std::fs::read(b.join("vehicles.csv")).unwrap(),
+        "two runs of the same faults differ"
+    );
+}
