@@ -200,16 +200,23 @@ impl ProcessArgs {
 }
 
 /// `tracing` to stderr (the launcher sends each process's stderr to its
-/// log file in the run directory), level from RUST_LOG (default info).
-pub fn init_logging() {
+/// log file in the run directory), level from RUST_LOG, else `default`
+/// (`info` for the fleet's processes, `warn` for the launcher, whose
+/// terminal shows only progress and the result table).
+pub fn init_logging_with(default: &str) {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
         .with_ansi(false)
         .try_init();
     crate::ipc::init_iceoryx_logging();
+}
+
+/// [`init_logging_with`] at `info`.
+pub fn init_logging() {
+    init_logging_with("info");
 }
 
 /// CPU time and peak memory of this process, for the steady-state CPU

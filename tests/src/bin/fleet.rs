@@ -5,7 +5,7 @@ use fleet_tests::launcher::cli::{Cli, Sub};
 use fleet_tests::launcher::run::{execute, plan, Outcome};
 
 fn main() {
-    fleet_common::process::init_logging();
+    fleet_common::process::init_logging_with("warn");
     let cli = Cli::parse();
     if let Some(Sub::Bench { quick }) = cli.command {
         std::process::exit(fleet_tests::bench::run(quick));

@@ -266,7 +266,10 @@ pub fn print_table(s: &Value, dir: &Path) {
         "  messages rejected           {:>8}",
         s["messages"]["rejected"]
     );
-    if let Some(l) = s["ipc"]["sensor_to_command_latency"].as_object() {
+    if let Some(l) = s["ipc"]["sensor_to_command_latency"]
+        .as_object()
+        .filter(|_| s["mode"] == "realtime")
+    {
         println!(
             "  sensor→command latency      p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs",
             l["p50_us"].as_f64().unwrap_or(0.0),
