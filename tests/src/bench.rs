@@ -1,7 +1,277 @@
-//! `launch.sh bench` (performance issue; not yet written).
+//! `launch.sh bench [--quick]`: throughput of the reference loop and of the
+//! lockstep fleet over IPC for N = 3, 5, 8, 16, 32, realtime latency and
+//! CPU, peak memory, and the raw iceoryx2 round trip between two processes
+//! (the floor of the fleet's per-hop cost). One JSON object per line:
+//! `{"measure": NAME, "vehicles": N, "value": X, "unit": U}`.
 
-/// Runs the benchmark suite; returns the exit status.
-pub fn run(_quick: bool) -> i32 {
-    eprintln!("bench: not implemented yet");
-    2
+use crate::launcher::cli::RunArgs;
+use crate::launcher::run::{execute, plan, Outcome};
+use fleet_common::ipc::{self, Fleet, ServiceSpec};
+use fleet_common::scenario::Scenario;
+use serde_json::{json, Value};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+const PING: ServiceSpec = ServiceSpec {
+    name: "bench-ping",
+    max_publishers: 2,
+    max_subscribers: 2,
+    buffer: 4,
+};
+const PONG: ServiceSpec = ServiceSpec {
+    name: "bench-pong",
+    max_publishers: 2,
+    max_subscribers: 2,
+    buffer: 4,
+};
+/// Sent as a ping: the echo peer stops.
+const STOP: u64 = u64::MAX;
+
+fn line(measure: &str, vehicles: Option<usize>, value: f64, unit: &str) {
+    println!(
+        "{}",
+        json!({"measure": measure, "vehicles": vehicles, "value": value, "unit": unit})
+    );
+}
+
+fn run_one(
+    dir: &Path,
+    tag: &str,
+    sc: &Scenario,
+    mode: &str,
+    extra: impl FnOnce(&mut RunArgs),
+) -> Result<Value, String> {
+    let file = dir.join(format!("{tag}.toml"));
+    std::fs::write(&file, sc.to_toml()).map_err(|e| e.to_string())?;
+    let mut a = RunArgs {
+        scenario: Some(file.to_string_lossy().into()),
+        out: Some(dir.join(tag)),
+        mode: mode.into(),
+        speed: 1.0,
+        fleet: format!("bench-{}", std::process::id()),
+        quiet: true,
+        ..Default::default()
+    };
+    extra(&mut a);
+    let p = plan(&a).map_err(|e| e.to_string())?;
+    match execute(&a, p) {
+        Outcome::Completed(d) => {
+            let text =
+                std::fs::read_to_string(d.join("summary.json")).map_err(|e| e.to_string())?;
+            serde_json::from_str(&text).map_err(|e| e.to_string())
+        }
+        Outcome::Failed(e) => Err(e),
+        Outcome::Interrupted => Err("interrupted".into()),
+    }
+}
+
+fn scenario(n: usize, duration: f64) -> Scenario {
+    let mut sc = Scenario::builtin("paper-fig5a").expect("built-in");
+    sc.name = format!("bench-n{n}");
+    sc.vehicles = n;
+    sc.duration = duration;
+    // Keep the polygon's sides near the N = 5 size for large N.
+    sc.formation.radius = 100.0 * (n as f64 / 5.0).max(1.0);
+    sc.start.spread = 2.0 * sc.formation.radius;
+    sc
+}
+
+/// Runs the whole benchmark; returns the exit status.
+pub fn run(quick: bool) -> i32 {
+    let dir = std::env::temp_dir().join(format!("isocline-fleet-bench-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    if let Err(e) = std::fs::create_dir_all(&dir) {
+        eprintln!("bench: {e}");
+        return 2;
+    }
+    let res = run_in(&dir, quick);
+    let _ = std::fs::remove_dir_all(&dir);
+    match res {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("bench: {e}");
+            1
+        }
+    }
+}
+
+fn run_in(dir: &Path, quick: bool) -> Result<(), String> {
+    let duration = if quick { 10.0 } else { 60.0 };
+    eprintln!(
+        "bench: machine has {} cores; {} s of simulated time per run",
+        num_cpus(),
+        duration
+    );
+    let mut ref5 = None;
+    for n in [3usize, 5, 8, 16, 32] {
+        let sc = scenario(n, duration);
+        let r = run_one(dir, &format!("ref-{n}"), &sc, "reference", |_| {})?;
+        let l = run_one(dir, &format!("lock-{n}"), &sc, "lockstep", |_| {})?;
+        let (rt, lt) = (
+            r["ticks_per_s"].as_f64().unwrap_or(0.0),
+            l["ticks_per_s"].as_f64().unwrap_or(0.0),
+        );
+        line("reference_ticks_per_s", Some(n), rt, "ticks/s");
+        line("lockstep_ticks_per_s", Some(n), lt, "ticks/s");
+        line("lockstep_over_reference", Some(n), lt / rt, "ratio");
+        line(
+            "ipc_overhead_us_per_tick",
+            Some(n),
+            1e6 / lt - 1e6 / rt,
+            "us",
+        );
+        line(
+            "peak_rss_mb",
+            Some(n),
+            l["ipc"]["peak_rss_mb"].as_f64().unwrap_or(0.0),
+            "MB",
+        );
+        if n == 5 {
+            ref5 = Some(lt);
+        }
+        if n == 32 {
+            if let Some(l5) = ref5 {
+                line("lockstep_n32_over_n5", Some(32), lt / l5, "ratio");
+            }
+        }
+    }
+    let (p50, p99) = event_round_trip(if quick { 2000 } else { 20000 })?;
+    line("event_round_trip_us", None, p50, "us");
+    line("event_round_trip_p99_us", None, p99, "us");
+    let rt_secs = if quick { 10.0 } else { 120.0 };
+    let sc = scenario(5, rt_secs);
+    let s = run_one(dir, "realtime-5", &sc, "realtime", |_| {})?;
+    let lat = &s["ipc"]["sensor_to_command_latency"];
+    line(
+        "realtime_latency_p50_us",
+        Some(5),
+        lat["p50_us"].as_f64().unwrap_or(f64::NAN),
+        "us",
+    );
+    line(
+        "realtime_latency_p99_us",
+        Some(5),
+        lat["p99_us"].as_f64().unwrap_or(f64::NAN),
+        "us",
+    );
+    line(
+        "realtime_latency_max_us",
+        Some(5),
+        lat["max_us"].as_f64().unwrap_or(f64::NAN),
+        "us",
+    );
+    line(
+        "realtime_cpu_percent",
+        Some(5),
+        s["ipc"]["cpu_percent_of_one_core"]
+            .as_f64()
+            .unwrap_or(f64::NAN),
+        "percent of one core",
+    );
+    line(
+        "realtime_peak_rss_mb",
+        Some(5),
+        s["ipc"]["peak_rss_mb"].as_f64().unwrap_or(0.0),
+        "MB",
+    );
+    Ok(())
+}
+
+fn num_cpus() -> usize {
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+}
+
+/// p50 and p99 of `count` ping-pong round trips with an echo process (the
+/// launcher binary's hidden `bench-echo` command), µs: send + notify, wait
+/// + drain on each side, as every hop of the fleet does.
+fn event_round_trip(count: usize) -> Result<(f64, f64), String> {
+    let fleet_name = format!("bench-rt-{}", std::process::id());
+    let fleet = Fleet::new(&fleet_name).map_err(|e| e.to_string())?;
+    let node = fleet.node("bench").map_err(|e| e.to_string())?;
+    let mut ping = node.publisher::<u64>(&PING).map_err(|e| e.to_string())?;
+    let mut pong = node.subscriber::<u64>(&PONG).map_err(|e| e.to_string())?;
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let mut echo = std::process::Command::new(exe)
+        .args(["bench-echo", "--fleet", &fleet_name])
+        .spawn()
+        .map_err(|e| e.to_string())?;
+    // Until the echo is listening.
+    let start = Instant::now();
+    let mut ready = false;
+    while start.elapsed() < Duration::from_secs(10) && !ready {
+        ping.send(&0).map_err(|e| e.to_string())?;
+        pong.wait(Duration::from_millis(10))
+            .map_err(|e| e.to_string())?;
+        pong.drain(|_, _| ready = true).map_err(|e| e.to_string())?;
+    }
+    if !ready {
+        let _ = echo.kill();
+        return Err("the echo process did not answer".into());
+    }
+    let mut rtt = Vec::with_capacity(count);
+    for i in 1..=count as u64 {
+        let t0 = Instant::now();
+        ping.send(&i).map_err(|e| e.to_string())?;
+        let mut got = false;
+        while !got {
+            if !pong
+                .wait(Duration::from_secs(2))
+                .map_err(|e| e.to_string())?
+            {
+                let _ = echo.kill();
+                return Err("the echo process stopped answering".into());
+            }
+            pong.drain(|v, _| got |= *v == i)
+                .map_err(|e| e.to_string())?;
+        }
+        rtt.push(t0.elapsed().as_secs_f64() * 1e6);
+    }
+    ping.send(&STOP).map_err(|e| e.to_string())?;
+    let _ = echo.wait();
+    drop((ping, pong, node));
+    fleet.remove_domain_if_unused();
+    rtt.sort_by(|a, b| a.total_cmp(b));
+    let q = |f: f64| rtt[((f * (rtt.len() - 1) as f64) as usize).min(rtt.len() - 1)];
+    Ok((q(0.5), q(0.99)))
+}
+
+/// The echo side of [`event_round_trip`].
+pub fn echo(fleet_name: &str) -> i32 {
+    let run = || -> Result<(), String> {
+        let fleet = Fleet::new(fleet_name).map_err(|e| e.to_string())?;
+        let node = fleet.node("echo").map_err(|e| e.to_string())?;
+        let mut ping = node.subscriber::<u64>(&PING).map_err(|e| e.to_string())?;
+        let mut pong = node.publisher::<u64>(&PONG).map_err(|e| e.to_string())?;
+        let start = Instant::now();
+        loop {
+            let mut vals = Vec::new();
+            ping.drain(|v, _| vals.push(*v))
+                .map_err(|e| e.to_string())?;
+            for v in vals {
+                if v == STOP {
+                    return Ok(());
+                }
+                pong.send(&v).map_err(|e| e.to_string())?;
+            }
+            if !ping
+                .wait(Duration::from_secs(1))
+                .map_err(|e| e.to_string())?
+                && start.elapsed() > Duration::from_secs(600)
+            {
+                return Err("no ping for a long time".into());
+            }
+            if ipc::termination_requested() {
+                return Ok(());
+            }
+        }
+    };
+    match run() {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("bench-echo: {e}");
+            1
+        }
+    }
 }

@@ -7,8 +7,10 @@ use fleet_tests::launcher::run::{execute, plan, Outcome};
 fn main() {
     fleet_common::process::init_logging_with("warn");
     let cli = Cli::parse();
-    if let Some(Sub::Bench { quick }) = cli.command {
-        std::process::exit(fleet_tests::bench::run(quick));
+    match cli.command {
+        Some(Sub::Bench { quick }) => std::process::exit(fleet_tests::bench::run(quick)),
+        Some(Sub::BenchEcho { fleet }) => std::process::exit(fleet_tests::bench::echo(&fleet)),
+        None => {}
     }
     let plan = match plan(&cli.run) {
         Ok(p) => p,

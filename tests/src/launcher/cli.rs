@@ -27,6 +27,12 @@ pub enum Sub {
         #[arg(long)]
         quick: bool,
     },
+    /// The echo peer of the bench's round-trip measurement.
+    #[command(hide = true)]
+    BenchEcho {
+        #[arg(long)]
+        fleet: String,
+    },
 }
 
 /// Options of a run; each also settable in a scenario file.
