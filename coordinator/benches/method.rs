@@ -74,7 +74,7 @@ fn hills(p: Vec2) -> f64 {
 }
 
 /// A point of the hills level-4000 contour (negative x axis).
-const CONTOUR_POINT: Vec2 = Vec2::new(-1412.411_755_656_205, 0.0);
+const CONTOUR_POINT: Vec2 = Vec2::new(-1_412.411_755_656_205, 0.0);
 const LEVEL: f64 = 4000.0;
 const SIZES: [usize; 5] = [3, 5, 8, 16, 32];
 
