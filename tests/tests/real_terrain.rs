@@ -1,0 +1,110 @@
+//! The fleet on real bathymetry: `scenarios/strait-of-georgia.toml` tracks
+//! the closed 375 m isobath (height -375 m) of the central Strait of Georgia
+//! on the shipped grid `terrain/strait_of_georgia.asc` (source, licence and
+//! processing in `terrain/README.md`), through the in-process reference
+//! loop. Acceptance (the issue): the true isobath the fleet tracks is closed
+//! and at least 50 r_P long, the fleet goes all the way round it (coverage
+//! ≥ 0.95) and its centre stays within an RMS distance of 20 % of r_P after
+//! first contact. The test prints the measured numbers and the grid's cell
+//! size against r_P.
+
+use fleet_common::geom::v2;
+use fleet_common::scenario::{Scenario, TerrainKind};
+use fleet_tests::reference::run_reference;
+use fleet_tests::scratch::Scratch;
+use fleet_world::metrics::TrueIsocline;
+use fleet_world::sim::load_terrain;
+use fleet_world::terrain::Terrain;
+use std::path::{Path, PathBuf};
+
+fn scenario_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/strait-of-georgia.toml")
+}
+
+#[test]
+fn strait_of_georgia_375m_isobath() {
+    let path = scenario_path();
+    let text = std::fs::read_to_string(&path).expect("read the scenario");
+    let sc = Scenario::from_toml(&text).expect("valid scenario");
+    assert_eq!(sc.terrain.kind, TerrainKind::Grid);
+    let dir = path.parent().unwrap();
+    let grid_file = dir.join(sc.terrain.file.as_deref().unwrap());
+    let bytes = std::fs::metadata(&grid_file).expect("grid file").len();
+    assert!(bytes < 1_000_000, "grid is {bytes} bytes, not under 1 MB");
+    let terrain = load_terrain(&sc.terrain, dir).expect("load the grid");
+    let r_p = sc.formation.radius;
+    let Terrain::Grid(g) = &terrain else {
+        panic!("not a grid")
+    };
+    println!(
+        "grid {}: {} x {} cells of {:.1} m = {:.2} r_P (refined x12 from the source's 2' \
+         Mercator cells of {:.0} m = {:.1} r_P), {bytes} bytes",
+        g.name,
+        g.ncols,
+        g.nrows,
+        g.cellsize,
+        g.cellsize / r_p,
+        g.cellsize * 12.0,
+        g.cellsize * 12.0 / r_p,
+    );
+
+    // The isobath nearest the start, extracted independently of the run.
+    let truth = TrueIsocline::extract(&terrain, sc.level);
+    let c = v2(sc.start.centre[0], sc.start.centre[1]);
+    let (d0, idx, _) = truth
+        .index
+        .nearest(c)
+        .expect("the level exists on the grid");
+    let line = &truth.lines()[idx];
+    println!(
+        "level {}: nearest line {:.0} m from the start, closed {}, {:.0} m long ({:.0} r_P)",
+        sc.level,
+        d0,
+        line.closed,
+        line.length(),
+        line.length() / r_p
+    );
+    assert!(line.closed, "the isobath nearest the start is not closed");
+    assert!(
+        d0 > r_p,
+        "the start is not outside the formation's reach of the isobath"
+    );
+
+    let scratch = Scratch::new("real-terrain");
+    let s = run_reference(&sc, terrain, scratch.path(), &[], |_, _| {}).unwrap();
+    let t = &s["tracking"];
+    let rms = t["rms_distance_rel"].as_f64().unwrap();
+    let p95 = t["p95_distance_rel"].as_f64().unwrap();
+    let cov = t["coverage"].as_f64().unwrap();
+    let len = t["isocline_length"].as_f64().unwrap();
+    println!(
+        "strait-of-georgia: rms {:.4} r_P, p95 {:.4} r_P, max {:.1} m, coverage {:.4}, \
+         first contact {:.2} s, loop {:.2} s, isobath {:.0} m ({:.0} r_P), radius rms {:.2e}",
+        rms,
+        p95,
+        t["max_distance"].as_f64().unwrap(),
+        cov,
+        t["first_contact_s"].as_f64().unwrap_or(f64::NAN),
+        t["loop_time_s"].as_f64().unwrap_or(f64::NAN),
+        len,
+        len / r_p,
+        s["formation"]["rms_radius_error_rel"].as_f64().unwrap(),
+    );
+    assert!(
+        t["first_contact_s"].is_number(),
+        "never reached the isobath"
+    );
+    assert!(
+        (len - line.length()).abs() < 1e-6 * line.length(),
+        "the run tracked another line ({len} m) than the one nearest the start ({} m)",
+        line.length()
+    );
+    assert!(len >= 50.0 * r_p, "isobath {len} m shorter than 50 r_P");
+    assert!(
+        t["loop_time_s"].is_number(),
+        "did not go all the way round the closed isobath"
+    );
+    assert!(cov >= 0.95, "coverage {cov}");
+    assert!(rms <= 0.20, "RMS distance {rms:.4} r_P > 0.20");
+    assert_eq!(s["vehicles"]["final_active"], s["vehicles"]["started"]);
+}
