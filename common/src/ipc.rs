@@ -193,10 +193,36 @@ impl Fleet {
                     e,
                 )
             })?;
+        self.restrict_permissions();
         Ok(FleetNode {
             node,
             name: node_name.to_string(),
         })
+    }
+
+    /// iceoryx2 creates its per-prefix node counter (`…global_mgmt` in
+    /// /dev/shm) readable and writable by everyone; every other resource is
+    /// the owner's only. Narrow it to the owner too (only the owner's
+    /// processes belong to a fleet).
+    fn restrict_permissions(&self) {
+        use std::os::unix::fs::PermissionsExt;
+        let prefix = self.prefix();
+        let Ok(rd) = std::fs::read_dir("/dev/shm") else {
+            return;
+        };
+        for e in rd.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            if name.starts_with(&prefix) && name.ends_with(".global_mgmt") {
+                if let Ok(m) = e.metadata() {
+                    if m.permissions().mode() & 0o077 != 0 {
+                        let _ = std::fs::set_permissions(
+                            e.path(),
+                            std::fs::Permissions::from_mode(0o600),
+                        );
+                    }
+                }
+            }
+        }
     }
 
     /// Every node of the fleet and whether its process is alive.

@@ -112,6 +112,17 @@ pub struct PortStats {
     pub rejected: u64,
 }
 
+impl PortStats {
+    pub fn new(service: &str, sent: u64, received: u64, rejected: u64) -> Self {
+        PortStats {
+            service: service.to_string(),
+            sent,
+            received,
+            rejected,
+        }
+    }
+}
+
 /// What a process counted over its run.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct IpcStats {

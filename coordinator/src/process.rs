@@ -267,30 +267,10 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
         pending = pending.split_off(&(target + 1));
     };
     stats.ports = vec![
-        PortStats {
-            service: "report".into(),
-            sent: 0,
-            received: p.report.received,
-            rejected: rejected_reports,
-        },
-        PortStats {
-            service: "truth".into(),
-            sent: 0,
-            received: p.truth.received,
-            rejected: rejected_truth,
-        },
-        PortStats {
-            service: "setpoint".into(),
-            sent: p.setpoint.sent,
-            received: 0,
-            rejected: 0,
-        },
-        PortStats {
-            service: "status".into(),
-            sent: p.status.sent,
-            received: 0,
-            rejected: 0,
-        },
+        PortStats::new("report", 0, p.report.received, rejected_reports),
+        PortStats::new("truth", 0, p.truth.received, rejected_truth),
+        PortStats::new("setpoint", p.setpoint.sent, 0, 0),
+        PortStats::new("status", p.status.sent, 0, 0),
     ];
     cpu.record(&mut stats);
     stats.write(&args.out);

@@ -280,6 +280,22 @@ fn a_rogue_publisher_is_rejected_counted_and_changes_nothing() {
         wait_for_tick(&fleet, 100, Duration::from_secs(60)),
         "the fleet never got going"
     );
+    // The fleet's shared-memory and socket files are the owner's only.
+    let files = fleet_common::ipc::Fleet::new(&fleet)
+        .unwrap()
+        .leftover_files();
+    assert!(!files.is_empty());
+    for f in &files {
+        use std::os::unix::fs::PermissionsExt;
+        if let Ok(m) = std::fs::metadata(f) {
+            assert_eq!(
+                m.permissions().mode() & 0o077,
+                0,
+                "{} is open to others",
+                f.display()
+            );
+        }
+    }
     let rogue = std::process::Command::new(ROGUE)
         .args([
             "--fleet",

@@ -168,24 +168,15 @@ pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
             .map_err(|e| e.to_string())?;
     };
     stats.ports = vec![
-        port(p.truth.name, 0, p.truth.received, p.truth.rejected),
-        port(p.setpoint.name, 0, p.setpoint.received, p.setpoint.rejected),
-        port(p.report.name, p.report.sent, 0, 0),
-        port(p.command.name, p.command.sent, 0, 0),
+        PortStats::new(p.truth.name, 0, p.truth.received, p.truth.rejected),
+        PortStats::new(p.setpoint.name, 0, p.setpoint.received, p.setpoint.rejected),
+        PortStats::new(p.report.name, p.report.sent, 0, 0),
+        PortStats::new(p.command.name, p.command.sent, 0, 0),
     ];
     cpu.record(&mut stats);
     stats.write(&args.out);
     info!(vehicle = id, code, "vehicle down");
     Ok(code)
-}
-
-fn port(name: &str, sent: u64, received: u64, rejected: u64) -> PortStats {
-    PortStats {
-        service: name.to_string(),
-        sent,
-        received,
-        rejected,
-    }
 }
 
 /// The newest valid setpoint from the coordinator's node waiting in the

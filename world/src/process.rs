@@ -289,26 +289,17 @@ pub fn run(args: &ProcessArgs, hold_ticks: &[u64]) -> Result<i32, String> {
         .map_err(|e| format!("run directory: {e}"))?;
     rj.stats.latency_us = LatencyStats::from_samples(latencies);
     rj.stats.ports = vec![
-        port(p.truth.name, p.truth.sent, 0, 0),
-        port(p.command.name, 0, p.command.received, rj.command),
-        port(p.report.name, 0, p.report.received, rj.report),
-        port(p.status.name, 0, p.status.received, rj.status),
-        port(p.fault.name, p.fault.sent, 0, 0),
-        port(p.fault_ack.name, 0, p.fault_ack.received, 0),
+        PortStats::new(p.truth.name, p.truth.sent, 0, 0),
+        PortStats::new(p.command.name, 0, p.command.received, rj.command),
+        PortStats::new(p.report.name, 0, p.report.received, rj.report),
+        PortStats::new(p.status.name, 0, p.status.received, rj.status),
+        PortStats::new(p.fault.name, p.fault.sent, 0, 0),
+        PortStats::new(p.fault_ack.name, 0, p.fault_ack.received, 0),
     ];
     cpu.record(&mut rj.stats);
     rj.stats.write(&args.out);
     info!(interrupted, "world down");
     Ok(if interrupted { EXIT_INTERRUPTED } else { 0 })
-}
-
-fn port(name: &str, sent: u64, received: u64, rejected: u64) -> PortStats {
-    PortStats {
-        service: name.to_string(),
-        sent,
-        received,
-        rejected,
-    }
 }
 
 /// A vehicle is alive while its node is (dead or missing nodes are not).

@@ -225,3 +225,56 @@ fn missing_file_is_an_io_error_naming_the_path() {
         "{e}"
     );
 }
+
+/// One test per kind of bad `.asc` named by the issue: the error names the
+/// key or the line.
+fn load_bad(name: &str) -> GridError {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/bad")
+        .join(name);
+    fleet_world::asc::AscGrid::load(&p).expect_err(name)
+}
+
+#[test]
+fn asc_with_too_few_values_says_how_many() {
+    let e = load_bad("too_few_values.asc");
+    assert!(
+        matches!(
+            e,
+            GridError::WrongCount {
+                expected: 6,
+                found: 5,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("expected 6 values"), "{e}");
+}
+
+#[test]
+fn asc_with_a_non_numeric_token_names_the_line() {
+    let e = load_bad("non_numeric.asc");
+    assert!(matches!(e, GridError::Parse { line: 7, .. }), "{e}");
+    assert!(e.to_string().starts_with("line 7:"), "{e}");
+}
+
+#[test]
+fn asc_without_a_header_key_names_it() {
+    let e = load_bad("missing_cellsize.asc");
+    assert!(
+        matches!(e, GridError::MissingKey { key: "cellsize" }),
+        "{e}"
+    );
+    assert!(e.to_string().contains("`cellsize`"), "{e}");
+}
+
+#[test]
+fn asc_with_a_negative_cell_size_names_the_key() {
+    let e = load_bad("negative_cellsize.asc");
+    assert!(
+        matches!(&e, GridError::BadHeader { key, .. } if key == "cellsize"),
+        "{e}"
+    );
+    assert!(e.to_string().contains("cellsize"), "{e}");
+}
