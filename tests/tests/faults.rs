@@ -373,3 +373,51 @@ fn a_fault_run_in_lockstep_is_reproducible() {
         "two runs of the same faults differ"
     );
 }
+
+/// A vehicle killed by hand (`kill -9`, not through the launcher) is a
+/// fault like any other: the fleet goes on with four and completes.
+#[test]
+fn a_vehicle_killed_by_hand_is_survived() {
+    let dir = Scratch::new("byhand");
+    let fleet = fleet_name("byhand");
+    let out = dir.join("run");
+    let a = args(&[
+        "--fleet",
+        &fleet,
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--mode",
+        "realtime",
+        "--speed",
+        "4",
+        "--duration",
+        "40",
+    ]);
+    let launcher = std::thread::spawn(move || run_launcher(FLEET, &a, Duration::from_secs(120)));
+    assert!(
+        wait_for_tick(&fleet, 1500, Duration::from_secs(60)),
+        "the fleet never got going"
+    );
+    let victim = fleet_pids(&fleet)
+        .into_iter()
+        .find(|&p| {
+            let cmd = std::fs::read(format!("/proc/{p}/cmdline")).unwrap_or_default();
+            let a: Vec<&[u8]> = cmd.split(|b| *b == 0).collect();
+            a.first().is_some_and(|exe| exe.ends_with(b"/vehicle"))
+                && a.windows(2).any(|w| w[0] == b"--id" && w[1] == b"2")
+        })
+        .expect("vehicle 2's process");
+    // SAFETY: SIGKILL to a process of this test's fleet.
+    unsafe {
+        libc::kill(victim, libc::SIGKILL);
+    }
+    let f = launcher.join().unwrap();
+    assert!(f.status.success(), "{}", f.stderr);
+    let s = summary(&out);
+    assert_eq!(s["vehicles"]["final_active"], 4);
+    let last = read_formation(&out).unwrap().pop().unwrap();
+    assert_eq!(last.active, 4);
+    assert!(last.radius_error < 0.02, "{last:?}");
+    assert_nothing_left(&fleet);
+}

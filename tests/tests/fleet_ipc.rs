@@ -206,3 +206,52 @@ fn bad_input_gets_one_clear_line_and_leaves_nothing() {
         assert_nothing_left(&fleet);
     }
 }
+
+/// Ctrl-C (SIGINT to the launcher) stops the whole fleet in order: exit
+/// status 130, no process and no shared-memory resource left.
+#[test]
+fn interrupt_stops_the_fleet_cleanly() {
+    use fleet_tests::harness::{fleet_pids, wait_for_tick};
+    let dir = Scratch::new("sigint");
+    let fleet = fleet_name("sigint");
+    let out = dir.join("run");
+    let mut launcher = std::process::Command::new(FLEET)
+        .args([
+            "--fleet",
+            &fleet,
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--mode",
+            "realtime",
+            "--duration",
+            "60",
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    assert!(
+        wait_for_tick(&fleet, 100, Duration::from_secs(60)),
+        "the fleet never got going"
+    );
+    // SAFETY: signalling the child we started.
+    unsafe {
+        libc::kill(launcher.id() as i32, libc::SIGINT);
+    }
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(launcher.wait());
+    });
+    let status = rx
+        .recv_timeout(Duration::from_secs(20))
+        .expect("watchdog: no exit 20 s after SIGINT")
+        .unwrap();
+    assert_eq!(status.code(), Some(130), "{status}");
+    assert!(
+        fleet_pids(&fleet).is_empty(),
+        "processes left: {:?}",
+        fleet_pids(&fleet)
+    );
+    assert_nothing_left(&fleet);
+}

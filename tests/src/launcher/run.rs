@@ -229,7 +229,10 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
             }
             // Sleep until the world holds for a fault, or 100 ms: progress
             // needs no more than ten updates a second.
-            fault_sub.wait(Duration::from_millis(100)).map_err(e)?;
+            // A signal interrupts the wait: that is Ctrl-C, handled above.
+            if fault_sub.wait(Duration::from_millis(100)).is_err() && ipc::termination_requested() {
+                break Outcome::Interrupted;
+            }
             let mut newest: Option<StatusMsg> = None;
             status
                 .drain(|s, sender| {
@@ -301,6 +304,29 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                 break Outcome::Failed(
                     "the world was killed (fault injection): the run stopped".into(),
                 );
+            }
+            // A vehicle or the coordinator killed from outside (e.g. `kill
+            // -9` by hand) is a fault the fleet survives, like `--kill`; a
+            // process that exits with an error is a failure of the run.
+            for p in procs
+                .iter_mut()
+                .filter(|p| !p.expected_death && p.target != Target::World)
+            {
+                use std::os::unix::process::ExitStatusExt;
+                if let Some(sig) = p.exit.and_then(|s| s.signal()) {
+                    tracing::warn!(
+                        process = p.target.label(),
+                        signal = sig,
+                        "killed from outside; the fleet goes on"
+                    );
+                    if show {
+                        eprintln!(
+                            "\n{} was killed by signal {sig}; the fleet goes on without it",
+                            p.target.label()
+                        );
+                    }
+                    p.expected_death = true;
+                }
             }
             if let Some(bad) = procs
                 .iter()
