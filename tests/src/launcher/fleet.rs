@@ -127,11 +127,7 @@ pub fn stop_all(procs: &mut [Proc], fleet: &Fleet, grace: Duration) {
     for p in procs.iter_mut().filter(|p| p.exit.is_none()) {
         terminate(&p.child);
     }
-    let end = Instant::now() + grace;
-    while Instant::now() < end && procs.iter().any(|p| p.exit.is_none()) {
-        reap(procs);
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_exits(procs, grace);
     for p in procs.iter_mut().filter(|p| p.exit.is_none()) {
         kill_now(p);
     }
@@ -147,14 +143,27 @@ pub fn reap(procs: &mut [Proc]) {
     }
 }
 
-/// Waits until the node `name` is alive, or `timeout`.
+/// Waits up to `grace` for every process to end by itself, recording exit
+/// statuses. std offers no timed wait for a child, so this polls the
+/// children's status every 5 ms (only at shutdown, a few seconds at most).
+pub fn wait_exits(procs: &mut [Proc], grace: Duration) {
+    let end = Instant::now() + grace;
+    reap(procs);
+    while Instant::now() < end && procs.iter().any(|p| p.exit.is_none()) {
+        std::thread::sleep(Duration::from_millis(5)); // sync-ok: polling child exit, bounded by `grace`
+        reap(procs);
+    }
+}
+
+/// Waits until the node `name` is alive, or `timeout` (a restart: iceoryx2
+/// has no event for a node's creation, so this polls the node list).
 pub fn wait_node(fleet: &Fleet, name: &str, timeout: Duration) -> bool {
     let end = Instant::now() + timeout;
     while Instant::now() < end {
         if fleet.is_alive(name) {
             return true;
         }
-        std::thread::sleep(Duration::from_millis(5));
+        std::thread::sleep(Duration::from_millis(5)); // sync-ok: polling the node list, bounded by `timeout`
     }
     false
 }

@@ -3,7 +3,7 @@
 //! the result table.
 
 use super::cli::{parse_fault, resolve_scenario, Fault, FaultKind, RunArgs, Target, UsageError};
-use super::fleet::{bin_dir, kill_now, reap, stop_all, wait_node, Proc, Spawner};
+use super::fleet::{bin_dir, kill_now, reap, stop_all, wait_exits, wait_node, Proc, Spawner};
 use super::progress::Progress;
 use super::report;
 use crate::reference::{run_reference, RefKill};
@@ -353,11 +353,7 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
             _ if world_gone => process::WORLD_SILENCE + Duration::from_secs(3),
             _ => Duration::ZERO,
         };
-        let end = Instant::now() + grace;
-        while Instant::now() < end && procs.iter().any(|p| p.exit.is_none()) {
-            reap(&mut procs);
-            std::thread::sleep(Duration::from_millis(5));
-        }
+        wait_exits(&mut procs, grace);
         stop_all(&mut procs, &fleet, Duration::from_secs(3));
         if let Outcome::Completed(_) = &result {
             let faults: Vec<Fault> = injected
