@@ -242,6 +242,11 @@ pub struct CpuMeter {
 }
 
 /// (user + system CPU seconds, peak RSS in kB) of this process.
+///
+/// The peak is `VmHWM` of /proc/self/status, the high-water mark of this
+/// program's own memory: getrusage's `ru_maxrss` would also count the
+/// launcher's memory at the moment it spawned us (Linux carries it over
+/// the exec), which made a 9 MB vehicle read as 45 MB.
 pub fn self_usage() -> (f64, u64) {
     // SAFETY: getrusage fills the struct we pass it.
     let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
@@ -249,7 +254,15 @@ pub fn self_usage() -> (f64, u64) {
         libc::getrusage(libc::RUSAGE_SELF, &mut ru);
     }
     let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
-    (tv(ru.ru_utime) + tv(ru.ru_stime), ru.ru_maxrss as u64)
+    let hwm = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse().ok()))
+        })
+        .unwrap_or(ru.ru_maxrss as u64);
+    (tv(ru.ru_utime) + tv(ru.ru_stime), hwm)
 }
 
 impl CpuMeter {
