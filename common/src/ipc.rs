@@ -500,13 +500,6 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
         Ok(n > 0)
     }
 
-    /// Consumes pending notifications without sleeping.
-    pub fn clear_events(&self) {
-        if let Some(l) = &self.listener {
-            let _ = l.try_wait(|_| {});
-        }
-    }
-
     /// Receives every pending sample: `f(payload, sender's node id)`.
     pub fn drain(&mut self, mut f: impl FnMut(&T, u128)) -> Result<usize, IpcError> {
         let mut n = 0;

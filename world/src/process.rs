@@ -7,7 +7,6 @@
 use crate::rundir::{FormationRow, RunInfo, RunRecorder, VehicleRow};
 use crate::sim::{check_start, load_terrain};
 use crate::World;
-use fleet_common::control::Phase;
 use fleet_common::geom::{centroid, v2, Vec2};
 use fleet_common::ipc::{self, Fleet, Pub, Sub};
 use fleet_common::msg::{
@@ -16,7 +15,6 @@ use fleet_common::msg::{
 use fleet_common::process::{
     self, IpcStats, LatencyStats, PortStats, ProcessArgs, TimeMode, EXIT_INTERRUPTED,
 };
-use fleet_common::scenario::Scenario;
 use std::path::Path;
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
@@ -509,11 +507,3 @@ fn formation_row(
         }
     }
 }
-
-#[allow(dead_code)]
-fn _phase_name(p: u32) -> &'static str {
-    Phase::from_u32(p).map(|p| p.as_str()).unwrap_or("unknown")
-}
-
-#[allow(dead_code)]
-fn _scenario(_: &Scenario) {}

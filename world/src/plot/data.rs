@@ -200,6 +200,19 @@ impl Csv {
         }
     }
 
+    /// Indices of the named columns; an error names a missing one, or one
+    /// beyond the fields the reader keeps.
+    fn columns(&self, names: &[&str]) -> Result<Vec<usize>, PlotError> {
+        let c: Vec<usize> = names
+            .iter()
+            .map(|n| self.column(n))
+            .collect::<Result<_, _>>()?;
+        if let Some(&max) = c.iter().max().filter(|m| **m >= MAX_FIELDS) {
+            return Err(self.err(1, format!("column {max} is past the {MAX_FIELDS} read")));
+        }
+        Ok(c)
+    }
+
     fn column(&self, name: &str) -> Result<usize, PlotError> {
         self.header
             .iter()
@@ -266,13 +279,7 @@ fn read_formation(path: &Path) -> Result<Vec<FormationRow>, PlotError> {
         "distance_to_isocline",
         "radius_error",
     ];
-    let c: Vec<usize> = cols
-        .iter()
-        .map(|n| csv.column(n))
-        .collect::<Result<_, _>>()?;
-    if let Some(&max) = c.iter().max().filter(|m| **m >= MAX_FIELDS) {
-        return Err(csv.err(1, format!("column {max} is past the {MAX_FIELDS} read")));
-    }
+    let c = csv.columns(&cols)?;
     let mut rows = Vec::new();
     while csv.next_line()? {
         let f = csv.fields()?;
@@ -327,13 +334,7 @@ fn read_vehicles(
 ) -> Result<(Vec<VehiclePath>, Vec<Snapshot>), PlotError> {
     let mut csv = Csv::open(path)?;
     let cols = ["t", "vehicle", "x", "y", "alive"];
-    let c: Vec<usize> = cols
-        .iter()
-        .map(|n| csv.column(n))
-        .collect::<Result<_, _>>()?;
-    if let Some(&max) = c.iter().max().filter(|m| **m >= MAX_FIELDS) {
-        return Err(csv.err(1, format!("column {max} is past the {MAX_FIELDS} read")));
-    }
+    let c = csv.columns(&cols)?;
     let mut tracks: BTreeMap<usize, Track> = BTreeMap::new();
     let mut snapshots = Vec::new();
     let (mut tick, mut t_cur) = (0usize, f64::NAN);
