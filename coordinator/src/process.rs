@@ -216,6 +216,11 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
                 .report
                 .wait(left.min(process::LIVENESS_SLICE))
                 .map_err(e)?
+                // Lockstep: a quiet slice means someone may be dead; ask the
+                // node list (about 3 ms). Realtime never lists nodes here: a
+                // late report is normal jitter, and a silent vehicle drops
+                // out when its newest report is 0.5 s old.
+                && !realtime
             {
                 let nodes = fleet.nodes();
                 for i in 0..n {
