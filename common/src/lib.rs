@@ -7,6 +7,7 @@ pub mod geom;
 pub mod ipc;
 pub mod msg;
 pub mod process;
+pub mod record;
 pub mod rng;
 
 pub use geom::Vec2;

@@ -7,6 +7,7 @@ pub mod formation;
 pub mod interp;
 pub mod isocline;
 pub mod process;
+pub mod replay;
 pub mod strategy;
 
 pub use control::{Coordinator, Report, Status};

@@ -62,6 +62,30 @@ pub fn status_msg(s: &Status) -> StatusMsg {
     m
 }
 
+/// A vehicle's report as the coordinator uses it.
+pub fn report_of(r: &msg::Report) -> Report {
+    Report {
+        id: r.vehicle as usize,
+        pos: v2(r.x, r.y),
+        theta: r.theta,
+        measurement: r.measurement(),
+    }
+}
+
+/// The setpoint frame of tick `tick` for `n` vehicles.
+pub fn setpoint_frame(
+    tick: u64,
+    n: usize,
+    setpoints: &[(usize, fleet_common::control::Setpoint)],
+    status: &Status,
+) -> SetpointFrame {
+    let mut frame = SetpointFrame::new(tick, status.phase as u32, n);
+    for (id, sp) in setpoints {
+        frame.entries[*id] = SetpointEntry::from_setpoint(sp);
+    }
+    frame
+}
+
 /// Runs the coordinator until the world says stop; returns the exit status.
 pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
     let sc = process::load_scenario(&args.scenario)?;
@@ -157,12 +181,7 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
                 if last_done.is_some_and(|d| r.tick <= d) {
                     return; // late or repeated: already decided
                 }
-                let rep = Report {
-                    id,
-                    pos: v2(r.x, r.y),
-                    theta: r.theta,
-                    measurement: r.measurement(),
-                };
+                let rep = report_of(r);
                 if !expected[id] {
                     info!(vehicle = id, tick = r.tick, "vehicle joined");
                     expected[id] = true;
@@ -261,11 +280,9 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
         }
         let (setpoints, status) = coord.step(target, &reports);
         p.status.send(&status_msg(&status)).map_err(e)?;
-        let mut frame = SetpointFrame::new(target, status.phase as u32, n);
-        for (id, sp) in &setpoints {
-            frame.entries[*id] = SetpointEntry::from_setpoint(sp);
-        }
-        p.setpoint.send(&frame).map_err(e)?;
+        p.setpoint
+            .send(&setpoint_frame(target, n, &setpoints, &status))
+            .map_err(e)?;
         last_done = Some(target);
         cpu.tick(target);
         first_seen = None;

@@ -76,6 +76,37 @@ fn scenario(n: usize, duration: f64) -> Scenario {
     sc
 }
 
+/// Lockstep N = 5 with and without `--record`, alternated twice (best of
+/// each kept: the machine is shared), and the recording's size.
+fn recording_cost(dir: &Path, duration: f64) -> Result<(), String> {
+    let sc = scenario(5, duration);
+    let (mut plain, mut rec, mut bytes) = (0.0f64, 0.0f64, 0u64);
+    for round in 0..2 {
+        let p = run_one(dir, &format!("plain-{round}"), &sc, "lockstep", |_| {})?;
+        let tag = format!("rec-{round}");
+        let r = run_one(dir, &tag, &sc, "lockstep", |a| a.record = true)?;
+        plain = plain.max(p["ticks_per_s"].as_f64().unwrap_or(0.0));
+        rec = rec.max(r["ticks_per_s"].as_f64().unwrap_or(0.0));
+        bytes = std::fs::metadata(dir.join(tag).join("bus.rec"))
+            .map_err(|e| format!("bus.rec: {e}"))?
+            .len();
+    }
+    line("lockstep_recording_ticks_per_s", Some(5), rec, "ticks/s");
+    line(
+        "recording_cost_percent",
+        Some(5),
+        100.0 * (1.0 - rec / plain),
+        "%",
+    );
+    line(
+        "recording_bytes_per_tick",
+        Some(5),
+        bytes as f64 / sc.ticks() as f64,
+        "bytes",
+    );
+    Ok(())
+}
+
 /// Runs the whole benchmark; returns the exit status.
 pub fn run(quick: bool) -> i32 {
     let dir = std::env::temp_dir().join(format!("isocline-fleet-bench-{}", std::process::id()));
@@ -135,6 +166,7 @@ fn run_in(dir: &Path, quick: bool) -> Result<(), String> {
             }
         }
     }
+    recording_cost(dir, duration)?;
     let (p50, p99) = event_round_trip(if quick { 2000 } else { 20000 })?;
     line("event_round_trip_us", None, p50, "us");
     line("event_round_trip_p99_us", None, p99, "us");

@@ -9,6 +9,9 @@ struct Args {
     /// inject a fault (comma-separated).
     #[arg(long, value_delimiter = ',')]
     hold_ticks: Vec<u64>,
+    /// Record every message on the fleet's services to RUN_DIR/bus.rec.
+    #[arg(long)]
+    record: bool,
     #[command(flatten)]
     common: fleet_common::process::ProcessArgs,
 }
@@ -16,7 +19,11 @@ struct Args {
 fn main() {
     fleet_common::process::init_logging();
     let args = Args::parse();
-    match fleet_world::process::run(&args.common, &args.hold_ticks) {
+    let opts = fleet_world::process::WorldOptions {
+        hold_ticks: args.hold_ticks,
+        record: args.record,
+    };
+    match fleet_world::process::run(&args.common, &opts) {
         Ok(code) => std::process::exit(code),
         Err(e) => {
             eprintln!("world: {e}");

@@ -10,11 +10,13 @@ use crate::World;
 use fleet_common::geom::{centroid, v2, Vec2};
 use fleet_common::ipc::{self, Fleet, Pub, Sub};
 use fleet_common::msg::{
-    Bounds, Command, FaultSignal, Report, StatusMsg, TruthFrame, Validate, VehicleTruth,
+    Bounds, Command, FaultSignal, Report, SetpointFrame, StatusMsg, TruthFrame, Validate,
+    VehicleTruth,
 };
 use fleet_common::process::{
     self, IpcStats, LatencyStats, PortStats, ProcessArgs, TimeMode, EXIT_INTERRUPTED,
 };
+use fleet_common::record::{self, Frame, Payload};
 use std::path::Path;
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
@@ -34,6 +36,64 @@ struct Ports {
     report: Sub<Report>,
     status: Sub<StatusMsg>,
     fault_ack: Sub<FaultSignal>,
+    /// Recording only: the coordinator's setpoints, and the recording.
+    setpoint: Option<Sub<SetpointFrame>>,
+    bus: Option<Bus>,
+}
+
+/// The bus recording (`--record`): every message the world sends or
+/// receives, flushed once per tick. The first write error is kept and
+/// ends the run.
+struct Bus {
+    w: record::Writer,
+    err: Option<std::io::Error>,
+}
+
+impl Bus {
+    fn put(&mut self, tick: u64, sender: u128, accepted: bool, payload: Payload) {
+        if self.err.is_some() {
+            return;
+        }
+        let frame = Frame {
+            tick,
+            recv_ns: ipc::monotonic_ns(),
+            sender,
+            accepted,
+            payload,
+        };
+        if let Err(e) = self.w.write(&frame) {
+            self.err = Some(e);
+        }
+    }
+
+    fn flush(&mut self) -> Result<(), String> {
+        if self.err.is_none() {
+            if let Err(e) = self.w.flush() {
+                self.err = Some(e);
+            }
+        }
+        match &self.err {
+            Some(e) => Err(format!("recording bus.rec: {e}")),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Records a message the world itself sends.
+fn put_own(bus: &mut Option<Bus>, tick: u64, payload: Payload) {
+    if let Some(b) = bus {
+        b.put(tick, 0, true, payload);
+    }
+}
+
+/// Options of the world process beyond the common ones.
+#[derive(Debug, Clone, Default)]
+pub struct WorldOptions {
+    /// Lockstep ticks before which the world waits for the launcher to
+    /// inject a fault.
+    pub hold_ticks: Vec<u64>,
+    /// Write `bus.rec` into the run directory.
+    pub record: bool,
 }
 
 struct Rejects {
@@ -44,9 +104,9 @@ struct Rejects {
     status: u64,
 }
 
-/// Runs the world; `hold_ticks` are the ticks before which it waits for
-/// the launcher to inject a fault (lockstep). Returns the exit status.
-pub fn run(args: &ProcessArgs, hold_ticks: &[u64]) -> Result<i32, String> {
+/// Runs the world. Returns the exit status.
+pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, String> {
+    let hold_ticks = &opts.hold_ticks;
     let wall = Instant::now();
     let sc = process::load_scenario(&args.scenario)?;
     let mode = args.time_mode()?;
@@ -67,6 +127,27 @@ pub fn run(args: &ProcessArgs, hold_ticks: &[u64]) -> Result<i32, String> {
         report: node.quiet_subscriber(&ipc::REPORT).map_err(e)?,
         status: node.quiet_subscriber(&ipc::STATUS).map_err(e)?,
         fault_ack: node.subscriber(&ipc::FAULT_ACK).map_err(e)?,
+        setpoint: if opts.record {
+            Some(node.quiet_subscriber(&ipc::SETPOINT).map_err(e)?)
+        } else {
+            None
+        },
+        bus: if opts.record {
+            let header = record::Header {
+                version: record::VERSION,
+                mode: mode.name().into(),
+                speed: args.speed,
+                fleet: args.fleet.clone(),
+                scenario_toml: std::fs::read_to_string(&args.scenario)
+                    .map_err(|e| format!("{}: {e}", args.scenario.display()))?,
+            };
+            let path = args.out.join("bus.rec");
+            let w = record::Writer::create(&path, &header)
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+            Some(Bus { w, err: None })
+        } else {
+            None
+        },
     };
     let bounds = Bounds::for_scenario(&sc);
     let n = sc.vehicles;
@@ -131,6 +212,7 @@ pub fn run(args: &ProcessArgs, hold_ticks: &[u64]) -> Result<i32, String> {
         frame.sent_ns = ipc::monotonic_ns();
         sent_ns[(tick % 1024) as usize] = frame.sent_ns;
         p.truth.send(&frame).map_err(e)?;
+        put_own(&mut p.bus, tick, Payload::Truth(frame));
         if matches!(mode, TimeMode::Lockstep) {
             for c in cmds.iter_mut() {
                 *c = None;
@@ -264,6 +346,9 @@ pub fn run(args: &ProcessArgs, hold_ticks: &[u64]) -> Result<i32, String> {
         let frow = formation_row(&status_of, tick, mode, &world);
         rec.tick(tick, &rows, &frow)
             .map_err(|e| format!("run directory: {e}"))?;
+        if let Some(b) = &mut p.bus {
+            b.flush()?;
+        }
         world.step(&apply);
     }
     cpu.stop();
@@ -271,6 +356,15 @@ pub fn run(args: &ProcessArgs, hold_ticks: &[u64]) -> Result<i32, String> {
     let mut stop = TruthFrame::new(sc.ticks(), n);
     stop.flags = TruthFrame::STOP;
     p.truth.send(&stop).map_err(e)?;
+    put_own(&mut p.bus, sc.ticks(), Payload::Truth(stop));
+    if let Some(b) = &mut p.bus {
+        b.flush()?;
+        info!(
+            frames = b.w.frames,
+            bytes = b.w.bytes,
+            "recording bus.rec written"
+        );
+    }
     let info = RunInfo {
         mode: mode.name().into(),
         wall_time_s: wall.elapsed().as_secs_f64(),
@@ -317,12 +411,20 @@ fn hold_for_fault(p: &mut Ports, tick: u64, index: u32) -> Result<(), String> {
         _pad: 0,
     };
     p.fault.send(&sig).map_err(|e| e.to_string())?;
+    put_own(&mut p.bus, tick, Payload::Fault(sig));
     let start = Instant::now();
     let mut last = start;
     loop {
         let mut acked = false;
+        let bus = &mut p.bus;
         p.fault_ack
-            .drain(|a, _| acked |= a.tick == tick && a.index == index)
+            .drain(|a, sender| {
+                let mine = a.tick == tick && a.index == index;
+                acked |= mine;
+                if let Some(b) = bus {
+                    b.put(tick, sender, mine, Payload::FaultAck(*a));
+                }
+            })
             .map_err(|e| e.to_string())?;
         if acked {
             return Ok(());
@@ -362,9 +464,10 @@ fn drain_inputs(
     let senders = &mut rj.senders;
     let stats = &mut rj.stats;
     let (rc, rr, rs) = (&mut rj.command, &mut rj.report, &mut rj.status);
+    let bus = &mut p.bus;
     p.command
         .drain(|c, sender| {
-            match accept(
+            let verdict = accept(
                 c,
                 c.tick,
                 tick,
@@ -372,7 +475,11 @@ fn drain_inputs(
                 senders,
                 sender,
                 &process::vehicle_node(c.vehicle as usize),
-            ) {
+            );
+            if let Some(b) = bus {
+                b.put(tick, sender, verdict.is_ok(), Payload::Command(*c));
+            }
+            match verdict {
                 Ok(()) => {
                     let i = c.vehicle as usize;
                     if cmds[i].is_none_or(|old| c.tick > old.0) {
@@ -393,7 +500,7 @@ fn drain_inputs(
         .map_err(|e| e.to_string())?;
     p.report
         .drain(|r, sender| {
-            match accept(
+            let verdict = accept(
                 r,
                 r.tick,
                 tick,
@@ -401,7 +508,11 @@ fn drain_inputs(
                 senders,
                 sender,
                 &process::vehicle_node(r.vehicle as usize),
-            ) {
+            );
+            if let Some(b) = bus {
+                b.put(tick, sender, verdict.is_ok(), Payload::Report(*r));
+            }
+            match verdict {
                 Ok(()) => {
                     if r.tick == tick || measured[r.vehicle as usize].is_none() {
                         measured[r.vehicle as usize] = r.measurement();
@@ -416,7 +527,7 @@ fn drain_inputs(
         .map_err(|e| e.to_string())?;
     p.status
         .drain(|s, sender| {
-            match accept(
+            let verdict = accept(
                 s,
                 s.tick,
                 tick,
@@ -424,7 +535,11 @@ fn drain_inputs(
                 senders,
                 sender,
                 process::COORDINATOR_NODE,
-            ) {
+            );
+            if let Some(b) = bus {
+                b.put(tick, sender, verdict.is_ok(), Payload::Status(*s));
+            }
+            match verdict {
                 Ok(()) => {
                     if status_of.is_none_or(|o| s.tick >= o.tick) {
                         *status_of = Some(*s);
@@ -437,6 +552,23 @@ fn drain_inputs(
             }
         })
         .map_err(|e| e.to_string())?;
+    if let Some(sp) = &mut p.setpoint {
+        sp.drain(|f, sender| {
+            let verdict = accept(
+                f,
+                f.tick,
+                tick,
+                b,
+                senders,
+                sender,
+                process::COORDINATOR_NODE,
+            );
+            if let Some(b) = bus {
+                b.put(tick, sender, verdict.is_ok(), Payload::Setpoint(*f));
+            }
+        })
+        .map_err(|e| e.to_string())?;
+    }
     Ok(())
 }
 

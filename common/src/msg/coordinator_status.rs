@@ -9,10 +9,10 @@ use iceoryx2::prelude::ZeroCopySend;
 pub const MAX_CURVE: usize = 256;
 
 /// Field order: tick, phase, n_active, flags, pieces, curve_len, n_joining, active,
-/// centroid, desired, radius_error, angle_error, field_at_centre, curve.
+/// centroid, desired, radius_error, angle_error, field_at_centre, radius, curve.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("isocline_fleet::Status::v2")]
+#[type_name("isocline_fleet::Status::v3")]
 pub struct StatusMsg {
     pub tick: u64,
     pub phase: u32,
@@ -30,6 +30,8 @@ pub struct StatusMsg {
     pub angle_error: f64,
     /// Meaningful only with `HAS_FIELD`.
     pub field_at_centre: f64,
+    /// The formation radius the coordinator commands (adaptive size changes it).
+    pub radius: f64,
     pub curve: [[f64; 2]; MAX_CURVE],
 }
 
@@ -53,6 +55,7 @@ impl StatusMsg {
             radius_error: 0.0,
             angle_error: 0.0,
             field_at_centre: 0.0,
+            radius: 0.0,
             curve: [[0.0; 2]; MAX_CURVE],
         }
     }
@@ -85,6 +88,10 @@ impl Validate for StatusMsg {
         check("desired.y", self.desired[1], b.max_coord)?;
         check("radius_error", self.radius_error, 1e6)?;
         check("angle_error", self.angle_error, 100.0)?;
+        check("radius", self.radius, b.max_coord)?;
+        if self.radius < 0.0 {
+            return Err(Reject::OutOfRange("radius"));
+        }
         if self.flags & Self::HAS_FIELD != 0 {
             check("field_at_centre", self.field_at_centre, b.max_value)?;
         }

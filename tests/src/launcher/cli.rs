@@ -83,6 +83,10 @@ pub struct RunArgs {
     /// No progress line.
     #[arg(long)]
     pub quiet: bool,
+    /// Record every message on the fleet's services to RUN_DIR/bus.rec
+    /// (replay it with `coordinator --replay RUN_DIR/bus.rec`).
+    #[arg(long)]
+    pub record: bool,
 }
 
 /// What a user got wrong, in one line.

@@ -34,6 +34,8 @@ pub struct Spawner {
     pub speed: f64,
     pub out: PathBuf,
     pub hold_ticks: Vec<u64>,
+    /// The world records the bus (`--record`).
+    pub record: bool,
 }
 
 impl Spawner {
@@ -79,9 +81,14 @@ impl Spawner {
             Target::Coordinator if resume => {
                 cmd.arg("--resume");
             }
-            Target::World if !self.hold_ticks.is_empty() => {
-                let t: Vec<String> = self.hold_ticks.iter().map(u64::to_string).collect();
-                cmd.arg("--hold-ticks").arg(t.join(","));
+            Target::World => {
+                if !self.hold_ticks.is_empty() {
+                    let t: Vec<String> = self.hold_ticks.iter().map(u64::to_string).collect();
+                    cmd.arg("--hold-ticks").arg(t.join(","));
+                }
+                if self.record {
+                    cmd.arg("--record");
+                }
             }
             _ => {}
         }

@@ -66,6 +66,11 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
                 .into(),
         ));
     }
+    if time_mode.is_none() && a.record {
+        return Err(UsageError(
+            "--record records the fleet's bus: use --mode lockstep or realtime".into(),
+        ));
+    }
     let out = match &a.out {
         Some(o) => o.clone(),
         None => PathBuf::from("runs").join(format!("{}-{}", sc.name, report::timestamp())),
@@ -196,6 +201,7 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
             } else {
                 Vec::new()
             },
+            record: a.record,
         };
         let mut procs: Vec<Proc> = Vec::new();
         let start = |procs: &mut Vec<Proc>, t: Target, resume: bool| -> Result<(), String> {

@@ -1,0 +1,339 @@
+//! `coordinator --replay RUN_DIR/bus.rec`: runs the coordinator alone on
+//! the vehicle reports of a lockstep recording and checks that every status
+//! and setpoint frame it computes equals the recorded one, bit for bit,
+//! stopping at the first difference.
+//!
+//! The coordinator of a lockstep run decides tick k from exactly the
+//! reports of tick k (it waits for every live vehicle's), so the recorded
+//! reports of tick k, deduplicated per vehicle, are its input. A coordinator
+//! restarted mid-run shows as a new sender of the status; the replay then
+//! starts a fresh coordinator that rebuilds its state from the reports, as
+//! `--resume` does.
+
+use crate::process::{report_of, setpoint_frame, status_msg};
+use crate::Coordinator;
+use fleet_common::msg::{SetpointFrame, StatusMsg};
+use fleet_common::record::{Payload, Reader, RecordError};
+use fleet_common::scenario::Scenario;
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::Path;
+
+/// What a matching replay covered.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Summary {
+    /// Recorded frames read.
+    pub frames: u64,
+    /// Ticks the coordinator decided, each compared.
+    pub ticks: u64,
+    pub first_tick: Option<u64>,
+    pub last_tick: Option<u64>,
+    /// Coordinator restarts seen in the recording (each replayed as a resume).
+    pub restarts: u32,
+}
+
+/// Why a replay did not match or could not run.
+#[derive(Debug)]
+pub enum ReplayError {
+    /// The file cannot be read (further); `matched` is what had matched up
+    /// to there.
+    Record { err: RecordError, matched: Summary },
+    /// The recording is readable but cannot be replayed.
+    Unusable(String),
+    /// The first difference.
+    Differs {
+        tick: u64,
+        field: String,
+        recorded: String,
+        replayed: String,
+    },
+}
+
+impl fmt::Display for ReplayError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ReplayError::Record { err, matched } => {
+                write!(f, "{err}")?;
+                match matched.last_tick {
+                    Some(t) => write!(
+                        f,
+                        "; the replay matched on every tick up to {t} ({} ticks)",
+                        matched.ticks
+                    ),
+                    None => Ok(()),
+                }
+            }
+            ReplayError::Unusable(why) => f.write_str(why),
+            ReplayError::Differs {
+                tick,
+                field,
+                recorded,
+                replayed,
+            } => write!(
+                f,
+                "replay differs at tick {tick}: `{field}` recorded {recorded}, replayed {replayed}"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for ReplayError {}
+
+/// What the recording holds for one tick (accepted messages only).
+#[derive(Default)]
+struct Bucket {
+    reports: BTreeMap<usize, fleet_common::msg::Report>,
+    status: Option<(u128, StatusMsg)>,
+    setpoint: Option<SetpointFrame>,
+}
+
+struct Replayer {
+    sc: Scenario,
+    coord: Coordinator,
+    need_resume: bool,
+    coordinator_id: Option<u128>,
+    summary: Summary,
+}
+
+impl Replayer {
+    fn decide(&mut self, tick: u64, b: Bucket) -> Result<(), ReplayError> {
+        let Some((sender, recorded_status)) = b.status else {
+            return match b.setpoint {
+                Some(_) => Err(ReplayError::Unusable(format!(
+                    "tick {tick}: a setpoint frame but no status was recorded \
+                     (the recording is incomplete)"
+                ))),
+                None => Ok(()), // no coordinator decided this tick
+            };
+        };
+        let Some(recorded_frame) = b.setpoint else {
+            return Err(ReplayError::Unusable(format!(
+                "tick {tick}: a status but no setpoint frame was recorded (the recording is \
+                 incomplete)"
+            )));
+        };
+        if self.coordinator_id.is_some_and(|c| c != sender) {
+            self.coord = Coordinator::new(&self.sc);
+            self.need_resume = true;
+            self.summary.restarts += 1;
+        }
+        self.coordinator_id = Some(sender);
+        let reports: Vec<_> = b.reports.values().map(report_of).collect();
+        if self.need_resume && reports.len() >= 3 {
+            self.coord.resume_keeping(&reports);
+            self.need_resume = false;
+        }
+        let (setpoints, status) = self.coord.step(tick, &reports);
+        if let Some((field, recorded, replayed)) =
+            diff_status(&recorded_status, &status_msg(&status))
+        {
+            return Err(ReplayError::Differs {
+                tick,
+                field: format!("status.{field}"),
+                recorded,
+                replayed,
+            });
+        }
+        let frame = setpoint_frame(tick, self.sc.vehicles, &setpoints, &status);
+        if let Some((field, recorded, replayed)) = diff_setpoints(&recorded_frame, &frame) {
+            return Err(ReplayError::Differs {
+                tick,
+                field: format!("setpoint.{field}"),
+                recorded,
+                replayed,
+            });
+        }
+        self.summary.ticks += 1;
+        self.summary.first_tick.get_or_insert(tick);
+        self.summary.last_tick = Some(tick);
+        Ok(())
+    }
+}
+
+/// Replays `path`; `Ok` when every decided tick matched.
+pub fn replay(path: &Path) -> Result<Summary, ReplayError> {
+    let (mut reader, header) = Reader::open(path).map_err(|err| ReplayError::Record {
+        err,
+        matched: Summary::default(),
+    })?;
+    if header.mode != "lockstep" {
+        return Err(ReplayError::Unusable(format!(
+            "{}: a {} recording; replay checks lockstep recordings only (in realtime the \
+             coordinator's decisions depend on when each report arrived)",
+            path.display(),
+            header.mode
+        )));
+    }
+    let sc = Scenario::from_toml(&header.scenario_toml)
+        .map_err(|e| ReplayError::Unusable(format!("the recorded scenario does not load: {e}")))?;
+    let n = sc.vehicles;
+    let mut r = Replayer {
+        coord: Coordinator::new(&sc),
+        sc,
+        need_resume: false,
+        coordinator_id: None,
+        summary: Summary::default(),
+    };
+    let mut buckets: BTreeMap<u64, Bucket> = BTreeMap::new();
+    loop {
+        let frame = match reader.next_frame() {
+            Ok(Some(f)) => f,
+            Ok(None) => break,
+            Err(err) => {
+                // Every tick before the last truth frame is whole: check it.
+                return Err(ReplayError::Record {
+                    err,
+                    matched: r.summary,
+                });
+            }
+        };
+        r.summary.frames += 1;
+        if !frame.accepted {
+            continue;
+        }
+        match frame.payload {
+            // The world starts tick k only when tick k-1 is over: every
+            // earlier tick is complete.
+            Payload::Truth(t) => {
+                while let Some(entry) = buckets.first_entry() {
+                    if *entry.key() >= t.tick {
+                        break;
+                    }
+                    let (tick, b) = entry.remove_entry();
+                    r.decide(tick, b)?;
+                }
+            }
+            Payload::Report(rep) if (rep.vehicle as usize) < n => {
+                buckets
+                    .entry(rep.tick)
+                    .or_default()
+                    .reports
+                    .entry(rep.vehicle as usize)
+                    .or_insert(rep);
+            }
+            Payload::Status(s) => {
+                let b = buckets.entry(s.tick).or_default();
+                b.status.get_or_insert((frame.sender, s));
+            }
+            Payload::Setpoint(sp) => {
+                buckets
+                    .entry(sp.tick)
+                    .or_default()
+                    .setpoint
+                    .get_or_insert(sp);
+            }
+            _ => {}
+        }
+    }
+    while let Some((tick, b)) = buckets.pop_first() {
+        r.decide(tick, b)?;
+    }
+    if r.summary.ticks == 0 {
+        return Err(ReplayError::Unusable(format!(
+            "{}: no coordinator decision is recorded",
+            path.display()
+        )));
+    }
+    Ok(r.summary)
+}
+
+/// Equality that sees every bit (NaN equals itself, -0 differs from 0).
+trait Same: fmt::Debug {
+    fn same(&self, o: &Self) -> bool;
+}
+impl Same for u32 {
+    fn same(&self, o: &Self) -> bool {
+        self == o
+    }
+}
+impl Same for u64 {
+    fn same(&self, o: &Self) -> bool {
+        self == o
+    }
+}
+impl Same for f64 {
+    fn same(&self, o: &Self) -> bool {
+        self.to_bits() == o.to_bits()
+    }
+}
+impl Same for [f64; 2] {
+    fn same(&self, o: &Self) -> bool {
+        self[0].same(&o[0]) && self[1].same(&o[1])
+    }
+}
+
+type Diff = Option<(String, String, String)>;
+
+fn field<T: Same>(name: impl Into<String>, a: &T, b: &T) -> Diff {
+    (!a.same(b)).then(|| (name.into(), format!("{a:?}"), format!("{b:?}")))
+}
+
+/// The first field in which two statuses differ.
+fn diff_status(a: &StatusMsg, b: &StatusMsg) -> Diff {
+    field("tick", &a.tick, &b.tick)
+        .or_else(|| field("phase", &a.phase, &b.phase))
+        .or_else(|| field("n_active", &a.n_active, &b.n_active))
+        .or_else(|| {
+            let n = a.n_active.min(b.n_active) as usize;
+            (0..n).find_map(|k| field(format!("active[{k}]"), &a.active[k], &b.active[k]))
+        })
+        .or_else(|| field("n_joining", &a.n_joining, &b.n_joining))
+        .or_else(|| field("flags", &a.flags, &b.flags))
+        .or_else(|| field("pieces", &a.pieces, &b.pieces))
+        .or_else(|| field("centroid", &a.centroid, &b.centroid))
+        .or_else(|| field("desired", &a.desired, &b.desired))
+        .or_else(|| field("radius_error", &a.radius_error, &b.radius_error))
+        .or_else(|| field("angle_error", &a.angle_error, &b.angle_error))
+        .or_else(|| field("field_at_centre", &a.field_at_centre, &b.field_at_centre))
+        .or_else(|| field("radius", &a.radius, &b.radius))
+        .or_else(|| field("curve_len", &a.curve_len, &b.curve_len))
+        .or_else(|| {
+            let n = a.curve_len.min(b.curve_len) as usize;
+            (0..n).find_map(|k| field(format!("curve[{k}]"), &a.curve[k], &b.curve[k]))
+        })
+}
+
+/// The first field in which two setpoint frames differ.
+fn diff_setpoints(a: &SetpointFrame, b: &SetpointFrame) -> Diff {
+    field("tick", &a.tick, &b.tick)
+        .or_else(|| field("phase", &a.phase, &b.phase))
+        .or_else(|| field("n", &a.n, &b.n))
+        .or_else(|| {
+            let n = (a.n.min(b.n) as usize).min(a.entries.len());
+            (0..n).find_map(|k| {
+                let (x, y) = (&a.entries[k], &b.entries[k]);
+                field(format!("vehicle[{k}].kind"), &x.kind, &y.kind)
+                    .or_else(|| field(format!("vehicle[{k}].a"), &x.a, &y.a))
+                    .or_else(|| field(format!("vehicle[{k}].b"), &x.b, &y.b))
+            })
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_first_differing_field_is_named() {
+        let a = StatusMsg::empty();
+        let mut b = a;
+        assert!(diff_status(&a, &b).is_none());
+        b.centroid[1] = 1.0;
+        b.curve_len = 3;
+        let (f, rec, rep) = diff_status(&a, &b).unwrap();
+        assert_eq!(f, "centroid");
+        assert_eq!(rec, "[0.0, 0.0]");
+        assert_eq!(rep, "[0.0, 1.0]");
+        let mut c = a;
+        c.radius_error = -0.0;
+        assert_eq!(diff_status(&a, &c).unwrap().0, "radius_error");
+        let s = SetpointFrame::new(3, 2, 5);
+        let mut t = s;
+        t.entries[4].b[0] = f64::NAN;
+        assert_eq!(diff_setpoints(&s, &t).unwrap().0, "vehicle[4].b");
+        assert!(
+            diff_setpoints(&t, &t).is_none(),
+            "NaN equals itself bit for bit"
+        );
+    }
+}

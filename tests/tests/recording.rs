@@ -1,0 +1,225 @@
+//! `--record` and `coordinator --replay`: a recorded lockstep run replays
+//! bit for bit (a plain run and a fault run with a killed vehicle and a
+//! restarted coordinator), a changed report is reported as the first
+//! difference with its tick and field, and a cut or damaged file is a
+//! clear error, never a panic.
+
+use fleet_common::msg::Report;
+use fleet_common::record::{Frame, Payload, Reader, Service, Writer};
+use fleet_tests::harness::{args, assert_nothing_left, fleet_name, run_launcher, Finished};
+use fleet_tests::scratch::Scratch;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+const FLEET: &str = env!("CARGO_BIN_EXE_fleet");
+
+/// The coordinator binary cargo built next to the launcher.
+fn coordinator() -> String {
+    let p = Path::new(FLEET).parent().unwrap().join("coordinator");
+    assert!(p.is_file(), "{} is not built", p.display());
+    p.to_string_lossy().into_owned()
+}
+
+fn record(tag: &str, out: &Path, extra: &[&str]) -> Finished {
+    let fleet = fleet_name(tag);
+    let mut a = args(&[
+        "--mode",
+        "lockstep",
+        "--record",
+        "--quiet",
+        "--fleet",
+        &fleet,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    a.extend(extra.iter().map(|s| s.to_string()));
+    let f = run_launcher(FLEET, &a, Duration::from_secs(300));
+    assert!(f.status.success(), "{}\n{}", f.status, f.stderr);
+    assert_nothing_left(&fleet);
+    f
+}
+
+fn replay(path: &Path) -> Finished {
+    run_launcher(
+        &coordinator(),
+        &args(&["--replay", path.to_str().unwrap()]),
+        Duration::from_secs(120),
+    )
+}
+
+fn frames(path: &Path) -> (fleet_common::record::Header, Vec<Frame>) {
+    let (mut r, h) = Reader::open(path).unwrap();
+    let mut v = Vec::new();
+    while let Some(f) = r.next_frame().unwrap() {
+        v.push(f);
+    }
+    (h, v)
+}
+
+fn rewrite(path: &Path, out: &Path, mut edit: impl FnMut(&mut Frame)) -> PathBuf {
+    let (h, mut v) = frames(path);
+    let mut w = Writer::create(out, &h).unwrap();
+    for f in &mut v {
+        edit(f);
+        w.write(f).unwrap();
+    }
+    w.flush().unwrap();
+    out.to_path_buf()
+}
+
+/// "… N ticks (a..=b) of M recorded frames …" → N.
+fn matched_ticks(stdout: &str) -> u64 {
+    let rest = stdout
+        .split("replay matched on every tick: ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("no match line in {stdout:?}"));
+    rest.split(' ').next().unwrap().parse().unwrap()
+}
+
+#[test]
+fn fig5b_replays_exactly_and_a_changed_report_is_the_first_difference() {
+    let dir = Scratch::new("rec5b");
+    let out = dir.join("run");
+    record("rec5b", &out, &["--scenario", "paper-fig5b"]);
+    let rec = out.join("bus.rec");
+    let (header, all) = frames(&rec);
+    assert_eq!(header.mode, "lockstep");
+    assert!(header.scenario_toml.contains("paper-fig5b"));
+    let ticks = 6000u64;
+    let count = |s: Service| all.iter().filter(|f| f.payload.service() == s).count() as u64;
+    assert!(count(Service::Report) >= 5 * ticks);
+    assert!(count(Service::Command) >= 5 * ticks);
+    assert!(count(Service::Setpoint) >= ticks && count(Service::Status) >= ticks);
+    assert!(count(Service::Truth) > ticks);
+    // Recording does not disturb the run: same vehicles.csv as a plain run.
+    let plain = dir.join("reference");
+    let f = run_launcher(
+        FLEET,
+        &args(&[
+            "--scenario",
+            "paper-fig5b",
+            "--mode",
+            "reference",
+            "--quiet",
+            "--out",
+            plain.to_str().unwrap(),
+        ]),
+        Duration::from_secs(120),
+    );
+    assert!(f.status.success(), "{}", f.stderr);
+    assert!(
+        std::fs::read(out.join("vehicles.csv")).unwrap()
+            == std::fs::read(plain.join("vehicles.csv")).unwrap(),
+        "a recorded run differs from the reference run"
+    );
+
+    let r = replay(&rec);
+    assert!(r.status.success(), "{}\n{}", r.stdout, r.stderr);
+    assert_eq!(matched_ticks(&r.stdout), ticks, "{}", r.stdout);
+    println!(
+        "fig5b: {} ({} bytes)",
+        r.stdout.trim(),
+        rec.metadata().unwrap().len()
+    );
+
+    // One recorded report moved by 0.5: the replay names that tick first.
+    let (tick, vehicle) = (3000u64, 1u32);
+    let bent = rewrite(&rec, &dir.join("bent.rec"), |f| {
+        if let Payload::Report(Report {
+            tick: t,
+            vehicle: v,
+            x,
+            ..
+        }) = &mut f.payload
+        {
+            if *t == tick && *v == vehicle {
+                *x += 0.5;
+            }
+        }
+    });
+    let r = replay(&bent);
+    assert_eq!(r.status.code(), Some(1), "{}\n{}", r.stdout, r.stderr);
+    assert!(
+        r.stderr
+            .contains("replay differs at tick 3000: `status.centroid`"),
+        "{}",
+        r.stderr
+    );
+    println!("changed report: {}", r.stderr.trim());
+
+    // Cut inside the last record (the world's stop frame): every tick
+    // known to be whole (all but the last) is checked, then a clear error.
+    let bytes = std::fs::read(&rec).unwrap();
+    let cut = dir.join("cut.rec");
+    std::fs::write(&cut, &bytes[..bytes.len() - 3]).unwrap();
+    let r = replay(&cut);
+    assert_eq!(r.status.code(), Some(2), "{}\n{}", r.stdout, r.stderr);
+    assert!(r.stderr.contains("truncated"), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("matched on every tick up to 5998"),
+        "{}",
+        r.stderr
+    );
+    assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
+    println!("truncated: {}", r.stderr.trim());
+
+    // A flipped byte in the middle: corrupt, with the record and offset.
+    let mut bytes = bytes;
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0x10;
+    let bad = dir.join("bad.rec");
+    std::fs::write(&bad, &bytes).unwrap();
+    let r = replay(&bad);
+    assert_eq!(r.status.code(), Some(2), "{}\n{}", r.stdout, r.stderr);
+    assert!(r.stderr.contains("corrupt at record"), "{}", r.stderr);
+    assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
+
+    // Not a recording at all.
+    let r = replay(&out.join("summary.json"));
+    assert_eq!(r.status.code(), Some(2));
+    assert!(r.stderr.contains("not a bus recording"), "{}", r.stderr);
+}
+
+#[test]
+fn a_fault_run_replays_exactly_through_a_kill_and_a_coordinator_restart() {
+    let dir = Scratch::new("recfault");
+    let out = dir.join("run");
+    record(
+        "recfault",
+        &out,
+        &[
+            "--scenario",
+            "paper-fig5a",
+            "--duration",
+            "30",
+            "--kill",
+            "2@12",
+            "--kill",
+            "coordinator@18",
+            "--restart",
+            "coordinator@19",
+        ],
+    );
+    let r = replay(&out.join("bus.rec"));
+    assert!(r.status.success(), "{}\n{}", r.stdout, r.stderr);
+    assert!(
+        r.stdout.contains("1 coordinator restart(s)"),
+        "{}",
+        r.stdout
+    );
+    // The coordinator was down for a second: it decided every other tick.
+    let n = matched_ticks(&r.stdout);
+    assert!((2800..3000).contains(&n), "{}", r.stdout);
+    println!("fault run: {}", r.stdout.trim());
+}
+
+#[test]
+fn record_needs_a_bus() {
+    let f = run_launcher(
+        FLEET,
+        &args(&["--mode", "reference", "--record", "--quiet"]),
+        Duration::from_secs(60),
+    );
+    assert_eq!(f.status.code(), Some(2), "{}", f.stderr);
+    assert!(f.stderr.contains("--record"), "{}", f.stderr);
+}
