@@ -157,6 +157,10 @@ fn run_in(dir: &Path, quick: bool) -> Result<(), String> {
             l["ipc"]["peak_rss_mb"].as_f64().unwrap_or(0.0),
             "MB",
         );
+        // The same four hops with no work: the ceiling of lockstep here.
+        let floor = crate::skeleton::run(n, if quick { 1000 } else { 4000 })?;
+        line("lockstep_floor_ticks_per_s", Some(n), floor, "ticks/s");
+        line("lockstep_over_floor", Some(n), lt / floor, "ratio");
         if n == 5 {
             ref5 = Some(lt);
         }

@@ -6,3 +6,4 @@ pub mod harness;
 pub mod launcher;
 pub mod reference;
 pub mod scratch;
+pub mod skeleton;

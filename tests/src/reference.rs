@@ -146,7 +146,11 @@ pub fn run_reference(
     let wall = Instant::now();
     let mut sim = RefSim::new(sc, terrain.clone());
     let mut rec = RunRecorder::create(out, sc, &terrain)?;
+    let mut tick_loop = None;
     for tick in 0..sc.ticks() {
+        if tick == 1 {
+            tick_loop = Some(Instant::now());
+        }
         for k in kills.iter().filter(|k| k.tick == tick) {
             if k.id < sc.vehicles {
                 sim.world.alive[k.id] = false;
@@ -165,6 +169,7 @@ pub fn run_reference(
         started: sc.vehicles,
         final_active: sim.world.alive.iter().filter(|a| **a).count(),
         status: "completed".into(),
+        tick_loop_s: tick_loop.map(|t| t.elapsed().as_secs_f64()),
         ..Default::default()
     };
     rec.finish(sc, &info)

@@ -180,7 +180,11 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, String> {
     let mut next_tick_at = Instant::now();
     let mut interrupted = false;
     let mut cpu = process::CpuMeter::default();
+    let mut tick_loop = None;
     'ticks: for tick in 0..sc.ticks() {
+        if tick == 1 {
+            tick_loop = Some(Instant::now());
+        }
         if let Some(index) = hold_ticks.iter().position(|&t| t == tick) {
             if matches!(mode, TimeMode::Lockstep) {
                 hold_for_fault(&mut p, tick, index as u32)?;
@@ -375,6 +379,7 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, String> {
         } else {
             "completed".into()
         },
+        tick_loop_s: tick_loop.map(|t| t.elapsed().as_secs_f64()),
         ..Default::default()
     };
     rec.finish(&sc, &info)

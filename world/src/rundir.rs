@@ -58,6 +58,9 @@ pub struct RunInfo {
     pub ipc: Option<Value>,
     /// How the run ended, e.g. "completed" or "world lost".
     pub status: String,
+    /// Wall time of ticks 1.. (the steady tick loop, without start-up and
+    /// tick 0, which waits for every process to connect).
+    pub tick_loop_s: Option<f64>,
 }
 
 fn opt(x: Option<f64>) -> String {
@@ -226,6 +229,7 @@ pub fn summary_json(
         "ticks": ticks,
         "sim_time_s": sim_time,
         "wall_time_s": info.wall_time_s,
+        "tick_loop_s": info.tick_loop_s,
         "tracking": {
             "rms_distance": num(f.rms_distance),
             "p95_distance": num(f.p95_distance),

@@ -10,6 +10,9 @@ fn main() {
     match cli.command {
         Some(Sub::Bench { quick }) => std::process::exit(fleet_tests::bench::run(quick)),
         Some(Sub::BenchEcho { fleet }) => std::process::exit(fleet_tests::bench::echo(&fleet)),
+        Some(Sub::BenchSkeleton { fleet, role, id, n }) => {
+            std::process::exit(fleet_tests::skeleton::peer(&fleet, &role, id, n))
+        }
         None => {}
     }
     let plan = match plan(&cli.run) {

@@ -33,6 +33,18 @@ pub enum Sub {
         #[arg(long)]
         fleet: String,
     },
+    /// A peer of the bench's empty-fleet floor measurement.
+    #[command(hide = true)]
+    BenchSkeleton {
+        #[arg(long)]
+        fleet: String,
+        #[arg(long)]
+        role: String,
+        #[arg(long)]
+        id: usize,
+        #[arg(long)]
+        n: usize,
+    },
 }
 
 /// Options of a run; each also settable in a scenario file.

@@ -465,10 +465,16 @@ fn finish_summary(plan: &Plan, faults: &[Fault], wall: Option<f64>) -> Result<Va
             s["holding_since_s"] = serde_json::json!(since);
         }
     }
+    // Throughput of the steady tick loop (ticks 1..; start-up, tick 0's
+    // wait for every process to connect and the plots are in wall_time_s).
     let ticks = s["ticks"].as_f64().unwrap_or(0.0);
     let wall_s = s["wall_time_s"].as_f64().unwrap_or(0.0);
-    if wall_s > 0.0 {
-        s["ticks_per_s"] = serde_json::json!(ticks / wall_s);
+    match s["tick_loop_s"].as_f64() {
+        Some(l) if l > 0.0 && ticks > 1.0 => {
+            s["ticks_per_s"] = serde_json::json!((ticks - 1.0) / l);
+        }
+        _ if wall_s > 0.0 => s["ticks_per_s"] = serde_json::json!(ticks / wall_s),
+        _ => {}
     }
     if plan.time_mode.is_some() {
         let (ipc_v, rejected, by_service) = report::merge_ipc(&plan.out);

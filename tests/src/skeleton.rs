@@ -1,0 +1,231 @@
+//! The lockstep fleet's message pattern with no work in it: a "world" (the
+//! bench process), N "vehicles" and a "coordinator" (each its own process,
+//! the launcher binary's hidden `bench-skeleton` command) exchange one
+//! 8-byte message per hop exactly as the fleet does: truth → vehicles →
+//! reports → coordinator → setpoint → vehicles → commands → world, every
+//! hop a send + notify and a listener wait + drain. Its tick rate is the
+//! ceiling of any lockstep fleet built on these four hops on this machine.
+
+use fleet_common::ipc::{self, Fleet, Pub, ServiceSpec, Sub};
+use std::time::{Duration, Instant};
+
+const fn spec(name: &'static str) -> ServiceSpec {
+    ServiceSpec {
+        name,
+        max_publishers: 40,
+        max_subscribers: 40,
+        buffer: 16,
+    }
+}
+const TRUTH: ServiceSpec = spec("skel-truth");
+const REPORT: ServiceSpec = spec("skel-report");
+const SETPOINT: ServiceSpec = spec("skel-setpoint");
+const COMMAND: ServiceSpec = spec("skel-command");
+const STOP: u64 = u64::MAX;
+/// A peer that hears nothing for this long gives up.
+const SILENCE: Duration = Duration::from_secs(20);
+
+fn pack(tick: u64, id: usize) -> u64 {
+    (tick << 8) | id as u64
+}
+
+fn err(e: ipc::IpcError) -> String {
+    e.to_string()
+}
+
+/// Waits on `sub` until `f` says done; false after [`SILENCE`] of nothing.
+fn wait_until(sub: &mut Sub<u64>, mut f: impl FnMut(u64) -> bool) -> Result<bool, String> {
+    let mut last = Instant::now();
+    loop {
+        let mut done = false;
+        let mut any = false;
+        sub.drain(|v, _| {
+            any = true;
+            done |= f(*v);
+        })
+        .map_err(err)?;
+        if done {
+            return Ok(true);
+        }
+        if any {
+            last = Instant::now();
+        }
+        if last.elapsed() > SILENCE || ipc::termination_requested() {
+            return Ok(false);
+        }
+        sub.wait(Duration::from_millis(100)).map_err(err)?;
+    }
+}
+
+/// One peer process: `vehicle` (with `id`) or `coordinator` (of `n`).
+pub fn peer(fleet_name: &str, role: &str, id: usize, n: usize) -> i32 {
+    let run = || -> Result<(), String> {
+        let fleet = Fleet::new(fleet_name).map_err(err)?;
+        let node = fleet.node(&format!("{role}-{id}")).map_err(err)?;
+        match role {
+            "vehicle" => {
+                let mut truth: Sub<u64> = node.subscriber(&TRUTH).map_err(err)?;
+                let mut setpoint: Sub<u64> = node.subscriber(&SETPOINT).map_err(err)?;
+                let mut report: Pub<u64> = node.publisher(&REPORT).map_err(err)?;
+                let mut command: Pub<u64> = node.publisher(&COMMAND).map_err(err)?;
+                let mut done: Option<u64> = None;
+                loop {
+                    let mut tick = None;
+                    if !wait_until(&mut truth, |v| {
+                        if v == STOP || done.is_none_or(|d| v > d) {
+                            tick = Some(v);
+                            true
+                        } else {
+                            false
+                        }
+                    })? {
+                        return Err("no truth".into());
+                    }
+                    let t = tick.expect("set when done");
+                    if t == STOP {
+                        return Ok(());
+                    }
+                    report.send(&pack(t, id)).map_err(err)?;
+                    let mut resend = Instant::now();
+                    let mut got = false;
+                    while !got {
+                        setpoint.drain(|v, _| got |= *v == t).map_err(err)?;
+                        if !got && !setpoint.wait(Duration::from_millis(50)).map_err(err)? {
+                            if resend.elapsed() > Duration::from_millis(50) {
+                                // The coordinator may have connected late.
+                                report.send(&pack(t, id)).map_err(err)?;
+                                resend = Instant::now();
+                            }
+                            if ipc::termination_requested() {
+                                return Ok(());
+                            }
+                        }
+                    }
+                    command.send(&pack(t, id)).map_err(err)?;
+                    done = Some(t);
+                }
+            }
+            "coordinator" => {
+                let mut report: Sub<u64> = node.subscriber(&REPORT).map_err(err)?;
+                let mut truth: Sub<u64> = node.quiet_subscriber(&TRUTH).map_err(err)?;
+                let mut setpoint: Pub<u64> = node.publisher(&SETPOINT).map_err(err)?;
+                let mut seen: std::collections::BTreeMap<u64, u64> = Default::default();
+                loop {
+                    let mut stop = false;
+                    truth.drain(|v, _| stop |= *v == STOP).map_err(err)?;
+                    if stop {
+                        return Ok(());
+                    }
+                    let mut ready = Vec::new();
+                    let ok = wait_until(&mut report, |v| {
+                        let (t, i) = (v >> 8, (v & 0xFF) as usize);
+                        let mask = seen.entry(t).or_default();
+                        let before = *mask;
+                        *mask |= 1 << i;
+                        if before != *mask && mask.count_ones() as usize == n {
+                            ready.push(t);
+                        }
+                        !ready.is_empty()
+                    })?;
+                    for t in ready {
+                        setpoint.send(&t).map_err(err)?;
+                        seen = seen.split_off(&(t + 1));
+                    }
+                    if !ok {
+                        truth.drain(|v, _| stop |= *v == STOP).map_err(err)?;
+                        return if stop {
+                            Ok(())
+                        } else {
+                            Err("no reports".into())
+                        };
+                    }
+                }
+            }
+            _ => Err(format!("unknown role {role}")),
+        }
+    };
+    match run() {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("bench-skeleton {role} {id}: {e}");
+            1
+        }
+    }
+}
+
+/// Runs `ticks` lockstep ticks of the empty fleet with `n` vehicles;
+/// returns ticks per second over ticks 1.. (tick 0 waits for everyone to
+/// connect).
+pub fn run(n: usize, ticks: u64) -> Result<f64, String> {
+    let fleet_name = format!("bench-skel-{}", std::process::id());
+    let fleet = Fleet::new(&fleet_name).map_err(err)?;
+    let node = fleet.node("world").map_err(err)?;
+    let mut truth: Pub<u64> = node.publisher(&TRUTH).map_err(err)?;
+    let mut command: Sub<u64> = node.subscriber(&COMMAND).map_err(err)?;
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let mut peers = Vec::new();
+    let spawn = |role: &str, id: usize| {
+        std::process::Command::new(&exe)
+            .args(["bench-skeleton", "--fleet", &fleet_name, "--role", role])
+            .args(["--id", &id.to_string(), "--n", &n.to_string()])
+            .spawn()
+            .map_err(|e| e.to_string())
+    };
+    peers.push(spawn("coordinator", 0)?);
+    for i in 0..n {
+        peers.push(spawn("vehicle", i)?);
+    }
+    let result = (|| -> Result<f64, String> {
+        let mut start = Instant::now();
+        for t in 0..ticks {
+            if t == 1 {
+                start = Instant::now();
+            }
+            truth.send(&t).map_err(err)?;
+            let mut mask = 0u64;
+            let begun = Instant::now();
+            while mask.count_ones() as usize != n {
+                command
+                    .drain(|v, _| {
+                        if v >> 8 == t {
+                            mask |= 1 << (v & 0xFF);
+                        }
+                    })
+                    .map_err(err)?;
+                if mask.count_ones() as usize == n {
+                    break;
+                }
+                if !command.wait(Duration::from_millis(20)).map_err(err)? {
+                    // Peers still connecting (tick 0): say it again.
+                    truth.send(&t).map_err(err)?;
+                }
+                if begun.elapsed() > SILENCE {
+                    return Err(format!("tick {t}: the skeleton peers stopped answering"));
+                }
+            }
+        }
+        Ok((ticks - 1) as f64 / start.elapsed().as_secs_f64())
+    })();
+    let _ = truth.send(&STOP);
+    for mut p in peers {
+        let deadline = Instant::now() + Duration::from_secs(5);
+        loop {
+            match p.try_wait() {
+                Ok(Some(_)) => break,
+                _ if Instant::now() > deadline => {
+                    let _ = p.kill();
+                    let _ = p.wait();
+                    break;
+                }
+                _ => {
+                    let _ = truth.send(&STOP);
+                    std::thread::sleep(Duration::from_millis(10));
+                }
+            }
+        }
+    }
+    drop((truth, command, node));
+    fleet.cleanup_dead_nodes();
+    fleet.remove_domain_if_unused();
+    result
+}
