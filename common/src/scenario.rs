@@ -157,6 +157,24 @@ pub struct FormationConfig {
     pub centre_wait: f64,
     /// Add the virtual centre's velocity to every leader (ALGORITHM.md §4).
     pub feed_forward: bool,
+    /// Adaptive formation size (beyond the paper): `[r_min, r_max]`, units;
+    /// absent = fixed radius. See `fleet_coordinator::adaptive`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub adaptive_radius: Option<[f64; 2]>,
+    /// Predicted centre error the adaptive radius aims at, × `radius`.
+    pub adaptive_error: f64,
+    /// Largest rate of change of the adaptive radius, × `radius` per s.
+    pub adaptive_rate: f64,
+    /// Noise floor of the adaptive radius: the field's change across the
+    /// polygon must be at least this many times the readings' scatter.
+    pub adaptive_snr: f64,
+}
+
+impl FormationConfig {
+    /// The smallest radius whose safety circle (eq 57) is not empty.
+    pub fn safety_margin_floor(&self, t: &TrackingConfig) -> f64 {
+        t.safety_margin.max(0.0)
+    }
 }
 
 /// Isocline reconstruction and the tracking strategy (ALGORITHM.md §7-8).
@@ -194,6 +212,33 @@ pub struct TrackingConfig {
     pub safety_margin: f64,
     /// ε of eq 41, units.
     pub edge_eps: f64,
+    /// Bias-corrected tracking (beyond the paper): trace the level set of
+    /// f̃ minus the interpolation bias predicted by a local quadratic fit
+    /// (see `fleet_coordinator::quadfit`). Usable with every strategy.
+    /// On by default (it measures better, README "Beyond the paper"); the
+    /// paper's built-in scenarios set it off, since they reproduce the paper.
+    pub bias_correction: bool,
+    /// Window of the quadratic fit (bias correction, adaptive radius), s.
+    pub fit_window: f64,
+    /// Samples farther than this (× the formation radius) from the centroid
+    /// are left out of the fit.
+    pub fit_reach: f64,
+    /// Rungs of the fit's scale ladder: windows `fit_window · 2^k`, reach
+    /// `fit_reach · √(2^k)`, k < fit_levels (chosen per tick by Lepski's
+    /// method, see `fleet_coordinator::quadfit::QuadFit`).
+    pub fit_levels: usize,
+    /// With bias correction: weight s ∈ [0, 1] of the fitted quadratic in
+    /// the vertex values, `(1 - s) f_i + s f_fit(q_i)` (s = 1 traces the fit's
+    /// own level set; it averages sensor noise over the fit's window).
+    pub fit_smoothing: f64,
+    /// `gradient-kf`: memory τ of the fading-memory Kalman filter, s.
+    pub kf_memory: f64,
+    /// `gradient-kf`: tangential speed along the estimated level curve, units/s.
+    pub kf_speed: f64,
+    /// `gradient-kf`: gain of the normal correction toward the level, 1/s.
+    pub kf_normal_gain: f64,
+    /// `gradient-kf`: saturation of the normal speed, units/s.
+    pub kf_normal_speed_max: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -202,14 +247,26 @@ pub enum Strategy {
     NormalTangent,
     Sigmoid,
     Lookahead,
+    /// Baseline beyond the paper: Kalman-filter estimate of value, gradient
+    /// and Hessian at the centre and level-curve tracking on it.
+    GradientKf,
 }
 
 impl Strategy {
+    /// Every strategy, in the order of the comparison table.
+    pub const ALL: [Strategy; 4] = [
+        Strategy::NormalTangent,
+        Strategy::Sigmoid,
+        Strategy::Lookahead,
+        Strategy::GradientKf,
+    ];
+
     pub fn parse(s: &str) -> Option<Strategy> {
         match s {
             "normal-tangent" => Some(Strategy::NormalTangent),
             "sigmoid" => Some(Strategy::Sigmoid),
             "lookahead" => Some(Strategy::Lookahead),
+            "gradient-kf" => Some(Strategy::GradientKf),
             _ => None,
         }
     }
@@ -218,6 +275,7 @@ impl Strategy {
             Strategy::NormalTangent => "normal-tangent",
             Strategy::Sigmoid => "sigmoid",
             Strategy::Lookahead => "lookahead",
+            Strategy::GradientKf => "gradient-kf",
         }
     }
 }
@@ -306,6 +364,10 @@ impl Default for FormationConfig {
             leader_wait: 0.0,
             centre_wait: 1e-4,
             feed_forward: true,
+            adaptive_radius: None,
+            adaptive_error: 0.005,
+            adaptive_rate: 0.2,
+            adaptive_snr: 10.0,
         }
     }
 }
@@ -333,6 +395,15 @@ impl Default for TrackingConfig {
             trace_max_steps: 4000,
             safety_margin: 10.0,
             edge_eps: 1e-6,
+            bias_correction: true,
+            fit_window: 0.5,
+            fit_reach: 3.0,
+            fit_levels: 5,
+            fit_smoothing: 0.0,
+            kf_memory: 0.3,
+            kf_speed: 400.0,
+            kf_normal_gain: 3.0,
+            kf_normal_speed_max: 400.0,
         }
     }
 }
@@ -581,6 +652,7 @@ impl Scenario {
                 "must be between 1 and 10^6",
             ));
         }
+        self.validate_beyond_paper()?;
         if !(self.tracking.sigmoid_delta > 0.0 && self.tracking.sigmoid_delta < 0.5) {
             return Err(invalid("tracking.sigmoid_delta", "must be in (0, 0.5)"));
         }
@@ -589,6 +661,68 @@ impl Scenario {
         }
         if self.tracking.lookahead_rho <= 0.0 {
             return Err(invalid("tracking.lookahead_rho", "must be > 0"));
+        }
+        Ok(())
+    }
+
+    /// The keys of bias correction, adaptive radius and `gradient-kf`.
+    fn validate_beyond_paper(&self) -> Result<(), ScenarioError> {
+        let f = &self.formation;
+        let t = &self.tracking;
+        let positive: [(&str, f64); 9] = [
+            ("formation.adaptive_snr", f.adaptive_snr),
+            ("formation.adaptive_error", f.adaptive_error),
+            ("formation.adaptive_rate", f.adaptive_rate),
+            ("tracking.fit_window", t.fit_window),
+            ("tracking.fit_reach", t.fit_reach),
+            ("tracking.kf_memory", t.kf_memory),
+            ("tracking.kf_speed", t.kf_speed),
+            ("tracking.kf_normal_gain", t.kf_normal_gain),
+            ("tracking.kf_normal_speed_max", t.kf_normal_speed_max),
+        ];
+        for (key, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(
+                    key,
+                    format!("must be a finite number > 0, got {v}"),
+                ));
+            }
+        }
+        if !(0.0..=1.0).contains(&t.fit_smoothing) {
+            return Err(invalid(
+                "tracking.fit_smoothing",
+                format!("must be in [0, 1], got {}", t.fit_smoothing),
+            ));
+        }
+        if !(1..=6).contains(&t.fit_levels) {
+            return Err(invalid(
+                "tracking.fit_levels",
+                format!("must be between 1 and 6, got {}", t.fit_levels),
+            ));
+        }
+        if t.fit_window * (1u64 << (t.fit_levels.clamp(1, 6) - 1)) as f64 / self.dt > 100_000.0 {
+            return Err(invalid(
+                "tracking.fit_window",
+                format!("{} s is more than 10^5 ticks", t.fit_window),
+            ));
+        }
+        if let Some([lo, hi]) = f.adaptive_radius {
+            if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi) {
+                return Err(invalid(
+                    "formation.adaptive_radius",
+                    format!("must be [MIN, MAX] with 0 < MIN ≤ MAX, got [{lo}, {hi}]"),
+                ));
+            }
+            if lo < f.safety_margin_floor(&self.tracking) {
+                return Err(invalid(
+                    "formation.adaptive_radius",
+                    format!(
+                        "MIN = {lo} must exceed the trace's safety margin tracking.safety_margin = {} \
+                         (the safety circle would be empty)",
+                        self.tracking.safety_margin
+                    ),
+                ));
+            }
         }
         Ok(())
     }
@@ -627,6 +761,8 @@ impl Scenario {
             }
             _ => return None,
         };
+        // The paper's runs reproduce the paper's method.
+        s.tracking.bias_correction = false;
         s.name = name.to_string();
         Some(s)
     }
@@ -716,6 +852,41 @@ mod tests {
         "[sensor]\ndropout = 1.0",
         "sensor.dropout"
     );
+    rejects!(
+        rejects_inverted_adaptive_bounds,
+        "[formation]\nadaptive_radius = [150.0, 40.0]",
+        "formation.adaptive_radius"
+    );
+    rejects!(
+        rejects_adaptive_minimum_inside_the_safety_margin,
+        "[formation]\nadaptive_radius = [5.0, 40.0]",
+        "formation.adaptive_radius"
+    );
+    rejects!(
+        rejects_zero_fit_window,
+        "[tracking]\nfit_window = 0.0",
+        "tracking.fit_window"
+    );
+    rejects!(
+        rejects_negative_kf_memory,
+        "[tracking]\nkf_memory = -1.0",
+        "tracking.kf_memory"
+    );
+
+    #[test]
+    fn beyond_paper_keys_round_trip() {
+        let mut s = Scenario::default();
+        s.formation.adaptive_radius = Some([40.0, 150.0]);
+        s.tracking.bias_correction = true;
+        s.tracking.strategy = Strategy::GradientKf;
+        let back = Scenario::from_toml(&s.to_toml()).unwrap();
+        assert_eq!(back, s);
+        assert_eq!(Strategy::parse("gradient-kf"), Some(Strategy::GradientKf));
+        for st in Strategy::ALL {
+            assert_eq!(Strategy::parse(st.as_str()), Some(st));
+        }
+    }
+
     rejects!(
         rejects_grid_without_file,
         "[terrain]\nkind = \"grid\"",

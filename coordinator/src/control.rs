@@ -3,13 +3,16 @@
 //! 12-30) and the tracking strategy. Pure: `(state, reports, dt) ->
 //! (setpoints, status)`.
 
+use crate::adaptive::RadiusControl;
 use crate::formation::{ccw_angle, ccw_order, formation_error, FormationError};
 use crate::interp::{PolygonError, Wachspress};
-use crate::isocline::{reconstruct, TraceParams};
+use crate::isocline::{reconstruct, trace_field, TraceParams};
+use crate::kf::{Kf, KfGains, KfTracker};
+use crate::quadfit::{CorrectedField, QuadFit, Quadratic};
 use crate::strategy::{StrategyState, TrackInput};
 use fleet_common::control::{Phase, Setpoint};
 use fleet_common::geom::{centroid, unit, Vec2};
-use fleet_common::scenario::{Forming, Scenario, MAX_VEHICLES};
+use fleet_common::scenario::{Forming, Scenario, Strategy, MAX_VEHICLES};
 
 /// What one vehicle reported this tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,6 +47,12 @@ pub struct Status {
     pub polygon_error: Option<PolygonError>,
     /// Vehicles flying to their slot before they join the polygon.
     pub joining: Vec<usize>,
+    /// The commanded formation radius (the nominal r_P unless the radius
+    /// is adaptive); `error` is measured against it.
+    pub radius: f64,
+    /// Interpolation bias subtracted at the centroid (bias correction), or
+    /// the filter's estimated distance to the level (`gradient-kf`).
+    pub correction: Option<f64>,
 }
 
 /// Coordinator state.
@@ -68,6 +77,15 @@ pub struct Coordinator {
     joining: Vec<usize>,
     /// Velocity of the virtual centre last tick.
     last_vc: Vec2,
+    /// Commanded formation radius.
+    radius: f64,
+    /// Adaptive radius controller, if `formation.adaptive_radius` is set.
+    radius_ctl: Option<RadiusControl>,
+    /// Window of readings for the quadratic fit (bias correction, adaptive
+    /// radius); `None` when neither is on.
+    fit: Option<QuadFit>,
+    /// The cooperative Kalman filter of `gradient-kf`.
+    kf: Option<Kf>,
 }
 
 /// A newcomer farther than this (× r_P) from the centroid first flies to
@@ -92,7 +110,44 @@ impl Coordinator {
             pursuit_points: vec![None; MAX_VEHICLES],
             joining: Vec::new(),
             last_vc: Vec2::zeros(),
+            radius: Self::initial_radius(sc),
+            radius_ctl: sc.formation.adaptive_radius.map(|[lo, hi]| {
+                let r = sc.formation.radius;
+                RadiusControl::new(
+                    lo,
+                    hi,
+                    sc.formation.adaptive_rate * r,
+                    sc.formation.adaptive_error * r,
+                    r,
+                    sc.formation.adaptive_snr,
+                )
+            }),
+            fit: (sc.tracking.bias_correction || sc.formation.adaptive_radius.is_some()).then(
+                || {
+                    let window = (sc.tracking.fit_window / sc.dt).round().max(1.0) as usize;
+                    QuadFit::new(
+                        window,
+                        sc.tracking.fit_reach * sc.formation.radius,
+                        sc.tracking.fit_levels,
+                    )
+                },
+            ),
+            kf: (sc.tracking.strategy == Strategy::GradientKf)
+                .then(|| Kf::new(sc.formation.radius)),
         }
+    }
+
+    /// The nominal radius, clamped to the adaptive bounds if any.
+    fn initial_radius(sc: &Scenario) -> f64 {
+        match sc.formation.adaptive_radius {
+            Some([lo, hi]) => sc.formation.radius.clamp(lo, hi),
+            None => sc.formation.radius,
+        }
+    }
+
+    /// The commanded formation radius.
+    pub fn radius(&self) -> f64 {
+        self.radius
     }
 
     pub fn phase(&self) -> Phase {
@@ -150,7 +205,7 @@ impl Coordinator {
         }
         for r in new {
             let c = self.active_centroid(reports);
-            if (r.pos - c).norm() > JOIN_DISTANCE * self.sc.formation.radius {
+            if (r.pos - c).norm() > JOIN_DISTANCE * self.radius {
                 self.joining.push(r.id);
             } else {
                 let (k, _) = self.largest_gap(reports);
@@ -159,7 +214,7 @@ impl Coordinator {
             }
         }
         // Joiners that reached their slot enter the polygon there.
-        let r_p = self.sc.formation.radius;
+        let r_p = self.radius;
         let arrived: Vec<usize> = self
             .joining
             .iter()
@@ -220,7 +275,7 @@ impl Coordinator {
         let dir = unit(p - c, 1e-9).unwrap_or(Vec2::new(1.0, 0.0));
         let (s, co) = (gap / 2.0).sin_cos();
         let rot = Vec2::new(dir.x * co - dir.y * s, dir.x * s + dir.y * co);
-        self.centre_d + rot * self.sc.formation.radius
+        self.centre_d + rot * self.radius
     }
 
     /// Setpoints of the joiners: fly to the slot, moving with the centre.
@@ -258,8 +313,21 @@ impl Coordinator {
         let ordered: Vec<Report> = self.order.iter().filter_map(|&id| by_id(id)).collect();
         let pts: Vec<Vec2> = ordered.iter().map(|r| r.pos).collect();
         let c = centroid(&pts).unwrap_or_else(Vec2::zeros);
-        let r_p = self.sc.formation.radius;
+        let r_p = self.radius;
         let error = formation_error(&pts, r_p);
+        let readings: Vec<(Vec2, f64)> = ordered
+            .iter()
+            .filter_map(|r| r.measurement.map(|m| (r.pos, m)))
+            .collect();
+        if let Some(fit) = &mut self.fit {
+            fit.push(readings.iter().copied());
+        }
+        if ordered.len() >= 3 {
+            if let Some(kf) = &mut self.kf {
+                let lambda = (-self.sc.dt / self.sc.tracking.kf_memory).exp();
+                kf.step(c, lambda, &readings);
+            }
+        }
         let mut status = Status {
             tick,
             phase: self.phase,
@@ -273,6 +341,8 @@ impl Coordinator {
             field_at_centre: None,
             polygon_error: None,
             joining: self.joining.clone(),
+            radius: self.radius,
+            correction: None,
         };
         if ordered.len() < 3 {
             if self.phase != Phase::Holding {
@@ -339,8 +409,9 @@ impl Coordinator {
         match f.forming {
             Forming::Pursuit => {
                 let ratio = Scenario::critical_pursuit_ratio(n);
-                let scale = (1.0 + f.pursuit_radius_gain * (f.radius - e.mean_radius) / f.radius)
-                    .clamp(0.5, 1.5);
+                let r_p = self.radius;
+                let scale =
+                    (1.0 + f.pursuit_radius_gain * (r_p - e.mean_radius) / r_p).clamp(0.5, 1.5);
                 let k_omega = f.pursuit_k_omega;
                 (0..n)
                     .map(|k| {
@@ -365,7 +436,7 @@ impl Coordinator {
                     &pts,
                     f.virtual_pursuit_gain,
                     f.pursuit_radius_gain,
-                    f.radius,
+                    self.radius,
                     0.5 * self.sc.vehicle.v_max,
                 );
                 ordered
@@ -402,6 +473,11 @@ impl Coordinator {
         let n = ordered.len();
         let pts: Vec<Vec2> = ordered.iter().map(|r| r.pos).collect();
         let values: Option<Vec<f64>> = ordered.iter().map(|r| self.values[r.id]).collect();
+        // The local quadratic model (bias correction, adaptive radius).
+        let model: Option<Quadratic> = self
+            .fit
+            .as_mut()
+            .and_then(|fit| fit.fit(c, sc.formation.radius));
         // Tracking: velocity of the virtual centre.
         let mut v_c = Vec2::zeros();
         match (Wachspress::new(&pts, sc.tracking.edge_eps, 1e-3), values) {
@@ -414,7 +490,30 @@ impl Coordinator {
                     max_steps: sc.tracking.trace_max_steps,
                     safety_margin: sc.tracking.safety_margin,
                 };
-                let iso = reconstruct(&w, &vals, &params);
+                // Bias correction: trace f̂ = f̃ - bias instead of f̃; the
+                // strategies, which evaluate the interpolant at the
+                // centroid, get the modified values g_i (quadfit docs).
+                let corrected = match (sc.tracking.bias_correction, model) {
+                    (true, Some(q)) => {
+                        let s = sc.tracking.fit_smoothing;
+                        let smoothed: Vec<f64> = pts
+                            .iter()
+                            .zip(&vals)
+                            .map(|(p, f)| (1.0 - s) * f + s * q.eval(*p))
+                            .collect();
+                        Some(CorrectedField::new(&w, &smoothed, q))
+                    }
+                    _ => None,
+                };
+                let (iso, track_vals) = match &corrected {
+                    Some(cf) => {
+                        status.correction = status
+                            .field_at_centre
+                            .and_then(|f| w.value(&cf.g, c).map(|g| f - g));
+                        (trace_field(cf, &w, &params), cf.g.as_slice())
+                    }
+                    None => (reconstruct(&w, &vals, &params), vals.as_slice()),
+                };
                 if let Some(iso) = &iso {
                     status.isocline_found = true;
                     status.pieces = iso.pieces;
@@ -423,7 +522,7 @@ impl Coordinator {
                     centroid: c,
                     desired_centre: self.centre_d,
                     interp: &w,
-                    values: &vals,
+                    values: track_vals,
                     curve: iso.as_ref().map(|i| i.points.as_slice()),
                     level: sc.level,
                     dt,
@@ -436,6 +535,44 @@ impl Coordinator {
             (Err(e), _) => status.polygon_error = Some(e),
             (Ok(_), None) => {}
         }
+        // gradient-kf: the filter's estimate replaces the interpolant
+        // (which it only falls back on before the estimate exists).
+        if let Some(est) = self.kf.as_ref().and_then(|kf| kf.estimate()) {
+            let gains = KfGains {
+                speed: sc.tracking.kf_speed,
+                normal_gain: sc.tracking.kf_normal_gain,
+                normal_speed_max: sc.tracking.kf_normal_speed_max,
+                radius: self.radius,
+            };
+            if let Some((v, e)) = KfTracker::velocity(&est, sc.level, &gains, dt) {
+                v_c = v;
+                status.correction = Some(e);
+                status.field_at_centre = Some(est.value);
+                status.isocline_found = e.abs() <= self.radius;
+                status.pieces = usize::from(status.isocline_found);
+                // The estimated level line through the centre's projection
+                // on it (for plots): a straight piece across the polygon.
+                let n = est.gradient / est.gradient.norm();
+                let t = Vec2::new(n.y, -n.x);
+                let foot = c + n * e;
+                status.curve = if status.isocline_found {
+                    (-10..=10)
+                        .map(|k| foot + t * (0.08 * self.radius * k as f64))
+                        .collect()
+                } else {
+                    Vec::new()
+                };
+            }
+        }
+        // Adaptive radius: step the commanded radius (rate-limited) and
+        // feed its rate forward to every leader along its radial direction.
+        let mut r_dot = 0.0;
+        if let Some(rc) = &mut self.radius_ctl {
+            self.radius = rc.step(model.as_ref(), dt);
+            r_dot = rc.rate_now();
+            status.radius = self.radius;
+        }
+        let r_p = self.radius;
         if !v_c.iter().all(|x| x.is_finite()) {
             v_c = Vec2::zeros();
         }
@@ -472,7 +609,7 @@ impl Coordinator {
             let q = pts[k];
             let x = q - c;
             let radial = unit(x, 1e-9)
-                .map(|u| u * (f.beta_radial * eta(f.radius - x.norm())))
+                .map(|u| u * (f.beta_radial * eta(r_p - x.norm()) + r_dot))
                 .unwrap_or_else(Vec2::zeros);
             let z_i = side(k, k + 1);
             let z_prev = side(k + n - 1, k);

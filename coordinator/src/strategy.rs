@@ -141,6 +141,9 @@ impl StrategyState {
                 f.normal * (cfg.sigmoid_v_n * s) + f.tangent * (cfg.sigmoid_v_t * (1.0 - s))
             }
             Strategy::Lookahead => self.lookahead(cfg, inp, curve, &f),
+            // `gradient-kf` moves by its filter (crate::kf, control.rs); this
+            // is only its fallback before the filter has an estimate.
+            Strategy::GradientKf => climb(cfg, inp),
         }
     }
 

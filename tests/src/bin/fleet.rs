@@ -13,6 +13,13 @@ fn main() {
         Some(Sub::BenchSkeleton { fleet, role, id, n }) => {
             std::process::exit(fleet_tests::skeleton::peer(&fleet, &role, id, n))
         }
+        Some(Sub::Compare(c)) => match fleet_tests::launcher::compare::run(&c) {
+            Ok(_) => std::process::exit(0),
+            Err(e) => {
+                eprintln!("error: {e}");
+                std::process::exit(2);
+            }
+        },
         None => {}
     }
     let plan = match plan(&cli.run) {

@@ -27,6 +27,10 @@ pub enum Sub {
         #[arg(long)]
         quick: bool,
     },
+    /// Run every strategy (the paper's three, bias-corrected, adaptive
+    /// radius, gradient-kf) on the same scenarios and seeds; writes
+    /// comparison.md and comparison.svg.
+    Compare(super::compare::CompareArgs),
     /// The echo peer of the bench's round-trip measurement.
     #[command(hide = true)]
     BenchEcho {
@@ -71,9 +75,16 @@ pub struct RunArgs {
     /// Simulated duration, s.
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
-    /// normal-tangent | sigmoid | lookahead.
+    /// normal-tangent | sigmoid | lookahead | gradient-kf.
     #[arg(long)]
     pub strategy: Option<String>,
+    /// on | off: trace the isocline of the interpolant minus its bias
+    /// predicted by a local quadratic fit (any strategy).
+    #[arg(long, value_name = "on|off")]
+    pub bias_correction: Option<String>,
+    /// Adaptive formation radius between MIN and MAX (field units).
+    #[arg(long, value_name = "MIN,MAX")]
+    pub adaptive_radius: Option<String>,
     /// lockstep | realtime | reference.
     #[arg(long, default_value = "lockstep")]
     pub mode: String,
@@ -208,6 +219,20 @@ pub fn parse_fault(spec: &str, kind: FaultKind, sc: &Scenario) -> Result<Fault, 
     })
 }
 
+/// Parses `--adaptive-radius MIN,MAX` (0 < MIN ≤ MAX, finite); the
+/// scenario's validation then checks MIN against the safety margin.
+pub fn parse_adaptive_radius(r: &str) -> Result<[f64; 2], UsageError> {
+    let v: Vec<Option<f64>> = r.split(',').map(|x| x.trim().parse::<f64>().ok()).collect();
+    match v.as_slice() {
+        [Some(lo), Some(hi)] if lo.is_finite() && hi.is_finite() && *lo > 0.0 && lo <= hi => {
+            Ok([*lo, *hi])
+        }
+        _ => Err(UsageError(format!(
+            "--adaptive-radius {r}: expected MIN,MAX with 0 < MIN ≤ MAX, e.g. --adaptive-radius 40,150"
+        ))),
+    }
+}
+
 /// Loads `--scenario` (a file if it exists or ends in `.toml`, else a
 /// built-in name) and applies the command-line overrides; validates.
 pub fn resolve_scenario(a: &RunArgs) -> Result<(Scenario, PathBuf), UsageError> {
@@ -252,9 +277,23 @@ pub fn resolve_scenario(a: &RunArgs) -> Result<(Scenario, PathBuf), UsageError> 
     if let Some(s) = &a.strategy {
         sc.tracking.strategy = Strategy::parse(s).ok_or_else(|| {
             UsageError(format!(
-                "--strategy {s}: expected normal-tangent, sigmoid or lookahead"
+                "--strategy {s}: expected normal-tangent, sigmoid, lookahead or gradient-kf"
             ))
         })?;
+    }
+    if let Some(b) = &a.bias_correction {
+        sc.tracking.bias_correction = match b.as_str() {
+            "on" => true,
+            "off" => false,
+            _ => {
+                return Err(UsageError(format!(
+                    "--bias-correction {b}: expected on or off"
+                )))
+            }
+        };
+    }
+    if let Some(r) = &a.adaptive_radius {
+        sc.formation.adaptive_radius = Some(parse_adaptive_radius(r)?);
     }
     if let Some(s) = &a.start {
         let xy: Vec<&str> = s.split(',').collect();

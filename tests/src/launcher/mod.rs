@@ -4,6 +4,7 @@
 //! completes the run directory.
 
 pub mod cli;
+pub mod compare;
 pub mod fleet;
 pub mod progress;
 pub mod report;

@@ -1,0 +1,191 @@
+//! Adaptive formation size (beyond the paper; the paper names it future
+//! work). The coordinator sizes the polygon from the local quadratic model
+//! of the field ([`crate::quadfit`]):
+//!
+//! - The interpolant puts the centre of a regular polygon of radius r about
+//!   `κ r²` off the true isocline, `κ = (|λ1| + |λ2|) / (4 ‖∇f‖)`
+//!   ([`crate::quadfit::bias_coefficient`], ALGORITHM.md §9). The target
+//!   radius keeps that predicted error at `e* = formation.adaptive_error`
+//!   × the nominal r_P: `r* = sqrt(e* / κ)`, clamped to `[r_min, r_max]`.
+//!   So the formation shrinks where the field bends at its own scale and
+//!   grows where the field is flat.
+//! - Noise floor: across a polygon of radius r the field changes by about
+//!   `‖∇f‖ r`; against readings that scatter by σ (the fit's residual RMS:
+//!   sensor noise, or a rugged field's small-scale perturbation) the
+//!   gradient, hence the curve's direction, is well conditioned only if
+//!   `‖∇f‖ r ≥ snr · σ`. So `r* ≥ snr σ / ‖∇f‖`, snr =
+//!   `formation.adaptive_snr`. (Without it, paper-fig5b's rugged field made
+//!   the formation shrink for its curvature and the RMS distance grew from
+//!   3.5 % to 5.0 % of r_P.)
+//! - Without a model (too few samples, a vanishing gradient), the radius
+//!   moves toward the nominal r_P, clamped to the bounds.
+//! - The commanded radius moves toward r* at most `formation.adaptive_rate`
+//!   × r_P per second, and the target itself is low-passed with time
+//!   constant `TARGET_TAU` so a noisy Hessian does not make the formation
+//!   breathe. The virtual leaders get the rate `ṙ` as a radial
+//!   feed-forward (control.rs), so the vehicles follow a changing radius
+//!   without lag; the polygon is only scaled about its centre, so it stays
+//!   regular and convex.
+
+use crate::quadfit::{bias_coefficient, Quadratic};
+
+/// Time constant of the low-pass on the target radius, s.
+pub const TARGET_TAU: f64 = 0.5;
+
+/// The radius controller.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RadiusControl {
+    pub min: f64,
+    pub max: f64,
+    /// Largest |ṙ|, units/s.
+    pub rate: f64,
+    /// Target predicted error e*, units.
+    pub target_error: f64,
+    /// Nominal radius, units.
+    pub nominal: f64,
+    /// Required ratio of the field's change across the polygon to the
+    /// readings' scatter.
+    pub snr: f64,
+    radius: f64,
+    target: f64,
+    rate_now: f64,
+}
+
+impl RadiusControl {
+    /// Bounds `min ≤ max` (> 0), rate and target error in units (the
+    /// scenario gives them relative to the nominal radius); starts at the
+    /// nominal radius clamped to the bounds.
+    pub fn new(min: f64, max: f64, rate: f64, target_error: f64, nominal: f64, snr: f64) -> Self {
+        let r0 = nominal.clamp(min, max);
+        RadiusControl {
+            min,
+            max,
+            rate,
+            target_error,
+            nominal,
+            snr,
+            radius: r0,
+            target: r0,
+            rate_now: 0.0,
+        }
+    }
+
+    /// The radius the model asks for (before the low-pass and rate limit).
+    pub fn wanted(&self, model: Option<&Quadratic>) -> f64 {
+        let r = match model.and_then(|m| bias_coefficient(m).map(|k| (m, k))) {
+            Some((m, k)) => {
+                let r_bias = if k > 0.0 {
+                    (self.target_error / k).sqrt()
+                } else {
+                    self.max
+                };
+                let r_noise = self.snr * m.residual_rms / m.gradient.norm();
+                r_bias.max(r_noise)
+            }
+            None => self.nominal,
+        };
+        if r.is_finite() {
+            r.clamp(self.min, self.max)
+        } else {
+            self.nominal.clamp(self.min, self.max)
+        }
+    }
+
+    /// One tick of `dt` s; returns the new commanded radius.
+    pub fn step(&mut self, model: Option<&Quadratic>, dt: f64) -> f64 {
+        let want = self.wanted(model);
+        let a = (dt / TARGET_TAU).min(1.0);
+        self.target += a * (want - self.target);
+        let max_step = self.rate * dt;
+        let delta = (self.target - self.radius).clamp(-max_step, max_step);
+        let r = (self.radius + delta).clamp(self.min, self.max);
+        self.rate_now = (r - self.radius) / dt;
+        self.radius = r;
+        r
+    }
+
+    /// The commanded radius.
+    pub fn radius(&self) -> f64 {
+        self.radius
+    }
+
+    /// ṙ of the last step, units/s.
+    pub fn rate_now(&self) -> f64 {
+        self.rate_now
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fleet_common::geom::v2;
+
+    fn model(lap: f64, grad: f64) -> Quadratic {
+        Quadratic {
+            centre: v2(0.0, 0.0),
+            value: 0.0,
+            gradient: v2(grad, 0.0),
+            hessian: [[lap / 2.0, 0.0], [0.0, lap / 2.0]],
+            residual_rms: 0.0,
+            samples: 100,
+        }
+    }
+
+    #[test]
+    fn radius_stays_within_bounds_and_rate_limits() {
+        let (min, max, rate) = (40.0, 150.0, 20.0);
+        let mut rc = RadiusControl::new(min, max, rate, 0.5, 100.0, 10.0);
+        let dt = 0.01;
+        let mut prev = rc.radius();
+        // Alternating sharp bends, flat stretches, no model, a saddle and
+        // garbage: the radius must stay in bounds and never jump.
+        let lap: f64 = 2.0 * 4.0 * 0.5 / (100.0f64 * 100.0); // ~bias 0.5 at r = 100
+        let models = [
+            Some(model(1000.0 * lap, 2.0)),
+            Some(model(0.0, 2.0)),
+            None,
+            Some(model(lap, 0.0)),
+            Some(model(f64::NAN, 1.0)),
+            Some(model(lap * 1e-6, 1e9)),
+        ];
+        for k in 0..6000 {
+            let m = models[(k / 500) % models.len()];
+            let r = rc.step(m.as_ref(), dt);
+            assert!((min..=max).contains(&r), "tick {k}: r = {r}");
+            assert!(
+                (r - prev).abs() <= rate * dt + 1e-12,
+                "tick {k}: jump {}",
+                r - prev
+            );
+            assert!(rc.rate_now().abs() <= rate + 1e-9);
+            prev = r;
+        }
+        // A sharp bend drives it to the minimum, a flat field to the maximum.
+        let mut rc = RadiusControl::new(min, max, rate, 0.5, 100.0, 10.0);
+        for _ in 0..2000 {
+            rc.step(Some(&model(1000.0 * lap, 2.0)), dt);
+        }
+        assert!((rc.radius() - min).abs() < 1e-9, "{}", rc.radius());
+        for _ in 0..2000 {
+            rc.step(Some(&model(0.0, 2.0)), dt);
+        }
+        assert!((rc.radius() - max).abs() < 1e-9, "{}", rc.radius());
+    }
+
+    #[test]
+    fn wanted_radius_keeps_the_predicted_error_at_the_target() {
+        let rc = RadiusControl::new(10.0, 1000.0, 20.0, 0.5, 100.0, 10.0);
+        // Δf = 0.002, |∇f| = 2: κ = 0.002/(4·2) = 2.5e-4; r* = sqrt(0.5/κ) ≈ 44.7.
+        let m = model(0.002, 2.0);
+        let r = rc.wanted(Some(&m));
+        assert!((r - (0.5f64 / 2.5e-4).sqrt()).abs() < 1e-9, "{r}");
+        assert!((bias_coefficient(&m).unwrap() * r * r - 0.5).abs() < 1e-12);
+        assert_eq!(rc.wanted(None), 100.0);
+        // Scattered readings: the noise floor snr·σ/‖∇f‖ = 10·30/2 = 150.
+        let noisy = Quadratic {
+            residual_rms: 30.0,
+            ..m
+        };
+        assert!((rc.wanted(Some(&noisy)) - 150.0).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,406 @@
+//! Beyond the paper (issue 7): bias-corrected tracking, adaptive formation
+//! size and the `gradient-kf` baseline meet their accuracy bounds, through
+//! the in-process reference loop (identical to the lockstep fleet; one
+//! fleet run of `gradient-kf` checks that too), and `launch.sh compare`
+//! writes its table. Each test prints its measured numbers.
+
+use fleet_common::scenario::{Scenario, Strategy};
+use fleet_coordinator::Status;
+use fleet_tests::harness::{args, fleet_name, run_launcher, summary};
+use fleet_tests::launcher::cli::{resolve_scenario, RunArgs};
+use fleet_tests::launcher::compare::{self, CompareArgs};
+use fleet_tests::reference::{formation_row, RefSim};
+use fleet_tests::scratch::Scratch;
+use fleet_world::rundir::{RunInfo, RunRecorder};
+use fleet_world::sim::load_terrain;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+fn scenarios_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios")
+}
+
+fn load(name: &str) -> (Scenario, PathBuf) {
+    match Scenario::builtin(name) {
+        Some(sc) => (sc, PathBuf::from(".")),
+        None => {
+            let path = scenarios_dir().join(format!("{name}.toml"));
+            let text = std::fs::read_to_string(&path).unwrap();
+            (Scenario::from_toml(&text).unwrap(), scenarios_dir())
+        }
+    }
+}
+
+/// Runs `sc` through the reference loop, calling `watch` with every
+/// status; returns summary.json.
+fn run_watch(sc: &Scenario, base: &Path, tag: &str, mut watch: impl FnMut(&Status)) -> Value {
+    let terrain = load_terrain(&sc.terrain, base).unwrap();
+    let dir = Scratch::new(tag);
+    let mut sim = RefSim::new(sc, terrain.clone());
+    let mut rec = RunRecorder::create(dir.path(), sc, &terrain).unwrap();
+    for tick in 0..sc.ticks() {
+        let status = sim.control();
+        watch(&status);
+        rec.tick(tick, &sim.rows, &formation_row(&status)).unwrap();
+        sim.advance();
+    }
+    let info = RunInfo {
+        mode: "reference".into(),
+        started: sc.vehicles,
+        final_active: sc.vehicles,
+        status: "completed".into(),
+        ..Default::default()
+    };
+    rec.finish(sc, &info).unwrap()
+}
+
+fn run(sc: &Scenario, base: &Path, tag: &str) -> Value {
+    run_watch(sc, base, tag, |_| {})
+}
+
+struct Fig {
+    rms: f64,
+    p95: f64,
+    coverage: f64,
+    curvature: f64,
+    omega: f64,
+}
+
+fn figs(label: &str, s: &Value) -> Fig {
+    let t = &s["tracking"];
+    assert!(
+        t["first_contact_s"].is_number(),
+        "{label}: no first contact"
+    );
+    assert!(t["loop_time_s"].is_number(), "{label}: no full loop");
+    let f = Fig {
+        rms: t["rms_distance_rel"].as_f64().unwrap(),
+        p95: t["p95_distance_rel"].as_f64().unwrap(),
+        coverage: t["coverage"].as_f64().unwrap(),
+        curvature: s["smoothness"]["rms_path_curvature"].as_f64().unwrap(),
+        omega: s["smoothness"]["rms_omega"].as_f64().unwrap(),
+    };
+    println!(
+        "{label}: rms {:.4} r_P, p95 {:.4} r_P, max {:.2}, coverage {:.4}, loop {:.2} s, \
+         path curvature rms {:.3e}, omega rms {:.3}, radius rms {:.2e}",
+        f.rms,
+        f.p95,
+        t["max_distance"].as_f64().unwrap(),
+        f.coverage,
+        t["loop_time_s"].as_f64().unwrap(),
+        f.curvature,
+        f.omega,
+        s["formation"]["rms_radius_error_rel"].as_f64().unwrap(),
+    );
+    f
+}
+
+/// Must-show 1: paper-fig5a, strategy 1 with bias correction: RMS ≤ 0.5 %
+/// of r_P (uncorrected 2.02 %), with no loss of coverage or smoothness.
+#[test]
+fn bias_corrected_fig5a_within_half_a_percent() {
+    let (sc, base) = load("paper-fig5a");
+    assert!(
+        !sc.tracking.bias_correction,
+        "the paper's run is uncorrected"
+    );
+    let plain = figs("fig5a uncorrected", &run(&sc, &base, "bc5a-off"));
+    let mut on = sc.clone();
+    on.tracking.bias_correction = true;
+    let corr = figs("fig5a bias-corrected", &run(&on, &base, "bc5a-on"));
+    assert!(corr.rms <= 0.005, "RMS {:.4} r_P > 0.005", corr.rms);
+    assert!(corr.rms < 0.25 * plain.rms);
+    assert!(corr.coverage >= plain.coverage - 1e-3 && corr.coverage >= 0.98);
+    assert!(
+        corr.curvature <= 1.05 * plain.curvature && corr.omega <= 1.05 * plain.omega,
+        "smoothness lost"
+    );
+}
+
+/// Must-show 2: paper-fig5b (rugged), bias-corrected: RMS ≤ 2.5 % (3.53 %
+/// uncorrected).
+#[test]
+fn bias_corrected_fig5b_rugged_within_2_5_percent() {
+    let (mut sc, base) = load("paper-fig5b");
+    sc.tracking.bias_correction = true;
+    let f = figs("fig5b bias-corrected", &run(&sc, &base, "bc5b"));
+    assert!(f.rms <= 0.025, "RMS {:.4} r_P > 0.025", f.rms);
+    assert!(f.coverage >= 0.98);
+}
+
+/// Bias correction also works with the lookahead strategy (it is usable
+/// with every strategy): paper-fig6b improves.
+#[test]
+fn bias_correction_with_lookahead() {
+    let (mut sc, base) = load("paper-fig6b");
+    sc.tracking.bias_correction = true;
+    let f = figs("fig6b lookahead bias-corrected", &run(&sc, &base, "bc6b"));
+    assert!(f.rms <= 0.015, "RMS {:.4} r_P (uncorrected 0.0234)", f.rms);
+}
+
+/// Must-show 3: on real bathymetry with the formation at the grid's feature
+/// scale (scenarios/strait-of-georgia-km.toml, r_P = 1 km on 2.4 km
+/// source cells), the adaptive radius at least halves the RMS distance of
+/// the fixed-size paper method, same vehicles and speeds. Along the way the
+/// commanded radius stays within its bounds and rate limit, and the polygon
+/// is never degenerate or non-convex.
+#[test]
+fn adaptive_radius_halves_the_error_on_real_bathymetry() {
+    let (mut sc, base) = load("strait-of-georgia-km");
+    sc.tracking.bias_correction = false;
+    sc.formation.adaptive_radius = None;
+    let fixed = figs("strait-km fixed r_P", &run(&sc, &base, "ad-fixed"));
+    let (lo, hi) = (400.0, 1500.0);
+    sc.formation.adaptive_radius = Some([lo, hi]);
+    let rate = sc.formation.adaptive_rate * sc.formation.radius;
+    let mut prev: Option<f64> = None;
+    let (mut rmin, mut rmax, mut worst_shape) = (f64::INFINITY, 0.0f64, 0.0f64);
+    let s = run_watch(&sc, &base, "ad-adaptive", |st| {
+        assert!(
+            (lo..=hi).contains(&st.radius),
+            "tick {}: radius {}",
+            st.tick,
+            st.radius
+        );
+        if let Some(p) = prev {
+            assert!(
+                (st.radius - p).abs() <= rate * sc.dt + 1e-9,
+                "tick {}: radius stepped {} > {}",
+                st.tick,
+                st.radius - p,
+                rate * sc.dt
+            );
+        }
+        prev = Some(st.radius);
+        if st.phase == fleet_common::control::Phase::Keeping {
+            assert!(
+                st.polygon_error.is_none(),
+                "tick {}: {:?}",
+                st.tick,
+                st.polygon_error
+            );
+            worst_shape = worst_shape.max(st.error.angle_rms);
+        }
+        rmin = rmin.min(st.radius);
+        rmax = rmax.max(st.radius);
+    });
+    let adaptive = figs("strait-km adaptive", &s);
+    println!(
+        "adaptive radius between {rmin:.0} and {rmax:.0} m; worst angle error {worst_shape:.3} rad; \
+         RMS ratio fixed/adaptive {:.2}",
+        fixed.rms / adaptive.rms
+    );
+    assert!(
+        adaptive.rms * 2.0 <= fixed.rms,
+        "adaptive RMS {:.4} is not half of fixed {:.4}",
+        adaptive.rms,
+        fixed.rms
+    );
+    assert!(adaptive.coverage >= fixed.coverage - 0.01);
+    assert!(rmax - rmin > 100.0, "the radius never adapted");
+    assert!(worst_shape < 0.2, "the polygon lost its shape");
+    let r_err = s["formation"]["rms_radius_error_rel"].as_f64().unwrap();
+    assert!(
+        r_err < 0.05,
+        "radius error against the commanded radius {r_err}"
+    );
+}
+
+/// Must-show 4: gradient-kf completes every scenario (full loop, coverage).
+#[test]
+fn gradient_kf_completes_every_scenario() {
+    for name in [
+        "paper-fig5a",
+        "paper-fig5b",
+        "paper-fig5c",
+        "strait-of-georgia",
+        "strait-of-georgia-km",
+    ] {
+        let (mut sc, base) = load(name);
+        sc.tracking.strategy = Strategy::GradientKf;
+        let f = figs(&format!("{name} gradient-kf"), &run(&sc, &base, "kf"));
+        assert!(f.coverage >= 0.98, "{name}: coverage {}", f.coverage);
+        assert!(f.rms <= 0.20, "{name}: RMS {}", f.rms);
+        if name == "paper-fig5a" {
+            assert!(
+                f.rms <= 0.015 && f.p95 <= 0.03,
+                "fig5a: {} {}",
+                f.rms,
+                f.p95
+            );
+        }
+    }
+}
+
+/// gradient-kf through the real fleet (lockstep over IPC): same processes,
+/// same run directory, and the same vehicles.csv as the reference loop.
+#[test]
+fn gradient_kf_runs_in_the_fleet() {
+    let exe = env!("CARGO_BIN_EXE_fleet");
+    let dir = Scratch::new("kf-fleet");
+    let ipc = dir.join("lockstep");
+    let reference = dir.join("reference");
+    let common = [
+        "--scenario",
+        "paper-fig5a",
+        "--strategy",
+        "gradient-kf",
+        "--duration",
+        "25",
+        "--quiet",
+    ];
+    let fleet = fleet_name("kf");
+    let mut a = args(&common);
+    a.extend(args(&["--fleet", &fleet, "--out", ipc.to_str().unwrap()]));
+    let f = run_launcher(exe, &a, Duration::from_secs(300));
+    assert!(f.status.success(), "{}\n{}", f.status, f.stderr);
+    let mut b = args(&common);
+    b.extend(args(&[
+        "--mode",
+        "reference",
+        "--out",
+        reference.to_str().unwrap(),
+    ]));
+    let g = run_launcher(exe, &b, Duration::from_secs(120));
+    assert!(g.status.success(), "{}\n{}", g.status, g.stderr);
+    let s = summary(&ipc);
+    assert_eq!(s["strategy"], "gradient-kf");
+    assert_eq!(s["mode"], "lockstep");
+    assert!(s["tracking"]["first_contact_s"].is_number());
+    assert!(
+        std::fs::read(ipc.join("vehicles.csv")).unwrap()
+            == std::fs::read(reference.join("vehicles.csv")).unwrap(),
+        "lockstep and reference differ"
+    );
+    let toml = std::fs::read_to_string(ipc.join("scenario.toml")).unwrap();
+    assert!(toml.contains("strategy = \"gradient-kf\""), "{toml}");
+    println!(
+        "gradient-kf lockstep: rms {:.4} r_P, identical to the reference",
+        s["tracking"]["rms_distance_rel"].as_f64().unwrap()
+    );
+}
+
+/// The new options reach the scenario, and bad values name the option.
+#[test]
+fn options_parse_and_bad_values_name_the_option() {
+    let a = RunArgs {
+        strategy: Some("gradient-kf".into()),
+        bias_correction: Some("off".into()),
+        adaptive_radius: Some("40,150".into()),
+        ..Default::default()
+    };
+    let (sc, _) = resolve_scenario(&a).unwrap();
+    assert_eq!(sc.tracking.strategy, Strategy::GradientKf);
+    assert!(!sc.tracking.bias_correction);
+    assert_eq!(sc.formation.adaptive_radius, Some([40.0, 150.0]));
+    let on = RunArgs {
+        bias_correction: Some("on".into()),
+        ..Default::default()
+    };
+    assert!(resolve_scenario(&on).unwrap().0.tracking.bias_correction);
+    for (a, opt) in [
+        (
+            RunArgs {
+                bias_correction: Some("yes".into()),
+                ..Default::default()
+            },
+            "--bias-correction",
+        ),
+        (
+            RunArgs {
+                adaptive_radius: Some("150".into()),
+                ..Default::default()
+            },
+            "--adaptive-radius",
+        ),
+        (
+            RunArgs {
+                adaptive_radius: Some("150,40".into()),
+                ..Default::default()
+            },
+            "--adaptive-radius",
+        ),
+        (
+            RunArgs {
+                adaptive_radius: Some("nan,40".into()),
+                ..Default::default()
+            },
+            "--adaptive-radius",
+        ),
+        (
+            RunArgs {
+                adaptive_radius: Some("2,40".into()),
+                ..Default::default()
+            },
+            "formation.adaptive_radius",
+        ),
+        (
+            RunArgs {
+                strategy: Some("gradient".into()),
+                ..Default::default()
+            },
+            "--strategy",
+        ),
+    ] {
+        let e = resolve_scenario(&a).unwrap_err().to_string();
+        assert!(e.contains(opt), "{e}");
+    }
+    // A scenario file without the new keys still loads, with correction on.
+    let sc = Scenario::from_toml("vehicles = 5\n").unwrap();
+    assert!(sc.tracking.bias_correction && sc.formation.adaptive_radius.is_none());
+}
+
+/// `launch.sh compare` runs every method on the same scenario and writes
+/// comparison.md (a row per method, every column) and comparison.svg.
+#[test]
+fn compare_writes_the_table_and_the_chart() {
+    let dir = Scratch::new("compare");
+    let file = dir.join("short.toml");
+    let mut sc = Scenario::builtin("paper-fig5a").unwrap();
+    sc.name = "short-fig5a".into();
+    sc.duration = 12.0;
+    std::fs::write(&file, sc.to_toml()).unwrap();
+    let out = dir.join("out");
+    let a = CompareArgs {
+        scenario: vec![file.to_string_lossy().into_owned()],
+        out: Some(out.clone()),
+        mode: "reference".into(),
+        fleet: "cmp".into(),
+        ..Default::default()
+    };
+    compare::run(&a).unwrap();
+    let md = std::fs::read_to_string(out.join("comparison.md")).unwrap();
+    for m in compare::Method::ALL {
+        assert!(
+            md.contains(&format!("| `short-fig5a` | {} |", m.label())),
+            "{md}"
+        );
+        assert!(out
+            .join("short-fig5a")
+            .join(m.label())
+            .join("summary.json")
+            .is_file());
+    }
+    for col in [
+        "RMS",
+        "p95",
+        "max",
+        "coverage",
+        "loop s",
+        "curvature",
+        "RMS ω",
+    ] {
+        assert!(md.contains(col), "{col} missing");
+    }
+    let svg = std::fs::read_to_string(out.join("comparison.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("gradient-kf"));
+    // Re-running into the same directory is refused; a bad method is named.
+    assert!(compare::run(&a).unwrap_err().to_string().contains("--out"));
+    let bad = CompareArgs {
+        only: Some("normal-tangent,best".into()),
+        out: Some(dir.join("other")),
+        ..a.clone()
+    };
+    assert!(compare::run(&bad).unwrap_err().to_string().contains("best"));
+}
