@@ -165,9 +165,9 @@ pub struct FormationConfig {
     pub adaptive_error: f64,
     /// Largest rate of change of the adaptive radius, × `radius` per s.
     pub adaptive_rate: f64,
-    /// Noise floor of the adaptive radius: the field's change across the
-    /// polygon must be at least this many times the readings' scatter.
-    pub adaptive_snr: f64,
+    /// Weight of the readings' scatter in the adaptive radius (see
+    /// `fleet_coordinator::adaptive`); 0 sizes for the bias alone.
+    pub adaptive_noise: f64,
 }
 
 impl FormationConfig {
@@ -367,7 +367,7 @@ impl Default for FormationConfig {
             adaptive_radius: None,
             adaptive_error: 0.005,
             adaptive_rate: 0.2,
-            adaptive_snr: 10.0,
+            adaptive_noise: 0.16,
         }
     }
 }
@@ -669,8 +669,13 @@ impl Scenario {
     fn validate_beyond_paper(&self) -> Result<(), ScenarioError> {
         let f = &self.formation;
         let t = &self.tracking;
-        let positive: [(&str, f64); 9] = [
-            ("formation.adaptive_snr", f.adaptive_snr),
+        if !(f.adaptive_noise.is_finite() && f.adaptive_noise >= 0.0) {
+            return Err(invalid(
+                "formation.adaptive_noise",
+                format!("must be a finite number ≥ 0, got {}", f.adaptive_noise),
+            ));
+        }
+        let positive: [(&str, f64); 8] = [
             ("formation.adaptive_error", f.adaptive_error),
             ("formation.adaptive_rate", f.adaptive_rate),
             ("tracking.fit_window", t.fit_window),

@@ -9,14 +9,18 @@
 //!   × the nominal r_P: `r* = sqrt(e* / κ)`, clamped to `[r_min, r_max]`.
 //!   So the formation shrinks where the field bends at its own scale and
 //!   grows where the field is flat.
-//! - Noise floor: across a polygon of radius r the field changes by about
-//!   `‖∇f‖ r`; against readings that scatter by σ (the fit's residual RMS:
-//!   sensor noise, or a rugged field's small-scale perturbation) the
-//!   gradient, hence the curve's direction, is well conditioned only if
-//!   `‖∇f‖ r ≥ snr · σ`. So `r* ≥ snr σ / ‖∇f‖`, snr =
-//!   `formation.adaptive_snr`. (Without it, paper-fig5b's rugged field made
-//!   the formation shrink for its curvature and the RMS distance grew from
-//!   3.5 % to 5.0 % of r_P.)
+//! - Noise: readings that scatter by σ (the fit's residual RMS: sensor
+//!   noise, or a rugged field's small-scale perturbation) move the
+//!   reconstructed curve by about σ/‖∇f‖, and its direction by that over
+//!   the polygon's size, so their share of the centre's error falls like
+//!   1/r. Modelled as `e_n(r) = k σ/‖∇f‖ · r_P/r` (k =
+//!   `formation.adaptive_noise`; 0.16 fits paper-fig5b's rugged field,
+//!   where bias-corrected runs measured 3.15, 1.89 and 1.95 units at
+//!   r = 60, 100, 150), the total `κ r² + e_n(r)` is least at
+//!   `r_n = (k σ r_P / (2 κ ‖∇f‖))^(1/3)`, and the target is
+//!   `max(r*, r_n)`: never smaller than noise makes worthwhile. (Without
+//!   this term, the rugged field made the formation shrink for its
+//!   curvature and the RMS distance grew from 3.5 % to 5.0 % of r_P.)
 //! - Without a model (too few samples, a vanishing gradient), the radius
 //!   moves toward the nominal r_P, clamped to the bounds.
 //! - The commanded radius moves toward r* at most `formation.adaptive_rate`
@@ -43,9 +47,8 @@ pub struct RadiusControl {
     pub target_error: f64,
     /// Nominal radius, units.
     pub nominal: f64,
-    /// Required ratio of the field's change across the polygon to the
-    /// readings' scatter.
-    pub snr: f64,
+    /// Weight k of the noise term (see the module doc).
+    pub noise: f64,
     radius: f64,
     target: f64,
     rate_now: f64,
@@ -55,7 +58,7 @@ impl RadiusControl {
     /// Bounds `min ≤ max` (> 0), rate and target error in units (the
     /// scenario gives them relative to the nominal radius); starts at the
     /// nominal radius clamped to the bounds.
-    pub fn new(min: f64, max: f64, rate: f64, target_error: f64, nominal: f64, snr: f64) -> Self {
+    pub fn new(min: f64, max: f64, rate: f64, target_error: f64, nominal: f64, noise: f64) -> Self {
         let r0 = nominal.clamp(min, max);
         RadiusControl {
             min,
@@ -63,7 +66,7 @@ impl RadiusControl {
             rate,
             target_error,
             nominal,
-            snr,
+            noise,
             radius: r0,
             target: r0,
             rate_now: 0.0,
@@ -74,13 +77,14 @@ impl RadiusControl {
     pub fn wanted(&self, model: Option<&Quadratic>) -> f64 {
         let r = match model.and_then(|m| bias_coefficient(m).map(|k| (m, k))) {
             Some((m, k)) => {
-                let r_bias = if k > 0.0 {
-                    (self.target_error / k).sqrt()
+                if k > 0.0 {
+                    let r_bias = (self.target_error / k).sqrt();
+                    let e_n = self.noise * m.residual_rms / m.gradient.norm() * self.nominal;
+                    let r_noise = (e_n / (2.0 * k)).cbrt();
+                    r_bias.max(r_noise)
                 } else {
                     self.max
-                };
-                let r_noise = self.snr * m.residual_rms / m.gradient.norm();
-                r_bias.max(r_noise)
+                }
             }
             None => self.nominal,
         };
@@ -134,7 +138,7 @@ mod tests {
     #[test]
     fn radius_stays_within_bounds_and_rate_limits() {
         let (min, max, rate) = (40.0, 150.0, 20.0);
-        let mut rc = RadiusControl::new(min, max, rate, 0.5, 100.0, 10.0);
+        let mut rc = RadiusControl::new(min, max, rate, 0.5, 100.0, 0.16);
         let dt = 0.01;
         let mut prev = rc.radius();
         // Alternating sharp bends, flat stretches, no model, a saddle and
@@ -161,7 +165,7 @@ mod tests {
             prev = r;
         }
         // A sharp bend drives it to the minimum, a flat field to the maximum.
-        let mut rc = RadiusControl::new(min, max, rate, 0.5, 100.0, 10.0);
+        let mut rc = RadiusControl::new(min, max, rate, 0.5, 100.0, 0.16);
         for _ in 0..2000 {
             rc.step(Some(&model(1000.0 * lap, 2.0)), dt);
         }
@@ -174,18 +178,24 @@ mod tests {
 
     #[test]
     fn wanted_radius_keeps_the_predicted_error_at_the_target() {
-        let rc = RadiusControl::new(10.0, 1000.0, 20.0, 0.5, 100.0, 10.0);
+        let rc = RadiusControl::new(10.0, 1000.0, 20.0, 0.5, 100.0, 0.16);
         // Δf = 0.002, |∇f| = 2: κ = 0.002/(4·2) = 2.5e-4; r* = sqrt(0.5/κ) ≈ 44.7.
         let m = model(0.002, 2.0);
         let r = rc.wanted(Some(&m));
         assert!((r - (0.5f64 / 2.5e-4).sqrt()).abs() < 1e-9, "{r}");
         assert!((bias_coefficient(&m).unwrap() * r * r - 0.5).abs() < 1e-12);
         assert_eq!(rc.wanted(None), 100.0);
-        // Scattered readings: the noise floor snr·σ/‖∇f‖ = 10·30/2 = 150.
+        // Scattered readings: k σ r_P/‖∇f‖ = 0.16·30·100/2 = 240,
+        // r_n = (240/(2κ))^(1/3) = (4.8e5)^(1/3) ≈ 78.3 > 44.7.
         let noisy = Quadratic {
             residual_rms: 30.0,
             ..m
         };
-        assert!((rc.wanted(Some(&noisy)) - 150.0).abs() < 1e-9);
+        let rn = (240.0f64 / (2.0 * 2.5e-4)).cbrt();
+        assert!(
+            (rc.wanted(Some(&noisy)) - rn).abs() < 1e-9,
+            "{}",
+            rc.wanted(Some(&noisy))
+        );
     }
 }

@@ -119,7 +119,7 @@ impl Coordinator {
                     sc.formation.adaptive_rate * r,
                     sc.formation.adaptive_error * r,
                     r,
-                    sc.formation.adaptive_snr,
+                    sc.formation.adaptive_noise,
                 )
             }),
             fit: (sc.tracking.bias_correction || sc.formation.adaptive_radius.is_some()).then(

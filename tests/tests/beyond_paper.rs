@@ -156,6 +156,7 @@ fn adaptive_radius_halves_the_error_on_real_bathymetry() {
     let rate = sc.formation.adaptive_rate * sc.formation.radius;
     let mut prev: Option<f64> = None;
     let (mut rmin, mut rmax, mut worst_shape) = (f64::INFINITY, 0.0f64, 0.0f64);
+    let mut radii: Vec<f64> = Vec::new();
     let s = run_watch(&sc, &base, "ad-adaptive", |st| {
         assert!(
             (lo..=hi).contains(&st.radius),
@@ -184,7 +185,15 @@ fn adaptive_radius_halves_the_error_on_real_bathymetry() {
         }
         rmin = rmin.min(st.radius);
         rmax = rmax.max(st.radius);
+        radii.push(st.radius);
     });
+    // How the radius moved over the run: one value per 10 s.
+    let trace: Vec<String> = radii
+        .iter()
+        .step_by((10.0 / sc.dt) as usize)
+        .map(|r| format!("{r:.0}"))
+        .collect();
+    println!("adaptive radius every 10 s: {}", trace.join(" "));
     let adaptive = figs("strait-km adaptive", &s);
     println!(
         "adaptive radius between {rmin:.0} and {rmax:.0} m; worst angle error {worst_shape:.3} rad; \
