@@ -36,7 +36,8 @@ pub struct CompareArgs {
     /// Bounds of the adaptive method, MIN,MAX (default 0.4,1.5 × r_P).
     #[arg(long, value_name = "MIN,MAX")]
     pub adaptive_radius: Option<String>,
-    /// Only these methods (comma-separated labels, see the table).
+    /// Only these methods, comma-separated: normal-tangent, sigmoid,
+    /// lookahead, bias-corrected, adaptive-radius, gradient-kf.
     #[arg(long, value_name = "M,M,...")]
     pub only: Option<String>,
     /// Fleet name prefix (lockstep mode).
