@@ -242,29 +242,21 @@ fn gradient_kf_completes_every_scenario() {
     }
 }
 
-/// gradient-kf through the real fleet (lockstep over IPC): same processes,
-/// same run directory, and the same vehicles.csv as the reference loop.
-#[test]
-fn gradient_kf_runs_in_the_fleet() {
+/// Runs `extra` options on paper-fig5a for 25 s in lockstep over IPC and
+/// in the reference loop: the same vehicles.csv; returns the summary.
+fn fleet_equals_reference(tag: &str, extra: &[&str]) -> Value {
     let exe = env!("CARGO_BIN_EXE_fleet");
-    let dir = Scratch::new("kf-fleet");
+    let dir = Scratch::new(tag);
     let ipc = dir.join("lockstep");
     let reference = dir.join("reference");
-    let common = [
-        "--scenario",
-        "paper-fig5a",
-        "--strategy",
-        "gradient-kf",
-        "--duration",
-        "25",
-        "--quiet",
-    ];
-    let fleet = fleet_name("kf");
-    let mut a = args(&common);
+    let mut common = args(&["--scenario", "paper-fig5a", "--duration", "25", "--quiet"]);
+    common.extend(args(extra));
+    let fleet = fleet_name(tag);
+    let mut a = common.clone();
     a.extend(args(&["--fleet", &fleet, "--out", ipc.to_str().unwrap()]));
     let f = run_launcher(exe, &a, Duration::from_secs(300));
     assert!(f.status.success(), "{}\n{}", f.status, f.stderr);
-    let mut b = args(&common);
+    let mut b = common;
     b.extend(args(&[
         "--mode",
         "reference",
@@ -274,20 +266,45 @@ fn gradient_kf_runs_in_the_fleet() {
     let g = run_launcher(exe, &b, Duration::from_secs(120));
     assert!(g.status.success(), "{}\n{}", g.status, g.stderr);
     let s = summary(&ipc);
-    assert_eq!(s["strategy"], "gradient-kf");
     assert_eq!(s["mode"], "lockstep");
     assert!(s["tracking"]["first_contact_s"].is_number());
     assert!(
         std::fs::read(ipc.join("vehicles.csv")).unwrap()
             == std::fs::read(reference.join("vehicles.csv")).unwrap(),
-        "lockstep and reference differ"
+        "{tag}: lockstep and reference differ"
     );
-    let toml = std::fs::read_to_string(ipc.join("scenario.toml")).unwrap();
-    assert!(toml.contains("strategy = \"gradient-kf\""), "{toml}");
     println!(
-        "gradient-kf lockstep: rms {:.4} r_P, identical to the reference",
+        "{tag} lockstep: rms {:.4} r_P, identical to the reference",
         s["tracking"]["rms_distance_rel"].as_f64().unwrap()
     );
+    let toml = std::fs::read_to_string(ipc.join("scenario.toml")).unwrap();
+    let mut s = s;
+    s["scenario_toml"] = Value::String(toml);
+    s
+}
+
+/// gradient-kf through the real fleet (lockstep over IPC): same processes,
+/// same run directory, and the same vehicles.csv as the reference loop.
+#[test]
+fn gradient_kf_runs_in_the_fleet() {
+    let s = fleet_equals_reference("kf", &["--strategy", "gradient-kf"]);
+    assert_eq!(s["strategy"], "gradient-kf");
+    let toml = s["scenario_toml"].as_str().unwrap();
+    assert!(toml.contains("strategy = \"gradient-kf\""), "{toml}");
+}
+
+/// Bias correction and the adaptive radius through the real fleet: the
+/// options reach the coordinator process, which stays deterministic.
+#[test]
+fn bias_correction_and_adaptive_radius_run_in_the_fleet() {
+    let s = fleet_equals_reference(
+        "bcad",
+        &["--bias-correction", "on", "--adaptive-radius", "40,150"],
+    );
+    let toml = s["scenario_toml"].as_str().unwrap();
+    assert!(toml.contains("bias_correction = true"), "{toml}");
+    assert!(toml.contains("adaptive_radius = [40.0, 150.0]"), "{toml}");
+    assert!(s["tracking"]["rms_distance_rel"].as_f64().unwrap() < 0.01);
 }
 
 /// The new options reach the scenario, and bad values name the option.
