@@ -400,7 +400,7 @@ impl Default for TrackingConfig {
             fit_reach: 3.0,
             fit_levels: 5,
             fit_smoothing: 0.0,
-            kf_memory: 0.3,
+            kf_memory: 0.1,
             kf_speed: 400.0,
             kf_normal_gain: 3.0,
             kf_normal_speed_max: 400.0,

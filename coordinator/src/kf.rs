@@ -16,7 +16,11 @@
 //!   a quadratic field). What a quadratic does not model (third and higher
 //!   derivatives, the terrain's change along the path) enters as fading
 //!   memory: `P ← A P Aᵀ / λ` with `λ = exp(-dt / τ)` (Sorenson & Sacks'
-//!   fading-memory filter), τ = `tracking.kf_memory`. With an uninformative
+//!   fading-memory filter), τ = `tracking.kf_memory`. The defaults τ =
+//!   0.1 s and k_n = 3/s were chosen on a 3 × 3 grid (τ 0.1, 0.15, 0.2 s;
+//!   k_n 3, 4, 6 /s) over the four scenarios of `launch.sh compare`: larger
+//!   k_n overshoots the level on arrival (the formation lags the virtual
+//!   centre), longer memory mixes in curvature from behind. With an uninformative
 //!   prior this makes the estimate the exponentially weighted least-squares
 //!   one, independent of the scale of the measurement noise (R = 1), so the
 //!   same setting serves fields in any units. Uncertain directions are capped
