@@ -170,6 +170,17 @@ impl NormalEq {
         self.n += 1;
     }
 
+    fn merge(&mut self, o: &NormalEq) {
+        for i in 0..6 {
+            self.b[i] += o.b[i];
+            for j in 0..=i {
+                self.a[i][j] += o.a[i][j];
+            }
+        }
+        self.ff += o.ff;
+        self.n += o.n;
+    }
+
     /// The fit and the variance of its Laplacian `f_xx + f_yy` (from the
     /// residual variance, samples taken as independent), or `None`.
     fn solve(&self, centre: Vec2, scale: f64, f0: f64) -> Option<(Quadratic, f64)> {
@@ -304,16 +315,23 @@ impl QuadFit {
         let reach2: Vec<f64> = (0..self.levels)
             .map(|k| self.reach * self.reach * (1u64 << k) as f64)
             .collect();
+        // The rungs are nested (window and reach both grow with k), so each
+        // sample goes into the first rung that holds it, and rung k is then
+        // the sum of rungs 0..=k.
         for (age, t) in self.ticks.iter().rev().enumerate() {
+            let k_age = (0..self.levels).find(|&k| age < self.window << k);
+            let Some(k_age) = k_age else { continue };
             for (p, f) in t {
                 let d = p - centre;
                 let d2 = d.norm_squared();
-                for k in 0..self.levels {
-                    if age < self.window << k && d2 <= reach2[k] {
-                        ne[k].add(d.x / scale, d.y / scale, f - f0);
-                    }
+                if let Some(k) = (k_age..self.levels).find(|&k| d2 <= reach2[k]) {
+                    ne[k].add(d.x / scale, d.y / scale, f - f0);
                 }
             }
+        }
+        for k in 1..self.levels {
+            let prev = ne[k - 1];
+            ne[k].merge(&prev);
         }
         let mut best: Option<Quadratic> = None;
         let mut accepted: Vec<(f64, f64)> = Vec::new();
