@@ -108,6 +108,16 @@ impl RadiusControl {
         r
     }
 
+    /// Restarts at radius `r` (clamped to the bounds), e.g. the polygon's
+    /// current size when a restarted coordinator takes over a formation.
+    pub fn reset(&mut self, r: f64) -> f64 {
+        let r = if r.is_finite() { r } else { self.nominal };
+        self.radius = r.clamp(self.min, self.max);
+        self.target = self.radius;
+        self.rate_now = 0.0;
+        self.radius
+    }
+
     /// The commanded radius.
     pub fn radius(&self) -> f64 {
         self.radius
@@ -174,6 +184,10 @@ mod tests {
             rc.step(Some(&model(0.0, 2.0)), dt);
         }
         assert!((rc.radius() - max).abs() < 1e-9, "{}", rc.radius());
+        // A restart takes the given size, clamped; garbage gives the nominal.
+        assert_eq!(rc.reset(60.0), 60.0);
+        assert_eq!(rc.reset(1e6), max);
+        assert_eq!(rc.reset(f64::NAN), 100.0);
     }
 
     #[test]

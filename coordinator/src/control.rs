@@ -159,6 +159,12 @@ impl Coordinator {
     pub fn resume_keeping(&mut self, reports: &[Report]) {
         self.set_order_from(reports);
         self.enter_keeping(reports);
+        // An adaptive formation is taken over at its current size.
+        if let Some(rc) = &mut self.radius_ctl {
+            let pts: Vec<Vec2> = reports.iter().map(|r| r.pos).collect();
+            let mean = formation_error(&pts, self.radius).mean_radius;
+            self.radius = rc.reset(if mean > 0.0 { mean } else { self.radius });
+        }
     }
 
     fn set_order_from(&mut self, reports: &[Report]) {
