@@ -486,18 +486,24 @@ pub struct Sub<T: Debug + ZeroCopySend + Copy + 'static> {
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
-    /// Sleeps until a notification arrives or `timeout` passes; true if
-    /// woken by a notification. Pending notifications are consumed.
-    /// A quiet subscriber sleeps for the whole timeout.
+    /// Sleeps until a notification arrives or `timeout` passes; false only
+    /// when the whole timeout passed in silence. Pending notifications are
+    /// consumed. A quiet subscriber sleeps for the whole timeout.
+    ///
+    /// iceoryx2's `timed_wait` sometimes returns at once with no event
+    /// counted (at N = 32, after one lockstep tick in eight); that is a
+    /// wake-up, not a quiet slice: taking it for silence made the callers
+    /// list the nodes (milliseconds each) in the middle of a tick.
     pub fn wait(&self, timeout: Duration) -> Result<bool, IpcError> {
         let Some(listener) = &self.listener else {
             std::thread::sleep(timeout);
             return Ok(false);
         };
+        let start = std::time::Instant::now();
         let n = listener
             .timed_wait(|_| {}, timeout)
             .map_err(|e| err(format!("wait on `{}`", self.name), e))?;
-        Ok(n > 0)
+        Ok(n > 0 || start.elapsed() < timeout)
     }
 
     /// Receives every pending sample: `f(payload, sender's node id)`.
