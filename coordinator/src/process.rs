@@ -37,6 +37,7 @@ pub fn status_msg(s: &Status) -> StatusMsg {
     m.centroid = [s.centroid.x, s.centroid.y];
     m.desired = [s.desired_centre.x, s.desired_centre.y];
     m.radius_error = s.error.radius_rms_rel;
+    m.radius = s.radius;
     m.angle_error = s.error.angle_rms;
     if s.isocline_found {
         m.flags |= StatusMsg::ISOCLINE_FOUND;

@@ -291,7 +291,7 @@ pub fn print_table(s: &Value, dir: &Path) {
         println!("  status                      holding since {since:.2} s: fewer than three vehicles left");
     }
     println!(
-        "  {} ticks in {:.2} s wall ({:.0} ticks/s)",
+        "  {} ticks in {:.2} s wall (tick loop {:.0} ticks/s)",
         s["ticks"],
         s["wall_time_s"].as_f64().unwrap_or(0.0),
         s["ticks_per_s"].as_f64().unwrap_or(0.0)
