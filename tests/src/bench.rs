@@ -204,6 +204,9 @@ fn run_in(dir: &Path, quick: bool) -> Result<(), String> {
             .unwrap_or(f64::NAN),
         "percent of one core",
     );
+    let (p99, max) = timer_oversleep(if quick { 5.0 } else { 60.0 });
+    line("timer_oversleep_p99_us", None, p99, "us");
+    line("timer_oversleep_max_us", None, max, "us");
     line(
         "realtime_peak_rss_mb",
         Some(5),
@@ -211,6 +214,23 @@ fn run_in(dir: &Path, quick: bool) -> Result<(), String> {
         "MB",
     );
     Ok(())
+}
+
+/// How late this machine wakes a sleeping thread: `secs` of 10 ms sleeps
+/// (the realtime fleet's own rhythm), p99 and max of the oversleep, µs.
+/// A realtime latency can never have a smaller tail than this.
+fn timer_oversleep(secs: f64) -> (f64, f64) {
+    let period = Duration::from_millis(10);
+    let end = Instant::now() + Duration::from_secs_f64(secs);
+    let mut late = Vec::new();
+    while Instant::now() < end {
+        let t0 = Instant::now();
+        std::thread::sleep(period);
+        late.push((t0.elapsed().saturating_sub(period)).as_secs_f64() * 1e6);
+    }
+    late.sort_by(|a, b| a.total_cmp(b));
+    let q = |f: f64| late[((f * (late.len() - 1) as f64) as usize).min(late.len() - 1)];
+    (q(0.99), q(1.0))
 }
 
 fn num_cpus() -> usize {

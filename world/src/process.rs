@@ -490,7 +490,11 @@ fn drain_inputs(
                     if cmds[i].is_none_or(|old| c.tick > old.0) {
                         // From the truth frame's send to the command's send.
                         let sent = sent_ns[(c.tick % 1024) as usize];
-                        if sent > 0 && c.sent_ns >= sent && tick - c.tick < 1024 {
+                        // Steady state only (as the CPU figure): the first
+                        // second holds each process's first contact with
+                        // the others (sender lookups, page faults).
+                        let warm = c.tick >= process::CpuMeter::WARM_TICK;
+                        if warm && sent > 0 && c.sent_ns >= sent && tick - c.tick < 1024 {
                             latencies.push((c.sent_ns - sent) as f64 / 1e3);
                         }
                         cmds[i] = Some((c.tick, c.v, c.omega));
