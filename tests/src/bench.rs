@@ -76,21 +76,24 @@ fn scenario(n: usize, duration: f64) -> Scenario {
     sc
 }
 
-/// Lockstep N = 5 with and without `--record`, alternated twice (best of
-/// each kept: the machine is shared), and the recording's size.
+/// Lockstep N = 5 with and without `--record`, in three alternated pairs
+/// (the machine is shared: a pair's two runs see the same conditions);
+/// the median pair's ratio is reported, and the recording's size.
 fn recording_cost(dir: &Path, duration: f64) -> Result<(), String> {
     let sc = scenario(5, duration);
-    let (mut plain, mut rec, mut bytes) = (0.0f64, 0.0f64, 0u64);
-    for round in 0..2 {
+    let (mut pairs, mut bytes) = (Vec::new(), 0u64);
+    for round in 0..3 {
         let p = run_one(dir, &format!("plain-{round}"), &sc, "lockstep", |_| {})?;
         let tag = format!("rec-{round}");
         let r = run_one(dir, &tag, &sc, "lockstep", |a| a.record = true)?;
-        plain = plain.max(p["ticks_per_s"].as_f64().unwrap_or(0.0));
-        rec = rec.max(r["ticks_per_s"].as_f64().unwrap_or(0.0));
+        let rate = |v: &Value| v["ticks_per_s"].as_f64().unwrap_or(0.0);
+        pairs.push((rate(&p), rate(&r)));
         bytes = std::fs::metadata(dir.join(tag).join("bus.rec"))
             .map_err(|e| format!("bus.rec: {e}"))?
             .len();
     }
+    pairs.sort_by(|a, b| (a.1 / a.0).total_cmp(&(b.1 / b.0)));
+    let (plain, rec) = pairs[1];
     line("lockstep_recording_ticks_per_s", Some(5), rec, "ticks/s");
     line(
         "recording_cost_percent",
