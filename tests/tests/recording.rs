@@ -67,6 +67,10 @@ fn rewrite(path: &Path, out: &Path, mut edit: impl FnMut(&mut Frame)) -> PathBuf
     out.to_path_buf()
 }
 
+fn summary_of(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
 /// "… N ticks (a..=b) of M recorded frames …" → N.
 fn matched_ticks(stdout: &str) -> u64 {
     let rest = stdout
@@ -91,27 +95,44 @@ fn fig5b_replays_exactly_and_a_changed_report_is_the_first_difference() {
     assert!(count(Service::Command) >= 5 * ticks);
     assert!(count(Service::Setpoint) >= ticks && count(Service::Status) >= ticks);
     assert!(count(Service::Truth) > ticks);
-    // Recording does not disturb the run: same vehicles.csv as a plain run.
-    let plain = dir.join("reference");
+    // Recording does not disturb the run (same vehicles.csv as a plain
+    // lockstep run) and its memory is bounded: the world's peak RSS grows
+    // by far less than the file it wrote.
+    let plain = dir.join("plain");
+    let fleet = fleet_name("rec5b-plain");
     let f = run_launcher(
         FLEET,
         &args(&[
             "--scenario",
             "paper-fig5b",
             "--mode",
-            "reference",
+            "lockstep",
             "--quiet",
+            "--fleet",
+            &fleet,
             "--out",
             plain.to_str().unwrap(),
         ]),
-        Duration::from_secs(120),
+        Duration::from_secs(300),
     );
     assert!(f.status.success(), "{}", f.stderr);
     assert!(
         std::fs::read(out.join("vehicles.csv")).unwrap()
             == std::fs::read(plain.join("vehicles.csv")).unwrap(),
-        "a recorded run differs from the reference run"
+        "a recorded run differs from a plain one"
     );
+    let rss_kb = |d: &Path| {
+        summary_of(&d.join("ipc-world.json"))["max_rss_kb"]
+            .as_f64()
+            .unwrap()
+    };
+    let file_kb = rec.metadata().unwrap().len() as f64 / 1024.0;
+    let grew = rss_kb(&out) - rss_kb(&plain);
+    assert!(
+        grew < 0.2 * file_kb,
+        "the recording world grew by {grew} kB for a {file_kb} kB file"
+    );
+    println!("recording world: {grew:+.0} kB peak RSS for a {file_kb:.0} kB bus.rec");
 
     let r = replay(&rec);
     assert!(r.status.success(), "{}\n{}", r.stdout, r.stderr);
@@ -211,6 +232,78 @@ fn a_fault_run_replays_exactly_through_a_kill_and_a_coordinator_restart() {
     let n = matched_ticks(&r.stdout);
     assert!((2800..3000).contains(&n), "{}", r.stdout);
     println!("fault run: {}", r.stdout.trim());
+}
+
+#[test]
+fn a_realtime_recording_reads_back_and_replay_says_it_needs_lockstep() {
+    let dir = Scratch::new("recrt");
+    let out = dir.join("run");
+    let fleet = fleet_name("recrt");
+    let f = run_launcher(
+        FLEET,
+        &args(&[
+            "--mode",
+            "realtime",
+            "--speed",
+            "4",
+            "--duration",
+            "3",
+            "--record",
+            "--quiet",
+            "--fleet",
+            &fleet,
+            "--out",
+            out.to_str().unwrap(),
+        ]),
+        Duration::from_secs(120),
+    );
+    assert!(f.status.success(), "{}\n{}", f.status, f.stderr);
+    assert_nothing_left(&fleet);
+    let (h, all) = frames(&out.join("bus.rec"));
+    assert_eq!(h.mode, "realtime");
+    assert!(all.iter().any(|f| f.payload.service() == Service::Setpoint));
+    assert!(
+        all.iter()
+            .filter(|f| f.payload.service() == Service::Report)
+            .count()
+            >= 5 * 250
+    );
+    let r = replay(&out.join("bus.rec"));
+    assert_eq!(r.status.code(), Some(2), "{}\n{}", r.stdout, r.stderr);
+    assert!(
+        r.stderr.contains("lockstep recordings only"),
+        "{}",
+        r.stderr
+    );
+}
+
+#[test]
+fn a_recording_whose_world_was_killed_replays_up_to_its_last_tick() {
+    let dir = Scratch::new("reckill");
+    let out = dir.join("run");
+    let fleet = fleet_name("reckill");
+    let f = run_launcher(
+        FLEET,
+        &args(&[
+            "--mode",
+            "lockstep",
+            "--record",
+            "--quiet",
+            "--kill",
+            "world@10",
+            "--fleet",
+            &fleet,
+            "--out",
+            out.to_str().unwrap(),
+        ]),
+        Duration::from_secs(120),
+    );
+    assert_eq!(f.status.code(), Some(1), "{}", f.stderr);
+    assert_nothing_left(&fleet);
+    // SIGKILLed before tick 1000: the file holds ticks 0..=999, whole.
+    let r = replay(&out.join("bus.rec"));
+    assert!(r.status.success(), "{}\n{}", r.stdout, r.stderr);
+    assert!(r.stdout.contains("1000 ticks (0..=999)"), "{}", r.stdout);
 }
 
 #[test]

@@ -393,6 +393,11 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, String> {
         PortStats::new(p.fault.name, p.fault.sent, 0, 0),
         PortStats::new(p.fault_ack.name, 0, p.fault_ack.received, 0),
     ];
+    if let Some(sp) = &p.setpoint {
+        rj.stats
+            .ports
+            .push(PortStats::new(sp.name, 0, sp.received, 0));
+    }
     cpu.record(&mut rj.stats);
     rj.stats.write(&args.out);
     info!(interrupted, "world down");
