@@ -20,22 +20,24 @@ fn coordinator() -> String {
     p.to_string_lossy().into_owned()
 }
 
-fn record(tag: &str, out: &Path, extra: &[&str]) -> Finished {
+/// A recorded run of the launcher (`extra` after `--record --quiet`, its
+/// own fleet and run directory); checks that nothing is left behind.
+fn launch_recording(tag: &str, out: &Path, extra: &[&str]) -> Finished {
     let fleet = fleet_name(tag);
-    let mut a = args(&[
-        "--mode",
-        "lockstep",
-        "--record",
-        "--quiet",
-        "--fleet",
-        &fleet,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let mut a = args(&["--record", "--quiet", "--fleet", &fleet, "--out"]);
+    a.push(out.to_string_lossy().into_owned());
     a.extend(extra.iter().map(|s| s.to_string()));
     let f = run_launcher(FLEET, &a, Duration::from_secs(300));
-    assert!(f.status.success(), "{}\n{}", f.status, f.stderr);
     assert_nothing_left(&fleet);
+    f
+}
+
+/// A lockstep recorded run that must succeed.
+fn record(tag: &str, out: &Path, extra: &[&str]) -> Finished {
+    let mut a = vec!["--mode", "lockstep"];
+    a.extend_from_slice(extra);
+    let f = launch_recording(tag, out, &a);
+    assert!(f.status.success(), "{}\n{}", f.status, f.stderr);
     f
 }
 
@@ -238,27 +240,12 @@ fn a_fault_run_replays_exactly_through_a_kill_and_a_coordinator_restart() {
 fn a_realtime_recording_reads_back_and_replay_says_it_needs_lockstep() {
     let dir = Scratch::new("recrt");
     let out = dir.join("run");
-    let fleet = fleet_name("recrt");
-    let f = run_launcher(
-        FLEET,
-        &args(&[
-            "--mode",
-            "realtime",
-            "--speed",
-            "4",
-            "--duration",
-            "3",
-            "--record",
-            "--quiet",
-            "--fleet",
-            &fleet,
-            "--out",
-            out.to_str().unwrap(),
-        ]),
-        Duration::from_secs(120),
+    let f = launch_recording(
+        "recrt",
+        &out,
+        &["--mode", "realtime", "--speed", "4", "--duration", "3"],
     );
     assert!(f.status.success(), "{}\n{}", f.status, f.stderr);
-    assert_nothing_left(&fleet);
     let (h, all) = frames(&out.join("bus.rec"));
     assert_eq!(h.mode, "realtime");
     assert!(all.iter().any(|f| f.payload.service() == Service::Setpoint));
@@ -281,25 +268,12 @@ fn a_realtime_recording_reads_back_and_replay_says_it_needs_lockstep() {
 fn a_recording_whose_world_was_killed_replays_up_to_its_last_tick() {
     let dir = Scratch::new("reckill");
     let out = dir.join("run");
-    let fleet = fleet_name("reckill");
-    let f = run_launcher(
-        FLEET,
-        &args(&[
-            "--mode",
-            "lockstep",
-            "--record",
-            "--quiet",
-            "--kill",
-            "world@10",
-            "--fleet",
-            &fleet,
-            "--out",
-            out.to_str().unwrap(),
-        ]),
-        Duration::from_secs(120),
+    let f = launch_recording(
+        "reckill",
+        &out,
+        &["--mode", "lockstep", "--kill", "world@10"],
     );
     assert_eq!(f.status.code(), Some(1), "{}", f.stderr);
-    assert_nothing_left(&fleet);
     // SIGKILLed before tick 1000: the file holds ticks 0..=999, whole.
     let r = replay(&out.join("bus.rec"));
     assert!(r.status.success(), "{}\n{}", r.stdout, r.stderr);
