@@ -79,10 +79,11 @@ impl Bus {
     }
 }
 
-/// Records a message the world itself sends.
-fn put_own(bus: &mut Option<Bus>, tick: u64, payload: Payload) {
+/// Records a message the world itself sends (built only when recording:
+/// a truth frame is 2.6 kB).
+fn put_own(bus: &mut Option<Bus>, tick: u64, payload: impl FnOnce() -> Payload) {
     if let Some(b) = bus {
-        b.put(tick, 0, true, payload);
+        b.put(tick, 0, true, payload());
     }
 }
 
@@ -216,7 +217,7 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, String> {
         frame.sent_ns = ipc::monotonic_ns();
         sent_ns[(tick % 1024) as usize] = frame.sent_ns;
         p.truth.send(&frame).map_err(e)?;
-        put_own(&mut p.bus, tick, Payload::Truth(frame));
+        put_own(&mut p.bus, tick, || Payload::Truth(frame));
         if matches!(mode, TimeMode::Lockstep) {
             for c in cmds.iter_mut() {
                 *c = None;
@@ -360,7 +361,7 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, String> {
     let mut stop = TruthFrame::new(sc.ticks(), n);
     stop.flags = TruthFrame::STOP;
     p.truth.send(&stop).map_err(e)?;
-    put_own(&mut p.bus, sc.ticks(), Payload::Truth(stop));
+    put_own(&mut p.bus, sc.ticks(), || Payload::Truth(stop));
     if let Some(b) = &mut p.bus {
         b.flush()?;
         info!(
@@ -421,7 +422,7 @@ fn hold_for_fault(p: &mut Ports, tick: u64, index: u32) -> Result<(), String> {
         _pad: 0,
     };
     p.fault.send(&sig).map_err(|e| e.to_string())?;
-    put_own(&mut p.bus, tick, Payload::Fault(sig));
+    put_own(&mut p.bus, tick, || Payload::Fault(sig));
     let start = Instant::now();
     let mut last = start;
     loop {
