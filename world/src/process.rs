@@ -16,7 +16,7 @@ use fleet_common::msg::{
 use fleet_common::process::{
     self, IpcStats, LatencyStats, PortStats, ProcessArgs, TimeMode, EXIT_INTERRUPTED,
 };
-use fleet_common::record::{self, Frame, Payload};
+use fleet_common::record::{self, Frame, Payload, Service};
 use std::path::Path;
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
@@ -460,6 +460,56 @@ fn hold_for_fault(p: &mut Ports, tick: u64, index: u32) -> Result<(), String> {
     }
 }
 
+/// What every message the world drains goes through: [`accept`], the
+/// recording (with the verdict), and on refusal the count and the reason.
+struct Gate<'a> {
+    b: &'a Bounds,
+    tick: u64,
+    rj: &'a mut Rejects,
+    bus: &'a mut Option<Bus>,
+}
+
+impl Gate<'_> {
+    /// True if `m` (tick `msg_tick`, from node `sender`, which must be the
+    /// node named `from`) is to be used. `payload` is built only when
+    /// recording (a status is 4.4 kB).
+    fn pass<M: Validate>(
+        &mut self,
+        m: &M,
+        msg_tick: u64,
+        sender: u128,
+        from: &str,
+        service: Service,
+        payload: impl FnOnce() -> Payload,
+    ) -> bool {
+        let verdict = accept(
+            m,
+            msg_tick,
+            self.tick,
+            self.b,
+            &mut self.rj.senders,
+            sender,
+            from,
+        );
+        if let Some(b) = self.bus {
+            b.put(self.tick, sender, verdict.is_ok(), payload());
+        }
+        let Err(why) = verdict else {
+            return true;
+        };
+        let count = match service {
+            Service::Command => &mut self.rj.command,
+            Service::Report => &mut self.rj.report,
+            Service::Status => &mut self.rj.status,
+            // Setpoints are drained only to be recorded.
+            _ => return false,
+        };
+        *count += 1;
+        self.rj.stats.note_reject(service.name(), why);
+        false
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 fn drain_inputs(
     p: &mut Ports,
@@ -472,117 +522,66 @@ fn drain_inputs(
     sent_ns: &[u64],
     latencies: &mut Vec<f64>,
 ) -> Result<(), String> {
-    let senders = &mut rj.senders;
-    let stats = &mut rj.stats;
-    let (rc, rr, rs) = (&mut rj.command, &mut rj.report, &mut rj.status);
-    let bus = &mut p.bus;
+    let mut gate = Gate {
+        b,
+        tick,
+        rj,
+        bus: &mut p.bus,
+    };
+    let err = |e: ipc::IpcError| e.to_string();
     p.command
         .drain(|c, sender| {
-            let verdict = accept(
-                c,
-                c.tick,
-                tick,
-                b,
-                senders,
-                sender,
-                &process::vehicle_node(c.vehicle as usize),
-            );
-            if let Some(b) = bus {
-                b.put(tick, sender, verdict.is_ok(), Payload::Command(*c));
+            let from = process::vehicle_node(c.vehicle as usize);
+            if !gate.pass(c, c.tick, sender, &from, Service::Command, || {
+                Payload::Command(*c)
+            }) {
+                return;
             }
-            match verdict {
-                Ok(()) => {
-                    let i = c.vehicle as usize;
-                    if cmds[i].is_none_or(|old| c.tick > old.0) {
-                        // From the truth frame's send to the command's send.
-                        let sent = sent_ns[(c.tick % 1024) as usize];
-                        // Steady state only (as the CPU figure): the first
-                        // second holds each process's first contact with
-                        // the others (sender lookups, page faults).
-                        let warm = c.tick >= process::CpuMeter::WARM_TICK;
-                        if warm && sent > 0 && c.sent_ns >= sent && tick - c.tick < 1024 {
-                            latencies.push((c.sent_ns - sent) as f64 / 1e3);
-                        }
-                        cmds[i] = Some((c.tick, c.v, c.omega));
-                    }
+            let i = c.vehicle as usize;
+            if cmds[i].is_none_or(|old| c.tick > old.0) {
+                // From the truth frame's send to the command's send.
+                let sent = sent_ns[(c.tick % 1024) as usize];
+                // Steady state only (as the CPU figure): the first second
+                // holds each process's first contact with the others
+                // (sender lookups, page faults).
+                let warm = c.tick >= process::CpuMeter::WARM_TICK;
+                if warm && sent > 0 && c.sent_ns >= sent && tick - c.tick < 1024 {
+                    latencies.push((c.sent_ns - sent) as f64 / 1e3);
                 }
-                Err(why) => {
-                    *rc += 1;
-                    stats.note_reject("command", why);
-                }
+                cmds[i] = Some((c.tick, c.v, c.omega));
             }
         })
-        .map_err(|e| e.to_string())?;
+        .map_err(err)?;
     p.report
         .drain(|r, sender| {
-            let verdict = accept(
-                r,
-                r.tick,
-                tick,
-                b,
-                senders,
-                sender,
-                &process::vehicle_node(r.vehicle as usize),
-            );
-            if let Some(b) = bus {
-                b.put(tick, sender, verdict.is_ok(), Payload::Report(*r));
-            }
-            match verdict {
-                Ok(()) => {
-                    if r.tick == tick || measured[r.vehicle as usize].is_none() {
-                        measured[r.vehicle as usize] = r.measurement();
-                    }
-                }
-                Err(why) => {
-                    *rr += 1;
-                    stats.note_reject("report", why);
-                }
+            let from = process::vehicle_node(r.vehicle as usize);
+            if gate.pass(r, r.tick, sender, &from, Service::Report, || {
+                Payload::Report(*r)
+            }) && (r.tick == tick || measured[r.vehicle as usize].is_none())
+            {
+                measured[r.vehicle as usize] = r.measurement();
             }
         })
-        .map_err(|e| e.to_string())?;
+        .map_err(err)?;
     p.status
         .drain(|s, sender| {
-            let verdict = accept(
-                s,
-                s.tick,
-                tick,
-                b,
-                senders,
-                sender,
-                process::COORDINATOR_NODE,
-            );
-            if let Some(b) = bus {
-                b.put(tick, sender, verdict.is_ok(), Payload::Status(*s));
-            }
-            match verdict {
-                Ok(()) => {
-                    if status_of.is_none_or(|o| s.tick >= o.tick) {
-                        *status_of = Some(*s);
-                    }
-                }
-                Err(why) => {
-                    *rs += 1;
-                    stats.note_reject("status", why);
-                }
+            let from = process::COORDINATOR_NODE;
+            if gate.pass(s, s.tick, sender, from, Service::Status, || {
+                Payload::Status(*s)
+            }) && status_of.is_none_or(|o| s.tick >= o.tick)
+            {
+                *status_of = Some(*s);
             }
         })
-        .map_err(|e| e.to_string())?;
+        .map_err(err)?;
     if let Some(sp) = &mut p.setpoint {
         sp.drain(|f, sender| {
-            let verdict = accept(
-                f,
-                f.tick,
-                tick,
-                b,
-                senders,
-                sender,
-                process::COORDINATOR_NODE,
-            );
-            if let Some(b) = bus {
-                b.put(tick, sender, verdict.is_ok(), Payload::Setpoint(*f));
-            }
+            let from = process::COORDINATOR_NODE;
+            gate.pass(f, f.tick, sender, from, Service::Setpoint, || {
+                Payload::Setpoint(*f)
+            });
         })
-        .map_err(|e| e.to_string())?;
+        .map_err(err)?;
     }
     Ok(())
 }
