@@ -134,6 +134,36 @@ pub fn wait_for_tick(fleet: &str, tick: u64, deadline: Duration) -> bool {
     false
 }
 
+/// Starts `exe args...` (a launcher of the fleet `fleet`) in the
+/// background, its output discarded, and waits until the fleet has
+/// reached `tick`, for tests that then signal or kill it themselves. Past
+/// `deadline` the launcher gets SIGTERM (it stops its fleet) and the test
+/// fails.
+pub fn start_until_tick(
+    exe: &str,
+    args: &[String],
+    fleet: &str,
+    tick: u64,
+    deadline: Duration,
+) -> std::process::Child {
+    let mut child = Command::new(exe)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot start {exe}: {e}"));
+    if !wait_for_tick(fleet, tick, deadline) {
+        // SAFETY: signalling a child we started.
+        unsafe {
+            libc::kill(child.id() as i32, libc::SIGTERM);
+        }
+        let _ = child.wait();
+        panic!("the fleet `{fleet}` did not reach tick {tick} within {deadline:?}");
+    }
+    child
+}
+
 /// Pids of every process whose command line names `--fleet <fleet>`.
 pub fn fleet_pids(fleet: &str) -> Vec<i32> {
     let mut out = Vec::new();

@@ -4,7 +4,8 @@
 //! fleet name; every test checks that nothing is left behind.
 
 use fleet_tests::harness::{
-    args, assert_nothing_left, fleet_name, fleet_pids, run_launcher, summary, wait_for_tick,
+    args, assert_nothing_left, fleet_name, fleet_pids, run_launcher, start_until_tick, summary,
+    wait_for_tick,
 };
 use fleet_tests::launcher::report::{read_formation, Row};
 use fleet_tests::scratch::Scratch;
@@ -208,26 +209,18 @@ fn after_sigkill_of_every_process_the_next_launch_works() {
     let dir = Scratch::new("sigkill");
     let fleet = fleet_name("sigkill");
     let out1 = dir.join("first");
-    let mut launcher = std::process::Command::new(FLEET)
-        .args([
-            "--fleet",
-            &fleet,
-            "--out",
-            out1.to_str().unwrap(),
-            "--quiet",
-            "--mode",
-            "realtime",
-            "--speed",
-            "4",
-        ])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    assert!(
-        wait_for_tick(&fleet, 300, Duration::from_secs(60)),
-        "the first fleet never got going"
-    );
+    let a = args(&[
+        "--fleet",
+        &fleet,
+        "--out",
+        out1.to_str().unwrap(),
+        "--quiet",
+        "--mode",
+        "realtime",
+        "--speed",
+        "4",
+    ]);
+    let mut launcher = start_until_tick(FLEET, &a, &fleet, 300, Duration::from_secs(60));
     let pids = fleet_pids(&fleet);
     assert_eq!(
         pids.len(),

@@ -211,30 +211,22 @@ fn bad_input_gets_one_clear_line_and_leaves_nothing() {
 /// status 130, no process and no shared-memory resource left.
 #[test]
 fn interrupt_stops_the_fleet_cleanly() {
-    use fleet_tests::harness::{fleet_pids, wait_for_tick};
+    use fleet_tests::harness::{fleet_pids, start_until_tick};
     let dir = Scratch::new("sigint");
     let fleet = fleet_name("sigint");
     let out = dir.join("run");
-    let mut launcher = std::process::Command::new(FLEET)
-        .args([
-            "--fleet",
-            &fleet,
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-            "--mode",
-            "realtime",
-            "--duration",
-            "60",
-        ])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    assert!(
-        wait_for_tick(&fleet, 100, Duration::from_secs(60)),
-        "the fleet never got going"
-    );
+    let a = args(&[
+        "--fleet",
+        &fleet,
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--mode",
+        "realtime",
+        "--duration",
+        "60",
+    ]);
+    let mut launcher = start_until_tick(FLEET, &a, &fleet, 100, Duration::from_secs(60));
     // SAFETY: signalling the child we started.
     unsafe {
         libc::kill(launcher.id() as i32, libc::SIGINT);
