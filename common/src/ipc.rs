@@ -18,6 +18,9 @@ use std::fmt::Debug;
 use std::path::PathBuf;
 use std::time::Duration;
 
+/// The bound of every message type (for code generic over messages).
+pub use iceoryx2::prelude::ZeroCopySend;
+
 /// An IPC failure, with what was being done.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct IpcError {
@@ -133,6 +136,13 @@ pub fn termination_requested() -> bool {
 pub struct Fleet {
     name: String,
     config: Config,
+    /// The host this process runs on when the fleet spans hosts (each host
+    /// is an iceoryx2 domain of its own, bridged by the link tunnel).
+    host: Option<String>,
+    /// Node names that live on other hosts: their samples reach this
+    /// domain through the link tunnel's node, and their nodes cannot be
+    /// listed from here.
+    remote: Vec<String>,
 }
 
 /// Liveness of a node as the file locks tell it.
@@ -142,6 +152,8 @@ pub struct NodeInfo {
     pub alive: bool,
     /// iceoryx2's unique node id (what a sample's header names as sender).
     pub id: u128,
+    /// The process that created the node.
+    pub pid: Option<u32>,
 }
 
 impl Fleet {
@@ -167,16 +179,66 @@ impl Fleet {
         Ok(Fleet {
             name: name.to_string(),
             config,
+            host: None,
+            remote: Vec::new(),
         })
+    }
+
+    /// The fleet's domain on host `host` (1 to 8 of `a-z 0-9`) when the
+    /// fleet spans hosts: prefix `isofl_<name>_<host>.`, so that every
+    /// host's resources still start with the fleet's own prefix.
+    pub fn on_host(name: &str, host: &str) -> Result<Fleet, IpcError> {
+        let mut f = Fleet::new(name)?;
+        if host.is_empty()
+            || host.len() > 8
+            || !host
+                .chars()
+                .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit())
+        {
+            return Err(IpcError {
+                what: format!("invalid host name `{host}`: use 1 to 8 of a-z and 0-9"),
+            });
+        }
+        f.host = Some(host.to_string());
+        let prefix = f.prefix();
+        f.config.global.prefix = FileName::new(prefix.as_bytes())
+            .map_err(|e| err(format!("fleet prefix {prefix}"), e))?;
+        Ok(f)
+    }
+
+    /// Declares the node names that run on other hosts.
+    pub fn with_remote(mut self, names: Vec<String>) -> Fleet {
+        self.remote = names;
+        self
     }
 
     pub fn name(&self) -> &str {
         &self.name
     }
 
-    /// The file-name prefix of every resource of this fleet.
+    pub fn host(&self) -> Option<&str> {
+        self.host.as_deref()
+    }
+
+    /// True if the node `name` runs on another host.
+    pub fn is_remote(&self, name: &str) -> bool {
+        self.remote.iter().any(|r| r == name)
+    }
+
+    /// The file-name prefix of every resource of this fleet (of this host's
+    /// domain when the fleet spans hosts).
     pub fn prefix(&self) -> String {
-        format!("isofl_{}_", self.name)
+        match &self.host {
+            None => format!("isofl_{}_", self.name),
+            Some(h) => format!("isofl_{}_{h}.", self.name),
+        }
+    }
+
+    /// This domain's iceoryx2 configuration as TOML: what the link tunnel
+    /// of this host reads (from `config/iceoryx2.toml` under its working
+    /// directory) so that it joins exactly this domain.
+    pub fn config_toml(&self) -> Result<String, IpcError> {
+        toml::to_string(&self.config).map_err(|e| err("iceoryx2 config as TOML", e))
     }
 
     /// Creates a node named `node_name` (e.g. `world`, `vehicle-3`).
@@ -197,6 +259,7 @@ impl Fleet {
         Ok(FleetNode {
             node,
             name: node_name.to_string(),
+            linked: !self.remote.is_empty(),
         })
     }
 
@@ -238,6 +301,7 @@ impl Fleet {
                         .unwrap_or_default(),
                     alive: true,
                     id: v.id().value(),
+                    pid: v.id().pid::<ipc::Service>().ok().map(|p| p.value() as u32),
                 }),
                 NodeState::Dead(v) => out.push(NodeInfo {
                     name: v
@@ -247,6 +311,7 @@ impl Fleet {
                         .unwrap_or_default(),
                     alive: false,
                     id: v.id().value(),
+                    pid: v.id().pid::<ipc::Service>().ok().map(|p| p.value() as u32),
                 }),
                 _ => {}
             }
@@ -256,8 +321,10 @@ impl Fleet {
     }
 
     /// Whether a node of that name is alive (a dead or missing node is not).
+    /// A node on another host cannot be listed from here: it counts as
+    /// alive, and its messages (or their absence) tell the rest.
     pub fn is_alive(&self, node_name: &str) -> bool {
-        self.nodes().iter().any(|n| n.alive && n.name == node_name)
+        self.is_remote(node_name) || self.nodes().iter().any(|n| n.alive && n.name == node_name)
     }
 
     /// Removes the stale resources of every dead node of the fleet
@@ -324,10 +391,23 @@ fn scan(dir: &std::path::Path, prefix: &str, out: &mut Vec<PathBuf>, depth: usiz
     }
 }
 
+/// The user header of every sample: the sender's message layout
+/// fingerprint ([`crate::msg::layout`]). A receiver drops (and counts) a
+/// sample whose fingerprint is not its own: across hosts, a peer built for
+/// another architecture, byte order or version.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("isocline_fleet::WireHeader::v1")]
+pub struct WireHeader {
+    pub layout: u64,
+}
+
 /// A process's node in the fleet.
 pub struct FleetNode {
     node: Node<ipc::Service>,
     name: String,
+    /// Some publishers are on other hosts (see [`Sub::wait`]).
+    linked: bool,
 }
 
 impl FleetNode {
@@ -343,12 +423,17 @@ impl FleetNode {
         &self,
         spec: &ServiceSpec,
     ) -> Result<
-        iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<
+            ipc::Service,
+            T,
+            WireHeader,
+        >,
         IpcError,
     > {
         self.node
             .service_builder(&Self::service_name(spec)?)
             .publish_subscribe::<T>()
+            .user_header::<WireHeader>()
             .max_publishers(spec.max_publishers)
             .max_subscribers(spec.max_subscribers)
             .subscriber_max_buffer_size(spec.buffer)
@@ -381,6 +466,43 @@ impl FleetNode {
         self.pubsub::<T>(spec)?;
         self.event(spec)?;
         Ok(())
+    }
+
+    /// Creates both halves of a service with its QoS and keeps them open
+    /// until the returned handle is dropped: on a host of a fleet that
+    /// spans hosts, so the link tunnel finds the fleet's QoS instead of
+    /// creating the service with its defaults.
+    pub fn hold_service<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        spec: &ServiceSpec,
+    ) -> Result<HeldService, IpcError> {
+        Ok(HeldService {
+            _parts: vec![
+                Box::new(self.pubsub::<T>(spec)?),
+                Box::new(self.event(spec)?),
+            ],
+        })
+    }
+
+    /// [`Self::hold_service`] for the linked services named in `names`.
+    pub fn hold_linked_services(&self, names: &[&str]) -> Result<Vec<HeldService>, IpcError> {
+        use crate::msg::{Command, Report, SetpointFrame, StatusMsg, TruthFrame};
+        let mut v = Vec::new();
+        for n in names {
+            v.push(match *n {
+                "truth" => self.hold_service::<TruthFrame>(&TRUTH)?,
+                "report" => self.hold_service::<Report>(&REPORT)?,
+                "setpoint" => self.hold_service::<SetpointFrame>(&SETPOINT)?,
+                "command" => self.hold_service::<Command>(&COMMAND)?,
+                "status" => self.hold_service::<StatusMsg>(&STATUS)?,
+                other => {
+                    return Err(IpcError {
+                        what: format!("`{other}` is not a linked service"),
+                    })
+                }
+            });
+        }
+        Ok(v)
     }
 
     pub fn publisher<T: Debug + ZeroCopySend + Copy + 'static>(
@@ -440,13 +562,24 @@ impl FleetNode {
             name: spec.name,
             received: 0,
             rejected: 0,
+            foreign: 0,
+            linked: self.linked,
         })
     }
 }
 
+/// The services a fleet that spans hosts bridges between them (the
+/// fault services stay on the world's host: they serve lockstep only).
+pub const LINKED_SERVICES: [ServiceSpec; 5] = [TRUTH, REPORT, SETPOINT, COMMAND, STATUS];
+
+/// Services kept open by [`FleetNode::hold_service`].
+pub struct HeldService {
+    _parts: Vec<Box<dyn std::any::Any>>,
+}
+
 /// Publisher + notifier of one service.
 pub struct Pub<T: Debug + ZeroCopySend + Copy + 'static> {
-    publisher: Publisher<ipc::Service, T, ()>,
+    publisher: Publisher<ipc::Service, T, WireHeader>,
     notifier: Notifier<ipc::Service>,
     pub name: &'static str,
     pub sent: u64,
@@ -455,10 +588,18 @@ pub struct Pub<T: Debug + ZeroCopySend + Copy + 'static> {
 impl<T: Debug + ZeroCopySend + Copy + 'static> Pub<T> {
     /// Writes `value` into a loaned sample, sends it and wakes the readers.
     pub fn send(&mut self, value: &T) -> Result<(), IpcError> {
-        let sample = self
+        self.send_with_layout(value, crate::msg::layout::fingerprint())
+    }
+
+    /// [`Self::send`] with another layout fingerprint in the header: for
+    /// tests of the refusal of a foreign peer.
+    #[doc(hidden)]
+    pub fn send_with_layout(&mut self, value: &T, layout: u64) -> Result<(), IpcError> {
+        let mut sample = self
             .publisher
             .loan_uninit()
             .map_err(|e| err(format!("loan on `{}`", self.name), e))?;
+        *sample.user_header_mut() = WireHeader { layout };
         let sample = sample.write_payload(*value);
         sample
             .send()
@@ -476,13 +617,20 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Pub<T> {
     }
 }
 
+/// How long a linked reader woken without a sample waits for it.
+pub const RELAY_GRACE: Duration = Duration::from_millis(2);
+
 /// Subscriber + listener of one service.
 pub struct Sub<T: Debug + ZeroCopySend + Copy + 'static> {
-    subscriber: Subscriber<ipc::Service, T, ()>,
+    subscriber: Subscriber<ipc::Service, T, WireHeader>,
     listener: Option<Listener<ipc::Service>>,
     pub name: &'static str,
     pub received: u64,
     pub rejected: u64,
+    /// Samples dropped because their layout fingerprint is not ours (also
+    /// counted in `received`, never handed to the caller).
+    pub foreign: u64,
+    linked: bool,
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
@@ -503,18 +651,53 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
         let n = listener
             .timed_wait(|_| {}, timeout)
             .map_err(|e| err(format!("wait on `{}`", self.name), e))?;
-        Ok(n > 0 || start.elapsed() < timeout)
+        let woken = n > 0 || start.elapsed() < timeout;
+        if woken && self.linked {
+            self.await_relayed_sample();
+        }
+        Ok(woken)
     }
 
-    /// Receives every pending sample: `f(payload, sender's node id)`.
+    /// The link tunnel relays a service's samples and its notifications
+    /// through separate bridges, in an order of its own: a notification
+    /// from another host can arrive a moment before its sample, and nothing
+    /// wakes the reader again when the sample lands. So on a linked host a
+    /// wake-up without a sample waits briefly for one: polled every 20 µs,
+    /// at most [`RELAY_GRACE`] (the tunnel moves both in one pass, tens of
+    /// microseconds apart).
+    fn await_relayed_sample(&self) {
+        let start = std::time::Instant::now();
+        while !self.subscriber.has_samples().unwrap_or(true) && start.elapsed() < RELAY_GRACE {
+            std::thread::sleep(Duration::from_micros(20)); // sync-ok: bounded wait for a relayed sample
+        }
+    }
+
+    /// Receives every pending sample: `f(payload, sender's node id)`. A
+    /// sample with another layout fingerprint is dropped and counted in
+    /// `foreign` (the first one of each port is logged as an error).
     pub fn drain(&mut self, mut f: impl FnMut(&T, u128)) -> Result<usize, IpcError> {
         let mut n = 0;
+        let ours = crate::msg::layout::fingerprint();
         loop {
             match self.subscriber.receive() {
                 Ok(Some(sample)) => {
                     let id = sample.header().node_id().value();
-                    f(sample.payload(), id);
                     n += 1;
+                    let theirs = sample.user_header().layout;
+                    if theirs != ours {
+                        if self.foreign == 0 {
+                            tracing::error!(
+                                service = self.name,
+                                "refused a sample whose message layout fingerprint is {theirs:016x}, \
+                                 ours is {ours:016x}: its sender was built for another architecture, \
+                                 byte order or version of isocline-fleet (every host of a fleet must \
+                                 run the same build for the same architecture)"
+                            );
+                        }
+                        self.foreign += 1;
+                        continue;
+                    }
+                    f(sample.payload(), id);
                 }
                 Ok(None) => break,
                 Err(e) => return Err(err(format!("receive on `{}`", self.name), e)),
@@ -539,8 +722,16 @@ pub fn monotonic_ns() -> u64 {
 /// `vehicle-3` (a rogue process in the fleet's namespace is refused even
 /// when its values are plausible). Node names are looked up again when an
 /// unknown id appears, at most every 20 ms.
+///
+/// When the fleet spans hosts, a sample from another host arrives through
+/// this host's link tunnel, with the tunnel's node as its sender: a name
+/// that lives on another host is accepted only from a live link-tunnel
+/// node of this domain (recognised by its process's executable), and a
+/// local name never is.
 pub struct Senders {
     fleet: Fleet,
+    /// Live nodes of link tunnels in this domain.
+    links: std::collections::HashSet<u128>,
     names: std::collections::HashMap<u128, String>,
     /// The first node seen under each name owns it (names are not unique).
     owner: std::collections::HashMap<String, u128>,
@@ -551,6 +742,7 @@ impl Senders {
     pub fn new(fleet: &Fleet) -> Self {
         Senders {
             fleet: fleet.clone(),
+            links: Default::default(),
             names: Default::default(),
             owner: Default::default(),
             last_refresh: None,
@@ -573,17 +765,46 @@ impl Senders {
         for n in nodes.iter().filter(|n| n.alive) {
             self.names.insert(n.id, n.name.clone());
         }
+        self.links.clear();
+        if !self.fleet.remote.is_empty() {
+            for n in nodes.iter().filter(|n| n.alive && n.name.is_empty()) {
+                if n.pid.is_some_and(is_link_process) {
+                    self.links.insert(n.id);
+                }
+            }
+        }
         for n in nodes.iter().filter(|n| n.alive) {
             self.owner.entry(n.name.clone()).or_insert(n.id);
         }
     }
 
-    /// True if node `id` is the owner of the name `expected`.
+    /// True if node `id` is the owner of the name `expected` (for a name on
+    /// another host: if `id` is this domain's link tunnel).
     pub fn is(&mut self, id: u128, expected: &str) -> bool {
+        if self.fleet.is_remote(expected) {
+            if self.links.contains(&id) {
+                return true;
+            }
+            self.refresh();
+            return self.links.contains(&id);
+        }
         if self.owner.get(expected) == Some(&id) {
             return true;
         }
         self.refresh();
         self.owner.get(expected) == Some(&id)
     }
+}
+
+/// The executables of the iceoryx2 link over Zenoh a fleet accepts as
+/// its hosts' tunnels: the fleet's own build of the link
+/// (`tools/link-tunnel`) and upstream's command.
+pub const LINK_TUNNEL_EXES: [&str; 2] = ["isofl-link-tunnel", "iox2-link-tunnel-zenoh"];
+
+/// True if process `pid` runs a link tunnel's executable.
+fn is_link_process(pid: u32) -> bool {
+    std::fs::read_link(format!("/proc/{pid}/exe"))
+        .ok()
+        .and_then(|p| p.file_name().map(|n| n.to_string_lossy().to_string()))
+        .is_some_and(|n| LINK_TUNNEL_EXES.contains(&n.as_str()))
 }

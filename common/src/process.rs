@@ -177,6 +177,16 @@ impl IpcStats {
         }
     }
 
+    /// Notes `n` samples refused for their layout fingerprint.
+    pub fn note_foreign(&mut self, service: &str, n: u64) {
+        if n > 0 {
+            self.note_reject(
+                service,
+                format!("{n} samples with another message layout fingerprint (a peer of another build, architecture or byte order)"),
+            );
+        }
+    }
+
     pub fn note_reject(&mut self, service: &str, why: impl std::fmt::Display) {
         if self.reject_reasons.len() < 20 {
             self.reject_reasons.push(format!("{service}: {why}"));
@@ -202,9 +212,27 @@ pub struct ProcessArgs {
     /// Run directory.
     #[arg(long)]
     pub out: PathBuf,
+    /// The host this process runs on when the fleet spans hosts (its
+    /// iceoryx2 domain, bridged to the others by the link tunnel).
+    #[arg(long)]
+    pub host: Option<String>,
+    /// Node names that run on other hosts, comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    pub remote: Vec<String>,
 }
 
 impl ProcessArgs {
+    /// The fleet's namespace as this process sees it (its host's domain
+    /// when the fleet spans hosts).
+    pub fn fleet(&self) -> Result<crate::ipc::Fleet, String> {
+        let f = match &self.host {
+            None => crate::ipc::Fleet::new(&self.fleet),
+            Some(h) => crate::ipc::Fleet::on_host(&self.fleet, h),
+        };
+        Ok(f.map_err(|e| e.to_string())?
+            .with_remote(self.remote.clone()))
+    }
+
     pub fn time_mode(&self) -> Result<TimeMode, String> {
         TimeMode::parse(&self.mode, self.speed)
     }

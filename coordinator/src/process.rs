@@ -6,7 +6,7 @@
 
 use crate::{Coordinator, Report, Status};
 use fleet_common::geom::v2;
-use fleet_common::ipc::{self, Fleet, Pub, Sub};
+use fleet_common::ipc::{self, Pub, Sub};
 use fleet_common::msg::{
     self, Bounds, SetpointEntry, SetpointFrame, StatusMsg, TruthFrame, Validate,
 };
@@ -91,7 +91,7 @@ pub fn setpoint_frame(
 pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
     let sc = process::load_scenario(&args.scenario)?;
     let mode = args.time_mode()?;
-    let fleet = Fleet::new(&args.fleet).map_err(|e| e.to_string())?;
+    let fleet = args.fleet()?;
     let node = fleet
         .node(process::COORDINATOR_NODE)
         .map_err(|e| e.to_string())?;
@@ -290,11 +290,23 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
         pending = pending.split_off(&(target + 1));
     };
     stats.ports = vec![
-        PortStats::new("report", 0, p.report.received, rejected_reports),
-        PortStats::new("truth", 0, p.truth.received, rejected_truth),
+        PortStats::new(
+            "report",
+            0,
+            p.report.received,
+            rejected_reports + p.report.foreign,
+        ),
+        PortStats::new(
+            "truth",
+            0,
+            p.truth.received,
+            rejected_truth + p.truth.foreign,
+        ),
         PortStats::new("setpoint", p.setpoint.sent, 0, 0),
         PortStats::new("status", p.status.sent, 0, 0),
     ];
+    stats.note_foreign("report", p.report.foreign);
+    stats.note_foreign("truth", p.truth.foreign);
     cpu.record(&mut stats);
     stats.write(&args.out);
     info!(code, "coordinator down");

@@ -129,6 +129,80 @@ pub fn run(quick: bool) -> i32 {
     }
 }
 
+/// `bench --hosts SPEC`: sensor-to-command latency of a realtime N = 5
+/// fleet on one host, then split across hosts as SPEC over each link
+/// tunnel asked for, one after the other in this run; with the tunnels'
+/// CPU use.
+pub fn run_hosts(quick: bool, spec: &str, net: &str, link: &str) -> i32 {
+    let links: Vec<&str> = match link {
+        "both" => vec!["isofl", "upstream"],
+        "isofl" | "upstream" => vec![link],
+        other => {
+            eprintln!("bench: --link {other}: expected isofl, upstream or both");
+            return 2;
+        }
+    };
+    let dir = std::env::temp_dir().join(format!("isocline-fleet-bench-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    if let Err(e) = std::fs::create_dir_all(&dir) {
+        eprintln!("bench: {e}");
+        return 2;
+    }
+    let secs = if quick { 15.0 } else { 60.0 };
+    let sc = scenario(5, secs);
+    let res = (|| -> Result<(), String> {
+        eprintln!("bench: realtime N = 5, {secs} s per run: one host, then --hosts {spec}");
+        let one = run_one(&dir, "rt-one-host", &sc, "realtime", |_| {})?;
+        let emit = |s: &Value, hosts: &str, link: &str| {
+            let lat = &s["ipc"]["sensor_to_command_latency"];
+            for (k, m) in [("p50_us", "p50"), ("p99_us", "p99"), ("max_us", "max")] {
+                println!(
+                    "{}",
+                    json!({"measure": format!("realtime_latency_{m}_us"), "vehicles": 5,
+                           "hosts": hosts, "link": link, "net": s["hosts"]["net"],
+                           "value": lat[k].as_f64().unwrap_or(f64::NAN), "unit": "us"})
+                );
+            }
+        };
+        emit(&one, "one", "none");
+        for l in &links {
+            let s = run_one(&dir, &format!("rt-hosts-{l}"), &sc, "realtime", |a| {
+                a.hosts = Some(spec.to_string());
+                a.net = net.to_string();
+                a.link = l.to_string();
+            })?;
+            emit(&s, spec, l);
+            println!(
+                "{}",
+                json!({"measure": "link_cpu_percent_of_one_core", "hosts": spec, "link": l,
+                       "value": s["hosts"]["link_cpu_percent_of_one_core"], "unit": "percent (all tunnels)"})
+            );
+            let p99 = |v: &Value| v["ipc"]["sensor_to_command_latency"]["p99_us"].as_f64();
+            if let (Some(a), Some(b)) = (p99(&s), p99(&one)) {
+                println!(
+                    "{}",
+                    json!({"measure": "latency_p99_hosts_over_one_host", "hosts": spec, "link": l,
+                           "value": a / b, "unit": "ratio"})
+                );
+            }
+            println!(
+                "{}",
+                json!({"measure": "tracking_rms_rel", "hosts": spec, "link": l,
+                       "value": s["tracking"]["rms_distance_rel"], "one_host": one["tracking"]["rms_distance_rel"], "unit": "r_P"})
+            );
+        }
+        Ok(())
+    })();
+    let _ = std::fs::remove_dir_all(&dir);
+    match res {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("bench: {e}");
+            1
+        }
+    }
+}
+
 fn run_in(dir: &Path, quick: bool) -> Result<(), String> {
     let duration = if quick { 10.0 } else { 60.0 };
     eprintln!(

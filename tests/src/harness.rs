@@ -107,7 +107,17 @@ pub fn file(dir: &Path, name: &str) -> PathBuf {
 /// Waits (on the fleet's status events, with a deadline) until the
 /// coordinator of `fleet` has published a status for tick ≥ `tick`.
 pub fn wait_for_tick(fleet: &str, tick: u64, deadline: Duration) -> bool {
-    let f = Fleet::new(fleet).expect("fleet name");
+    wait_for_tick_on(fleet, None, tick, deadline)
+}
+
+/// [`wait_for_tick`] in the domain of host `host` of a fleet across hosts
+/// (the coordinator's status reaches the world's host, `h0`).
+pub fn wait_for_tick_on(fleet: &str, host: Option<&str>, tick: u64, deadline: Duration) -> bool {
+    let f = match host {
+        None => Fleet::new(fleet),
+        Some(h) => Fleet::on_host(fleet, h),
+    }
+    .expect("fleet name");
     let end = Instant::now() + deadline;
     // The fleet may not exist yet: retry the node until its services do.
     let node = loop {
@@ -146,6 +156,18 @@ pub fn start_until_tick(
     tick: u64,
     deadline: Duration,
 ) -> std::process::Child {
+    start_until_tick_on(exe, args, fleet, None, tick, deadline)
+}
+
+/// [`start_until_tick`] watching the domain of host `host`.
+pub fn start_until_tick_on(
+    exe: &str,
+    args: &[String],
+    fleet: &str,
+    host: Option<&str>,
+    tick: u64,
+    deadline: Duration,
+) -> std::process::Child {
     let mut child = Command::new(exe)
         .args(args)
         .stdin(Stdio::null())
@@ -153,7 +175,7 @@ pub fn start_until_tick(
         .stderr(Stdio::null())
         .spawn()
         .unwrap_or_else(|e| panic!("cannot start {exe}: {e}"));
-    if !wait_for_tick(fleet, tick, deadline) {
+    if !wait_for_tick_on(fleet, host, tick, deadline) {
         // SAFETY: signalling a child we started.
         unsafe {
             libc::kill(child.id() as i32, libc::SIGTERM);

@@ -414,3 +414,86 @@ fn a_vehicle_killed_by_hand_is_survived() {
     assert!(last.radius_error < 0.02, "{last:?}");
     assert_nothing_left(&fleet);
 }
+
+/// A peer whose messages carry another layout fingerprint (a build for
+/// another architecture, byte order or version) is refused by every
+/// receiver before its values are even looked at: counted, named in the
+/// reasons, and the run is the reference run.
+#[test]
+fn a_peer_with_another_message_layout_is_refused_and_counted() {
+    let dir = Scratch::new("foreign");
+    let fleet = fleet_name("foreign");
+    let out = dir.join("run");
+    let a = args(&[
+        "--fleet",
+        &fleet,
+        "--out",
+        out.to_str().unwrap(),
+        "--duration",
+        "20",
+        "--quiet",
+    ]);
+    let launcher = std::thread::spawn(move || run_launcher(FLEET, &a, Duration::from_secs(300)));
+    assert!(
+        wait_for_tick(&fleet, 100, Duration::from_secs(60)),
+        "the fleet never got going"
+    );
+    let rogue = std::process::Command::new(ROGUE)
+        .args([
+            "--fleet",
+            &fleet,
+            "--vehicles",
+            "5",
+            "--rate",
+            "500",
+            "--seconds",
+            "120",
+            "--foreign-layout",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let f = launcher.join().unwrap();
+    let rogue_out = rogue.wait_with_output().unwrap();
+    assert!(f.status.success(), "{}", f.stderr);
+    println!("{}", String::from_utf8_lossy(&rogue_out.stdout).trim());
+    let s = summary(&out);
+    let rej = &s["messages"]["rejected_by_service"];
+    println!("rejected by service: {rej}");
+    // Each receiver counted them on each service it reads, and says why.
+    for (process, services) in [
+        ("world", &["command", "report", "status"][..]),
+        ("coordinator", &["report", "truth"][..]),
+        ("vehicle-1", &["truth", "setpoint"][..]),
+    ] {
+        let p = &s["ipc"]["processes"][process];
+        let reasons = p["reject_reasons"].to_string();
+        for service in services {
+            assert!(
+                reasons.contains(&format!("{service}: ")) && reasons.contains("layout fingerprint"),
+                "{process} does not name the layout on {service}: {reasons}"
+            );
+        }
+    }
+    assert!(s["messages"]["rejected"].as_u64().unwrap() > 100);
+    let reference = dir.join("reference");
+    let r = run_launcher(
+        FLEET,
+        &args(&[
+            "--mode",
+            "reference",
+            "--duration",
+            "20",
+            "--out",
+            reference.to_str().unwrap(),
+            "--quiet",
+        ]),
+        Duration::from_secs(60),
+    );
+    assert!(r.status.success());
+    assert!(
+        std::fs::read(out.join("vehicles.csv")).unwrap()
+            == std::fs::read(reference.join("vehicles.csv")).unwrap()
+    );
+    assert_nothing_left(&fleet);
+}

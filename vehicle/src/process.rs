@@ -35,7 +35,7 @@ pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
         ));
     }
     let mode = args.time_mode()?;
-    let fleet = Fleet::new(&args.fleet).map_err(|e| e.to_string())?;
+    let fleet = args.fleet()?;
     let node_name = process::vehicle_node(id);
     let node = fleet.node(&node_name).map_err(|e| e.to_string())?;
     let mut p = Ports {
@@ -64,6 +64,7 @@ pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
     // Newest setpoint seen (realtime acts on it when this tick's is late).
     let mut newest_sp: Option<(u64, Setpoint)> = None;
     let mut coordinator_seen_dead = false;
+    let mut link_silence_noted = false;
     let code = loop {
         if ipc::termination_requested() {
             break EXIT_INTERRUPTED;
@@ -86,6 +87,7 @@ pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
                 if f.stop() {
                     stop = true;
                 }
+
                 if frame.is_none_or(|g| f.tick > g.tick) {
                     frame = Some(*f);
                 }
@@ -108,7 +110,23 @@ pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
                     warn!(vehicle = id, "the world is gone; stopping");
                     break EXIT_WORLD_LOST;
                 }
+                if fleet.is_remote(process::WORLD_NODE)
+                    && !link_silence_noted
+                    && last_sign_of_world.elapsed() > process::WORLD_SILENCE
+                {
+                    // On another host, silence is a cut link until the
+                    // launcher says otherwise: keep waiting for it.
+                    warn!(
+                        vehicle = id,
+                        "no truth from the world (on another host) for 2 s; waiting for the link"
+                    );
+                    link_silence_noted = true;
+                }
             } else {
+                if link_silence_noted {
+                    info!(vehicle = id, "the world is heard again");
+                    link_silence_noted = false;
+                }
                 last_sign_of_world = Instant::now();
             }
             continue;
@@ -117,6 +135,7 @@ pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
         last_tick = Some(f.tick);
         cpu.tick(f.tick);
         let me = f.vehicles[id];
+
         let m = onboard.sense(me.value());
         let report = Report {
             tick: f.tick,
@@ -168,11 +187,23 @@ pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
             .map_err(|e| e.to_string())?;
     };
     stats.ports = vec![
-        PortStats::new(p.truth.name, 0, p.truth.received, p.truth.rejected),
-        PortStats::new(p.setpoint.name, 0, p.setpoint.received, p.setpoint.rejected),
+        PortStats::new(
+            p.truth.name,
+            0,
+            p.truth.received,
+            p.truth.rejected + p.truth.foreign,
+        ),
+        PortStats::new(
+            p.setpoint.name,
+            0,
+            p.setpoint.received,
+            p.setpoint.rejected + p.setpoint.foreign,
+        ),
         PortStats::new(p.report.name, p.report.sent, 0, 0),
         PortStats::new(p.command.name, p.command.sent, 0, 0),
     ];
+    stats.note_foreign(p.truth.name, p.truth.foreign);
+    stats.note_foreign(p.setpoint.name, p.setpoint.foreign);
     cpu.record(&mut stats);
     stats.write(&args.out);
     info!(vehicle = id, code, "vehicle down");

@@ -28,6 +28,9 @@ const COMMAND_DEADLINE: Duration = Duration::from_secs(10);
 const RESEND: Duration = Duration::from_millis(50);
 /// Realtime: a command older than this many ticks is no longer applied.
 const STALE_TICKS: u64 = 50;
+/// Realtime latency: ticks a vehicle may skip and still have the next
+/// command count as the (late) answer to them.
+const SKIPPED_TICKS: u64 = 10;
 
 struct Ports {
     truth: Pub<TruthFrame>,
@@ -114,7 +117,7 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, String> {
     let base = args.scenario.parent().unwrap_or(Path::new("."));
     let terrain = load_terrain(&sc.terrain, base).map_err(|e| format!("terrain: {e}"))?;
     check_start(&sc, &terrain).map_err(|e| e.to_string())?;
-    let fleet = Fleet::new(&args.fleet).map_err(|e| e.to_string())?;
+    let fleet = args.fleet()?;
     let node = fleet.node(process::WORLD_NODE).map_err(|e| e.to_string())?;
     let e = |e: ipc::IpcError| e.to_string();
     let mut p = Ports {
@@ -386,11 +389,29 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, String> {
     rec.finish(&sc, &info)
         .map_err(|e| format!("run directory: {e}"))?;
     rj.stats.latency_us = LatencyStats::from_samples(latencies);
+    rj.stats.note_foreign(p.command.name, p.command.foreign);
+    rj.stats.note_foreign(p.report.name, p.report.foreign);
+    rj.stats.note_foreign(p.status.name, p.status.foreign);
     rj.stats.ports = vec![
         PortStats::new(p.truth.name, p.truth.sent, 0, 0),
-        PortStats::new(p.command.name, 0, p.command.received, rj.command),
-        PortStats::new(p.report.name, 0, p.report.received, rj.report),
-        PortStats::new(p.status.name, 0, p.status.received, rj.status),
+        PortStats::new(
+            p.command.name,
+            0,
+            p.command.received,
+            rj.command + p.command.foreign,
+        ),
+        PortStats::new(
+            p.report.name,
+            0,
+            p.report.received,
+            rj.report + p.report.foreign,
+        ),
+        PortStats::new(
+            p.status.name,
+            0,
+            p.status.received,
+            rj.status + p.status.foreign,
+        ),
         PortStats::new(p.fault.name, p.fault.sent, 0, 0),
         PortStats::new(p.fault_ack.name, 0, p.fault_ack.received, 0),
     ];
@@ -406,11 +427,13 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, String> {
 }
 
 /// A vehicle is alive while its node is (dead or missing nodes are not).
+/// A vehicle on another host counts as alive here; realtime mode then
+/// judges it by its commands.
 fn refresh_alive(fleet: &Fleet, world: &mut World) {
     let nodes = fleet.nodes();
     for (i, a) in world.alive.iter_mut().enumerate() {
         let name = process::vehicle_node(i);
-        *a = nodes.iter().any(|n| n.alive && n.name == name);
+        *a = fleet.is_remote(&name) || nodes.iter().any(|n| n.alive && n.name == name);
     }
 }
 
@@ -539,14 +562,25 @@ fn drain_inputs(
             }
             let i = c.vehicle as usize;
             if cmds[i].is_none_or(|old| c.tick > old.0) {
-                // From the truth frame's send to the command's send.
-                let sent = sent_ns[(c.tick % 1024) as usize];
-                // Steady state only (as the CPU figure): the first second
-                // holds each process's first contact with the others
-                // (sender lookups, page faults).
-                let warm = c.tick >= process::CpuMeter::WARM_TICK;
-                if warm && sent > 0 && c.sent_ns >= sent && tick - c.tick < 1024 {
-                    latencies.push((c.sent_ns - sent) as f64 / 1e3);
+                // From a truth frame's send to the send of the first
+                // command that answers it: this command's own tick and,
+                // when the vehicle skipped ticks (their frames came late, it
+                // acted on the newest), each skipped one, up to
+                // SKIPPED_TICKS back (a longer gap is an outage, not a
+                // latency).
+                let first = cmds[i]
+                    .map(|old| old.0 + 1)
+                    .unwrap_or(c.tick)
+                    .max(c.tick.saturating_sub(SKIPPED_TICKS));
+                for k in first..=c.tick {
+                    let sent = sent_ns[(k % 1024) as usize];
+                    // Steady state only (as the CPU figure): the first
+                    // second holds each process's first contact with the
+                    // others (sender lookups, page faults).
+                    let warm = k >= process::CpuMeter::WARM_TICK;
+                    if warm && sent > 0 && c.sent_ns >= sent && tick - k < 1024 {
+                        latencies.push((c.sent_ns - sent) as f64 / 1e3);
+                    }
                 }
                 cmds[i] = Some((c.tick, c.v, c.omega));
             }

@@ -10,6 +10,7 @@
 pub mod coordinator_status;
 pub mod coordinator_to_vehicle;
 pub mod launcher_world;
+pub mod layout;
 pub mod vehicle_to_coordinator;
 pub mod vehicle_to_world;
 pub mod world_to_vehicle;

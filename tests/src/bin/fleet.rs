@@ -8,7 +8,15 @@ fn main() {
     fleet_common::process::init_logging_with("warn");
     let cli = Cli::parse();
     match cli.command {
-        Some(Sub::Bench { quick }) => std::process::exit(fleet_tests::bench::run(quick)),
+        Some(Sub::Bench {
+            quick, hosts: None, ..
+        }) => std::process::exit(fleet_tests::bench::run(quick)),
+        Some(Sub::Bench {
+            quick,
+            hosts: Some(spec),
+            net,
+            link,
+        }) => std::process::exit(fleet_tests::bench::run_hosts(quick, &spec, &net, &link)),
         Some(Sub::BenchEcho { fleet }) => std::process::exit(fleet_tests::bench::echo(&fleet)),
         Some(Sub::BenchSkeleton { fleet, role, id, n }) => {
             std::process::exit(fleet_tests::skeleton::peer(&fleet, &role, id, n))

@@ -25,6 +25,22 @@ struct Args {
     /// Stop after this long, or when the fleet's world is gone.
     #[arg(long, default_value_t = 600.0)]
     seconds: f64,
+    /// Send everything with another message layout fingerprint in the
+    /// header (a peer of another build, architecture or byte order).
+    #[arg(long)]
+    foreign_layout: bool,
+}
+
+/// Sends `v`, with a foreign layout fingerprint if `layout` is set.
+fn snd<T: std::fmt::Debug + ipc::ZeroCopySend + Copy + 'static>(
+    p: &mut ipc::Pub<T>,
+    v: &T,
+    layout: Option<u64>,
+) {
+    let _ = match layout {
+        Some(l) => p.send_with_layout(v, l),
+        None => p.send(v),
+    };
 }
 
 fn main() {
@@ -42,6 +58,9 @@ fn main() {
     let mut fault = node.publisher::<FaultSignal>(&ipc::FAULT).expect("fault");
     let mut ack = node.publisher::<FaultSignal>(&ipc::FAULT_ACK).expect("ack");
     let n = a.vehicles;
+    let lay = a
+        .foreign_layout
+        .then(|| fleet_common::msg::layout::fingerprint() ^ 0xa5a5_a5a5);
     let start = Instant::now();
     let period = Duration::from_secs_f64(1.0 / a.rate);
     let mut sent = 0u64;
@@ -56,40 +75,56 @@ fn main() {
         let tick = [0u64, 1 << 40, k][(k % 3) as usize];
         let v = (k % (n as u64 + 3)) as u32; // sometimes an unknown id
                                              // Reports and commands: broken values, and plausible impostors.
-        let _ = report.send(&Report {
-            tick,
-            vehicle: v,
-            flags: 1,
-            x,
-            y: 0.0,
-            theta: 0.0,
-            measurement: x,
-        });
-        let _ = report.send(&Report {
-            tick: k,
-            vehicle: (k % n as u64) as u32,
-            flags: 1,
-            x: -2300.0,
-            y: -1100.0,
-            theta: 0.1,
-            measurement: 4000.0,
-        });
-        let _ = command.send(&Command {
-            tick,
-            vehicle: v,
-            _pad: 0,
-            sent_ns: 0,
-            v: x,
-            omega: x,
-        });
-        let _ = command.send(&Command {
-            tick: k,
-            vehicle: (k % n as u64) as u32,
-            _pad: 0,
-            sent_ns: 0,
-            v: 600.0,
-            omega: 3.0,
-        });
+        snd(
+            &mut report,
+            &Report {
+                tick,
+                vehicle: v,
+                flags: 1,
+                x,
+                y: 0.0,
+                theta: 0.0,
+                measurement: x,
+            },
+            lay,
+        );
+        snd(
+            &mut report,
+            &Report {
+                tick: k,
+                vehicle: (k % n as u64) as u32,
+                flags: 1,
+                x: -2300.0,
+                y: -1100.0,
+                theta: 0.1,
+                measurement: 4000.0,
+            },
+            lay,
+        );
+        snd(
+            &mut command,
+            &Command {
+                tick,
+                vehicle: v,
+                _pad: 0,
+                sent_ns: 0,
+                v: x,
+                omega: x,
+            },
+            lay,
+        );
+        snd(
+            &mut command,
+            &Command {
+                tick: k,
+                vehicle: (k % n as u64) as u32,
+                _pad: 0,
+                sent_ns: 0,
+                v: 600.0,
+                omega: 3.0,
+            },
+            lay,
+        );
         // Frames: wrong sizes, NaNs, and a plausible fake.
         let mut t = TruthFrame::new(tick, n + (k % 2) as usize);
         t.vehicles[0] = VehicleTruth {
@@ -100,7 +135,7 @@ fn main() {
             flags: 3,
             _pad: 0,
         };
-        let _ = truth.send(&t);
+        snd(&mut truth, &t, lay);
         let mut fake = TruthFrame::new(k, n);
         for e in fake.vehicles.iter_mut().take(n) {
             *e = VehicleTruth {
@@ -112,7 +147,7 @@ fn main() {
                 _pad: 0,
             };
         }
-        let _ = truth.send(&fake);
+        snd(&mut truth, &fake, lay);
         let mut sp = SetpointFrame::new(tick, (k % 5) as u32, n);
         sp.entries[0] = SetpointEntry {
             kind: (k % 7) as u32,
@@ -120,7 +155,7 @@ fn main() {
             a: [x, x],
             b: [x, -1.0],
         };
-        let _ = setpoint.send(&sp);
+        snd(&mut setpoint, &sp, lay);
         let mut fake_sp = SetpointFrame::new(k, 2, n);
         for e in fake_sp.entries.iter_mut().take(n) {
             *e = SetpointEntry {
@@ -130,23 +165,31 @@ fn main() {
                 b: [0.0, 0.0],
             };
         }
-        let _ = setpoint.send(&fake_sp);
+        snd(&mut setpoint, &fake_sp, lay);
         let mut st = StatusMsg::empty();
         st.tick = tick;
         st.phase = (k % 5) as u32;
         st.centroid = [x, x];
         st.curve_len = 1000;
-        let _ = status.send(&st);
-        let _ = fault.send(&FaultSignal {
-            tick,
-            index: 77,
-            _pad: 0,
-        });
-        let _ = ack.send(&FaultSignal {
-            tick,
-            index: 77,
-            _pad: 0,
-        });
+        snd(&mut status, &st, lay);
+        snd(
+            &mut fault,
+            &FaultSignal {
+                tick,
+                index: 77,
+                _pad: 0,
+            },
+            lay,
+        );
+        snd(
+            &mut ack,
+            &FaultSignal {
+                tick,
+                index: 77,
+                _pad: 0,
+            },
+            lay,
+        );
         sent += 13;
         std::thread::sleep(period); // pacing of a load generator, not synchronisation
     }

@@ -26,6 +26,16 @@ pub enum Sub {
         /// A shorter run (under a minute).
         #[arg(long)]
         quick: bool,
+        /// Measure only the cross-host latency: realtime runs on one host
+        /// and split as SPEC (see the run's --hosts).
+        #[arg(long, value_name = "SPEC")]
+        hosts: Option<String>,
+        /// The hosts' network (auto | netns | loopback).
+        #[arg(long, default_value = "auto")]
+        net: String,
+        /// The link tunnels to measure: isofl, upstream or both.
+        #[arg(long, default_value = "isofl", value_name = "isofl|upstream|both")]
+        link: String,
     },
     /// Run every strategy (the paper's three, bias-corrected, adaptive
     /// radius, gradient-kf) on the same scenarios and seeds; writes
@@ -110,6 +120,29 @@ pub struct RunArgs {
     /// (replay it with `coordinator --replay RUN_DIR/bus.rec`).
     #[arg(long)]
     pub record: bool,
+    /// Split the fleet across hosts bridged by the iceoryx2 link over Zenoh:
+    /// `split` (world and coordinator on one host, each vehicle on its own)
+    /// or groups like `world+coordinator/0+1/2/each` (`/` between hosts,
+    /// `+` within one; `each`: every vehicle not named, one host each).
+    /// Realtime mode only.
+    #[arg(long, value_name = "SPEC")]
+    pub hosts: Option<String>,
+    /// The hosts' network with --hosts: `netns` (a network namespace per
+    /// host, veth links to the world's host), `loopback` (one network,
+    /// separate iceoryx2 domains) or `auto` (netns where it can be set up).
+    #[arg(long, default_value = "auto", value_name = "auto|netns|loopback")]
+    pub net: String,
+    /// The link tunnel with --hosts: `isofl` (tools/link-tunnel, upstream's
+    /// engine discovering on a timer) or `upstream` (iox2-link-tunnel-zenoh).
+    #[arg(long, default_value = "isofl", value_name = "isofl|upstream")]
+    pub link: String,
+    /// Cut the host of P (vehicle id or `coordinator`) off the others at
+    /// simulated time T (its link goes down; needs --hosts).
+    #[arg(long, value_name = "P@T")]
+    pub cut: Vec<String>,
+    /// Reconnect the host of P at simulated time T (after a --cut).
+    #[arg(long, value_name = "P@T")]
+    pub reconnect: Vec<String>,
 }
 
 /// What a user got wrong, in one line.
@@ -150,6 +183,10 @@ impl Target {
 pub enum FaultKind {
     Kill,
     Restart,
+    /// The process's host loses its link to the others.
+    Cut,
+    /// The host's link comes back.
+    Reconnect,
 }
 
 impl FaultKind {
@@ -157,7 +194,14 @@ impl FaultKind {
         match self {
             FaultKind::Kill => "kill",
             FaultKind::Restart => "restart",
+            FaultKind::Cut => "cut",
+            FaultKind::Reconnect => "reconnect",
         }
+    }
+
+    /// True if the fault takes the target away (the others must notice).
+    pub fn loses(&self) -> bool {
+        matches!(self, FaultKind::Kill | FaultKind::Cut)
     }
 }
 
@@ -196,6 +240,11 @@ pub fn parse_fault(spec: &str, kind: FaultKind, sc: &Scenario) -> Result<Fault, 
             Target::Vehicle(i)
         }
     };
+    if matches!(kind, FaultKind::Cut | FaultKind::Reconnect) && target == Target::World {
+        return Err(UsageError(format!(
+            "{flag} {spec}: the world's host is the hub of the link; cut a vehicle's or the coordinator's host"
+        )));
+    }
     if kind == FaultKind::Restart && target == Target::World {
         return Err(UsageError(format!(
             "{flag} {spec}: the world cannot be restarted (it owns the truth)"

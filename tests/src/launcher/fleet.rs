@@ -36,6 +36,8 @@ pub struct Spawner {
     pub hold_ticks: Vec<u64>,
     /// The world records the bus (`--record`).
     pub record: bool,
+    /// Where each process runs when the fleet spans hosts (`--hosts`).
+    pub placements: Vec<(Target, super::hosts::Placement)>,
 }
 
 impl Spawner {
@@ -93,6 +95,13 @@ impl Spawner {
             _ => {}
         }
         self.common(&mut cmd);
+        if let Some((_, pl)) = self.placements.iter().find(|(t, _)| *t == target) {
+            cmd.arg("--host").arg(&pl.host);
+            if !pl.remote.is_empty() {
+                cmd.arg("--remote").arg(pl.remote.join(","));
+            }
+            super::hosts::enter_namespace(&mut cmd, pl.netns.as_deref(), false)?;
+        }
         // Each child in its own process group: a Ctrl-C reaches the launcher
         // only, which then stops the fleet in order.
         use std::os::unix::process::CommandExt;

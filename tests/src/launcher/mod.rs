@@ -6,6 +6,7 @@
 pub mod cli;
 pub mod compare;
 pub mod fleet;
+pub mod hosts;
 pub mod progress;
 pub mod report;
 pub mod run;

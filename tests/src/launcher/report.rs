@@ -1,7 +1,7 @@
 //! After a run: fault timings from `formation.csv`, the processes' IPC
 //! counters, the result table.
 
-use super::cli::{Fault, FaultKind, Target};
+use super::cli::{Fault, Target};
 use serde_json::{json, Value};
 use std::path::Path;
 
@@ -75,17 +75,15 @@ pub fn fault_json(f: &Fault, rows: &[Row], r_p: f64) -> Value {
     let before = rows.iter().rev().find(|r| r.t < f.at_s - 1e-9);
     let after: Vec<&Row> = rows.iter().filter(|r| r.t >= f.at_s - 1e-9).collect();
     let detected = match (f.target, f.kind) {
-        (Target::Coordinator, FaultKind::Kill) => after.iter().find(|r| r.phase == 0).map(|r| r.t),
-        (Target::Coordinator, FaultKind::Restart) => {
-            after.iter().find(|r| r.phase != 0).map(|r| r.t)
-        }
+        (Target::Coordinator, k) if k.loses() => after.iter().find(|r| r.phase == 0).map(|r| r.t),
+        (Target::Coordinator, _) => after.iter().find(|r| r.phase != 0).map(|r| r.t),
         (Target::World, _) => None,
         (Target::Vehicle(_), kind) => before.and_then(|b| {
             after
                 .iter()
                 .find(|r| {
                     r.phase != 0
-                        && if kind == FaultKind::Kill {
+                        && if kind.loses() {
                             r.active + r.joining < b.active + b.joining
                         } else {
                             r.active + r.joining > b.active + b.joining
@@ -101,11 +99,13 @@ pub fn fault_json(f: &Fault, rows: &[Row], r_p: f64) -> Value {
                 r.t >= td
                     && r.phase == 2
                     && r.joining == 0
-                    && before.is_none_or(|b| match f.kind {
-                        FaultKind::Kill => r.active < b.active || f.target == Target::Coordinator,
-                        FaultKind::Restart => {
-                            r.active > b.active || f.target == Target::Coordinator
-                        }
+                    && before.is_none_or(|b| {
+                        f.target == Target::Coordinator
+                            || if f.kind.loses() {
+                                r.active < b.active
+                            } else {
+                                r.active > b.active
+                            }
                     })
                     && r.radius_error < 0.02
                     && r.angle_error < 0.05

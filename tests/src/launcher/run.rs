@@ -4,6 +4,7 @@
 
 use super::cli::{parse_fault, resolve_scenario, Fault, FaultKind, RunArgs, Target, UsageError};
 use super::fleet::{bin_dir, kill_now, reap, stop_all, wait_exits, wait_node, Proc, Spawner};
+use super::hosts::{self, HostRun, Layout};
 use super::progress::Progress;
 use super::report;
 use crate::reference::{run_reference, RefKill};
@@ -35,6 +36,8 @@ pub struct Plan {
     pub out: PathBuf,
     pub mode: String,
     pub time_mode: Option<TimeMode>,
+    /// `--hosts`: which process runs on which host.
+    pub layout: Option<Layout>,
 }
 
 /// Resolves and validates everything; any error is one line for the user.
@@ -54,6 +57,54 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
     }
     for r in &a.restart {
         faults.push(parse_fault(r, FaultKind::Restart, &sc)?);
+    }
+    for c in &a.cut {
+        faults.push(parse_fault(c, FaultKind::Cut, &sc)?);
+    }
+    for c in &a.reconnect {
+        faults.push(parse_fault(c, FaultKind::Reconnect, &sc)?);
+    }
+    let layout = match &a.hosts {
+        None => None,
+        Some(spec) => Some(Layout::parse(spec, sc.vehicles)?),
+    };
+    if let Some(l) = &layout {
+        hosts::TunnelKind::parse(&a.link)?;
+        if !matches!(a.net.as_str(), "auto" | "netns" | "loopback") {
+            return Err(UsageError(format!(
+                "--net {}: expected auto, netns or loopback",
+                a.net
+            )));
+        }
+        if time_mode.is_some_and(|t| matches!(t, TimeMode::Lockstep)) || time_mode.is_none() {
+            return Err(UsageError(
+                "--hosts runs the fleet in realtime mode only (add --mode realtime): across hosts a lockstep tick would wait out every link hiccup".into(),
+            ));
+        }
+        if a.record {
+            return Err(UsageError(
+                "--record with --hosts is not supported: the recording and its replay assume one host's arrival order".into(),
+            ));
+        }
+        for f in faults
+            .iter()
+            .filter(|f| matches!(f.kind, FaultKind::Cut | FaultKind::Reconnect))
+        {
+            if l.host_of(f.target) == 0 {
+                return Err(UsageError(format!(
+                    "--{} {}: it runs on the world's host, the hub of the link; cut another host",
+                    f.kind.as_str(),
+                    f.target.label()
+                )));
+            }
+        }
+    } else if faults
+        .iter()
+        .any(|f| matches!(f.kind, FaultKind::Cut | FaultKind::Reconnect))
+    {
+        return Err(UsageError(
+            "--cut and --reconnect cut a host's link: they need --hosts".into(),
+        ));
     }
     faults.sort_by_key(|f| f.tick);
     if time_mode.is_none()
@@ -82,6 +133,7 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
         out,
         mode: a.mode.clone(),
         time_mode,
+        layout,
     })
 }
 
@@ -142,7 +194,13 @@ struct Injected {
 
 fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show: bool) -> Outcome {
     let wall = Instant::now();
-    let fleet = Fleet::new(&a.fleet).expect("validated");
+    let fleet = match &plan.layout {
+        None => Fleet::new(&a.fleet).expect("validated"),
+        Some(l) => match hosts::domains(&a.fleet, l) {
+            Ok(mut d) => d.swap_remove(0),
+            Err(e) => return Outcome::Failed(e),
+        },
+    };
     // Leftovers of an earlier fleet of this name that was SIGKILLed.
     let cleaned = fleet.cleanup_dead_nodes();
     if cleaned > 0 {
@@ -189,6 +247,18 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
         let mut fault_sub = node.subscriber::<FaultSignal>(&ipc::FAULT).map_err(e)?;
         let mut fault_ack = node.publisher::<FaultSignal>(&ipc::FAULT_ACK).map_err(e)?;
         let lockstep = matches!(tm, TimeMode::Lockstep);
+        let mut host_run = match &plan.layout {
+            None => None,
+            Some(l) => {
+                let kind = hosts::TunnelKind::parse(&a.link).map_err(|e| e.0)?;
+                let r = HostRun::start(&a.fleet, l.clone(), &a.net, kind, &plan.out, &node)?;
+                tracing::info!(net = r.net.kind(), hosts = ?l.describe(), "fleet across hosts");
+                if show {
+                    eprintln!("hosts ({}): {}", r.net.kind(), l.describe().join("; "));
+                }
+                Some(r)
+            }
+        };
         let spawner = Spawner {
             bin_dir: bin_dir(),
             fleet: a.fleet.clone(),
@@ -202,6 +272,10 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                 Vec::new()
             },
             record: a.record,
+            placements: host_run
+                .as_ref()
+                .map(HostRun::placements)
+                .unwrap_or_default(),
         };
         let mut procs: Vec<Proc> = Vec::new();
         let start = |procs: &mut Vec<Proc>, t: Target, resume: bool| -> Result<(), String> {
@@ -273,7 +347,7 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
             for h in holds {
                 if let Some(inj) = injected.get_mut(h.index as usize) {
                     if !inj.done && inj.fault.tick == h.tick {
-                        inject(&spawner, &mut procs, &fleet, &inj.fault)?;
+                        inject(&spawner, &mut procs, &fleet, &inj.fault, host_run.as_mut())?;
                         inj.done = true;
                     }
                 }
@@ -285,11 +359,14 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                     .iter_mut()
                     .filter(|i| !i.done && newest_tick >= i.fault.tick)
                 {
-                    inject(&spawner, &mut procs, &fleet, &inj.fault)?;
+                    inject(&spawner, &mut procs, &fleet, &inj.fault, host_run.as_mut())?;
                     inj.done = true;
                 }
             }
             reap(&mut procs);
+            if let Some(why) = host_run.as_mut().and_then(HostRun::failed_tunnel) {
+                break Outcome::Failed(why);
+            }
             if let Some(w) = procs
                 .iter()
                 .find(|p| p.target == Target::World && p.exit.is_some() && !p.expected_death)
@@ -361,21 +438,44 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
         };
         wait_exits(&mut procs, grace);
         stop_all(&mut procs, &fleet, Duration::from_secs(3));
+        let hosts_json = host_run.as_ref().map(|r| {
+            let cpu = r.tunnel_cpu_s();
+            let wall_s = wall.elapsed().as_secs_f64();
+            serde_json::json!({
+                "net": r.net.kind(),
+                "link": a.link,
+                "hosts": r.layout.describe(),
+                "link_cpu_s": cpu,
+                "link_cpu_percent_of_one_core": 100.0 * cpu / wall_s.max(1e-9),
+            })
+        });
+        if let Some(mut r) = host_run.take() {
+            r.shutdown();
+        }
         if let Outcome::Completed(_) = &result {
             let faults: Vec<Fault> = injected
                 .iter()
                 .filter(|i| i.done)
                 .map(|i| i.fault)
                 .collect();
-            finish_summary(plan, &faults, Some(wall.elapsed().as_secs_f64()))?;
+            let s = finish_summary(plan, &faults, Some(wall.elapsed().as_secs_f64()))?;
+            if let Some(h) = hosts_json {
+                add_to_summary(plan, s, "hosts", h)?;
+            }
         }
         Ok(result)
     })();
     drop(node);
     fleet.remove_domain_if_unused();
-    let left = fleet.leftover_files();
+    let left = Fleet::new(&a.fleet)
+        .map(|f| f.leftover_files())
+        .unwrap_or_default();
     if !left.is_empty() {
         tracing::warn!(files = ?left, "shared-memory resources of the fleet are left behind");
+    }
+    let netns_left = hosts::stale_namespaces(&a.fleet);
+    if !netns_left.is_empty() {
+        tracing::warn!(namespaces = ?netns_left, "network namespaces of the fleet are left behind");
     }
     match outcome {
         Ok(o) => o,
@@ -383,12 +483,24 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
     }
 }
 
-/// SIGKILLs or restarts a process now.
+/// Writes `key` into a finished `summary.json`.
+fn add_to_summary(plan: &Plan, mut s: Value, key: &str, v: Value) -> Result<(), String> {
+    s[key] = v;
+    let path = plan.out.join("summary.json");
+    std::fs::write(
+        &path,
+        serde_json::to_string_pretty(&s).expect("json") + "\n",
+    )
+    .map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// SIGKILLs or restarts a process now, or cuts or reconnects its host.
 fn inject(
     spawner: &Spawner,
     procs: &mut Vec<Proc>,
     fleet: &Fleet,
     f: &Fault,
+    host_run: Option<&mut HostRun>,
 ) -> Result<(), String> {
     tracing::info!(
         target = f.target.label(),
@@ -397,6 +509,15 @@ fn inject(
         "injecting fault"
     );
     match f.kind {
+        FaultKind::Cut | FaultKind::Reconnect => {
+            let r = host_run.ok_or("--cut and --reconnect need --hosts")?;
+            let k = r.layout.host_of(f.target);
+            if f.kind == FaultKind::Cut {
+                r.cut(k)
+            } else {
+                r.reconnect(k)
+            }
+        }
         FaultKind::Kill => {
             for p in procs
                 .iter_mut()
@@ -503,6 +624,8 @@ fn write_plots(plan: &Plan, faults: &[Fault], s: &Value) -> Result<(), String> {
                 match f.kind {
                     FaultKind::Kill => "killed",
                     FaultKind::Restart => "restarted",
+                    FaultKind::Cut => "cut off",
+                    FaultKind::Reconnect => "reconnected",
                 }
             ),
             t: f.at_s,

@@ -1,0 +1,273 @@
+//! The fleet across hosts (`--hosts`): each host a network namespace with
+//! a veth link to the world's host and an iceoryx2 domain of its own,
+//! bridged by one link tunnel per host. Realtime mode, `paper-fig5a`:
+//! tracking within the realtime bounds, a cut host lost within a second and
+//! back after its reconnection, Ctrl-C, and nothing left behind (processes,
+//! namespaces, shared memory).
+//!
+//! Where network namespaces cannot be made here (no root, no `ip`), every
+//! test prints why and passes without running. The first test to run
+//! installs the link tunnel into `.tools/` (about 8 minutes, once).
+//! The tests run one at a time: each is a realtime run of 13 processes on
+//! two cores.
+
+use fleet_tests::harness::{args, assert_nothing_left, fleet_name, run_launcher, summary};
+use fleet_tests::scratch::Scratch;
+use std::path::Path;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+const FLEET: &str = env!("CARGO_BIN_EXE_fleet");
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+/// Why network namespaces cannot be used here, if they cannot (probed
+/// once per test binary).
+fn no_namespaces() -> Option<String> {
+    static PROBE: std::sync::OnceLock<Option<String>> = std::sync::OnceLock::new();
+    PROBE.get_or_init(probe_namespaces).clone()
+}
+
+fn probe_namespaces() -> Option<String> {
+    let name = format!("isofl-probe-{}", std::process::id());
+    let add = std::process::Command::new("ip")
+        .args(["netns", "add", &name])
+        .output();
+    match add {
+        Err(e) => Some(format!("cannot run `ip`: {e}")),
+        Ok(o) if !o.status.success() => Some(format!(
+            "`ip netns add` failed: {}",
+            String::from_utf8_lossy(&o.stderr).trim()
+        )),
+        Ok(_) => {
+            let _ = std::process::Command::new("ip")
+                .args(["netns", "del", &name])
+                .output();
+            None
+        }
+    }
+}
+
+macro_rules! needs_namespaces {
+    () => {
+        if let Some(why) = no_namespaces() {
+            println!("SKIPPED: network namespaces are not available here ({why})");
+            return;
+        }
+    };
+}
+
+/// Processes whose working directory is inside `dir` (the tunnels run in
+/// `<run>/link/<host>`).
+fn processes_in(dir: &Path) -> Vec<String> {
+    let dir = std::fs::canonicalize(dir).unwrap_or(dir.to_path_buf());
+    let mut out = Vec::new();
+    if let Ok(rd) = std::fs::read_dir("/proc") {
+        for e in rd.flatten() {
+            if let Ok(cwd) = std::fs::read_link(e.path().join("cwd")) {
+                if cwd.starts_with(&dir) {
+                    out.push(format!(
+                        "{} in {}",
+                        e.file_name().to_string_lossy(),
+                        cwd.display()
+                    ));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Nothing of the fleet left: nodes, files, namespaces, tunnel processes.
+fn assert_all_gone(fleet: &str, run: &Path) {
+    assert_nothing_left(fleet);
+    let ns: Vec<String> = std::fs::read_dir("/var/run/netns")
+        .map(|rd| {
+            rd.flatten()
+                .map(|e| e.file_name().to_string_lossy().to_string())
+                .collect()
+        })
+        .unwrap_or_default();
+    let tag = format!(
+        "isofl-{}-",
+        &fleet_tests::launcher::hosts::netns_name(fleet, 0)["isofl-".len()..][..8]
+    );
+    let mine: Vec<&String> = ns.iter().filter(|n| n.starts_with(&tag)).collect();
+    assert!(mine.is_empty(), "namespaces left behind: {mine:?}");
+    let procs = processes_in(run);
+    assert!(procs.is_empty(), "processes left behind: {procs:?}");
+}
+
+fn run_hosts(tag: &str, extra: &[&str], deadline: Duration) -> (serde_json::Value, Scratch) {
+    let dir = Scratch::new(tag);
+    let fleet = fleet_name(tag);
+    let mut a = args(&[
+        "--scenario",
+        "paper-fig5a",
+        "--mode",
+        "realtime",
+        "--hosts",
+        "split",
+        "--net",
+        "netns",
+        "--fleet",
+        &fleet,
+        "--out",
+        dir.path().to_str().unwrap(),
+        "--quiet",
+    ]);
+    a.extend(extra.iter().map(|s| s.to_string()));
+    let f = run_launcher(FLEET, &a, deadline);
+    assert!(f.status.success(), "{}", f.stderr);
+    assert_all_gone(&fleet, dir.path());
+    let s = summary(dir.path());
+    assert_eq!(s["hosts"]["net"], "netns");
+    assert_eq!(
+        s["hosts"]["hosts"].as_array().map(Vec::len),
+        Some(6),
+        "{}",
+        s["hosts"]
+    );
+    (s, dir)
+}
+
+/// The install of the link tunnel (first run only) counts against no
+/// run's deadline: it happens here, before any fleet starts.
+fn tunnel_installed() {
+    let t0 = Instant::now();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("the workspace");
+    let exe = fleet_tests::launcher::hosts::TunnelKind::Fleet
+        .exe_in(root)
+        .unwrap_or_else(|e| panic!("{e}"));
+    if t0.elapsed() > Duration::from_secs(5) {
+        println!(
+            "installed {} in {:.0} s",
+            exe.display(),
+            t0.elapsed().as_secs_f64()
+        );
+    }
+}
+
+/// Point 1: the world and coordinator on one host, the five vehicles on
+/// five others; the realtime single-host bounds (themselves 1.5× the
+/// lockstep ones) hold.
+#[test]
+fn fig5a_across_six_hosts_tracks_within_the_realtime_bounds() {
+    needs_namespaces!();
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    tunnel_installed();
+    let (s, _dir) = run_hosts("hosts", &["--duration", "45"], Duration::from_secs(240));
+    let t = &s["tracking"];
+    let rms = t["rms_distance_rel"].as_f64().unwrap();
+    let p95 = t["p95_distance_rel"].as_f64().unwrap();
+    let cov = t["coverage"].as_f64().unwrap();
+    let r = s["formation"]["rms_radius_error_rel"].as_f64().unwrap();
+    let lat = &s["ipc"]["sensor_to_command_latency"];
+    println!(
+        "six hosts, 45 s: RMS {rms:.4} r_P, p95 {p95:.4} r_P, coverage {cov:.4}, radius error {r:.4}, \
+         latency p50 {} µs, p99 {} µs",
+        lat["p50_us"], lat["p99_us"]
+    );
+    assert_eq!(s["vehicles"]["final_active"], 5, "{}", s["vehicles"]);
+    assert!(rms <= 1.5 * 0.025, "RMS {rms}");
+    assert!(p95 <= 1.5 * 0.04, "p95 {p95}");
+    assert!(cov >= 0.98, "coverage {cov}");
+    assert!(r <= 1.5 * 0.01, "radius error {r}");
+    assert_eq!(s["messages"]["rejected"], 0);
+}
+
+/// Point 3: vehicle 2's host is cut off (its veth down) at 8 s and
+/// reconnected at 14 s. The loss is detected within 1 s, the 4-gon forms
+/// and keeps tracking; the vehicle rejoins within 30 s of the reconnection.
+#[test]
+fn a_cut_host_is_lost_within_a_second_and_rejoins_after_reconnecting() {
+    needs_namespaces!();
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    tunnel_installed();
+    let (s, dir) = run_hosts(
+        "cut",
+        &["--duration", "40", "--cut", "2@8", "--reconnect", "2@14"],
+        Duration::from_secs(240),
+    );
+    let faults = s["faults"].as_array().expect("faults");
+    println!("faults: {}", serde_json::to_string(faults).unwrap());
+    let cut = &faults[0];
+    assert_eq!(cut["kind"], "cut");
+    let lost = cut["detected_s"].as_f64().expect("the cut was detected") - 8.0;
+    assert!(lost <= 1.0, "the cut host was noticed after {lost:.2} s");
+    let reformed = cut["reformed_s"].as_f64().expect("the 4-gon re-formed");
+    let back = &faults[1];
+    assert_eq!(back["kind"], "reconnect");
+    let rejoin = back["detected_s"].as_f64().expect("the vehicle rejoined") - 14.0;
+    assert!(rejoin <= 30.0, "rejoined after {rejoin:.1} s");
+    // The 4-gon tracked between the re-forming and the reconnection.
+    let rows = std::fs::read_to_string(dir.join("formation.csv")).unwrap();
+    let head: Vec<&str> = rows.lines().next().unwrap().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let (t_c, active_c, phase_c) = (col("t"), col("active"), col("phase"));
+    let four_keeping = rows
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|f| {
+            let t: f64 = f[t_c].parse().unwrap_or(f64::NAN);
+            t > reformed && t < 14.0
+        })
+        .all(|f| f[active_c] == "4" && f[phase_c] == "2");
+    assert!(
+        four_keeping,
+        "the 4-gon did not keep tracking from {reformed} s to the reconnection"
+    );
+    assert_eq!(s["vehicles"]["final_active"], 5, "{}", s["vehicles"]);
+    println!("lost after {lost:.2} s, re-formed at {reformed:.2} s, rejoined after {rejoin:.2} s");
+}
+
+/// Point 5: Ctrl-C in the middle of a run across hosts stops everything
+/// and removes the namespaces, the tunnels and the shared memory.
+#[test]
+fn ctrl_c_across_hosts_leaves_nothing_behind() {
+    needs_namespaces!();
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    tunnel_installed();
+    let dir = Scratch::new("hostsint");
+    let fleet = fleet_name("hostsint");
+    let a = args(&[
+        "--mode",
+        "realtime",
+        "--hosts",
+        "split",
+        "--net",
+        "netns",
+        "--fleet",
+        &fleet,
+        "--out",
+        dir.path().to_str().unwrap(),
+        "--quiet",
+    ]);
+    let mut child = fleet_tests::harness::start_until_tick_on(
+        FLEET,
+        &a,
+        &fleet,
+        Some("h0"),
+        300,
+        Duration::from_secs(120),
+    );
+    // SAFETY: signalling a child we started.
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGINT);
+    }
+    let end = Instant::now() + Duration::from_secs(30);
+    let status = loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            break st;
+        }
+        if Instant::now() > end {
+            let _ = child.kill();
+            panic!("the launcher did not stop within 30 s of Ctrl-C");
+        }
+        std::thread::sleep(Duration::from_millis(20)); // sync-ok: polling a child's exit, bounded
+    };
+    assert_eq!(status.code(), Some(130), "{status}");
+    assert_all_gone(&fleet, dir.path());
+}
