@@ -6,6 +6,12 @@
 #   ./launch.sh --help               every option
 #   ./launch.sh --kill 2@30          SIGKILL vehicle 2 at t = 30 s
 #   ./launch.sh bench [--quick]      throughput and latency, JSON lines
+#   ./launch.sh --mode realtime --hosts split
+#                                    world + coordinator on one host, each
+#                                    vehicle on its own (network namespaces,
+#                                    bridged by the iceoryx2 link over Zenoh;
+#                                    the link tunnel is built into .tools/ on
+#                                    first use)
 #
 # Builds the workspace in release mode first when needed.
 set -euo pipefail
@@ -18,4 +24,5 @@ if [ ! -x "$here/target/release/fleet" ]; then
   echo "building the fleet (release; the first build takes a few minutes)..." >&2
 fi
 (cd "$here" && cargo build --release --workspace --bins --quiet)
+export ISOFL_ROOT="$here"
 exec "$here/target/release/fleet" "$@"

@@ -271,3 +271,46 @@ fn ctrl_c_across_hosts_leaves_nothing_behind() {
     assert_eq!(status.code(), Some(130), "{status}");
     assert_all_gone(&fleet, dir.path());
 }
+
+/// The fallback where namespaces cannot be made: separate iceoryx2 domains
+/// on the loopback network. Here also the coordinator on a host of its
+/// own, so its traffic with the vehicles is routed through the world's
+/// host. Runs everywhere (no root needed).
+#[test]
+fn on_loopback_with_the_coordinator_on_its_own_host_the_fleet_tracks() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    tunnel_installed();
+    let dir = Scratch::new("hostslo");
+    let fleet = fleet_name("hostslo");
+    let f = run_launcher(
+        FLEET,
+        &args(&[
+            "--mode",
+            "realtime",
+            "--hosts",
+            "world/coordinator/each",
+            "--net",
+            "loopback",
+            "--duration",
+            "30",
+            "--fleet",
+            &fleet,
+            "--out",
+            dir.path().to_str().unwrap(),
+            "--quiet",
+        ]),
+        Duration::from_secs(180),
+    );
+    assert!(f.status.success(), "{}", f.stderr);
+    assert_all_gone(&fleet, dir.path());
+    let s = summary(dir.path());
+    assert_eq!(s["hosts"]["net"], "loopback");
+    assert_eq!(s["hosts"]["hosts"].as_array().map(Vec::len), Some(7));
+    let rms = s["tracking"]["rms_distance_rel"].as_f64().unwrap();
+    let r = s["formation"]["rms_radius_error_rel"].as_f64().unwrap();
+    println!("loopback, 7 hosts, 30 s: RMS {rms:.4} r_P, radius error {r:.4}");
+    assert!(rms <= 1.5 * 0.025, "RMS {rms}");
+    assert!(r <= 1.5 * 0.01, "radius error {r}");
+    assert_eq!(s["final_phase"], "keeping");
+    assert_eq!(s["messages"]["rejected"], 0);
+}

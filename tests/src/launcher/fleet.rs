@@ -100,7 +100,9 @@ impl Spawner {
             if !pl.remote.is_empty() {
                 cmd.arg("--remote").arg(pl.remote.join(","));
             }
-            super::hosts::enter_namespace(&mut cmd, pl.netns.as_deref(), false)?;
+            // Across hosts a vehicle never gives up on a silent world (the
+            // link may come back): a SIGKILLed launcher must take it down.
+            super::hosts::enter_namespace(&mut cmd, pl.netns.as_deref(), true)?;
         }
         // Each child in its own process group: a Ctrl-C reaches the launcher
         // only, which then stops the fleet in order.

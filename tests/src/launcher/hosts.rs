@@ -831,3 +831,74 @@ pub fn enter_namespace(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn split_puts_the_world_and_coordinator_together_and_each_vehicle_alone() {
+        let l = Layout::parse("split", 3).unwrap();
+        assert_eq!(
+            l.hosts,
+            vec![
+                vec![Target::World, Target::Coordinator],
+                vec![Target::Vehicle(0)],
+                vec![Target::Vehicle(1)],
+                vec![Target::Vehicle(2)],
+            ]
+        );
+        assert_eq!(l.remote_of(0), ["vehicle-0", "vehicle-1", "vehicle-2"]);
+        assert_eq!(
+            l.remote_of(2),
+            ["world", "coordinator", "vehicle-0", "vehicle-2"]
+        );
+        // The hub reads reports, commands and the status; it sends truth
+        // and setpoints out; a vehicle host sends reports and commands.
+        assert_eq!(l.outbound(0), ["setpoint", "truth"]);
+        assert_eq!(l.outbound(1), ["command", "report"]);
+        assert_eq!(l.bridged(1), ["command", "report", "setpoint", "truth"]);
+        assert_eq!(
+            l.bridged(0),
+            ["command", "report", "setpoint", "status", "truth"]
+        );
+    }
+
+    #[test]
+    fn explicit_groups_and_each_and_the_world_host_first() {
+        let l = Layout::parse("0+1/coordinator/world/each", 4).unwrap();
+        assert_eq!(l.hosts[0], vec![Target::World]);
+        assert_eq!(l.hosts.len(), 5);
+        assert_eq!(l.host_of(Target::Vehicle(3)), 4);
+        // A coordinator away from the world sends its status to the hub.
+        let c = l.host_of(Target::Coordinator);
+        assert!(l.outbound(c).contains(&"status"));
+    }
+
+    #[test]
+    fn bad_layouts_say_what_is_wrong() {
+        let err = |s: &str| Layout::parse(s, 3).unwrap_err().0;
+        assert!(err("world/coordinator").contains("not placed: vehicle-0"));
+        assert!(err("world+coordinator/0/0/each").contains("placed twice"));
+        assert!(err("world+coordinator/7/each").contains("vehicle 7 does not exist"));
+        assert!(err("world+coordinator//each").contains("empty host"));
+        assert!(err("world+coordinator/x/each").contains("`x` is not"));
+        assert!(err("world+coordinator+0+1+2").contains("only one host"));
+        assert!(err("each/each").contains("twice"));
+    }
+
+    #[test]
+    fn zenoh_configs_make_the_hub_a_router_the_others_clients() {
+        let net = Net::Netns {
+            names: vec!["a".into(), "b".into(), "c".into()],
+        };
+        let hub = net.zenoh_config(0, 3);
+        assert!(hub.contains("mode: \"router\""));
+        assert!(hub.contains("tcp/10.77.1.1:7447") && hub.contains("tcp/10.77.2.1:7447"));
+        let h2 = net.zenoh_config(2, 3);
+        assert!(h2.contains("mode: \"client\"") && h2.contains("tcp/10.77.2.1:7447"));
+        assert!(h2.contains("multicast: { enabled: false }"));
+        let lo = Net::Loopback { port: 4242 };
+        assert!(lo.zenoh_config(1, 3).contains("tcp/127.0.0.1:4242"));
+    }
+}
