@@ -262,19 +262,26 @@ fn after_sigkill_of_every_process_the_next_launch_works() {
     assert_nothing_left(&fleet);
 }
 
-#[test]
-fn a_rogue_publisher_is_rejected_counted_and_changes_nothing() {
-    let dir = Scratch::new("rogue");
-    let fleet = fleet_name("rogue");
+/// A lockstep fleet (`extra` options) with a `rogue` (`rogue_args`)
+/// started once it reaches tick 100; returns the run directory's summary.
+/// Before the rogue starts, checks that the fleet's files are the owner's
+/// only.
+fn run_with_rogue(
+    dir: &Scratch,
+    fleet: &str,
+    extra: &[&str],
+    rogue_args: &[&str],
+) -> serde_json::Value {
     let out = dir.join("run");
-    let a = args(&["--fleet", &fleet, "--out", out.to_str().unwrap(), "--quiet"]);
+    let mut a = args(&["--fleet", fleet, "--out", out.to_str().unwrap(), "--quiet"]);
+    a.extend(extra.iter().map(|s| s.to_string()));
     let launcher = std::thread::spawn(move || run_launcher(FLEET, &a, Duration::from_secs(300)));
     assert!(
-        wait_for_tick(&fleet, 100, Duration::from_secs(60)),
+        wait_for_tick(fleet, 100, Duration::from_secs(60)),
         "the fleet never got going"
     );
     // The fleet's shared-memory and socket files are the owner's only.
-    let files = fleet_common::ipc::Fleet::new(&fleet)
+    let files = fleet_common::ipc::Fleet::new(fleet)
         .unwrap()
         .leftover_files();
     assert!(!files.is_empty());
@@ -290,16 +297,8 @@ fn a_rogue_publisher_is_rejected_counted_and_changes_nothing() {
         }
     }
     let rogue = std::process::Command::new(ROGUE)
-        .args([
-            "--fleet",
-            &fleet,
-            "--vehicles",
-            "5",
-            "--rate",
-            "2000",
-            "--seconds",
-            "120",
-        ])
+        .args(["--fleet", fleet, "--vehicles", "5", "--seconds", "120"])
+        .args(rogue_args)
         .stdout(std::process::Stdio::piped())
         .spawn()
         .unwrap();
@@ -308,11 +307,39 @@ fn a_rogue_publisher_is_rejected_counted_and_changes_nothing() {
     assert!(f.status.success(), "{}", f.stderr);
     println!("{}", String::from_utf8_lossy(&rogue_out.stdout).trim());
     let s = summary(&out);
-    let rej = &s["messages"]["rejected_by_service"];
     println!(
-        "rejected: total {}, by service {rej}",
-        s["messages"]["rejected"]
+        "rejected: total {}, by service {}",
+        s["messages"]["rejected"], s["messages"]["rejected_by_service"]
     );
+    s
+}
+
+/// The control law never saw the rogue's messages: the run's vehicles are
+/// the reference run's (`extra`: the same scenario options).
+fn assert_is_the_reference_run(dir: &Scratch, extra: &[&str]) {
+    let reference = dir.join("reference");
+    let mut a = args(&[
+        "--mode",
+        "reference",
+        "--out",
+        reference.to_str().unwrap(),
+        "--quiet",
+    ]);
+    a.extend(extra.iter().map(|s| s.to_string()));
+    let r = run_launcher(FLEET, &a, Duration::from_secs(60));
+    assert!(r.status.success());
+    assert!(
+        std::fs::read(dir.join("run").join("vehicles.csv")).unwrap()
+            == std::fs::read(reference.join("vehicles.csv")).unwrap()
+    );
+}
+
+#[test]
+fn a_rogue_publisher_is_rejected_counted_and_changes_nothing() {
+    let dir = Scratch::new("rogue");
+    let fleet = fleet_name("rogue");
+    let s = run_with_rogue(&dir, &fleet, &[], &["--rate", "2000"]);
+    let rej = &s["messages"]["rejected_by_service"];
     for service in ["truth", "report", "setpoint", "command", "status"] {
         assert!(
             rej[service].as_u64().unwrap_or(0) > 0,
@@ -323,24 +350,37 @@ fn a_rogue_publisher_is_rejected_counted_and_changes_nothing() {
     let t = &s["tracking"];
     assert!(t["rms_distance_rel"].as_f64().unwrap() <= 0.025);
     assert!(t["p95_distance_rel"].as_f64().unwrap() <= 0.04);
-    // The control law never saw the garbage: the run is the reference run.
-    let reference = dir.join("reference");
-    let r = run_launcher(
-        FLEET,
-        &args(&[
-            "--mode",
-            "reference",
-            "--out",
-            reference.to_str().unwrap(),
-            "--quiet",
-        ]),
-        Duration::from_secs(60),
-    );
-    assert!(r.status.success());
-    assert!(
-        std::fs::read(out.join("vehicles.csv")).unwrap()
-            == std::fs::read(reference.join("vehicles.csv")).unwrap()
-    );
+    assert_is_the_reference_run(&dir, &[]);
+    assert_nothing_left(&fleet);
+}
+
+/// A peer whose messages carry another layout fingerprint (a build for
+/// another architecture, byte order or version) is refused by every
+/// receiver before its values are even looked at: counted, named in the
+/// reasons, and the run is the reference run.
+#[test]
+fn a_peer_with_another_message_layout_is_refused_and_counted() {
+    let dir = Scratch::new("foreign");
+    let fleet = fleet_name("foreign");
+    let short = ["--duration", "20"];
+    let s = run_with_rogue(&dir, &fleet, &short, &["--rate", "500", "--foreign-layout"]);
+    // Each receiver counted them on each service it reads, and says why.
+    for (process, services) in [
+        ("world", &["command", "report", "status"][..]),
+        ("coordinator", &["report", "truth"][..]),
+        ("vehicle-1", &["truth", "setpoint"][..]),
+    ] {
+        let p = &s["ipc"]["processes"][process];
+        let reasons = p["reject_reasons"].to_string();
+        for service in services {
+            assert!(
+                reasons.contains(&format!("{service}: ")) && reasons.contains("layout fingerprint"),
+                "{process} does not name the layout on {service}: {reasons}"
+            );
+        }
+    }
+    assert!(s["messages"]["rejected"].as_u64().unwrap() > 100);
+    assert_is_the_reference_run(&dir, &short);
     assert_nothing_left(&fleet);
 }
 
@@ -412,88 +452,5 @@ fn a_vehicle_killed_by_hand_is_survived() {
     let last = read_formation(&out).unwrap().pop().unwrap();
     assert_eq!(last.active, 4);
     assert!(last.radius_error < 0.02, "{last:?}");
-    assert_nothing_left(&fleet);
-}
-
-/// A peer whose messages carry another layout fingerprint (a build for
-/// another architecture, byte order or version) is refused by every
-/// receiver before its values are even looked at: counted, named in the
-/// reasons, and the run is the reference run.
-#[test]
-fn a_peer_with_another_message_layout_is_refused_and_counted() {
-    let dir = Scratch::new("foreign");
-    let fleet = fleet_name("foreign");
-    let out = dir.join("run");
-    let a = args(&[
-        "--fleet",
-        &fleet,
-        "--out",
-        out.to_str().unwrap(),
-        "--duration",
-        "20",
-        "--quiet",
-    ]);
-    let launcher = std::thread::spawn(move || run_launcher(FLEET, &a, Duration::from_secs(300)));
-    assert!(
-        wait_for_tick(&fleet, 100, Duration::from_secs(60)),
-        "the fleet never got going"
-    );
-    let rogue = std::process::Command::new(ROGUE)
-        .args([
-            "--fleet",
-            &fleet,
-            "--vehicles",
-            "5",
-            "--rate",
-            "500",
-            "--seconds",
-            "120",
-            "--foreign-layout",
-        ])
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let f = launcher.join().unwrap();
-    let rogue_out = rogue.wait_with_output().unwrap();
-    assert!(f.status.success(), "{}", f.stderr);
-    println!("{}", String::from_utf8_lossy(&rogue_out.stdout).trim());
-    let s = summary(&out);
-    let rej = &s["messages"]["rejected_by_service"];
-    println!("rejected by service: {rej}");
-    // Each receiver counted them on each service it reads, and says why.
-    for (process, services) in [
-        ("world", &["command", "report", "status"][..]),
-        ("coordinator", &["report", "truth"][..]),
-        ("vehicle-1", &["truth", "setpoint"][..]),
-    ] {
-        let p = &s["ipc"]["processes"][process];
-        let reasons = p["reject_reasons"].to_string();
-        for service in services {
-            assert!(
-                reasons.contains(&format!("{service}: ")) && reasons.contains("layout fingerprint"),
-                "{process} does not name the layout on {service}: {reasons}"
-            );
-        }
-    }
-    assert!(s["messages"]["rejected"].as_u64().unwrap() > 100);
-    let reference = dir.join("reference");
-    let r = run_launcher(
-        FLEET,
-        &args(&[
-            "--mode",
-            "reference",
-            "--duration",
-            "20",
-            "--out",
-            reference.to_str().unwrap(),
-            "--quiet",
-        ]),
-        Duration::from_secs(60),
-    );
-    assert!(r.status.success());
-    assert!(
-        std::fs::read(out.join("vehicles.csv")).unwrap()
-            == std::fs::read(reference.join("vehicles.csv")).unwrap()
-    );
     assert_nothing_left(&fleet);
 }

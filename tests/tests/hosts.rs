@@ -97,7 +97,15 @@ fn assert_all_gone(fleet: &str, run: &Path) {
     assert!(procs.is_empty(), "processes left behind: {procs:?}");
 }
 
-fn run_hosts(tag: &str, extra: &[&str], deadline: Duration) -> (serde_json::Value, Scratch) {
+/// A realtime `paper-fig5a` run (`extra` options) split as `spec` over
+/// `net`; checks it completed and left nothing, returns its summary.
+fn run_hosts(
+    tag: &str,
+    spec: &str,
+    net: &str,
+    extra: &[&str],
+    deadline: Duration,
+) -> (serde_json::Value, Scratch) {
     let dir = Scratch::new(tag);
     let fleet = fleet_name(tag);
     let mut a = args(&[
@@ -106,9 +114,9 @@ fn run_hosts(tag: &str, extra: &[&str], deadline: Duration) -> (serde_json::Valu
         "--mode",
         "realtime",
         "--hosts",
-        "split",
+        spec,
         "--net",
-        "netns",
+        net,
         "--fleet",
         &fleet,
         "--out",
@@ -120,13 +128,7 @@ fn run_hosts(tag: &str, extra: &[&str], deadline: Duration) -> (serde_json::Valu
     assert!(f.status.success(), "{}", f.stderr);
     assert_all_gone(&fleet, dir.path());
     let s = summary(dir.path());
-    assert_eq!(s["hosts"]["net"], "netns");
-    assert_eq!(
-        s["hosts"]["hosts"].as_array().map(Vec::len),
-        Some(6),
-        "{}",
-        s["hosts"]
-    );
+    assert_eq!(s["hosts"]["net"], net);
     (s, dir)
 }
 
@@ -157,7 +159,14 @@ fn fig5a_across_six_hosts_tracks_within_the_realtime_bounds() {
     needs_namespaces!();
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     tunnel_installed();
-    let (s, _dir) = run_hosts("hosts", &["--duration", "45"], Duration::from_secs(240));
+    let (s, _dir) = run_hosts(
+        "hosts",
+        "split",
+        "netns",
+        &["--duration", "45"],
+        Duration::from_secs(240),
+    );
+    assert_eq!(s["hosts"]["hosts"].as_array().map(Vec::len), Some(6));
     let t = &s["tracking"];
     let rms = t["rms_distance_rel"].as_f64().unwrap();
     let p95 = t["p95_distance_rel"].as_f64().unwrap();
@@ -187,6 +196,8 @@ fn a_cut_host_is_lost_within_a_second_and_rejoins_after_reconnecting() {
     tunnel_installed();
     let (s, dir) = run_hosts(
         "cut",
+        "split",
+        "netns",
         &["--duration", "40", "--cut", "2@8", "--reconnect", "2@14"],
         Duration::from_secs(240),
     );
@@ -280,31 +291,13 @@ fn ctrl_c_across_hosts_leaves_nothing_behind() {
 fn on_loopback_with_the_coordinator_on_its_own_host_the_fleet_tracks() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     tunnel_installed();
-    let dir = Scratch::new("hostslo");
-    let fleet = fleet_name("hostslo");
-    let f = run_launcher(
-        FLEET,
-        &args(&[
-            "--mode",
-            "realtime",
-            "--hosts",
-            "world/coordinator/each",
-            "--net",
-            "loopback",
-            "--duration",
-            "30",
-            "--fleet",
-            &fleet,
-            "--out",
-            dir.path().to_str().unwrap(),
-            "--quiet",
-        ]),
+    let (s, _dir) = run_hosts(
+        "hostslo",
+        "world/coordinator/each",
+        "loopback",
+        &["--duration", "30"],
         Duration::from_secs(180),
     );
-    assert!(f.status.success(), "{}", f.stderr);
-    assert_all_gone(&fleet, dir.path());
-    let s = summary(dir.path());
-    assert_eq!(s["hosts"]["net"], "loopback");
     assert_eq!(s["hosts"]["hosts"].as_array().map(Vec::len), Some(7));
     let rms = s["tracking"]["rms_distance_rel"].as_f64().unwrap();
     let r = s["formation"]["rms_radius_error_rel"].as_f64().unwrap();
@@ -313,4 +306,37 @@ fn on_loopback_with_the_coordinator_on_its_own_host_the_fleet_tracks() {
     assert!(r <= 1.5 * 0.01, "radius error {r}");
     assert_eq!(s["final_phase"], "keeping");
     assert_eq!(s["messages"]["rejected"], 0);
+}
+
+/// Point 5 for a failed run: the world killed mid-run stops the run with
+/// an error, and the namespaces, tunnels and shared memory still go.
+#[test]
+fn a_failed_run_across_hosts_leaves_nothing_behind() {
+    needs_namespaces!();
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    tunnel_installed();
+    let dir = Scratch::new("hostsfail");
+    let fleet = fleet_name("hostsfail");
+    let f = run_launcher(
+        FLEET,
+        &args(&[
+            "--mode",
+            "realtime",
+            "--hosts",
+            "split",
+            "--net",
+            "netns",
+            "--kill",
+            "world@3",
+            "--fleet",
+            &fleet,
+            "--out",
+            dir.path().to_str().unwrap(),
+            "--quiet",
+        ]),
+        Duration::from_secs(120),
+    );
+    assert_eq!(f.status.code(), Some(1), "{}", f.stderr);
+    assert!(f.stderr.contains("the world was killed"), "{}", f.stderr);
+    assert_all_gone(&fleet, dir.path());
 }

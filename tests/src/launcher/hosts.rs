@@ -231,8 +231,8 @@ impl TunnelKind {
     /// [`Self::exe`] for the workspace at `root`.
     pub fn exe_in(&self, root: &Path) -> Result<PathBuf, String> {
         let tools = root.join(".tools");
-        let root = tools.join(format!("{}-{TUNNEL_VERSION}", self.exe_name()));
-        let exe = root.join("bin").join(self.exe_name());
+        let install = tools.join(format!("{}-{TUNNEL_VERSION}", self.exe_name()));
+        let exe = install.join("bin").join(self.exe_name());
         if exe.is_file() {
             return Ok(exe);
         }
@@ -253,13 +253,13 @@ impl TunnelKind {
         eprintln!(
             "installing the link tunnel {} into {} (first use only, about 8 minutes on 2 cores; log: {})",
             self.exe_name(),
-            root.display(),
+            install.display(),
             log_path.display()
         );
         let log = File::create(&log_path).map_err(|e| format!("{}: {e}", log_path.display()))?;
         let log2 = log.try_clone().map_err(|e| e.to_string())?;
         let mut cmd = Command::new(&cargo);
-        cmd.args(["install", "--locked", "--root"]).arg(&root);
+        cmd.args(["install", "--locked", "--root"]).arg(&install);
         match self {
             TunnelKind::Fleet => {
                 let src = root.join("tools").join("link-tunnel");
