@@ -181,6 +181,48 @@ fn bad_input_gets_one_clear_line_and_leaves_nothing() {
         (args(&["--duration", "-1"]), "duration"),
         (args(&["--fleet", "no spaces allowed"]), "fleet name"),
         (args(&["--frobnicate"]), "--frobnicate"),
+        // Across hosts.
+        (args(&["--hosts", "split"]), "realtime"),
+        (
+            args(&["--mode", "realtime", "--hosts", "world/coordinator"]),
+            "not placed: vehicle-0",
+        ),
+        (
+            args(&[
+                "--mode",
+                "realtime",
+                "--hosts",
+                "world+coordinator/1/1/each",
+            ]),
+            "placed twice",
+        ),
+        (
+            args(&["--mode", "realtime", "--hosts", "split", "--net", "wifi"]),
+            "--net wifi",
+        ),
+        (
+            args(&[
+                "--mode",
+                "realtime",
+                "--hosts",
+                "split",
+                "--link",
+                "carrier-pigeon",
+            ]),
+            "--link carrier-pigeon",
+        ),
+        (
+            args(&["--mode", "realtime", "--hosts", "split", "--cut", "world@3"]),
+            "hub",
+        ),
+        (
+            args(&["--mode", "realtime", "--cut", "2@3"]),
+            "need --hosts",
+        ),
+        (
+            args(&["--mode", "realtime", "--hosts", "split", "--record"]),
+            "--record with --hosts",
+        ),
     ];
     for (mut a, key) in cases {
         if !a.contains(&"--fleet".to_string()) {
