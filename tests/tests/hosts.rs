@@ -97,17 +97,9 @@ fn assert_all_gone(fleet: &str, run: &Path) {
     assert!(procs.is_empty(), "processes left behind: {procs:?}");
 }
 
-/// A realtime `paper-fig5a` run (`extra` options) split as `spec` over
-/// `net`; checks it completed and left nothing, returns its summary.
-fn run_hosts(
-    tag: &str,
-    spec: &str,
-    net: &str,
-    extra: &[&str],
-    deadline: Duration,
-) -> (serde_json::Value, Scratch) {
-    let dir = Scratch::new(tag);
-    let fleet = fleet_name(tag);
+/// The command line of a realtime `paper-fig5a` run split as `spec` over
+/// `net`, with `extra` options.
+fn hosts_args(spec: &str, net: &str, fleet: &str, out: &Path, extra: &[&str]) -> Vec<String> {
     let mut a = args(&[
         "--scenario",
         "paper-fig5a",
@@ -118,18 +110,61 @@ fn run_hosts(
         "--net",
         net,
         "--fleet",
-        &fleet,
+        fleet,
         "--out",
-        dir.path().to_str().unwrap(),
+        out.to_str().unwrap(),
         "--quiet",
     ]);
     a.extend(extra.iter().map(|s| s.to_string()));
-    let f = run_launcher(FLEET, &a, deadline);
+    a
+}
+
+/// Runs [`hosts_args`]; checks it completed and left nothing, returns its
+/// summary.
+fn run_hosts(
+    tag: &str,
+    spec: &str,
+    net: &str,
+    extra: &[&str],
+    deadline: Duration,
+) -> (serde_json::Value, Scratch) {
+    let dir = Scratch::new(tag);
+    let fleet = fleet_name(tag);
+    let f = run_launcher(
+        FLEET,
+        &hosts_args(spec, net, &fleet, dir.path(), extra),
+        deadline,
+    );
     assert!(f.status.success(), "{}", f.stderr);
     assert_all_gone(&fleet, dir.path());
     let s = summary(dir.path());
     assert_eq!(s["hosts"]["net"], net);
     (s, dir)
+}
+
+/// The realtime single-host bounds (1.5× the lockstep ones) on a run's
+/// summary; prints the figures under `label`.
+fn assert_realtime_bounds(s: &serde_json::Value, label: &str) {
+    let t = &s["tracking"];
+    let rms = t["rms_distance_rel"].as_f64().unwrap();
+    let p95 = t["p95_distance_rel"].as_f64().unwrap();
+    let cov = t["coverage"].as_f64().unwrap();
+    let r = s["formation"]["rms_radius_error_rel"].as_f64().unwrap();
+    let lat = &s["ipc"]["sensor_to_command_latency"];
+    println!(
+        "{label}: RMS {rms:.4} r_P, p95 {p95:.4} r_P, coverage {cov:.4}, radius error {r:.4}, \
+         latency p50 {} µs, p99 {} µs",
+        lat["p50_us"], lat["p99_us"]
+    );
+    assert_eq!(s["vehicles"]["final_active"], 5, "{}", s["vehicles"]);
+    assert!(rms <= 1.5 * 0.025, "RMS {rms}");
+    assert!(p95 <= 1.5 * 0.04, "p95 {p95}");
+    assert!(r <= 1.5 * 0.01, "radius error {r}");
+    assert_eq!(s["messages"]["rejected"], 0);
+    // A loop takes 27 s: shorter runs cannot cover it.
+    if s["sim_time_s"].as_f64().unwrap_or(0.0) >= 45.0 {
+        assert!(cov >= 0.98, "coverage {cov}");
+    }
 }
 
 /// The install of the link tunnel (first run only) counts against no
@@ -167,23 +202,7 @@ fn fig5a_across_six_hosts_tracks_within_the_realtime_bounds() {
         Duration::from_secs(240),
     );
     assert_eq!(s["hosts"]["hosts"].as_array().map(Vec::len), Some(6));
-    let t = &s["tracking"];
-    let rms = t["rms_distance_rel"].as_f64().unwrap();
-    let p95 = t["p95_distance_rel"].as_f64().unwrap();
-    let cov = t["coverage"].as_f64().unwrap();
-    let r = s["formation"]["rms_radius_error_rel"].as_f64().unwrap();
-    let lat = &s["ipc"]["sensor_to_command_latency"];
-    println!(
-        "six hosts, 45 s: RMS {rms:.4} r_P, p95 {p95:.4} r_P, coverage {cov:.4}, radius error {r:.4}, \
-         latency p50 {} µs, p99 {} µs",
-        lat["p50_us"], lat["p99_us"]
-    );
-    assert_eq!(s["vehicles"]["final_active"], 5, "{}", s["vehicles"]);
-    assert!(rms <= 1.5 * 0.025, "RMS {rms}");
-    assert!(p95 <= 1.5 * 0.04, "p95 {p95}");
-    assert!(cov >= 0.98, "coverage {cov}");
-    assert!(r <= 1.5 * 0.01, "radius error {r}");
-    assert_eq!(s["messages"]["rejected"], 0);
+    assert_realtime_bounds(&s, "six hosts, 45 s");
 }
 
 /// Point 3: vehicle 2's host is cut off (its veth down) at 8 s and
@@ -243,19 +262,7 @@ fn ctrl_c_across_hosts_leaves_nothing_behind() {
     tunnel_installed();
     let dir = Scratch::new("hostsint");
     let fleet = fleet_name("hostsint");
-    let a = args(&[
-        "--mode",
-        "realtime",
-        "--hosts",
-        "split",
-        "--net",
-        "netns",
-        "--fleet",
-        &fleet,
-        "--out",
-        dir.path().to_str().unwrap(),
-        "--quiet",
-    ]);
+    let a = hosts_args("split", "netns", &fleet, dir.path(), &[]);
     let mut child = fleet_tests::harness::start_until_tick_on(
         FLEET,
         &a,
@@ -299,13 +306,8 @@ fn on_loopback_with_the_coordinator_on_its_own_host_the_fleet_tracks() {
         Duration::from_secs(180),
     );
     assert_eq!(s["hosts"]["hosts"].as_array().map(Vec::len), Some(7));
-    let rms = s["tracking"]["rms_distance_rel"].as_f64().unwrap();
-    let r = s["formation"]["rms_radius_error_rel"].as_f64().unwrap();
-    println!("loopback, 7 hosts, 30 s: RMS {rms:.4} r_P, radius error {r:.4}");
-    assert!(rms <= 1.5 * 0.025, "RMS {rms}");
-    assert!(r <= 1.5 * 0.01, "radius error {r}");
+    assert_realtime_bounds(&s, "loopback, 7 hosts, 30 s");
     assert_eq!(s["final_phase"], "keeping");
-    assert_eq!(s["messages"]["rejected"], 0);
 }
 
 /// Point 5 for a failed run: the world killed mid-run stops the run with
@@ -319,21 +321,7 @@ fn a_failed_run_across_hosts_leaves_nothing_behind() {
     let fleet = fleet_name("hostsfail");
     let f = run_launcher(
         FLEET,
-        &args(&[
-            "--mode",
-            "realtime",
-            "--hosts",
-            "split",
-            "--net",
-            "netns",
-            "--kill",
-            "world@3",
-            "--fleet",
-            &fleet,
-            "--out",
-            dir.path().to_str().unwrap(),
-            "--quiet",
-        ]),
+        &hosts_args("split", "netns", &fleet, dir.path(), &["--kill", "world@3"]),
         Duration::from_secs(120),
     );
     assert_eq!(f.status.code(), Some(1), "{}", f.stderr);
