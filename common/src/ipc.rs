@@ -484,7 +484,9 @@ impl FleetNode {
         })
     }
 
-    /// [`Self::hold_service`] for the linked services named in `names`.
+    /// [`Self::hold_service`] for the services named in `names`, of those a
+    /// link carries (the fault services stay on the world's host: they
+    /// serve lockstep only).
     pub fn hold_linked_services(&self, names: &[&str]) -> Result<Vec<HeldService>, IpcError> {
         use crate::msg::{Command, Report, SetpointFrame, StatusMsg, TruthFrame};
         let mut v = Vec::new();
@@ -567,10 +569,6 @@ impl FleetNode {
         })
     }
 }
-
-/// The services a fleet that spans hosts bridges between them (the
-/// fault services stay on the world's host: they serve lockstep only).
-pub const LINKED_SERVICES: [ServiceSpec; 5] = [TRUTH, REPORT, SETPOINT, COMMAND, STATUS];
 
 /// Services kept open by [`FleetNode::hold_service`].
 pub struct HeldService {

@@ -658,18 +658,30 @@ impl HostRun {
         }
     }
 
-    /// A tunnel that exited by itself, with its log.
-    pub fn failed_tunnel(&mut self) -> Option<String> {
+    /// Tunnels that exited by themselves. On another host than the world's
+    /// that host is cut off, as by `--cut`: logged (and printed when
+    /// `show`), the fleet goes on. The hub's tunnel is every host's link:
+    /// its exit is returned as the run's failure.
+    pub fn check_tunnels(&mut self, show: bool) -> Option<String> {
         for (k, t) in self.tunnels.iter_mut().enumerate() {
-            if let Some(c) = &mut t.child {
-                if let Ok(Some(st)) = c.try_wait() {
-                    t.child = None;
-                    return Some(format!(
-                        "the link tunnel of host {} exited ({st}); see {}",
-                        Layout::host_name(k),
-                        t.log.display()
-                    ));
-                }
+            let Some(c) = &mut t.child else {
+                continue;
+            };
+            let Ok(Some(st)) = c.try_wait() else {
+                continue;
+            };
+            t.child = None;
+            let what = format!(
+                "the link tunnel of host {} exited ({st}); see {}",
+                Layout::host_name(k),
+                t.log.display()
+            );
+            if k == 0 {
+                return Some(what);
+            }
+            tracing::warn!("{what}; the host is cut off");
+            if show {
+                eprintln!("\n{what}; the host is cut off, the fleet goes on");
             }
         }
         None

@@ -36,8 +36,9 @@ pub struct Plan {
     pub out: PathBuf,
     pub mode: String,
     pub time_mode: Option<TimeMode>,
-    /// `--hosts`: which process runs on which host.
+    /// `--hosts`: which process runs on which host, and the link tunnel.
     pub layout: Option<Layout>,
+    pub tunnel: Option<hosts::TunnelKind>,
 }
 
 /// Resolves and validates everything; any error is one line for the user.
@@ -68,8 +69,11 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
         None => None,
         Some(spec) => Some(Layout::parse(spec, sc.vehicles)?),
     };
+    let tunnel = match &layout {
+        Some(_) => Some(hosts::TunnelKind::parse(&a.link)?),
+        None => None,
+    };
     if let Some(l) = &layout {
-        hosts::TunnelKind::parse(&a.link)?;
         if !matches!(a.net.as_str(), "auto" | "netns" | "loopback") {
             return Err(UsageError(format!(
                 "--net {}: expected auto, netns or loopback",
@@ -134,6 +138,7 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
         mode: a.mode.clone(),
         time_mode,
         layout,
+        tunnel,
     })
 }
 
@@ -250,7 +255,7 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
         let mut host_run = match &plan.layout {
             None => None,
             Some(l) => {
-                let kind = hosts::TunnelKind::parse(&a.link).map_err(|e| e.0)?;
+                let kind = plan.tunnel.expect("planned with the layout");
                 let r = HostRun::start(&a.fleet, l.clone(), &a.net, kind, &plan.out, &node)?;
                 tracing::info!(net = r.net.kind(), hosts = ?l.describe(), "fleet across hosts");
                 if show {
@@ -364,7 +369,7 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                 }
             }
             reap(&mut procs);
-            if let Some(why) = host_run.as_mut().and_then(HostRun::failed_tunnel) {
+            if let Some(why) = host_run.as_mut().and_then(|r| r.check_tunnels(show)) {
                 break Outcome::Failed(why);
             }
             if let Some(w) = procs
