@@ -328,3 +328,28 @@ fn a_failed_run_across_hosts_leaves_nothing_behind() {
     assert!(f.stderr.contains("the world was killed"), "{}", f.stderr);
     assert_all_gone(&fleet, dir.path());
 }
+
+/// A host still cut off when the run ends cannot hear the world's stop:
+/// the launcher stops its process at once instead of waiting out the 10 s
+/// grace, and the run completes with the 4-gon keeping.
+#[test]
+fn a_host_still_cut_at_the_end_does_not_hold_up_the_finish() {
+    needs_namespaces!();
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    tunnel_installed();
+    let t0 = Instant::now();
+    let (s, _dir) = run_hosts(
+        "cutend",
+        "split",
+        "netns",
+        &["--duration", "20", "--cut", "2@8"],
+        Duration::from_secs(120),
+    );
+    let wall = t0.elapsed().as_secs_f64();
+    println!("20 s run with vehicle 2's host cut from 8 s: {wall:.1} s wall");
+    assert_eq!(s["vehicles"]["final_active"], 4, "{}", s["vehicles"]);
+    assert_eq!(s["final_phase"], "keeping");
+    // Start-up, the plots and the stop take a few seconds; the grace alone
+    // would add ten.
+    assert!(wall < 20.0 + 8.0, "the run took {wall:.1} s");
+}

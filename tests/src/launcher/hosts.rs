@@ -527,6 +527,8 @@ pub struct HostRun {
     held: Vec<(FleetNode, Vec<HeldService>)>,
     hub_held: Vec<HeldService>,
     domains: Vec<Fleet>,
+    /// Hosts currently cut off (by `--cut` or a tunnel that died).
+    cut: Vec<bool>,
 }
 
 /// The host domains of fleet `name` (h0 = the hub).
@@ -576,6 +578,7 @@ impl HostRun {
             held: Vec::new(),
             hub_held: Vec::new(),
             domains,
+            cut: vec![false; hosts],
         };
         let e = |e: ipc::IpcError| e.to_string();
         run.hub_held = hub_node
@@ -638,6 +641,7 @@ impl HostRun {
 
     /// Cuts host `k` off (its veth down; on loopback its tunnel stopped).
     pub fn cut(&mut self, k: usize) -> Result<(), String> {
+        self.cut[k] = true;
         match self.net {
             Net::Netns { .. } => self.net.set_link(k, true),
             Net::Loopback { .. } => {
@@ -649,6 +653,7 @@ impl HostRun {
 
     /// Reconnects host `k`.
     pub fn reconnect(&mut self, k: usize) -> Result<(), String> {
+        self.cut[k] = false;
         match self.net {
             Net::Netns { .. } => self.net.set_link(k, false),
             Net::Loopback { .. } => {
@@ -671,20 +676,27 @@ impl HostRun {
                 continue;
             };
             t.child = None;
+            let log = t.log.display().to_string();
             let what = format!(
-                "the link tunnel of host {} exited ({st}); see {}",
+                "the link tunnel of host {} exited ({st}); see {log}",
                 Layout::host_name(k),
-                t.log.display()
             );
             if k == 0 {
                 return Some(what);
             }
+            self.cut[k] = true;
             tracing::warn!("{what}; the host is cut off");
             if show {
                 eprintln!("\n{what}; the host is cut off, the fleet goes on");
             }
         }
         None
+    }
+
+    /// True if `t` runs on a host that is cut off now: it cannot hear the
+    /// world's stop at the end of the run.
+    pub fn is_cut_off(&self, t: Target) -> bool {
+        self.cut[self.layout.host_of(t)]
     }
 
     /// CPU seconds the tunnels used so far (running ones included).

@@ -441,6 +441,16 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
             _ if world_gone => process::WORLD_SILENCE + Duration::from_secs(3),
             _ => Duration::ZERO,
         };
+        // A process on a host cut off at the end cannot hear the stop:
+        // stop it now rather than wait the grace out.
+        if let Some(r) = &host_run {
+            for p in procs
+                .iter()
+                .filter(|p| p.exit.is_none() && r.is_cut_off(p.target))
+            {
+                super::fleet::terminate(&p.child);
+            }
+        }
         wait_exits(&mut procs, grace);
         stop_all(&mut procs, &fleet, Duration::from_secs(3));
         let hosts_json = host_run.as_ref().map(|r| {
