@@ -206,6 +206,14 @@ impl Fleet {
         Ok(f)
     }
 
+    /// [`Fleet::new`], or [`Fleet::on_host`] when `host` is given.
+    pub fn in_domain(name: &str, host: Option<&str>) -> Result<Fleet, IpcError> {
+        match host {
+            None => Fleet::new(name),
+            Some(h) => Fleet::on_host(name, h),
+        }
+    }
+
     /// Declares the node names that run on other hosts.
     pub fn with_remote(mut self, names: Vec<String>) -> Fleet {
         self.remote = names;
@@ -214,10 +222,6 @@ impl Fleet {
 
     pub fn name(&self) -> &str {
         &self.name
-    }
-
-    pub fn host(&self) -> Option<&str> {
-        self.host.as_deref()
     }
 
     /// True if the node `name` runs on another host.
@@ -463,9 +467,7 @@ impl FleetNode {
         &self,
         spec: &ServiceSpec,
     ) -> Result<(), IpcError> {
-        self.pubsub::<T>(spec)?;
-        self.event(spec)?;
-        Ok(())
+        self.hold_service::<T>(spec).map(drop)
     }
 
     /// Creates both halves of a service with its QoS and keeps them open

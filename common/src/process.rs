@@ -225,10 +225,7 @@ impl ProcessArgs {
     /// The fleet's namespace as this process sees it (its host's domain
     /// when the fleet spans hosts).
     pub fn fleet(&self) -> Result<crate::ipc::Fleet, String> {
-        let f = match &self.host {
-            None => crate::ipc::Fleet::new(&self.fleet),
-            Some(h) => crate::ipc::Fleet::on_host(&self.fleet, h),
-        };
+        let f = crate::ipc::Fleet::in_domain(&self.fleet, self.host.as_deref());
         Ok(f.map_err(|e| e.to_string())?
             .with_remote(self.remote.clone()))
     }

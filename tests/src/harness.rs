@@ -113,11 +113,7 @@ pub fn wait_for_tick(fleet: &str, tick: u64, deadline: Duration) -> bool {
 /// [`wait_for_tick`] in the domain of host `host` of a fleet across hosts
 /// (the coordinator's status reaches the world's host, `h0`).
 pub fn wait_for_tick_on(fleet: &str, host: Option<&str>, tick: u64, deadline: Duration) -> bool {
-    let f = match host {
-        None => Fleet::new(fleet),
-        Some(h) => Fleet::on_host(fleet, h),
-    }
-    .expect("fleet name");
+    let f = Fleet::in_domain(fleet, host).expect("fleet name");
     let end = Instant::now() + deadline;
     // The fleet may not exist yet: retry the node until its services do.
     let node = loop {
@@ -184,6 +180,24 @@ pub fn start_until_tick_on(
         panic!("the fleet `{fleet}` did not reach tick {tick} within {deadline:?}");
     }
     child
+}
+
+/// Ctrl-C for a launcher started in the background: SIGINT, then its exit
+/// status, waited for on a thread with a watchdog of `deadline` (past it
+/// the test fails).
+pub fn interrupt(child: std::process::Child, deadline: Duration) -> std::process::ExitStatus {
+    let mut child = child;
+    // SAFETY: signalling a child we started.
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGINT);
+    }
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait());
+    });
+    rx.recv_timeout(deadline)
+        .unwrap_or_else(|_| panic!("watchdog: no exit {deadline:?} after SIGINT"))
+        .expect("wait for the launcher")
 }
 
 /// Pids of every process whose command line names `--fleet <fleet>`.

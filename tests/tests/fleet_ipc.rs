@@ -253,7 +253,7 @@ fn bad_input_gets_one_clear_line_and_leaves_nothing() {
 /// status 130, no process and no shared-memory resource left.
 #[test]
 fn interrupt_stops_the_fleet_cleanly() {
-    use fleet_tests::harness::{fleet_pids, start_until_tick};
+    use fleet_tests::harness::{fleet_pids, interrupt, start_until_tick};
     let dir = Scratch::new("sigint");
     let fleet = fleet_name("sigint");
     let out = dir.join("run");
@@ -268,19 +268,8 @@ fn interrupt_stops_the_fleet_cleanly() {
         "--duration",
         "60",
     ]);
-    let mut launcher = start_until_tick(FLEET, &a, &fleet, 100, Duration::from_secs(60));
-    // SAFETY: signalling the child we started.
-    unsafe {
-        libc::kill(launcher.id() as i32, libc::SIGINT);
-    }
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        let _ = tx.send(launcher.wait());
-    });
-    let status = rx
-        .recv_timeout(Duration::from_secs(20))
-        .expect("watchdog: no exit 20 s after SIGINT")
-        .unwrap();
+    let launcher = start_until_tick(FLEET, &a, &fleet, 100, Duration::from_secs(60));
+    let status = interrupt(launcher, Duration::from_secs(20));
     assert_eq!(status.code(), Some(130), "{status}");
     assert!(
         fleet_pids(&fleet).is_empty(),

@@ -80,19 +80,8 @@ fn processes_in(dir: &Path) -> Vec<String> {
 /// Nothing of the fleet left: nodes, files, namespaces, tunnel processes.
 fn assert_all_gone(fleet: &str, run: &Path) {
     assert_nothing_left(fleet);
-    let ns: Vec<String> = std::fs::read_dir("/var/run/netns")
-        .map(|rd| {
-            rd.flatten()
-                .map(|e| e.file_name().to_string_lossy().to_string())
-                .collect()
-        })
-        .unwrap_or_default();
-    let tag = format!(
-        "isofl-{}-",
-        &fleet_tests::launcher::hosts::netns_name(fleet, 0)["isofl-".len()..][..8]
-    );
-    let mine: Vec<&String> = ns.iter().filter(|n| n.starts_with(&tag)).collect();
-    assert!(mine.is_empty(), "namespaces left behind: {mine:?}");
+    let ns = fleet_tests::launcher::hosts::stale_namespaces(fleet);
+    assert!(ns.is_empty(), "namespaces left behind: {ns:?}");
     let procs = processes_in(run);
     assert!(procs.is_empty(), "processes left behind: {procs:?}");
 }
@@ -263,7 +252,7 @@ fn ctrl_c_across_hosts_leaves_nothing_behind() {
     let dir = Scratch::new("hostsint");
     let fleet = fleet_name("hostsint");
     let a = hosts_args("split", "netns", &fleet, dir.path(), &[]);
-    let mut child = fleet_tests::harness::start_until_tick_on(
+    let child = fleet_tests::harness::start_until_tick_on(
         FLEET,
         &a,
         &fleet,
@@ -271,21 +260,7 @@ fn ctrl_c_across_hosts_leaves_nothing_behind() {
         300,
         Duration::from_secs(120),
     );
-    // SAFETY: signalling a child we started.
-    unsafe {
-        libc::kill(child.id() as i32, libc::SIGINT);
-    }
-    let end = Instant::now() + Duration::from_secs(30);
-    let status = loop {
-        if let Some(st) = child.try_wait().unwrap() {
-            break st;
-        }
-        if Instant::now() > end {
-            let _ = child.kill();
-            panic!("the launcher did not stop within 30 s of Ctrl-C");
-        }
-        std::thread::sleep(Duration::from_millis(20)); // sync-ok: polling a child's exit, bounded
-    };
+    let status = fleet_tests::harness::interrupt(child, Duration::from_secs(30));
     assert_eq!(status.code(), Some(130), "{status}");
     assert_all_gone(&fleet, dir.path());
 }

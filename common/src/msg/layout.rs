@@ -15,7 +15,16 @@ use super::{
 };
 use std::mem::{align_of, offset_of, size_of};
 
-/// FNV-1a, 64 bit.
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// FNV-1a, 64 bit, of `bytes`: a short stable hash (also of names).
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h = FNV_OFFSET;
+    fnv(&mut h, bytes);
+    h
+}
+
+/// FNV-1a, 64 bit, continued over `bytes`.
 fn fnv(h: &mut u64, bytes: &[u8]) {
     for &b in bytes {
         *h ^= b as u64;
@@ -36,7 +45,7 @@ macro_rules! describe {
 }
 
 fn compute() -> u64 {
-    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    let mut h = FNV_OFFSET;
     // Byte order and number formats, in native representation: a peer that
     // differs hashes other bytes.
     fnv(&mut h, &0x0102_0304_0506_0708u64.to_ne_bytes());
@@ -91,13 +100,13 @@ mod tests {
     fn the_fingerprint_is_stable_within_a_build_and_not_trivial() {
         assert_eq!(fingerprint(), compute());
         assert_ne!(fingerprint(), 0);
-        assert_ne!(fingerprint(), 0xcbf2_9ce4_8422_2325);
+        assert_ne!(fingerprint(), FNV_OFFSET);
     }
 
     #[test]
     fn a_different_byte_order_gives_a_different_fingerprint() {
         // What a big-endian peer hashes first instead of our marker.
-        let mut ours = 0xcbf2_9ce4_8422_2325u64;
+        let mut ours = FNV_OFFSET;
         let mut theirs = ours;
         fnv(&mut ours, &0x0102_0304_0506_0708u64.to_ne_bytes());
         fnv(

@@ -161,6 +161,20 @@ pub fn reap(procs: &mut [Proc]) {
     }
 }
 
+/// SIGTERM, up to `grace` to exit, then SIGKILL; reaped either way.
+pub fn stop_child(child: &mut Child, grace: Duration) {
+    terminate(child);
+    let end = Instant::now() + grace;
+    while Instant::now() < end {
+        if let Ok(Some(_)) = child.try_wait() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(5)); // sync-ok: polling a child's exit, bounded by `grace`
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
 /// Waits up to `grace` for every process to end by itself, recording exit
 /// statuses. std offers no timed wait for a child, so this polls the
 /// children's status every 5 ms (only at shutdown, a few seconds at most).

@@ -18,7 +18,7 @@ use fleet_common::process;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// Which processes run on which host; host 0 holds the world.
 #[derive(Debug, Clone, PartialEq)]
@@ -332,12 +332,10 @@ fn run_ip(args: &[&str]) -> Result<(), String> {
 
 /// A short tag of the fleet name for namespace names.
 fn tag(fleet: &str) -> String {
-    let mut h = 0xcbf2_9ce4_8422_2325u64;
-    for b in fleet.bytes() {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    format!("{:08x}", h as u32)
+    format!(
+        "{:08x}",
+        fleet_common::msg::layout::fnv1a(fleet.as_bytes()) as u32
+    )
 }
 
 /// The namespace of host `k` of fleet `fleet`.
@@ -781,19 +779,7 @@ impl Tunnel {
             return;
         };
         self.cpu_s += process_cpu_s(c.id());
-        // SAFETY: kill(2) on our own child.
-        unsafe {
-            libc::kill(c.id() as i32, libc::SIGTERM);
-        }
-        let end = Instant::now() + Duration::from_secs(3);
-        while Instant::now() < end {
-            if let Ok(Some(_)) = c.try_wait() {
-                return;
-            }
-            std::thread::sleep(Duration::from_millis(5)); // sync-ok: polling a child's exit, bounded
-        }
-        let _ = c.kill();
-        let _ = c.wait();
+        super::fleet::stop_child(&mut c, Duration::from_secs(3));
     }
 }
 

@@ -186,7 +186,7 @@ fn run_ref(plan: &Plan, show: bool) -> Outcome {
     );
     prog.finish();
     match res {
-        Ok(_) => finish_summary(plan, &[], None)
+        Ok(_) => finish_summary(plan, &[], None, None)
             .map_or_else(Outcome::Failed, |_| Outcome::Completed(plan.out.clone())),
         Err(e) => Outcome::Failed(format!("reference run: {e}")),
     }
@@ -473,10 +473,12 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                 .filter(|i| i.done)
                 .map(|i| i.fault)
                 .collect();
-            let s = finish_summary(plan, &faults, Some(wall.elapsed().as_secs_f64()))?;
-            if let Some(h) = hosts_json {
-                add_to_summary(plan, s, "hosts", h)?;
-            }
+            finish_summary(
+                plan,
+                &faults,
+                Some(wall.elapsed().as_secs_f64()),
+                hosts_json,
+            )?;
         }
         Ok(result)
     })();
@@ -496,17 +498,6 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
         Ok(o) => o,
         Err(e) => Outcome::Failed(e),
     }
-}
-
-/// Writes `key` into a finished `summary.json`.
-fn add_to_summary(plan: &Plan, mut s: Value, key: &str, v: Value) -> Result<(), String> {
-    s[key] = v;
-    let path = plan.out.join("summary.json");
-    std::fs::write(
-        &path,
-        serde_json::to_string_pretty(&s).expect("json") + "\n",
-    )
-    .map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// SIGKILLs or restarts a process now, or cuts or reconnects its host.
@@ -566,9 +557,14 @@ fn inject(
 }
 
 /// Adds the faults (with detection and re-forming times), the IPC
-/// counters of every process and the launcher's wall time to
-/// `summary.json`.
-fn finish_summary(plan: &Plan, faults: &[Fault], wall: Option<f64>) -> Result<Value, String> {
+/// counters of every process, the launcher's wall time and (across hosts)
+/// the hosts and their tunnels to `summary.json`.
+fn finish_summary(
+    plan: &Plan,
+    faults: &[Fault],
+    wall: Option<f64>,
+    hosts: Option<Value>,
+) -> Result<Value, String> {
     let path = plan.out.join("summary.json");
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut s: Value =
@@ -582,6 +578,9 @@ fn finish_summary(plan: &Plan, faults: &[Fault], wall: Option<f64>) -> Result<Va
     );
     if let Some(w) = wall {
         s["wall_time_s"] = serde_json::json!(w);
+    }
+    if let Some(h) = hosts {
+        s["hosts"] = h;
     }
     // How the formation ended: a fleet that fell below three vehicles holds
     // its centre; say so, and since when.
