@@ -18,6 +18,32 @@ pub struct Finished {
     pub wall: Duration,
 }
 
+/// The launcher binary (`fleet`, package `fleet-launcher`). Cargo puts a
+/// workspace's binaries one folder above the test executables
+/// (`target/<profile>/` against `target/<profile>/deps/`), so the tests
+/// find it there rather than through `CARGO_BIN_EXE_*`, which only names
+/// binaries of the test's own package. `FLEET_EXE` overrides it.
+pub fn fleet_exe() -> &'static str {
+    static EXE: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    EXE.get_or_init(|| {
+        if let Some(p) = std::env::var_os("FLEET_EXE") {
+            return p.to_string_lossy().into_owned();
+        }
+        let exe = std::env::current_exe().expect("the test executable's path");
+        let dir = exe
+            .parent()
+            .and_then(Path::parent)
+            .expect("the test executable lives in target/<profile>/deps");
+        let fleet = dir.join("fleet");
+        assert!(
+            fleet.is_file(),
+            "{} is missing: run the tests with `cargo test --workspace`, which builds it",
+            fleet.display()
+        );
+        fleet.to_string_lossy().into_owned()
+    })
+}
+
 /// A fleet name unique to this test process and tag.
 pub fn fleet_name(tag: &str) -> String {
     format!("{tag}-{}", std::process::id())

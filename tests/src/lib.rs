@@ -1,9 +1,7 @@
-//! The in-process reference loop, the launcher behind `launch.sh`, and
-//! helpers for the integration tests that spawn the real binaries.
+//! Helpers for the integration tests that spawn the real binaries: the
+//! harness (a watchdog on every run, a fleet name per test, checks that
+//! nothing is left behind), a rogue publisher for hostile-message tests,
+//! and scratch directories.
 
-pub mod bench;
 pub mod harness;
-pub mod launcher;
-pub mod reference;
 pub mod scratch;
-pub mod skeleton;

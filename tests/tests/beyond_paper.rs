@@ -6,10 +6,10 @@
 
 use fleet_common::scenario::{Scenario, Strategy};
 use fleet_coordinator::Status;
+use fleet_launcher::cli::{resolve_scenario, RunArgs};
+use fleet_launcher::compare::{self, CompareArgs};
+use fleet_launcher::reference::{formation_row, RefSim};
 use fleet_tests::harness::{args, fleet_name, run_launcher, summary};
-use fleet_tests::launcher::cli::{resolve_scenario, RunArgs};
-use fleet_tests::launcher::compare::{self, CompareArgs};
-use fleet_tests::reference::{formation_row, RefSim};
 use fleet_tests::scratch::Scratch;
 use fleet_world::rundir::{RunInfo, RunRecorder};
 use fleet_world::sim::load_terrain;
@@ -245,7 +245,7 @@ fn gradient_kf_completes_every_scenario() {
 /// Runs `extra` options on paper-fig5a for 25 s in lockstep over IPC and
 /// in the reference loop: the same vehicles.csv; returns the summary.
 fn fleet_equals_reference(tag: &str, extra: &[&str]) -> Value {
-    let exe = env!("CARGO_BIN_EXE_fleet");
+    let exe = fleet_tests::harness::fleet_exe();
     let dir = Scratch::new(tag);
     let ipc = dir.join("lockstep");
     let reference = dir.join("reference");

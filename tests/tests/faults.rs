@@ -3,17 +3,16 @@
 //! again, a rogue process on the bus. Every run has a watchdog and its own
 //! fleet name; every test checks that nothing is left behind.
 
+use fleet_launcher::report::{read_formation, Row};
 use fleet_tests::harness::{
     args, assert_nothing_left, fleet_name, fleet_pids, run_launcher, start_until_tick, summary,
     wait_for_tick,
 };
-use fleet_tests::launcher::report::{read_formation, Row};
 use fleet_tests::scratch::Scratch;
 use serde_json::Value;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-const FLEET: &str = env!("CARGO_BIN_EXE_fleet");
 const ROGUE: &str = env!("CARGO_BIN_EXE_rogue");
 const R_P: f64 = 100.0;
 
@@ -21,7 +20,11 @@ fn run(tag: &str, extra: &[&str], dir: &Path) -> (Value, fleet_tests::harness::F
     let fleet = fleet_name(tag);
     let mut a = args(&["--fleet", &fleet, "--out", dir.to_str().unwrap(), "--quiet"]);
     a.extend(args(extra));
-    let f = run_launcher(FLEET, &a, Duration::from_secs(300));
+    let f = run_launcher(
+        fleet_tests::harness::fleet_exe(),
+        &a,
+        Duration::from_secs(300),
+    );
     assert!(f.status.success(), "{tag}: {}\n{}", f.status, f.stderr);
     assert_nothing_left(&fleet);
     (summary(dir), f)
@@ -172,7 +175,7 @@ fn killing_the_world_stops_everything_quickly() {
     let fleet = fleet_name("world");
     let start = Instant::now();
     let f = run_launcher(
-        FLEET,
+        fleet_tests::harness::fleet_exe(),
         &args(&[
             "--kill",
             "world@5",
@@ -220,7 +223,13 @@ fn after_sigkill_of_every_process_the_next_launch_works() {
         "--speed",
         "4",
     ]);
-    let mut launcher = start_until_tick(FLEET, &a, &fleet, 300, Duration::from_secs(60));
+    let mut launcher = start_until_tick(
+        fleet_tests::harness::fleet_exe(),
+        &a,
+        &fleet,
+        300,
+        Duration::from_secs(60),
+    );
     let pids = fleet_pids(&fleet);
     assert_eq!(
         pids.len(),
@@ -243,7 +252,7 @@ fn after_sigkill_of_every_process_the_next_launch_works() {
     }
     let out2 = dir.join("second");
     let f = run_launcher(
-        FLEET,
+        fleet_tests::harness::fleet_exe(),
         &args(&[
             "--fleet",
             &fleet,
@@ -275,7 +284,13 @@ fn run_with_rogue(
     let out = dir.join("run");
     let mut a = args(&["--fleet", fleet, "--out", out.to_str().unwrap(), "--quiet"]);
     a.extend(extra.iter().map(|s| s.to_string()));
-    let launcher = std::thread::spawn(move || run_launcher(FLEET, &a, Duration::from_secs(300)));
+    let launcher = std::thread::spawn(move || {
+        run_launcher(
+            fleet_tests::harness::fleet_exe(),
+            &a,
+            Duration::from_secs(300),
+        )
+    });
     assert!(
         wait_for_tick(fleet, 100, Duration::from_secs(60)),
         "the fleet never got going"
@@ -326,7 +341,11 @@ fn assert_is_the_reference_run(dir: &Scratch, extra: &[&str]) {
         "--quiet",
     ]);
     a.extend(extra.iter().map(|s| s.to_string()));
-    let r = run_launcher(FLEET, &a, Duration::from_secs(60));
+    let r = run_launcher(
+        fleet_tests::harness::fleet_exe(),
+        &a,
+        Duration::from_secs(60),
+    );
     assert!(r.status.success());
     assert!(
         std::fs::read(dir.join("run").join("vehicles.csv")).unwrap()
@@ -427,7 +446,13 @@ fn a_vehicle_killed_by_hand_is_survived() {
         "--duration",
         "40",
     ]);
-    let launcher = std::thread::spawn(move || run_launcher(FLEET, &a, Duration::from_secs(120)));
+    let launcher = std::thread::spawn(move || {
+        run_launcher(
+            fleet_tests::harness::fleet_exe(),
+            &a,
+            Duration::from_secs(120),
+        )
+    });
     assert!(
         wait_for_tick(&fleet, 1500, Duration::from_secs(60)),
         "the fleet never got going"

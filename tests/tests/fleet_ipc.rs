@@ -8,11 +8,9 @@ use fleet_tests::harness::{args, assert_nothing_left, fleet_name, run_launcher, 
 use fleet_tests::scratch::Scratch;
 use std::time::Duration;
 
-const FLEET: &str = env!("CARGO_BIN_EXE_fleet");
-
 fn run_ok(mut a: Vec<String>, deadline: Duration) -> fleet_tests::harness::Finished {
     a.push("--quiet".into());
-    let f = run_launcher(FLEET, &a, deadline);
+    let f = run_launcher(fleet_tests::harness::fleet_exe(), &a, deadline);
     assert!(
         f.status.success(),
         "launcher failed: {}\n{}",
@@ -115,7 +113,13 @@ fn two_fleets_side_by_side() {
                 o.to_str().unwrap(),
                 "--quiet",
             ]);
-            std::thread::spawn(move || run_launcher(FLEET, &a, Duration::from_secs(200)))
+            std::thread::spawn(move || {
+                run_launcher(
+                    fleet_tests::harness::fleet_exe(),
+                    &a,
+                    Duration::from_secs(200),
+                )
+            })
         })
         .collect();
     for h in handles {
@@ -229,7 +233,11 @@ fn bad_input_gets_one_clear_line_and_leaves_nothing() {
             a.extend(args(&["--fleet", &fleet]));
         }
         a.extend(args(&["--out", dir.join("run").to_str().unwrap()]));
-        let f = run_launcher(FLEET, &a, Duration::from_secs(60));
+        let f = run_launcher(
+            fleet_tests::harness::fleet_exe(),
+            &a,
+            Duration::from_secs(60),
+        );
         assert!(!f.status.success(), "{a:?} succeeded");
         let lines: Vec<&str> = f.stderr.lines().filter(|l| !l.trim().is_empty()).collect();
         assert!(
@@ -268,7 +276,13 @@ fn interrupt_stops_the_fleet_cleanly() {
         "--duration",
         "60",
     ]);
-    let launcher = start_until_tick(FLEET, &a, &fleet, 100, Duration::from_secs(60));
+    let launcher = start_until_tick(
+        fleet_tests::harness::fleet_exe(),
+        &a,
+        &fleet,
+        100,
+        Duration::from_secs(60),
+    );
     let status = interrupt(launcher, Duration::from_secs(20));
     assert_eq!(status.code(), Some(130), "{status}");
     assert!(

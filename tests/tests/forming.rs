@@ -10,7 +10,7 @@ use fleet_common::control::Phase;
 use fleet_common::geom::{centroid, v2, Vec2};
 use fleet_common::scenario::Scenario;
 use fleet_coordinator::formation::formation_error;
-use fleet_tests::reference::RefSim;
+use fleet_launcher::reference::RefSim;
 use fleet_world::Terrain;
 
 struct Outcome {

@@ -17,7 +17,6 @@ use std::path::Path;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-const FLEET: &str = env!("CARGO_BIN_EXE_fleet");
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// Why network namespaces cannot be used here, if they cannot (probed
@@ -80,7 +79,7 @@ fn processes_in(dir: &Path) -> Vec<String> {
 /// Nothing of the fleet left: nodes, files, namespaces, tunnel processes.
 fn assert_all_gone(fleet: &str, run: &Path) {
     assert_nothing_left(fleet);
-    let ns = fleet_tests::launcher::hosts::stale_namespaces(fleet);
+    let ns = fleet_launcher::hosts::stale_namespaces(fleet);
     assert!(ns.is_empty(), "namespaces left behind: {ns:?}");
     let procs = processes_in(run);
     assert!(procs.is_empty(), "processes left behind: {procs:?}");
@@ -120,7 +119,7 @@ fn run_hosts(
     let dir = Scratch::new(tag);
     let fleet = fleet_name(tag);
     let f = run_launcher(
-        FLEET,
+        fleet_tests::harness::fleet_exe(),
         &hosts_args(spec, net, &fleet, dir.path(), extra),
         deadline,
     );
@@ -163,7 +162,7 @@ fn tunnel_installed() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .expect("the workspace");
-    let exe = fleet_tests::launcher::hosts::TunnelKind::Fleet
+    let exe = fleet_launcher::hosts::TunnelKind::Fleet
         .exe_in(root)
         .unwrap_or_else(|e| panic!("{e}"));
     if t0.elapsed() > Duration::from_secs(5) {
@@ -253,7 +252,7 @@ fn ctrl_c_across_hosts_leaves_nothing_behind() {
     let fleet = fleet_name("hostsint");
     let a = hosts_args("split", "netns", &fleet, dir.path(), &[]);
     let child = fleet_tests::harness::start_until_tick_on(
-        FLEET,
+        fleet_tests::harness::fleet_exe(),
         &a,
         &fleet,
         Some("h0"),
@@ -295,7 +294,7 @@ fn a_failed_run_across_hosts_leaves_nothing_behind() {
     let dir = Scratch::new("hostsfail");
     let fleet = fleet_name("hostsfail");
     let f = run_launcher(
-        FLEET,
+        fleet_tests::harness::fleet_exe(),
         &hosts_args("split", "netns", &fleet, dir.path(), &["--kill", "world@3"]),
         Duration::from_secs(120),
     );

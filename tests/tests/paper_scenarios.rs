@@ -5,7 +5,7 @@
 //! contour. Each test prints its measured numbers.
 
 use fleet_common::scenario::Scenario;
-use fleet_tests::reference::run_reference;
+use fleet_launcher::reference::run_reference;
 use fleet_tests::scratch::Scratch;
 use fleet_world::sim::load_terrain;
 use serde_json::Value;

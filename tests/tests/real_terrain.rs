@@ -10,7 +10,7 @@
 
 use fleet_common::geom::v2;
 use fleet_common::scenario::{Scenario, TerrainKind};
-use fleet_tests::reference::run_reference;
+use fleet_launcher::reference::run_reference;
 use fleet_tests::scratch::Scratch;
 use fleet_world::metrics::TrueIsocline;
 use fleet_world::sim::load_terrain;

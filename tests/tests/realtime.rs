@@ -8,7 +8,6 @@ use fleet_tests::scratch::Scratch;
 use std::sync::Mutex;
 use std::time::Duration;
 
-const FLEET: &str = env!("CARGO_BIN_EXE_fleet");
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// CPU time (user + system) of every reaped descendant so far, s.
@@ -27,7 +26,7 @@ fn realtime_run(speed: &str, duration: &str, tag: &str) -> (serde_json::Value, f
     let fleet = fleet_name(tag);
     let cpu0 = children_cpu_s();
     let f = run_launcher(
-        FLEET,
+        fleet_tests::harness::fleet_exe(),
         &args(&[
             "--scenario",
             "paper-fig5a",

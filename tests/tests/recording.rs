@@ -11,11 +11,12 @@ use fleet_tests::scratch::Scratch;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-const FLEET: &str = env!("CARGO_BIN_EXE_fleet");
-
 /// The coordinator binary cargo built next to the launcher.
 fn coordinator() -> String {
-    let p = Path::new(FLEET).parent().unwrap().join("coordinator");
+    let p = Path::new(fleet_tests::harness::fleet_exe())
+        .parent()
+        .unwrap()
+        .join("coordinator");
     assert!(p.is_file(), "{} is not built", p.display());
     p.to_string_lossy().into_owned()
 }
@@ -27,7 +28,11 @@ fn launch_recording(tag: &str, out: &Path, extra: &[&str]) -> Finished {
     let mut a = args(&["--record", "--quiet", "--fleet", &fleet, "--out"]);
     a.push(out.to_string_lossy().into_owned());
     a.extend(extra.iter().map(|s| s.to_string()));
-    let f = run_launcher(FLEET, &a, Duration::from_secs(300));
+    let f = run_launcher(
+        fleet_tests::harness::fleet_exe(),
+        &a,
+        Duration::from_secs(300),
+    );
     assert_nothing_left(&fleet);
     f
 }
@@ -103,7 +108,7 @@ fn fig5b_replays_exactly_and_a_changed_report_is_the_first_difference() {
     let plain = dir.join("plain");
     let fleet = fleet_name("rec5b-plain");
     let f = run_launcher(
-        FLEET,
+        fleet_tests::harness::fleet_exe(),
         &args(&[
             "--scenario",
             "paper-fig5b",
@@ -283,7 +288,7 @@ fn a_recording_whose_world_was_killed_replays_up_to_its_last_tick() {
 #[test]
 fn record_needs_a_bus() {
     let f = run_launcher(
-        FLEET,
+        fleet_tests::harness::fleet_exe(),
         &args(&["--mode", "reference", "--record", "--quiet"]),
         Duration::from_secs(60),
     );

@@ -6,7 +6,6 @@ pub mod asc;
 pub mod contour;
 pub mod dynamics;
 pub mod metrics;
-pub mod plot;
 pub mod process;
 pub mod rundir;
 pub mod sim;

@@ -4,8 +4,8 @@
 //! (the floor of the fleet's per-hop cost). One JSON object per line:
 //! `{"measure": NAME, "vehicles": N, "value": X, "unit": U}`.
 
-use crate::launcher::cli::RunArgs;
-use crate::launcher::run::{execute, plan, Outcome};
+use crate::cli::RunArgs;
+use crate::run::{execute, plan, Outcome};
 use fleet_common::ipc::{self, Fleet, ServiceSpec};
 use fleet_common::scenario::Scenario;
 use serde_json::{json, Value};

@@ -1,4 +1,4 @@
-//! Result plots (`fleet_world::plot`): from a hand-made run directory
+//! Result plots (`fleet_launcher::plot`): from a hand-made run directory
 //! (vehicles circling a centre that follows the level-4000 isocline of
 //! `hills`) `write_plots` writes plot.svg, plot.png and tracking.svg; bad
 //! input gives errors that name the file and line.
@@ -9,9 +9,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use fleet_common::geom::{v2, Vec2};
+use fleet_launcher::plot::{write_plots, FaultMark, PlotError};
 use fleet_world::asc::AscGrid;
 use fleet_world::metrics::TrueIsocline;
-use fleet_world::plot::{write_plots, FaultMark, PlotError};
 use fleet_world::terrain::{Rugged, Terrain};
 
 const DT: f64 = 0.01;

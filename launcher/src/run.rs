@@ -629,9 +629,9 @@ fn finish_summary(
 /// `plot.svg`, `plot.png` and `tracking.svg` in the run directory.
 fn write_plots(plan: &Plan, faults: &[Fault], s: &Value) -> Result<(), String> {
     let truth = TrueIsocline::extract(&plan.terrain, plan.sc.level);
-    let marks: Vec<fleet_world::plot::FaultMark> = faults
+    let marks: Vec<crate::plot::FaultMark> = faults
         .iter()
-        .map(|f| fleet_world::plot::FaultMark {
+        .map(|f| crate::plot::FaultMark {
             label: format!(
                 "{} {}",
                 f.target.label(),
@@ -655,6 +655,6 @@ fn write_plots(plan: &Plan, faults: &[Fault], s: &Value) -> Result<(), String> {
         plan.sc.tracking.strategy.as_str(),
         s["mode"].as_str().unwrap_or("?")
     );
-    fleet_world::plot::write_plots(&plan.out, &plan.terrain, &truth, &title, &marks)
+    crate::plot::write_plots(&plan.out, &plan.terrain, &truth, &title, &marks)
         .map_err(|e| format!("plots: {e}"))
 }

@@ -1,8 +1,8 @@
 //! `fleet`: the launcher behind `launch.sh` (see `fleet --help`).
 
 use clap::Parser;
-use fleet_tests::launcher::cli::{Cli, Sub};
-use fleet_tests::launcher::run::{execute, plan, Outcome};
+use fleet_launcher::cli::{Cli, Sub};
+use fleet_launcher::run::{execute, plan, Outcome};
 
 fn main() {
     fleet_common::process::init_logging_with("warn");
@@ -10,18 +10,18 @@ fn main() {
     match cli.command {
         Some(Sub::Bench {
             quick, hosts: None, ..
-        }) => std::process::exit(fleet_tests::bench::run(quick)),
+        }) => std::process::exit(fleet_launcher::bench::run(quick)),
         Some(Sub::Bench {
             quick,
             hosts: Some(spec),
             net,
             link,
-        }) => std::process::exit(fleet_tests::bench::run_hosts(quick, &spec, &net, &link)),
-        Some(Sub::BenchEcho { fleet }) => std::process::exit(fleet_tests::bench::echo(&fleet)),
+        }) => std::process::exit(fleet_launcher::bench::run_hosts(quick, &spec, &net, &link)),
+        Some(Sub::BenchEcho { fleet }) => std::process::exit(fleet_launcher::bench::echo(&fleet)),
         Some(Sub::BenchSkeleton { fleet, role, id, n }) => {
-            std::process::exit(fleet_tests::skeleton::peer(&fleet, &role, id, n))
+            std::process::exit(fleet_launcher::skeleton::peer(&fleet, &role, id, n))
         }
-        Some(Sub::Compare(c)) => match fleet_tests::launcher::compare::run(&c) {
+        Some(Sub::Compare(c)) => match fleet_launcher::compare::run(&c) {
             Ok(_) => std::process::exit(0),
             Err(e) => {
                 eprintln!("error: {e}");
@@ -43,7 +43,7 @@ fn main() {
                 .ok()
                 .and_then(|t| serde_json::from_str(&t).ok());
             match summary {
-                Some(s) => fleet_tests::launcher::report::print_table(&s, &dir),
+                Some(s) => fleet_launcher::report::print_table(&s, &dir),
                 None => println!("Results: {}", dir.display()),
             }
         }

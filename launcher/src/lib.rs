@@ -1,0 +1,17 @@
+//! The launcher behind `launch.sh` (binary `fleet`): resolves the command
+//! line into one validated scenario, starts the fleet's processes (or runs
+//! the in-process reference loop), shows progress, injects faults, stops
+//! everything cleanly, writes the summary and the plots, and hosts the
+//! `compare` and `bench` commands.
+
+pub mod bench;
+pub mod cli;
+pub mod compare;
+pub mod fleet;
+pub mod hosts;
+pub mod plot;
+pub mod progress;
+pub mod reference;
+pub mod report;
+pub mod run;
+pub mod skeleton;
