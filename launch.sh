@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Runs an isocline-tracking fleet: one world, one coordinator and one process
-# per vehicle, talking over iceoryx2 shared memory on this machine.
+# per vehicle, talking over iceoryx2 shared memory on one host.
 #
 #   ./launch.sh                      the paper's figure 5a run, five vehicles
 #   ./launch.sh --help               every option

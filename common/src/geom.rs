@@ -1,5 +1,5 @@
 //! Planar geometry shared by every crate: the vector type, angle wrapping,
-//! the 2-D cross product and the signed triangle area of ALGORITHM.md §5.
+//! the 2-D cross product and the signed triangle area of docs/method.md §5.
 //!
 //! Units: positions in field units (metres for real terrain), angles in rad.
 
@@ -39,7 +39,7 @@ pub fn perp(a: Vec2) -> Vec2 {
 }
 
 /// Signed area `A(a, b, c) = ½ (b - a) × (c - a)`; positive for a
-/// counter-clockwise triple (ALGORITHM.md §5).
+/// counter-clockwise triple (docs/method.md §5).
 #[inline]
 pub fn signed_area(a: Vec2, b: Vec2, c: Vec2) -> f64 {
     0.5 * cross(b - a, c - a)

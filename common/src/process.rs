@@ -5,7 +5,7 @@ use crate::scenario::Scenario;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-/// Time mode of an IPC run (ARCHITECTURE.md "Two time modes").
+/// Time mode of an IPC run (docs/architecture.md "Two time modes").
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum TimeMode {
     /// Deterministic: the world advances when every live vehicle answered.

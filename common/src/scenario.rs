@@ -35,7 +35,7 @@ pub struct Scenario {
     pub tracking: TrackingConfig,
 }
 
-/// Which field the world serves (ARCHITECTURE.md "Terrain input").
+/// Which field the world serves (docs/architecture.md "Terrain input").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TerrainConfig {
@@ -155,7 +155,7 @@ pub struct FormationConfig {
     pub leader_wait: f64,
     /// α_0 of eq 30: the virtual centre slows while out of shape, 1/units.
     pub centre_wait: f64,
-    /// Add the virtual centre's velocity to every leader (ALGORITHM.md §4).
+    /// Add the virtual centre's velocity to every leader (docs/method.md §4).
     pub feed_forward: bool,
     /// Adaptive formation size (beyond the paper): `[r_min, r_max]`, units;
     /// absent = fixed radius. See `fleet_coordinator::adaptive`.
@@ -177,7 +177,7 @@ impl FormationConfig {
     }
 }
 
-/// Isocline reconstruction and the tracking strategy (ALGORITHM.md §7-8).
+/// Isocline reconstruction and the tracking strategy (docs/method.md §7-8).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrackingConfig {
@@ -478,7 +478,7 @@ impl Scenario {
     }
 
     /// The ratio of pursuit gains at which the regular polygon neither grows
-    /// nor shrinks: k_v/k_ω = π / (2N sin(π/N)) (ALGORITHM.md §3).
+    /// nor shrinks: k_v/k_ω = π / (2N sin(π/N)) (docs/method.md §3).
     pub fn critical_pursuit_ratio(n: usize) -> f64 {
         let n = n as f64;
         std::f64::consts::PI / (2.0 * n * (std::f64::consts::PI / n).sin())
@@ -737,7 +737,7 @@ impl Scenario {
         (self.duration / self.dt).round() as u64
     }
 
-    /// A built-in scenario by name (ALGORITHM.md §9).
+    /// A built-in scenario by name (docs/method.md §9).
     pub fn builtin(name: &str) -> Option<Scenario> {
         let base = Scenario::default();
         let mut s = match name {

@@ -7,7 +7,7 @@
 //!
 //! The formation is a regular N-gon centred on the level-4000 contour of the
 //! `hills` terrain. `fleet-coordinator` does not depend on `fleet-world`, so
-//! the hills formula (ALGORITHM.md §9, `fleet_world::terrain::hills`) is
+//! the hills formula (docs/method.md §9, `fleet_world::terrain::hills`) is
 //! copied here as [`hills`]. The centre [`CONTOUR_POINT`] = (-1412.4118, 0)
 //! is where the negative x axis crosses `hills = 4000` (found once by
 //! bisection: `hills(CONTOUR_POINT) = 4000.000`).

@@ -4,7 +4,7 @@
 //!
 //! - The interpolant puts the centre of a regular polygon of radius r about
 //!   `κ r²` off the true isocline, `κ = (|λ1| + |λ2|) / (4 ‖∇f‖)`
-//!   ([`crate::quadfit::bias_coefficient`], ALGORITHM.md §9). The target
+//!   ([`crate::quadfit::bias_coefficient`], docs/method.md §9). The target
 //!   radius keeps that predicted error at `e* = formation.adaptive_error`
 //!   × the nominal r_P: `r* = sqrt(e* / κ)`, clamped to `[r_min, r_max]`.
 //!   So the formation shrinks where the field bends at its own scale and

@@ -1,12 +1,12 @@
 //! Formation geometry (the paper's eqs 2-8): offsets from the centroid,
 //! the cyclic order, and the two normalised error numbers of
-//! ALGORITHM.md §2.
+//! docs/method.md §2.
 
 use fleet_common::geom::{centroid, cross, Vec2};
 use std::f64::consts::PI;
 
 /// Sorts vehicle ids counter-clockwise by their angle around the centroid
-/// of `members` (ALGORITHM.md §3: pursuit needs this order, or it can
+/// of `members` (docs/method.md §3: pursuit needs this order, or it can
 /// converge to a star polygon). Ties are broken by id, so the order is a
 /// pure function of the input.
 pub fn ccw_order(members: &[(usize, Vec2)]) -> Vec<usize> {

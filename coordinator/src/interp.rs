@@ -1,16 +1,16 @@
 //! Wachspress interpolation of the measured field on the formation polygon
-//! (ALGORITHM.md §5-6, paper eqs 31-49).
+//! (docs/method.md §5-6, paper eqs 31-49).
 //!
 //! The vehicles `q_0..q_{N-1}` (counter-clockwise, field units) measure
 //! `f_0..f_{N-1}` (field value units); [`Wachspress`] turns them into a smooth
 //! interpolant `f̃(p) = Σ α_i(p) f_i` on the polygon and its gradient.
 //!
-//! Errata applied (see ALGORITHM.md):
+//! Errata applied (see docs/method.md):
 //! - eqs 42-43: the near-edge blend is `(1 - τ) f_i + τ f_{i+1}` with
 //!   `τ = (p - q_i)·(q_{i+1} - q_i) / ‖q_{i+1} - q_i‖²` (printed: ends swapped,
 //!   τ not normalised by the *squared* length).
 //! - eqs 47-48 are garbled; the gradient uses the product form of eq 38
-//!   (ALGORITHM.md §6) instead.
+//!   (docs/method.md §6) instead.
 //! - eq 41 is applied as "distance from p to the edge's line ≤ ε" with ε in
 //!   field (length) units, and only where p projects onto the edge itself.
 
@@ -112,7 +112,7 @@ struct Node {
     corner2: f64,
 }
 
-/// Wachspress interpolation on a strictly convex CCW polygon (ALGORITHM.md §5,
+/// Wachspress interpolation on a strictly convex CCW polygon (docs/method.md §5,
 /// eqs 31-43), with the product form of eq 38 for the weights:
 ///
 /// `w_i = A(q_{i-1}, q_i, q_{i+1}) / (A(q_{i-1}, q_i, p) A(q_i, q_{i+1}, p))`,
@@ -333,7 +333,7 @@ impl Wachspress {
 
     /// `(f̃(p), ∇f̃(p))`, `None` if `p` is outside. Panics if `values.len() != N`.
     ///
-    /// Interior: product-form gradient of ALGORITHM.md §6 (erratum: not eqs
+    /// Interior: product-form gradient of docs/method.md §6 (erratum: not eqs
     /// 47-48), `∇w_i = -w_i (R e_{i-1} / (2A_{i-1}) + R e_i / (2A_i))` with
     /// `A_k = A(q_k, q_{k+1}, p)`, `R(x, y) = (-y, x)`, accumulated in one pass
     /// as `∇f̃ = Σ (f_i - f̃) ∇w_i / Σ w` (values offset by `f_0` to limit

@@ -1,11 +1,11 @@
 //! Reconstruction of the isocline `f̃ = c_d` inside the formation polygon
-//! (ALGORITHM.md §7, paper eqs 50-57).
+//! (docs/method.md §7, paper eqs 50-57).
 //!
 //! The tracer is generic over a [`LevelField`] so that it can be checked on
 //! analytic fields (a paraboloid's level sets are circles) as well as on the
 //! Wachspress interpolant it runs on in the coordinator.
 //!
-//! Departures from the paper, all allowed or required by ALGORITHM.md §7:
+//! Departures from the paper, all allowed or required by docs/method.md §7:
 //! - eq 56's corrector `α2 sign(c_d - f̃) ∇f̃` chatters; a Newton step
 //!   `(c_d - f̃) ∇f̃ / ‖∇f̃‖²` (its length capped at the step h) is used.
 //! - the predictor is a fixed step h along the unit tangent (not `α1 ∇f̃^⊥`);
@@ -112,7 +112,7 @@ impl Isocline {
 }
 
 /// Reconstructs the isocline `f̃ = level` of the Wachspress interpolant of
-/// `values` inside the polygon of `interp` (ALGORITHM.md §7).
+/// `values` inside the polygon of `interp` (docs/method.md §7).
 ///
 /// `None` if no edge brackets the level (`a_γ = 0`), or no piece has two
 /// samples. See [`trace_field`] for the algorithm.

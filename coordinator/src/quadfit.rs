@@ -19,7 +19,7 @@
 //!
 //! `f̃(p) - f(p) = ½ Σ_i α_i(p) (q_i - p)ᵀ H (q_i - p)`
 //!
-//! (ALGORITHM.md §9's `(r²/4)·Δf` at the centre of a regular polygon is the
+//! (docs/method.md §9's `(r²/4)·Δf` at the centre of a regular polygon is the
 //! special case `α_i = 1/N`). Expanding the square and using `Σ α_i = 1`,
 //! `Σ α_i q_i = p`, the *corrected* field `f̂ = f̃ - bias` is itself a
 //! Wachspress interpolant of modified vertex values plus a quadratic:
@@ -389,7 +389,7 @@ impl LevelField for CorrectedField<'_> {
 
 /// Predicted distance of the formation centre from the true isocline for a
 /// regular polygon of radius r: `κ r²` with `κ = (|λ1| + |λ2|) / (4 ‖∇f‖)`
-/// (the `(r²/4)·|Δf|/|∇f|` of ALGORITHM.md §9, with |λ1| + |λ2| instead of
+/// (the `(r²/4)·|Δf|/|∇f|` of docs/method.md §9, with |λ1| + |λ2| instead of
 /// |λ1 + λ2| so that a saddle, whose Laplacian may vanish while the field
 /// bends, still counts). `None` when the gradient vanishes.
 pub fn bias_coefficient(q: &Quadratic) -> Option<f64> {
@@ -506,7 +506,7 @@ mod tests {
             let gy = -1.5 - 0.03 * p.x + 0.02 * p.y;
             assert!((g.x - gx).abs() < 1e-8 && (g.y - gy).abs() < 1e-8);
         }
-        // The regular-polygon special case of ALGORITHM.md §9: bias (r²/4)Δf.
+        // The regular-polygon special case of docs/method.md §9: bias (r²/4)Δf.
         let reg: Vec<Vec2> = (0..5)
             .map(|i| {
                 let a = 2.0 * std::f64::consts::PI * i as f64 / 5.0;

@@ -37,7 +37,7 @@ pub struct StrategyState {
 }
 
 /// Closest point Q of γ to q̄ and the unit tangent there, oriented so that
-/// higher field values lie on its left (ALGORITHM.md §8).
+/// higher field values lie on its left (docs/method.md §8).
 ///
 /// The tangent is the direction of γ's segment holding Q (the traced level
 /// set of f̃ itself, eq 60's ∇f̃^⊥ up to the trace step), with its sign fixed
@@ -104,7 +104,7 @@ pub fn climb(cfg: &TrackingConfig, inp: &TrackInput<'_>) -> Vec2 {
 }
 
 /// σ of eq 63 with the β of eq 64: `σ(u) = 1/(1 + exp(-4β(u - ε)))`,
-/// `β = |ln(δ/(1-δ))| / (4Δ)`. ALGORITHM.md §8 reading: ε is the centre of
+/// `β = |ln(δ/(1-δ))| / (4Δ)`. docs/method.md §8 reading: ε is the centre of
 /// the switch and Δ its half-width (the paper prints both as ε).
 pub fn sigmoid(cfg: &TrackingConfig, d: f64) -> f64 {
     let delta = cfg.sigmoid_delta;

@@ -1,4 +1,4 @@
-//! Property tests of the Wachspress interpolant (ALGORITHM.md §5-6) over
+//! Property tests of the Wachspress interpolant (docs/method.md §5-6) over
 //! random strictly convex polygons of 3 to 12 vertices.
 
 use fleet_common::geom::{cross, perp, v2, Vec2};

@@ -1,4 +1,4 @@
-//! Isocline reconstruction (ALGORITHM.md §7) on fields whose level sets are
+//! Isocline reconstruction (docs/method.md §7) on fields whose level sets are
 //! known exactly: linear fields (Wachspress reproduces them, so the isocline
 //! is a straight line) and paraboloids traced directly (circles).
 

@@ -1,4 +1,4 @@
-//! ESRI ASCII grids (`.asc`), ARCHITECTURE.md "Terrain input".
+//! ESRI ASCII grids (`.asc`), docs/architecture.md "Terrain input".
 //!
 //! Format: a header of `key value` lines, keys case-insensitive and in any
 //! order: `ncols`, `nrows`, `xllcorner` or `xllcenter`, `yllcorner` or

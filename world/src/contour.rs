@@ -1,4 +1,4 @@
-//! The truth for the metrics (ALGORITHM.md §10): the true isocline by
+//! The truth for the metrics (docs/method.md §10): the true isocline by
 //! marching squares on the true field, point-to-isocline distances, and the
 //! coverage of the isocline by the centroid's path.
 //!
@@ -48,7 +48,7 @@ impl Polyline {
     }
 }
 
-/// Marching squares of `field` at `level` (ALGORITHM.md §10).
+/// Marching squares of `field` at `level` (docs/method.md §10).
 ///
 /// Nodes are `bounds.min + (i·spacing, j·spacing)` for `i, j ≥ 0` up to the
 /// first node at or past `bounds.max`, which is moved onto `bounds.max` so
@@ -342,7 +342,7 @@ fn seg_dist(p: Vec2, a: Vec2, b: Vec2) -> (f64, f64) {
     ((a + d * t - p).norm(), t)
 }
 
-/// Fast point-to-isocline distance queries (ALGORITHM.md §10, tracking
+/// Fast point-to-isocline distance queries (docs/method.md §10, tracking
 /// error): a uniform bucket grid over the segments of the lines.
 #[derive(Debug, Clone)]
 pub struct DistanceIndex {
@@ -455,7 +455,7 @@ impl DistanceIndex {
     }
 }
 
-/// Coverage (ALGORITHM.md §10): the fraction of `line`'s length lying
+/// Coverage (docs/method.md §10): the fraction of `line`'s length lying
 /// within `radius` of `path`, the centroid's sampled positions taken as a
 /// polyline (distance to its segments).
 ///

@@ -1,4 +1,4 @@
-//! Non-holonomic unicycle dynamics (ALGORITHM.md §1, the paper's eq 1):
+//! Non-holonomic unicycle dynamics (docs/method.md §1, the paper's eq 1):
 //! `ẋ = v cos θ, ẏ = v sin θ, θ̇ = ω`, integrated exactly for inputs held
 //! constant over a step (a circular arc, or a straight line when |ω| is
 //! tiny), so the result does not depend on the step size.

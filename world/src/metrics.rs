@@ -1,4 +1,4 @@
-//! Figures of merit of a run (ALGORITHM.md §10), measured against the true
+//! Figures of merit of a run (docs/method.md §10), measured against the true
 //! field, never the interpolant.
 
 use crate::contour::{coverage, marching_squares, DistanceIndex, Polyline};

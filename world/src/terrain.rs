@@ -1,4 +1,4 @@
-//! Terrain fields the fleet measures (ALGORITHM.md §9, ARCHITECTURE.md
+//! Terrain fields the fleet measures (docs/method.md §9, docs/architecture.md
 //! "Terrain input"): the analytic `hills`, the paper's `rugged` terrain
 //! (hills plus a fixed seeded perturbation) and ESRI ASCII grids.
 //!
@@ -58,7 +58,7 @@ const HILL_B: (f64, f64) = (1800.0, 1270.0);
 /// Centre of the second hill.
 const HILL_B_CENTRE: Vec2 = Vec2::new(2550.0, 0.0);
 
-/// The `hills` field of ALGORITHM.md §9, exactly:
+/// The `hills` field of docs/method.md §9, exactly:
 ///
 /// `f(p) = 5750 exp(-|p|²/(2·1650²)) + 1800 exp(-|p - (2550, 0)|²/(2·1270²))`
 ///
@@ -87,14 +87,14 @@ pub const RUGGED_LATTICE: usize = 10;
 pub const RUGGED_STREAM: u64 = 0x7275_6767_6564;
 /// Default seed of the rugged perturbation.
 pub const RUGGED_SEED: u64 = 1;
-/// Default amplitude: the paper's uniform noise in [-60, 60] (ALGORITHM.md §9).
+/// Default amplitude: the paper's uniform noise in [-60, 60] (docs/method.md §9).
 pub const RUGGED_AMPLITUDE: f64 = 60.0;
 /// Default lattice spacing (field units): about the distance a vehicle covers
 /// in one control tick at the paper's tangential speed, so consecutive
 /// readings are nearly independent, like the paper's "uniform noise".
 pub const RUGGED_CELL: f64 = 5.0;
 
-/// The paper's rugged terrain (ALGORITHM.md §9, Fig 5b): [`hills`] plus a
+/// The paper's rugged terrain (docs/method.md §9, Fig 5b): [`hills`] plus a
 /// fixed seeded perturbation.
 ///
 /// The perturbation is a 10 × 10 lattice of values drawn uniformly from
@@ -192,7 +192,7 @@ fn wrap_coord(u: f64, n: f64) -> (usize, f64) {
     ((i as usize) % RUGGED_LATTICE, t)
 }
 
-/// A terrain the world samples (ARCHITECTURE.md "Terrain input").
+/// A terrain the world samples (docs/architecture.md "Terrain input").
 #[derive(Debug, Clone)]
 pub enum Terrain {
     /// The smooth analytic [`hills`] on [`HILLS_BOUNDS`].
@@ -224,7 +224,7 @@ impl Terrain {
         }
     }
 
-    /// The field whose isocline is the truth for the metrics (ALGORITHM.md
+    /// The field whose isocline is the truth for the metrics (docs/method.md
     /// §9-10): the smooth `hills` for both `Hills` and `Rugged`, the grid
     /// itself for `Grid`.
     pub fn truth_value(&self, p: Vec2) -> Option<f64> {
@@ -235,7 +235,7 @@ impl Terrain {
     }
 
     /// Marching-squares spacing (field units) for the true isocline
-    /// (ALGORITHM.md §10): 10 for hills and rugged (halving it changes
+    /// (docs/method.md §10): 10 for hills and rugged (halving it changes
     /// distances to the level-4000 contour by under 0.1, i.e. under 0.1 % of
     /// r_P = 100; pinned by a test), the cell size for a grid (marching squares
     /// on the cell centres themselves).

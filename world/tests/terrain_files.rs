@@ -1,4 +1,4 @@
-//! ESRI ASCII grid fixtures (ARCHITECTURE.md "Terrain input"): valid files
+//! ESRI ASCII grid fixtures (docs/architecture.md "Terrain input"): valid files
 //! load and sample as documented; each invalid file fails with an error that
 //! names the key or the line to fix.
 
@@ -226,7 +226,7 @@ fn missing_file_is_an_io_error_naming_the_path() {
     );
 }
 
-/// One test per kind of bad `.asc` named by the issue: the error names the
+/// One test per kind of bad `.asc` input: the error names the
 /// key or the line.
 fn load_bad(name: &str) -> GridError {
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
