@@ -9,6 +9,7 @@ pub mod msg;
 pub mod process;
 pub mod record;
 pub mod rng;
+pub mod rundir;
 
 pub use geom::Vec2;
 pub mod scenario;

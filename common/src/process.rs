@@ -100,7 +100,7 @@ pub fn load_scenario(path: &Path) -> Result<Scenario, String> {
 /// Where a process writes its IPC counters at exit (merged into
 /// `summary.json` by the launcher).
 pub fn ipc_stats_path(out: &Path, node: &str) -> PathBuf {
-    out.join(format!("ipc-{node}.json"))
+    out.join(crate::rundir::ipc_stats_file(node))
 }
 
 /// Message counters of one port, for `summary.json`'s `ipc` object.
@@ -170,10 +170,11 @@ impl LatencyStats {
 }
 
 impl IpcStats {
+    /// Writes `ipc-<node>.json` in the run directory `out`; a failure is
+    /// logged (the run's figures are then missing, not wrong).
     pub fn write(&self, out: &Path) {
-        let path = ipc_stats_path(out, &self.node);
-        if let Ok(text) = serde_json::to_string_pretty(self) {
-            let _ = std::fs::write(path, text);
+        if let Err(e) = crate::rundir::RunDir::new(out).write_ipc_stats(self) {
+            tracing::warn!("{e}");
         }
     }
 

@@ -12,8 +12,8 @@
 use super::cli::{parse_adaptive_radius, resolve_scenario, RunArgs, UsageError};
 use super::run::{execute, plan, Outcome};
 use clap::Args;
+use fleet_common::rundir::{RunDir, Summary};
 use fleet_common::scenario::Strategy;
-use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -99,7 +99,7 @@ pub struct Row {
     pub scenario: String,
     pub method: Method,
     pub dir: PathBuf,
-    pub summary: Option<Value>,
+    pub summary: Option<Summary>,
     pub error: Option<String>,
 }
 
@@ -202,7 +202,7 @@ pub fn run(a: &CompareArgs) -> Result<PathBuf, UsageError> {
                 Err(e) => (None, Some(e.to_string())),
                 Ok(p) => match execute(&args, p) {
                     Outcome::Completed(d) => (read_summary(&d), None),
-                    Outcome::Failed(why) => (read_summary(&dir), Some(why)),
+                    Outcome::Failed(why) => (read_summary(&dir), Some(why.to_string())),
                     Outcome::Interrupted => {
                         return Err(UsageError("interrupted".into()));
                     }
@@ -227,16 +227,13 @@ pub fn run(a: &CompareArgs) -> Result<PathBuf, UsageError> {
     Ok(out)
 }
 
-fn read_summary(dir: &Path) -> Option<Value> {
-    let t = std::fs::read_to_string(dir.join("summary.json")).ok()?;
-    serde_json::from_str(&t).ok()
+fn read_summary(dir: &Path) -> Option<Summary> {
+    RunDir::new(dir).read_summary().ok()
 }
 
 /// RMS distance in % of the nominal r_P, or None.
-pub fn rms_pct(s: &Value) -> Option<f64> {
-    s["tracking"]["rms_distance_rel"]
-        .as_f64()
-        .map(|x| 100.0 * x)
+pub fn rms_pct(s: &Summary) -> Option<f64> {
+    s.tracking.rms_distance_rel.map(|x| 100.0 * x)
 }
 
 /// The markdown table.
@@ -262,44 +259,38 @@ pub fn table(rows: &[Row], mode: &str) -> String {
             );
             continue;
         };
-        let t = &s["tracking"];
-        let pct = |v: &Value| {
-            v.as_f64()
-                .map(|x| format!("{:.2} %", 100.0 * x))
+        let t = &s.tracking;
+        let pct = |v: Option<f64>| {
+            v.map(|x| format!("{:.2} %", 100.0 * x))
                 .unwrap_or_else(|| "—".into())
         };
-        let num = |v: &Value, d: usize| {
-            v.as_f64()
-                .map(|x| format!("{x:.d$}"))
-                .unwrap_or_else(|| "—".into())
-        };
-        let r_p = s["formation_radius"].as_f64().unwrap_or(1.0);
-        let max = t["max_distance"]
-            .as_f64()
-            .map(|m| format!("{:.2} %", 100.0 * m / r_p))
+        let num =
+            |v: Option<f64>, d: usize| v.map(|x| format!("{x:.d$}")).unwrap_or_else(|| "—".into());
+        let max = t
+            .max_distance
+            .map(|m| format!("{:.2} %", 100.0 * m / s.formation_radius))
             .unwrap_or_else(|| "—".into());
         let _ = writeln!(
             o,
             "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r.scenario,
             r.method.label(),
-            pct(&t["rms_distance_rel"]),
-            pct(&t["p95_distance_rel"]),
+            pct(t.rms_distance_rel),
+            pct(t.p95_distance_rel),
             max,
-            t["coverage"]
-                .as_f64()
+            t.coverage
                 .map(|c| format!("{:.3}", c))
                 .unwrap_or_else(|| "—".into()),
-            num(&t["loop_time_s"], 1),
-            s["smoothness"]["rms_path_curvature"]
-                .as_f64()
+            num(t.loop_time_s, 1),
+            s.smoothness
+                .rms_path_curvature
                 .map(|x| format!("{x:.2e}"))
                 .unwrap_or_else(|| "—".into()),
-            num(&s["smoothness"]["rms_omega"], 3),
-            pct(&s["formation"]["rms_radius_error_rel"]),
+            num(s.smoothness.rms_omega, 3),
+            pct(s.formation.rms_radius_error_rel),
             match &r.error {
                 Some(e) => e.replace('|', "/"),
-                None => s["status"].as_str().unwrap_or("?").to_string(),
+                None => s.status.clone(),
             }
         );
     }

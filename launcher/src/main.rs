@@ -9,14 +9,20 @@ fn main() {
     let cli = Cli::parse();
     match cli.command {
         Some(Sub::Bench {
-            quick, hosts: None, ..
-        }) => std::process::exit(fleet_launcher::bench::run(quick)),
+            quick,
+            check,
+            hosts: None,
+            ..
+        }) => std::process::exit(fleet_launcher::bench::run(quick, check)),
         Some(Sub::Bench {
             quick,
+            check,
             hosts: Some(spec),
             net,
             link,
-        }) => std::process::exit(fleet_launcher::bench::run_hosts(quick, &spec, &net, &link)),
+        }) => std::process::exit(fleet_launcher::bench::run_hosts(
+            quick, check, &spec, &net, &link,
+        )),
         Some(Sub::BenchEcho { fleet }) => std::process::exit(fleet_launcher::bench::echo(&fleet)),
         Some(Sub::BenchSkeleton { fleet, role, id, n }) => {
             std::process::exit(fleet_launcher::skeleton::peer(&fleet, &role, id, n))
@@ -38,15 +44,13 @@ fn main() {
         }
     };
     match execute(&cli.run, plan) {
-        Outcome::Completed(dir) => {
-            let summary = std::fs::read_to_string(dir.join("summary.json"))
-                .ok()
-                .and_then(|t| serde_json::from_str(&t).ok());
-            match summary {
-                Some(s) => fleet_launcher::report::print_table(&s, &dir),
-                None => println!("Results: {}", dir.display()),
+        Outcome::Completed(dir) => match fleet_common::rundir::RunDir::new(&dir).read_summary() {
+            Ok(s) => fleet_launcher::report::print_table(&s, &dir),
+            Err(e) => {
+                eprintln!("error: {e}");
+                println!("Results: {}", dir.display());
             }
-        }
+        },
         Outcome::Failed(why) => {
             eprintln!("error: {why}");
             std::process::exit(1);

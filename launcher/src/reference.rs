@@ -13,13 +13,13 @@
 
 use fleet_common::control::Setpoint;
 use fleet_common::geom::v2;
+use fleet_common::rundir::{Metrics, RunDirError};
 use fleet_common::scenario::Scenario;
 use fleet_coordinator::{Coordinator, Report, Status};
 use fleet_vehicle::Onboard;
 use fleet_world::dynamics::Limits;
 use fleet_world::rundir::{FormationRow, RunInfo, RunRecorder, VehicleRow};
 use fleet_world::{Terrain, World};
-use serde_json::Value;
 use std::path::Path;
 use std::time::Instant;
 
@@ -142,7 +142,7 @@ pub fn run_reference(
     out: &Path,
     kills: &[RefKill],
     mut progress: impl FnMut(u64, f64),
-) -> std::io::Result<Value> {
+) -> Result<Metrics, RunDirError> {
     let wall = Instant::now();
     let mut sim = RefSim::new(sc, terrain.clone());
     let mut rec = RunRecorder::create(out, sc, &terrain)?;
@@ -170,7 +170,6 @@ pub fn run_reference(
         final_active: sim.world.alive.iter().filter(|a| **a).count(),
         status: "completed".into(),
         tick_loop_s: tick_loop.map(|t| t.elapsed().as_secs_f64()),
-        ..Default::default()
     };
     rec.finish(sc, &info)
 }

@@ -3,8 +3,10 @@
 //! the result table.
 
 use super::cli::{parse_fault, resolve_scenario, Fault, FaultKind, RunArgs, Target, UsageError};
-use super::fleet::{bin_dir, kill_now, reap, stop_all, wait_exits, wait_node, Proc, Spawner};
-use super::hosts::{self, HostRun, Layout};
+use super::fleet::{
+    bin_dir, kill_now, reap, stop_all, wait_exits, wait_node, Proc, SpawnError, Spawner,
+};
+use super::hosts::{self, HostError, HostRun, Layout};
 use super::progress::Progress;
 use super::report;
 use crate::reference::{run_reference, RefKill};
@@ -12,11 +14,11 @@ use fleet_common::control::Phase;
 use fleet_common::ipc::{self, Fleet};
 use fleet_common::msg::{Bounds, FaultSignal, StatusMsg, TruthFrame, Validate};
 use fleet_common::process::{self, TimeMode};
+use fleet_common::rundir::{HostsSummary, IpcSummary, Metrics, RunDir, RunDirError, Summary};
 use fleet_common::scenario::Scenario;
 use fleet_world::metrics::TrueIsocline;
 use fleet_world::sim::{check_start, load_terrain};
 use fleet_world::Terrain;
-use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -24,8 +26,52 @@ use std::time::{Duration, Instant};
 #[derive(Debug)]
 pub enum Outcome {
     Completed(PathBuf),
-    Failed(String),
+    Failed(RunError),
     Interrupted,
+}
+
+/// Why a run failed: one line for the user, saying what to look at.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error("the run directory {} already exists and is not empty; choose another --out", .0.display())]
+    OutNotEmpty(PathBuf),
+    #[error("cannot create the run directory {}: {source}", path.display())]
+    CreateOut {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    RunDir(#[from] RunDirError),
+    #[error("reference run: {0}")]
+    Reference(RunDirError),
+    #[error("fleet `{fleet}` is already running on this host (nodes: {}); pick another --fleet", nodes.join(", "))]
+    FleetRunning { fleet: String, nodes: Vec<String> },
+    #[error("{0}")]
+    Ipc(String),
+    #[error(transparent)]
+    Spawn(#[from] SpawnError),
+    #[error(transparent)]
+    Hosts(#[from] HostError),
+    #[error("{name} failed ({status}); see {}", log.display())]
+    ProcessFailed {
+        name: String,
+        status: std::process::ExitStatus,
+        log: PathBuf,
+    },
+    #[error("the world was killed (fault injection): the run stopped")]
+    WorldKilled,
+    #[error("restarted {0} did not come up within 20 s")]
+    RestartTimeout(String),
+    #[error("--cut and --reconnect need --hosts")]
+    CutWithoutHosts,
+    #[error("the world ended without its figures: {0}")]
+    NoMetrics(RunDirError),
+    #[error("plots: {0}")]
+    Plots(#[from] crate::plot::PlotError),
+}
+
+fn ipc_err(e: impl std::fmt::Display) -> RunError {
+    RunError::Ipc(e.to_string())
 }
 
 /// Everything checked before a single process starts.
@@ -145,21 +191,18 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
 /// Runs a planned run to the end.
 pub fn execute(a: &RunArgs, plan: Plan) -> Outcome {
     if std::fs::read_dir(&plan.out).is_ok_and(|mut d| d.next().is_some()) {
-        return Outcome::Failed(format!(
-            "the run directory {} already exists and is not empty; choose another --out",
-            plan.out.display()
-        ));
+        return Outcome::Failed(RunError::OutNotEmpty(plan.out.clone()));
     }
-    if let Err(e) = std::fs::create_dir_all(&plan.out) {
-        return Outcome::Failed(format!(
-            "cannot create the run directory {}: {e}",
-            plan.out.display()
-        ));
+    if let Err(source) = std::fs::create_dir_all(&plan.out) {
+        return Outcome::Failed(RunError::CreateOut {
+            path: plan.out.clone(),
+            source,
+        });
     }
-    let scenario_file = plan.out.join("scenario.toml");
-    if let Err(e) = std::fs::write(&scenario_file, plan.sc.to_toml()) {
-        return Outcome::Failed(format!("cannot write {}: {e}", scenario_file.display()));
-    }
+    let scenario_file = match RunDir::new(&plan.out).write_scenario(&plan.sc) {
+        Ok(p) => p,
+        Err(e) => return Outcome::Failed(e.into()),
+    };
     let show = !a.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
     match plan.time_mode {
         None => run_ref(&plan, show),
@@ -186,9 +229,9 @@ fn run_ref(plan: &Plan, show: bool) -> Outcome {
     );
     prog.finish();
     match res {
-        Ok(_) => finish_summary(plan, &[], None, None)
+        Ok(m) => finish_summary(plan, m, &[], None, None)
             .map_or_else(Outcome::Failed, |_| Outcome::Completed(plan.out.clone())),
-        Err(e) => Outcome::Failed(format!("reference run: {e}")),
+        Err(e) => Outcome::Failed(RunError::Reference(e)),
     }
 }
 
@@ -203,7 +246,7 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
         None => Fleet::new(&a.fleet).expect("validated"),
         Some(l) => match hosts::domains(&a.fleet, l) {
             Ok(mut d) => d.swap_remove(0),
-            Err(e) => return Outcome::Failed(e),
+            Err(e) => return Outcome::Failed(e.into()),
         },
     };
     // Leftovers of an earlier fleet of this name that was SIGKILLed.
@@ -226,19 +269,18 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
         .map(|n| n.name)
         .collect();
     if !alive.is_empty() {
-        return Outcome::Failed(format!(
-            "fleet `{}` is already running on this machine (nodes: {}); pick another --fleet",
-            a.fleet,
-            alive.join(", ")
-        ));
+        return Outcome::Failed(RunError::FleetRunning {
+            fleet: a.fleet.clone(),
+            nodes: alive,
+        });
     }
     let node = match fleet.node(process::LAUNCHER_NODE) {
         Ok(n) => n,
-        Err(e) => return Outcome::Failed(e.to_string()),
+        Err(e) => return Outcome::Failed(ipc_err(e)),
     };
-    let outcome = (|| -> Result<Outcome, String> {
+    let outcome = (|| -> Result<Outcome, RunError> {
         // Create every service with its QoS before anyone opens it.
-        let e = |e: ipc::IpcError| e.to_string();
+        let e = ipc_err;
         node.ensure_service::<TruthFrame>(&ipc::TRUTH).map_err(e)?;
         node.ensure_service::<fleet_common::msg::Report>(&ipc::REPORT)
             .map_err(e)?;
@@ -283,7 +325,7 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                 .unwrap_or_default(),
         };
         let mut procs: Vec<Proc> = Vec::new();
-        let start = |procs: &mut Vec<Proc>, t: Target, resume: bool| -> Result<(), String> {
+        let start = |procs: &mut Vec<Proc>, t: Target, resume: bool| -> Result<(), SpawnError> {
             procs.push(spawner.spawn(t, resume)?);
             Ok(())
         };
@@ -296,7 +338,7 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
         })();
         if let Err(msg) = started {
             stop_all(&mut procs, &fleet, Duration::from_secs(3));
-            return Ok(Outcome::Failed(msg));
+            return Ok(Outcome::Failed(msg.into()));
         }
         let truth = TrueIsocline::extract(&plan.terrain, plan.sc.level);
         let bounds = Bounds::for_scenario(&plan.sc);
@@ -370,7 +412,7 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
             }
             reap(&mut procs);
             if let Some(why) = host_run.as_mut().and_then(|r| r.check_tunnels(show)) {
-                break Outcome::Failed(why);
+                break Outcome::Failed(why.into());
             }
             if let Some(w) = procs
                 .iter()
@@ -380,18 +422,17 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                 if st.success() {
                     break Outcome::Completed(plan.out.clone());
                 }
-                break Outcome::Failed(format!(
-                    "the world process failed ({st}); see {}",
-                    plan.out.join("world.log").display()
-                ));
+                break Outcome::Failed(RunError::ProcessFailed {
+                    name: "the world process".into(),
+                    status: st,
+                    log: plan.out.join("world.log"),
+                });
             }
             if procs
                 .iter()
                 .any(|p| p.target == Target::World && p.expected_death)
             {
-                break Outcome::Failed(
-                    "the world was killed (fault injection): the run stopped".into(),
-                );
+                break Outcome::Failed(RunError::WorldKilled);
             }
             // A vehicle or the coordinator killed from outside (e.g. `kill
             // -9` by hand) is a fault the fleet survives, like `--kill`; a
@@ -421,11 +462,11 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                 .find(|p| p.exit.is_some_and(|s| !s.success()) && !p.expected_death)
             {
                 let name = bad.target.label();
-                break Outcome::Failed(format!(
-                    "{name} failed ({}); see {}",
-                    bad.exit.expect("exited"),
-                    plan.out.join(format!("{name}.log")).display()
-                ));
+                break Outcome::Failed(RunError::ProcessFailed {
+                    log: plan.out.join(format!("{name}.log")),
+                    name,
+                    status: bad.exit.expect("exited"),
+                });
             }
         };
         prog.finish();
@@ -456,13 +497,13 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
         let hosts_json = host_run.as_ref().map(|r| {
             let cpu = r.tunnel_cpu_s();
             let wall_s = wall.elapsed().as_secs_f64();
-            serde_json::json!({
-                "net": r.net.kind(),
-                "link": a.link,
-                "hosts": r.layout.describe(),
-                "link_cpu_s": cpu,
-                "link_cpu_percent_of_one_core": 100.0 * cpu / wall_s.max(1e-9),
-            })
+            HostsSummary {
+                net: r.net.kind().to_string(),
+                link: a.link.clone(),
+                hosts: r.layout.describe(),
+                link_cpu_s: cpu,
+                link_cpu_percent_of_one_core: 100.0 * cpu / wall_s.max(1e-9),
+            }
         });
         if let Some(mut r) = host_run.take() {
             r.shutdown();
@@ -473,8 +514,12 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                 .filter(|i| i.done)
                 .map(|i| i.fault)
                 .collect();
+            let metrics = RunDir::new(&plan.out)
+                .read_metrics()
+                .map_err(RunError::NoMetrics)?;
             finish_summary(
                 plan,
+                metrics,
                 &faults,
                 Some(wall.elapsed().as_secs_f64()),
                 hosts_json,
@@ -507,7 +552,7 @@ fn inject(
     fleet: &Fleet,
     f: &Fault,
     host_run: Option<&mut HostRun>,
-) -> Result<(), String> {
+) -> Result<(), RunError> {
     tracing::info!(
         target = f.target.label(),
         kind = f.kind.as_str(),
@@ -516,12 +561,12 @@ fn inject(
     );
     match f.kind {
         FaultKind::Cut | FaultKind::Reconnect => {
-            let r = host_run.ok_or("--cut and --reconnect need --hosts")?;
+            let r = host_run.ok_or(RunError::CutWithoutHosts)?;
             let k = r.layout.host_of(f.target);
             if f.kind == FaultKind::Cut {
-                r.cut(k)
+                Ok(r.cut(k)?)
             } else {
-                r.reconnect(k)
+                Ok(r.reconnect(k)?)
             }
         }
         FaultKind::Kill => {
@@ -549,85 +594,99 @@ fn inject(
             let p = spawner.spawn(f.target, f.target == Target::Coordinator)?;
             procs.push(p);
             if !wait_node(fleet, &name, Duration::from_secs(20)) {
-                return Err(format!("restarted {name} did not come up within 20 s"));
+                return Err(RunError::RestartTimeout(name));
             }
             Ok(())
         }
     }
 }
 
-/// Adds the faults (with detection and re-forming times), the IPC
-/// counters of every process, the launcher's wall time and (across hosts)
-/// the hosts and their tunnels to `summary.json`.
+/// Writes `summary.json`, once: the world's metrics, the faults (with
+/// detection and re-forming times from `formation.csv`), the IPC counters
+/// of every process, the launcher's wall time and (across hosts) the hosts
+/// and their tunnels; then the plots.
 fn finish_summary(
     plan: &Plan,
+    m: Metrics,
     faults: &[Fault],
     wall: Option<f64>,
-    hosts: Option<Value>,
-) -> Result<Value, String> {
-    let path = plan.out.join("summary.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut s: Value =
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    let rows = report::read_formation(&plan.out).unwrap_or_default();
-    s["faults"] = Value::Array(
-        faults
+    hosts: Option<HostsSummary>,
+) -> Result<Summary, RunError> {
+    let dir = RunDir::new(&plan.out);
+    let rows = dir.read_formation()?;
+    let ipc = if plan.time_mode.is_some() {
+        let stats = dir.read_ipc_stats()?;
+        Some(IpcSummary::merge(&stats))
+    } else {
+        None
+    };
+    let mut s = Summary {
+        scenario: plan.sc.name.clone(),
+        seed: plan.sc.seed,
+        mode: m.mode,
+        status: m.status,
+        terrain: m.terrain,
+        strategy: plan.sc.tracking.strategy.as_str().to_string(),
+        level: plan.sc.level,
+        formation_radius: plan.sc.formation.radius,
+        ticks: m.ticks,
+        sim_time_s: m.sim_time_s,
+        wall_time_s: wall.unwrap_or(m.wall_time_s),
+        tick_loop_s: m.tick_loop_s,
+        ticks_per_s: None,
+        tracking: m.tracking,
+        formation: m.formation,
+        smoothness: m.smoothness,
+        vehicles: m.vehicles,
+        messages: ipc.as_ref().map(IpcSummary::messages).unwrap_or_default(),
+        faults: faults
             .iter()
-            .map(|f| report::fault_json(f, &rows, plan.sc.formation.radius))
+            .map(|f| report::fault_record(f, &rows, plan.sc.formation.radius))
             .collect(),
-    );
-    if let Some(w) = wall {
-        s["wall_time_s"] = serde_json::json!(w);
-    }
-    if let Some(h) = hosts {
-        s["hosts"] = h;
-    }
+        final_phase: None,
+        holding_since_s: None,
+        ipc,
+        hosts,
+    };
     // How the formation ended: a fleet that fell below three vehicles holds
     // its centre; say so, and since when.
     if let Some(last) = rows.last() {
         let phase = Phase::from_u32(last.phase)
             .map(|p| p.as_str())
             .unwrap_or("unknown");
-        s["final_phase"] = serde_json::json!(phase);
+        s.final_phase = Some(phase.to_string());
         if last.phase == Phase::Holding as u32 {
-            let since = rows
+            s.holding_since_s = rows
                 .iter()
                 .rev()
                 .take_while(|r| r.phase == Phase::Holding as u32)
                 .last()
                 .map(|r| r.t);
-            s["status"] = serde_json::json!("holding: fewer than three vehicles left");
-            s["holding_since_s"] = serde_json::json!(since);
+            s.status = "holding: fewer than three vehicles left".into();
         }
     }
     // Throughput of the steady tick loop (ticks 1..; start-up, tick 0's
     // wait for every process to connect and the plots are in wall_time_s).
-    let ticks = s["ticks"].as_f64().unwrap_or(0.0);
-    let wall_s = s["wall_time_s"].as_f64().unwrap_or(0.0);
-    match s["tick_loop_s"].as_f64() {
-        Some(l) if l > 0.0 && ticks > 1.0 => {
-            s["ticks_per_s"] = serde_json::json!((ticks - 1.0) / l);
-        }
-        _ if wall_s > 0.0 => s["ticks_per_s"] = serde_json::json!(ticks / wall_s),
-        _ => {}
-    }
-    if plan.time_mode.is_some() {
-        let (ipc_v, rejected, by_service) = report::merge_ipc(&plan.out);
-        s["ipc"] = ipc_v;
-        s["messages"]["rejected"] = serde_json::json!(rejected);
-        s["messages"]["rejected_by_service"] = by_service;
-    }
-    std::fs::write(
-        &path,
-        serde_json::to_string_pretty(&s).expect("json") + "\n",
-    )
-    .map_err(|e| format!("{}: {e}", path.display()))?;
+    let ticks = s.ticks as f64;
+    s.ticks_per_s = match s.tick_loop_s {
+        Some(l) if l > 0.0 && ticks > 1.0 => Some((ticks - 1.0) / l),
+        _ if s.wall_time_s > 0.0 => Some(ticks / s.wall_time_s),
+        _ => None,
+    };
+    dir.write_summary(&s)?;
     write_plots(plan, faults, &s)?;
     Ok(s)
 }
 
 /// `plot.svg`, `plot.png` and `tracking.svg` in the run directory.
-fn write_plots(plan: &Plan, faults: &[Fault], s: &Value) -> Result<(), String> {
+fn write_plots(plan: &Plan, faults: &[Fault], s: &Summary) -> Result<(), RunError> {
+    let vehicles = match faults
+        .iter()
+        .any(|f| matches!(f.target, Target::Vehicle(_)))
+    {
+        true => RunDir::new(&plan.out).read_vehicles()?,
+        false => Vec::new(),
+    };
     let truth = TrueIsocline::extract(&plan.terrain, plan.sc.level);
     let marks: Vec<crate::plot::FaultMark> = faults
         .iter()
@@ -644,7 +703,7 @@ fn write_plots(plan: &Plan, faults: &[Fault], s: &Value) -> Result<(), String> {
             ),
             t: f.at_s,
             at: match f.target {
-                Target::Vehicle(id) => report::vehicle_position(&plan.out, id, f.at_s),
+                Target::Vehicle(id) => report::vehicle_position(&vehicles, id, f.at_s),
                 _ => None,
             },
         })
@@ -653,8 +712,8 @@ fn write_plots(plan: &Plan, faults: &[Fault], s: &Value) -> Result<(), String> {
         "{} — strategy {}, {} mode",
         plan.sc.name,
         plan.sc.tracking.strategy.as_str(),
-        s["mode"].as_str().unwrap_or("?")
+        s.mode
     );
     crate::plot::write_plots(&plan.out, &plan.terrain, &truth, &title, &marks)
-        .map_err(|e| format!("plots: {e}"))
+        .map_err(RunError::from)
 }

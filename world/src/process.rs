@@ -384,7 +384,6 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, String> {
             "completed".into()
         },
         tick_loop_s: tick_loop.map(|t| t.elapsed().as_secs_f64()),
-        ..Default::default()
     };
     rec.finish(&sc, &info)
         .map_err(|e| format!("run directory: {e}"))?;

@@ -1,20 +1,20 @@
-//! The run directory of ARCHITECTURE.md: `vehicles.csv`, `formation.csv`
-//! and `summary.json`. One writer serves the world process and the
-//! in-process reference loop, so both write byte-identical files for the
-//! same ticks.
-//!
-//! Numbers are written with Rust's shortest round-trip formatting, so the
-//! CSV holds exactly the f64 values of the simulation.
+//! The world's side of the run directory: it writes `vehicles.csv` and
+//! `formation.csv` every tick and `metrics.json` at the end, measuring the
+//! run against the true isocline as it goes. The same recorder serves the
+//! world process and the in-process reference loop, so both write
+//! byte-identical files for the same ticks. File names, columns and types
+//! are those of [`fleet_common::rundir`].
 
 use crate::dynamics::Pose;
 use crate::metrics::{Figures, MetricsAccumulator, TrueIsocline};
 use crate::terrain::Terrain;
 use fleet_common::geom::Vec2;
+use fleet_common::rundir::{
+    finite, CsvWriters, FormationFigures, FormationRecord, Metrics, RunDir, RunDirError,
+    Smoothness, Tracking, VehicleCounts,
+};
 use fleet_common::scenario::Scenario;
-use serde_json::{json, Value};
-use std::fs::File;
-use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// One vehicle's row for one tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,6 +26,22 @@ pub struct VehicleRow {
     pub measured: Option<f64>,
     pub true_value: Option<f64>,
     pub alive: bool,
+}
+
+impl From<&VehicleRow> for fleet_common::rundir::VehicleRow {
+    fn from(r: &VehicleRow) -> Self {
+        fleet_common::rundir::VehicleRow {
+            id: r.id,
+            x: r.pose.x,
+            y: r.pose.y,
+            theta: r.pose.theta,
+            v: r.v,
+            omega: r.omega,
+            measured: r.measured,
+            true_value: r.true_value,
+            alive: r.alive,
+        }
+    }
 }
 
 /// The formation's row for one tick (what the coordinator reported).
@@ -42,74 +58,56 @@ pub struct FormationRow {
     pub joining: usize,
 }
 
-/// Everything about a run that is not per tick, for `summary.json`.
+/// What the recorder cannot see for itself, for `metrics.json`.
 #[derive(Debug, Clone, Default)]
 pub struct RunInfo {
+    /// `lockstep`, `realtime` or `reference`.
     pub mode: String,
     pub wall_time_s: f64,
     pub started: usize,
     pub final_active: usize,
-    pub messages_rejected: u64,
-    /// Rejections per service (name → count).
-    pub rejected_by_service: Vec<(String, u64)>,
-    /// One object per injected fault.
-    pub faults: Vec<Value>,
-    /// IPC figures (messages per service, latency), when over IPC.
-    pub ipc: Option<Value>,
-    /// How the run ended, e.g. "completed" or "world lost".
+    /// `completed` or `interrupted`.
     pub status: String,
     /// Wall time of ticks 1.. (the steady tick loop, without start-up and
     /// tick 0, which waits for every process to connect).
     pub tick_loop_s: Option<f64>,
 }
 
-fn opt(x: Option<f64>) -> String {
-    x.map(|v| v.to_string()).unwrap_or_default()
-}
-
-/// Writes the run directory and measures the run as it goes.
+/// Writes the world's files of the run directory and measures the run as
+/// it goes.
 pub struct RunRecorder {
-    dir: PathBuf,
-    vehicles: BufWriter<File>,
-    formation: BufWriter<File>,
+    dir: RunDir,
+    csv: CsvWriters,
     truth: TrueIsocline,
     terrain: Terrain,
     metrics: MetricsAccumulator,
+    rows: Vec<fleet_common::rundir::VehicleRow>,
     ticks: u64,
     dt: f64,
 }
 
 impl RunRecorder {
     /// Creates `dir` (and parents) and the CSV files with their headers.
-    pub fn create(dir: &Path, sc: &Scenario, terrain: &Terrain) -> std::io::Result<Self> {
-        std::fs::create_dir_all(dir)?;
-        let mut vehicles =
-            BufWriter::with_capacity(1 << 20, File::create(dir.join("vehicles.csv"))?);
-        writeln!(
-            vehicles,
-            "t,vehicle,x,y,theta,v,omega,measured,true_value,alive"
-        )?;
-        let mut formation =
-            BufWriter::with_capacity(1 << 18, File::create(dir.join("formation.csv"))?);
-        writeln!(
-            formation,
-            "t,cx,cy,desired_cx,desired_cy,phase,active,isocline_found,distance_to_isocline,level_error,radius_error,angle_error,joining"
-        )?;
-        std::fs::write(dir.join("scenario.toml"), sc.to_toml())?;
+    pub fn create(dir: &Path, sc: &Scenario, terrain: &Terrain) -> Result<Self, RunDirError> {
+        std::fs::create_dir_all(dir).map_err(|source| RunDirError::Write {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        let dir = RunDir::new(dir);
         Ok(RunRecorder {
-            dir: dir.to_path_buf(),
-            vehicles,
-            formation,
+            csv: dir.create_csvs()?,
+            dir,
             truth: TrueIsocline::extract(terrain, sc.level),
             terrain: terrain.clone(),
             metrics: MetricsAccumulator::new(sc.formation.radius),
+            rows: Vec::with_capacity(sc.vehicles),
             ticks: 0,
             dt: sc.dt,
         })
     }
 
     pub fn dir(&self) -> &Path {
-        &self.dir
+        self.dir.path()
     }
 
     /// The true isocline the run is measured against.
@@ -124,24 +122,12 @@ impl RunRecorder {
         tick: u64,
         vehicles: &[VehicleRow],
         f: &FormationRow,
-    ) -> std::io::Result<f64> {
+    ) -> Result<f64, RunDirError> {
         let t = tick as f64 * self.dt;
-        for r in vehicles {
-            writeln!(
-                self.vehicles,
-                "{},{},{},{},{},{},{},{},{},{}",
-                t,
-                r.id,
-                r.pose.x,
-                r.pose.y,
-                r.pose.theta,
-                r.v,
-                r.omega,
-                opt(r.measured),
-                opt(r.true_value),
-                r.alive as u8
-            )?;
-        }
+        self.rows.clear();
+        self.rows
+            .extend(vehicles.iter().map(fleet_common::rundir::VehicleRow::from));
+        self.csv.vehicles(t, &self.rows)?;
         let keeping = f.phase == fleet_common::control::Phase::Keeping as u32;
         let (d, le) = self.metrics.tick(
             &self.truth,
@@ -154,23 +140,19 @@ impl RunRecorder {
         );
         self.metrics
             .omegas(vehicles.iter().filter(|r| r.alive).map(|r| r.omega));
-        writeln!(
-            self.formation,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        self.csv.formation(&FormationRecord {
             t,
-            f.centroid.x,
-            f.centroid.y,
-            f.desired_centre.x,
-            f.desired_centre.y,
-            f.phase,
-            f.active,
-            f.isocline_found as u8,
-            d,
-            le,
-            f.radius_error,
-            f.angle_error,
-            f.joining
-        )?;
+            centroid: (f.centroid.x, f.centroid.y),
+            desired_centre: (f.desired_centre.x, f.desired_centre.y),
+            phase: f.phase,
+            active: f.active,
+            isocline_found: f.isocline_found,
+            distance: d,
+            level_error: le,
+            radius_error: f.radius_error,
+            angle_error: f.angle_error,
+            joining: f.joining,
+        })?;
         self.ticks = tick + 1;
         Ok(d)
     }
@@ -180,86 +162,64 @@ impl RunRecorder {
         self.metrics.finish(&self.truth)
     }
 
-    /// Flushes the CSVs and writes `summary.json`; returns the summary.
-    pub fn finish(mut self, sc: &Scenario, info: &RunInfo) -> std::io::Result<Value> {
-        self.vehicles.flush()?;
-        self.formation.flush()?;
-        let fig = self.figures();
-        let summary = summary_json(
+    /// Flushes the CSVs and writes `metrics.json`; returns the metrics.
+    pub fn finish(mut self, sc: &Scenario, info: &RunInfo) -> Result<Metrics, RunDirError> {
+        self.csv.flush()?;
+        let m = metrics(
             sc,
             info,
-            &fig,
+            &self.figures(),
             self.ticks,
             self.ticks as f64 * self.dt,
             &self.terrain,
         );
-        let text = serde_json::to_string_pretty(&summary).expect("json");
-        std::fs::write(self.dir.join("summary.json"), text + "\n")?;
-        Ok(summary)
+        self.dir.write_metrics(&m)?;
+        Ok(m)
     }
 }
 
-fn num(x: f64) -> Value {
-    if x.is_finite() {
-        json!(x)
-    } else {
-        Value::Null
-    }
-}
-
-/// The summary object (ARCHITECTURE.md "Run directory contract").
-pub fn summary_json(
+/// The world's figures of merit (docs/architecture.md, "Run directory").
+pub fn metrics(
     sc: &Scenario,
     info: &RunInfo,
     f: &Figures,
     ticks: u64,
     sim_time: f64,
     terrain: &Terrain,
-) -> Value {
+) -> Metrics {
     let r = sc.formation.radius;
-    let mut v = json!({
-        "scenario": sc.name,
-        "seed": sc.seed,
-        "mode": info.mode,
-        "status": info.status,
-        "terrain": terrain.name(),
-        "strategy": sc.tracking.strategy.as_str(),
-        "level": sc.level,
-        "formation_radius": r,
-        "ticks": ticks,
-        "sim_time_s": sim_time,
-        "wall_time_s": info.wall_time_s,
-        "tick_loop_s": info.tick_loop_s,
-        "tracking": {
-            "rms_distance": num(f.rms_distance),
-            "p95_distance": num(f.p95_distance),
-            "max_distance": num(f.max_distance),
-            "mean_distance": num(f.mean_distance),
-            "rms_distance_rel": num(f.rms_distance / r),
-            "p95_distance_rel": num(f.p95_distance / r),
-            "mean_level_error": num(f.mean_level_error),
-            "coverage": num(f.coverage),
-            "first_contact_s": f.first_contact_s,
-            "loop_time_s": f.loop_time_s,
-            "isocline_length": num(f.isocline_length),
+    Metrics {
+        mode: info.mode.clone(),
+        status: info.status.clone(),
+        terrain: terrain.name(),
+        ticks,
+        sim_time_s: sim_time,
+        wall_time_s: info.wall_time_s,
+        tick_loop_s: info.tick_loop_s,
+        tracking: Tracking {
+            rms_distance: finite(f.rms_distance),
+            p95_distance: finite(f.p95_distance),
+            max_distance: finite(f.max_distance),
+            mean_distance: finite(f.mean_distance),
+            rms_distance_rel: finite(f.rms_distance / r),
+            p95_distance_rel: finite(f.p95_distance / r),
+            mean_level_error: finite(f.mean_level_error),
+            coverage: finite(f.coverage),
+            first_contact_s: f.first_contact_s,
+            loop_time_s: f.loop_time_s,
+            isocline_length: finite(f.isocline_length),
         },
-        "formation": {
-            "rms_radius_error_rel": num(f.rms_radius_error_rel),
-            "rms_angle_error_rad": num(f.rms_angle_error_rad),
+        formation: FormationFigures {
+            rms_radius_error_rel: finite(f.rms_radius_error_rel),
+            rms_angle_error_rad: finite(f.rms_angle_error_rad),
         },
-        "smoothness": {
-            "rms_path_curvature": num(f.rms_path_curvature),
-            "rms_omega": num(f.rms_omega),
+        smoothness: Smoothness {
+            rms_path_curvature: finite(f.rms_path_curvature),
+            rms_omega: finite(f.rms_omega),
         },
-        "vehicles": { "started": info.started, "final_active": info.final_active },
-        "messages": {
-            "rejected": info.messages_rejected,
-            "rejected_by_service": info.rejected_by_service.iter().map(|(k, n)| (k.clone(), json!(n))).collect::<serde_json::Map<_, _>>(),
+        vehicles: VehicleCounts {
+            started: info.started,
+            final_active: info.final_active,
         },
-        "faults": info.faults,
-    });
-    if let Some(ipc) = &info.ipc {
-        v["ipc"] = ipc.clone();
     }
-    v
 }

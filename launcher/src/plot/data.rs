@@ -83,7 +83,7 @@ impl Run {
             vehicles,
             snapshots,
             snapshot_every,
-            summary: read_summary(&dir.join("summary.json")),
+            summary: read_summary(dir),
         })
     }
 
@@ -416,16 +416,13 @@ fn ccw_sort(v: &mut [P]) {
 }
 
 fn read_summary(path: &Path) -> Summary {
-    let Some(v) = std::fs::read_to_string(path)
-        .ok()
-        .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
-    else {
+    let Ok(v) = fleet_common::rundir::RunDir::new(path).read_summary() else {
         return Summary::default();
     };
     Summary {
         present: true,
-        rms_distance: v["tracking"]["rms_distance"].as_f64(),
-        first_contact_s: v["tracking"]["first_contact_s"].as_f64(),
-        formation_radius: v["formation_radius"].as_f64(),
+        rms_distance: v.tracking.rms_distance,
+        first_contact_s: v.tracking.first_contact_s,
+        formation_radius: Some(v.formation_radius),
     }
 }

@@ -1,5 +1,5 @@
-//! Result plots of a run, written into the run directory (ARCHITECTURE.md
-//! "Run directory contract") in the style of the paper's figures 5 and 6:
+//! Result plots of a run, written into the run directory
+//! (docs/architecture.md, "Run directory contract") in the style of the paper's figures 5 and 6:
 //!
 //! - `plot.svg` and `plot.png` (1400 × 1100): the terrain as filled
 //!   contours with a colour bar, the true isocline in bold, each vehicle's
@@ -17,6 +17,7 @@ mod map;
 mod raster;
 mod tracking;
 
+use fleet_common::rundir::log_write;
 use fleet_common::Vec2;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -74,6 +75,7 @@ pub fn write_plots(
     let subtitle = subtitle(&run);
     let scene = map::Scene::new(&run, terrain, truth, faults);
     let svg = run_dir.join("plot.svg");
+    log_write(&svg);
     map::render(
         SVGBackend::new(&svg, map::SIZE).into_drawing_area(),
         &scene,
@@ -81,9 +83,12 @@ pub fn write_plots(
         &subtitle,
     )?;
     let png = run_dir.join("plot.png");
-    let backend = raster::Png::new(&png, map::SIZE, FONT_DATA).map_err(PlotError::Draw)?;
+    log_write(&png);
+    let backend = raster::Png::new(&png, map::SIZE, FONT_DATA)
+        .map_err(|e| PlotError::Draw(format!("the embedded font: {e}")))?;
     map::render(backend.into_drawing_area(), &scene, title, &subtitle)?;
     let tr = run_dir.join("tracking.svg");
+    log_write(&tr);
     tracking::render(
         SVGBackend::new(&tr, tracking::SIZE).into_drawing_area(),
         &run,
