@@ -183,27 +183,7 @@ impl std::error::Error for RecordError {}
 
 /// CRC-32 (IEEE 802.3, reflected, as in zlib and PNG).
 pub fn crc32(bytes: &[u8]) -> u32 {
-    static TABLE: std::sync::OnceLock<[u32; 256]> = std::sync::OnceLock::new();
-    let table = TABLE.get_or_init(|| {
-        let mut t = [0u32; 256];
-        for (i, e) in t.iter_mut().enumerate() {
-            let mut c = i as u32;
-            for _ in 0..8 {
-                c = if c & 1 != 0 {
-                    0xEDB8_8320 ^ (c >> 1)
-                } else {
-                    c >> 1
-                };
-            }
-            *e = c;
-        }
-        t
-    });
-    let mut c = !0u32;
-    for &b in bytes {
-        c = table[((c ^ b as u32) & 0xFF) as usize] ^ (c >> 8);
-    }
-    !c
+    crc32fast::hash(bytes)
 }
 
 /// Appends records to a recording, buffered; [`Writer::flush`] once per tick.
@@ -218,6 +198,7 @@ impl Writer {
     /// Creates (truncates) `path` and writes the magic and the header.
     pub fn create(path: &Path, header: &Header) -> io::Result<Writer> {
         let file = File::create(path)?;
+        crate::rundir::log_write(path);
         let mut w = Writer {
             out: BufWriter::with_capacity(256 * 1024, file),
             buf: Vec::with_capacity(16 * 1024),

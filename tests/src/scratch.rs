@@ -1,24 +1,25 @@
-//! Scratch directories for tests: unique per call, removed on drop unless
-//! `KEEP_TEST_RUNS` is set (then their path is printed).
+//! Scratch directories for tests: unique per call (a `tempfile` directory
+//! under the system temporary directory), removed on drop unless
+//! `KEEP_TEST_RUNS` is set (then their path is printed and they stay).
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
-static COUNTER: AtomicU64 = AtomicU64::new(0);
-
-/// A unique directory under the system temporary directory.
+/// A unique directory, removed when dropped.
 pub struct Scratch {
+    dir: Option<tempfile::TempDir>,
     path: PathBuf,
 }
 
 impl Scratch {
     pub fn new(tag: &str) -> Self {
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let path =
-            std::env::temp_dir().join(format!("isocline-fleet-{tag}-{}-{n}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&path);
-        std::fs::create_dir_all(&path).expect("create scratch dir");
-        Scratch { path }
+        let dir = tempfile::Builder::new()
+            .prefix(&format!("isocline-fleet-{tag}-"))
+            .tempdir()
+            .expect("create scratch dir");
+        Scratch {
+            path: dir.path().to_path_buf(),
+            dir: Some(dir),
+        }
     }
 
     pub fn path(&self) -> &Path {
@@ -33,9 +34,9 @@ impl Scratch {
 impl Drop for Scratch {
     fn drop(&mut self) {
         if std::env::var_os("KEEP_TEST_RUNS").is_some() {
-            eprintln!("kept {}", self.path.display());
-        } else {
-            let _ = std::fs::remove_dir_all(&self.path);
+            if let Some(d) = self.dir.take() {
+                eprintln!("kept {}", d.keep().display());
+            }
         }
     }
 }
