@@ -4,13 +4,49 @@
 //! (the floor of the fleet's per-hop cost). One JSON object per line:
 //! `{"measure": NAME, "vehicles": N, "value": X, "unit": U}`.
 
-use crate::cli::RunArgs;
-use crate::run::{execute, plan, Outcome};
+use crate::cli::{RunArgs, UsageError};
+use crate::run::{execute, plan, Outcome, RunError};
 use fleet_common::ipc::{self, Fleet, ServiceSpec};
+use fleet_common::rundir::{Latency, RunDir, RunDirError, Summary};
 use fleet_common::scenario::Scenario;
-use serde_json::{json, Value};
-use std::path::Path;
+use serde_json::json;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
+
+/// Why a benchmark could not measure.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error("{0}")]
+    Plan(#[from] UsageError),
+    #[error(transparent)]
+    Run(#[from] RunError),
+    #[error(transparent)]
+    RunDir(#[from] RunDirError),
+    #[error("interrupted")]
+    Interrupted,
+    #[error("{}: {source}", path.display())]
+    File {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("cannot start a peer process: {0}")]
+    Spawn(std::io::Error),
+    #[error("iceoryx2: {0}")]
+    Ipc(Box<dyn std::error::Error + Send + Sync>),
+    #[error("{0}")]
+    Peer(&'static str),
+    #[error("tick {0}: the skeleton peers stopped answering")]
+    Stalled(u64),
+    #[error("unknown role {0}")]
+    UnknownRole(String),
+}
+
+impl BenchError {
+    /// An IPC failure.
+    pub fn ipc(e: impl std::error::Error + Send + Sync + 'static) -> Self {
+        BenchError::Ipc(Box::new(e))
+    }
+}
 
 const PING: ServiceSpec = ServiceSpec {
     name: "bench-ping",
@@ -28,6 +64,7 @@ const PONG: ServiceSpec = ServiceSpec {
 const STOP: u64 = u64::MAX;
 
 fn line(measure: &str, vehicles: Option<usize>, value: f64, unit: &str) {
+    crate::targets::keep(measure, vehicles, value);
     println!(
         "{}",
         json!({"measure": measure, "vehicles": vehicles, "value": value, "unit": unit})
@@ -40,9 +77,12 @@ fn run_one(
     sc: &Scenario,
     mode: &str,
     extra: impl FnOnce(&mut RunArgs),
-) -> Result<Value, String> {
+) -> Result<Summary, BenchError> {
     let file = dir.join(format!("{tag}.toml"));
-    std::fs::write(&file, sc.to_toml()).map_err(|e| e.to_string())?;
+    std::fs::write(&file, sc.to_toml()).map_err(|source| BenchError::File {
+        path: file.clone(),
+        source,
+    })?;
     let mut a = RunArgs {
         scenario: Some(file.to_string_lossy().into()),
         out: Some(dir.join(tag)),
@@ -53,16 +93,17 @@ fn run_one(
         ..Default::default()
     };
     extra(&mut a);
-    let p = plan(&a).map_err(|e| e.to_string())?;
+    let p = plan(&a)?;
     match execute(&a, p) {
-        Outcome::Completed(d) => {
-            let text =
-                std::fs::read_to_string(d.join("summary.json")).map_err(|e| e.to_string())?;
-            serde_json::from_str(&text).map_err(|e| e.to_string())
-        }
-        Outcome::Failed(e) => Err(e),
-        Outcome::Interrupted => Err("interrupted".into()),
+        Outcome::Completed(d) => Ok(RunDir::new(d).read_summary()?),
+        Outcome::Failed(e) => Err(e.into()),
+        Outcome::Interrupted => Err(BenchError::Interrupted),
     }
+}
+
+/// The realtime sensor-to-command latency of a run over IPC.
+fn latency(s: &Summary) -> Option<&Latency> {
+    s.ipc.as_ref()?.sensor_to_command_latency.as_ref()
 }
 
 fn scenario(n: usize, duration: f64) -> Scenario {
@@ -79,17 +120,18 @@ fn scenario(n: usize, duration: f64) -> Scenario {
 /// Lockstep N = 5 with and without `--record`, in three alternated pairs
 /// (the machine is shared: a pair's two runs see the same conditions);
 /// the median pair's ratio is reported, and the recording's size.
-fn recording_cost(dir: &Path, duration: f64) -> Result<(), String> {
+fn recording_cost(dir: &Path, duration: f64) -> Result<(), BenchError> {
     let sc = scenario(5, duration);
     let (mut pairs, mut bytes) = (Vec::new(), 0u64);
     for round in 0..3 {
         let p = run_one(dir, &format!("plain-{round}"), &sc, "lockstep", |_| {})?;
         let tag = format!("rec-{round}");
         let r = run_one(dir, &tag, &sc, "lockstep", |a| a.record = true)?;
-        let rate = |v: &Value| v["ticks_per_s"].as_f64().unwrap_or(0.0);
+        let rate = |v: &Summary| v.ticks_per_s.unwrap_or(0.0);
         pairs.push((rate(&p), rate(&r)));
-        bytes = std::fs::metadata(dir.join(tag).join("bus.rec"))
-            .map_err(|e| format!("bus.rec: {e}"))?
+        let rec = dir.join(tag).join("bus.rec");
+        bytes = std::fs::metadata(&rec)
+            .map_err(|source| BenchError::File { path: rec, source })?
             .len();
     }
     pairs.sort_by(|a, b| (a.1 / a.0).total_cmp(&(b.1 / b.0)));
@@ -111,7 +153,7 @@ fn recording_cost(dir: &Path, duration: f64) -> Result<(), String> {
 }
 
 /// Runs the whole benchmark; returns the exit status.
-pub fn run(quick: bool) -> i32 {
+pub fn run(quick: bool, check: bool) -> i32 {
     let dir = std::env::temp_dir().join(format!("isocline-fleet-bench-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     if let Err(e) = std::fs::create_dir_all(&dir) {
@@ -121,6 +163,7 @@ pub fn run(quick: bool) -> i32 {
     let res = run_in(&dir, quick);
     let _ = std::fs::remove_dir_all(&dir);
     match res {
+        Ok(()) if check => crate::targets::check(crate::targets::Run::Fleet),
         Ok(()) => 0,
         Err(e) => {
             eprintln!("bench: {e}");
@@ -133,7 +176,7 @@ pub fn run(quick: bool) -> i32 {
 /// fleet on one host, then split across hosts as SPEC over each link
 /// tunnel asked for, one after the other in this run; with the tunnels'
 /// CPU use.
-pub fn run_hosts(quick: bool, spec: &str, net: &str, link: &str) -> i32 {
+pub fn run_hosts(quick: bool, check: bool, spec: &str, net: &str, link: &str) -> i32 {
     let links: Vec<&str> = match link {
         "both" => vec!["isofl", "upstream"],
         "isofl" | "upstream" => vec![link],
@@ -150,17 +193,22 @@ pub fn run_hosts(quick: bool, spec: &str, net: &str, link: &str) -> i32 {
     }
     let secs = if quick { 15.0 } else { 60.0 };
     let sc = scenario(5, secs);
-    let res = (|| -> Result<(), String> {
+    let res = (|| -> Result<(), BenchError> {
         eprintln!("bench: realtime N = 5, {secs} s per run: one host, then --hosts {spec}");
         let one = run_one(&dir, "rt-one-host", &sc, "realtime", |_| {})?;
-        let emit = |s: &Value, hosts: &str, link: &str| {
-            let lat = &s["ipc"]["sensor_to_command_latency"];
-            for (k, m) in [("p50_us", "p50"), ("p99_us", "p99"), ("max_us", "max")] {
+        let emit = |s: &Summary, hosts: &str, link: &str| {
+            let lat = latency(s);
+            let net = s.hosts.as_ref().map(|h| h.net.clone());
+            for (v, m) in [
+                (lat.map(|l| l.p50_us), "p50"),
+                (lat.map(|l| l.p99_us), "p99"),
+                (lat.map(|l| l.max_us), "max"),
+            ] {
                 println!(
                     "{}",
                     json!({"measure": format!("realtime_latency_{m}_us"), "vehicles": 5,
-                           "hosts": hosts, "link": link, "net": s["hosts"]["net"],
-                           "value": lat[k].as_f64().unwrap_or(f64::NAN), "unit": "us"})
+                           "hosts": hosts, "link": link, "net": net,
+                           "value": v.unwrap_or(f64::NAN), "unit": "us"})
                 );
             }
         };
@@ -172,12 +220,19 @@ pub fn run_hosts(quick: bool, spec: &str, net: &str, link: &str) -> i32 {
                 a.link = l.to_string();
             })?;
             emit(&s, spec, l);
+            // The target is our own tunnel's (upstream's misses it by
+            // design: docs/hosts.md).
+            if *l == "isofl" {
+                if let Some(p99) = latency(&s).map(|x| x.p99_us) {
+                    crate::targets::keep("cross_host_latency_p99_us", Some(5), p99);
+                }
+            }
             println!(
                 "{}",
                 json!({"measure": "link_cpu_percent_of_one_core", "hosts": spec, "link": l,
-                       "value": s["hosts"]["link_cpu_percent_of_one_core"], "unit": "percent (all tunnels)"})
+                       "value": s.hosts.as_ref().map(|h| h.link_cpu_percent_of_one_core), "unit": "percent (all tunnels)"})
             );
-            let p99 = |v: &Value| v["ipc"]["sensor_to_command_latency"]["p99_us"].as_f64();
+            let p99 = |v: &Summary| latency(v).map(|l| l.p99_us);
             if let (Some(a), Some(b)) = (p99(&s), p99(&one)) {
                 println!(
                     "{}",
@@ -188,13 +243,14 @@ pub fn run_hosts(quick: bool, spec: &str, net: &str, link: &str) -> i32 {
             println!(
                 "{}",
                 json!({"measure": "tracking_rms_rel", "hosts": spec, "link": l,
-                       "value": s["tracking"]["rms_distance_rel"], "one_host": one["tracking"]["rms_distance_rel"], "unit": "r_P"})
+                       "value": s.tracking.rms_distance_rel, "one_host": one.tracking.rms_distance_rel, "unit": "r_P"})
             );
         }
         Ok(())
     })();
     let _ = std::fs::remove_dir_all(&dir);
     match res {
+        Ok(()) if check => crate::targets::check(crate::targets::Run::Hosts),
         Ok(()) => 0,
         Err(e) => {
             eprintln!("bench: {e}");
@@ -203,7 +259,7 @@ pub fn run_hosts(quick: bool, spec: &str, net: &str, link: &str) -> i32 {
     }
 }
 
-fn run_in(dir: &Path, quick: bool) -> Result<(), String> {
+fn run_in(dir: &Path, quick: bool) -> Result<(), BenchError> {
     let duration = if quick { 10.0 } else { 60.0 };
     eprintln!(
         "bench: machine has {} cores; {} s of simulated time per run",
@@ -215,10 +271,7 @@ fn run_in(dir: &Path, quick: bool) -> Result<(), String> {
         let sc = scenario(n, duration);
         let r = run_one(dir, &format!("ref-{n}"), &sc, "reference", |_| {})?;
         let l = run_one(dir, &format!("lock-{n}"), &sc, "lockstep", |_| {})?;
-        let (rt, lt) = (
-            r["ticks_per_s"].as_f64().unwrap_or(0.0),
-            l["ticks_per_s"].as_f64().unwrap_or(0.0),
-        );
+        let (rt, lt) = (r.ticks_per_s.unwrap_or(0.0), l.ticks_per_s.unwrap_or(0.0));
         line("reference_ticks_per_s", Some(n), rt, "ticks/s");
         line("lockstep_ticks_per_s", Some(n), lt, "ticks/s");
         line("lockstep_over_reference", Some(n), lt / rt, "ratio");
@@ -231,7 +284,7 @@ fn run_in(dir: &Path, quick: bool) -> Result<(), String> {
         line(
             "peak_rss_mb",
             Some(n),
-            l["ipc"]["peak_rss_mb"].as_f64().unwrap_or(0.0),
+            l.ipc.as_ref().map_or(0.0, |i| i.peak_rss_mb),
             "MB",
         );
         // The same four hops with no work: the ceiling of lockstep here.
@@ -254,30 +307,17 @@ fn run_in(dir: &Path, quick: bool) -> Result<(), String> {
     let rt_secs = if quick { 10.0 } else { 120.0 };
     let sc = scenario(5, rt_secs);
     let s = run_one(dir, "realtime-5", &sc, "realtime", |_| {})?;
-    let lat = &s["ipc"]["sensor_to_command_latency"];
-    line(
-        "realtime_latency_p50_us",
-        Some(5),
-        lat["p50_us"].as_f64().unwrap_or(f64::NAN),
-        "us",
-    );
-    line(
-        "realtime_latency_p99_us",
-        Some(5),
-        lat["p99_us"].as_f64().unwrap_or(f64::NAN),
-        "us",
-    );
-    line(
-        "realtime_latency_max_us",
-        Some(5),
-        lat["max_us"].as_f64().unwrap_or(f64::NAN),
-        "us",
-    );
+    let lat = latency(&s);
+    let us = |f: fn(&Latency) -> f64| lat.map_or(f64::NAN, f);
+    line("realtime_latency_p50_us", Some(5), us(|l| l.p50_us), "us");
+    line("realtime_latency_p99_us", Some(5), us(|l| l.p99_us), "us");
+    line("realtime_latency_max_us", Some(5), us(|l| l.max_us), "us");
     line(
         "realtime_cpu_percent",
         Some(5),
-        s["ipc"]["cpu_percent_of_one_core"]
-            .as_f64()
+        s.ipc
+            .as_ref()
+            .and_then(|i| i.cpu_percent_of_one_core)
             .unwrap_or(f64::NAN),
         "percent of one core",
     );
@@ -287,13 +327,13 @@ fn run_in(dir: &Path, quick: bool) -> Result<(), String> {
     line(
         "realtime_peak_rss_mb",
         Some(5),
-        s["ipc"]["peak_rss_mb"].as_f64().unwrap_or(0.0),
+        s.ipc.as_ref().map_or(0.0, |i| i.peak_rss_mb),
         "MB",
     );
     Ok(())
 }
 
-/// How late this machine wakes a sleeping thread: `secs` of 10 ms sleeps
+/// How late the host wakes a sleeping thread: `secs` of 10 ms sleeps
 /// (the realtime fleet's own rhythm), p99 and max of the oversleep, µs.
 /// A realtime latency can never have a smaller tail than this.
 fn timer_oversleep(secs: f64) -> (f64, f64) {
@@ -319,49 +359,45 @@ fn num_cpus() -> usize {
 /// p50 and p99 of `count` ping-pong round trips with an echo process (the
 /// launcher binary's hidden `bench-echo` command), µs: send + notify, wait
 /// + drain on each side, as every hop of the fleet does.
-fn event_round_trip(count: usize) -> Result<(f64, f64), String> {
+fn event_round_trip(count: usize) -> Result<(f64, f64), BenchError> {
     let fleet_name = format!("bench-rt-{}", std::process::id());
-    let fleet = Fleet::new(&fleet_name).map_err(|e| e.to_string())?;
-    let node = fleet.node("bench").map_err(|e| e.to_string())?;
-    let mut ping = node.publisher::<u64>(&PING).map_err(|e| e.to_string())?;
-    let mut pong = node.subscriber::<u64>(&PONG).map_err(|e| e.to_string())?;
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let fleet = Fleet::new(&fleet_name).map_err(BenchError::ipc)?;
+    let node = fleet.node("bench").map_err(BenchError::ipc)?;
+    let mut ping = node.publisher::<u64>(&PING).map_err(BenchError::ipc)?;
+    let mut pong = node.subscriber::<u64>(&PONG).map_err(BenchError::ipc)?;
+    let exe = std::env::current_exe().map_err(BenchError::Spawn)?;
     let mut echo = std::process::Command::new(exe)
         .args(["bench-echo", "--fleet", &fleet_name])
         .spawn()
-        .map_err(|e| e.to_string())?;
+        .map_err(BenchError::Spawn)?;
     // Until the echo is listening.
     let start = Instant::now();
     let mut ready = false;
     while start.elapsed() < Duration::from_secs(10) && !ready {
-        ping.send(&0).map_err(|e| e.to_string())?;
+        ping.send(&0).map_err(BenchError::ipc)?;
         pong.wait(Duration::from_millis(10))
-            .map_err(|e| e.to_string())?;
-        pong.drain(|_, _| ready = true).map_err(|e| e.to_string())?;
+            .map_err(BenchError::ipc)?;
+        pong.drain(|_, _| ready = true).map_err(BenchError::ipc)?;
     }
     if !ready {
         let _ = echo.kill();
-        return Err("the echo process did not answer".into());
+        return Err(BenchError::Peer("the echo process did not answer"));
     }
     let mut rtt = Vec::with_capacity(count);
     for i in 1..=count as u64 {
         let t0 = Instant::now();
-        ping.send(&i).map_err(|e| e.to_string())?;
+        ping.send(&i).map_err(BenchError::ipc)?;
         let mut got = false;
         while !got {
-            if !pong
-                .wait(Duration::from_secs(2))
-                .map_err(|e| e.to_string())?
-            {
+            if !pong.wait(Duration::from_secs(2)).map_err(BenchError::ipc)? {
                 let _ = echo.kill();
-                return Err("the echo process stopped answering".into());
+                return Err(BenchError::Peer("the echo process stopped answering"));
             }
-            pong.drain(|v, _| got |= *v == i)
-                .map_err(|e| e.to_string())?;
+            pong.drain(|v, _| got |= *v == i).map_err(BenchError::ipc)?;
         }
         rtt.push(t0.elapsed().as_secs_f64() * 1e6);
     }
-    ping.send(&STOP).map_err(|e| e.to_string())?;
+    ping.send(&STOP).map_err(BenchError::ipc)?;
     let _ = echo.wait();
     drop((ping, pong, node));
     fleet.remove_domain_if_unused();
@@ -372,28 +408,25 @@ fn event_round_trip(count: usize) -> Result<(f64, f64), String> {
 
 /// The echo side of [`event_round_trip`].
 pub fn echo(fleet_name: &str) -> i32 {
-    let run = || -> Result<(), String> {
-        let fleet = Fleet::new(fleet_name).map_err(|e| e.to_string())?;
-        let node = fleet.node("echo").map_err(|e| e.to_string())?;
-        let mut ping = node.subscriber::<u64>(&PING).map_err(|e| e.to_string())?;
-        let mut pong = node.publisher::<u64>(&PONG).map_err(|e| e.to_string())?;
+    let run = || -> Result<(), BenchError> {
+        let fleet = Fleet::new(fleet_name).map_err(BenchError::ipc)?;
+        let node = fleet.node("echo").map_err(BenchError::ipc)?;
+        let mut ping = node.subscriber::<u64>(&PING).map_err(BenchError::ipc)?;
+        let mut pong = node.publisher::<u64>(&PONG).map_err(BenchError::ipc)?;
         let start = Instant::now();
         loop {
             let mut vals = Vec::new();
-            ping.drain(|v, _| vals.push(*v))
-                .map_err(|e| e.to_string())?;
+            ping.drain(|v, _| vals.push(*v)).map_err(BenchError::ipc)?;
             for v in vals {
                 if v == STOP {
                     return Ok(());
                 }
-                pong.send(&v).map_err(|e| e.to_string())?;
+                pong.send(&v).map_err(BenchError::ipc)?;
             }
-            if !ping
-                .wait(Duration::from_secs(1))
-                .map_err(|e| e.to_string())?
+            if !ping.wait(Duration::from_secs(1)).map_err(BenchError::ipc)?
                 && start.elapsed() > Duration::from_secs(600)
             {
-                return Err("no ping for a long time".into());
+                return Err(BenchError::Peer("no ping for a long time"));
             }
             if ipc::termination_requested() {
                 return Ok(());

@@ -1,4 +1,4 @@
-//! The launcher's command line (ARCHITECTURE.md "Command line contract")
+//! The launcher's command line (docs/architecture.md, "Command line contract")
 //! and how it resolves into one validated scenario.
 
 use clap::{Args, Parser, Subcommand};
@@ -26,6 +26,10 @@ pub enum Sub {
         /// A shorter run (under a minute).
         #[arg(long)]
         quick: bool,
+        /// Compare the figures with their targets (docs/benchmarks.md);
+        /// exit 1 if one is missed.
+        #[arg(long)]
+        check: bool,
         /// Measure only the cross-host latency: realtime runs on one host
         /// and split as SPEC (see the run's --hosts).
         #[arg(long, value_name = "SPEC")]
@@ -154,6 +158,8 @@ impl std::fmt::Display for UsageError {
         f.write_str(&self.0)
     }
 }
+
+impl std::error::Error for UsageError {}
 
 impl From<ScenarioError> for UsageError {
     fn from(e: ScenarioError) -> Self {

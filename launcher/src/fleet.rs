@@ -25,6 +25,25 @@ pub struct Proc {
     pub exit: Option<ExitStatus>,
 }
 
+/// Why a fleet process could not be started.
+#[derive(Debug, thiserror::Error)]
+pub enum SpawnError {
+    #[error("cannot find the `{bin}` binary next to the launcher ({}); build the workspace first (cargo build --release)", exe.display())]
+    NoBinary { bin: &'static str, exe: PathBuf },
+    #[error("log file for {name}: {source}")]
+    Log {
+        name: String,
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Namespace(#[from] super::hosts::HostError),
+    #[error("cannot start {}: {source}", exe.display())]
+    Start {
+        exe: PathBuf,
+        source: std::io::Error,
+    },
+}
+
 /// How a fleet process is started.
 pub struct Spawner {
     pub bin_dir: PathBuf,
@@ -56,7 +75,7 @@ impl Spawner {
 
     /// Starts `target`; its stdout and stderr go to `<out>/<name>.log`
     /// (appended, so a restarted process keeps the earlier log).
-    pub fn spawn(&self, target: Target, resume: bool) -> Result<Proc, String> {
+    pub fn spawn(&self, target: Target, resume: bool) -> Result<Proc, SpawnError> {
         let (bin, name) = match target {
             Target::World => ("world", "world".to_string()),
             Target::Coordinator => ("coordinator", "coordinator".to_string()),
@@ -64,17 +83,20 @@ impl Spawner {
         };
         let exe = self.bin_dir.join(bin);
         if !exe.is_file() {
-            return Err(format!(
-                "cannot find the `{bin}` binary next to the launcher ({}); build the workspace first (cargo build --release)",
-                exe.display()
-            ));
+            return Err(SpawnError::NoBinary { bin, exe });
         }
         let log = File::options()
             .create(true)
             .append(true)
             .open(self.out.join(format!("{name}.log")))
-            .map_err(|e| format!("log file for {name}: {e}"))?;
-        let log2 = log.try_clone().map_err(|e| e.to_string())?;
+            .map_err(|source| SpawnError::Log {
+                name: name.clone(),
+                source,
+            })?;
+        let log2 = log.try_clone().map_err(|source| SpawnError::Log {
+            name: name.clone(),
+            source,
+        })?;
         let mut cmd = Command::new(&exe);
         match target {
             Target::Vehicle(i) => {
@@ -113,7 +135,10 @@ impl Spawner {
             .stdout(Stdio::from(log))
             .stderr(Stdio::from(log2))
             .spawn()
-            .map_err(|e| format!("cannot start {}: {e}", exe.display()))?;
+            .map_err(|source| SpawnError::Start {
+                exe: exe.clone(),
+                source,
+            })?;
         Ok(Proc {
             target,
             child,

@@ -4,7 +4,7 @@
 //! the hub: its tunnel is a Zenoh router that listens on its links, every
 //! other host's tunnel is a Zenoh client that connects to it.
 //!
-//! On this machine the hosts are network namespaces (`isofl-<tag>-<k>`),
+//! On one machine the hosts are network namespaces (`isofl-<tag>-<k>`),
 //! each linked to the hub's namespace by a veth pair (10.77.k.1 on the hub,
 //! 10.77.k.2 on host k); nothing reaches the machine's own network. Where
 //! namespaces cannot be made (no root, no `ip`), the hosts share the
@@ -224,22 +224,22 @@ impl TunnelKind {
 
     /// Where the executable is, installing it into the tools folder on
     /// first use (`cargo install --locked`, pinned versions).
-    pub fn exe(&self) -> Result<PathBuf, String> {
+    pub fn exe(&self) -> Result<PathBuf, HostError> {
         self.exe_in(&project_root())
     }
 
     /// [`Self::exe`] for the workspace at `root`.
-    pub fn exe_in(&self, root: &Path) -> Result<PathBuf, String> {
+    pub fn exe_in(&self, root: &Path) -> Result<PathBuf, HostError> {
         let tools = root.join(".tools");
         let install = tools.join(format!("{}-{TUNNEL_VERSION}", self.exe_name()));
         let exe = install.join("bin").join(self.exe_name());
         if exe.is_file() {
             return Ok(exe);
         }
-        std::fs::create_dir_all(&tools).map_err(|e| format!("{}: {e}", tools.display()))?;
+        std::fs::create_dir_all(&tools).map_err(file_err(&tools))?;
         // One installer at a time (tests start several fleets at once).
         let lock_path = tools.join("install.lock");
-        let lock = File::create(&lock_path).map_err(|e| format!("{}: {e}", lock_path.display()))?;
+        let lock = File::create(&lock_path).map_err(file_err(&lock_path))?;
         // SAFETY: flock(2) on a descriptor we own; released when `lock` closes.
         unsafe {
             use std::os::fd::AsRawFd;
@@ -256,8 +256,8 @@ impl TunnelKind {
             install.display(),
             log_path.display()
         );
-        let log = File::create(&log_path).map_err(|e| format!("{}: {e}", log_path.display()))?;
-        let log2 = log.try_clone().map_err(|e| e.to_string())?;
+        let log = File::create(&log_path).map_err(file_err(&log_path))?;
+        let log2 = log.try_clone().map_err(file_err(&log_path))?;
         let mut cmd = Command::new(&cargo);
         cmd.args(["install", "--locked", "--root"]).arg(&install);
         match self {
@@ -276,16 +276,59 @@ impl TunnelKind {
             .stdout(log)
             .stderr(log2)
             .status()
-            .map_err(|e| format!("cannot run `{cargo} install`: {e}"))?;
+            .map_err(|source| HostError::Exec {
+                program: format!("{cargo} install"),
+                source,
+            })?;
         drop(lock);
         if !st.success() || !exe.is_file() {
-            return Err(format!(
-                "installing the link tunnel {} failed ({st}); see {}",
-                self.exe_name(),
-                log_path.display()
-            ));
+            return Err(HostError::Install {
+                exe: self.exe_name(),
+                status: st,
+                log: log_path,
+            });
         }
         Ok(exe)
+    }
+}
+
+/// Why the hosts of a fleet could not be set up or changed.
+#[derive(Debug, thiserror::Error)]
+pub enum HostError {
+    #[error("{}: {source}", path.display())]
+    File {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("cannot run `{program}`: {source}")]
+    Exec {
+        program: String,
+        source: std::io::Error,
+    },
+    #[error("`ip {args}` failed: {stderr}")]
+    Ip { args: String, stderr: String },
+    #[error("installing the link tunnel {exe} failed ({status}); see {}", log.display())]
+    Install {
+        exe: &'static str,
+        status: std::process::ExitStatus,
+        log: PathBuf,
+    },
+    #[error("the link tunnel of host {host} exited ({status}); see {}", log.display())]
+    TunnelExited {
+        host: String,
+        status: std::process::ExitStatus,
+        log: PathBuf,
+    },
+    #[error("no free TCP port on 127.0.0.1: {0}")]
+    NoPort(std::io::Error),
+    #[error("the hosts' iceoryx2 domains: {0}")]
+    Ipc(String),
+}
+
+fn file_err(path: &Path) -> impl FnOnce(std::io::Error) -> HostError + '_ {
+    move |source| HostError::File {
+        path: path.to_path_buf(),
+        source,
     }
 }
 
@@ -313,20 +356,22 @@ pub enum Net {
 
 const ZENOH_PORT: u16 = 7447;
 
-fn run_ip(args: &[&str]) -> Result<(), String> {
+fn run_ip(args: &[&str]) -> Result<(), HostError> {
     let out = Command::new("ip")
         .args(args)
         .stdin(Stdio::null())
         .output()
-        .map_err(|e| format!("cannot run `ip`: {e}"))?;
+        .map_err(|source| HostError::Exec {
+            program: "ip".into(),
+            source,
+        })?;
     if out.status.success() {
         Ok(())
     } else {
-        Err(format!(
-            "`ip {}` failed: {}",
-            args.join(" "),
-            String::from_utf8_lossy(&out.stderr).trim()
-        ))
+        Err(HostError::Ip {
+            args: args.join(" "),
+            stderr: String::from_utf8_lossy(&out.stderr).trim().to_string(),
+        })
     }
 }
 
@@ -360,7 +405,7 @@ pub fn stale_namespaces(fleet: &str) -> Vec<String> {
 
 impl Net {
     /// Sets up `hosts` namespaces linked to the hub's, or says why not.
-    fn netns(fleet: &str, hosts: usize) -> Result<Net, String> {
+    fn netns(fleet: &str, hosts: usize) -> Result<Net, HostError> {
         for stale in stale_namespaces(fleet) {
             tracing::info!(netns = stale, "removing a namespace left by an earlier run");
             let _ = run_ip(&["netns", "del", &stale]);
@@ -400,10 +445,9 @@ impl Net {
         }
     }
 
-    fn loopback() -> Result<Net, String> {
-        let l = std::net::TcpListener::bind("127.0.0.1:0")
-            .map_err(|e| format!("no free TCP port on 127.0.0.1: {e}"))?;
-        let port = l.local_addr().map_err(|e| e.to_string())?.port();
+    fn loopback() -> Result<Net, HostError> {
+        let l = std::net::TcpListener::bind("127.0.0.1:0").map_err(HostError::NoPort)?;
+        let port = l.local_addr().map_err(HostError::NoPort)?.port();
         Ok(Net::Loopback { port })
     }
 
@@ -467,7 +511,7 @@ impl Net {
     }
 
     /// Takes host `k`'s link down (true) or up (false).
-    fn set_link(&self, k: usize, down: bool) -> Result<(), String> {
+    fn set_link(&self, k: usize, down: bool) -> Result<(), HostError> {
         match self {
             Net::Netns { names } => run_ip(&[
                 "-n",
@@ -485,7 +529,7 @@ impl Net {
         if let Net::Netns { names } = self {
             for n in names.drain(..) {
                 if let Err(e) = run_ip(&["netns", "del", &n]) {
-                    tracing::warn!(netns = n, error = e, "cannot delete the namespace");
+                    tracing::warn!(netns = n, error = %e, "cannot delete the namespace");
                 }
             }
         }
@@ -530,12 +574,12 @@ pub struct HostRun {
 }
 
 /// The host domains of fleet `name` (h0 = the hub).
-pub fn domains(name: &str, layout: &Layout) -> Result<Vec<Fleet>, String> {
+pub fn domains(name: &str, layout: &Layout) -> Result<Vec<Fleet>, HostError> {
     (0..layout.hosts.len())
         .map(|k| {
             Fleet::on_host(name, &Layout::host_name(k))
                 .map(|f| f.with_remote(layout.remote_of(k)))
-                .map_err(|e| e.to_string())
+                .map_err(|e| HostError::Ipc(e.to_string()))
         })
         .collect()
 }
@@ -551,7 +595,7 @@ impl HostRun {
         kind: TunnelKind,
         out: &Path,
         hub_node: &FleetNode,
-    ) -> Result<HostRun, String> {
+    ) -> Result<HostRun, HostError> {
         let exe = kind.exe()?;
         let hosts = layout.hosts.len();
         let net = match net_choice {
@@ -578,7 +622,7 @@ impl HostRun {
             domains,
             cut: vec![false; hosts],
         };
-        let e = |e: ipc::IpcError| e.to_string();
+        let e = |e: ipc::IpcError| HostError::Ipc(e.to_string());
         run.hub_held = hub_node
             .hold_linked_services(&run.layout.bridged(0))
             .map_err(e)?;
@@ -594,14 +638,12 @@ impl HostRun {
         for k in 0..hosts {
             let dir = link_dir.join(Layout::host_name(k));
             let cfg = dir.join("config");
-            std::fs::create_dir_all(&cfg).map_err(|e| format!("{}: {e}", cfg.display()))?;
-            std::fs::write(
-                cfg.join("iceoryx2.toml"),
-                run.domains[k].config_toml().map_err(e)?,
-            )
-            .map_err(|e| format!("{}: {e}", cfg.display()))?;
-            std::fs::write(dir.join("zenoh.json5"), run.net.zenoh_config(k, hosts))
-                .map_err(|e| format!("{}: {e}", dir.display()))?;
+            std::fs::create_dir_all(&cfg).map_err(file_err(&cfg))?;
+            let toml = cfg.join("iceoryx2.toml");
+            std::fs::write(&toml, run.domains[k].config_toml().map_err(e)?)
+                .map_err(file_err(&toml))?;
+            let zenoh = dir.join("zenoh.json5");
+            std::fs::write(&zenoh, run.net.zenoh_config(k, hosts)).map_err(file_err(&zenoh))?;
             let mut t = Tunnel {
                 kind,
                 child: None,
@@ -638,7 +680,7 @@ impl HostRun {
     }
 
     /// Cuts host `k` off (its veth down; on loopback its tunnel stopped).
-    pub fn cut(&mut self, k: usize) -> Result<(), String> {
+    pub fn cut(&mut self, k: usize) -> Result<(), HostError> {
         self.cut[k] = true;
         match self.net {
             Net::Netns { .. } => self.net.set_link(k, true),
@@ -650,7 +692,7 @@ impl HostRun {
     }
 
     /// Reconnects host `k`.
-    pub fn reconnect(&mut self, k: usize) -> Result<(), String> {
+    pub fn reconnect(&mut self, k: usize) -> Result<(), HostError> {
         self.cut[k] = false;
         match self.net {
             Net::Netns { .. } => self.net.set_link(k, false),
@@ -665,7 +707,7 @@ impl HostRun {
     /// that host is cut off, as by `--cut`: logged (and printed when
     /// `show`), the fleet goes on. The hub's tunnel is every host's link:
     /// its exit is returned as the run's failure.
-    pub fn check_tunnels(&mut self, show: bool) -> Option<String> {
+    pub fn check_tunnels(&mut self, show: bool) -> Option<HostError> {
         for (k, t) in self.tunnels.iter_mut().enumerate() {
             let Some(c) = &mut t.child else {
                 continue;
@@ -674,11 +716,11 @@ impl HostRun {
                 continue;
             };
             t.child = None;
-            let log = t.log.display().to_string();
-            let what = format!(
-                "the link tunnel of host {} exited ({st}); see {log}",
-                Layout::host_name(k),
-            );
+            let what = HostError::TunnelExited {
+                host: Layout::host_name(k),
+                status: st,
+                log: t.log.clone(),
+            };
             if k == 0 {
                 return Some(what);
             }
@@ -730,13 +772,13 @@ impl Drop for HostRun {
 }
 
 impl Tunnel {
-    fn start(&mut self, exe: &Path) -> Result<(), String> {
+    fn start(&mut self, exe: &Path) -> Result<(), HostError> {
         let log = File::options()
             .create(true)
             .append(true)
             .open(&self.log)
-            .map_err(|e| format!("{}: {e}", self.log.display()))?;
-        let log2 = log.try_clone().map_err(|e| e.to_string())?;
+            .map_err(file_err(&self.log))?;
+        let log2 = log.try_clone().map_err(file_err(&self.log))?;
         let mut cmd = Command::new(exe);
         cmd.current_dir(&self.dir)
             .arg("--zenoh-config")
@@ -768,7 +810,10 @@ impl Tunnel {
             .stdout(log)
             .stderr(log2)
             .spawn()
-            .map_err(|e| format!("cannot start {}: {e}", exe.display()))?;
+            .map_err(|source| HostError::Exec {
+                program: exe.display().to_string(),
+                source,
+            })?;
         self.child = Some(child);
         Ok(())
     }
@@ -810,15 +855,11 @@ pub fn enter_namespace(
     cmd: &mut Command,
     netns: Option<&Path>,
     die_with_parent: bool,
-) -> Result<(), String> {
+) -> Result<(), HostError> {
     use std::os::fd::{AsRawFd, OwnedFd};
     use std::os::unix::process::CommandExt;
     let fd: Option<OwnedFd> = match netns {
-        Some(p) => Some(
-            File::open(p)
-                .map_err(|e| format!("namespace {}: {e}", p.display()))?
-                .into(),
-        ),
+        Some(p) => Some(File::open(p).map_err(file_err(p))?.into()),
         None => None,
     };
     let raw = fd.as_ref().map(|f| f.as_raw_fd());

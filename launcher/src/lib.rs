@@ -15,3 +15,4 @@ pub mod reference;
 pub mod report;
 pub mod run;
 pub mod skeleton;
+pub mod targets;

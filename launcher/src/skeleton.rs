@@ -4,8 +4,9 @@
 //! 8-byte message per hop exactly as the fleet does: truth → vehicles →
 //! reports → coordinator → setpoint → vehicles → commands → world, every
 //! hop a send + notify and a listener wait + drain. Its tick rate is the
-//! ceiling of any lockstep fleet built on these four hops on this machine.
+//! ceiling of any lockstep fleet built on these four hops on the same host.
 
+use crate::bench::BenchError;
 use fleet_common::ipc::{self, Fleet, Pub, ServiceSpec, Sub};
 use std::time::{Duration, Instant};
 
@@ -29,12 +30,12 @@ fn pack(tick: u64, id: usize) -> u64 {
     (tick << 8) | id as u64
 }
 
-fn err(e: ipc::IpcError) -> String {
-    e.to_string()
+fn err(e: ipc::IpcError) -> BenchError {
+    BenchError::ipc(e)
 }
 
 /// Waits on `sub` until `f` says done; false after [`SILENCE`] of nothing.
-fn wait_until(sub: &mut Sub<u64>, mut f: impl FnMut(u64) -> bool) -> Result<bool, String> {
+fn wait_until(sub: &mut Sub<u64>, mut f: impl FnMut(u64) -> bool) -> Result<bool, BenchError> {
     let mut last = Instant::now();
     loop {
         let mut done = false;
@@ -59,7 +60,7 @@ fn wait_until(sub: &mut Sub<u64>, mut f: impl FnMut(u64) -> bool) -> Result<bool
 
 /// One peer process: `vehicle` (with `id`) or `coordinator` (of `n`).
 pub fn peer(fleet_name: &str, role: &str, id: usize, n: usize) -> i32 {
-    let run = || -> Result<(), String> {
+    let run = || -> Result<(), BenchError> {
         let fleet = Fleet::new(fleet_name).map_err(err)?;
         let node = fleet.node(&format!("{role}-{id}")).map_err(err)?;
         match role {
@@ -79,7 +80,7 @@ pub fn peer(fleet_name: &str, role: &str, id: usize, n: usize) -> i32 {
                             false
                         }
                     })? {
-                        return Err("no truth".into());
+                        return Err(BenchError::Peer("no truth"));
                     }
                     let t = tick.expect("set when done");
                     if t == STOP {
@@ -136,12 +137,12 @@ pub fn peer(fleet_name: &str, role: &str, id: usize, n: usize) -> i32 {
                         return if stop {
                             Ok(())
                         } else {
-                            Err("no reports".into())
+                            Err(BenchError::Peer("no reports"))
                         };
                     }
                 }
             }
-            _ => Err(format!("unknown role {role}")),
+            _ => Err(BenchError::UnknownRole(role.to_string())),
         }
     };
     match run() {
@@ -156,26 +157,26 @@ pub fn peer(fleet_name: &str, role: &str, id: usize, n: usize) -> i32 {
 /// Runs `ticks` lockstep ticks of the empty fleet with `n` vehicles;
 /// returns ticks per second over ticks 1.. (tick 0 waits for everyone to
 /// connect).
-pub fn run(n: usize, ticks: u64) -> Result<f64, String> {
+pub fn run(n: usize, ticks: u64) -> Result<f64, BenchError> {
     let fleet_name = format!("bench-skel-{}", std::process::id());
     let fleet = Fleet::new(&fleet_name).map_err(err)?;
     let node = fleet.node("world").map_err(err)?;
     let mut truth: Pub<u64> = node.publisher(&TRUTH).map_err(err)?;
     let mut command: Sub<u64> = node.subscriber(&COMMAND).map_err(err)?;
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let exe = std::env::current_exe().map_err(BenchError::Spawn)?;
     let mut peers = Vec::new();
     let spawn = |role: &str, id: usize| {
         std::process::Command::new(&exe)
             .args(["bench-skeleton", "--fleet", &fleet_name, "--role", role])
             .args(["--id", &id.to_string(), "--n", &n.to_string()])
             .spawn()
-            .map_err(|e| e.to_string())
+            .map_err(BenchError::Spawn)
     };
     peers.push(spawn("coordinator", 0)?);
     for i in 0..n {
         peers.push(spawn("vehicle", i)?);
     }
-    let result = (|| -> Result<f64, String> {
+    let result = (|| -> Result<f64, BenchError> {
         let mut start = Instant::now();
         for t in 0..ticks {
             if t == 1 {
@@ -200,7 +201,7 @@ pub fn run(n: usize, ticks: u64) -> Result<f64, String> {
                     truth.send(&t).map_err(err)?;
                 }
                 if begun.elapsed() > SILENCE {
-                    return Err(format!("tick {t}: the skeleton peers stopped answering"));
+                    return Err(BenchError::Stalled(t));
                 }
             }
         }

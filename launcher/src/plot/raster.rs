@@ -140,14 +140,18 @@ pub(super) struct Png<'a> {
 }
 
 impl<'a> Png<'a> {
-    pub fn new(path: &'a Path, size: (u32, u32), font: &'static [u8]) -> Result<Self, String> {
+    pub fn new(
+        path: &'a Path,
+        size: (u32, u32),
+        font: &'static [u8],
+    ) -> Result<Self, ab_glyph::InvalidFont> {
         let n = (size.0 as usize * S as usize) * (size.1 as usize * S as usize);
         Ok(Png {
             path,
             size,
             rgb: vec![255; 3 * n],
             mask: vec![0; n],
-            font: FontRef::try_from_slice(font).map_err(|e| e.to_string())?,
+            font: FontRef::try_from_slice(font)?,
             written: false,
         })
     }
