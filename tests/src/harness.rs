@@ -3,6 +3,7 @@
 //! that nothing is left behind.
 
 use fleet_common::ipc::Fleet;
+use fleet_common::rundir::{RunDir, Summary};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
@@ -118,11 +119,12 @@ pub fn assert_nothing_left(fleet: &str) {
     );
 }
 
-/// Reads a run directory's `summary.json`.
-pub fn summary(dir: &Path) -> serde_json::Value {
-    let p = dir.join("summary.json");
-    let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-    serde_json::from_str(&text).expect("summary.json parses")
+/// Reads a run directory's `summary.json` (panics with the reason if it
+/// cannot be read or does not parse).
+pub fn summary(dir: &Path) -> Summary {
+    RunDir::new(dir)
+        .read_summary()
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// `dir/name`.

@@ -4,6 +4,7 @@
 //! fleet run of `gradient-kf` checks that too), and `launch.sh compare`
 //! writes its table. Each test prints its measured numbers.
 
+use fleet_common::rundir::{Metrics, Summary};
 use fleet_common::scenario::{Scenario, Strategy};
 use fleet_coordinator::Status;
 use fleet_launcher::cli::{resolve_scenario, RunArgs};
@@ -13,7 +14,6 @@ use fleet_tests::harness::{args, fleet_name, run_launcher, summary};
 use fleet_tests::scratch::Scratch;
 use fleet_world::rundir::{RunInfo, RunRecorder};
 use fleet_world::sim::load_terrain;
-use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -33,8 +33,8 @@ fn load(name: &str) -> (Scenario, PathBuf) {
 }
 
 /// Runs `sc` through the reference loop, calling `watch` with every
-/// status; returns summary.json.
-fn run_watch(sc: &Scenario, base: &Path, tag: &str, mut watch: impl FnMut(&Status)) -> Value {
+/// status; returns the run's metrics.
+fn run_watch(sc: &Scenario, base: &Path, tag: &str, mut watch: impl FnMut(&Status)) -> Metrics {
     let terrain = load_terrain(&sc.terrain, base).unwrap();
     let dir = Scratch::new(tag);
     let mut sim = RefSim::new(sc, terrain.clone());
@@ -55,7 +55,7 @@ fn run_watch(sc: &Scenario, base: &Path, tag: &str, mut watch: impl FnMut(&Statu
     rec.finish(sc, &info).unwrap()
 }
 
-fn run(sc: &Scenario, base: &Path, tag: &str) -> Value {
+fn run(sc: &Scenario, base: &Path, tag: &str) -> Metrics {
     run_watch(sc, base, tag, |_| {})
 }
 
@@ -67,31 +67,28 @@ struct Fig {
     omega: f64,
 }
 
-fn figs(label: &str, s: &Value) -> Fig {
-    let t = &s["tracking"];
-    assert!(
-        t["first_contact_s"].is_number(),
-        "{label}: no first contact"
-    );
-    assert!(t["loop_time_s"].is_number(), "{label}: no full loop");
+fn figs(label: &str, s: &Metrics) -> Fig {
+    let t = &s.tracking;
+    assert!(t.first_contact_s.is_some(), "{label}: no first contact");
+    assert!(t.loop_time_s.is_some(), "{label}: no full loop");
     let f = Fig {
-        rms: t["rms_distance_rel"].as_f64().unwrap(),
-        p95: t["p95_distance_rel"].as_f64().unwrap(),
-        coverage: t["coverage"].as_f64().unwrap(),
-        curvature: s["smoothness"]["rms_path_curvature"].as_f64().unwrap(),
-        omega: s["smoothness"]["rms_omega"].as_f64().unwrap(),
+        rms: t.rms_distance_rel.unwrap(),
+        p95: t.p95_distance_rel.unwrap(),
+        coverage: t.coverage.unwrap(),
+        curvature: s.smoothness.rms_path_curvature.unwrap(),
+        omega: s.smoothness.rms_omega.unwrap(),
     };
     println!(
         "{label}: rms {:.4} r_P, p95 {:.4} r_P, max {:.2}, coverage {:.4}, loop {:.2} s, \
          path curvature rms {:.3e}, omega rms {:.3}, radius rms {:.2e}",
         f.rms,
         f.p95,
-        t["max_distance"].as_f64().unwrap(),
+        t.max_distance.unwrap(),
         f.coverage,
-        t["loop_time_s"].as_f64().unwrap(),
+        t.loop_time_s.unwrap(),
         f.curvature,
         f.omega,
-        s["formation"]["rms_radius_error_rel"].as_f64().unwrap(),
+        s.formation.rms_radius_error_rel.unwrap(),
     );
     f
 }
@@ -209,7 +206,7 @@ fn adaptive_radius_halves_the_error_on_real_bathymetry() {
     assert!(adaptive.coverage >= fixed.coverage - 0.01);
     assert!(rmax - rmin > 100.0, "the radius never adapted");
     assert!(worst_shape < 0.2, "the polygon lost its shape");
-    let r_err = s["formation"]["rms_radius_error_rel"].as_f64().unwrap();
+    let r_err = s.formation.rms_radius_error_rel.unwrap();
     assert!(
         r_err < 0.05,
         "radius error against the commanded radius {r_err}"
@@ -243,8 +240,9 @@ fn gradient_kf_completes_every_scenario() {
 }
 
 /// Runs `extra` options on paper-fig5a for 25 s in lockstep over IPC and
-/// in the reference loop: the same vehicles.csv; returns the summary.
-fn fleet_equals_reference(tag: &str, extra: &[&str]) -> Value {
+/// in the reference loop: the same vehicles.csv; returns the lockstep
+/// run's summary and its scenario.toml.
+fn fleet_equals_reference(tag: &str, extra: &[&str]) -> (Summary, String) {
     let exe = fleet_tests::harness::fleet_exe();
     let dir = Scratch::new(tag);
     let ipc = dir.join("lockstep");
@@ -266,8 +264,8 @@ fn fleet_equals_reference(tag: &str, extra: &[&str]) -> Value {
     let g = run_launcher(exe, &b, Duration::from_secs(120));
     assert!(g.status.success(), "{}\n{}", g.status, g.stderr);
     let s = summary(&ipc);
-    assert_eq!(s["mode"], "lockstep");
-    assert!(s["tracking"]["first_contact_s"].is_number());
+    assert_eq!(s.mode, "lockstep");
+    assert!(s.tracking.first_contact_s.is_some());
     assert!(
         std::fs::read(ipc.join("vehicles.csv")).unwrap()
             == std::fs::read(reference.join("vehicles.csv")).unwrap(),
@@ -275,21 +273,18 @@ fn fleet_equals_reference(tag: &str, extra: &[&str]) -> Value {
     );
     println!(
         "{tag} lockstep: rms {:.4} r_P, identical to the reference",
-        s["tracking"]["rms_distance_rel"].as_f64().unwrap()
+        s.tracking.rms_distance_rel.unwrap()
     );
     let toml = std::fs::read_to_string(ipc.join("scenario.toml")).unwrap();
-    let mut s = s;
-    s["scenario_toml"] = Value::String(toml);
-    s
+    (s, toml)
 }
 
 /// gradient-kf through the real fleet (lockstep over IPC): same processes,
 /// same run directory, and the same vehicles.csv as the reference loop.
 #[test]
 fn gradient_kf_runs_in_the_fleet() {
-    let s = fleet_equals_reference("kf", &["--strategy", "gradient-kf"]);
-    assert_eq!(s["strategy"], "gradient-kf");
-    let toml = s["scenario_toml"].as_str().unwrap();
+    let (s, toml) = fleet_equals_reference("kf", &["--strategy", "gradient-kf"]);
+    assert_eq!(s.strategy, "gradient-kf");
     assert!(toml.contains("strategy = \"gradient-kf\""), "{toml}");
 }
 
@@ -297,14 +292,13 @@ fn gradient_kf_runs_in_the_fleet() {
 /// options reach the coordinator process, which stays deterministic.
 #[test]
 fn bias_correction_and_adaptive_radius_run_in_the_fleet() {
-    let s = fleet_equals_reference(
+    let (s, toml) = fleet_equals_reference(
         "bcad",
         &["--bias-correction", "on", "--adaptive-radius", "40,150"],
     );
-    let toml = s["scenario_toml"].as_str().unwrap();
     assert!(toml.contains("bias_correction = true"), "{toml}");
     assert!(toml.contains("adaptive_radius = [40.0, 150.0]"), "{toml}");
-    assert!(s["tracking"]["rms_distance_rel"].as_f64().unwrap() < 0.01);
+    assert!(s.tracking.rms_distance_rel.unwrap() < 0.01);
 }
 
 /// The new options reach the scenario, and bad values name the option.

@@ -62,23 +62,27 @@ fn lockstep_equals_reference(scenario: &str) {
         "{scenario}: lockstep vehicles.csv differs from the reference run"
     );
     let s = summary(&ipc);
-    assert_eq!(s["mode"], "lockstep");
-    assert_eq!(s["messages"]["rejected"], 0);
+    assert_eq!(s.mode, "lockstep");
+    assert_eq!(s.messages.rejected, 0);
     // 6000 ticks: every vehicle sent a report and a command per tick.
-    let services = &s["ipc"]["services"];
+    let services = &s
+        .ipc
+        .as_ref()
+        .expect("summary.json has the IPC figures")
+        .services;
     assert!(
-        services["report"]["sent"].as_u64().unwrap() >= 5 * 6000,
-        "{services}"
+        services.get("report").map_or(0, |v| v.sent) >= 5 * 6000,
+        "{services:?}"
     );
     assert!(
-        services["command"]["received"].as_u64().unwrap() >= 5 * 6000,
-        "{services}"
+        services.get("command").map_or(0, |v| v.received) >= 5 * 6000,
+        "{services:?}"
     );
     println!(
         "{scenario}: lockstep over IPC {:.0} ticks/s, identical vehicles.csv ({} bytes); RMS {:.4} r_P",
-        s["ticks_per_s"].as_f64().unwrap(),
+        s.ticks_per_s.unwrap_or(f64::NAN),
         a.len(),
-        s["tracking"]["rms_distance_rel"].as_f64().unwrap()
+        s.tracking.rms_distance_rel.unwrap()
     );
     assert_nothing_left(&fleet);
 }

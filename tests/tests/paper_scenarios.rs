@@ -4,50 +4,47 @@
 //! units of r_P), formation radius error, and coverage of the closed
 //! contour. Each test prints its measured numbers.
 
+use fleet_common::rundir::Metrics;
 use fleet_common::scenario::Scenario;
 use fleet_launcher::reference::run_reference;
 use fleet_tests::scratch::Scratch;
 use fleet_world::sim::load_terrain;
-use serde_json::Value;
 use std::path::Path;
 
-fn run(name: &str) -> Value {
+fn run(name: &str) -> Metrics {
     let sc = Scenario::builtin(name).unwrap();
     let terrain = load_terrain(&sc.terrain, Path::new(".")).unwrap();
     let dir = Scratch::new(name);
     let s = run_reference(&sc, terrain, dir.path(), &[], |_, _| {}).unwrap();
-    let t = &s["tracking"];
+    let t = &s.tracking;
     println!(
         "{name}: rms {:.4} r_P, p95 {:.4} r_P, max {:.2}, coverage {:.4}, first contact {:.2} s, loop {:.2} s, \
          radius rms {:.2e}, angle rms {:.2e}",
-        t["rms_distance_rel"].as_f64().unwrap(),
-        t["p95_distance_rel"].as_f64().unwrap(),
-        t["max_distance"].as_f64().unwrap(),
-        t["coverage"].as_f64().unwrap(),
-        t["first_contact_s"].as_f64().unwrap(),
-        t["loop_time_s"].as_f64().unwrap_or(f64::NAN),
-        s["formation"]["rms_radius_error_rel"].as_f64().unwrap(),
-        s["formation"]["rms_angle_error_rad"].as_f64().unwrap(),
+        t.rms_distance_rel.unwrap(),
+        t.p95_distance_rel.unwrap(),
+        t.max_distance.unwrap(),
+        t.coverage.unwrap(),
+        t.first_contact_s.unwrap(),
+        t.loop_time_s.unwrap_or(f64::NAN),
+        s.formation.rms_radius_error_rel.unwrap(),
+        s.formation.rms_angle_error_rad.unwrap(),
     );
     s
 }
 
-fn check(s: &Value, rms_max: f64, p95_max: Option<f64>) {
-    let t = &s["tracking"];
-    let rms = t["rms_distance_rel"].as_f64().unwrap();
-    let p95 = t["p95_distance_rel"].as_f64().unwrap();
-    assert!(
-        t["first_contact_s"].is_number(),
-        "never reached the isocline"
-    );
+fn check(s: &Metrics, rms_max: f64, p95_max: Option<f64>) {
+    let t = &s.tracking;
+    let rms = t.rms_distance_rel.unwrap();
+    let p95 = t.p95_distance_rel.unwrap();
+    assert!(t.first_contact_s.is_some(), "never reached the isocline");
     assert!(rms <= rms_max, "RMS distance {rms:.4} r_P > {rms_max}");
     if let Some(p) = p95_max {
         assert!(p95 <= p, "p95 distance {p95:.4} r_P > {p}");
     }
-    let cov = t["coverage"].as_f64().unwrap();
+    let cov = t.coverage.unwrap();
     assert!(cov >= 0.98, "coverage {cov}");
-    assert!(t["loop_time_s"].is_number(), "did not go all the way round");
-    let r = s["formation"]["rms_radius_error_rel"].as_f64().unwrap();
+    assert!(t.loop_time_s.is_some(), "did not go all the way round");
+    let r = s.formation.rms_radius_error_rel.unwrap();
     assert!(r <= 0.01, "radius RMS error {r}");
 }
 

@@ -72,28 +72,25 @@ fn strait_of_georgia_375m_isobath() {
 
     let scratch = Scratch::new("real-terrain");
     let s = run_reference(&sc, terrain, scratch.path(), &[], |_, _| {}).unwrap();
-    let t = &s["tracking"];
-    let rms = t["rms_distance_rel"].as_f64().unwrap();
-    let p95 = t["p95_distance_rel"].as_f64().unwrap();
-    let cov = t["coverage"].as_f64().unwrap();
-    let len = t["isocline_length"].as_f64().unwrap();
+    let t = &s.tracking;
+    let rms = t.rms_distance_rel.unwrap();
+    let p95 = t.p95_distance_rel.unwrap();
+    let cov = t.coverage.unwrap();
+    let len = t.isocline_length.unwrap();
     println!(
         "strait-of-georgia: rms {:.4} r_P, p95 {:.4} r_P, max {:.1} m, coverage {:.4}, \
          first contact {:.2} s, loop {:.2} s, isobath {:.0} m ({:.0} r_P), radius rms {:.2e}",
         rms,
         p95,
-        t["max_distance"].as_f64().unwrap(),
+        t.max_distance.unwrap(),
         cov,
-        t["first_contact_s"].as_f64().unwrap_or(f64::NAN),
-        t["loop_time_s"].as_f64().unwrap_or(f64::NAN),
+        t.first_contact_s.unwrap_or(f64::NAN),
+        t.loop_time_s.unwrap_or(f64::NAN),
         len,
         len / r_p,
-        s["formation"]["rms_radius_error_rel"].as_f64().unwrap(),
+        s.formation.rms_radius_error_rel.unwrap(),
     );
-    assert!(
-        t["first_contact_s"].is_number(),
-        "never reached the isobath"
-    );
+    assert!(t.first_contact_s.is_some(), "never reached the isobath");
     assert!(
         (len - line.length()).abs() < 1e-6 * line.length(),
         "the run tracked another line ({len} m) than the one nearest the start ({} m)",
@@ -101,10 +98,10 @@ fn strait_of_georgia_375m_isobath() {
     );
     assert!(len >= 50.0 * r_p, "isobath {len} m shorter than 50 r_P");
     assert!(
-        t["loop_time_s"].is_number(),
+        t.loop_time_s.is_some(),
         "did not go all the way round the closed isobath"
     );
     assert!(cov >= 0.95, "coverage {cov}");
     assert!(rms <= 0.20, "RMS distance {rms:.4} r_P > 0.20");
-    assert_eq!(s["vehicles"]["final_active"], s["vehicles"]["started"]);
+    assert_eq!(s.vehicles.final_active, s.vehicles.started);
 }

@@ -5,7 +5,9 @@
 //! clear error, never a panic.
 
 use fleet_common::msg::Report;
+use fleet_common::process::WORLD_NODE;
 use fleet_common::record::{Frame, Payload, Reader, Service, Writer};
+use fleet_common::rundir::RunDir;
 use fleet_tests::harness::{args, assert_nothing_left, fleet_name, run_launcher, Finished};
 use fleet_tests::scratch::Scratch;
 use std::path::{Path, PathBuf};
@@ -74,8 +76,16 @@ fn rewrite(path: &Path, out: &Path, mut edit: impl FnMut(&mut Frame)) -> PathBuf
     out.to_path_buf()
 }
 
-fn summary_of(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+/// The world's peak resident memory in run directory `dir`
+/// (`ipc-world.json`), kB.
+fn world_rss_kb(dir: &Path) -> f64 {
+    RunDir::new(dir)
+        .read_ipc_stats()
+        .unwrap_or_else(|e| panic!("{e}"))
+        .into_iter()
+        .find(|st| st.node == WORLD_NODE)
+        .unwrap_or_else(|| panic!("no ipc-world.json in {}", dir.display()))
+        .max_rss_kb as f64
 }
 
 /// "… N ticks (a..=b) of M recorded frames …" → N.
@@ -128,13 +138,8 @@ fn fig5b_replays_exactly_and_a_changed_report_is_the_first_difference() {
             == std::fs::read(plain.join("vehicles.csv")).unwrap(),
         "a recorded run differs from a plain one"
     );
-    let rss_kb = |d: &Path| {
-        summary_of(&d.join("ipc-world.json"))["max_rss_kb"]
-            .as_f64()
-            .unwrap()
-    };
     let file_kb = rec.metadata().unwrap().len() as f64 / 1024.0;
-    let grew = rss_kb(&out) - rss_kb(&plain);
+    let grew = world_rss_kb(&out) - world_rss_kb(&plain);
     assert!(
         grew < 0.2 * file_kb,
         "the recording world grew by {grew} kB for a {file_kb} kB file"

@@ -1,0 +1,181 @@
+//! The run directory as a contract: the same `vehicles.csv` as the release
+//! these checksums were recorded from, and one writer for every file.
+
+use fleet_tests::harness::{args, assert_nothing_left, fleet_exe, fleet_name, run_launcher};
+use fleet_tests::scratch::Scratch;
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Duration;
+
+/// sha256 of `vehicles.csv`, recorded from the release before the launcher
+/// got its own crate and the run directory its own module (`sha256sum`
+/// of the files these runs wrote then). Any change to them is a change in
+/// behaviour and must be explained, not re-recorded.
+const PAPER_FIG5A: &str = "0e6d1c305ad8d8ea214a05ffdd6faf99e377fba540a560c88a5b437f283d8a2a";
+const PAPER_FIG5B: &str = "6616d07313fa605b75e3246f2503fcb99225de5da9a8db2eb6e83b1d2c82b851";
+/// `paper-fig5a --kill 2@30` (lockstep; the reference loop's vehicle kill
+/// writes the same file).
+const PAPER_FIG5A_KILL_2_AT_30: &str =
+    "a78f35891ab6994db983e2c077693b30663f99db1f0b5fa8e8a5aa9677cd454c";
+
+fn sha256(path: &Path) -> String {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    Sha256::digest(&bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// Runs the launcher with `extra`, expects exit 0, returns its stderr.
+fn run_ok(out: &Path, extra: &[&str]) -> String {
+    let mut a = args(extra);
+    a.extend(args(&["--quiet", "--out", out.to_str().unwrap()]));
+    let f = run_launcher(fleet_exe(), &a, Duration::from_secs(300));
+    assert!(f.status.success(), "{a:?}: {}\n{}", f.status, f.stderr);
+    f.stderr
+}
+
+#[test]
+fn vehicles_csv_is_unchanged_in_every_mode() {
+    let dir = Scratch::new("checksums");
+    let cases: [(&str, &[&str], &str); 6] = [
+        (
+            "5a-ref",
+            &["--scenario", "paper-fig5a", "--mode", "reference"],
+            PAPER_FIG5A,
+        ),
+        (
+            "5a-lock",
+            &["--scenario", "paper-fig5a", "--mode", "lockstep"],
+            PAPER_FIG5A,
+        ),
+        (
+            "5b-ref",
+            &["--scenario", "paper-fig5b", "--mode", "reference"],
+            PAPER_FIG5B,
+        ),
+        (
+            "5b-lock",
+            &["--scenario", "paper-fig5b", "--mode", "lockstep"],
+            PAPER_FIG5B,
+        ),
+        (
+            "kill-lock",
+            &[
+                "--scenario",
+                "paper-fig5a",
+                "--mode",
+                "lockstep",
+                "--kill",
+                "2@30",
+            ],
+            PAPER_FIG5A_KILL_2_AT_30,
+        ),
+        (
+            "kill-ref",
+            &[
+                "--scenario",
+                "paper-fig5a",
+                "--mode",
+                "reference",
+                "--kill",
+                "2@30",
+            ],
+            PAPER_FIG5A_KILL_2_AT_30,
+        ),
+    ];
+    for (tag, extra, want) in cases {
+        let out = dir.join(tag);
+        let fleet = fleet_name(&format!("sum-{tag}"));
+        let mut a = extra.to_vec();
+        a.extend(["--fleet", &fleet]);
+        run_ok(&out, &a);
+        assert_eq!(sha256(&out.join("vehicles.csv")), want, "{tag}: {extra:?}");
+        assert_nothing_left(&fleet);
+    }
+}
+
+/// The files each process says it writes ("run directory: writes FILE"
+/// in its log; the launcher's on its stderr).
+fn writers(dir: &Path, launcher_stderr: &str) -> BTreeMap<String, Vec<String>> {
+    let mut logs = vec![("launcher".to_string(), launcher_stderr.to_string())];
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if let Some(node) = name.strip_suffix(".log") {
+            logs.push((node.to_string(), std::fs::read_to_string(e.path()).unwrap()));
+        }
+    }
+    let mut by_file: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    for (who, text) in logs {
+        for line in text.lines() {
+            if let Some(rest) = line.split("run directory: writes ").nth(1) {
+                let file = rest.split_whitespace().next().unwrap_or("").to_string();
+                by_file.entry(file).or_default().push(who.clone());
+            }
+        }
+    }
+    by_file
+}
+
+/// Who must write each file of a lockstep run with `--record`.
+fn owner(file: &str) -> Option<String> {
+    match file {
+        "scenario.toml" | "summary.json" | "plot.svg" | "plot.png" | "tracking.svg" => {
+            Some("launcher".into())
+        }
+        "vehicles.csv" | "formation.csv" | "metrics.json" | "bus.rec" => Some("world".into()),
+        f => f
+            .strip_prefix("ipc-")
+            .and_then(|n| n.strip_suffix(".json"))
+            .map(str::to_string),
+    }
+}
+
+#[test]
+fn every_run_directory_file_has_one_writer() {
+    let dir = Scratch::new("writers");
+    let out = dir.join("run");
+    let fleet = fleet_name("writers");
+    let stderr = run_ok(
+        &out,
+        &[
+            "--scenario",
+            "paper-fig5a",
+            "--duration",
+            "5",
+            "--mode",
+            "lockstep",
+            "--record",
+            "--kill",
+            "1@2",
+            "--restart",
+            "1@3",
+            "--fleet",
+            &fleet,
+        ],
+    );
+    let by_file = writers(&out, &stderr);
+    let mut files: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    for f in &files {
+        if f.ends_with(".log") {
+            continue; // each process's own log, written by its logger
+        }
+        let want = owner(f).unwrap_or_else(|| panic!("{f}: a file nobody should write"));
+        let got = by_file.get(f).cloned().unwrap_or_default();
+        assert_eq!(got, vec![want], "{f}: writers {got:?}");
+    }
+    for (f, who) in &by_file {
+        assert!(
+            files.contains(f),
+            "{who:?} said it writes {f}, which is not there"
+        );
+    }
+    assert!(files.iter().any(|f| f == "metrics.json"), "{files:?}");
+    assert_nothing_left(&fleet);
+}
