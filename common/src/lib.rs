@@ -3,6 +3,7 @@
 //! IPC plumbing (the only place that touches iceoryx2).
 
 pub mod control;
+pub mod gate;
 pub mod geom;
 pub mod ipc;
 pub mod msg;
