@@ -21,25 +21,11 @@ use std::time::Duration;
 /// The bound of every message type (for code generic over messages).
 pub use iceoryx2::prelude::ZeroCopySend;
 
-/// An IPC failure, with what was being done.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct IpcError {
-    pub what: String,
-}
-
-impl std::fmt::Display for IpcError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.what)
-    }
-}
-
-impl std::error::Error for IpcError {}
-
-fn err(what: impl Into<String>, e: impl Debug) -> IpcError {
-    IpcError {
-        what: format!("{}: {e:?}", what.into()),
-    }
-}
+mod error;
+pub use error::{
+    ConfigTomlError, FleetNameError, NodeCreateError, PortCreateError, ReceiveError, SendError,
+    ServiceOpenError, WaitError,
+};
 
 /// Quality of service of one fleet service (both its pub-sub and event
 /// halves). Everyone opens a service with the same spec.
@@ -159,23 +145,22 @@ pub struct NodeInfo {
 impl Fleet {
     /// Validates the fleet name (1 to 32 of `A-Z a-z 0-9 _ -`) and builds
     /// its config (prefix `isofl_<name>_`).
-    pub fn new(name: &str) -> Result<Fleet, IpcError> {
+    pub fn new(name: &str) -> Result<Fleet, FleetNameError> {
         if name.is_empty()
             || name.len() > 32
             || !name
                 .chars()
                 .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
         {
-            return Err(IpcError {
-                what: format!(
-                    "invalid fleet name `{name}`: use 1 to 32 letters, digits, `_` or `-`"
-                ),
-            });
+            return Err(FleetNameError::Fleet(name.to_string()));
         }
         let mut config = Config::global_config().clone();
         let prefix = format!("isofl_{name}_");
-        config.global.prefix = FileName::new(prefix.as_bytes())
-            .map_err(|e| err(format!("fleet prefix {prefix}"), e))?;
+        config.global.prefix =
+            FileName::new(prefix.as_bytes()).map_err(|e| FleetNameError::Prefix {
+                prefix: prefix.clone(),
+                cause: format!("{e:?}"),
+            })?;
         Ok(Fleet {
             name: name.to_string(),
             config,
@@ -187,7 +172,7 @@ impl Fleet {
     /// The fleet's domain on host `host` (1 to 8 of `a-z 0-9`) when the
     /// fleet spans hosts: prefix `isofl_<name>_<host>.`, so that every
     /// host's resources still start with the fleet's own prefix.
-    pub fn on_host(name: &str, host: &str) -> Result<Fleet, IpcError> {
+    pub fn on_host(name: &str, host: &str) -> Result<Fleet, FleetNameError> {
         let mut f = Fleet::new(name)?;
         if host.is_empty()
             || host.len() > 8
@@ -195,19 +180,20 @@ impl Fleet {
                 .chars()
                 .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit())
         {
-            return Err(IpcError {
-                what: format!("invalid host name `{host}`: use 1 to 8 of a-z and 0-9"),
-            });
+            return Err(FleetNameError::Host(host.to_string()));
         }
         f.host = Some(host.to_string());
         let prefix = f.prefix();
-        f.config.global.prefix = FileName::new(prefix.as_bytes())
-            .map_err(|e| err(format!("fleet prefix {prefix}"), e))?;
+        f.config.global.prefix =
+            FileName::new(prefix.as_bytes()).map_err(|e| FleetNameError::Prefix {
+                prefix: prefix.clone(),
+                cause: format!("{e:?}"),
+            })?;
         Ok(f)
     }
 
     /// [`Fleet::new`], or [`Fleet::on_host`] when `host` is given.
-    pub fn in_domain(name: &str, host: Option<&str>) -> Result<Fleet, IpcError> {
+    pub fn in_domain(name: &str, host: Option<&str>) -> Result<Fleet, FleetNameError> {
         match host {
             None => Fleet::new(name),
             Some(h) => Fleet::on_host(name, h),
@@ -241,23 +227,24 @@ impl Fleet {
     /// This domain's iceoryx2 configuration as TOML: what the link tunnel
     /// of this host reads (from `config/iceoryx2.toml` under its working
     /// directory) so that it joins exactly this domain.
-    pub fn config_toml(&self) -> Result<String, IpcError> {
-        toml::to_string(&self.config).map_err(|e| err("iceoryx2 config as TOML", e))
+    pub fn config_toml(&self) -> Result<String, ConfigTomlError> {
+        Ok(toml::to_string(&self.config)?)
     }
 
     /// Creates a node named `node_name` (e.g. `world`, `vehicle-3`).
-    pub fn node(&self, node_name: &str) -> Result<FleetNode, IpcError> {
-        let name =
-            NodeName::new(node_name).map_err(|e| err(format!("node name {node_name}"), e))?;
+    pub fn node(&self, node_name: &str) -> Result<FleetNode, NodeCreateError> {
+        let name = NodeName::new(node_name).map_err(|e| NodeCreateError::Name {
+            name: node_name.to_string(),
+            cause: format!("{e:?}"),
+        })?;
         let node = NodeBuilder::new()
             .name(&name)
             .config(&self.config)
             .create::<ipc::Service>()
-            .map_err(|e| {
-                err(
-                    format!("cannot create node `{node_name}` in fleet `{}`", self.name),
-                    e,
-                )
+            .map_err(|cause| NodeCreateError::Create {
+                node: node_name.to_string(),
+                fleet: self.name.clone(),
+                cause,
             })?;
         self.restrict_permissions();
         Ok(FleetNode {
@@ -419,8 +406,11 @@ impl FleetNode {
         &self.name
     }
 
-    fn service_name(spec: &ServiceSpec) -> Result<ServiceName, IpcError> {
-        ServiceName::new(spec.name).map_err(|e| err(format!("service name {}", spec.name), e))
+    fn service_name(spec: &ServiceSpec) -> Result<ServiceName, ServiceOpenError> {
+        ServiceName::new(spec.name).map_err(|e| ServiceOpenError::Name {
+            service: spec.name,
+            cause: format!("{e:?}"),
+        })
     }
 
     fn pubsub<T: Debug + ZeroCopySend + 'static>(
@@ -432,7 +422,7 @@ impl FleetNode {
             T,
             WireHeader,
         >,
-        IpcError,
+        ServiceOpenError,
     > {
         self.node
             .service_builder(&Self::service_name(spec)?)
@@ -444,13 +434,17 @@ impl FleetNode {
             .history_size(0)
             .max_nodes(PEERS + 8)
             .open_or_create()
-            .map_err(|e| err(format!("cannot open service `{}`", spec.name), e))
+            .map_err(|cause| ServiceOpenError::PubSub {
+                service: spec.name,
+                cause,
+            })
     }
 
     fn event(
         &self,
         spec: &ServiceSpec,
-    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, IpcError> {
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, ServiceOpenError>
+    {
         self.node
             .service_builder(&Self::service_name(spec)?)
             .event()
@@ -458,7 +452,10 @@ impl FleetNode {
             .max_listeners(spec.max_subscribers)
             .max_nodes(PEERS + 8)
             .open_or_create()
-            .map_err(|e| err(format!("cannot open event service `{}`", spec.name), e))
+            .map_err(|cause| ServiceOpenError::Event {
+                service: spec.name,
+                cause,
+            })
     }
 
     /// Opens (or creates) both halves of a service without keeping ports:
@@ -466,7 +463,7 @@ impl FleetNode {
     pub fn ensure_service<T: Debug + ZeroCopySend + 'static>(
         &self,
         spec: &ServiceSpec,
-    ) -> Result<(), IpcError> {
+    ) -> Result<(), ServiceOpenError> {
         self.hold_service::<T>(spec).map(drop)
     }
 
@@ -477,7 +474,7 @@ impl FleetNode {
     pub fn hold_service<T: Debug + ZeroCopySend + 'static>(
         &self,
         spec: &ServiceSpec,
-    ) -> Result<HeldService, IpcError> {
+    ) -> Result<HeldService, ServiceOpenError> {
         Ok(HeldService {
             _parts: vec![
                 Box::new(self.pubsub::<T>(spec)?),
@@ -489,7 +486,10 @@ impl FleetNode {
     /// [`Self::hold_service`] for the services named in `names`, of those a
     /// link carries (the fault services stay on the world's host: they
     /// serve lockstep only).
-    pub fn hold_linked_services(&self, names: &[&str]) -> Result<Vec<HeldService>, IpcError> {
+    pub fn hold_linked_services(
+        &self,
+        names: &[&str],
+    ) -> Result<Vec<HeldService>, ServiceOpenError> {
         use crate::msg::{Command, Report, SetpointFrame, StatusMsg, TruthFrame};
         let mut v = Vec::new();
         for n in names {
@@ -499,11 +499,7 @@ impl FleetNode {
                 "setpoint" => self.hold_service::<SetpointFrame>(&SETPOINT)?,
                 "command" => self.hold_service::<Command>(&COMMAND)?,
                 "status" => self.hold_service::<StatusMsg>(&STATUS)?,
-                other => {
-                    return Err(IpcError {
-                        what: format!("`{other}` is not a linked service"),
-                    })
-                }
+                other => return Err(ServiceOpenError::NotLinked(other.to_string())),
             });
         }
         Ok(v)
@@ -512,18 +508,24 @@ impl FleetNode {
     pub fn publisher<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
         spec: &ServiceSpec,
-    ) -> Result<Pub<T>, IpcError> {
+    ) -> Result<Pub<T>, PortCreateError> {
         let ps = self.pubsub::<T>(spec)?;
         let publisher = ps
             .publisher_builder()
             .max_loaned_samples(2)
             .create()
-            .map_err(|e| err(format!("cannot publish on `{}`", spec.name), e))?;
+            .map_err(|cause| PortCreateError::Publisher {
+                service: spec.name,
+                cause,
+            })?;
         let notifier = self
             .event(spec)?
             .notifier_builder()
             .create()
-            .map_err(|e| err(format!("cannot notify on `{}`", spec.name), e))?;
+            .map_err(|cause| PortCreateError::Notifier {
+                service: spec.name,
+                cause,
+            })?;
         Ok(Pub {
             publisher,
             notifier,
@@ -536,13 +538,16 @@ impl FleetNode {
     pub fn subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
         spec: &ServiceSpec,
-    ) -> Result<Sub<T>, IpcError> {
+    ) -> Result<Sub<T>, PortCreateError> {
         let mut sub = self.quiet_subscriber(spec)?;
         sub.listener = Some(
             self.event(spec)?
                 .listener_builder()
                 .create()
-                .map_err(|e| err(format!("cannot listen on `{}`", spec.name), e))?,
+                .map_err(|cause| PortCreateError::Listener {
+                    service: spec.name,
+                    cause,
+                })?,
         );
         Ok(sub)
     }
@@ -553,13 +558,16 @@ impl FleetNode {
     pub fn quiet_subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
         spec: &ServiceSpec,
-    ) -> Result<Sub<T>, IpcError> {
+    ) -> Result<Sub<T>, PortCreateError> {
         let ps = self.pubsub::<T>(spec)?;
         let subscriber = ps
             .subscriber_builder()
             .buffer_size(spec.buffer)
             .create()
-            .map_err(|e| err(format!("cannot subscribe to `{}`", spec.name), e))?;
+            .map_err(|cause| PortCreateError::Subscriber {
+                service: spec.name,
+                cause,
+            })?;
         Ok(Sub {
             subscriber,
             listener: None,
@@ -587,26 +595,31 @@ pub struct Pub<T: Debug + ZeroCopySend + Copy + 'static> {
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Pub<T> {
     /// Writes `value` into a loaned sample, sends it and wakes the readers.
-    pub fn send(&mut self, value: &T) -> Result<(), IpcError> {
+    pub fn send(&mut self, value: &T) -> Result<(), SendError> {
         self.send_with_layout(value, crate::msg::layout::fingerprint())
     }
 
     /// [`Self::send`] with another layout fingerprint in the header: for
     /// tests of the refusal of a foreign peer.
     #[doc(hidden)]
-    pub fn send_with_layout(&mut self, value: &T, layout: u64) -> Result<(), IpcError> {
+    pub fn send_with_layout(&mut self, value: &T, layout: u64) -> Result<(), SendError> {
         let mut sample = self
             .publisher
             .loan_uninit()
-            .map_err(|e| err(format!("loan on `{}`", self.name), e))?;
+            .map_err(|cause| SendError::Loan {
+                service: self.name,
+                cause,
+            })?;
         *sample.user_header_mut() = WireHeader { layout };
         let sample = sample.write_payload(*value);
-        sample
-            .send()
-            .map_err(|e| err(format!("send on `{}`", self.name), e))?;
-        self.notifier
-            .notify()
-            .map_err(|e| err(format!("notify on `{}`", self.name), e))?;
+        sample.send().map_err(|cause| SendError::Send {
+            service: self.name,
+            cause,
+        })?;
+        self.notifier.notify().map_err(|cause| SendError::Notify {
+            service: self.name,
+            cause,
+        })?;
         self.sent += 1;
         Ok(())
     }
@@ -642,7 +655,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
     /// counted (at N = 32, after one lockstep tick in eight); that is a
     /// wake-up, not a quiet slice: taking it for silence made the callers
     /// list the nodes (milliseconds each) in the middle of a tick.
-    pub fn wait(&self, timeout: Duration) -> Result<bool, IpcError> {
+    pub fn wait(&self, timeout: Duration) -> Result<bool, WaitError> {
         let Some(listener) = &self.listener else {
             std::thread::sleep(timeout);
             return Ok(false);
@@ -650,7 +663,10 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
         let start = std::time::Instant::now();
         let n = listener
             .timed_wait(|_| {}, timeout)
-            .map_err(|e| err(format!("wait on `{}`", self.name), e))?;
+            .map_err(|cause| WaitError {
+                service: self.name,
+                cause,
+            })?;
         let woken = n > 0 || start.elapsed() < timeout;
         if woken && self.linked {
             self.await_relayed_sample();
@@ -675,7 +691,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
     /// Receives every pending sample: `f(payload, sender's node id)`. A
     /// sample with another layout fingerprint is dropped and counted in
     /// `foreign` (the first one of each port is logged as an error).
-    pub fn drain(&mut self, mut f: impl FnMut(&T, u128)) -> Result<usize, IpcError> {
+    pub fn drain(&mut self, mut f: impl FnMut(&T, u128)) -> Result<usize, ReceiveError> {
         let mut n = 0;
         let ours = crate::msg::layout::fingerprint();
         loop {
@@ -700,7 +716,12 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
                     f(sample.payload(), id);
                 }
                 Ok(None) => break,
-                Err(e) => return Err(err(format!("receive on `{}`", self.name), e)),
+                Err(cause) => {
+                    return Err(ReceiveError {
+                        service: self.name,
+                        cause,
+                    })
+                }
             }
         }
         self.received += n as u64;

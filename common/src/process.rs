@@ -1,7 +1,7 @@
 //! What every fleet process is told on its command line by the launcher,
 //! and the timing rules of the two time modes.
 
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, ScenarioError};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -14,19 +14,51 @@ pub enum TimeMode {
     Realtime { speed: f64 },
 }
 
+/// A `--mode` / `--speed` pair that names no time mode ([`TimeMode::parse`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TimeModeError {
+    /// The realtime speed-up is out of range.
+    #[error("--speed must be in (0, 1000], got {0}")]
+    Speed(f64),
+    /// The mode is none of the known ones.
+    #[error("unknown mode `{0}` (expected lockstep, realtime or reference)")]
+    UnknownMode(String),
+}
+
+/// The scenario file a process was given cannot be used ([`load_scenario`]).
+#[derive(Debug, thiserror::Error)]
+pub enum LoadScenarioError {
+    /// The file cannot be read.
+    #[error("cannot read {}: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The file is not a valid scenario.
+    #[error("{}: {source}", path.display())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        source: ScenarioError,
+    },
+}
+
 impl TimeMode {
-    pub fn parse(mode: &str, speed: f64) -> Result<TimeMode, String> {
+    /// The time mode named by `--mode` (`lockstep` or `realtime`), with
+    /// realtime's `--speed`.
+    pub fn parse(mode: &str, speed: f64) -> Result<TimeMode, TimeModeError> {
         match mode {
             "lockstep" => Ok(TimeMode::Lockstep),
             "realtime" => {
                 if !(speed.is_finite() && speed > 0.0 && speed <= 1000.0) {
-                    return Err(format!("--speed must be in (0, 1000], got {speed}"));
+                    return Err(TimeModeError::Speed(speed));
                 }
                 Ok(TimeMode::Realtime { speed })
             }
-            other => Err(format!(
-                "unknown mode `{other}` (expected lockstep, realtime or reference)"
-            )),
+            other => Err(TimeModeError::UnknownMode(other.to_string())),
         }
     }
 
@@ -91,10 +123,15 @@ pub const EXIT_INTERRUPTED: i32 = 130;
 
 /// Loads the scenario a process was given (the launcher writes the fully
 /// resolved scenario into the run directory and passes that file).
-pub fn load_scenario(path: &Path) -> Result<Scenario, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    Scenario::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))
+pub fn load_scenario(path: &Path) -> Result<Scenario, LoadScenarioError> {
+    let text = std::fs::read_to_string(path).map_err(|source| LoadScenarioError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Scenario::from_toml(&text).map_err(|source| LoadScenarioError::Invalid {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// Where a process writes its IPC counters at exit (merged into
@@ -224,13 +261,13 @@ pub struct ProcessArgs {
 impl ProcessArgs {
     /// The fleet's namespace as this process sees it (its host's domain
     /// when the fleet spans hosts).
-    pub fn fleet(&self) -> Result<crate::ipc::Fleet, String> {
-        let f = crate::ipc::Fleet::in_domain(&self.fleet, self.host.as_deref());
-        Ok(f.map_err(|e| e.to_string())?
-            .with_remote(self.remote.clone()))
+    pub fn fleet(&self) -> Result<crate::ipc::Fleet, crate::ipc::FleetNameError> {
+        let f = crate::ipc::Fleet::in_domain(&self.fleet, self.host.as_deref())?;
+        Ok(f.with_remote(self.remote.clone()))
     }
 
-    pub fn time_mode(&self) -> Result<TimeMode, String> {
+    /// The time mode of `--mode` and `--speed`.
+    pub fn time_mode(&self) -> Result<TimeMode, TimeModeError> {
         TimeMode::parse(&self.mode, self.speed)
     }
 }

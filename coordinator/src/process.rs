@@ -5,18 +5,55 @@
 //! vehicles' reports and goes straight to formation keeping.
 
 use crate::{Coordinator, Report, Status};
+use fleet_common::gate::{Gate, Rule};
 use fleet_common::geom::v2;
-use fleet_common::ipc::{self, Pub, Sub};
-use fleet_common::msg::{
-    self, Bounds, SetpointEntry, SetpointFrame, StatusMsg, TruthFrame, Validate,
+use fleet_common::ipc::{
+    self, Fleet, FleetNameError, FleetNode, NodeCreateError, PortCreateError, Pub, ReceiveError,
+    SendError, Sub, WaitError,
 };
+use fleet_common::msg::{self, Bounds, SetpointEntry, SetpointFrame, StatusMsg, TruthFrame};
 use fleet_common::process::{
-    self, IpcStats, PortStats, ProcessArgs, TimeMode, EXIT_INTERRUPTED, EXIT_WORLD_LOST,
+    self, IpcStats, LoadScenarioError, PortStats, ProcessArgs, TimeMode, TimeModeError,
+    EXIT_INTERRUPTED, EXIT_WORLD_LOST,
 };
-use fleet_common::scenario::MAX_VEHICLES;
+use fleet_common::scenario::{Scenario, MAX_VEHICLES};
 use std::collections::BTreeMap;
 use std::time::Instant;
 use tracing::{info, warn};
+
+/// Why the coordinator stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum CoordinatorError {
+    /// The scenario file cannot be used.
+    #[error(transparent)]
+    Scenario(#[from] LoadScenarioError),
+    /// `--mode` / `--speed` name no time mode.
+    #[error(transparent)]
+    Mode(#[from] TimeModeError),
+    /// `--fleet` / `--host` name no fleet domain.
+    #[error(transparent)]
+    Fleet(#[from] FleetNameError),
+    /// The coordinator's node cannot be created.
+    #[error(transparent)]
+    Node(#[from] NodeCreateError),
+    /// A port cannot be created.
+    #[error(transparent)]
+    Port(#[from] PortCreateError),
+    /// A message cannot be sent.
+    #[error(transparent)]
+    Send(#[from] SendError),
+    /// Waiting on a service failed.
+    #[error(transparent)]
+    Wait(#[from] WaitError),
+    /// Receiving on a service failed.
+    #[error(transparent)]
+    Receive(#[from] ReceiveError),
+}
+
+/// Reports further ahead of the newest tick than this are refused.
+const REPORT_AHEAD: u64 = 1000;
+/// Reports further behind the newest tick than this are refused.
+const REPORT_BEHIND: u64 = 50;
 
 struct Ports {
     report: Sub<msg::Report>,
@@ -88,137 +125,223 @@ pub fn setpoint_frame(
 }
 
 /// Runs the coordinator until the world says stop; returns the exit status.
-pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
-    let sc = process::load_scenario(&args.scenario)?;
-    let mode = args.time_mode()?;
-    let fleet = args.fleet()?;
-    let node = fleet
-        .node(process::COORDINATOR_NODE)
-        .map_err(|e| e.to_string())?;
-    let e = |e: ipc::IpcError| e.to_string();
-    let mut p = Ports {
-        report: node.subscriber(&ipc::REPORT).map_err(e)?,
-        truth: node.quiet_subscriber(&ipc::TRUTH).map_err(e)?,
-        setpoint: node.publisher(&ipc::SETPOINT).map_err(e)?,
-        status: node.publisher(&ipc::STATUS).map_err(e)?,
-    };
-    let bounds = Bounds::for_scenario(&sc);
-    let n = sc.vehicles;
-    let mut coord = Coordinator::new(&sc);
-    let mut stats = IpcStats {
-        node: process::COORDINATOR_NODE.into(),
-        ..Default::default()
-    };
-    let mut rejected_reports = 0u64;
-    let mut rejected_truth = 0u64;
-    // Vehicles whose report each tick waits for.
-    let nodes = fleet.nodes();
-    let mut expected: Vec<bool> = (0..n)
-        .map(|i| {
-            !resume
-                || nodes
-                    .iter()
-                    .any(|x| x.alive && x.name == process::vehicle_node(i))
-        })
-        .collect();
-    let mut senders = ipc::Senders::new(&fleet);
-    let mut pending: BTreeMap<u64, Vec<Option<Report>>> = BTreeMap::new();
-    let mut latest: Vec<Option<(u64, Report)>> = vec![None; n];
-    let mut last_done: Option<u64> = None;
-    let mut first_seen: Option<Instant> = None;
-    let mut need_resume = resume;
-    let mut world_tick = 0u64;
-    // Which vehicles the world counts as alive at each tick (lockstep: the
-    // reports to wait for, so that a joining vehicle joins at the same tick
-    // in every run).
-    let mut alive_at: BTreeMap<u64, Vec<bool>> = BTreeMap::new();
-    let mut cpu = process::CpuMeter::default();
-    let mut last_sign_of_world = Instant::now();
-    info!(mode = mode.name(), resume, "coordinator up");
+pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, CoordinatorError> {
+    let mut c = CoordinatorProcess::open(args, resume)?;
     let code = loop {
         if ipc::termination_requested() {
             break EXIT_INTERRUPTED;
         }
-        let mut stop = false;
-        p.truth
-            .drain(|f, sender| match f.validate(&bounds) {
-                Ok(()) if !senders.is(sender, process::WORLD_NODE) => {
-                    rejected_truth += 1;
-                    stats.note_reject("truth", "not sent by the world's node");
-                }
-                Ok(()) => {
-                    stop |= f.stop();
-                    world_tick = world_tick.max(f.tick);
-                    let alive: Vec<bool> = f.vehicles[..n].iter().map(|v| v.alive()).collect();
-                    alive_at.insert(f.tick, alive);
-                }
-                Err(why) => {
-                    rejected_truth += 1;
-                    stats.note_reject("truth", why);
-                }
-            })
-            .map_err(e)?;
-        if stop {
-            cpu.stop();
+        if c.drain_truth()? {
+            c.cpu.stop();
             break 0;
         }
-        let horizon = last_done.map_or(world_tick, |t| t.max(world_tick));
-        p.report
-            .drain(|r, publisher| {
-                let ok = r
-                    .validate(&bounds)
-                    .and_then(|_| msg::check_tick(r.tick, horizon, 50, 1000));
-                if let Err(why) = ok {
-                    rejected_reports += 1;
-                    stats.note_reject("report", why);
-                    return;
-                }
-                let id = r.vehicle as usize;
-                if !senders.is(publisher, &process::vehicle_node(id)) {
-                    rejected_reports += 1;
-                    stats.note_reject("report", msg::Reject::Impostor(r.vehicle));
-                    return;
-                }
-                if last_done.is_some_and(|d| r.tick <= d) {
-                    return; // late or repeated: already decided
-                }
-                let rep = report_of(r);
-                if !expected[id] {
-                    info!(vehicle = id, tick = r.tick, "vehicle joined");
-                    expected[id] = true;
-                }
-                latest[id] = Some((r.tick, rep));
-                pending.entry(r.tick).or_insert_with(|| vec![None; n])[id] = Some(rep);
-            })
-            .map_err(e)?;
-        // Lockstep: the one pending tick. Realtime: the oldest pending tick,
-        // decided at once when a newer tick has begun (a late vehicle must
-        // not hold up the others; it acts on the newest setpoint it has).
-        let realtime = matches!(mode, TimeMode::Realtime { .. });
-        let chosen = if realtime {
-            pending.iter().next()
-        } else {
-            pending.iter().next_back()
-        };
-        let newer_begun = realtime && pending.len() > 1;
-        let Some((&target, _)) = chosen else {
-            if !p.report.wait(process::LIVENESS_SLICE).map_err(e)? {
-                if last_sign_of_world.elapsed() > process::WORLD_SILENCE
-                    && !fleet.is_alive(process::WORLD_NODE)
-                {
-                    warn!("the world is gone; stopping");
-                    break EXIT_WORLD_LOST;
-                }
-            } else {
-                last_sign_of_world = Instant::now();
+        c.gate_reports()?;
+        let Some((target, newer_begun)) = c.tick_to_decide() else {
+            if let Some(code) = c.wait_for_reports()? {
+                break code;
             }
             continue;
         };
-        last_sign_of_world = Instant::now();
-        let got = pending[&target].clone();
-        let first = *first_seen.get_or_insert_with(Instant::now);
+        c.last_sign_of_world = Instant::now();
+        if let Some(got) = c.reports_if_complete(target, newer_begun)? {
+            c.decide(target, &got)?;
+        }
+    };
+    c.write_stats();
+    info!(code, "coordinator down");
+    Ok(code)
+}
+
+/// Everything the coordinator's loop works with.
+struct CoordinatorProcess<'a> {
+    args: &'a ProcessArgs,
+    sc: Scenario,
+    mode: TimeMode,
+    fleet: Fleet,
+    p: Ports,
+    /// Kept after the ports (fields drop in order: the ports first).
+    _node: FleetNode,
+    gate: Gate,
+    coord: Coordinator,
+    stats: IpcStats,
+    /// Vehicles whose report each tick waits for.
+    expected: Vec<bool>,
+    pending: BTreeMap<u64, Vec<Option<Report>>>,
+    latest: Vec<Option<(u64, Report)>>,
+    last_done: Option<u64>,
+    first_seen: Option<Instant>,
+    need_resume: bool,
+    world_tick: u64,
+    /// Which vehicles the world counts as alive at each tick (lockstep:
+    /// the reports to wait for, so that a joining vehicle joins at the
+    /// same tick in every run).
+    alive_at: BTreeMap<u64, Vec<bool>>,
+    cpu: process::CpuMeter,
+    last_sign_of_world: Instant,
+}
+
+impl<'a> CoordinatorProcess<'a> {
+    /// Loads the scenario, opens the node and the ports; a resumed
+    /// coordinator waits for the vehicles whose nodes are alive.
+    fn open(args: &'a ProcessArgs, resume: bool) -> Result<Self, CoordinatorError> {
+        let sc = process::load_scenario(&args.scenario)?;
+        let mode = args.time_mode()?;
+        let fleet = args.fleet()?;
+        let node = fleet.node(process::COORDINATOR_NODE)?;
+        let p = Ports {
+            report: node.subscriber(&ipc::REPORT)?,
+            truth: node.quiet_subscriber(&ipc::TRUTH)?,
+            setpoint: node.publisher(&ipc::SETPOINT)?,
+            status: node.publisher(&ipc::STATUS)?,
+        };
+        let n = sc.vehicles;
+        let coord = Coordinator::new(&sc);
+        let nodes = fleet.nodes();
+        let expected: Vec<bool> = (0..n)
+            .map(|i| {
+                !resume
+                    || nodes
+                        .iter()
+                        .any(|x| x.alive && x.name == process::vehicle_node(i))
+            })
+            .collect();
+        let gate = Gate::new(&fleet, Bounds::for_scenario(&sc));
+        info!(mode = mode.name(), resume, "coordinator up");
+        Ok(CoordinatorProcess {
+            args,
+            sc,
+            mode,
+            fleet,
+            p,
+            _node: node,
+            gate,
+            coord,
+            stats: IpcStats {
+                node: process::COORDINATOR_NODE.into(),
+                ..Default::default()
+            },
+            expected,
+            pending: BTreeMap::new(),
+            latest: vec![None; n],
+            last_done: None,
+            first_seen: None,
+            need_resume: resume,
+            world_tick: 0,
+            alive_at: BTreeMap::new(),
+            cpu: process::CpuMeter::default(),
+            last_sign_of_world: Instant::now(),
+        })
+    }
+
+    /// Drains the world's truth through the gate: the newest tick and who
+    /// is alive at each. True once the world says stop.
+    fn drain_truth(&mut self) -> Result<bool, CoordinatorError> {
+        let mut stop = false;
+        let n = self.sc.vehicles;
+        let CoordinatorProcess {
+            p,
+            gate,
+            world_tick,
+            alive_at,
+            ..
+        } = self;
+        let rule = Rule::new(ipc::TRUTH.name, process::WORLD_NODE);
+        p.truth.drain(|f, sender| {
+            if gate.admit(f, sender, &rule) {
+                stop |= f.stop();
+                *world_tick = (*world_tick).max(f.tick);
+                let alive: Vec<bool> = f.vehicles[..n].iter().map(|v| v.alive()).collect();
+                alive_at.insert(f.tick, alive);
+            }
+        })?;
+        Ok(stop)
+    }
+
+    /// Drains the vehicles' reports through the gate into the pending
+    /// ticks (a report of a tick already decided is dropped).
+    fn gate_reports(&mut self) -> Result<(), CoordinatorError> {
+        let n = self.sc.vehicles;
+        let horizon = self
+            .last_done
+            .map_or(self.world_tick, |t| t.max(self.world_tick));
+        let CoordinatorProcess {
+            p,
+            gate,
+            expected,
+            pending,
+            latest,
+            last_done,
+            ..
+        } = self;
+        p.report.drain(|r, publisher| {
+            let id = r.vehicle as usize;
+            let from = process::vehicle_node(id);
+            let rule = Rule::new(ipc::REPORT.name, &from)
+                .ticks(r.tick, horizon, REPORT_BEHIND, REPORT_AHEAD)
+                .impostor(r.vehicle);
+            if !gate.admit(r, publisher, &rule) {
+                return;
+            }
+            if last_done.is_some_and(|d| r.tick <= d) {
+                return; // late or repeated: already decided
+            }
+            let rep = report_of(r);
+            if !expected[id] {
+                info!(vehicle = id, tick = r.tick, "vehicle joined");
+                expected[id] = true;
+            }
+            latest[id] = Some((r.tick, rep));
+            pending.entry(r.tick).or_insert_with(|| vec![None; n])[id] = Some(rep);
+        })?;
+        Ok(())
+    }
+
+    /// The tick to decide next, and whether a newer one has begun.
+    /// Lockstep: the one pending tick. Realtime: the oldest pending tick,
+    /// decided at once when a newer tick has begun (a late vehicle must
+    /// not hold up the others; it acts on the newest setpoint it has).
+    fn tick_to_decide(&self) -> Option<(u64, bool)> {
+        let realtime = matches!(self.mode, TimeMode::Realtime { .. });
+        let chosen = if realtime {
+            self.pending.iter().next()
+        } else {
+            self.pending.iter().next_back()
+        };
+        let newer_begun = realtime && self.pending.len() > 1;
+        chosen.map(|(&target, _)| (target, newer_begun))
+    }
+
+    /// Nothing pending: sleeps for a slice on the reports. Some exit
+    /// status once the world is gone.
+    fn wait_for_reports(&mut self) -> Result<Option<i32>, CoordinatorError> {
+        if !self.p.report.wait(process::LIVENESS_SLICE)? {
+            if self.last_sign_of_world.elapsed() > process::WORLD_SILENCE
+                && !self.fleet.is_alive(process::WORLD_NODE)
+            {
+                warn!("the world is gone; stopping");
+                return Ok(Some(EXIT_WORLD_LOST));
+            }
+        } else {
+            self.last_sign_of_world = Instant::now();
+        }
+        Ok(None)
+    }
+
+    /// The reports of tick `target` once it is to be decided: every
+    /// expected vehicle answered, or the wait is over. Otherwise waits a
+    /// slice for more (lockstep: noting the vehicles lost) and returns None.
+    fn reports_if_complete(
+        &mut self,
+        target: u64,
+        newer_begun: bool,
+    ) -> Result<Option<Vec<Option<Report>>>, CoordinatorError> {
+        let n = self.sc.vehicles;
+        let realtime = matches!(self.mode, TimeMode::Realtime { .. });
+        let got = self.pending[&target].clone();
+        let first = *self.first_seen.get_or_insert_with(Instant::now);
         if !realtime {
-            if let Some(alive) = alive_at.get(&target) {
+            if let Some(alive) = self.alive_at.get(&target) {
+                let expected = &mut self.expected;
                 for i in 0..n {
                     if alive[i] && !expected[i] {
                         info!(vehicle = i, tick = target, "vehicle joined");
@@ -226,89 +349,101 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, String> {
                     }
                 }
             }
-            alive_at = alive_at.split_off(&target.saturating_sub(1));
+            self.alive_at = self.alive_at.split_off(&target.saturating_sub(1));
         }
-        let complete = (0..n).all(|i| !expected[i] || got[i].is_some());
-        let timed_out = first.elapsed() > mode.report_wait(sc.dt) || newer_begun;
-        if !complete && !timed_out {
-            let left = mode.report_wait(sc.dt).saturating_sub(first.elapsed());
-            if !p
-                .report
-                .wait(left.min(process::LIVENESS_SLICE))
-                .map_err(e)?
-                // Lockstep: a quiet slice means someone may be dead; ask the
-                // node list (about 3 ms). Realtime never lists nodes here: a
-                // late report is normal jitter, and a silent vehicle drops
-                // out when its newest report is 0.5 s old.
-                && !realtime
-            {
-                let nodes = fleet.nodes();
-                for i in 0..n {
-                    if expected[i]
-                        && got[i].is_none()
-                        && !nodes
-                            .iter()
-                            .any(|x| x.alive && x.name == process::vehicle_node(i))
-                    {
-                        warn!(vehicle = i, tick = target, "vehicle lost");
-                        expected[i] = false;
-                    }
+        let complete = (0..n).all(|i| !self.expected[i] || got[i].is_some());
+        let report_wait = self.mode.report_wait(self.sc.dt);
+        let timed_out = first.elapsed() > report_wait || newer_begun;
+        if complete || timed_out {
+            return Ok(Some(got));
+        }
+        let left = report_wait.saturating_sub(first.elapsed());
+        if !self.p.report.wait(left.min(process::LIVENESS_SLICE))?
+            // Lockstep: a quiet slice means someone may be dead; ask the
+            // node list (about 3 ms). Realtime never lists nodes here: a
+            // late report is normal jitter, and a silent vehicle drops
+            // out when its newest report is 0.5 s old.
+            && !realtime
+        {
+            let nodes = self.fleet.nodes();
+            let expected = &mut self.expected;
+            for i in 0..n {
+                if expected[i]
+                    && got[i].is_none()
+                    && !nodes
+                        .iter()
+                        .any(|x| x.alive && x.name == process::vehicle_node(i))
+                {
+                    warn!(vehicle = i, tick = target, "vehicle lost");
+                    expected[i] = false;
                 }
             }
-            continue;
         }
-        // Decide tick `target`.
+        Ok(None)
+    }
+
+    /// Decides tick `target` on the reports `got`: steps the coordinator,
+    /// publishes the status and the setpoints.
+    fn decide(&mut self, target: u64, got: &[Option<Report>]) -> Result<(), CoordinatorError> {
+        let n = self.sc.vehicles;
         let mut reports: Vec<Report> = got.iter().flatten().copied().collect();
-        if matches!(mode, TimeMode::Realtime { .. }) {
+        if matches!(self.mode, TimeMode::Realtime { .. }) {
+            let (expected, latest) = (&self.expected, &self.latest);
             for i in 0..n {
                 if expected[i] && got[i].is_none() {
                     if let Some((t, r)) = latest[i] {
-                        if (target.saturating_sub(t) as f64) * sc.dt <= 0.5 {
+                        if (target.saturating_sub(t) as f64) * self.sc.dt <= 0.5 {
                             reports.push(r);
                         }
                     }
                 }
             }
         }
-        if need_resume && reports.len() >= 3 {
-            coord.resume_keeping(&reports);
-            need_resume = false;
+        if self.need_resume && reports.len() >= 3 {
+            self.coord.resume_keeping(&reports);
+            self.need_resume = false;
             info!(
                 tick = target,
                 vehicles = reports.len(),
                 "state rebuilt from reports; keeping formation"
             );
         }
-        let (setpoints, status) = coord.step(target, &reports);
-        p.status.send(&status_msg(&status)).map_err(e)?;
-        p.setpoint
-            .send(&setpoint_frame(target, n, &setpoints, &status))
-            .map_err(e)?;
-        last_done = Some(target);
-        cpu.tick(target);
-        first_seen = None;
-        pending = pending.split_off(&(target + 1));
-    };
-    stats.ports = vec![
-        PortStats::new(
-            "report",
-            0,
-            p.report.received,
-            rejected_reports + p.report.foreign,
-        ),
-        PortStats::new(
-            "truth",
-            0,
-            p.truth.received,
-            rejected_truth + p.truth.foreign,
-        ),
-        PortStats::new("setpoint", p.setpoint.sent, 0, 0),
-        PortStats::new("status", p.status.sent, 0, 0),
-    ];
-    stats.note_foreign("report", p.report.foreign);
-    stats.note_foreign("truth", p.truth.foreign);
-    cpu.record(&mut stats);
-    stats.write(&args.out);
-    info!(code, "coordinator down");
-    Ok(code)
+        let (setpoints, status) = self.coord.step(target, &reports);
+        self.p.status.send(&status_msg(&status))?;
+        self.p
+            .setpoint
+            .send(&setpoint_frame(target, n, &setpoints, &status))?;
+        self.last_done = Some(target);
+        self.cpu.tick(target);
+        self.first_seen = None;
+        self.pending = self.pending.split_off(&(target + 1));
+        Ok(())
+    }
+
+    /// Writes the coordinator's IPC counters into the run directory.
+    fn write_stats(&mut self) {
+        let (p, gate, stats) = (&self.p, &self.gate, &mut self.stats);
+        let (report, truth) = (ipc::REPORT.name, ipc::TRUTH.name);
+        stats.ports = vec![
+            PortStats::new(
+                report,
+                0,
+                p.report.received,
+                gate.rejected(report) + p.report.foreign,
+            ),
+            PortStats::new(
+                truth,
+                0,
+                p.truth.received,
+                gate.rejected(truth) + p.truth.foreign,
+            ),
+            PortStats::new(ipc::SETPOINT.name, p.setpoint.sent, 0, 0),
+            PortStats::new(ipc::STATUS.name, p.status.sent, 0, 0),
+        ];
+        gate.note_reasons(stats);
+        stats.note_foreign(report, p.report.foreign);
+        stats.note_foreign(truth, p.truth.foreign);
+        self.cpu.record(stats);
+        stats.write(&self.args.out);
+    }
 }

@@ -578,7 +578,9 @@ impl HostRun {
             domains,
             cut: vec![false; hosts],
         };
-        let e = |e: ipc::IpcError| e.to_string();
+        fn e(e: impl std::fmt::Display) -> String {
+            e.to_string()
+        }
         run.hub_held = hub_node
             .hold_linked_services(&run.layout.bridged(0))
             .map_err(e)?;

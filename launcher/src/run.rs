@@ -49,7 +49,7 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
     check_start(&sc, &terrain)?;
     let time_mode = match a.mode.as_str() {
         "reference" => None,
-        m => Some(TimeMode::parse(m, a.speed).map_err(UsageError)?),
+        m => Some(TimeMode::parse(m, a.speed).map_err(|e| UsageError(e.to_string()))?),
     };
     Fleet::new(&a.fleet).map_err(|e| UsageError(e.to_string()))?;
     let mut faults = Vec::new();
@@ -238,7 +238,9 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
     };
     let outcome = (|| -> Result<Outcome, String> {
         // Create every service with its QoS before anyone opens it.
-        let e = |e: ipc::IpcError| e.to_string();
+        fn e(e: impl std::fmt::Display) -> String {
+            e.to_string()
+        }
         node.ensure_service::<TruthFrame>(&ipc::TRUTH).map_err(e)?;
         node.ensure_service::<fleet_common::msg::Report>(&ipc::REPORT)
             .map_err(e)?;

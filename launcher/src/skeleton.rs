@@ -29,7 +29,7 @@ fn pack(tick: u64, id: usize) -> u64 {
     (tick << 8) | id as u64
 }
 
-fn err(e: ipc::IpcError) -> String {
+fn err(e: impl std::fmt::Display) -> String {
     e.to_string()
 }
 

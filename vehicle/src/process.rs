@@ -5,17 +5,89 @@
 
 use crate::Onboard;
 use fleet_common::control::Setpoint;
-use fleet_common::ipc::{self, Fleet, Pub, Sub};
-use fleet_common::msg::{Bounds, Command, Report, SetpointFrame, TruthFrame, Validate};
-use fleet_common::process::{
-    self, IpcStats, PortStats, ProcessArgs, TimeMode, EXIT_INTERRUPTED, EXIT_WORLD_LOST,
+use fleet_common::gate::{Gate, Rule};
+use fleet_common::ipc::{
+    self, Fleet, FleetNameError, FleetNode, NodeCreateError, PortCreateError, Pub, ReceiveError,
+    SendError, Sub, WaitError,
 };
+use fleet_common::msg::{Bounds, Command, Report, SetpointFrame, TruthFrame};
+use fleet_common::process::{
+    self, IpcStats, LoadScenarioError, PortStats, ProcessArgs, TimeMode, TimeModeError,
+    EXIT_INTERRUPTED, EXIT_WORLD_LOST,
+};
+use fleet_common::scenario::Scenario;
 use fleet_common::Vec2;
 use std::time::{Duration, Instant};
 use tracing::{debug, info, warn};
 
 /// How often an unanswered report is sent again (lockstep).
 const RESEND: Duration = Duration::from_millis(50);
+
+/// Why a vehicle stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum VehicleError {
+    /// The scenario file cannot be used.
+    #[error(transparent)]
+    Scenario(#[from] LoadScenarioError),
+    /// `--id` names no vehicle of the scenario.
+    #[error("--id {id}: the scenario has {vehicles} vehicles (ids 0..{})", vehicles.saturating_sub(1))]
+    UnknownId {
+        /// The id given.
+        id: usize,
+        /// The scenario's vehicles.
+        vehicles: usize,
+    },
+    /// `--mode` / `--speed` name no time mode.
+    #[error(transparent)]
+    Mode(#[from] TimeModeError),
+    /// `--fleet` / `--host` name no fleet domain.
+    #[error(transparent)]
+    Fleet(#[from] FleetNameError),
+    /// The vehicle's node cannot be created.
+    #[error(transparent)]
+    Node(#[from] NodeCreateError),
+    /// A port cannot be created.
+    #[error(transparent)]
+    Port(#[from] PortCreateError),
+    /// A message cannot be sent.
+    #[error(transparent)]
+    Send(#[from] SendError),
+    /// Waiting on a service failed.
+    #[error(transparent)]
+    Wait(#[from] WaitError),
+    /// Receiving on a service failed.
+    #[error(transparent)]
+    Receive(#[from] ReceiveError),
+}
+
+/// Runs vehicle `id` until the world says stop; returns the exit status.
+pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, VehicleError> {
+    let mut v = VehicleProcess::open(args, id)?;
+    let code = loop {
+        if ipc::termination_requested() {
+            break EXIT_INTERRUPTED;
+        }
+        match v.drain_truth()? {
+            Truth::Stop => {
+                v.cpu.stop();
+                break 0;
+            }
+            Truth::Nothing => {
+                if let Some(code) = v.wait_for_truth()? {
+                    break code;
+                }
+            }
+            Truth::Frame(f) => {
+                let report = v.report(&f)?;
+                let sp = v.setpoint_for(&report)?;
+                v.send_command(&f, sp.as_ref())?;
+            }
+        }
+    };
+    v.write_stats();
+    info!(vehicle = id, code, "vehicle down");
+    Ok(code)
+}
 
 struct Ports {
     truth: Sub<TruthFrame>,
@@ -24,122 +96,161 @@ struct Ports {
     command: Pub<Command>,
 }
 
-/// Runs vehicle `id` until the world says stop; returns the exit status.
-pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
-    let sc = process::load_scenario(&args.scenario)?;
-    if id >= sc.vehicles {
-        return Err(format!(
-            "--id {id}: the scenario has {} vehicles (ids 0..{})",
-            sc.vehicles,
-            sc.vehicles - 1
-        ));
+/// What the truth queue held.
+// A frame lives on the stack for one tick; boxing it would allocate per tick.
+#[allow(clippy::large_enum_variant)]
+enum Truth {
+    /// The world says the run is over.
+    Stop,
+    /// No frame newer than the last one acted on.
+    Nothing,
+    /// The newest frame, newer than the last one acted on.
+    Frame(TruthFrame),
+}
+
+/// Everything one vehicle's loop works with.
+struct VehicleProcess<'a> {
+    args: &'a ProcessArgs,
+    id: usize,
+    sc: Scenario,
+    mode: TimeMode,
+    fleet: Fleet,
+    p: Ports,
+    /// Kept after the ports (fields drop in order: the ports first).
+    _node: FleetNode,
+    gate: Gate,
+    onboard: Onboard,
+    stats: IpcStats,
+    last_tick: Option<u64>,
+    cpu: process::CpuMeter,
+    last_sign_of_world: Instant,
+    /// Newest setpoint seen (realtime acts on it when this tick's is late).
+    newest_sp: Option<(u64, Setpoint)>,
+    coordinator_seen_dead: bool,
+    link_silence_noted: bool,
+}
+
+impl<'a> VehicleProcess<'a> {
+    /// Loads the scenario, opens the node and the ports.
+    fn open(args: &'a ProcessArgs, id: usize) -> Result<Self, VehicleError> {
+        let sc = process::load_scenario(&args.scenario)?;
+        if id >= sc.vehicles {
+            return Err(VehicleError::UnknownId {
+                id,
+                vehicles: sc.vehicles,
+            });
+        }
+        let mode = args.time_mode()?;
+        let fleet = args.fleet()?;
+        let node_name = process::vehicle_node(id);
+        let node = fleet.node(&node_name)?;
+        let p = Ports {
+            truth: node.subscriber(&ipc::TRUTH)?,
+            // Realtime: the setpoint is only read when the next truth arrives
+            // (no second wake-up per tick).
+            setpoint: match mode {
+                TimeMode::Lockstep => node.subscriber(&ipc::SETPOINT),
+                TimeMode::Realtime { .. } => node.quiet_subscriber(&ipc::SETPOINT),
+            }?,
+            report: node.publisher(&ipc::REPORT)?,
+            command: node.publisher(&ipc::COMMAND)?,
+        };
+        let gate = Gate::new(&fleet, Bounds::for_scenario(&sc));
+        let onboard = Onboard::new(&sc, id);
+        info!(vehicle = id, mode = mode.name(), "vehicle up");
+        Ok(VehicleProcess {
+            args,
+            id,
+            sc,
+            mode,
+            fleet,
+            p,
+            _node: node,
+            gate,
+            onboard,
+            stats: IpcStats {
+                node: node_name,
+                ..Default::default()
+            },
+            last_tick: None,
+            cpu: process::CpuMeter::default(),
+            last_sign_of_world: Instant::now(),
+            newest_sp: None,
+            coordinator_seen_dead: false,
+            link_silence_noted: false,
+        })
     }
-    let mode = args.time_mode()?;
-    let fleet = args.fleet()?;
-    let node_name = process::vehicle_node(id);
-    let node = fleet.node(&node_name).map_err(|e| e.to_string())?;
-    let mut p = Ports {
-        truth: node.subscriber(&ipc::TRUTH).map_err(|e| e.to_string())?,
-        // Realtime: the setpoint is only read when the next truth arrives
-        // (no second wake-up per tick).
-        setpoint: match mode {
-            TimeMode::Lockstep => node.subscriber(&ipc::SETPOINT),
-            TimeMode::Realtime { .. } => node.quiet_subscriber(&ipc::SETPOINT),
-        }
-        .map_err(|e| e.to_string())?,
-        report: node.publisher(&ipc::REPORT).map_err(|e| e.to_string())?,
-        command: node.publisher(&ipc::COMMAND).map_err(|e| e.to_string())?,
-    };
-    let bounds = Bounds::for_scenario(&sc);
-    let mut senders = ipc::Senders::new(&fleet);
-    let mut onboard = Onboard::new(&sc, id);
-    let mut stats = IpcStats {
-        node: node_name.clone(),
-        ..Default::default()
-    };
-    info!(vehicle = id, mode = mode.name(), "vehicle up");
-    let mut last_tick: Option<u64> = None;
-    let mut cpu = process::CpuMeter::default();
-    let mut last_sign_of_world = Instant::now();
-    // Newest setpoint seen (realtime acts on it when this tick's is late).
-    let mut newest_sp: Option<(u64, Setpoint)> = None;
-    let mut coordinator_seen_dead = false;
-    let mut link_silence_noted = false;
-    let code = loop {
-        if ipc::termination_requested() {
-            break EXIT_INTERRUPTED;
-        }
+
+    /// Drains the truth queue through the gate.
+    fn drain_truth(&mut self) -> Result<Truth, VehicleError> {
         let mut frame: Option<TruthFrame> = None;
         let mut stop = false;
-        let mut rejected = 0;
-        p.truth
-            .drain(|f, sender| {
-                if !senders.is(sender, process::WORLD_NODE) {
-                    rejected += 1;
-                    stats.note_reject("truth", "not sent by the world's node");
-                    return;
-                }
-                if let Err(why) = f.validate(&bounds) {
-                    rejected += 1;
-                    stats.note_reject("truth", why);
-                    return;
-                }
-                if f.stop() {
-                    stop = true;
-                }
-
-                if frame.is_none_or(|g| f.tick > g.tick) {
-                    frame = Some(*f);
-                }
-            })
-            .map_err(|e| e.to_string())?;
-        p.truth.rejected += rejected;
-        if stop {
-            cpu.stop();
-            break 0;
-        }
-        let Some(f) = frame.filter(|f| last_tick.is_none_or(|t| f.tick > t)) else {
-            if !p
-                .truth
-                .wait(process::LIVENESS_SLICE)
-                .map_err(|e| e.to_string())?
-            {
-                if last_sign_of_world.elapsed() > process::WORLD_SILENCE
-                    && !fleet.is_alive(process::WORLD_NODE)
-                {
-                    warn!(vehicle = id, "the world is gone; stopping");
-                    break EXIT_WORLD_LOST;
-                }
-                if fleet.is_remote(process::WORLD_NODE)
-                    && !link_silence_noted
-                    && last_sign_of_world.elapsed() > process::WORLD_SILENCE
-                {
-                    // On another host, silence is a cut link until the
-                    // launcher says otherwise: keep waiting for it.
-                    warn!(
-                        vehicle = id,
-                        "no truth from the world (on another host) for 2 s; waiting for the link"
-                    );
-                    link_silence_noted = true;
-                }
-            } else {
-                if link_silence_noted {
-                    info!(vehicle = id, "the world is heard again");
-                    link_silence_noted = false;
-                }
-                last_sign_of_world = Instant::now();
+        let gate = &mut self.gate;
+        let rule = Rule::new(ipc::TRUTH.name, process::WORLD_NODE).sender_first();
+        self.p.truth.drain(|f, sender| {
+            if !gate.admit(f, sender, &rule) {
+                return;
             }
-            continue;
-        };
-        last_sign_of_world = Instant::now();
-        last_tick = Some(f.tick);
-        cpu.tick(f.tick);
-        let me = f.vehicles[id];
+            if f.stop() {
+                stop = true;
+            }
+            if frame.is_none_or(|g| f.tick > g.tick) {
+                frame = Some(*f);
+            }
+        })?;
+        if stop {
+            return Ok(Truth::Stop);
+        }
+        Ok(
+            match frame.filter(|f| self.last_tick.is_none_or(|t| f.tick > t)) {
+                Some(f) => Truth::Frame(f),
+                None => Truth::Nothing,
+            },
+        )
+    }
 
-        let m = onboard.sense(me.value());
+    /// Sleeps for a slice on the truth; notes the world's silence. Some
+    /// exit status once the world is gone.
+    fn wait_for_truth(&mut self) -> Result<Option<i32>, VehicleError> {
+        let id = self.id;
+        if !self.p.truth.wait(process::LIVENESS_SLICE)? {
+            let silent = self.last_sign_of_world.elapsed() > process::WORLD_SILENCE;
+            if silent && !self.fleet.is_alive(process::WORLD_NODE) {
+                warn!(vehicle = id, "the world is gone; stopping");
+                return Ok(Some(EXIT_WORLD_LOST));
+            }
+            if self.fleet.is_remote(process::WORLD_NODE)
+                && !self.link_silence_noted
+                && self.last_sign_of_world.elapsed() > process::WORLD_SILENCE
+            {
+                // On another host, silence is a cut link until the
+                // launcher says otherwise: keep waiting for it.
+                warn!(
+                    vehicle = id,
+                    "no truth from the world (on another host) for 2 s; waiting for the link"
+                );
+                self.link_silence_noted = true;
+            }
+        } else {
+            if self.link_silence_noted {
+                info!(vehicle = id, "the world is heard again");
+                self.link_silence_noted = false;
+            }
+            self.last_sign_of_world = Instant::now();
+        }
+        Ok(None)
+    }
+
+    /// Senses at the pose of truth `f` and reports it.
+    fn report(&mut self, f: &TruthFrame) -> Result<Report, VehicleError> {
+        self.last_sign_of_world = Instant::now();
+        self.last_tick = Some(f.tick);
+        self.cpu.tick(f.tick);
+        let me = f.vehicles[self.id];
+        let m = self.onboard.sense(me.value());
         let report = Report {
             tick: f.tick,
-            vehicle: id as u32,
+            vehicle: self.id as u32,
             flags: if m.is_some() {
                 Report::HAS_MEASUREMENT
             } else {
@@ -150,166 +261,134 @@ pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, String> {
             theta: me.theta,
             measurement: m.unwrap_or(0.0),
         };
-        p.report.send(&report).map_err(|e| e.to_string())?;
-        let sp = match mode {
+        self.p.report.send(&report)?;
+        Ok(report)
+    }
+
+    /// The setpoint to act on after `report`.
+    fn setpoint_for(&mut self, report: &Report) -> Result<Option<Setpoint>, VehicleError> {
+        Ok(match self.mode {
             // Lockstep: wait for the coordinator's answer to this report.
-            TimeMode::Lockstep => wait_setpoint(
-                &mut p,
-                &fleet,
-                &mut senders,
-                &bounds,
-                &mut stats,
-                &report,
-                id,
-                &mut coordinator_seen_dead,
-            )?,
+            TimeMode::Lockstep => self.wait_setpoint(report)?,
             // Realtime: act at once on the newest setpoint, while it is
             // fresh (1 s); then the vehicle holds station.
             TimeMode::Realtime { .. } => {
-                if let Some(s) = newest_setpoint(&mut p, &mut senders, &bounds, &mut stats, id)? {
-                    newest_sp = Some(s);
+                if let Some(s) = self.newest_setpoint()? {
+                    self.newest_sp = Some(s);
                 }
-                newest_sp
-                    .filter(|(t, _)| (f.tick.saturating_sub(*t) as f64) * sc.dt <= 1.0)
+                let dt = self.sc.dt;
+                self.newest_sp
+                    .filter(|(t, _)| (report.tick.saturating_sub(*t) as f64) * dt <= 1.0)
                     .map(|(_, s)| s)
             }
-        };
-        let (v, omega) = onboard.command(Vec2::new(me.x, me.y), me.theta, sp.as_ref());
-        p.command
-            .send(&Command {
-                tick: f.tick,
-                vehicle: id as u32,
-                _pad: 0,
-                sent_ns: ipc::monotonic_ns(),
-                v,
-                omega,
-            })
-            .map_err(|e| e.to_string())?;
-    };
-    stats.ports = vec![
-        PortStats::new(
-            p.truth.name,
-            0,
-            p.truth.received,
-            p.truth.rejected + p.truth.foreign,
-        ),
-        PortStats::new(
-            p.setpoint.name,
-            0,
-            p.setpoint.received,
-            p.setpoint.rejected + p.setpoint.foreign,
-        ),
-        PortStats::new(p.report.name, p.report.sent, 0, 0),
-        PortStats::new(p.command.name, p.command.sent, 0, 0),
-    ];
-    stats.note_foreign(p.truth.name, p.truth.foreign);
-    stats.note_foreign(p.setpoint.name, p.setpoint.foreign);
-    cpu.record(&mut stats);
-    stats.write(&args.out);
-    info!(vehicle = id, code, "vehicle down");
-    Ok(code)
-}
-
-/// The newest valid setpoint from the coordinator's node waiting in the
-/// queue, with its tick.
-fn newest_setpoint(
-    p: &mut Ports,
-    senders: &mut ipc::Senders,
-    bounds: &Bounds,
-    stats: &mut IpcStats,
-    id: usize,
-) -> Result<Option<(u64, Setpoint)>, String> {
-    let mut got: Option<(u64, Setpoint)> = None;
-    let mut rejected = 0;
-    p.setpoint
-        .drain(|f, sender| match f.validate(bounds) {
-            Ok(()) if senders.is(sender, process::COORDINATOR_NODE) => {
-                if got.is_none_or(|(t, _)| f.tick > t) {
-                    got = f.entries[id].to_setpoint().map(|s| (f.tick, s));
-                }
-            }
-            Ok(()) => {
-                rejected += 1;
-                stats.note_reject("setpoint", "not sent by the coordinator's node");
-            }
-            Err(why) => {
-                rejected += 1;
-                stats.note_reject("setpoint", why);
-            }
         })
-        .map_err(|e| e.to_string())?;
-    p.setpoint.rejected += rejected;
-    Ok(got)
-}
-
-/// Lockstep: waits for the setpoint answering `report`, re-sending the
-/// report every [`RESEND`] (a coordinator that has just started may not
-/// have been listening yet; the coordinator ignores repeats). Returns None
-/// when none comes in time, or at once while the coordinator is known dead
-/// (holding station costs no waiting); a restarted coordinator is noticed
-/// by its node.
-#[allow(clippy::too_many_arguments)]
-fn wait_setpoint(
-    p: &mut Ports,
-    fleet: &Fleet,
-    senders: &mut ipc::Senders,
-    bounds: &Bounds,
-    stats: &mut IpcStats,
-    report: &Report,
-    id: usize,
-    coordinator_dead: &mut bool,
-) -> Result<Option<Setpoint>, String> {
-    let tick = report.tick;
-    if *coordinator_dead {
-        if !fleet.is_alive(process::COORDINATOR_NODE) {
-            return Ok(None);
-        }
-        info!(vehicle = id, tick, "the coordinator is back");
-        *coordinator_dead = false;
     }
-    let start = Instant::now();
-    let deadline = start + TimeMode::Lockstep.setpoint_wait(0.0);
-    let mut last_send = start;
-    loop {
-        let mut got = None;
-        let mut rejected = 0;
-        p.setpoint
-            .drain(|f, sender| match f.validate(bounds) {
-                Ok(()) if !senders.is(sender, process::COORDINATOR_NODE) => {
-                    rejected += 1;
-                    stats.note_reject("setpoint", "not sent by the coordinator's node");
-                }
-                Ok(()) if f.tick == tick => got = f.entries[id].to_setpoint(),
-                Ok(()) => {}
-                Err(why) => {
-                    rejected += 1;
-                    stats.note_reject("setpoint", why);
-                }
-            })
-            .map_err(|e| e.to_string())?;
-        p.setpoint.rejected += rejected;
-        if got.is_some() {
-            return Ok(got);
-        }
-        let now = Instant::now();
-        if now >= deadline {
-            debug!(vehicle = id, tick, "no setpoint in time");
-            return Ok(None);
-        }
-        let slice = process::LIVENESS_SLICE.min(deadline - now);
-        if !p.setpoint.wait(slice).map_err(|e| e.to_string())? {
-            if !fleet.is_alive(process::COORDINATOR_NODE) {
-                warn!(
-                    vehicle = id,
-                    tick, "coordinator is not alive: holding station"
-                );
-                *coordinator_dead = true;
+
+    /// Steers toward `sp` from truth `f`'s pose and sends the command.
+    fn send_command(&mut self, f: &TruthFrame, sp: Option<&Setpoint>) -> Result<(), VehicleError> {
+        let me = f.vehicles[self.id];
+        let (v, omega) = self.onboard.command(Vec2::new(me.x, me.y), me.theta, sp);
+        self.p.command.send(&Command {
+            tick: f.tick,
+            vehicle: self.id as u32,
+            _pad: 0,
+            sent_ns: ipc::monotonic_ns(),
+            v,
+            omega,
+        })?;
+        Ok(())
+    }
+
+    /// The newest valid setpoint from the coordinator's node waiting in
+    /// the queue, with its tick.
+    fn newest_setpoint(&mut self) -> Result<Option<(u64, Setpoint)>, VehicleError> {
+        let mut got: Option<(u64, Setpoint)> = None;
+        let (gate, id) = (&mut self.gate, self.id);
+        let rule = Rule::new(ipc::SETPOINT.name, process::COORDINATOR_NODE);
+        self.p.setpoint.drain(|f, sender| {
+            if gate.admit(f, sender, &rule) && got.is_none_or(|(t, _)| f.tick > t) {
+                got = f.entries[id].to_setpoint().map(|s| (f.tick, s));
+            }
+        })?;
+        Ok(got)
+    }
+
+    /// Lockstep: waits for the setpoint answering `report`, re-sending the
+    /// report every [`RESEND`] (a coordinator that has just started may
+    /// not have been listening yet; the coordinator ignores repeats).
+    /// Returns None when none comes in time, or at once while the
+    /// coordinator is known dead (holding station costs no waiting); a
+    /// restarted coordinator is noticed by its node.
+    fn wait_setpoint(&mut self, report: &Report) -> Result<Option<Setpoint>, VehicleError> {
+        let (tick, id) = (report.tick, self.id);
+        if self.coordinator_seen_dead {
+            if !self.fleet.is_alive(process::COORDINATOR_NODE) {
                 return Ok(None);
             }
-            if last_send.elapsed() >= RESEND {
-                p.report.send(report).map_err(|e| e.to_string())?;
-                last_send = Instant::now();
+            info!(vehicle = id, tick, "the coordinator is back");
+            self.coordinator_seen_dead = false;
+        }
+        let start = Instant::now();
+        let deadline = start + TimeMode::Lockstep.setpoint_wait(0.0);
+        let mut last_send = start;
+        let rule = Rule::new(ipc::SETPOINT.name, process::COORDINATOR_NODE);
+        loop {
+            let mut got = None;
+            let gate = &mut self.gate;
+            self.p.setpoint.drain(|f, sender| {
+                if gate.admit(f, sender, &rule) && f.tick == tick {
+                    got = f.entries[id].to_setpoint();
+                }
+            })?;
+            if got.is_some() {
+                return Ok(got);
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                debug!(vehicle = id, tick, "no setpoint in time");
+                return Ok(None);
+            }
+            let slice = process::LIVENESS_SLICE.min(deadline - now);
+            if !self.p.setpoint.wait(slice)? {
+                if !self.fleet.is_alive(process::COORDINATOR_NODE) {
+                    warn!(
+                        vehicle = id,
+                        tick, "coordinator is not alive: holding station"
+                    );
+                    self.coordinator_seen_dead = true;
+                    return Ok(None);
+                }
+                if last_send.elapsed() >= RESEND {
+                    self.p.report.send(report)?;
+                    last_send = Instant::now();
+                }
             }
         }
+    }
+
+    /// Writes the vehicle's IPC counters into the run directory.
+    fn write_stats(&mut self) {
+        let (p, gate, stats) = (&self.p, &self.gate, &mut self.stats);
+        stats.ports = vec![
+            PortStats::new(
+                p.truth.name,
+                0,
+                p.truth.received,
+                gate.rejected(p.truth.name) + p.truth.foreign,
+            ),
+            PortStats::new(
+                p.setpoint.name,
+                0,
+                p.setpoint.received,
+                gate.rejected(p.setpoint.name) + p.setpoint.foreign,
+            ),
+            PortStats::new(p.report.name, p.report.sent, 0, 0),
+            PortStats::new(p.command.name, p.command.sent, 0, 0),
+        ];
+        gate.note_reasons(stats);
+        stats.note_foreign(p.truth.name, p.truth.foreign);
+        stats.note_foreign(p.setpoint.name, p.setpoint.foreign);
+        self.cpu.record(stats);
+        stats.write(&self.args.out);
     }
 }

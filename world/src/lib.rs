@@ -3,8 +3,11 @@
 //! `main.rs` is the adapter.
 
 pub mod asc;
+pub mod bus;
 pub mod contour;
 pub mod dynamics;
+pub mod error;
+mod inputs;
 pub mod metrics;
 pub mod process;
 pub mod rundir;
