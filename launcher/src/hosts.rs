@@ -322,7 +322,7 @@ pub enum HostError {
     #[error("no free TCP port on 127.0.0.1: {0}")]
     NoPort(std::io::Error),
     #[error("the hosts' iceoryx2 domains: {0}")]
-    Ipc(String),
+    Ipc(Box<dyn std::error::Error + Send + Sync>),
 }
 
 fn file_err(path: &Path) -> impl FnOnce(std::io::Error) -> HostError + '_ {
@@ -579,7 +579,7 @@ pub fn domains(name: &str, layout: &Layout) -> Result<Vec<Fleet>, HostError> {
         .map(|k| {
             Fleet::on_host(name, &Layout::host_name(k))
                 .map(|f| f.with_remote(layout.remote_of(k)))
-                .map_err(|e| HostError::Ipc(e.to_string()))
+                .map_err(|e| HostError::Ipc(Box::new(e)))
         })
         .collect()
 }
@@ -622,7 +622,9 @@ impl HostRun {
             domains,
             cut: vec![false; hosts],
         };
-        let e = |e: ipc::IpcError| HostError::Ipc(e.to_string());
+        fn e(e: impl std::error::Error + Send + Sync + 'static) -> HostError {
+            HostError::Ipc(Box::new(e))
+        }
         run.hub_held = hub_node
             .hold_linked_services(&run.layout.bridged(0))
             .map_err(e)?;

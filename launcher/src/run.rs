@@ -47,7 +47,7 @@ pub enum RunError {
     #[error("fleet `{fleet}` is already running on this host (nodes: {}); pick another --fleet", nodes.join(", "))]
     FleetRunning { fleet: String, nodes: Vec<String> },
     #[error("{0}")]
-    Ipc(String),
+    Ipc(Box<dyn std::error::Error + Send + Sync>),
     #[error(transparent)]
     Spawn(#[from] SpawnError),
     #[error(transparent)]
@@ -70,8 +70,8 @@ pub enum RunError {
     Plots(#[from] crate::plot::PlotError),
 }
 
-fn ipc_err(e: impl std::fmt::Display) -> RunError {
-    RunError::Ipc(e.to_string())
+fn ipc_err(e: impl std::error::Error + Send + Sync + 'static) -> RunError {
+    RunError::Ipc(Box::new(e))
 }
 
 /// Everything checked before a single process starts.
@@ -95,7 +95,7 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
     check_start(&sc, &terrain)?;
     let time_mode = match a.mode.as_str() {
         "reference" => None,
-        m => Some(TimeMode::parse(m, a.speed).map_err(UsageError)?),
+        m => Some(TimeMode::parse(m, a.speed).map_err(|e| UsageError(e.to_string()))?),
     };
     Fleet::new(&a.fleet).map_err(|e| UsageError(e.to_string()))?;
     let mut faults = Vec::new();
@@ -280,19 +280,23 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
     };
     let outcome = (|| -> Result<Outcome, RunError> {
         // Create every service with its QoS before anyone opens it.
-        let e = ipc_err;
-        node.ensure_service::<TruthFrame>(&ipc::TRUTH).map_err(e)?;
+        node.ensure_service::<TruthFrame>(&ipc::TRUTH)
+            .map_err(ipc_err)?;
         node.ensure_service::<fleet_common::msg::Report>(&ipc::REPORT)
-            .map_err(e)?;
+            .map_err(ipc_err)?;
         node.ensure_service::<fleet_common::msg::SetpointFrame>(&ipc::SETPOINT)
-            .map_err(e)?;
+            .map_err(ipc_err)?;
         node.ensure_service::<fleet_common::msg::Command>(&ipc::COMMAND)
-            .map_err(e)?;
+            .map_err(ipc_err)?;
         let mut status = node
             .quiet_subscriber::<StatusMsg>(&ipc::STATUS)
-            .map_err(e)?;
-        let mut fault_sub = node.subscriber::<FaultSignal>(&ipc::FAULT).map_err(e)?;
-        let mut fault_ack = node.publisher::<FaultSignal>(&ipc::FAULT_ACK).map_err(e)?;
+            .map_err(ipc_err)?;
+        let mut fault_sub = node
+            .subscriber::<FaultSignal>(&ipc::FAULT)
+            .map_err(ipc_err)?;
+        let mut fault_ack = node
+            .publisher::<FaultSignal>(&ipc::FAULT_ACK)
+            .map_err(ipc_err)?;
         let lockstep = matches!(tm, TimeMode::Lockstep);
         let mut host_run = match &plan.layout {
             None => None,
@@ -370,7 +374,7 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                         newest = Some(*s);
                     }
                 })
-                .map_err(e)?;
+                .map_err(ipc_err)?;
             if let Some(s) = newest {
                 newest_tick = newest_tick.max(s.tick);
                 let c = fleet_common::geom::v2(s.centroid[0], s.centroid[1]);
@@ -390,7 +394,7 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                         holds.push(*f)
                     }
                 })
-                .map_err(e)?;
+                .map_err(ipc_err)?;
             for h in holds {
                 if let Some(inj) = injected.get_mut(h.index as usize) {
                     if !inj.done && inj.fault.tick == h.tick {
@@ -399,7 +403,7 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                     }
                 }
                 // Acknowledge even a repeated signal: the world is waiting.
-                fault_ack.send(&h).map_err(e)?;
+                fault_ack.send(&h).map_err(ipc_err)?;
             }
             if !lockstep {
                 for inj in injected

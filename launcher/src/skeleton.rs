@@ -30,7 +30,7 @@ fn pack(tick: u64, id: usize) -> u64 {
     (tick << 8) | id as u64
 }
 
-fn err(e: ipc::IpcError) -> BenchError {
+fn err(e: impl std::error::Error + Send + Sync + 'static) -> BenchError {
     BenchError::ipc(e)
 }
 
