@@ -1,4 +1,4 @@
-//! Beyond the paper (issue 7): bias-corrected tracking, adaptive formation
+//! Beyond the paper (docs/beyond-the-paper.md): bias-corrected tracking, adaptive formation
 //! size and the `gradient-kf` baseline meet their accuracy bounds, through
 //! the in-process reference loop (identical to the lockstep fleet; one
 //! fleet run of `gradient-kf` checks that too), and `launch.sh compare`

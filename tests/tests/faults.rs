@@ -1,4 +1,4 @@
-//! Faults the fleet survives (ARCHITECTURE.md "Faults the fleet survives"),
+//! Faults the fleet survives (docs/architecture.md, "Faults the fleet survives"),
 //! injected for real: SIGKILL of OS processes, fresh processes started
 //! again, a rogue process on the bus. Every run has a watchdog and its own
 //! fleet name; every test checks that nothing is left behind.

@@ -116,7 +116,7 @@ fn run_hosts(
     net: &str,
     extra: &[&str],
     deadline: Duration,
-) -> (Summary, Scratch) {
+) -> (Summary, Scratch, String) {
     let dir = Scratch::new(tag);
     let fleet = fleet_name(tag);
     let f = run_launcher(
@@ -132,7 +132,7 @@ fn run_hosts(
         Some(net),
         "summary.json has the hosts"
     );
-    (s, dir)
+    (s, dir, f.stderr)
 }
 
 /// The realtime single-host bounds (1.5× the lockstep ones) on a run's
@@ -191,7 +191,7 @@ fn fig5a_across_six_hosts_tracks_within_the_realtime_bounds() {
     needs_namespaces!();
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     tunnel_installed();
-    let (s, _dir) = run_hosts(
+    let (s, _dir, _) = run_hosts(
         "hosts",
         "split",
         "netns",
@@ -210,7 +210,7 @@ fn a_cut_host_is_lost_within_a_second_and_rejoins_after_reconnecting() {
     needs_namespaces!();
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     tunnel_installed();
-    let (s, dir) = run_hosts(
+    let (s, dir, _) = run_hosts(
         "cut",
         "split",
         "netns",
@@ -275,7 +275,7 @@ fn ctrl_c_across_hosts_leaves_nothing_behind() {
 fn on_loopback_with_the_coordinator_on_its_own_host_the_fleet_tracks() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     tunnel_installed();
-    let (s, _dir) = run_hosts(
+    let (s, _dir, _) = run_hosts(
         "hostslo",
         "world/coordinator/each",
         "loopback",
@@ -315,7 +315,7 @@ fn a_host_still_cut_at_the_end_does_not_hold_up_the_finish() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     tunnel_installed();
     let t0 = Instant::now();
-    let (s, _dir) = run_hosts(
+    let (s, _dir, stderr) = run_hosts(
         "cutend",
         "split",
         "netns",
@@ -324,6 +324,14 @@ fn a_host_still_cut_at_the_end_does_not_hold_up_the_finish() {
     );
     let wall = t0.elapsed().as_secs_f64();
     println!("20 s run with vehicle 2's host cut from 8 s: {wall:.1} s wall");
+    // The launcher stops the cut-off vehicle at once instead of waiting
+    // out the grace for a stop it cannot hear.
+    assert!(
+        stderr
+            .lines()
+            .any(|l| l.contains("host is cut off: stopped now") && l.contains("vehicle-2")),
+        "{stderr}"
+    );
     assert_eq!(s.vehicles.final_active, 4, "{:?}", s.vehicles);
     assert_eq!(s.final_phase.as_deref(), Some("keeping"));
 }

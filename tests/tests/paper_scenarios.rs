@@ -1,5 +1,5 @@
-//! The reference loop on the paper's five runs (ALGORITHM.md §9) meets the
-//! accuracy bounds of the issue, measured from first contact to the end:
+//! The reference loop on the paper's five runs (docs/method.md §9) meets
+//! the accuracy bounds set for them, measured from first contact to the end:
 //! RMS and p95 distance of the formation centre to the true isocline (in
 //! units of r_P), formation radius error, and coverage of the closed
 //! contour. Each test prints its measured numbers.

@@ -2,7 +2,7 @@
 //! the closed 375 m isobath (height -375 m) of the central Strait of Georgia
 //! on the shipped grid `terrain/strait_of_georgia.asc` (source, licence and
 //! processing in `terrain/README.md`), through the in-process reference
-//! loop. Acceptance (the issue): the true isobath the fleet tracks is closed
+//! loop. Acceptance: the true isobath the fleet tracks is closed
 //! and at least 50 r_P long, the fleet goes all the way round it (coverage
 //! ≥ 0.95) and its centre stays within an RMS distance of 20 % of r_P after
 //! first contact. The test prints the measured numbers and the grid's cell

@@ -4,9 +4,8 @@
 //! `summary.json` when it is there.
 
 use super::PlotError;
+use fleet_common::rundir::RunDir;
 use std::collections::BTreeMap;
-use std::fs::File;
-use std::io::{BufRead, BufReader};
 use std::path::Path;
 
 /// Points kept per path (vehicle paths, the centre's path, time series).
@@ -65,7 +64,8 @@ pub(super) struct Run {
 
 impl Run {
     pub fn load(dir: &Path) -> Result<Run, PlotError> {
-        let formation = read_formation(&dir.join("formation.csv"))?;
+        let rd = RunDir::new(dir);
+        let formation = read_formation(&rd)?;
         let ticks = formation.len().max(1);
         let stride = ticks.div_ceil(MAX_POINTS).max(1);
         let span = match (formation.first(), formation.last()) {
@@ -76,8 +76,7 @@ impl Run {
             * (span / SNAPSHOT_EVERY / MAX_SNAPSHOTS as f64)
                 .ceil()
                 .max(1.0);
-        let (vehicles, snapshots) =
-            read_vehicles(&dir.join("vehicles.csv"), stride, snapshot_every)?;
+        let (vehicles, snapshots) = read_vehicles(&rd, stride, snapshot_every)?;
         Ok(Run {
             formation,
             vehicles,
@@ -159,140 +158,18 @@ fn dist(a: P, b: P) -> f64 {
     (a.0 - b.0).hypot(a.1 - b.1)
 }
 
-/// A CSV file read line by line, columns found by header name.
-struct Csv {
-    file: String,
-    reader: BufReader<File>,
-    header: Vec<String>,
-    line: usize,
-    buf: String,
-}
-
-/// At most this many fields per line are looked at.
-const MAX_FIELDS: usize = 24;
-
-impl Csv {
-    fn open(path: &Path) -> Result<Csv, PlotError> {
-        let mut csv = Csv {
-            file: path.display().to_string(),
-            reader: BufReader::with_capacity(1 << 20, File::open(path)?),
-            header: Vec::new(),
-            line: 0,
-            buf: String::new(),
-        };
-        if !csv.next_line()? {
-            return Err(csv.err(1, "empty file (no header)".into()));
-        }
-        csv.header = csv
-            .buf
-            .trim()
-            .split(',')
-            .map(|s| s.trim().to_string())
-            .collect();
-        Ok(csv)
-    }
-
-    fn err(&self, line: usize, reason: String) -> PlotError {
-        PlotError::Csv {
-            file: self.file.clone(),
-            line,
-            reason,
-        }
-    }
-
-    /// Indices of the named columns; an error names a missing one, or one
-    /// beyond the fields the reader keeps.
-    fn columns(&self, names: &[&str]) -> Result<Vec<usize>, PlotError> {
-        let c: Vec<usize> = names
-            .iter()
-            .map(|n| self.column(n))
-            .collect::<Result<_, _>>()?;
-        if let Some(&max) = c.iter().max().filter(|m| **m >= MAX_FIELDS) {
-            return Err(self.err(1, format!("column {max} is past the {MAX_FIELDS} read")));
-        }
-        Ok(c)
-    }
-
-    fn column(&self, name: &str) -> Result<usize, PlotError> {
-        self.header
-            .iter()
-            .position(|h| h == name)
-            .ok_or_else(|| self.err(1, format!("no column `{name}` in the header")))
-    }
-
-    /// Reads the next non-blank line into `buf`; false at the end.
-    fn next_line(&mut self) -> Result<bool, PlotError> {
-        loop {
-            self.buf.clear();
-            if self.reader.read_line(&mut self.buf)? == 0 {
-                return Ok(false);
-            }
-            self.line += 1;
-            if !self.buf.trim().is_empty() {
-                return Ok(true);
-            }
-        }
-    }
-
-    /// Splits the current line; checks it has as many fields as the header.
-    fn fields(&self) -> Result<[&str; MAX_FIELDS], PlotError> {
-        let mut f = [""; MAX_FIELDS];
-        let mut n = 0;
-        for (i, s) in self
-            .buf
-            .trim_end_matches(['\n', '\r'])
-            .split(',')
-            .enumerate()
-        {
-            if i < MAX_FIELDS {
-                f[i] = s.trim();
-            }
-            n = i + 1;
-        }
-        if n != self.header.len() {
-            let reason = format!("{n} fields, the header has {}", self.header.len());
-            return Err(self.err(self.line, reason));
-        }
-        Ok(f)
-    }
-
-    /// Field `col`; empty is NaN (missing) unless `required`.
-    fn num(&self, f: &[&str], col: usize, required: bool) -> Result<f64, PlotError> {
-        let s = f[col];
-        if s.is_empty() && !required {
-            return Ok(f64::NAN);
-        }
-        s.parse::<f64>().map_err(|_| {
-            let name = &self.header[col];
-            self.err(self.line, format!("{name} = {s:?} is not a number"))
+fn read_formation(dir: &RunDir) -> Result<Vec<FormationRow>, PlotError> {
+    Ok(dir
+        .read_formation()?
+        .iter()
+        .map(|r| FormationRow {
+            t: r.t,
+            c: r.centroid,
+            phase: r.phase,
+            distance: r.distance,
+            radius_error: r.radius_error,
         })
-    }
-}
-
-fn read_formation(path: &Path) -> Result<Vec<FormationRow>, PlotError> {
-    let mut csv = Csv::open(path)?;
-    let cols = [
-        "t",
-        "cx",
-        "cy",
-        "phase",
-        "distance_to_isocline",
-        "radius_error",
-    ];
-    let c = csv.columns(&cols)?;
-    let mut rows = Vec::new();
-    while csv.next_line()? {
-        let f = csv.fields()?;
-        let phase = csv.num(&f, c[3], false)?;
-        rows.push(FormationRow {
-            t: csv.num(&f, c[0], true)?,
-            c: (csv.num(&f, c[1], true)?, csv.num(&f, c[2], true)?),
-            phase: if phase.is_finite() { phase as u32 } else { 0 },
-            distance: csv.num(&f, c[4], false)?,
-            radius_error: csv.num(&f, c[5], false)?,
-        });
-    }
-    Ok(rows)
+        .collect())
 }
 
 /// Per-vehicle state while streaming `vehicles.csv`.
@@ -328,13 +205,10 @@ impl Track {
 }
 
 fn read_vehicles(
-    path: &Path,
+    dir: &RunDir,
     stride: usize,
     snapshot_every: f64,
 ) -> Result<(Vec<VehiclePath>, Vec<Snapshot>), PlotError> {
-    let mut csv = Csv::open(path)?;
-    let cols = ["t", "vehicle", "x", "y", "alive"];
-    let c = csv.columns(&cols)?;
     let mut tracks: BTreeMap<usize, Track> = BTreeMap::new();
     let mut snapshots = Vec::new();
     let (mut tick, mut t_cur) = (0usize, f64::NAN);
@@ -348,15 +222,8 @@ fn read_vehicles(
             }
         }
     };
-    while csv.next_line()? {
-        let f = csv.fields()?;
-        let t = csv.num(&f, c[0], true)?;
-        let id = csv.num(&f, c[1], true)?;
-        if !(id >= 0.0 && id.fract() == 0.0) {
-            return Err(csv.err(csv.line, format!("vehicle = {:?} is not an id", f[c[1]])));
-        }
-        let p = (csv.num(&f, c[2], true)?, csv.num(&f, c[3], true)?);
-        let alive = csv.num(&f, c[4], true)? != 0.0;
+    dir.for_each_vehicle(|r| {
+        let (t, p) = (r.t, (r.x, r.y));
         if t.to_bits() != t_cur.to_bits() {
             if !t_cur.is_nan() {
                 tick += 1;
@@ -376,13 +243,13 @@ fn read_vehicles(
                 }
             }
         }
-        let track = tracks.entry(id as usize).or_default();
-        track.path.id = id as usize;
-        track.row(p, alive, tick % stride == 0);
-        if let (Some(s), true) = (snap.as_mut(), alive) {
+        let track = tracks.entry(r.id).or_default();
+        track.path.id = r.id;
+        track.row(p, r.alive, tick % stride == 0);
+        if let (Some(s), true) = (snap.as_mut(), r.alive) {
             s.vertices.push(p);
         }
-    }
+    })?;
     flush(&mut snap, &mut snapshots);
     let mut paths = Vec::with_capacity(tracks.len());
     for (_, mut tr) in tracks {
@@ -416,7 +283,7 @@ fn ccw_sort(v: &mut [P]) {
 }
 
 fn read_summary(path: &Path) -> Summary {
-    let Ok(v) = fleet_common::rundir::RunDir::new(path).read_summary() else {
+    let Ok(v) = RunDir::new(path).read_summary() else {
         return Summary::default();
     };
     Summary {

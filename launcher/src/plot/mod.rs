@@ -57,6 +57,21 @@ pub enum PlotError {
     Draw(String),
 }
 
+impl From<fleet_common::rundir::RunDirError> for PlotError {
+    fn from(e: fleet_common::rundir::RunDirError) -> Self {
+        use fleet_common::rundir::RunDirError as E;
+        match e {
+            E::Read { source, .. } | E::Write { source, .. } => PlotError::Io(source),
+            E::Csv { path, line, reason } => PlotError::Csv {
+                file: path.display().to_string(),
+                line,
+                reason,
+            },
+            other => PlotError::Draw(other.to_string()),
+        }
+    }
+}
+
 /// Reads RUN_DIR/vehicles.csv and RUN_DIR/formation.csv (and
 /// RUN_DIR/summary.json, if there, for the RMS distance and the first
 /// contact) and writes plot.svg, plot.png and tracking.svg there.
