@@ -179,6 +179,10 @@ pub struct IpcStats {
     pub steady_wall_s: Option<f64>,
     /// Peak resident memory, kB.
     pub max_rss_kb: u64,
+    /// Voluntary context switches (blocking waits) per tick over the
+    /// steady window.
+    #[serde(default)]
+    pub wakeups_per_tick: Option<f64>,
 }
 
 /// Latency percentiles, µs.
@@ -300,8 +304,42 @@ pub fn init_logging() {
 /// in `cpu_total_s`.
 #[derive(Debug, Clone, Default)]
 pub struct CpuMeter {
-    mark: Option<(f64, std::time::Instant)>,
-    stop: Option<(f64, std::time::Instant)>,
+    mark: Option<Sample>,
+    stop: Option<Sample>,
+    last_tick: u64,
+}
+
+/// CPU seconds, the wall clock, voluntary context switches and the tick,
+/// at one moment.
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    cpu_s: f64,
+    at: std::time::Instant,
+    switches: u64,
+    tick: u64,
+}
+
+impl Sample {
+    fn now(tick: u64) -> Sample {
+        Sample {
+            cpu_s: self_usage().0,
+            at: std::time::Instant::now(),
+            switches: voluntary_switches(),
+            tick,
+        }
+    }
+}
+
+/// Voluntary context switches of this process so far: each one is a wait
+/// that blocked, so their count per tick is the process's wake-ups per
+/// tick.
+pub fn voluntary_switches() -> u64 {
+    // SAFETY: getrusage fills the struct we pass it.
+    let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+    unsafe {
+        libc::getrusage(libc::RUSAGE_SELF, &mut ru);
+    }
+    ru.ru_nvcsw.max(0) as u64
 }
 
 /// (user + system CPU seconds, peak RSS in kB) of this process.
@@ -334,15 +372,16 @@ impl CpuMeter {
 
     /// Notes the CPU time at the first warm tick.
     pub fn tick(&mut self, tick: u64) {
+        self.last_tick = tick;
         if self.mark.is_none() && tick >= Self::WARM_TICK {
-            self.mark = Some((self_usage().0, std::time::Instant::now()));
+            self.mark = Some(Sample::now(tick));
         }
     }
 
     /// Ends the steady window (at the last tick, before shutdown work).
     pub fn stop(&mut self) {
         if self.stop.is_none() {
-            self.stop = Some((self_usage().0, std::time::Instant::now()));
+            self.stop = Some(Sample::now(self.last_tick));
         }
     }
 
@@ -351,10 +390,13 @@ impl CpuMeter {
         let (cpu, rss) = self_usage();
         stats.cpu_total_s = cpu;
         stats.max_rss_kb = rss;
-        if let Some((c0, t0)) = self.mark {
-            let (c1, t1) = self.stop.unwrap_or((cpu, std::time::Instant::now()));
-            stats.cpu_steady_s = Some(c1 - c0);
-            stats.steady_wall_s = Some((t1 - t0).as_secs_f64());
+        if let Some(m) = self.mark {
+            let s = self.stop.unwrap_or_else(|| Sample::now(self.last_tick));
+            stats.cpu_steady_s = Some(s.cpu_s - m.cpu_s);
+            stats.steady_wall_s = Some((s.at - m.at).as_secs_f64());
+            let ticks = s.tick.saturating_sub(m.tick);
+            stats.wakeups_per_tick =
+                (ticks > 0).then(|| s.switches.saturating_sub(m.switches) as f64 / ticks as f64);
         }
     }
 }

@@ -202,149 +202,225 @@ impl RunDir {
 
     /// Every row of `formation.csv`, parsed by column name.
     pub fn read_formation(&self) -> Result<Vec<FormationRecord>, RunDirError> {
-        let path = self.file(FORMATION);
-        let text = self.read_text(FORMATION)?;
-        let table = Table::parse(&path, &text)?;
-        let col = |n: &str| table.column(&path, n);
-        let (t, phase, active) = (col("t")?, col("phase")?, col("active")?);
-        let (cx, cy, found) = (col("cx")?, col("cy")?, col("isocline_found")?);
-        let (dcx, dcy) = (col("desired_cx")?, col("desired_cy")?);
-        let (dist, level) = (col("distance_to_isocline")?, col("level_error")?);
-        let (radius, angle) = (col("radius_error")?, col("angle_error")?);
-        let joining = table.header.iter().position(|h| *h == "joining");
-        table
-            .rows
-            .iter()
-            .map(|(line, f)| {
-                let num = |i: usize| parse_f64(&path, *line, f, i);
-                Ok(FormationRecord {
-                    t: num(t)?,
-                    centroid: (num(cx)?, num(cy)?),
-                    desired_centre: (num(dcx)?, num(dcy)?),
-                    phase: parse_int(&path, *line, f, phase)? as u32,
-                    active: parse_int(&path, *line, f, active)? as usize,
-                    isocline_found: parse_int(&path, *line, f, found)? != 0,
-                    distance: num(dist)?,
-                    level_error: num(level)?,
-                    radius_error: num(radius)?,
-                    angle_error: num(angle)?,
-                    joining: match joining {
-                        Some(j) => parse_int(&path, *line, f, j)? as usize,
-                        None => 0,
-                    },
-                })
-            })
-            .collect()
+        let mut csv = CsvReader::open(&self.file(FORMATION))?;
+        let c = csv.columns(&[
+            "t",
+            "cx",
+            "cy",
+            "desired_cx",
+            "desired_cy",
+            "phase",
+            "active",
+            "isocline_found",
+            "distance_to_isocline",
+            "level_error",
+            "radius_error",
+            "angle_error",
+        ])?;
+        let joining = csv.column("joining").ok();
+        let mut rows = Vec::new();
+        while csv.next_row()? {
+            rows.push(FormationRecord {
+                t: csv.f64(c[0])?,
+                centroid: (csv.f64(c[1])?, csv.f64(c[2])?),
+                desired_centre: (csv.f64_or_nan(c[3])?, csv.f64_or_nan(c[4])?),
+                phase: csv.uint(c[5])? as u32,
+                active: csv.uint(c[6])? as usize,
+                isocline_found: csv.uint(c[7])? != 0,
+                distance: csv.f64_or_nan(c[8])?,
+                level_error: csv.f64_or_nan(c[9])?,
+                radius_error: csv.f64_or_nan(c[10])?,
+                angle_error: csv.f64_or_nan(c[11])?,
+                joining: match joining {
+                    Some(j) => csv.uint(j)? as usize,
+                    None => 0,
+                },
+            });
+        }
+        Ok(rows)
     }
 
-    /// Every row of `vehicles.csv`, parsed by column name.
+    /// Streams `vehicles.csv` row by row (parsed by column name) into `f`,
+    /// without holding the file in memory: an hour-long run has millions
+    /// of rows.
+    pub fn for_each_vehicle(&self, mut f: impl FnMut(&VehicleRecord)) -> Result<(), RunDirError> {
+        let mut csv = CsvReader::open(&self.file(VEHICLES))?;
+        let c = csv.columns(&[
+            "t",
+            "vehicle",
+            "x",
+            "y",
+            "theta",
+            "v",
+            "omega",
+            "measured",
+            "true_value",
+            "alive",
+        ])?;
+        while csv.next_row()? {
+            f(&VehicleRecord {
+                t: csv.f64(c[0])?,
+                id: csv.uint(c[1])? as usize,
+                x: csv.f64(c[2])?,
+                y: csv.f64(c[3])?,
+                theta: csv.f64(c[4])?,
+                v: csv.f64(c[5])?,
+                omega: csv.f64(c[6])?,
+                measured: csv.opt_f64(c[7])?,
+                true_value: csv.opt_f64(c[8])?,
+                alive: csv.uint(c[9])? != 0,
+            });
+        }
+        Ok(())
+    }
+
+    /// Every row of `vehicles.csv`.
     pub fn read_vehicles(&self) -> Result<Vec<VehicleRecord>, RunDirError> {
-        let path = self.file(VEHICLES);
-        let text = self.read_text(VEHICLES)?;
-        let table = Table::parse(&path, &text)?;
-        let col = |n: &str| table.column(&path, n);
-        let (t, id, x, y, th) = (
-            col("t")?,
-            col("vehicle")?,
-            col("x")?,
-            col("y")?,
-            col("theta")?,
-        );
-        let (v, om, meas, truth, alive) = (
-            col("v")?,
-            col("omega")?,
-            col("measured")?,
-            col("true_value")?,
-            col("alive")?,
-        );
-        table
-            .rows
-            .iter()
-            .map(|(line, f)| {
-                let num = |i: usize| parse_f64(&path, *line, f, i);
-                let opt = |i: usize| match f.get(i) {
-                    Some(&"") => Ok(None),
-                    _ => num(i).map(Some),
-                };
-                Ok(VehicleRecord {
-                    t: num(t)?,
-                    id: parse_int(&path, *line, f, id)? as usize,
-                    x: num(x)?,
-                    y: num(y)?,
-                    theta: num(th)?,
-                    v: num(v)?,
-                    omega: num(om)?,
-                    measured: opt(meas)?,
-                    true_value: opt(truth)?,
-                    alive: parse_int(&path, *line, f, alive)? != 0,
-                })
-            })
-            .collect()
+        let mut v = Vec::new();
+        self.for_each_vehicle(|r| v.push(*r))?;
+        Ok(v)
     }
 }
 
-/// A CSV split into its header and its rows (with 1-based line numbers).
-struct Table<'a> {
-    header: Vec<&'a str>,
-    rows: Vec<(usize, Vec<&'a str>)>,
+/// A CSV file read line by line, its columns found by header name; errors
+/// name the file and the 1-based line.
+struct CsvReader {
+    path: PathBuf,
+    reader: std::io::BufReader<File>,
+    header: Vec<String>,
+    line: usize,
+    buf: String,
+    /// Byte ranges of the current row's fields in `buf`.
+    fields: Vec<(usize, usize)>,
 }
 
-impl<'a> Table<'a> {
-    fn parse(path: &Path, text: &'a str) -> Result<Self, RunDirError> {
-        let mut lines = text.lines();
-        let header: Vec<&str> = lines
-            .next()
-            .ok_or_else(|| RunDirError::Csv {
-                path: path.to_path_buf(),
-                line: 1,
-                reason: "empty file, no header".into(),
-            })?
+impl CsvReader {
+    fn open(path: &Path) -> Result<CsvReader, RunDirError> {
+        let file = File::open(path).map_err(|source| RunDirError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let mut csv = CsvReader {
+            path: path.to_path_buf(),
+            reader: std::io::BufReader::with_capacity(1 << 20, file),
+            header: Vec::new(),
+            line: 0,
+            buf: String::new(),
+            fields: Vec::new(),
+        };
+        if !csv.next_line()? {
+            return Err(csv.err("empty file, no header".into()));
+        }
+        csv.header = csv
+            .buf
+            .trim()
             .split(',')
+            .map(|h| h.trim().to_string())
             .collect();
-        let rows = lines
-            .enumerate()
-            .filter(|(_, l)| !l.is_empty())
-            .map(|(i, l)| (i + 2, l.split(',').collect()))
-            .collect();
-        Ok(Table { header, rows })
+        Ok(csv)
     }
 
-    fn column(&self, path: &Path, name: &str) -> Result<usize, RunDirError> {
+    fn err(&self, reason: String) -> RunDirError {
+        RunDirError::Csv {
+            path: self.path.clone(),
+            line: self.line.max(1),
+            reason,
+        }
+    }
+
+    fn column(&self, name: &str) -> Result<usize, RunDirError> {
         self.header
             .iter()
-            .position(|h| *h == name)
+            .position(|h| h == name)
             .ok_or_else(|| RunDirError::Csv {
-                path: path.to_path_buf(),
+                path: self.path.clone(),
                 line: 1,
                 reason: format!("no column `{name}` in the header"),
             })
     }
-}
 
-fn field<'a>(path: &Path, line: usize, f: &[&'a str], i: usize) -> Result<&'a str, RunDirError> {
-    f.get(i).copied().ok_or_else(|| RunDirError::Csv {
-        path: path.to_path_buf(),
-        line,
-        reason: format!("{} fields, expected at least {}", f.len(), i + 1),
-    })
-}
+    fn columns(&self, names: &[&str]) -> Result<Vec<usize>, RunDirError> {
+        names.iter().map(|n| self.column(n)).collect()
+    }
 
-fn parse_f64(path: &Path, line: usize, f: &[&str], i: usize) -> Result<f64, RunDirError> {
-    let s = field(path, line, f, i)?;
-    s.parse().map_err(|_| RunDirError::Csv {
-        path: path.to_path_buf(),
-        line,
-        reason: format!("field {} is `{s}`, not a number", i + 1),
-    })
-}
+    /// The next non-blank line into `buf`; false at the end.
+    fn next_line(&mut self) -> Result<bool, RunDirError> {
+        loop {
+            self.buf.clear();
+            let n =
+                std::io::BufRead::read_line(&mut self.reader, &mut self.buf).map_err(|source| {
+                    RunDirError::Read {
+                        path: self.path.clone(),
+                        source,
+                    }
+                })?;
+            if n == 0 {
+                return Ok(false);
+            }
+            self.line += 1;
+            if !self.buf.trim().is_empty() {
+                return Ok(true);
+            }
+        }
+    }
 
-fn parse_int(path: &Path, line: usize, f: &[&str], i: usize) -> Result<u64, RunDirError> {
-    let s = field(path, line, f, i)?;
-    s.parse().map_err(|_| RunDirError::Csv {
-        path: path.to_path_buf(),
-        line,
-        reason: format!("field {} is `{s}`, not a whole number", i + 1),
-    })
+    /// The next row, split into fields; false at the end. A row must have
+    /// as many fields as the header.
+    fn next_row(&mut self) -> Result<bool, RunDirError> {
+        if !self.next_line()? {
+            return Ok(false);
+        }
+        self.fields.clear();
+        let text = self.buf.trim_end_matches(['\n', '\r']);
+        let mut start = 0;
+        for part in text.split(',') {
+            self.fields.push((start, start + part.len()));
+            start += part.len() + 1;
+        }
+        if self.fields.len() != self.header.len() {
+            let reason = format!(
+                "{} fields, the header has {}",
+                self.fields.len(),
+                self.header.len()
+            );
+            return Err(self.err(reason));
+        }
+        Ok(true)
+    }
+
+    fn field(&self, col: usize) -> &str {
+        let (a, b) = self.fields[col];
+        self.buf[a..b].trim()
+    }
+
+    fn f64(&self, col: usize) -> Result<f64, RunDirError> {
+        let s = self.field(col);
+        s.parse()
+            .map_err(|_| self.err(format!("{} = {s:?} is not a number", self.header[col])))
+    }
+
+    /// A figure that may be missing (empty): NaN then.
+    fn f64_or_nan(&self, col: usize) -> Result<f64, RunDirError> {
+        Ok(self.opt_f64(col)?.unwrap_or(f64::NAN))
+    }
+
+    fn opt_f64(&self, col: usize) -> Result<Option<f64>, RunDirError> {
+        if self.field(col).is_empty() {
+            Ok(None)
+        } else {
+            self.f64(col).map(Some)
+        }
+    }
+
+    fn uint(&self, col: usize) -> Result<u64, RunDirError> {
+        let s = self.field(col);
+        s.parse().map_err(|_| {
+            self.err(format!(
+                "{} = {s:?} is not a whole number",
+                self.header[col]
+            ))
+        })
+    }
 }
 
 /// One vehicle's row for one tick, as written.
@@ -572,6 +648,9 @@ pub struct Latency {
 pub struct ProcessIpc {
     pub ports: Vec<crate::process::PortStats>,
     pub reject_reasons: Vec<String>,
+    /// Wake-ups (blocking waits) per tick over the steady window.
+    #[serde(default)]
+    pub wakeups_per_tick: Option<f64>,
 }
 
 /// The IPC figures of a run over processes.
@@ -585,6 +664,9 @@ pub struct IpcSummary {
     pub steady_wall_s: f64,
     pub cpu_percent_of_one_core: Option<f64>,
     pub peak_rss_mb: f64,
+    /// Wake-ups (blocking waits) per tick of every process together over
+    /// the steady window.
+    pub wakeups_per_tick: Option<f64>,
     pub processes: BTreeMap<String, ProcessIpc>,
 }
 
@@ -620,12 +702,15 @@ impl IpcSummary {
                 ProcessIpc {
                     ports: st.ports.clone(),
                     reject_reasons: st.reject_reasons.clone(),
+                    wakeups_per_tick: st.wakeups_per_tick,
                 },
             );
         }
         s.cpu_percent_of_one_core =
             (s.steady_wall_s > 0.0).then(|| 100.0 * s.cpu_steady_s / s.steady_wall_s);
         s.peak_rss_mb = peak_rss_kb as f64 / 1024.0;
+        let w: Vec<f64> = stats.iter().filter_map(|st| st.wakeups_per_tick).collect();
+        s.wakeups_per_tick = (!w.is_empty()).then(|| w.iter().sum());
         s
     }
 
@@ -689,6 +774,20 @@ pub struct Summary {
     pub ipc: Option<IpcSummary>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hosts: Option<HostsSummary>,
+    /// Where the fleet's processes ran (`--cpus`).
+    #[serde(default)]
+    pub placement: Option<Placement>,
+}
+
+/// Where the fleet's processes ran.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Placement {
+    /// `--cpus` as given: `auto`, `all` or a list.
+    pub requested: String,
+    /// The CPUs every process was pinned to; `null`: not pinned.
+    pub cpus: Option<Vec<usize>>,
+    /// `unpinned`, `cpu 0`, `cpus 0-1`.
+    pub label: String,
 }
 
 #[cfg(test)]
@@ -751,6 +850,7 @@ mod tests {
         std::fs::write(d.file(FORMATION), format!("{FORMATION_HEADER}\n0,1,2\n")).unwrap();
         let e = d.read_formation().unwrap_err().to_string();
         assert!(e.contains("formation.csv line 2"), "{e}");
+        assert!(e.contains("3 fields, the header has 13"), "{e}");
         std::fs::write(d.file(VEHICLES), "t,vehicle\n").unwrap();
         let e = d.read_vehicles().unwrap_err().to_string();
         assert!(e.contains("no column `x`"), "{e}");

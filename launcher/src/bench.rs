@@ -5,6 +5,7 @@
 //! `{"measure": NAME, "vehicles": N, "value": X, "unit": U}`.
 
 use crate::cli::{RunArgs, UsageError};
+use crate::placement::{with_cpus, Cpus};
 use crate::run::{execute, plan, Outcome, RunError};
 use fleet_common::ipc::{self, Fleet, ServiceSpec};
 use fleet_common::rundir::{Latency, RunDir, RunDirError, Summary};
@@ -64,11 +65,105 @@ const PONG: ServiceSpec = ServiceSpec {
 const STOP: u64 = u64::MAX;
 
 fn line(measure: &str, vehicles: Option<usize>, value: f64, unit: &str) {
-    crate::targets::keep(measure, vehicles, value);
+    crate::targets::keep(measure, vehicles, None, value);
     println!(
         "{}",
         json!({"measure": measure, "vehicles": vehicles, "value": value, "unit": unit})
     );
+}
+
+/// A figure measured at one placement (`unpinned`, `one-core`, `auto`).
+fn line_at(measure: &str, vehicles: usize, placement: &str, value: f64, unit: &str) {
+    crate::targets::keep(measure, Some(vehicles), Some(placement), value);
+    println!(
+        "{}",
+        json!({"measure": measure, "vehicles": vehicles, "placement": placement,
+               "value": value, "unit": unit})
+    );
+}
+
+/// The placements the bench compares: the name, `--cpus` and the CPUs it
+/// resolves to in lockstep.
+fn placements() -> Vec<(&'static str, Cpus)> {
+    let first = crate::placement::allowed_cpus()
+        .first()
+        .copied()
+        .unwrap_or(0);
+    vec![
+        ("unpinned", Cpus::All),
+        ("one-core", Cpus::List(vec![first])),
+        ("auto", Cpus::Auto),
+    ]
+}
+
+/// The empty-fleet floor of `n` vehicles at the lockstep placement of
+/// `cpus` (the bench process plays the world, so it moves too).
+fn floor_at(n: usize, cpus: &Cpus, ticks: u64) -> Result<f64, BenchError> {
+    let pin = cpus.resolve(Some(fleet_common::process::TimeMode::Lockstep));
+    with_cpus(pin.as_deref(), || crate::skeleton::run(n, ticks)).map_err(BenchError::Spawn)?
+}
+
+/// Lockstep at each placement for N = 5 and 32: ticks/s, the floor at the
+/// same placement, their ratio, and wake-ups per tick (every process
+/// together, and the world's and coordinator's own).
+fn lockstep_placements(dir: &Path, duration: f64, quick: bool) -> Result<(), BenchError> {
+    let mut n5 = std::collections::BTreeMap::new();
+    for n in [5usize, 32] {
+        let sc = scenario(n, duration);
+        for (name, cpus) in placements() {
+            let tag = format!("place-{name}-{n}");
+            let s = run_one(dir, &tag, &sc, "lockstep", |a| a.cpus = cpus.as_str())?;
+            let lt = s.ticks_per_s.unwrap_or(0.0);
+            let floor = floor_at(n, &cpus, if quick { 1000 } else { 4000 })?;
+            line_at("lockstep_ticks_per_s", n, name, lt, "ticks/s");
+            line_at("lockstep_floor_ticks_per_s", n, name, floor, "ticks/s");
+            line_at("lockstep_over_floor", n, name, lt / floor, "ratio");
+            if let Some(ipc) = &s.ipc {
+                let w = ipc.wakeups_per_tick.unwrap_or(f64::NAN);
+                line_at("wakeups_per_tick", n, name, w, "wake-ups (all processes)");
+                for p in ["world", "coordinator", "vehicle-0"] {
+                    if let Some(w) = ipc.processes.get(p).and_then(|x| x.wakeups_per_tick) {
+                        line_at(&format!("wakeups_per_tick_{p}"), n, name, w, "wake-ups");
+                    }
+                }
+            }
+            if n == 5 {
+                n5.insert(name, lt);
+            } else if let Some(l5) = n5.get(name) {
+                line_at("lockstep_n32_over_n5", 32, name, lt / l5, "ratio");
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Realtime ×1, N = 5 at each placement: sensor-to-command latency and
+/// the fleet's CPU.
+fn realtime_placements(dir: &Path, secs: f64) -> Result<Summary, BenchError> {
+    let sc = scenario(5, secs);
+    let mut auto = None;
+    for (name, cpus) in placements() {
+        let s = run_one(dir, &format!("rt-{name}"), &sc, "realtime", |a| {
+            a.cpus = cpus.as_str()
+        })?;
+        let lat = latency(&s);
+        let us = |f: fn(&Latency) -> f64| lat.map_or(f64::NAN, f);
+        line_at("realtime_latency_p50_us", 5, name, us(|l| l.p50_us), "us");
+        line_at("realtime_latency_p99_us", 5, name, us(|l| l.p99_us), "us");
+        line_at("realtime_latency_max_us", 5, name, us(|l| l.max_us), "us");
+        let cpu = s.ipc.as_ref().and_then(|i| i.cpu_percent_of_one_core);
+        line_at(
+            "realtime_cpu_percent",
+            5,
+            name,
+            cpu.unwrap_or(f64::NAN),
+            "percent of one core",
+        );
+        if name == "auto" {
+            auto = Some(s);
+        }
+    }
+    auto.ok_or(BenchError::Peer("no realtime run at the auto placement"))
 }
 
 fn run_one(
@@ -224,7 +319,7 @@ pub fn run_hosts(quick: bool, check: bool, spec: &str, net: &str, link: &str) ->
             // design: docs/hosts.md).
             if *l == "isofl" {
                 if let Some(p99) = latency(&s).map(|x| x.p99_us) {
-                    crate::targets::keep("cross_host_latency_p99_us", Some(5), p99);
+                    crate::targets::keep("cross_host_latency_p99_us", Some(5), None, p99);
                 }
             }
             println!(
@@ -287,8 +382,9 @@ fn run_in(dir: &Path, quick: bool) -> Result<(), BenchError> {
             l.ipc.as_ref().map_or(0.0, |i| i.peak_rss_mb),
             "MB",
         );
-        // The same four hops with no work: the ceiling of lockstep here.
-        let floor = crate::skeleton::run(n, if quick { 1000 } else { 4000 })?;
+        // The same four hops with no work at the fleet's own placement:
+        // the ceiling of lockstep here.
+        let floor = floor_at(n, &Cpus::Auto, if quick { 1000 } else { 4000 })?;
         line("lockstep_floor_ticks_per_s", Some(n), floor, "ticks/s");
         line("lockstep_over_floor", Some(n), lt / floor, "ratio");
         if n == 5 {
@@ -300,27 +396,13 @@ fn run_in(dir: &Path, quick: bool) -> Result<(), BenchError> {
             }
         }
     }
+    lockstep_placements(dir, duration, quick)?;
     recording_cost(dir, duration)?;
     let (p50, p99) = event_round_trip(if quick { 2000 } else { 20000 })?;
     line("event_round_trip_us", None, p50, "us");
     line("event_round_trip_p99_us", None, p99, "us");
-    let rt_secs = if quick { 10.0 } else { 120.0 };
-    let sc = scenario(5, rt_secs);
-    let s = run_one(dir, "realtime-5", &sc, "realtime", |_| {})?;
-    let lat = latency(&s);
-    let us = |f: fn(&Latency) -> f64| lat.map_or(f64::NAN, f);
-    line("realtime_latency_p50_us", Some(5), us(|l| l.p50_us), "us");
-    line("realtime_latency_p99_us", Some(5), us(|l| l.p99_us), "us");
-    line("realtime_latency_max_us", Some(5), us(|l| l.max_us), "us");
-    line(
-        "realtime_cpu_percent",
-        Some(5),
-        s.ipc
-            .as_ref()
-            .and_then(|i| i.cpu_percent_of_one_core)
-            .unwrap_or(f64::NAN),
-        "percent of one core",
-    );
+    let rt_secs = if quick { 10.0 } else { 60.0 };
+    let s = realtime_placements(dir, rt_secs)?;
     let (p99, max) = timer_oversleep(if quick { 5.0 } else { 60.0 });
     line("timer_oversleep_p99_us", None, p99, "us");
     line("timer_oversleep_max_us", None, max, "us");

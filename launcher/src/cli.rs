@@ -140,6 +140,11 @@ pub struct RunArgs {
     /// engine discovering on a timer) or `upstream` (iox2-link-tunnel-zenoh).
     #[arg(long, default_value = "isofl", value_name = "isofl|upstream")]
     pub link: String,
+    /// Where the fleet's processes run: `auto` (one core for a lockstep
+    /// fleet, whose ticks are a serial chain of hand-offs; unpinned
+    /// otherwise), `all` (unpinned) or a list of CPUs such as `0` or `0,2-3`.
+    #[arg(long, default_value = "auto", value_name = "auto|all|LIST")]
+    pub cpus: String,
     /// Cut the host of P (vehicle id or `coordinator`) off the others at
     /// simulated time T (its link goes down; needs --hosts).
     #[arg(long, value_name = "P@T")]

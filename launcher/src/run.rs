@@ -9,12 +9,15 @@ use super::fleet::{
 use super::hosts::{self, HostError, HostRun, Layout};
 use super::progress::Progress;
 use super::report;
+use crate::placement::{self, with_cpus, Cpus};
 use crate::reference::{run_reference, RefKill};
 use fleet_common::control::Phase;
 use fleet_common::ipc::{self, Fleet};
 use fleet_common::msg::{Bounds, FaultSignal, StatusMsg, TruthFrame, Validate};
 use fleet_common::process::{self, TimeMode};
-use fleet_common::rundir::{HostsSummary, IpcSummary, Metrics, RunDir, RunDirError, Summary};
+use fleet_common::rundir::{
+    HostsSummary, IpcSummary, Metrics, Placement, RunDir, RunDirError, Summary,
+};
 use fleet_common::scenario::Scenario;
 use fleet_world::metrics::TrueIsocline;
 use fleet_world::sim::{check_start, load_terrain};
@@ -68,6 +71,11 @@ pub enum RunError {
     NoMetrics(RunDirError),
     #[error("plots: {0}")]
     Plots(#[from] crate::plot::PlotError),
+    #[error("--cpus {cpus}: cannot run there: {source}")]
+    Cpus {
+        cpus: String,
+        source: std::io::Error,
+    },
 }
 
 fn ipc_err(e: impl std::error::Error + Send + Sync + 'static) -> RunError {
@@ -85,6 +93,9 @@ pub struct Plan {
     /// `--hosts`: which process runs on which host, and the link tunnel.
     pub layout: Option<Layout>,
     pub tunnel: Option<hosts::TunnelKind>,
+    /// `--cpus` as asked, and the CPUs it resolved to (`None`: unpinned).
+    pub cpus_requested: Cpus,
+    pub cpus: Option<Vec<usize>>,
 }
 
 /// Resolves and validates everything; any error is one line for the user.
@@ -111,6 +122,12 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
     for c in &a.reconnect {
         faults.push(parse_fault(c, FaultKind::Reconnect, &sc)?);
     }
+    // An empty --cpus from a struct literal means the default.
+    let cpus_requested = match a.cpus.as_str() {
+        "" => Cpus::Auto,
+        s => Cpus::parse(s)?,
+    };
+    let cpus = cpus_requested.resolve(time_mode);
     let layout = match &a.hosts {
         None => None,
         Some(spec) => Some(Layout::parse(spec, sc.vehicles)?),
@@ -185,6 +202,8 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
         time_mode,
         layout,
         tunnel,
+        cpus_requested,
+        cpus,
     })
 }
 
@@ -204,9 +223,16 @@ pub fn execute(a: &RunArgs, plan: Plan) -> Outcome {
         Err(e) => return Outcome::Failed(e.into()),
     };
     let show = !a.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
-    match plan.time_mode {
+    let run = || match plan.time_mode {
         None => run_ref(&plan, show),
         Some(tm) => run_fleet(a, &plan, tm, &scenario_file, show),
+    };
+    match with_cpus(plan.cpus.as_deref(), run) {
+        Ok(o) => o,
+        Err(source) => Outcome::Failed(RunError::Cpus {
+            cpus: plan.cpus_requested.as_str(),
+            source,
+        }),
     }
 }
 
@@ -493,6 +519,10 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                 .iter()
                 .filter(|p| p.exit.is_none() && r.is_cut_off(p.target))
             {
+                tracing::info!(
+                    process = p.target.label(),
+                    "its host is cut off: stopped now, it cannot hear the world's stop"
+                );
                 super::fleet::terminate(&p.child);
             }
         }
@@ -651,6 +681,11 @@ fn finish_summary(
         holding_since_s: None,
         ipc,
         hosts,
+        placement: Some(Placement {
+            requested: plan.cpus_requested.as_str(),
+            cpus: plan.cpus.clone(),
+            label: placement::describe(plan.cpus.as_deref()),
+        }),
     };
     // How the formation ended: a fleet that fell below three vehicles holds
     // its centre; say so, and since when.

@@ -12,6 +12,8 @@ use std::sync::Mutex;
 pub struct Measured {
     pub measure: String,
     pub vehicles: Option<usize>,
+    /// The placement it was measured at, where the bench compares them.
+    pub placement: Option<String>,
     pub value: f64,
 }
 
@@ -43,6 +45,8 @@ impl Bound {
 pub struct Target {
     pub measure: &'static str,
     pub vehicles: Option<usize>,
+    /// The placement it applies to (`None`: a figure measured once).
+    pub placement: Option<&'static str>,
     pub bound: Bound,
     /// Which bench run measures it.
     pub run: Run,
@@ -62,48 +66,56 @@ pub const TARGETS: &[Target] = &[
     Target {
         measure: "reference_ticks_per_s",
         vehicles: Some(5),
+        placement: None,
         bound: Bound::AtLeast(50_000.0),
         run: Run::Fleet,
     },
     Target {
         measure: "lockstep_over_floor",
         vehicles: Some(5),
+        placement: None,
         bound: Bound::AtLeast(0.7),
         run: Run::Fleet,
     },
     Target {
         measure: "lockstep_n32_over_n5",
         vehicles: Some(32),
+        placement: None,
         bound: Bound::AtLeast(0.125),
         run: Run::Fleet,
     },
     Target {
         measure: "realtime_latency_p99_us",
         vehicles: Some(5),
+        placement: Some("auto"),
         bound: Bound::Below(1000.0),
         run: Run::Fleet,
     },
     Target {
         measure: "realtime_cpu_percent",
         vehicles: Some(5),
+        placement: Some("auto"),
         bound: Bound::Below(5.0),
         run: Run::Fleet,
     },
     Target {
         measure: "peak_rss_mb",
         vehicles: Some(5),
+        placement: None,
         bound: Bound::Below(32.0),
         run: Run::Fleet,
     },
     Target {
         measure: "recording_cost_percent",
         vehicles: Some(5),
+        placement: None,
         bound: Bound::Below(10.0),
         run: Run::Fleet,
     },
     Target {
         measure: "cross_host_latency_p99_us",
         vehicles: Some(5),
+        placement: None,
         bound: Bound::Below(10_000.0),
         run: Run::Hosts,
     },
@@ -112,11 +124,12 @@ pub const TARGETS: &[Target] = &[
 static MEASURED: Mutex<Vec<Measured>> = Mutex::new(Vec::new());
 
 /// Keeps a printed figure for [`check`].
-pub fn keep(measure: &str, vehicles: Option<usize>, value: f64) {
+pub fn keep(measure: &str, vehicles: Option<usize>, placement: Option<&str>, value: f64) {
     if let Ok(mut m) = MEASURED.lock() {
         m.push(Measured {
             measure: measure.to_string(),
             vehicles,
+            placement: placement.map(str::to_string),
             value,
         });
     }
@@ -142,11 +155,12 @@ impl Verdict {
 
     /// `check reference_ticks_per_s (N = 5): 87795 ≥ 50000 met`.
     pub fn line(&self) -> String {
-        let n = self
-            .target
-            .vehicles
-            .map(|n| format!(" (N = {n})"))
-            .unwrap_or_default();
+        let n = match (self.target.vehicles, self.target.placement) {
+            (Some(n), Some(p)) => format!(" (N = {n}, {p})"),
+            (Some(n), None) => format!(" (N = {n})"),
+            (None, Some(p)) => format!(" ({p})"),
+            (None, None) => String::new(),
+        };
         let value = self
             .value
             .map(|v| format!("{v:.4}"))
@@ -170,7 +184,11 @@ pub fn verdicts(run: Run, measured: &[Measured]) -> Vec<Verdict> {
             value: measured
                 .iter()
                 .rev()
-                .find(|m| m.measure == t.measure && m.vehicles == t.vehicles)
+                .find(|m| {
+                    m.measure == t.measure
+                        && m.vehicles == t.vehicles
+                        && m.placement.as_deref() == t.placement
+                })
                 .map(|m| m.value),
         })
         .collect()
@@ -201,6 +219,7 @@ mod tests {
         Measured {
             measure: measure.into(),
             vehicles,
+            placement: None,
             value,
         }
     }
@@ -210,7 +229,11 @@ mod tests {
         let got = vec![
             m("reference_ticks_per_s", Some(5), 87_795.0),
             m("reference_ticks_per_s", Some(32), 8_644.0),
-            m("realtime_cpu_percent", Some(5), 6.02),
+            Measured {
+                placement: Some("auto".into()),
+                ..m("realtime_cpu_percent", Some(5), 6.02)
+            },
+            m("realtime_cpu_percent", Some(5), 1.0),
         ];
         let v = verdicts(Run::Fleet, &got);
         let by = |name: &str| v.iter().find(|x| x.target.measure == name).unwrap();

@@ -96,6 +96,48 @@ fn vehicles_csv_is_unchanged_in_every_mode() {
     }
 }
 
+/// Lockstep writes the same bytes wherever its processes run: `auto` (one
+/// core for lockstep), one core named explicitly, and unpinned; the
+/// summary says where they ran.
+#[test]
+fn lockstep_is_the_same_under_every_placement() {
+    let dir = Scratch::new("placement");
+    let first = fleet_launcher::placement::allowed_cpus()[0].to_string();
+    let one_core = format!("cpu {first}");
+    let cases: [(&str, &str, &str); 3] = [
+        ("auto", "auto", one_core.as_str()),
+        ("one", first.as_str(), one_core.as_str()),
+        ("all", "all", "unpinned"),
+    ];
+    for (tag, cpus, label) in cases {
+        let out = dir.join(tag);
+        let fleet = fleet_name(&format!("place-{tag}"));
+        run_ok(
+            &out,
+            &[
+                "--scenario",
+                "paper-fig5b",
+                "--mode",
+                "lockstep",
+                "--cpus",
+                cpus,
+                "--fleet",
+                &fleet,
+            ],
+        );
+        assert_eq!(
+            sha256(&out.join("vehicles.csv")),
+            PAPER_FIG5B,
+            "--cpus {cpus}"
+        );
+        let p = fleet_tests::harness::summary(&out)
+            .placement
+            .expect("placement");
+        assert_eq!((p.requested.as_str(), p.label.as_str()), (cpus, label));
+        assert_nothing_left(&fleet);
+    }
+}
+
 /// The files each process says it writes ("run directory: writes FILE"
 /// in its log; the launcher's on its stderr).
 fn writers(dir: &Path, launcher_stderr: &str) -> BTreeMap<String, Vec<String>> {
