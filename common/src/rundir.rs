@@ -260,15 +260,17 @@ impl RunDir {
         while csv.next_row()? {
             f(&VehicleRecord {
                 t: csv.f64(c[0])?,
-                id: csv.uint(c[1])? as usize,
-                x: csv.f64(c[2])?,
-                y: csv.f64(c[3])?,
-                theta: csv.f64(c[4])?,
-                v: csv.f64(c[5])?,
-                omega: csv.f64(c[6])?,
-                measured: csv.opt_f64(c[7])?,
-                true_value: csv.opt_f64(c[8])?,
-                alive: csv.uint(c[9])? != 0,
+                row: VehicleRow {
+                    id: csv.uint(c[1])? as usize,
+                    x: csv.f64(c[2])?,
+                    y: csv.f64(c[3])?,
+                    theta: csv.f64(c[4])?,
+                    v: csv.f64(c[5])?,
+                    omega: csv.f64(c[6])?,
+                    measured: csv.opt_f64(c[7])?,
+                    true_value: csv.opt_f64(c[8])?,
+                    alive: csv.uint(c[9])? != 0,
+                },
             });
         }
         Ok(())
@@ -437,19 +439,11 @@ pub struct VehicleRow {
     pub alive: bool,
 }
 
-/// A row of `vehicles.csv` as read back (with its time).
+/// A row of `vehicles.csv` as read back: the time and the row written.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VehicleRecord {
     pub t: f64,
-    pub id: usize,
-    pub x: f64,
-    pub y: f64,
-    pub theta: f64,
-    pub v: f64,
-    pub omega: f64,
-    pub measured: Option<f64>,
-    pub true_value: Option<f64>,
-    pub alive: bool,
+    pub row: VehicleRow,
 }
 
 /// A row of `formation.csv` as read back.
@@ -833,13 +827,7 @@ mod tests {
         w.formation(&f).unwrap();
         w.flush().unwrap();
         let back = d.read_vehicles().unwrap();
-        assert_eq!(back.len(), 1);
-        let b = back[0];
-        assert_eq!((b.t, b.id, b.x, b.y, b.theta), (0.01, 3, v.x, v.y, v.theta));
-        assert_eq!(
-            (b.measured, b.true_value, b.alive),
-            (None, v.true_value, true)
-        );
+        assert_eq!(back, vec![VehicleRecord { t: 0.01, row: v }]);
         assert_eq!(d.read_formation().unwrap(), vec![f]);
         std::fs::remove_dir_all(d.path()).unwrap();
     }

@@ -99,7 +99,7 @@ fn placements() -> Vec<(&'static str, Cpus)> {
 /// The empty-fleet floor of `n` vehicles at the lockstep placement of
 /// `cpus` (the bench process plays the world, so it moves too).
 fn floor_at(n: usize, cpus: &Cpus, ticks: u64) -> Result<f64, BenchError> {
-    let pin = cpus.resolve(Some(fleet_common::process::TimeMode::Lockstep));
+    let pin = cpus.resolve(Some(fleet_common::process::TimeMode::Lockstep), n);
     with_cpus(pin.as_deref(), || crate::skeleton::run(n, ticks)).map_err(BenchError::Spawn)?
 }
 

@@ -6,15 +6,24 @@
 //! core that sleeps costs far more than switching on a core that is awake
 //! (on a 2-core VM an event round trip between two processes is about
 //! 6.5 µs on one core against 84 µs across cores), so the serial chain runs
-//! fastest with the whole fleet on one core. `auto` therefore puts a
-//! lockstep fleet on one core, and leaves a realtime fleet (woken by the
-//! clock, where pinning did not change the latency) and the one-process
-//! reference loop where the system puts them. The launcher applies the
-//! choice to itself while the fleet runs; every process it starts
-//! inherits it.
+//! fastest with the whole fleet on one core, as long as the vehicles'
+//! share of a tick is small. With many vehicles their work, done side by
+//! side, outweighs the wake-ups: on a 2-core VM one core ran N = 5 at
+//! 1.76× the unpinned rate and N = 12 at 1.13×, while N = 16 was 0.95× and
+//! N = 32 0.71×. `auto` therefore puts a lockstep fleet of up to
+//! [`ONE_CORE_UP_TO`] vehicles on one core, and leaves larger ones, a
+//! realtime fleet (woken by the clock, where pinning did not lower the
+//! latency) and the one-process reference loop where the system puts them.
+//! `./launch.sh bench` measures every placement side by side, so a user
+//! can check the choice on their own machine and pass `--cpus` instead.
+//! The launcher applies the choice to itself while the fleet runs; every
+//! process it starts inherits it.
 
 use crate::cli::UsageError;
 use fleet_common::process::TimeMode;
+
+/// The largest lockstep fleet `auto` puts on one core.
+pub const ONE_CORE_UP_TO: usize = 12;
 
 /// What `--cpus` asked for.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -71,14 +80,16 @@ impl Cpus {
         Ok(Cpus::List(cpus))
     }
 
-    /// The CPUs to pin the fleet to for `mode` (`None`: reference), or
-    /// `None` for no pinning.
-    pub fn resolve(&self, mode: Option<TimeMode>) -> Option<Vec<usize>> {
+    /// The CPUs to pin a fleet of `vehicles` to in `mode` (`None`:
+    /// reference), or `None` for no pinning.
+    pub fn resolve(&self, mode: Option<TimeMode>, vehicles: usize) -> Option<Vec<usize>> {
         match self {
             Cpus::All => None,
             Cpus::List(v) => Some(v.clone()),
             Cpus::Auto => match mode {
-                Some(TimeMode::Lockstep) => allowed_cpus().first().map(|c| vec![*c]),
+                Some(TimeMode::Lockstep) if vehicles <= ONE_CORE_UP_TO => {
+                    allowed_cpus().first().map(|c| vec![*c])
+                }
                 _ => None,
             },
         }
@@ -199,11 +210,17 @@ mod tests {
     }
 
     #[test]
-    fn auto_pins_lockstep_to_one_core_only() {
-        let one = Cpus::Auto.resolve(Some(TimeMode::Lockstep)).unwrap();
+    fn auto_pins_small_lockstep_fleets_to_one_core_only() {
+        let lockstep = Some(TimeMode::Lockstep);
+        let one = Cpus::Auto.resolve(lockstep, 5).unwrap();
         assert_eq!(one.len(), 1);
-        assert_eq!(Cpus::Auto.resolve(None), None);
-        assert_eq!(Cpus::All.resolve(Some(TimeMode::Lockstep)), None);
+        assert_eq!(Cpus::Auto.resolve(lockstep, ONE_CORE_UP_TO + 1), None);
+        assert_eq!(Cpus::Auto.resolve(None, 5), None);
+        assert_eq!(
+            Cpus::Auto.resolve(Some(TimeMode::Realtime { speed: 1.0 }), 5),
+            None
+        );
+        assert_eq!(Cpus::All.resolve(lockstep, 5), None);
     }
 
     #[test]

@@ -183,7 +183,7 @@ pub fn print_table(s: &Summary, dir: &Path) {
 pub fn vehicle_position(rows: &[VehicleRecord], id: usize, t: f64) -> Option<fleet_common::Vec2> {
     rows.iter()
         .take_while(|r| r.t <= t + 1e-9)
-        .filter(|r| r.id == id)
+        .filter(|r| r.row.id == id)
         .last()
-        .map(|r| fleet_common::Vec2::new(r.x, r.y))
+        .map(|r| fleet_common::Vec2::new(r.row.x, r.row.y))
 }

@@ -127,7 +127,7 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
         "" => Cpus::Auto,
         s => Cpus::parse(s)?,
     };
-    let cpus = cpus_requested.resolve(time_mode);
+    let cpus = cpus_requested.resolve(time_mode, sc.vehicles);
     let layout = match &a.hosts {
         None => None,
         Some(spec) => Some(Layout::parse(spec, sc.vehicles)?),

@@ -221,3 +221,39 @@ fn every_run_directory_file_has_one_writer() {
     assert!(files.iter().any(|f| f == "metrics.json"), "{files:?}");
     assert_nothing_left(&fleet);
 }
+
+/// The workspace's shape: the launcher's crate owns the `fleet` binary,
+/// the tests crate holds only what tests need, and the world does not
+/// plot.
+#[test]
+fn each_crate_holds_what_it_is_named_for() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+    let manifest =
+        |krate: &str| std::fs::read_to_string(root.join(krate).join("Cargo.toml")).unwrap();
+    let launcher = manifest("launcher");
+    assert!(launcher.contains("name = \"fleet-launcher\""), "{launcher}");
+    assert!(launcher.contains("[[bin]]\nname = \"fleet\""), "{launcher}");
+    let world = manifest("world");
+    for dep in ["plotters", "ab_glyph"] {
+        assert!(!world.contains(dep), "the world depends on {dep}");
+    }
+    let mut files: Vec<String> = Vec::new();
+    let mut dirs = vec![root.join("tests/src")];
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                dirs.push(p);
+            } else {
+                let rel = p.strip_prefix(root.join("tests/src")).unwrap();
+                files.push(rel.to_string_lossy().into_owned());
+            }
+        }
+    }
+    files.sort();
+    assert_eq!(
+        files,
+        ["bin/rogue.rs", "harness.rs", "lib.rs", "scratch.rs"],
+        "tests/src holds only the test helpers"
+    );
+}

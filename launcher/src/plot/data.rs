@@ -223,7 +223,7 @@ fn read_vehicles(
         }
     };
     dir.for_each_vehicle(|r| {
-        let (t, p) = (r.t, (r.x, r.y));
+        let (t, p) = (r.t, (r.row.x, r.row.y));
         if t.to_bits() != t_cur.to_bits() {
             if !t_cur.is_nan() {
                 tick += 1;
@@ -243,10 +243,10 @@ fn read_vehicles(
                 }
             }
         }
-        let track = tracks.entry(r.id).or_default();
-        track.path.id = r.id;
-        track.row(p, r.alive, tick % stride == 0);
-        if let (Some(s), true) = (snap.as_mut(), r.alive) {
+        let track = tracks.entry(r.row.id).or_default();
+        track.path.id = r.row.id;
+        track.row(p, r.row.alive, tick % stride == 0);
+        if let (Some(s), true) = (snap.as_mut(), r.row.alive) {
             s.vertices.push(p);
         }
     })?;
