@@ -168,6 +168,12 @@ pub fn print_table(s: &Summary, dir: &Path) {
     if let Some(since) = s.holding_since_s {
         println!("  status                      holding since {since:.2} s: fewer than three vehicles left");
     }
+    if let Some(p) = &s.placement {
+        println!(
+            "  placement                   {:>8} (--cpus {})",
+            p.label, p.requested
+        );
+    }
     println!(
         "  {} ticks in {:.2} s wall (tick loop {:.0} ticks/s)",
         s.ticks,
