@@ -573,7 +573,6 @@ impl FleetNode {
             listener: None,
             name: spec.name,
             received: 0,
-            rejected: 0,
             foreign: 0,
             linked: self.linked,
         })
@@ -639,7 +638,6 @@ pub struct Sub<T: Debug + ZeroCopySend + Copy + 'static> {
     listener: Option<Listener<ipc::Service>>,
     pub name: &'static str,
     pub received: u64,
-    pub rejected: u64,
     /// Samples dropped because their layout fingerprint is not ours (also
     /// counted in `received`, never handed to the caller).
     pub foreign: u64,
