@@ -647,7 +647,8 @@ pub struct Sub<T: Debug + ZeroCopySend + Copy + 'static> {
 impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
     /// Sleeps until a notification arrives or `timeout` passes; false only
     /// when the whole timeout passed in silence. Pending notifications are
-    /// consumed. A quiet subscriber sleeps for the whole timeout.
+    /// consumed. A quiet subscriber sleeps for the whole timeout. A wait
+    /// interrupted by a signal returns as a wake-up, never as an error.
     ///
     /// iceoryx2's `timed_wait` sometimes returns at once with no event
     /// counted (at N = 32, after one lockstep tick in eight); that is a
@@ -659,12 +660,20 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
             return Ok(false);
         };
         let start = std::time::Instant::now();
-        let n = listener
-            .timed_wait(|_| {}, timeout)
-            .map_err(|cause| WaitError {
-                service: self.name,
-                cause,
-            })?;
+        let n = match listener.timed_wait(|_| {}, timeout) {
+            Ok(n) => n,
+            // A signal interrupted the wait (SIGCONT after a stop, SIGCHLD,
+            // SIGWINCH, a debugger): a wake-up like any other. The caller
+            // checks `termination_requested()` for the signals that stop
+            // the fleet.
+            Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => 0,
+            Err(cause) => {
+                return Err(WaitError {
+                    service: self.name,
+                    cause,
+                })
+            }
+        };
         let woken = n > 0 || start.elapsed() < timeout;
         if woken && self.linked {
             self.await_relayed_sample();
