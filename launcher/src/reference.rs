@@ -88,7 +88,9 @@ impl RefSim {
             }
             self.rows.push(VehicleRow {
                 id: i,
-                pose: p,
+                x: p.x,
+                y: p.y,
+                theta: p.theta,
                 v: 0.0,
                 omega: 0.0,
                 measured: m,

@@ -452,9 +452,12 @@ impl<'a> WorldProcess<'a> {
                 let (v, omega) = apply[i]
                     .map(|(v, w)| limits.apply(v, w))
                     .unwrap_or((0.0, 0.0));
+                let pose = world.poses[i];
                 VehicleRow {
                     id: i,
-                    pose: world.poses[i],
+                    x: pose.x,
+                    y: pose.y,
+                    theta: pose.theta,
                     v,
                     omega,
                     measured: if world.alive[i] {

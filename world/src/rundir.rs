@@ -5,7 +5,6 @@
 //! byte-identical files for the same ticks. File names, columns and types
 //! are those of [`fleet_common::rundir`].
 
-use crate::dynamics::Pose;
 use crate::metrics::{Figures, MetricsAccumulator, TrueIsocline};
 use crate::terrain::Terrain;
 use fleet_common::geom::Vec2;
@@ -16,33 +15,7 @@ use fleet_common::rundir::{
 use fleet_common::scenario::Scenario;
 use std::path::Path;
 
-/// One vehicle's row for one tick.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct VehicleRow {
-    pub id: usize,
-    pub pose: Pose,
-    pub v: f64,
-    pub omega: f64,
-    pub measured: Option<f64>,
-    pub true_value: Option<f64>,
-    pub alive: bool,
-}
-
-impl From<&VehicleRow> for fleet_common::rundir::VehicleRow {
-    fn from(r: &VehicleRow) -> Self {
-        fleet_common::rundir::VehicleRow {
-            id: r.id,
-            x: r.pose.x,
-            y: r.pose.y,
-            theta: r.pose.theta,
-            v: r.v,
-            omega: r.omega,
-            measured: r.measured,
-            true_value: r.true_value,
-            alive: r.alive,
-        }
-    }
-}
+pub use fleet_common::rundir::VehicleRow;
 
 /// The formation's row for one tick (what the coordinator reported).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -81,7 +54,6 @@ pub struct RunRecorder {
     truth: TrueIsocline,
     terrain: Terrain,
     metrics: MetricsAccumulator,
-    rows: Vec<fleet_common::rundir::VehicleRow>,
     ticks: u64,
     dt: f64,
 }
@@ -100,7 +72,6 @@ impl RunRecorder {
             truth: TrueIsocline::extract(terrain, sc.level),
             terrain: terrain.clone(),
             metrics: MetricsAccumulator::new(sc.formation.radius),
-            rows: Vec::with_capacity(sc.vehicles),
             ticks: 0,
             dt: sc.dt,
         })
@@ -124,10 +95,7 @@ impl RunRecorder {
         f: &FormationRow,
     ) -> Result<f64, RunDirError> {
         let t = tick as f64 * self.dt;
-        self.rows.clear();
-        self.rows
-            .extend(vehicles.iter().map(fleet_common::rundir::VehicleRow::from));
-        self.csv.vehicles(t, &self.rows)?;
+        self.csv.vehicles(t, vehicles)?;
         let keeping = f.phase == fleet_common::control::Phase::Keeping as u32;
         let (d, le) = self.metrics.tick(
             &self.truth,
