@@ -134,12 +134,6 @@ pub fn load_scenario(path: &Path) -> Result<Scenario, LoadScenarioError> {
     })
 }
 
-/// Where a process writes its IPC counters at exit (merged into
-/// `summary.json` by the launcher).
-pub fn ipc_stats_path(out: &Path, node: &str) -> PathBuf {
-    out.join(crate::rundir::ipc_stats_file(node))
-}
-
 /// Message counters of one port, for `summary.json`'s `ipc` object.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PortStats {

@@ -135,11 +135,6 @@ impl RunDir {
         Ok(self.file(SCENARIO))
     }
 
-    /// The text of `scenario.toml`.
-    pub fn read_scenario_text(&self) -> Result<String, RunDirError> {
-        self.read_text(SCENARIO)
-    }
-
     /// Writes `metrics.json` (the world, at the end of its run).
     pub fn write_metrics(&self, m: &Metrics) -> Result<(), RunDirError> {
         self.write_json(METRICS, m)

@@ -224,7 +224,7 @@ fn recording_cost(dir: &Path, duration: f64) -> Result<(), BenchError> {
         let r = run_one(dir, &tag, &sc, "lockstep", |a| a.record = true)?;
         let rate = |v: &Summary| v.ticks_per_s.unwrap_or(0.0);
         pairs.push((rate(&p), rate(&r)));
-        let rec = dir.join(tag).join("bus.rec");
+        let rec = dir.join(tag).join(fleet_common::rundir::BUS_RECORDING);
         bytes = std::fs::metadata(&rec)
             .map_err(|source| BenchError::File { path: rec, source })?
             .len();

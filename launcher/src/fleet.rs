@@ -88,7 +88,7 @@ impl Spawner {
         let log = File::options()
             .create(true)
             .append(true)
-            .open(self.out.join(format!("{name}.log")))
+            .open(self.out.join(fleet_common::rundir::log_file(&name)))
             .map_err(|source| SpawnError::Log {
                 name: name.clone(),
                 source,

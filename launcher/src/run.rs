@@ -455,7 +455,9 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                 break Outcome::Failed(RunError::ProcessFailed {
                     name: "the world process".into(),
                     status: st,
-                    log: plan.out.join("world.log"),
+                    log: plan
+                        .out
+                        .join(fleet_common::rundir::log_file(process::WORLD_NODE)),
                 });
             }
             if procs
@@ -493,7 +495,7 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
             {
                 let name = bad.target.label();
                 break Outcome::Failed(RunError::ProcessFailed {
-                    log: plan.out.join(format!("{name}.log")),
+                    log: plan.out.join(fleet_common::rundir::log_file(&name)),
                     name,
                     status: bad.exit.expect("exited"),
                 });

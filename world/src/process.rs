@@ -568,5 +568,5 @@ fn open_recording(args: &ProcessArgs, mode: TimeMode) -> Result<Bus, RecordingEr
             }
         })?,
     };
-    Bus::create(args.out.join("bus.rec"), &header)
+    Bus::create(args.out.join(fleet_common::rundir::BUS_RECORDING), &header)
 }

@@ -77,15 +77,6 @@ impl RunRecorder {
         })
     }
 
-    pub fn dir(&self) -> &Path {
-        self.dir.path()
-    }
-
-    /// The true isocline the run is measured against.
-    pub fn truth(&self) -> &TrueIsocline {
-        &self.truth
-    }
-
     /// Records tick `tick`: one row per vehicle, one formation row.
     /// Returns the distance of the centroid to the true isocline.
     pub fn tick(
