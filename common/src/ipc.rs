@@ -91,9 +91,18 @@ pub const FAULT_ACK: ServiceSpec = ServiceSpec {
     buffer: 8,
 };
 
+/// every fleet process → launcher: the watchdog's heartbeats.
+pub const HEARTBEAT: ServiceSpec = ServiceSpec {
+    name: "heartbeat",
+    max_publishers: PEERS,
+    max_subscribers: 8,
+    buffer: 4,
+};
+
 /// Every service of a fleet.
-pub const ALL_SERVICES: [ServiceSpec; 7] =
-    [TRUTH, REPORT, SETPOINT, COMMAND, STATUS, FAULT, FAULT_ACK];
+pub const ALL_SERVICES: [ServiceSpec; 8] = [
+    TRUTH, REPORT, SETPOINT, COMMAND, STATUS, FAULT, FAULT_ACK, HEARTBEAT,
+];
 
 /// Quiets iceoryx2's own logger (its warnings go through `tracing` at the
 /// level RUST_LOG sets; below warnings by default).
@@ -804,6 +813,22 @@ impl Senders {
         for n in nodes.iter().filter(|n| n.alive) {
             self.owner.entry(n.name.clone()).or_insert(n.id);
         }
+    }
+
+    /// The name node `id` owns in this domain, if any (a sender on another
+    /// host shows as its link tunnel, which owns no name).
+    pub fn name_of(&mut self, id: u128) -> Option<String> {
+        let find = |s: &Self| {
+            s.owner
+                .iter()
+                .find(|(_, owner)| **owner == id)
+                .map(|(name, _)| name.clone())
+        };
+        if let Some(n) = find(self) {
+            return Some(n);
+        }
+        self.refresh();
+        find(self)
     }
 
     /// True if node `id` is the owner of the name `expected` (for a name on

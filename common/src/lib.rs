@@ -11,6 +11,7 @@ pub mod process;
 pub mod record;
 pub mod rng;
 pub mod rundir;
+pub mod watchdog;
 
 pub use geom::Vec2;
 pub mod scenario;

@@ -17,6 +17,7 @@ use fleet_common::process::{
     EXIT_INTERRUPTED, EXIT_WORLD_LOST,
 };
 use fleet_common::scenario::{Scenario, MAX_VEHICLES};
+use fleet_common::watchdog::Pulse;
 use std::collections::BTreeMap;
 use std::time::Instant;
 use tracing::{info, warn};
@@ -128,6 +129,7 @@ pub fn setpoint_frame(
 pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, CoordinatorError> {
     let mut c = CoordinatorProcess::open(args, resume)?;
     let code = loop {
+        c.pulse.beat();
         if ipc::termination_requested() {
             break EXIT_INTERRUPTED;
         }
@@ -178,6 +180,8 @@ struct CoordinatorProcess<'a> {
     alive_at: BTreeMap<u64, Vec<bool>>,
     cpu: process::CpuMeter,
     last_sign_of_world: Instant,
+    /// The watchdog's heartbeat.
+    pulse: Pulse,
 }
 
 impl<'a> CoordinatorProcess<'a> {
@@ -206,6 +210,7 @@ impl<'a> CoordinatorProcess<'a> {
             })
             .collect();
         let gate = Gate::new(&fleet, Bounds::for_scenario(&sc));
+        let pulse = Pulse::open(&node)?;
         info!(mode = mode.name(), resume, "coordinator up");
         Ok(CoordinatorProcess {
             args,
@@ -230,6 +235,7 @@ impl<'a> CoordinatorProcess<'a> {
             alive_at: BTreeMap::new(),
             cpu: process::CpuMeter::default(),
             last_sign_of_world: Instant::now(),
+            pulse,
         })
     }
 
@@ -415,6 +421,7 @@ impl<'a> CoordinatorProcess<'a> {
             .send(&setpoint_frame(target, n, &setpoints, &status))?;
         self.last_done = Some(target);
         self.cpu.tick(target);
+        self.pulse.at_tick(target);
         self.first_seen = None;
         self.pending = self.pending.split_off(&(target + 1));
         Ok(())

@@ -152,6 +152,21 @@ pub struct RunArgs {
     /// Reconnect the host of P at simulated time T (after a --cut).
     #[arg(long, value_name = "P@T")]
     pub reconnect: Vec<String>,
+    /// Declare a process hung when it has neither sent a heartbeat nor
+    /// died for this long (wall-clock seconds, at least 0.5); it is then
+    /// killed and the fleet goes on as for a kill.
+    #[arg(long, value_name = "S", default_value_t = crate::supervise::DEFAULT_HANG_TIMEOUT_S)]
+    pub hang_timeout: f64,
+    /// What happens to a vehicle or the coordinator that dies or hangs
+    /// unasked: `never` (the fleet goes on without it; an exit with an
+    /// error fails the run) or `on-failure[:MAX[/WINDOW]]` (restarted with
+    /// backoff, at most MAX times within WINDOW s; default 5 in 60 s).
+    #[arg(
+        long,
+        default_value = "never",
+        value_name = "never|on-failure[:MAX[/WINDOW]]"
+    )]
+    pub restart_policy: String,
 }
 
 /// What a user got wrong, in one line.
@@ -198,6 +213,10 @@ pub enum FaultKind {
     Cut,
     /// The host's link comes back.
     Reconnect,
+    /// The watchdog found the process hung and killed it.
+    Hung,
+    /// The process died unasked (killed from outside, or crashed).
+    Died,
 }
 
 impl FaultKind {
@@ -207,12 +226,17 @@ impl FaultKind {
             FaultKind::Restart => "restart",
             FaultKind::Cut => "cut",
             FaultKind::Reconnect => "reconnect",
+            FaultKind::Hung => "hung",
+            FaultKind::Died => "died",
         }
     }
 
     /// True if the fault takes the target away (the others must notice).
     pub fn loses(&self) -> bool {
-        matches!(self, FaultKind::Kill | FaultKind::Cut)
+        matches!(
+            self,
+            FaultKind::Kill | FaultKind::Cut | FaultKind::Hung | FaultKind::Died
+        )
     }
 }
 

@@ -1,6 +1,7 @@
 //! Starting, watching and stopping the processes of one fleet.
 
 use super::cli::Target;
+use super::supervise::{tee, Tail};
 use fleet_common::ipc::Fleet;
 use fleet_common::process;
 use std::fs::File;
@@ -8,8 +9,13 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-/// The binaries of the fleet: next to the launcher's own executable.
+/// The binaries of the fleet: next to the launcher's own executable, or
+/// in `$FLEET_BIN_DIR` (a folder of other builds, or of wrappers that run
+/// a process under a debugger or a profiler).
 pub fn bin_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("FLEET_BIN_DIR").filter(|d| !d.is_empty()) {
+        return PathBuf::from(d);
+    }
     std::env::current_exe()
         .ok()
         .and_then(|p| p.parent().map(Path::to_path_buf))
@@ -23,6 +29,11 @@ pub struct Proc {
     /// Killed on purpose (fault injection): its death is not a failure.
     pub expected_death: bool,
     pub exit: Option<ExitStatus>,
+    /// Its log file, and its last lines (kept by the launcher).
+    pub log: PathBuf,
+    pub tail: Tail,
+    /// When it was started.
+    pub started: Instant,
 }
 
 /// Why a fleet process could not be started.
@@ -73,8 +84,9 @@ impl Spawner {
             .arg(&self.out);
     }
 
-    /// Starts `target`; its stdout and stderr go to `<out>/<name>.log`
-    /// (appended, so a restarted process keeps the earlier log).
+    /// Starts `target`; its stdout and stderr go through the launcher to
+    /// `<out>/<name>.log` (appended, so a restarted process keeps the
+    /// earlier log), the last lines kept in [`Proc::tail`].
     pub fn spawn(&self, target: Target, resume: bool) -> Result<Proc, SpawnError> {
         let (bin, name) = match target {
             Target::World => ("world", "world".to_string()),
@@ -85,15 +97,20 @@ impl Spawner {
         if !exe.is_file() {
             return Err(SpawnError::NoBinary { bin, exe });
         }
+        let log_path = self.out.join(fleet_common::rundir::log_file(&name));
         let log = File::options()
             .create(true)
             .append(true)
-            .open(self.out.join(fleet_common::rundir::log_file(&name)))
+            .open(&log_path)
             .map_err(|source| SpawnError::Log {
                 name: name.clone(),
                 source,
             })?;
-        let log2 = log.try_clone().map_err(|source| SpawnError::Log {
+        let (reader, writer) = std::io::pipe().map_err(|source| SpawnError::Log {
+            name: name.clone(),
+            source,
+        })?;
+        let writer2 = writer.try_clone().map_err(|source| SpawnError::Log {
             name: name.clone(),
             source,
         })?;
@@ -132,18 +149,25 @@ impl Spawner {
         cmd.process_group(0);
         let child = cmd
             .stdin(Stdio::null())
-            .stdout(Stdio::from(log))
-            .stderr(Stdio::from(log2))
+            .stdout(Stdio::from(writer))
+            .stderr(Stdio::from(writer2))
             .spawn()
             .map_err(|source| SpawnError::Start {
                 exe: exe.clone(),
                 source,
             })?;
+        // `cmd` holds the pipe's write ends: drop it, so the copier sees
+        // the end of the output when the child exits.
+        drop(cmd);
+        let tail = tee(reader, log, log_path.clone());
         Ok(Proc {
             target,
             child,
             expected_death: false,
             exit: None,
+            log: log_path,
+            tail,
+            started: Instant::now(),
         })
     }
 }

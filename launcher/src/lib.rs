@@ -16,4 +16,5 @@ pub mod reference;
 pub mod report;
 pub mod run;
 pub mod skeleton;
+pub mod supervise;
 pub mod targets;

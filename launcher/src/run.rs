@@ -11,9 +11,10 @@ use super::progress::Progress;
 use super::report;
 use crate::placement::{self, with_cpus, Cpus};
 use crate::reference::{run_reference, RefKill};
+use crate::supervise::{failure_note, RestartPolicy, Restarts, Verdict, Watchdog};
 use fleet_common::control::Phase;
 use fleet_common::ipc::{self, Fleet};
-use fleet_common::msg::{Bounds, FaultSignal, StatusMsg, TruthFrame, Validate};
+use fleet_common::msg::{Bounds, FaultSignal, Heartbeat, StatusMsg, TruthFrame, Validate};
 use fleet_common::process::{self, TimeMode};
 use fleet_common::rundir::{
     HostsSummary, IpcSummary, Metrics, Placement, RunDir, RunDirError, Summary,
@@ -55,12 +56,23 @@ pub enum RunError {
     Spawn(#[from] SpawnError),
     #[error(transparent)]
     Hosts(#[from] HostError),
-    #[error("{name} failed ({status}); see {}", log.display())]
+    #[error("{name} failed ({status}); {note}")]
     ProcessFailed {
         name: String,
         status: std::process::ExitStatus,
-        log: PathBuf,
+        /// Its last error line and its log.
+        note: String,
     },
+    #[error("{name} failed ({status}) after {restarts} restarts; the restart limit ({policy}) is reached: giving up; {note}")]
+    GaveUp {
+        name: String,
+        status: std::process::ExitStatus,
+        restarts: u32,
+        policy: String,
+        note: String,
+    },
+    #[error("the world hung (no heartbeat for {silence_s:.1} s, --hang-timeout {timeout_s} s) and was killed; the run cannot go on without it")]
+    WorldHung { silence_s: f64, timeout_s: f64 },
     #[error("the world was killed (fault injection): the run stopped")]
     WorldKilled,
     #[error("restarted {0} did not come up within 20 s")]
@@ -96,6 +108,9 @@ pub struct Plan {
     /// `--cpus` as asked, and the CPUs it resolved to (`None`: unpinned).
     pub cpus_requested: Cpus,
     pub cpus: Option<Vec<usize>>,
+    /// `--hang-timeout` and `--restart-policy`.
+    pub hang_timeout: Duration,
+    pub restart_policy: RestartPolicy,
 }
 
 /// Resolves and validates everything; any error is one line for the user.
@@ -128,6 +143,23 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
         s => Cpus::parse(s)?,
     };
     let cpus = cpus_requested.resolve(time_mode, sc.vehicles);
+    // Zero (a struct literal's default) means the default.
+    let hang_s = match a.hang_timeout {
+        0.0 => crate::supervise::DEFAULT_HANG_TIMEOUT_S,
+        t => t,
+    };
+    let min_hang = fleet_common::watchdog::MIN_HANG_TIMEOUT.as_secs_f64();
+    if !(hang_s.is_finite() && (min_hang..=86_400.0).contains(&hang_s)) {
+        return Err(UsageError(format!(
+            "--hang-timeout {}: expected seconds between {min_hang} and 86400 (heartbeats come every {} ms)",
+            a.hang_timeout,
+            fleet_common::watchdog::HEARTBEAT_PERIOD.as_millis()
+        )));
+    }
+    let restart_policy = match a.restart_policy.as_str() {
+        "" => RestartPolicy::Never,
+        p => RestartPolicy::parse(p)?,
+    };
     let layout = match &a.hosts {
         None => None,
         Some(spec) => Some(Layout::parse(spec, sc.vehicles)?),
@@ -204,6 +236,8 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
         tunnel,
         cpus_requested,
         cpus,
+        hang_timeout: Duration::from_secs_f64(hang_s),
+        restart_policy,
     })
 }
 
@@ -355,16 +389,27 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                 .unwrap_or_default(),
         };
         let mut procs: Vec<Proc> = Vec::new();
-        let start = |procs: &mut Vec<Proc>, t: Target, resume: bool| -> Result<(), SpawnError> {
+        // The watchdog watches the processes of this host (across hosts,
+        // those of the others are judged by their link).
+        let local = |t: Target| plan.layout.as_ref().is_none_or(|l| l.host_of(t) == 0);
+        let mut watchdog = Watchdog::new(plan.hang_timeout);
+        let start = |procs: &mut Vec<Proc>,
+                     watchdog: &mut Watchdog,
+                     t: Target,
+                     resume: bool|
+         -> Result<(), SpawnError> {
             procs.push(spawner.spawn(t, resume)?);
+            if local(t) {
+                watchdog.started(&t.label());
+            }
             Ok(())
         };
         let started = (|| {
-            start(&mut procs, Target::Coordinator, false)?;
+            start(&mut procs, &mut watchdog, Target::Coordinator, false)?;
             for i in 0..plan.sc.vehicles {
-                start(&mut procs, Target::Vehicle(i), false)?;
+                start(&mut procs, &mut watchdog, Target::Vehicle(i), false)?;
             }
-            start(&mut procs, Target::World, false)
+            start(&mut procs, &mut watchdog, Target::World, false)
         })();
         if let Err(msg) = started {
             stop_all(&mut procs, &fleet, Duration::from_secs(3));
@@ -380,6 +425,16 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
             .collect();
         let mut newest_tick = 0u64;
         let mut senders = ipc::Senders::new(&fleet);
+        let mut heartbeats = node
+            .quiet_subscriber::<Heartbeat>(&ipc::HEARTBEAT)
+            .map_err(ipc_err)?;
+        let mut restarts = Restarts::new(plan.restart_policy);
+        // Restarts the policy scheduled: (when, whom).
+        let mut due: Vec<(Instant, Target)> = Vec::new();
+        let sim_now = |tick: u64| tick as f64 * plan.sc.dt;
+        // Faults nobody scheduled: hangs, deaths, the policy's restarts.
+        let mut unplanned: Vec<Fault> = Vec::new();
+        let mut world_hung: Option<f64> = None;
         let result = loop {
             if ipc::termination_requested() {
                 break Outcome::Interrupted;
@@ -425,6 +480,9 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                 if let Some(inj) = injected.get_mut(h.index as usize) {
                     if !inj.done && inj.fault.tick == h.tick {
                         inject(&spawner, &mut procs, &fleet, &inj.fault, host_run.as_mut())?;
+                        if inj.fault.kind == FaultKind::Restart {
+                            watchdog.started(&inj.fault.target.label());
+                        }
                         inj.done = true;
                     }
                 }
@@ -437,6 +495,9 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                     .filter(|i| !i.done && newest_tick >= i.fault.tick)
                 {
                     inject(&spawner, &mut procs, &fleet, &inj.fault, host_run.as_mut())?;
+                    if inj.fault.kind == FaultKind::Restart {
+                        watchdog.started(&inj.fault.target.label());
+                    }
                     inj.done = true;
                 }
             }
@@ -455,51 +516,143 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                 break Outcome::Failed(RunError::ProcessFailed {
                     name: "the world process".into(),
                     status: st,
-                    log: plan
-                        .out
-                        .join(fleet_common::rundir::log_file(process::WORLD_NODE)),
+                    note: failure_note(&w.tail, &w.log),
                 });
             }
             if procs
                 .iter()
                 .any(|p| p.target == Target::World && p.expected_death)
             {
-                break Outcome::Failed(RunError::WorldKilled);
-            }
-            // A vehicle or the coordinator killed from outside (e.g. `kill
-            // -9` by hand) is a fault the fleet survives, like `--kill`; a
-            // process that exits with an error is a failure of the run.
-            for p in procs
-                .iter_mut()
-                .filter(|p| !p.expected_death && p.target != Target::World)
-            {
-                use std::os::unix::process::ExitStatusExt;
-                if let Some(sig) = p.exit.and_then(|s| s.signal()) {
-                    tracing::warn!(
-                        process = p.target.label(),
-                        signal = sig,
-                        "killed from outside; the fleet goes on"
-                    );
-                    if show {
-                        eprintln!(
-                            "\n{} was killed by signal {sig}; the fleet goes on without it",
-                            p.target.label()
-                        );
-                    }
-                    p.expected_death = true;
-                }
-            }
-            if let Some(bad) = procs
-                .iter()
-                .find(|p| p.exit.is_some_and(|s| !s.success()) && !p.expected_death)
-            {
-                let name = bad.target.label();
-                break Outcome::Failed(RunError::ProcessFailed {
-                    log: plan.out.join(fleet_common::rundir::log_file(&name)),
-                    name,
-                    status: bad.exit.expect("exited"),
+                break Outcome::Failed(match world_hung {
+                    Some(silence_s) => RunError::WorldHung {
+                        silence_s,
+                        timeout_s: plan.hang_timeout.as_secs_f64(),
+                    },
+                    None => RunError::WorldKilled,
                 });
             }
+            // The watchdog: heartbeats in, hung processes killed.
+            heartbeats
+                .drain(|_, sender| {
+                    if let Some(name) = senders.name_of(sender) {
+                        watchdog.heard(&name);
+                    }
+                })
+                .map_err(ipc_err)?;
+            watchdog.poll();
+            for (name, silence) in watchdog.hung() {
+                let Some(p) = procs
+                    .iter_mut()
+                    .find(|p| p.exit.is_none() && p.target.label() == name)
+                else {
+                    continue;
+                };
+                let target = p.target;
+                p.expected_death = true;
+                kill_now(p);
+                fleet.cleanup_dead_nodes();
+                let at = sim_now(newest_tick);
+                tracing::warn!(
+                    process = name,
+                    silence_s = silence.as_secs_f64(),
+                    at_s = at,
+                    "hung: no heartbeat within --hang-timeout; killed"
+                );
+                if show {
+                    eprintln!(
+                        "\n{name} hung (no heartbeat for {:.1} s): killed at t = {at:.2} s",
+                        silence.as_secs_f64()
+                    );
+                }
+                unplanned.push(Fault {
+                    target,
+                    kind: FaultKind::Hung,
+                    at_s: at,
+                    tick: newest_tick,
+                });
+                if target == Target::World {
+                    world_hung = Some(silence.as_secs_f64());
+                } else {
+                    let verdict = restarts.failed(&name, Instant::now());
+                    if let Verdict::Restart { after, n } = verdict {
+                        note_restart(show, &name, n, after, "hung");
+                        due.push((Instant::now() + after, target));
+                    }
+                }
+            }
+            // A vehicle or the coordinator that died unasked: restarted if
+            // the policy says so; otherwise killed from outside (e.g. `kill
+            // -9` by hand) is a fault the fleet survives, like `--kill`,
+            // and an exit with an error fails the run.
+            let mut failed: Option<RunError> = None;
+            for p in procs
+                .iter_mut()
+                .filter(|p| p.exit.is_some() && !p.expected_death && p.target != Target::World)
+            {
+                use std::os::unix::process::ExitStatusExt;
+                let st = p.exit.expect("exited");
+                if st.success() {
+                    continue;
+                }
+                let name = p.target.label();
+                p.expected_death = true;
+                unplanned.push(Fault {
+                    target: p.target,
+                    kind: FaultKind::Died,
+                    at_s: sim_now(newest_tick),
+                    tick: newest_tick,
+                });
+                let verdict = restarts.failed(&name, Instant::now());
+                tracing::warn!(process = name, status = %st, ?verdict, "died unasked");
+                match verdict {
+                    Verdict::Restart { after, n } => {
+                        note_restart(show, &name, n, after, &st.to_string());
+                        due.push((Instant::now() + after, p.target));
+                    }
+                    _ if st.signal().is_some() => {
+                        if show {
+                            eprintln!("\n{name} was killed ({st}); the fleet goes on without it");
+                        }
+                    }
+                    Verdict::LimitReached { n } => {
+                        failed.get_or_insert(RunError::GaveUp {
+                            name,
+                            status: st,
+                            restarts: n,
+                            policy: plan.restart_policy.describe(),
+                            note: failure_note(&p.tail, &p.log),
+                        });
+                    }
+                    Verdict::No => {
+                        failed.get_or_insert(RunError::ProcessFailed {
+                            name,
+                            status: st,
+                            note: failure_note(&p.tail, &p.log),
+                        });
+                    }
+                }
+            }
+            if let Some(e) = failed {
+                break Outcome::Failed(e);
+            }
+            // Restarts whose backoff is over.
+            let now = Instant::now();
+            for (_, target) in due.iter().filter(|(t, _)| *t <= now) {
+                fleet.cleanup_dead_nodes();
+                start(
+                    &mut procs,
+                    &mut watchdog,
+                    *target,
+                    *target == Target::Coordinator,
+                )?;
+                unplanned.push(Fault {
+                    target: *target,
+                    kind: FaultKind::Restart,
+                    at_s: sim_now(newest_tick),
+                    tick: newest_tick,
+                });
+            }
+            due.retain(|(t, _)| *t > now);
         };
         prog.finish();
         // Completed: the others saw the world's stop and are exiting.
@@ -545,11 +698,13 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
             r.shutdown();
         }
         if let Outcome::Completed(_) = &result {
-            let faults: Vec<Fault> = injected
+            let mut faults: Vec<Fault> = injected
                 .iter()
                 .filter(|i| i.done)
                 .map(|i| i.fault)
+                .chain(unplanned.iter().copied())
                 .collect();
+            faults.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
             let metrics = RunDir::new(&plan.out)
                 .read_metrics()
                 .map_err(RunError::NoMetrics)?;
@@ -581,6 +736,24 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
     }
 }
 
+/// Says that the restart policy restarts `name` (its `n`-th restart in the
+/// window) after `after`, because of `why`.
+fn note_restart(show: bool, name: &str, n: u32, after: Duration, why: &str) {
+    tracing::warn!(
+        process = name,
+        n,
+        backoff_ms = after.as_millis() as u64,
+        why,
+        "restarting"
+    );
+    if show {
+        eprintln!(
+            "\n{name} {why}: restart {n} in {} ms (--restart-policy)",
+            after.as_millis()
+        );
+    }
+}
+
 /// SIGKILLs or restarts a process now, or cuts or reconnects its host.
 fn inject(
     spawner: &Spawner,
@@ -605,6 +778,8 @@ fn inject(
                 Ok(r.reconnect(k)?)
             }
         }
+        // Found, never scheduled.
+        FaultKind::Hung | FaultKind::Died => Ok(()),
         FaultKind::Kill => {
             for p in procs
                 .iter_mut()
@@ -740,6 +915,8 @@ fn write_plots(plan: &Plan, faults: &[Fault], s: &Summary) -> Result<(), RunErro
                     FaultKind::Restart => "restarted",
                     FaultKind::Cut => "cut off",
                     FaultKind::Reconnect => "reconnected",
+                    FaultKind::Hung => "hung",
+                    FaultKind::Died => "died",
                 }
             ),
             t: f.at_s,

@@ -54,8 +54,19 @@ pub fn fleet_name(tag: &str) -> String {
 /// the launcher gets SIGTERM (it stops its fleet), then SIGKILL, and the
 /// test fails.
 pub fn run_launcher(exe: &str, args: &[String], deadline: Duration) -> Finished {
+    run_launcher_with(exe, args, &[], deadline)
+}
+
+/// [`run_launcher`] with extra environment variables.
+pub fn run_launcher_with(
+    exe: &str,
+    args: &[String],
+    env: &[(&str, &str)],
+    deadline: Duration,
+) -> Finished {
     let start = Instant::now();
     let mut cmd = Command::new(exe);
+    cmd.envs(env.iter().copied());
     cmd.args(args)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
@@ -250,4 +261,68 @@ pub fn fleet_pids(fleet: &str) -> Vec<i32> {
         }
     }
     out
+}
+
+/// The pid of the fleet's process whose executable is `bin` (and, for a
+/// vehicle, whose `--id` is `id`); panics unless there is exactly one.
+pub fn pid_of(fleet: &str, bin: &str, id: Option<usize>) -> i32 {
+    let found: Vec<i32> = fleet_pids(fleet)
+        .into_iter()
+        .filter(|pid| {
+            let Ok(cmd) = std::fs::read(format!("/proc/{pid}/cmdline")) else {
+                return false;
+            };
+            let a: Vec<String> = cmd
+                .split(|b| *b == 0)
+                .map(|s| String::from_utf8_lossy(s).into_owned())
+                .collect();
+            let is_bin = a.first().is_some_and(|e| e.ends_with(&format!("/{bin}")));
+            let id_ok = id.is_none_or(|i| {
+                a.windows(2)
+                    .any(|w| w[0] == "--id" && w[1] == i.to_string())
+            });
+            is_bin && id_ok
+        })
+        .collect();
+    assert_eq!(found.len(), 1, "{bin} {id:?} of {fleet}: {found:?}");
+    found[0]
+}
+
+/// Sends `sig` to process `pid` (of a fleet the test started).
+pub fn signal(pid: i32, sig: i32) {
+    // SAFETY: kill(2) on a pid of a fleet this test started.
+    unsafe {
+        libc::kill(pid, sig);
+    }
+}
+
+/// Waits for the exit of a launcher started in the background, failing
+/// the test past `deadline` (the launcher then gets SIGTERM).
+pub fn wait_exit(child: std::process::Child, deadline: Duration) -> ExitStatus {
+    let mut child = child;
+    let pid = child.id() as i32;
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait());
+    });
+    match rx.recv_timeout(deadline) {
+        Ok(st) => st.expect("wait for the launcher"),
+        Err(_) => {
+            signal(pid, libc::SIGTERM);
+            panic!("watchdog: the launcher did not finish within {deadline:?}");
+        }
+    }
+}
+
+/// How long process `pid` takes to be gone (reaped by its parent), polled
+/// every 10 ms; None if it is still there after `deadline`.
+pub fn gone_within(pid: i32, deadline: Duration) -> Option<Duration> {
+    let start = Instant::now();
+    while start.elapsed() < deadline {
+        if !Path::new(&format!("/proc/{pid}")).exists() {
+            return Some(start.elapsed());
+        }
+        std::thread::sleep(Duration::from_millis(10)); // sync-ok: polling for a process's end, bounded by `deadline`
+    }
+    None
 }

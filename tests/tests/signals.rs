@@ -3,88 +3,49 @@
 //! and must take that for a wake-up and go on. Only SIGINT and SIGTERM
 //! stop the fleet.
 
-use fleet_tests::harness::{args, assert_nothing_left, fleet_exe, fleet_name, fleet_pids};
-use fleet_tests::harness::{start_until_tick, summary};
+use fleet_tests::harness::{args, assert_nothing_left, fleet_exe, fleet_name, pid_of, signal};
+use fleet_tests::harness::{start_until_tick, summary, wait_exit};
 use fleet_tests::scratch::Scratch;
-use std::process::{Child, ExitStatus};
 use std::time::Duration;
 
-/// The pid of the fleet's process whose executable is `bin` (and, for a
-/// vehicle, whose `--id` is `id`).
-fn pid_of(fleet: &str, bin: &str, id: Option<usize>) -> i32 {
-    let found: Vec<i32> = fleet_pids(fleet)
-        .into_iter()
-        .filter(|pid| {
-            let Ok(cmd) = std::fs::read(format!("/proc/{pid}/cmdline")) else {
-                return false;
-            };
-            let a: Vec<String> = cmd
-                .split(|b| *b == 0)
-                .map(|s| String::from_utf8_lossy(s).into_owned())
-                .collect();
-            let is_bin = a.first().is_some_and(|e| e.ends_with(&format!("/{bin}")));
-            let id_ok = id.is_none_or(|i| {
-                a.windows(2)
-                    .any(|w| w[0] == "--id" && w[1] == i.to_string())
-            });
-            is_bin && id_ok
-        })
-        .collect();
-    assert_eq!(found.len(), 1, "{bin} {id:?} of {fleet}: {found:?}");
-    found[0]
-}
+/// Runs one stall at a time: each is a wall-clock run whose tracking is
+/// measured.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
-/// Waits for the launcher's exit, failing the test past `deadline`.
-fn wait_exit(child: Child, deadline: Duration) -> ExitStatus {
-    let mut child = child;
-    let pid = child.id() as i32;
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        let _ = tx.send(child.wait());
-    });
-    match rx.recv_timeout(deadline) {
-        Ok(st) => st.expect("wait for the launcher"),
-        Err(_) => {
-            // SAFETY: signalling a child we started.
-            unsafe {
-                libc::kill(pid, libc::SIGTERM);
-            }
-            panic!("watchdog: the launcher did not finish within {deadline:?}");
-        }
-    }
-}
+/// Tick at which the stall begins: the fleet is on the isocline by then
+/// (first contact at about 13 s).
+const STOP_TICK: u64 = 1500;
 
-/// A realtime `paper-fig5a` run of 12 s in which process `bin` (`id` for
-/// a vehicle) is stopped at tick 300 for `stall` of wall time, then
-/// continued: the run completes with all five vehicles.
-fn stall_and_go_on(tag: &str, bin: &str, id: Option<usize>, stall: Duration) {
+/// A realtime `paper-fig5a` run of 35 s in which process `bin` (`id` for
+/// a vehicle) is stopped at 15 s, while tracking, for `stall` of wall
+/// time, then continued: the run completes with all five vehicles,
+/// nothing is declared hung, and from 3 s after the stall on the fleet
+/// tracks within 1.5× the realtime bounds. `extra` adds options.
+fn stall_and_go_on(tag: &str, bin: &str, id: Option<usize>, stall: Duration, extra: &[&str]) {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = Scratch::new(tag);
     let fleet = fleet_name(tag);
     let out = dir.join("run");
-    let a = args(&[
+    let mut a = args(&[
         "--scenario",
         "paper-fig5a",
         "--mode",
         "realtime",
         "--duration",
-        "12",
+        "35",
         "--quiet",
         "--fleet",
         &fleet,
         "--out",
         out.to_str().unwrap(),
     ]);
-    let child = start_until_tick(fleet_exe(), &a, &fleet, 300, Duration::from_secs(60));
+    a.extend(args(extra));
+    let child = start_until_tick(fleet_exe(), &a, &fleet, STOP_TICK, Duration::from_secs(90));
     let pid = pid_of(&fleet, bin, id);
-    // SAFETY: signalling a process of the fleet this test started.
-    unsafe {
-        libc::kill(pid, libc::SIGSTOP);
-    }
+    signal(pid, libc::SIGSTOP);
     // The stall itself: how long the process stays stopped.
     std::thread::sleep(stall); // sync-ok: the length of the stop is the stimulus
-    unsafe {
-        libc::kill(pid, libc::SIGCONT);
-    }
+    signal(pid, libc::SIGCONT);
     let st = wait_exit(child, Duration::from_secs(120));
     assert!(
         st.success(),
@@ -93,22 +54,85 @@ fn stall_and_go_on(tag: &str, bin: &str, id: Option<usize>, stall: Duration) {
     let s = summary(&out);
     assert_eq!(s.status, "completed", "{s:?}");
     assert_eq!(s.vehicles.final_active, 5, "{:?}", s.vehicles);
-    assert_eq!(s.ticks, 1200);
-    let log = std::fs::read_to_string(out.join(format!(
-        "{}.log",
-        id.map_or(bin.to_string(), |i| format!("vehicle-{i}"))
-    )))
-    .unwrap();
+    assert!(
+        s.faults.is_empty(),
+        "nothing is declared hung: {:?}",
+        s.faults
+    );
+    assert_eq!(s.ticks, 3500);
+    let name = id.map_or(bin.to_string(), |i| format!("vehicle-{i}"));
+    let log = std::fs::read_to_string(out.join(format!("{name}.log"))).unwrap();
     assert!(!log.contains("InterruptSignal"), "{log}");
+    // The stop began at 15 s or a few ticks later (the status of its tick
+    // had to be seen first); the run's clock is the wall clock.
+    let stop_from = STOP_TICK as f64 * 0.01;
+    let stop_to = stop_from + stall.as_secs_f64();
+    let rundir = fleet_common::rundir::RunDir::new(&out);
+    if bin == "coordinator" && stall >= Duration::from_secs(2) {
+        // Without setpoints for over a second the vehicles hold station:
+        // none moves by more than 1 % of r_P.
+        let mut held: Vec<Option<(f64, f64)>> = vec![None; 5];
+        let mut moving = Vec::new();
+        let r_p = s.formation_radius;
+        rundir
+            .for_each_vehicle(|r| {
+                if r.t > stop_from + 1.8 && r.t < stop_to - 0.3 {
+                    let (x0, y0) = *held[r.row.id].get_or_insert((r.row.x, r.row.y));
+                    if (r.row.x - x0).hypot(r.row.y - y0) > 0.01 * r_p {
+                        moving.push((r.t, r.row.id));
+                    }
+                }
+            })
+            .unwrap();
+        assert!(
+            moving.is_empty(),
+            "vehicles moving while the coordinator was stopped: {:?}",
+            &moving[..moving.len().min(5)]
+        );
+    }
+    let r_p = s.formation_radius;
+    let after: Vec<f64> = rundir
+        .read_formation()
+        .unwrap()
+        .iter()
+        .filter(|r| r.t >= stop_to + 3.0)
+        .map(|r| r.distance / r_p)
+        .collect();
+    assert!(after.len() > 500, "{} ticks after the stall", after.len());
+    let rms = (after.iter().map(|d| d * d).sum::<f64>() / after.len() as f64).sqrt();
+    println!(
+        "{bin} stopped {stall:?}: RMS after the stall {rms:.4} r_P over {} ticks",
+        after.len()
+    );
+    // 1.5× the realtime bound on RMS, which is 1.5× the lockstep 0.025 r_P.
+    assert!(rms <= 1.5 * 1.5 * 0.025, "RMS after the stall {rms}");
     assert_nothing_left(&fleet);
 }
 
 #[test]
-fn a_coordinator_stopped_and_continued_goes_on() {
-    stall_and_go_on("sigcoord", "coordinator", None, Duration::from_secs(1));
+fn a_coordinator_stopped_for_4_s_and_continued_goes_on() {
+    // Not a hang for a watchdog of 6 s: the fleet waits it out.
+    stall_and_go_on(
+        "sigcoord",
+        "coordinator",
+        None,
+        Duration::from_secs(4),
+        &["--hang-timeout", "6"],
+    );
 }
 
 #[test]
-fn a_vehicle_stopped_and_continued_goes_on() {
-    stall_and_go_on("sigveh", "vehicle", Some(2), Duration::from_millis(500));
+fn a_vehicle_stopped_for_half_a_second_is_not_hung() {
+    stall_and_go_on(
+        "sigveh",
+        "vehicle",
+        Some(2),
+        Duration::from_millis(500),
+        &[],
+    );
+}
+
+#[test]
+fn a_world_stopped_for_1_s_and_continued_goes_on() {
+    stall_and_go_on("sigworld", "world", None, Duration::from_secs(1), &[]);
 }

@@ -16,6 +16,7 @@ use fleet_common::process::{
     EXIT_INTERRUPTED, EXIT_WORLD_LOST,
 };
 use fleet_common::scenario::Scenario;
+use fleet_common::watchdog::Pulse;
 use fleet_common::Vec2;
 use std::time::{Duration, Instant};
 use tracing::{debug, info, warn};
@@ -64,6 +65,7 @@ pub enum VehicleError {
 pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, VehicleError> {
     let mut v = VehicleProcess::open(args, id)?;
     let code = loop {
+        v.pulse.beat();
         if ipc::termination_requested() {
             break EXIT_INTERRUPTED;
         }
@@ -128,6 +130,8 @@ struct VehicleProcess<'a> {
     newest_sp: Option<(u64, Setpoint)>,
     coordinator_seen_dead: bool,
     link_silence_noted: bool,
+    /// The watchdog's heartbeat.
+    pulse: Pulse,
 }
 
 impl<'a> VehicleProcess<'a> {
@@ -157,6 +161,7 @@ impl<'a> VehicleProcess<'a> {
         };
         let gate = Gate::new(&fleet, Bounds::for_scenario(&sc));
         let onboard = Onboard::new(&sc, id);
+        let pulse = Pulse::open(&node)?;
         info!(vehicle = id, mode = mode.name(), "vehicle up");
         Ok(VehicleProcess {
             args,
@@ -178,6 +183,7 @@ impl<'a> VehicleProcess<'a> {
             newest_sp: None,
             coordinator_seen_dead: false,
             link_silence_noted: false,
+            pulse,
         })
     }
 
@@ -246,6 +252,7 @@ impl<'a> VehicleProcess<'a> {
         self.last_sign_of_world = Instant::now();
         self.last_tick = Some(f.tick);
         self.cpu.tick(f.tick);
+        self.pulse.at_tick(f.tick);
         let me = f.vehicles[self.id];
         let m = self.onboard.sense(me.value());
         let report = Report {
@@ -333,6 +340,7 @@ impl<'a> VehicleProcess<'a> {
         let mut last_send = start;
         let rule = Rule::new(ipc::SETPOINT.name, process::COORDINATOR_NODE);
         loop {
+            self.pulse.beat();
             let mut got = None;
             let gate = &mut self.gate;
             self.p.setpoint.drain(|f, sender| {

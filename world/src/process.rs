@@ -20,6 +20,7 @@ use fleet_common::process::{
 };
 use fleet_common::record::{self, Payload, Service};
 use fleet_common::scenario::Scenario;
+use fleet_common::watchdog::Pulse;
 use std::path::Path;
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
@@ -51,6 +52,7 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, WorldError> {
         if tick == 1 {
             w.tick_loop = Some(Instant::now());
         }
+        w.pulse.at_tick(tick);
         w.hold_for_fault_if_due(tick)?;
         w.cpu.tick(tick);
         let frame = w.publish_truth(tick)?;
@@ -95,6 +97,8 @@ struct WorldProcess<'a> {
     world: World,
     rec: RunRecorder,
     gate: Gate,
+    /// The watchdog's heartbeat.
+    pulse: Pulse,
     stats: IpcStats,
     latencies: Vec<f64>,
     /// Send time of each tick's truth, by tick modulo 1024.
@@ -145,6 +149,7 @@ impl<'a> WorldProcess<'a> {
         let world = World::new(&sc, terrain.clone());
         let rec = RunRecorder::create(&args.out, &sc, &terrain).map_err(WorldError::RunDir)?;
         let gate = Gate::new(&fleet, Bounds::for_scenario(&sc));
+        let pulse = Pulse::open(&node)?;
         let mut w = WorldProcess {
             args,
             opts,
@@ -155,6 +160,7 @@ impl<'a> WorldProcess<'a> {
             world,
             rec,
             gate,
+            pulse,
             stats: IpcStats {
                 node: process::WORLD_NODE.into(),
                 ..Default::default()
@@ -191,6 +197,19 @@ impl<'a> WorldProcess<'a> {
         }
     }
 
+    /// Lockstep: a vehicle counted dead that answers this tick's truth is
+    /// back (restarted by the launcher's restart policy, at a tick the
+    /// wall clock chose); it takes part from this tick on. (A scheduled
+    /// restart is admitted at its tick instead, after the hold.)
+    fn readmit_answering(&mut self, tick: u64) {
+        for (i, a) in self.world.alive.iter_mut().enumerate() {
+            if !*a && self.cmds[i].is_some_and(|c| c.0 == tick) {
+                info!(vehicle = i, tick, "vehicle is back");
+                *a = true;
+            }
+        }
+    }
+
     /// Lockstep, before a fault's tick: hold until the launcher injected it.
     fn hold_for_fault_if_due(&mut self, tick: u64) -> Result<(), WorldError> {
         if let Some(index) = self.opts.hold_ticks.iter().position(|&t| t == tick) {
@@ -215,6 +234,7 @@ impl<'a> WorldProcess<'a> {
         let start = Instant::now();
         let mut last = start;
         loop {
+            self.pulse.beat();
             let mut acked = false;
             let bus = &mut p.bus;
             p.fault_ack.drain(|a, sender| {
@@ -288,12 +308,14 @@ impl<'a> WorldProcess<'a> {
         let started = Instant::now();
         let mut last_send = started;
         loop {
+            self.pulse.beat();
             if ipc::termination_requested() {
                 return Ok(false);
             }
             self.drain_inputs(tick)?;
             match self.period {
                 None => {
+                    self.readmit_answering(tick);
                     let missing: Vec<usize> = (0..n)
                         .filter(|&i| {
                             self.world.alive[i] && self.cmds[i].is_none_or(|c| c.0 != tick)

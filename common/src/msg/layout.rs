@@ -11,7 +11,8 @@
 //! fingerprint is not its own.
 
 use super::{
-    Command, FaultSignal, Report, SetpointEntry, SetpointFrame, StatusMsg, TruthFrame, VehicleTruth,
+    Command, FaultSignal, Heartbeat, Report, SetpointEntry, SetpointFrame, StatusMsg, TruthFrame,
+    VehicleTruth,
 };
 use std::mem::{align_of, offset_of, size_of};
 
@@ -83,6 +84,7 @@ fn compute() -> u64 {
         ]
     );
     describe!(&mut h, FaultSignal, [tick, index, _pad]);
+    describe!(&mut h, Heartbeat, [tick, seq]);
     h
 }
 

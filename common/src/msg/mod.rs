@@ -9,6 +9,7 @@
 
 pub mod coordinator_status;
 pub mod coordinator_to_vehicle;
+pub mod heartbeat;
 pub mod launcher_world;
 pub mod layout;
 pub mod vehicle_to_coordinator;
@@ -17,6 +18,7 @@ pub mod world_to_vehicle;
 
 pub use coordinator_status::StatusMsg;
 pub use coordinator_to_vehicle::{SetpointEntry, SetpointFrame};
+pub use heartbeat::Heartbeat;
 pub use launcher_world::FaultSignal;
 pub use vehicle_to_coordinator::Report;
 pub use vehicle_to_world::Command;
