@@ -54,6 +54,11 @@ pub enum GridError {
     /// The file could not be read.
     #[error("cannot read {path}: {reason}")]
     Io { path: String, reason: String },
+    /// A GeoTIFF that could not be used (not a TIFF, truncated, several
+    /// bands, an unsupported sample format, no georeference, too large...),
+    /// see [`crate::geotiff`].
+    #[error("GeoTIFF {path}: {reason}")]
+    GeoTiff { path: String, reason: String },
 }
 
 /// A parsed grid, sampled bilinearly between cell centres.
@@ -149,6 +154,32 @@ impl AscGrid {
             values,
             name: name.to_string(),
         })
+    }
+
+    /// A grid from its parts, `values` row-major with row 0 = south (for
+    /// readers of other formats). The caller guarantees
+    /// `values.len() == ncols · nrows`, both at least 1, a finite positive
+    /// `cellsize` and finite values.
+    pub(crate) fn from_parts(
+        ncols: usize,
+        nrows: usize,
+        cellsize: f64,
+        (x0, y0): (f64, f64),
+        nodata: Option<f64>,
+        values: Vec<f64>,
+        name: &str,
+    ) -> Self {
+        debug_assert_eq!(values.len(), ncols * nrows);
+        AscGrid {
+            ncols,
+            nrows,
+            cellsize,
+            x0,
+            y0,
+            nodata,
+            values,
+            name: name.to_string(),
+        }
     }
 
     /// Reads and parses the file at `path`; the name is the file stem.

@@ -7,6 +7,7 @@ pub mod bus;
 pub mod contour;
 pub mod dynamics;
 pub mod error;
+pub mod geotiff;
 mod inputs;
 pub mod metrics;
 pub mod process;
