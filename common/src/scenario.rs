@@ -41,7 +41,8 @@ pub struct Scenario {
 pub struct TerrainConfig {
     /// `hills`, `rugged` or `grid`.
     pub kind: TerrainKind,
-    /// ESRI ASCII grid file for `grid` (relative paths are relative to the
+    /// Grid file for `grid`: an ESRI ASCII grid (`.asc`) or a GeoTIFF
+    /// (`.tif`, `.tiff`; docs/terrain.md) (relative paths are relative to the
     /// scenario file, or to the working directory for command-line options).
     pub file: Option<String>,
     /// Seed of the rugged lattice.
@@ -640,7 +641,7 @@ impl Scenario {
         if self.terrain.kind == TerrainKind::Grid && self.terrain.file.is_none() {
             return Err(invalid(
                 "terrain.file",
-                "a `grid` terrain needs a file (an ESRI ASCII .asc grid)",
+                "a `grid` terrain needs a file (an ESRI ASCII .asc grid or a GeoTIFF .tif/.tiff)",
             ));
         }
         if self.tracking.trace_newton_iters > 20 {

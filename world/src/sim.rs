@@ -3,6 +3,7 @@
 
 use crate::asc::{AscGrid, GridError};
 use crate::dynamics::{step_exact, Limits, Pose};
+use crate::geotiff;
 use crate::terrain::{Rugged, Terrain};
 use fleet_common::geom::v2;
 use fleet_common::rng::Rng;
@@ -14,7 +15,8 @@ use std::sync::Arc;
 const PLACEMENT_STREAM: u64 = 0x504c_4143_4500;
 
 /// Builds the terrain a scenario names. A grid file path is taken relative
-/// to `base_dir` unless absolute.
+/// to `base_dir` unless absolute; a `.tif`/`.tiff` file is read as a
+/// GeoTIFF, anything else as an ESRI ASCII grid.
 pub fn load_terrain(cfg: &TerrainConfig, base_dir: &Path) -> Result<Terrain, GridError> {
     Ok(match cfg.kind {
         TerrainKind::Hills => Terrain::Hills,
@@ -31,7 +33,12 @@ pub fn load_terrain(cfg: &TerrainConfig, base_dir: &Path) -> Result<Terrain, Gri
             } else {
                 base_dir.join(p)
             };
-            Terrain::Grid(Arc::new(AscGrid::load(&p)?))
+            let grid = if geotiff::is_geotiff_path(&p) {
+                geotiff::load(&p)?.grid
+            } else {
+                AscGrid::load(&p)?
+            };
+            Terrain::Grid(Arc::new(grid))
         }
     })
 }
