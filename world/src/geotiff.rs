@@ -1326,6 +1326,26 @@ mod tests {
     }
 
     #[test]
+    fn bigtiff_reads() {
+        let (w, h) = (3, 2);
+        let mut buf = Cursor::new(Vec::new());
+        let mut enc = TiffEncoder::new_big(&mut buf).unwrap();
+        let mut img = enc.new_image::<colortype::GrayI16>(w, h).unwrap();
+        north_up(0.0, 20.0, 10.0, projected(1)).write(img.encoder());
+        img.write_data(&data(w, h, |v| v as i16)).unwrap();
+        let g = ok(&buf.into_inner()).grid;
+        assert_field(&g, w, h);
+    }
+
+    #[test]
+    fn other_compressions_are_refused() {
+        let mut geo = north_up(0.0, 30.0, 10.0, projected(1));
+        geo.extra = vec![(259, vec![7])]; // JPEG
+        let e = err(&small_f32(&geo));
+        assert!(e.contains("unsupported"), "{e}");
+    }
+
+    #[test]
     fn multi_band_is_refused() {
         let geo = north_up(0.0, 30.0, 10.0, projected(1));
         let b = striped::<colortype::RGB8>(
@@ -1642,5 +1662,36 @@ mod tests {
         assert_eq!(g.nodata, Some(-9999.0));
         assert_eq!(g.sample(v2(0.0, 0.0)), None);
         assert_eq!(g.sample(v2(g.x0, g.y0)), Some(-50.0));
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(512))]
+        /// Corrupting a valid file (striped LZW, tiled Deflate, geographic)
+        /// anywhere gives an error or a grid, never a panic.
+        #[test]
+        fn corrupt_files_never_panic(
+            which in 0usize..3,
+            edits in proptest::collection::vec((0usize..4096, proptest::prelude::any::<u8>()), 1..8),
+            cut in 0usize..4096,
+        ) {
+            let (w, h) = (20, 18);
+            let vals = data(w, h, |v| v as f32);
+            let mut b = match which {
+                0 => striped::<colortype::Gray32Float>(
+                    w, h, &vals, Compression::Lzw, Predictor::None,
+                    &Geo { nodata: Some("-9999"), ..north_up(0.0, 180.0, 10.0, projected(1)) },
+                ),
+                1 => tiled_f32(w, h, 16, &vals, Comp::Deflate, &north_up(0.0, 180.0, 10.0, projected(2))),
+                _ => tiled_f32(w, h, 16, &vals, Comp::None, &north_up(-3.0, 50.0, 0.01, geographic(1))),
+            };
+            for (at, byte) in edits {
+                let n = b.len();
+                b[at % n] = byte;
+            }
+            if cut < b.len() && cut % 3 == 0 {
+                b.truncate(cut);
+            }
+            let _ = decode(&b, "t");
+        }
     }
 }
