@@ -80,7 +80,7 @@ pub struct RunArgs {
     /// Level c_d of the isocline to track.
     #[arg(long, value_name = "C")]
     pub level: Option<f64>,
-    /// An ESRI ASCII grid (.asc) to use as the terrain.
+    /// An ESRI ASCII grid (.asc) or a GeoTIFF (.tif, .tiff) to use as the terrain.
     #[arg(long, value_name = "FILE.asc")]
     pub terrain: Option<PathBuf>,
     /// Start centre of the fleet, `X,Y`.
