@@ -175,11 +175,11 @@ impl Watchdog {
         self.last.remove(name);
     }
 
-    /// A heartbeat of `name` arrived.
+    /// A heartbeat of `name` arrived (the first one ends its start-up
+    /// grace).
     pub fn heard(&mut self, name: &str) {
-        let now = Instant::now();
         if let Some(t) = self.last.get_mut(name) {
-            *t = (*t).max(now);
+            *t = Instant::now();
         }
     }
 

@@ -1,0 +1,273 @@
+//! The launcher as a supervisor: a process that stops answering without
+//! dying is declared hung and killed (`--hang-timeout`), a process that
+//! dies is restarted as `--restart-policy` allows, and a failure says what
+//! the process said last, even when its log cannot be written.
+
+use fleet_tests::harness::{
+    args, assert_nothing_left, fleet_exe, fleet_name, fleet_pids, gone_within, pid_of,
+    run_launcher_with, signal, start_until_tick, summary, wait_exit,
+};
+use fleet_tests::scratch::Scratch;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// Lockstep, one vehicle stopped for good: declared hung within
+/// `--hang-timeout` + 1 s; the run completes with four vehicles keeping
+/// formation on the isocline, the fault recorded as `hung`.
+#[test]
+fn lockstep_a_vehicle_stopped_for_good_is_declared_hung_and_the_fleet_goes_on() {
+    let tag = "hung";
+    let dir = Scratch::new(tag);
+    let fleet = fleet_name(tag);
+    let out = dir.join("run");
+    let a = args(&[
+        "--scenario",
+        "paper-fig5a",
+        "--duration",
+        "100",
+        "--quiet",
+        "--fleet",
+        &fleet,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let child = start_until_tick(fleet_exe(), &a, &fleet, 2000, Duration::from_secs(120));
+    let pid = pid_of(&fleet, "vehicle", Some(2));
+    signal(pid, libc::SIGSTOP);
+    let timeout = Duration::from_secs(2); // the default --hang-timeout
+    let gone = gone_within(pid, timeout + Duration::from_secs(1));
+    assert!(
+        gone.is_some(),
+        "the stopped vehicle is still there {:?} after its stop",
+        timeout + Duration::from_secs(1)
+    );
+    println!("a stopped vehicle declared hung and gone after {gone:?}");
+    let st = wait_exit(child, Duration::from_secs(120));
+    assert!(st.success(), "{st}");
+    let s = summary(&out);
+    assert_eq!(s.status, "completed");
+    assert_eq!(s.vehicles.final_active, 4, "{:?}", s.vehicles);
+    assert_eq!(s.final_phase.as_deref(), Some("keeping"));
+    let hung: Vec<_> = s.faults.iter().filter(|f| f.kind == "hung").collect();
+    assert_eq!(hung.len(), 1, "{:?}", s.faults);
+    assert_eq!(hung[0].target, "vehicle-2");
+    assert!(hung[0].at_s >= 20.0, "{:?}", hung[0]);
+    assert!(hung[0].reformed_s.is_some(), "{:?}", hung[0]);
+    assert!(fleet_pids(&fleet).is_empty());
+    assert_nothing_left(&fleet);
+}
+
+/// `--restart-policy on-failure`: the coordinator SIGKILLed from outside
+/// at 20 s is back within 2 s, and the fleet tracks again.
+#[test]
+fn on_failure_a_killed_coordinator_is_back_within_2_s_and_tracking_resumes() {
+    let tag = "policy";
+    let dir = Scratch::new(tag);
+    let fleet = fleet_name(tag);
+    let out = dir.join("run");
+    let a = args(&[
+        "--scenario",
+        "paper-fig5a",
+        "--mode",
+        "realtime",
+        "--duration",
+        "30",
+        "--restart-policy",
+        "on-failure",
+        "--quiet",
+        "--fleet",
+        &fleet,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let child = start_until_tick(fleet_exe(), &a, &fleet, 2000, Duration::from_secs(90));
+    let old = pid_of(&fleet, "coordinator", None);
+    signal(old, libc::SIGKILL);
+    let killed = Instant::now();
+    let f = fleet_common::ipc::Fleet::new(&fleet).unwrap();
+    let mut back = None;
+    while killed.elapsed() < Duration::from_secs(2) {
+        let nodes = f.nodes();
+        let alive = nodes
+            .iter()
+            .any(|n| n.alive && n.name == "coordinator" && n.pid.is_some_and(|p| p as i32 != old));
+        if alive {
+            back = Some(killed.elapsed());
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10)); // sync-ok: polling the node list, bounded by 2 s
+    }
+    assert!(back.is_some(), "no new coordinator within 2 s");
+    println!("the killed coordinator was back after {back:?}");
+    let st = wait_exit(child, Duration::from_secs(90));
+    assert!(st.success(), "{st}");
+    let s = summary(&out);
+    assert_eq!(s.status, "completed");
+    let kinds: Vec<(&str, &str)> = s
+        .faults
+        .iter()
+        .map(|f| (f.target.as_str(), f.kind.as_str()))
+        .collect();
+    assert_eq!(
+        kinds,
+        [("coordinator", "died"), ("coordinator", "restart")],
+        "{:?}",
+        s.faults
+    );
+    let restart = &s.faults[1];
+    assert!(
+        restart.reformed_s.is_some(),
+        "tracking did not resume: {restart:?}"
+    );
+    assert_eq!(s.final_phase.as_deref(), Some("keeping"));
+    assert_nothing_left(&fleet);
+}
+
+/// A folder of the fleet's binaries in which `vehicle --id 2` fails at
+/// once each time it starts (the others are the real ones).
+fn bins_with_a_crashing_vehicle(dir: &Path) -> std::path::PathBuf {
+    let real = Path::new(fleet_exe()).parent().unwrap().to_path_buf();
+    let bins = dir.join("bin");
+    std::fs::create_dir_all(&bins).unwrap();
+    for b in ["world", "coordinator"] {
+        std::os::unix::fs::symlink(real.join(b), bins.join(b)).unwrap();
+    }
+    let script = format!(
+        "#!/bin/sh\ncase \" $* \" in *\" --id 2 \"*) echo \"vehicle: cannot open the sonar driver\" >&2; exit 3;; esac\nexec {} \"$@\"\n",
+        real.join("vehicle").display()
+    );
+    let v = bins.join("vehicle");
+    std::fs::write(&v, script).unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&v, std::fs::Permissions::from_mode(0o755)).unwrap();
+    bins
+}
+
+/// A vehicle that crashes at once each time it starts is restarted MAX
+/// times, then given up: the run fails with one line that says so and
+/// what the vehicle said.
+#[test]
+fn a_vehicle_crashing_at_every_start_is_given_up_after_max_restarts() {
+    let tag = "giveup";
+    let dir = Scratch::new(tag);
+    let fleet = fleet_name(tag);
+    let out = dir.join("run");
+    let bins = bins_with_a_crashing_vehicle(dir.path());
+    let f = run_launcher_with(
+        fleet_exe(),
+        &args(&[
+            "--scenario",
+            "paper-fig5a",
+            "--mode",
+            "realtime",
+            "--duration",
+            "20",
+            "--restart-policy",
+            "on-failure:3/60",
+            "--quiet",
+            "--fleet",
+            &fleet,
+            "--out",
+            out.to_str().unwrap(),
+        ]),
+        &[("FLEET_BIN_DIR", bins.to_str().unwrap())],
+        Duration::from_secs(60),
+    );
+    assert_eq!(f.status.code(), Some(1), "{}", f.stderr);
+    let line = f
+        .stderr
+        .lines()
+        .find(|l| l.starts_with("error:"))
+        .unwrap_or_else(|| panic!("no error line: {}", f.stderr));
+    for part in [
+        "vehicle-2 failed (exit status: 3) after 3 restarts",
+        "restart limit (on-failure:3/60) is reached: giving up",
+        "vehicle: cannot open the sonar driver",
+    ] {
+        assert!(line.contains(part), "`{part}` missing from: {line}");
+    }
+    let log = std::fs::read_to_string(out.join("vehicle-2.log")).unwrap();
+    assert_eq!(
+        log.matches("cannot open the sonar driver").count(),
+        4,
+        "one start and three restarts: {log}"
+    );
+    assert!(
+        f.wall < Duration::from_secs(20),
+        "gave up only after {:?}",
+        f.wall
+    );
+    assert!(fleet_pids(&fleet).is_empty());
+    assert_nothing_left(&fleet);
+}
+
+/// A full disk under `--out` (a 1 MB tmpfs): the run exits non-zero with a
+/// line naming the file that could not be written and "no space", and
+/// leaves no process and no shared-memory file. Needs root to mount the
+/// tmpfs; otherwise the test says SKIPPED and why.
+#[test]
+fn a_full_disk_names_the_file_and_leaves_nothing_behind() {
+    let tag = "diskfull";
+    let dir = Scratch::new(tag);
+    let mnt = dir.join("small");
+    std::fs::create_dir_all(&mnt).unwrap();
+    // SAFETY: geteuid has no preconditions.
+    if unsafe { libc::geteuid() } != 0 {
+        println!("SKIPPED: mounting a small tmpfs needs root");
+        return;
+    }
+    let mounted = std::process::Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=1m", "tmpfs"])
+        .arg(&mnt)
+        .status();
+    if !mounted.as_ref().is_ok_and(|s| s.success()) {
+        println!(
+            "SKIPPED: cannot mount a tmpfs at {} ({mounted:?})",
+            mnt.display()
+        );
+        return;
+    }
+    struct Unmount<'a>(&'a Path);
+    impl Drop for Unmount<'_> {
+        fn drop(&mut self) {
+            let _ = std::process::Command::new("umount").arg(self.0).status();
+        }
+    }
+    let _unmount = Unmount(&mnt);
+    let fleet = fleet_name(tag);
+    let out = mnt.join("run");
+    let f = run_launcher_with(
+        fleet_exe(),
+        &args(&[
+            "--scenario",
+            "paper-fig5a",
+            "--quiet",
+            "--fleet",
+            &fleet,
+            "--out",
+            out.to_str().unwrap(),
+        ]),
+        &[],
+        Duration::from_secs(120),
+    );
+    assert_eq!(f.status.code(), Some(1), "{}", f.stderr);
+    let line = f
+        .stderr
+        .lines()
+        .find(|l| l.starts_with("error:"))
+        .unwrap_or_else(|| panic!("no error line: {}", f.stderr));
+    println!("{line}");
+    assert!(
+        line.to_lowercase().contains("no space"),
+        "no `no space` in: {line}"
+    );
+    assert!(
+        line.contains(&format!("{}/", out.display()))
+            && [".csv", ".log", ".json", ".toml"]
+                .iter()
+                .any(|e| line.contains(e)),
+        "the file is not named in: {line}"
+    );
+    assert!(fleet_pids(&fleet).is_empty());
+    assert_nothing_left(&fleet);
+}
