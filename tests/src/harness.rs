@@ -153,6 +153,14 @@ pub fn wait_for_tick(fleet: &str, tick: u64, deadline: Duration) -> bool {
 /// (the coordinator's status reaches the world's host, `h0`).
 pub fn wait_for_tick_on(fleet: &str, host: Option<&str>, tick: u64, deadline: Duration) -> bool {
     let f = Fleet::in_domain(fleet, host).expect("fleet name");
+    let reached = observe_tick(&f, tick, deadline);
+    // An observer that outlived the fleet removes what its node kept of the
+    // fleet's domain (refused while any other node of the fleet exists).
+    f.remove_domain_if_unused();
+    reached
+}
+
+fn observe_tick(f: &Fleet, tick: u64, deadline: Duration) -> bool {
     let end = Instant::now() + deadline;
     // The fleet may not exist yet: retry the node until its services do.
     let node = loop {
@@ -263,10 +271,10 @@ pub fn fleet_pids(fleet: &str) -> Vec<i32> {
     out
 }
 
-/// The pid of the fleet's process whose executable is `bin` (and, for a
-/// vehicle, whose `--id` is `id`); panics unless there is exactly one.
-pub fn pid_of(fleet: &str, bin: &str, id: Option<usize>) -> i32 {
-    let found: Vec<i32> = fleet_pids(fleet)
+/// The pids of the fleet's live processes whose executable is `bin` (and,
+/// for a vehicle, whose `--id` is `id`).
+pub fn pids_of(fleet: &str, bin: &str, id: Option<usize>) -> Vec<i32> {
+    fleet_pids(fleet)
         .into_iter()
         .filter(|pid| {
             let Ok(cmd) = std::fs::read(format!("/proc/{pid}/cmdline")) else {
@@ -283,9 +291,21 @@ pub fn pid_of(fleet: &str, bin: &str, id: Option<usize>) -> i32 {
             });
             is_bin && id_ok
         })
-        .collect();
+        .collect()
+}
+
+/// [`pids_of`] that must find exactly one.
+pub fn pid_of(fleet: &str, bin: &str, id: Option<usize>) -> i32 {
+    let found = pids_of(fleet, bin, id);
     assert_eq!(found.len(), 1, "{bin} {id:?} of {fleet}: {found:?}");
     found[0]
+}
+
+/// Another binary cargo built next to the launcher (`coordinator`, ...).
+pub fn sibling_exe(name: &str) -> String {
+    let p = Path::new(fleet_exe()).parent().unwrap().join(name);
+    assert!(p.is_file(), "{} is not built", p.display());
+    p.to_string_lossy().into_owned()
 }
 
 /// Sends `sig` to process `pid` (of a fleet the test started).

@@ -15,12 +15,7 @@ use std::time::Duration;
 
 /// The coordinator binary cargo built next to the launcher.
 fn coordinator() -> String {
-    let p = Path::new(fleet_tests::harness::fleet_exe())
-        .parent()
-        .unwrap()
-        .join("coordinator");
-    assert!(p.is_file(), "{} is not built", p.display());
-    p.to_string_lossy().into_owned()
+    fleet_tests::harness::sibling_exe("coordinator")
 }
 
 /// A recorded run of the launcher (`extra` after `--record --quiet`, its

@@ -342,13 +342,18 @@ impl<'a> VehicleProcess<'a> {
         loop {
             self.pulse.beat();
             let mut got = None;
+            let mut answered = false;
             let gate = &mut self.gate;
             self.p.setpoint.drain(|f, sender| {
                 if gate.admit(f, sender, &rule) && f.tick == tick {
                     got = f.entries[id].to_setpoint();
+                    answered = true;
                 }
             })?;
-            if got.is_some() {
+            // The frame of this tick is the answer, with or without an
+            // entry for this vehicle (a vehicle the coordinator does not
+            // count yet, e.g. restarted, gets none): no use waiting on.
+            if answered {
                 return Ok(got);
             }
             let now = Instant::now();

@@ -65,6 +65,9 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, WorldError> {
         let apply = w.commands_to_apply(tick);
         w.record_tick(tick, &apply)?;
         w.world.step(&apply);
+        if w.period.is_none() {
+            w.readmit_reporting(tick);
+        }
     }
     w.cpu.stop();
     w.stop_fleet()?;
@@ -107,6 +110,8 @@ struct WorldProcess<'a> {
     measured: Vec<Option<f64>>,
     /// Newest command of each vehicle: (tick, v, ω).
     cmds: Vec<Option<(u64, f64, f64)>>,
+    /// Newest tick each vehicle reported on.
+    reported: Vec<Option<u64>>,
     period: Option<Duration>,
     next_tick_at: Instant,
     cpu: process::CpuMeter,
@@ -170,6 +175,7 @@ impl<'a> WorldProcess<'a> {
             status_of: None,
             measured: vec![None; n],
             cmds: vec![None; n],
+            reported: vec![None; n],
             period: mode.tick_period(sc.dt),
             next_tick_at: Instant::now(),
             cpu: process::CpuMeter::default(),
@@ -197,13 +203,14 @@ impl<'a> WorldProcess<'a> {
         }
     }
 
-    /// Lockstep: a vehicle counted dead that answers this tick's truth is
-    /// back (restarted by the launcher's restart policy, at a tick the
-    /// wall clock chose); it takes part from this tick on. (A scheduled
-    /// restart is admitted at its tick instead, after the hold.)
-    fn readmit_answering(&mut self, tick: u64) {
+    /// Lockstep: a vehicle counted dead that reported on this tick's truth
+    /// is back (restarted by the launcher's restart policy, at a tick the
+    /// wall clock chose): it counts from the next tick on, whose truth says
+    /// so to everyone. (A scheduled restart is admitted at its tick, after
+    /// the hold.)
+    fn readmit_reporting(&mut self, tick: u64) {
         for (i, a) in self.world.alive.iter_mut().enumerate() {
-            if !*a && self.cmds[i].is_some_and(|c| c.0 == tick) {
+            if !*a && self.reported[i] == Some(tick) {
                 info!(vehicle = i, tick, "vehicle is back");
                 *a = true;
             }
@@ -315,7 +322,6 @@ impl<'a> WorldProcess<'a> {
             self.drain_inputs(tick)?;
             match self.period {
                 None => {
-                    self.readmit_answering(tick);
                     let missing: Vec<usize> = (0..n)
                         .filter(|&i| {
                             self.world.alive[i] && self.cmds[i].is_none_or(|c| c.0 != tick)
@@ -386,6 +392,7 @@ impl<'a> WorldProcess<'a> {
             status_of,
             sent_ns,
             latencies,
+            reported,
             ..
         } = self;
         p.command.drain(|c, sender| {
@@ -403,9 +410,12 @@ impl<'a> WorldProcess<'a> {
             let rule = rule(Service::Report, &from, r.tick, tick);
             if bus::pass(gate, &mut p.bus, tick, r, sender, &rule, || {
                 Payload::Report(*r)
-            }) && (r.tick == tick || measured[r.vehicle as usize].is_none())
-            {
-                measured[r.vehicle as usize] = r.measurement();
+            }) {
+                let i = r.vehicle as usize;
+                reported[i] = reported[i].max(Some(r.tick));
+                if r.tick == tick || measured[i].is_none() {
+                    measured[i] = r.measurement();
+                }
             }
         })?;
         p.status.drain(|s, sender| {

@@ -1,0 +1,406 @@
+//! A chaos campaign in the spirit of Jepsen: many runs, each with a random
+//! schedule of kill (SIGKILL), stop (SIGSTOP) and continue (SIGCONT) of
+//! random vehicles and of the coordinator at random ticks, under the
+//! restart policies `never` and `on-failure` (the policy restarts what
+//! dies or hangs), in lockstep and in realtime. Every run must end within
+//! its deadline, with a status and a fault list true to its schedule, and
+//! leave nothing behind; a lockstep run without stops must equal its
+//! replay, tick for tick.
+//!
+//! The campaign is seeded: `CHAOS_SEED` (default below) and `CHAOS_RUNS`
+//! (runs per mode, default 30) choose it; every schedule is printed with
+//! its run's seed, so a failure can be run again alone with
+//! `CHAOS_SEED=<seed> CHAOS_RUNS=1`.
+
+use fleet_common::rng::Rng;
+use fleet_common::rundir::Summary;
+use fleet_tests::harness::{
+    args, assert_nothing_left, fleet_exe, fleet_name, fleet_pids, pids_of, run_launcher,
+    sibling_exe, signal, start_until_tick, summary, wait_exit, wait_for_tick,
+};
+use fleet_tests::scratch::Scratch;
+use std::time::{Duration, Instant};
+
+const DEFAULT_SEED: u64 = 0x00c4_a05e;
+const VEHICLES: usize = 5;
+/// The watchdog's timeout in the campaign: a stop shorter than
+/// [`SHORT_STOP_MAX`] is never a hang, one of [`LONG_STOP`] always is.
+const HANG_TIMEOUT_S: f64 = 1.0;
+const SHORT_STOP_MAX: Duration = Duration::from_millis(400);
+const LONG_STOP: Duration = Duration::from_millis(1800);
+/// The realtime runs' speed-up.
+const SPEED: f64 = 6.0;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Who {
+    Vehicle(usize),
+    Coordinator,
+}
+
+impl Who {
+    fn label(&self) -> String {
+        match self {
+            Who::Vehicle(i) => format!("vehicle-{i}"),
+            Who::Coordinator => "coordinator".into(),
+        }
+    }
+
+    fn pids(&self, fleet: &str) -> Vec<i32> {
+        match self {
+            Who::Vehicle(i) => pids_of(fleet, "vehicle", Some(*i)),
+            Who::Coordinator => pids_of(fleet, "coordinator", None),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Act {
+    Kill,
+    /// Stopped for this long, then continued.
+    Stop(Duration),
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Op {
+    tick: u64,
+    who: Who,
+    act: Act,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Mode {
+    Lockstep,
+    Realtime,
+}
+
+/// One run's plan, drawn from its seed.
+#[derive(Debug)]
+struct Schedule {
+    seed: u64,
+    mode: Mode,
+    on_failure: bool,
+    ops: Vec<Op>,
+}
+
+impl Mode {
+    fn ticks(&self) -> u64 {
+        match self {
+            // 100 s of fig5a: one or two seconds of wall time in lockstep.
+            Mode::Lockstep => 10_000,
+            // 16 s at 6×: under 3 s of wall time.
+            Mode::Realtime => 1_600,
+        }
+    }
+}
+
+fn draw(seed: u64, mode: Mode) -> Schedule {
+    let mut r = Rng::new(seed, 0xc4a0);
+    let on_failure = r.uniform() < 0.5;
+    let n_ops = 1 + (r.uniform() * 4.0) as usize;
+    let ticks = mode.ticks();
+    let mut ops: Vec<Op> = (0..n_ops)
+        .map(|_| {
+            // Events in the first half of the run (after start-up), so
+            // that a restart is back before the end.
+            let tick = (r.range(0.05, 0.5) * ticks as f64) as u64;
+            let who = if r.uniform() < 0.2 {
+                Who::Coordinator
+            } else {
+                Who::Vehicle((r.uniform() * VEHICLES as f64) as usize % VEHICLES)
+            };
+            let u = r.uniform();
+            let act = if u < 0.35 {
+                Act::Kill
+            } else if u < 0.75 {
+                Act::Stop(Duration::from_secs_f64(
+                    r.range(0.05, SHORT_STOP_MAX.as_secs_f64()),
+                ))
+            } else {
+                Act::Stop(LONG_STOP)
+            };
+            Op { tick, who, act }
+        })
+        .collect();
+    ops.sort_by_key(|o| o.tick);
+    Schedule {
+        seed,
+        mode,
+        on_failure,
+        ops,
+    }
+}
+
+/// What the test did to each target, to check the run's account against.
+#[derive(Debug, Default)]
+struct Done {
+    /// (target, fault kind the launcher must record).
+    expected_faults: Vec<(String, &'static str)>,
+    /// Vehicles the run must end without.
+    lost: Vec<usize>,
+    /// Any stop at all (the run then depends on the wall clock).
+    stopped: bool,
+    /// Targets whose restart the run's end may have overtaken.
+    unsure: Vec<String>,
+}
+
+/// Waits until the fleet has reached `tick` (by the coordinator's status);
+/// false if the launcher exited first, if there is no coordinator to say
+/// so (killed or hung under the policy `never`), or past `until`. The
+/// launcher's exit is checked before each observer node is created: an
+/// observer created in a fleet's domain after the fleet ended would
+/// itself leave the domain's files behind.
+fn reach(
+    child: &mut std::process::Child,
+    fleet: &str,
+    tick: u64,
+    until: Instant,
+    coordinator_restarts: bool,
+) -> bool {
+    while Instant::now() < until {
+        if child.try_wait().ok().flatten().is_some() {
+            return false;
+        }
+        if !coordinator_restarts && pids_of(fleet, "coordinator", None).is_empty() {
+            return false;
+        }
+        if wait_for_tick(fleet, tick, Duration::from_millis(200)) {
+            return true;
+        }
+    }
+    false
+}
+
+/// Runs `s`, applying its schedule; checks everything; returns the summary.
+fn run(s: &Schedule, k: usize) -> Summary {
+    let tag = format!("chaos-{:?}{k}", s.mode).to_lowercase();
+    let dir = Scratch::new(&tag);
+    let fleet = fleet_name(&tag);
+    let out = dir.join("run");
+    let dur = (s.mode.ticks() as f64 * 0.01).to_string();
+    let hang = HANG_TIMEOUT_S.to_string();
+    let mut a = args(&[
+        "--scenario",
+        "paper-fig5a",
+        "--duration",
+        &dur,
+        "--hang-timeout",
+        &hang,
+        "--restart-policy",
+        if s.on_failure {
+            "on-failure:10/60"
+        } else {
+            "never"
+        },
+        "--quiet",
+        "--fleet",
+        &fleet,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    match s.mode {
+        Mode::Lockstep => a.extend(args(&["--mode", "lockstep", "--record"])),
+        Mode::Realtime => a.extend(args(&["--mode", "realtime", "--speed", &SPEED.to_string()])),
+    }
+    let started = Instant::now();
+    let deadline = Duration::from_secs(90);
+    let mut child = start_until_tick(fleet_exe(), &a, &fleet, 1, Duration::from_secs(60));
+    let first_tick = Instant::now();
+    let until = started + deadline;
+    let mut done = Done::default();
+    let mut dead: Vec<String> = Vec::new();
+    for op in &s.ops {
+        if !reach(&mut child, &fleet, op.tick, until, s.on_failure) {
+            break; // the run is over (or stuck: the deadline below says which)
+        }
+        if s.mode == Mode::Realtime {
+            // Realtime runs on during a stop: the ops a long stop delayed
+            // may come too close to the end for the launcher to act on
+            // them (a kill after the world's end is no fault of the run, a
+            // hang needs the timeout). The run's tick now, from the wall
+            // clock since tick 1.
+            let now = 1.0 + first_tick.elapsed().as_secs_f64() * SPEED / 0.01;
+            let left_s = (s.mode.ticks() as f64 - now) * 0.01 / SPEED;
+            if left_s < HANG_TIMEOUT_S + 1.2 {
+                break;
+            }
+        }
+        let name = op.who.label();
+        let pids = op.who.pids(&fleet);
+        let [pid] = pids[..] else {
+            continue; // gone and not back (yet): nothing to do to it
+        };
+        match op.act {
+            Act::Kill => {
+                signal(pid, libc::SIGKILL);
+                done.expected_faults.push((name.clone(), "died"));
+                dead.push(name);
+            }
+            Act::Stop(d)
+                if d >= LONG_STOP && s.mode == Mode::Realtime && {
+                    // Realtime runs on without the stopped process: a hang
+                    // needs the timeout and a margin before the run's end, or
+                    // the end overtakes the watchdog. The run's tick now, from
+                    // the wall clock since tick 1.
+                    let now = 1.0 + first_tick.elapsed().as_secs_f64() * SPEED / 0.01;
+                    let left_s = (s.mode.ticks() as f64 - now) * 0.01 / SPEED;
+                    left_s < HANG_TIMEOUT_S + 1.2
+                } =>
+            {
+                continue; // too close to the end for a hang to be decided
+            }
+            Act::Stop(d) => {
+                done.stopped = true;
+                signal(pid, libc::SIGSTOP);
+                std::thread::sleep(d); // sync-ok: the length of the stop is the stimulus
+                signal(pid, libc::SIGCONT);
+                if d >= LONG_STOP {
+                    done.expected_faults.push((name.clone(), "hung"));
+                    dead.push(name);
+                }
+            }
+        }
+        if s.on_failure {
+            // The policy restarts it; wait until it is back, so the next
+            // op finds it (the launcher's backoff is 100-800 ms here).
+            if let Some(n) = dead.pop() {
+                let back = Instant::now();
+                let mut seen = false;
+                while back.elapsed() < Duration::from_secs(10) {
+                    if op.who.pids(&fleet).len() == 1 {
+                        seen = true;
+                        break;
+                    }
+                    if child.try_wait().ok().flatten().is_some() {
+                        break;
+                    }
+                    std::thread::sleep(Duration::from_millis(10)); // sync-ok: polling for the restarted process, bounded
+                }
+                if seen {
+                    done.expected_faults.push((n, "restart"));
+                } else {
+                    done.unsure.push(n);
+                }
+            }
+        }
+    }
+    let st = wait_exit(child, deadline.saturating_sub(started.elapsed()));
+    let wall = started.elapsed();
+    assert!(st.success(), "run {k} {s:?}: the launcher exited {st}");
+    for n in &dead {
+        if let Some(i) = n.strip_prefix("vehicle-") {
+            done.lost.push(i.parse().unwrap());
+        }
+    }
+    done.lost.sort();
+    done.lost.dedup();
+    let sum = summary(&out);
+    let ctx = || format!("run {k} {s:?}: done {done:?}, faults {:?}", sum.faults);
+    // Fewer than three vehicles cannot keep a polygon: the run says so.
+    let left = VEHICLES - done.lost.len();
+    let status = if left < 3 {
+        "holding: fewer than three vehicles left"
+    } else {
+        "completed"
+    };
+    if done.unsure.is_empty() {
+        assert_eq!(sum.status, status, "{}", ctx());
+    }
+    assert_eq!(sum.ticks, s.mode.ticks(), "{}", ctx());
+    // A restart the run's end overtook may or may not have happened.
+    let unsure_vehicles = done
+        .unsure
+        .iter()
+        .filter(|n| n.starts_with("vehicle-"))
+        .count();
+    let active = sum.vehicles.final_active;
+    let most = VEHICLES - done.lost.len();
+    assert!(
+        (most - unsure_vehicles..=most).contains(&active),
+        "final_active {active}: {}",
+        ctx()
+    );
+    let mut recorded: Vec<(String, &str)> = sum
+        .faults
+        .iter()
+        .map(|f| (f.target.clone(), f.kind.as_str()))
+        .collect();
+    for n in &done.unsure {
+        // At most one restart per overtaken one may be there.
+        if let Some(k) = recorded
+            .iter()
+            .rposition(|(t, k)| t == n && *k == "restart")
+        {
+            recorded.remove(k);
+        }
+    }
+    let mut expected = done.expected_faults.clone();
+    recorded.sort();
+    expected.sort();
+    assert_eq!(recorded, expected, "{}", ctx());
+    assert!(fleet_pids(&fleet).is_empty(), "{}", ctx());
+    assert_nothing_left(&fleet);
+    if s.mode == Mode::Lockstep && !done.stopped {
+        let r = run_launcher(
+            &sibling_exe("coordinator"),
+            &args(&["--replay", out.join("bus.rec").to_str().unwrap()]),
+            Duration::from_secs(120),
+        );
+        assert!(
+            r.status.success() && r.stdout.contains("replay matched on every tick"),
+            "run {k} {s:?}: the replay differs: {}{}",
+            r.stdout,
+            r.stderr
+        );
+    }
+    println!(
+        "chaos run {k}: seed {:#x} {:?} policy {} ops {} in {:.1} s: ok",
+        s.seed,
+        s.mode,
+        if s.on_failure { "on-failure" } else { "never" },
+        s.ops.len(),
+        wall.as_secs_f64()
+    );
+    sum
+}
+
+/// The campaigns run one at a time: each run's timing is its schedule.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn campaign(mode: Mode) {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let seed = std::env::var("CHAOS_SEED")
+        .ok()
+        .and_then(|s| {
+            let s = s.trim_start_matches("0x");
+            u64::from_str_radix(s, 16).ok()
+        })
+        .unwrap_or(DEFAULT_SEED);
+    let runs: usize = std::env::var("CHAOS_RUNS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(30);
+    println!("chaos campaign: seed {seed:#x}, {runs} runs in {mode:?}");
+    let mut master = Rng::new(seed, mode as u64);
+    for k in 0..runs {
+        // The first run of a campaign has the campaign's own seed, so a
+        // printed run seed replays alone with CHAOS_RUNS=1.
+        let run_seed = if k == 0 { seed } else { master.next_u64() };
+        let s = draw(run_seed, mode);
+        println!(
+            "chaos run {k}: seed {run_seed:#x}, {} ops: {:?}",
+            s.ops.len(),
+            s.ops
+        );
+        run(&s, k);
+    }
+}
+
+#[test]
+fn chaos_campaign_lockstep() {
+    campaign(Mode::Lockstep);
+}
+
+#[test]
+fn chaos_campaign_realtime() {
+    campaign(Mode::Realtime);
+}
