@@ -51,6 +51,12 @@ pub struct TerrainConfig {
     pub rugged_amplitude: f64,
     /// Lattice spacing of the rugged perturbation, field units.
     pub rugged_cell: f64,
+    /// Affine change of the field's units (docs/method.md §12): the world
+    /// serves `scale · f + offset` for every reading and for the truth, so
+    /// `scale = -1` turns heights into depths and `scale = 0.3048` feet into
+    /// metres. `level` is given in the scaled units. `scale` must not be 0.
+    pub scale: f64,
+    pub offset: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -183,11 +189,21 @@ impl FormationConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct TrackingConfig {
     pub strategy: Strategy,
+    /// Form of the control law (docs/method.md §12): `unit-free` (default)
+    /// makes the motion independent of the field's units (`a f + b` with
+    /// the level `a c + b` moves the fleet exactly as `f`, for any a ≠ 0);
+    /// `paper` is the paper's law, whose level climb depends on them.
+    pub control: ControlForm,
     /// β1 (normal) and β2 (tangential) of eq 58, units/s.
     pub beta1: f64,
     pub beta2: f64,
-    /// β3 of the level-climb fallback of eq 58.
+    /// β3 of the paper's level-climb fallback of eq 58, 1/(value units² s)
+    /// (`control = "paper"` only).
     pub beta3: f64,
+    /// Gain of the unit-free level climb, 1/s: the centre climbs at
+    /// `climb_gain · |e|`, e the estimated distance to the level
+    /// (`control = "unit-free"` only).
+    pub climb_gain: f64,
     /// Speed cap of the level climb, units/s.
     pub climb_speed_max: f64,
     /// Distance below which the normal term of strategy 1 is scaled by d/
@@ -240,6 +256,35 @@ pub struct TrackingConfig {
     pub kf_normal_gain: f64,
     /// `gradient-kf`: saturation of the normal speed, units/s.
     pub kf_normal_speed_max: f64,
+}
+
+/// Form of the tracking control law (docs/method.md §12).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControlForm {
+    /// The paper's law: level climb `β3 (c_d - f̃) ∇f̃`, tangent with higher
+    /// values on the left.
+    Paper,
+    /// Every gain in lengths, speeds and times: level climb by the estimated
+    /// distance to the level `(c_d - f̃)/‖∇f̃‖`, direction of travel keeping
+    /// the side the fleet came from on the right.
+    UnitFree,
+}
+
+impl ControlForm {
+    pub fn parse(s: &str) -> Option<ControlForm> {
+        match s {
+            "paper" => Some(ControlForm::Paper),
+            "unit-free" => Some(ControlForm::UnitFree),
+            _ => None,
+        }
+    }
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ControlForm::Paper => "paper",
+            ControlForm::UnitFree => "unit-free",
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -308,6 +353,8 @@ impl Default for TerrainConfig {
             rugged_seed: 1,
             rugged_amplitude: 60.0,
             rugged_cell: 5.0,
+            scale: 1.0,
+            offset: 0.0,
         }
     }
 }
@@ -377,9 +424,11 @@ impl Default for TrackingConfig {
     fn default() -> Self {
         TrackingConfig {
             strategy: Strategy::NormalTangent,
+            control: ControlForm::UnitFree,
             beta1: 40.0,
             beta2: 400.0,
             beta3: 0.1,
+            climb_gain: 0.5,
             climb_speed_max: 400.0,
             normal_softening: 0.0,
             sigmoid_v_n: 200.0,
@@ -487,8 +536,11 @@ impl Scenario {
 
     /// Checks every value that a run depends on; the error names the key.
     pub fn validate(&self) -> Result<(), ScenarioError> {
-        let finite: [(&str, f64); 41] = [
+        let finite: [(&str, f64); 44] = [
             ("level", self.level),
+            ("terrain.scale", self.terrain.scale),
+            ("terrain.offset", self.terrain.offset),
+            ("tracking.climb_gain", self.tracking.climb_gain),
             ("duration", self.duration),
             ("dt", self.dt),
             ("terrain.rugged_amplitude", self.terrain.rugged_amplitude),
@@ -576,7 +628,7 @@ impl Scenario {
                 return Err(invalid(key, format!("must be > 0, got {v}")));
             }
         }
-        let non_negative: [(&str, f64); 16] = [
+        let non_negative: [(&str, f64); 18] = [
             ("start.spread", self.start.spread),
             ("vehicle.bearing_rate_tau", self.vehicle.bearing_rate_tau),
             ("vehicle.hold_radius", self.vehicle.hold_radius),
@@ -595,6 +647,8 @@ impl Scenario {
             ("tracking.beta1", self.tracking.beta1),
             ("tracking.beta2", self.tracking.beta2),
             ("tracking.beta3", self.tracking.beta3),
+            ("tracking.climb_gain", self.tracking.climb_gain),
+            ("tracking.climb_speed_max", self.tracking.climb_speed_max),
             ("tracking.edge_eps", self.tracking.edge_eps),
         ];
         for (key, v) in non_negative {
@@ -626,6 +680,12 @@ impl Scenario {
             return Err(invalid(
                 "vehicle.k_v",
                 format!("k_v·dt must be < 1, got {}", self.vehicle.k_v * self.dt),
+            ));
+        }
+        if self.terrain.scale == 0.0 {
+            return Err(invalid(
+                "terrain.scale",
+                "must not be 0 (it multiplies every field value)",
             ));
         }
         if self.sensor.dropout >= 1.0 {
@@ -769,6 +829,7 @@ impl Scenario {
         };
         // The paper's runs reproduce the paper's method.
         s.tracking.bias_correction = false;
+        s.tracking.control = ControlForm::Paper;
         s.name = name.to_string();
         Some(s)
     }
@@ -891,6 +952,37 @@ mod tests {
         for st in Strategy::ALL {
             assert_eq!(Strategy::parse(st.as_str()), Some(st));
         }
+    }
+
+    rejects!(
+        rejects_zero_terrain_scale,
+        "[terrain]\nscale = 0.0",
+        "terrain.scale"
+    );
+    rejects!(
+        rejects_negative_climb_gain,
+        "[tracking]\nclimb_gain = -1.0",
+        "tracking.climb_gain"
+    );
+
+    #[test]
+    fn control_form_defaults_to_unit_free_and_paper_runs_use_the_paper_form() {
+        assert_eq!(Scenario::default().tracking.control, ControlForm::UnitFree);
+        for name in BUILTIN_NAMES {
+            let s = Scenario::builtin(name).unwrap();
+            assert_eq!(s.tracking.control, ControlForm::Paper, "{name}");
+        }
+        let s = Scenario::from_toml(
+            "[tracking]\ncontrol = \"paper\"\n[terrain]\nscale = -1.0\noffset = 3.5\n",
+        )
+        .unwrap();
+        assert_eq!(s.tracking.control, ControlForm::Paper);
+        assert_eq!((s.terrain.scale, s.terrain.offset), (-1.0, 3.5));
+        assert_eq!(Scenario::from_toml(&s.to_toml()).unwrap(), s);
+        for c in [ControlForm::Paper, ControlForm::UnitFree] {
+            assert_eq!(ControlForm::parse(c.as_str()), Some(c));
+        }
+        assert!(Scenario::from_toml("[tracking]\ncontrol = \"metric\"\n").is_err());
     }
 
     rejects!(

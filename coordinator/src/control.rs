@@ -9,10 +9,10 @@ use crate::interp::{PolygonError, Wachspress};
 use crate::isocline::{reconstruct, trace_field, TraceParams};
 use crate::kf::{Kf, KfGains, KfTracker};
 use crate::quadfit::{CorrectedField, QuadFit, Quadratic};
-use crate::strategy::{StrategyState, TrackInput};
+use crate::strategy::{orientation, StrategyState, TrackInput};
 use fleet_common::control::{Phase, Setpoint};
 use fleet_common::geom::{centroid, unit, Vec2};
-use fleet_common::scenario::{Forming, Scenario, Strategy, MAX_VEHICLES};
+use fleet_common::scenario::{ControlForm, Forming, Scenario, Strategy, MAX_VEHICLES};
 
 /// What one vehicle reported this tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -86,6 +86,12 @@ pub struct Coordinator {
     fit: Option<QuadFit>,
     /// The cooperative Kalman filter of `gradient-kf`.
     kf: Option<Kf>,
+    /// Unit-free direction of travel (`strategy::orientation`), fixed once
+    /// known; the paper's form always uses +1.
+    orientation: Option<f64>,
+    /// Mean heading of the vehicles when a restarted coordinator took over:
+    /// its orientation is the one that keeps the fleet going that way.
+    resume_heading: Option<Vec2>,
 }
 
 /// A newcomer farther than this (× r_P) from the centroid first flies to
@@ -134,6 +140,8 @@ impl Coordinator {
             ),
             kf: (sc.tracking.strategy == Strategy::GradientKf)
                 .then(|| Kf::new(sc.formation.radius)),
+            orientation: None,
+            resume_heading: None,
         }
     }
 
@@ -159,6 +167,12 @@ impl Coordinator {
     pub fn resume_keeping(&mut self, reports: &[Report]) {
         self.set_order_from(reports);
         self.enter_keeping(reports);
+        let h: Vec2 = reports
+            .iter()
+            .map(|r| Vec2::new(r.theta.cos(), r.theta.sin()))
+            .sum();
+        self.orientation = None;
+        self.resume_heading = (h.norm() > 0.5 * reports.len() as f64).then_some(h);
         // An adaptive formation is taken over at its current size.
         if let Some(rc) = &mut self.radius_ctl {
             let pts: Vec<Vec2> = reports.iter().map(|r| r.pos).collect();
@@ -486,9 +500,19 @@ impl Coordinator {
             .and_then(|fit| fit.fit(c, sc.formation.radius));
         // Tracking: velocity of the virtual centre.
         let mut v_c = Vec2::zeros();
+        let mut orient = match sc.tracking.control {
+            ControlForm::Paper => 1.0,
+            ControlForm::UnitFree => self.orientation.unwrap_or(1.0),
+        };
         match (Wachspress::new(&pts, sc.tracking.edge_eps, 1e-3), values) {
             (Ok(w), Some(vals)) => {
                 status.field_at_centre = w.value(&vals, c);
+                orient = orientation_now(
+                    sc,
+                    &mut self.orientation,
+                    self.resume_heading,
+                    w.value_gradient(&vals, c),
+                );
                 let params = TraceParams {
                     level: sc.level,
                     step: sc.tracking.trace_step,
@@ -532,6 +556,7 @@ impl Coordinator {
                     curve: iso.as_ref().map(|i| i.points.as_slice()),
                     level: sc.level,
                     dt,
+                    orientation: orient,
                 };
                 v_c = self.strategy.velocity(&sc.tracking, &inp);
                 if let Some(iso) = iso {
@@ -549,6 +574,7 @@ impl Coordinator {
                 normal_gain: sc.tracking.kf_normal_gain,
                 normal_speed_max: sc.tracking.kf_normal_speed_max,
                 radius: self.radius,
+                orientation: orient,
             };
             if let Some((v, e)) = KfTracker::velocity(&est, sc.level, &gains, dt) {
                 v_c = v;
@@ -559,7 +585,7 @@ impl Coordinator {
                 // The estimated level line through the centre's projection
                 // on it (for plots): a straight piece across the polygon.
                 let n = est.gradient / est.gradient.norm();
-                let t = Vec2::new(n.y, -n.x);
+                let t = Vec2::new(n.y, -n.x) * orient;
                 let foot = c + n * e;
                 status.curve = if status.isocline_found {
                     (-10..=10)
@@ -640,6 +666,34 @@ impl Coordinator {
         }
         out
     }
+}
+
+/// The direction of travel this tick (see [`TrackInput::orientation`]): in
+/// the unit-free form, latched the first time the centre's field value is
+/// known, from the side of the level the fleet is on or, for a restarted
+/// coordinator, from the way the vehicles are heading; +1 in the paper's.
+fn orientation_now(
+    sc: &Scenario,
+    latched: &mut Option<f64>,
+    resume_heading: Option<Vec2>,
+    value_gradient: Option<(f64, Vec2)>,
+) -> f64 {
+    if sc.tracking.control == ControlForm::Paper {
+        return 1.0;
+    }
+    if latched.is_none() {
+        if let Some((f, g)) = value_gradient {
+            // The tangent of orientation +1: ∇f̃ on its left.
+            let t_plus = Vec2::new(g.y, -g.x);
+            *latched = match resume_heading {
+                Some(h) if h.dot(&t_plus).abs() > 1e-3 * h.norm() * t_plus.norm() => {
+                    Some(h.dot(&t_plus).signum())
+                }
+                _ => orientation(f, sc.level),
+            };
+        }
+    }
+    latched.unwrap_or(1.0)
 }
 
 /// Velocities of the phase-1 virtual points (our robust start; the README

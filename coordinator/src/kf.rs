@@ -34,10 +34,10 @@
 //! model at the virtual centre instead, which leads the centroid by the
 //! formation's lag, measured worse: 9.3 % of r_P on paper-fig5a against
 //! 1.7 %): with `n = ĝ/‖ĝ‖`, the tangent
-//! `T = (n_y, -n_x)` (higher values on the left, as for the paper's
-//! strategies), the estimated signed distance to the level
+//! `T = o (n_y, -n_x)` (o = ±1 the direction of travel: higher values of
+//! o f on the left, as for the paper's strategies), the estimated signed distance to the level
 //! `e = (c_d - f̂)/‖ĝ‖` and the level curve's curvature
-//! `κ = -Tᵀ Ĥ T / ‖ĝ‖`, the virtual centre moves at
+//! `κ = -o Tᵀ Ĥ T / ‖ĝ‖`, the virtual centre moves at
 //! `v = w v_T T(κ) + sat(k_n e) n`: `T(κ)` is T turned by half the
 //! curvature's turn over one tick (midpoint rule), the normal speed
 //! `k_n e` is saturated at `kf_normal_speed_max`, and the tangential weight
@@ -254,6 +254,9 @@ pub struct KfGains {
     pub normal_speed_max: f64,
     /// Formation radius r_P (tangential weight), units.
     pub radius: f64,
+    /// Direction of travel ±1: the tangent keeps `orientation · ĝ` on its
+    /// left (see `crate::strategy::TrackInput::orientation`).
+    pub orientation: f64,
 }
 
 /// The level-curve tracking law on the filter's estimate.
@@ -264,15 +267,23 @@ impl KfTracker {
     /// the level; `None` if the estimated gradient vanishes.
     pub fn velocity(est: &Estimate, level: f64, g: &KfGains, dt: f64) -> Option<(Vec2, f64)> {
         let gn = est.gradient.norm();
-        if !(gn.is_finite() && gn > 1e-12 * est.value.abs().max(1.0) / g.radius.max(1e-9)) {
+        // A vanishing gradient, in the field's own units: the estimated
+        // distance to the level beyond 10^12 formation radii (invariant
+        // under f → a f + b, docs/method.md §12).
+        if !(gn.is_finite() && gn > 0.0) {
             return None;
         }
-        let n = est.gradient / gn;
-        let t = Vec2::new(n.y, -n.x);
         let e = (level - est.value) / gn;
+        if !(e.is_finite() && e.abs() < 1e12 * g.radius.max(1e-9)) {
+            return None;
+        }
+        let o = if g.orientation < 0.0 { -1.0 } else { 1.0 };
+        let n = est.gradient / gn;
+        let t = Vec2::new(n.y, -n.x) * o;
         let h = &est.hessian;
         let tht = h[0][0] * t.x * t.x + 2.0 * h[0][1] * t.x * t.y + h[1][1] * t.y * t.y;
-        let kappa = -tht / gn;
+        // The level curve's curvature, signed for the direction of travel.
+        let kappa = -tht / gn * o;
         let w = (1.0 - e.abs() / g.radius).max(0.0);
         let half_turn = 0.5 * kappa * w * g.speed * dt;
         let (s, c) = half_turn.sin_cos();
@@ -378,6 +389,7 @@ mod tests {
             normal_gain: 5.0,
             normal_speed_max: 400.0,
             radius: 100.0,
+            orientation: 1.0,
         };
         let est = Estimate {
             centre: v2(0.0, 0.0),

@@ -6,7 +6,7 @@
 use crate::interp::Wachspress;
 use crate::isocline::closest_point;
 use fleet_common::geom::{cross, unit, wrap_angle, Vec2};
-use fleet_common::scenario::{Strategy, TrackingConfig};
+use fleet_common::scenario::{ControlForm, Strategy, TrackingConfig};
 
 /// What the strategies see.
 pub struct TrackInput<'a> {
@@ -24,6 +24,27 @@ pub struct TrackInput<'a> {
     pub level: f64,
     /// Control step, s.
     pub dt: f64,
+    /// Direction of travel: ±1, the tangent keeps `orientation · ∇f̃` on
+    /// its left. 1 in the paper's form (higher values on the left); in the
+    /// unit-free form the sign that puts the side the fleet came from on
+    /// the right ([`orientation`], docs/method.md §12).
+    pub orientation: f64,
+}
+
+/// The unit-free direction of travel (docs/method.md §12): +1 when the
+/// fleet came from below the level (`f̃(q̄) < c_d` when first measured), -1
+/// from above, so that `orientation · ∇f̃` always points away from the side
+/// the fleet came from. Replacing f by `a f + b` (and c_d by `a c_d + b`)
+/// flips both the sign and ∇f̃ when a < 0, so the product and the motion
+/// do not change. `None` while the centre is exactly on the level.
+pub fn orientation(field_at_centre: f64, level: f64) -> Option<f64> {
+    if field_at_centre < level {
+        Some(1.0)
+    } else if field_at_centre > level {
+        Some(-1.0)
+    } else {
+        None
+    }
 }
 
 /// Per-run strategy state (only the lookahead strategy keeps any).
@@ -37,11 +58,13 @@ pub struct StrategyState {
 }
 
 /// Closest point Q of γ to q̄ and the unit tangent there, oriented so that
-/// higher field values lie on its left (docs/method.md §8).
+/// higher values of `orientation · f̃` lie on its left (docs/method.md §8,
+/// §12).
 ///
 /// The tangent is the direction of γ's segment holding Q (the traced level
 /// set of f̃ itself, eq 60's ∇f̃^⊥ up to the trace step), with its sign fixed
-/// by the interpolant's gradient at the centroid: `T × ∇f̃(q̄) > 0`. The
+/// by the interpolant's gradient at the centroid: `T × o ∇f̃(q̄) > 0` (o the
+/// orientation). The
 /// gradient at Q itself is not used because near an edge it is the edge
 /// blend's (eq 49), which only has a component along the edge.
 pub struct CurveFrame {
@@ -67,7 +90,7 @@ pub fn curve_frame_at(inp: &TrackInput<'_>, curve: &[Vec2], p: Vec2) -> Option<C
     let g = inp
         .interp
         .value_gradient(inp.values, inp.centroid)
-        .map(|(_, g)| g)
+        .map(|(_, g)| g * inp.orientation)
         .unwrap_or_else(Vec2::zeros);
     let tangent = if cross(seg_dir, g) >= 0.0 {
         seg_dir
@@ -85,13 +108,29 @@ pub fn curve_frame_at(inp: &TrackInput<'_>, curve: &[Vec2], p: Vec2) -> Option<C
     })
 }
 
-/// Level climb (the a_γ = 0 branch of eqs 58 and 67):
-/// `β3 (c_d - f̃(q̄)) ∇f̃(q̄)`, capped at `climb_speed_max`.
+/// Level climb (the a_γ = 0 branch of eqs 58 and 67), capped at
+/// `climb_speed_max`:
+/// - `paper`: `β3 (c_d - f̃(q̄)) ∇f̃(q̄)`, whose speed goes with the square of
+///   the field's units;
+/// - `unit-free` (docs/method.md §12): `k_c e n(∇f̃(q̄))` with the estimated
+///   signed distance to the level `e = (c_d - f̃(q̄))/‖∇f̃(q̄)‖` (a length)
+///   and `k_c = climb_gain` (1/s). Where the gradient vanishes (relative to
+///   the field's values over the polygon) it does not move.
 pub fn climb(cfg: &TrackingConfig, inp: &TrackInput<'_>) -> Vec2 {
     let Some((f, g)) = inp.interp.value_gradient(inp.values, inp.centroid) else {
         return Vec2::zeros();
     };
-    let v = g * (cfg.beta3 * (inp.level - f));
+    let v = match cfg.control {
+        ControlForm::Paper => g * (cfg.beta3 * (inp.level - f)),
+        ControlForm::UnitFree => {
+            let gn = g.norm();
+            if !(gn.is_finite() && gn > flat_gradient(inp)) {
+                return Vec2::zeros();
+            }
+            let e = (inp.level - f) / gn;
+            (g / gn) * (cfg.climb_gain * e)
+        }
+    };
     let s = v.norm();
     if !s.is_finite() {
         return Vec2::zeros();
@@ -100,6 +139,30 @@ pub fn climb(cfg: &TrackingConfig, inp: &TrackInput<'_>) -> Vec2 {
         v * (cfg.climb_speed_max / s)
     } else {
         v
+    }
+}
+
+/// A gradient norm at or below which the interpolant counts as flat: 1e-12
+/// of the spread of the vertex values over the polygon's diameter (scales
+/// with the field's units, ignores its offset). Exactly flat readings give 0.
+fn flat_gradient(inp: &TrackInput<'_>) -> f64 {
+    let (lo, hi) = inp
+        .values
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+            (l.min(*v), h.max(*v))
+        });
+    let v = inp.interp.vertices();
+    let mut diam: f64 = 0.0;
+    for a in v {
+        for b in v {
+            diam = diam.max((a - b).norm());
+        }
+    }
+    if hi > lo && diam > 0.0 {
+        1e-12 * (hi - lo) / diam
+    } else {
+        0.0
     }
 }
 
@@ -253,6 +316,80 @@ mod tests {
         assert!(sigmoid(&cfg, 15.0) >= 1.0 - 1e-5 - 1e-12);
         assert!(sigmoid(&cfg, 5.0) <= 1e-5 + 1e-12);
         assert!((sigmoid(&cfg, 10.0) - 0.5).abs() < 1e-12);
+    }
+
+    fn pentagon() -> Vec<Vec2> {
+        (0..5)
+            .map(|i| {
+                let a = 2.0 * std::f64::consts::PI * i as f64 / 5.0;
+                v2(100.0 * a.cos(), 100.0 * a.sin())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn unit_free_climb_goes_by_the_distance_to_the_level() {
+        let verts = pentagon();
+        let w = Wachspress::new(&verts, 1e-6, 1e-3).unwrap();
+        let mut cfg = TrackingConfig::default();
+        assert_eq!(cfg.control, ControlForm::UnitFree);
+        for (a, b) in [(1.0, 0.0), (1e-3, 5.0), (-1e3, 7.0), (1e6, -3.0)] {
+            // f = 0.5 x + 2 in other units; level 102: 200 units to +x.
+            let vals: Vec<f64> = verts.iter().map(|q| a * (0.5 * q.x + 2.0) + b).collect();
+            let mut inp = TrackInput {
+                centroid: v2(0.0, 0.0),
+                desired_centre: v2(0.0, 0.0),
+                interp: &w,
+                values: &vals,
+                curve: None,
+                level: a * 102.0 + b,
+                dt: 0.01,
+                orientation: 1.0,
+            };
+            let v = climb(&cfg, &inp);
+            assert!((v - v2(100.0, 0.0)).norm() < 1e-6, "a = {a}: {v:?}");
+            // Far away: saturated at the climb speed.
+            inp.level = a * 10_002.0 + b;
+            let v = climb(&cfg, &inp);
+            assert!((v - v2(cfg.climb_speed_max, 0.0)).norm() < 1e-6, "{v:?}");
+        }
+        // A flat field does not move the centre (and gives no NaN).
+        let flat = [3.0; 5];
+        let inp = TrackInput {
+            centroid: v2(0.0, 0.0),
+            desired_centre: v2(0.0, 0.0),
+            interp: &w,
+            values: &flat,
+            curve: None,
+            level: 10.0,
+            dt: 0.01,
+            orientation: 1.0,
+        };
+        assert_eq!(climb(&cfg, &inp), v2(0.0, 0.0));
+        // The paper's form goes with the square of the units.
+        cfg.control = ControlForm::Paper;
+        let speed = |a: f64| {
+            let vals: Vec<f64> = verts.iter().map(|q| a * 0.5 * q.x).collect();
+            let inp = TrackInput {
+                values: &vals,
+                level: a * 10.0,
+                ..inp
+            };
+            climb(&cfg, &inp).norm()
+        };
+        assert!((speed(2.0) / speed(1.0) - 4.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn orientation_keeps_the_side_the_fleet_came_from() {
+        assert_eq!(orientation(1.0, 2.0), Some(1.0));
+        assert_eq!(orientation(3.0, 2.0), Some(-1.0));
+        assert_eq!(orientation(2.0, 2.0), None);
+        // f and -f (level negated too): o ∇f̃ is the same vector.
+        let g = v2(0.3, -0.4);
+        let o1 = orientation(1.0, 2.0).unwrap();
+        let o2 = orientation(-1.0, -2.0).unwrap();
+        assert_eq!(g * o1, -g * o2);
     }
 
     #[test]
