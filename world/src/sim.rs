@@ -16,9 +16,10 @@ const PLACEMENT_STREAM: u64 = 0x504c_4143_4500;
 
 /// Builds the terrain a scenario names. A grid file path is taken relative
 /// to `base_dir` unless absolute; a `.tif`/`.tiff` file is read as a
-/// GeoTIFF, anything else as an ESRI ASCII grid.
+/// GeoTIFF, anything else as an ESRI ASCII grid. `terrain.scale` and
+/// `terrain.offset` are applied to its values (identity by default).
 pub fn load_terrain(cfg: &TerrainConfig, base_dir: &Path) -> Result<Terrain, GridError> {
-    Ok(match cfg.kind {
+    let t = match cfg.kind {
         TerrainKind::Hills => Terrain::Hills,
         TerrainKind::Rugged => Terrain::Rugged(Rugged::new(
             cfg.rugged_seed,
@@ -40,7 +41,8 @@ pub fn load_terrain(cfg: &TerrainConfig, base_dir: &Path) -> Result<Terrain, Gri
             };
             Terrain::Grid(Arc::new(grid))
         }
-    })
+    };
+    Ok(t.affine(cfg.scale, cfg.offset))
 }
 
 /// Start poses: N positions uniform in the disc of radius `start.spread`

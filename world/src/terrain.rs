@@ -201,6 +201,13 @@ pub enum Terrain {
     Rugged(Rugged),
     /// An ESRI ASCII grid, bilinear between cell centres; NODATA is land.
     Grid(Arc<AscGrid>),
+    /// Another terrain in other units: `scale · f + offset` for the values
+    /// and the truth (`terrain.scale`, `terrain.offset`; docs/method.md §12).
+    Affine {
+        inner: Arc<Terrain>,
+        scale: f64,
+        offset: f64,
+    },
 }
 
 impl Terrain {
@@ -212,6 +219,24 @@ impl Terrain {
             Terrain::Hills => HILLS_BOUNDS.contains(p).then(|| hills(p)),
             Terrain::Rugged(r) => HILLS_BOUNDS.contains(p).then(|| r.value(p)),
             Terrain::Grid(g) => g.sample(p),
+            Terrain::Affine {
+                inner,
+                scale,
+                offset,
+            } => inner.value(p).map(|f| scale * f + offset),
+        }
+    }
+
+    /// `scale · self + offset`; the terrain itself when that is the identity.
+    pub fn affine(self, scale: f64, offset: f64) -> Terrain {
+        if scale == 1.0 && offset == 0.0 {
+            self
+        } else {
+            Terrain::Affine {
+                inner: Arc::new(self),
+                scale,
+                offset,
+            }
         }
     }
 
@@ -221,6 +246,7 @@ impl Terrain {
         match self {
             Terrain::Hills | Terrain::Rugged(_) => HILLS_BOUNDS,
             Terrain::Grid(g) => g.bounds(),
+            Terrain::Affine { inner, .. } => inner.bounds(),
         }
     }
 
@@ -231,6 +257,11 @@ impl Terrain {
         match self {
             Terrain::Hills | Terrain::Rugged(_) => Terrain::Hills.value(p),
             Terrain::Grid(g) => g.sample(p),
+            Terrain::Affine {
+                inner,
+                scale,
+                offset,
+            } => inner.truth_value(p).map(|f| scale * f + offset),
         }
     }
 
@@ -243,6 +274,7 @@ impl Terrain {
         match self {
             Terrain::Hills | Terrain::Rugged(_) => 10.0,
             Terrain::Grid(g) => g.cellsize,
+            Terrain::Affine { inner, .. } => inner.truth_spacing(),
         }
     }
 
@@ -252,6 +284,7 @@ impl Terrain {
             Terrain::Hills => "hills".to_string(),
             Terrain::Rugged(_) => "rugged".to_string(),
             Terrain::Grid(g) => g.name.clone(),
+            Terrain::Affine { inner, .. } => inner.name(),
         }
     }
 }
@@ -386,6 +419,13 @@ mod tests {
         assert_eq!(rugged.bounds(), HILLS_BOUNDS);
         assert_eq!(rugged.truth_spacing(), 10.0);
         assert_eq!(Terrain::Hills.name(), "hills");
+        let depth = Terrain::Hills.affine(-2.0, 10.0);
+        assert_eq!(depth.value(p), Some(-2.0 * hills(p) + 10.0));
+        assert_eq!(depth.truth_value(p), Some(-2.0 * hills(p) + 10.0));
+        assert_eq!(depth.value(v2(9000.0, 0.0)), None);
+        assert_eq!(depth.name(), "hills");
+        assert_eq!(depth.truth_spacing(), 10.0);
+        assert!(matches!(Terrain::Hills.affine(1.0, 0.0), Terrain::Hills));
         assert_eq!(rugged.name(), "rugged");
     }
 }
