@@ -1,11 +1,11 @@
 //! A chaos campaign in the spirit of Jepsen: many runs, each with a random
-//! schedule of kill (SIGKILL), stop (SIGSTOP) and continue (SIGCONT) of
+//! schedule of kill (SIGKILL, or `--kill`), stop (SIGSTOP) and continue (SIGCONT) of
 //! random vehicles and of the coordinator at random ticks, under the
 //! restart policies `never` and `on-failure` (the policy restarts what
 //! dies or hangs), in lockstep and in realtime. Every run must end within
 //! its deadline, with a status and a fault list true to its schedule, and
-//! leave nothing behind; a lockstep run without stops must equal its
-//! replay, tick for tick.
+//! leave nothing behind; a lockstep run whose faults were all scheduled
+//! (`--kill P@T`) must equal its replay, tick for tick.
 //!
 //! The campaign is seeded: `CHAOS_SEED` (default below) and `CHAOS_RUNS`
 //! (runs per mode, default 30) choose it; every schedule is printed with
@@ -55,7 +55,10 @@ impl Who {
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Act {
+    /// SIGKILL from outside, at a tick the wall clock chooses.
     Kill,
+    /// `--kill P@T`: scheduled, lands exactly on its tick.
+    PlannedKill,
     /// Stopped for this long, then continued.
     Stop(Duration),
 }
@@ -109,7 +112,9 @@ fn draw(seed: u64, mode: Mode) -> Schedule {
                 Who::Vehicle((r.uniform() * VEHICLES as f64) as usize % VEHICLES)
             };
             let u = r.uniform();
-            let act = if u < 0.35 {
+            let act = if u < 0.15 && matches!(who, Who::Vehicle(_)) {
+                Act::PlannedKill
+            } else if u < 0.35 {
                 Act::Kill
             } else if u < 0.75 {
                 Act::Stop(Duration::from_secs_f64(
@@ -137,8 +142,12 @@ struct Done {
     expected_faults: Vec<(String, &'static str)>,
     /// Vehicles the run must end without.
     lost: Vec<usize>,
-    /// Any stop at all (the run then depends on the wall clock).
+    /// Any stop at all.
     stopped: bool,
+    /// Any op the wall clock timed (a signal from the test).
+    wall_clock: bool,
+    /// Vehicles killed by the launcher's schedule.
+    lost_planned: Vec<String>,
     /// Targets whose restart the run's end may have overtaken.
     unsure: Vec<String>,
 }
@@ -201,6 +210,12 @@ fn run(s: &Schedule, k: usize) -> Summary {
         Mode::Lockstep => a.extend(args(&["--mode", "lockstep", "--record"])),
         Mode::Realtime => a.extend(args(&["--mode", "realtime", "--speed", &SPEED.to_string()])),
     }
+    for op in s.ops.iter().filter(|o| o.act == Act::PlannedKill) {
+        let Who::Vehicle(i) = op.who else {
+            unreachable!("planned kills are drawn for vehicles")
+        };
+        a.extend(args(&["--kill", &format!("{i}@{}", op.tick as f64 * 0.01)]));
+    }
     let started = Instant::now();
     let deadline = Duration::from_secs(90);
     let mut child = start_until_tick(fleet_exe(), &a, &fleet, 1, Duration::from_secs(60));
@@ -225,6 +240,14 @@ fn run(s: &Schedule, k: usize) -> Summary {
             }
         }
         let name = op.who.label();
+        if op.act == Act::PlannedKill {
+            // The launcher does it at its tick (and records it even when
+            // the vehicle was already gone); it is never restarted.
+            done.expected_faults.push((name.clone(), "kill"));
+            done.lost_planned.push(name);
+            continue;
+        }
+        done.wall_clock = true;
         let pids = op.who.pids(&fleet);
         let [pid] = pids[..] else {
             continue; // gone and not back (yet): nothing to do to it
@@ -235,19 +258,7 @@ fn run(s: &Schedule, k: usize) -> Summary {
                 done.expected_faults.push((name.clone(), "died"));
                 dead.push(name);
             }
-            Act::Stop(d)
-                if d >= LONG_STOP && s.mode == Mode::Realtime && {
-                    // Realtime runs on without the stopped process: a hang
-                    // needs the timeout and a margin before the run's end, or
-                    // the end overtakes the watchdog. The run's tick now, from
-                    // the wall clock since tick 1.
-                    let now = 1.0 + first_tick.elapsed().as_secs_f64() * SPEED / 0.01;
-                    let left_s = (s.mode.ticks() as f64 - now) * 0.01 / SPEED;
-                    left_s < HANG_TIMEOUT_S + 1.2
-                } =>
-            {
-                continue; // too close to the end for a hang to be decided
-            }
+            Act::PlannedKill => unreachable!("done by the launcher, above"),
             Act::Stop(d) => {
                 done.stopped = true;
                 signal(pid, libc::SIGSTOP);
@@ -286,7 +297,7 @@ fn run(s: &Schedule, k: usize) -> Summary {
     let st = wait_exit(child, deadline.saturating_sub(started.elapsed()));
     let wall = started.elapsed();
     assert!(st.success(), "run {k} {s:?}: the launcher exited {st}");
-    for n in &dead {
+    for n in dead.iter().chain(&done.lost_planned) {
         if let Some(i) = n.strip_prefix("vehicle-") {
             done.lost.push(i.parse().unwrap());
         }
@@ -339,7 +350,10 @@ fn run(s: &Schedule, k: usize) -> Summary {
     assert_eq!(recorded, expected, "{}", ctx());
     assert!(fleet_pids(&fleet).is_empty(), "{}", ctx());
     assert_nothing_left(&fleet);
-    if s.mode == Mode::Lockstep && !done.stopped {
+    // Replay equals the run where nothing was timed by the wall clock: an
+    // outside kill is noticed by the coordinator through the node list at
+    // a moment the recording does not hold (see docs/architecture.md).
+    if s.mode == Mode::Lockstep && !done.wall_clock {
         let r = run_launcher(
             &sibling_exe("coordinator"),
             &args(&["--replay", out.join("bus.rec").to_str().unwrap()]),
