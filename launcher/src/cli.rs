@@ -249,6 +249,18 @@ pub struct Fault {
     pub tick: u64,
 }
 
+impl Fault {
+    /// A fault on `target` at tick `tick` (simulated time `tick × dt`).
+    pub fn at_tick(target: Target, kind: FaultKind, tick: u64, dt: f64) -> Fault {
+        Fault {
+            target,
+            kind,
+            at_s: tick as f64 * dt,
+            tick,
+        }
+    }
+}
+
 /// Parses `P@T`.
 pub fn parse_fault(spec: &str, kind: FaultKind, sc: &Scenario) -> Result<Fault, UsageError> {
     let flag = format!("--{}", kind.as_str());
@@ -295,12 +307,7 @@ pub fn parse_fault(spec: &str, kind: FaultKind, sc: &Scenario) -> Result<Fault, 
         )));
     }
     let tick = (at_s / sc.dt).round().max(1.0) as u64;
-    Ok(Fault {
-        target,
-        kind,
-        at_s: tick as f64 * sc.dt,
-        tick,
-    })
+    Ok(Fault::at_tick(target, kind, tick, sc.dt))
 }
 
 /// Parses `--adaptive-radius MIN,MAX` (0 < MIN ≤ MAX, finite); the

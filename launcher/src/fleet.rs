@@ -32,8 +32,6 @@ pub struct Proc {
     /// Its log file, and its last lines (kept by the launcher).
     pub log: PathBuf,
     pub tail: Tail,
-    /// When it was started.
-    pub started: Instant,
 }
 
 /// Why a fleet process could not be started.
@@ -167,7 +165,6 @@ impl Spawner {
             exit: None,
             log: log_path,
             tail,
-            started: Instant::now(),
         })
     }
 }

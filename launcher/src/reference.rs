@@ -137,13 +137,14 @@ pub fn formation_row(status: &Status) -> FormationRow {
 }
 
 /// Runs the whole scenario in-process and writes the run directory `out`.
-/// `progress` is called every 100 simulated ticks with (tick, distance).
+/// `watch` is called after every tick with (tick, the coordinator's
+/// status, the centre's distance to the isocline).
 pub fn run_reference(
     sc: &Scenario,
     terrain: Terrain,
     out: &Path,
     kills: &[RefKill],
-    mut progress: impl FnMut(u64, f64),
+    mut watch: impl FnMut(u64, &Status, f64),
 ) -> Result<Metrics, RunDirError> {
     let wall = Instant::now();
     let mut sim = RefSim::new(sc, terrain.clone());
@@ -161,9 +162,7 @@ pub fn run_reference(
         let status = sim.control();
         let d = rec.tick(tick, &sim.rows, &formation_row(&status))?;
         sim.advance();
-        if tick % 100 == 0 {
-            progress(tick, d);
-        }
+        watch(tick, &status, d);
     }
     let info = RunInfo {
         mode: "reference".into(),

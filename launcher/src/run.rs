@@ -285,7 +285,11 @@ fn run_ref(plan: &Plan, show: bool) -> Outcome {
         plan.terrain.clone(),
         &plan.out,
         &kills,
-        |tick, d| prog.update(tick, "", 0, Some(d)),
+        |tick, _, d| {
+            if tick % 100 == 0 {
+                prog.update(tick, "", 0, Some(d))
+            }
+        },
     );
     prog.finish();
     match res {
@@ -389,27 +393,16 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                 .unwrap_or_default(),
         };
         let mut procs: Vec<Proc> = Vec::new();
-        // The watchdog watches the processes of this host (across hosts,
-        // those of the others are judged by their link).
-        let local = |t: Target| plan.layout.as_ref().is_none_or(|l| l.host_of(t) == 0);
-        let mut watchdog = Watchdog::new(plan.hang_timeout);
-        let start = |procs: &mut Vec<Proc>,
-                     watchdog: &mut Watchdog,
-                     t: Target,
-                     resume: bool|
-         -> Result<(), SpawnError> {
+        let start = |procs: &mut Vec<Proc>, t: Target, resume: bool| -> Result<(), SpawnError> {
             procs.push(spawner.spawn(t, resume)?);
-            if local(t) {
-                watchdog.started(&t.label());
-            }
             Ok(())
         };
         let started = (|| {
-            start(&mut procs, &mut watchdog, Target::Coordinator, false)?;
+            start(&mut procs, Target::Coordinator, false)?;
             for i in 0..plan.sc.vehicles {
-                start(&mut procs, &mut watchdog, Target::Vehicle(i), false)?;
+                start(&mut procs, Target::Vehicle(i), false)?;
             }
-            start(&mut procs, &mut watchdog, Target::World, false)
+            start(&mut procs, Target::World, false)
         })();
         if let Err(msg) = started {
             stop_all(&mut procs, &fleet, Duration::from_secs(3));
@@ -428,10 +421,16 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
         let mut heartbeats = node
             .quiet_subscriber::<Heartbeat>(&ipc::HEARTBEAT)
             .map_err(ipc_err)?;
+        // The watchdog watches the processes of this host (across hosts,
+        // those of the others are judged by their link); `watched` of
+        // `procs` (which only grows) are known to it.
+        let local = |t: Target| plan.layout.as_ref().is_none_or(|l| l.host_of(t) == 0);
+        let mut watchdog = Watchdog::new(plan.hang_timeout);
+        let mut watched = 0;
         let mut restarts = Restarts::new(plan.restart_policy);
         // Restarts the policy scheduled: (when, whom).
         let mut due: Vec<(Instant, Target)> = Vec::new();
-        let sim_now = |tick: u64| tick as f64 * plan.sc.dt;
+        let dt = plan.sc.dt;
         // Faults nobody scheduled: hangs, deaths, the policy's restarts.
         let mut unplanned: Vec<Fault> = Vec::new();
         let mut world_hung: Option<f64> = None;
@@ -480,9 +479,6 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                 if let Some(inj) = injected.get_mut(h.index as usize) {
                     if !inj.done && inj.fault.tick == h.tick {
                         inject(&spawner, &mut procs, &fleet, &inj.fault, host_run.as_mut())?;
-                        if inj.fault.kind == FaultKind::Restart {
-                            watchdog.started(&inj.fault.target.label());
-                        }
                         inj.done = true;
                     }
                 }
@@ -495,9 +491,6 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                     .filter(|i| !i.done && newest_tick >= i.fault.tick)
                 {
                     inject(&spawner, &mut procs, &fleet, &inj.fault, host_run.as_mut())?;
-                    if inj.fault.kind == FaultKind::Restart {
-                        watchdog.started(&inj.fault.target.label());
-                    }
                     inj.done = true;
                 }
             }
@@ -531,7 +524,14 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                     None => RunError::WorldKilled,
                 });
             }
-            // The watchdog: heartbeats in, hung processes killed.
+            // The watchdog: new processes in, heartbeats in, hung
+            // processes killed.
+            for p in &procs[watched..] {
+                if local(p.target) {
+                    watchdog.started(&p.target.label());
+                }
+            }
+            watched = procs.len();
             heartbeats
                 .drain(|_, sender| {
                     if let Some(name) = senders.name_of(sender) {
@@ -550,8 +550,8 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                 let target = p.target;
                 p.expected_death = true;
                 kill_now(p);
-                fleet.cleanup_dead_nodes();
-                let at = sim_now(newest_tick);
+                let fault = Fault::at_tick(target, FaultKind::Hung, newest_tick, dt);
+                let at = fault.at_s;
                 tracing::warn!(
                     process = name,
                     silence_s = silence.as_secs_f64(),
@@ -564,12 +564,7 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                         silence.as_secs_f64()
                     );
                 }
-                unplanned.push(Fault {
-                    target,
-                    kind: FaultKind::Hung,
-                    at_s: at,
-                    tick: newest_tick,
-                });
+                unplanned.push(fault);
                 if target == Target::World {
                     world_hung = Some(silence.as_secs_f64());
                 } else {
@@ -596,12 +591,7 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                 }
                 let name = p.target.label();
                 p.expected_death = true;
-                unplanned.push(Fault {
-                    target: p.target,
-                    kind: FaultKind::Died,
-                    at_s: sim_now(newest_tick),
-                    tick: newest_tick,
-                });
+                unplanned.push(Fault::at_tick(p.target, FaultKind::Died, newest_tick, dt));
                 let verdict = restarts.failed(&name, Instant::now());
                 tracing::warn!(process = name, status = %st, ?verdict, "died unasked");
                 match verdict {
@@ -638,19 +628,10 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
             // Restarts whose backoff is over.
             let now = Instant::now();
             for (_, target) in due.iter().filter(|(t, _)| *t <= now) {
+                // What the dead one left, before its successor's node.
                 fleet.cleanup_dead_nodes();
-                start(
-                    &mut procs,
-                    &mut watchdog,
-                    *target,
-                    *target == Target::Coordinator,
-                )?;
-                unplanned.push(Fault {
-                    target: *target,
-                    kind: FaultKind::Restart,
-                    at_s: sim_now(newest_tick),
-                    tick: newest_tick,
-                });
+                start(&mut procs, *target, *target == Target::Coordinator)?;
+                unplanned.push(Fault::at_tick(*target, FaultKind::Restart, newest_tick, dt));
             }
             due.retain(|(t, _)| *t > now);
         };

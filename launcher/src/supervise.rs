@@ -159,20 +159,11 @@ impl Watchdog {
         }
     }
 
-    pub fn timeout(&self) -> Duration {
-        self.timeout
-    }
-
     /// Process `name` was just started: its first heartbeat is due within
     /// the timeout plus [`STARTUP_GRACE`].
     pub fn started(&mut self, name: &str) {
         self.last
             .insert(name.to_string(), Instant::now() + STARTUP_GRACE);
-    }
-
-    /// Process `name` is gone (dead, or killed as hung): no longer watched.
-    pub fn forget(&mut self, name: &str) {
-        self.last.remove(name);
     }
 
     /// A heartbeat of `name` arrived (the first one ends its start-up
@@ -236,7 +227,7 @@ impl LogTail {
         self.lines
             .iter()
             .rev()
-            .find(|l| l.contains(" ERROR ") || l.contains(": ") && !l.contains(" INFO "))
+            .find(|l| l.contains(" ERROR ") || (l.contains(": ") && !l.contains(" INFO ")))
             .or_else(|| self.lines.back())
             .map(|l| l.trim().to_string())
     }
@@ -416,7 +407,5 @@ mod tests {
             .insert("vehicle-2".into(), Instant::now() + Duration::from_secs(60));
         let hung: Vec<String> = w.hung().into_iter().map(|(n, _)| n).collect();
         assert_eq!(hung, ["vehicle-1"]);
-        w.forget("vehicle-1");
-        assert!(w.hung().is_empty());
     }
 }

@@ -9,10 +9,9 @@ use fleet_common::scenario::{Scenario, Strategy};
 use fleet_coordinator::Status;
 use fleet_launcher::cli::{resolve_scenario, RunArgs};
 use fleet_launcher::compare::{self, CompareArgs};
-use fleet_launcher::reference::{formation_row, RefSim};
+use fleet_launcher::reference::run_reference;
 use fleet_tests::harness::{args, fleet_name, run_launcher, summary};
 use fleet_tests::scratch::Scratch;
-use fleet_world::rundir::{RunInfo, RunRecorder};
 use fleet_world::sim::load_terrain;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -37,22 +36,7 @@ fn load(name: &str) -> (Scenario, PathBuf) {
 fn run_watch(sc: &Scenario, base: &Path, tag: &str, mut watch: impl FnMut(&Status)) -> Metrics {
     let terrain = load_terrain(&sc.terrain, base).unwrap();
     let dir = Scratch::new(tag);
-    let mut sim = RefSim::new(sc, terrain.clone());
-    let mut rec = RunRecorder::create(dir.path(), sc, &terrain).unwrap();
-    for tick in 0..sc.ticks() {
-        let status = sim.control();
-        watch(&status);
-        rec.tick(tick, &sim.rows, &formation_row(&status)).unwrap();
-        sim.advance();
-    }
-    let info = RunInfo {
-        mode: "reference".into(),
-        started: sc.vehicles,
-        final_active: sc.vehicles,
-        status: "completed".into(),
-        ..Default::default()
-    };
-    rec.finish(sc, &info).unwrap()
+    run_reference(sc, terrain, dir.path(), &[], |_, status, _| watch(status)).unwrap()
 }
 
 fn run(sc: &Scenario, base: &Path, tag: &str) -> Metrics {

@@ -15,7 +15,7 @@ fn run(name: &str) -> Metrics {
     let sc = Scenario::builtin(name).unwrap();
     let terrain = load_terrain(&sc.terrain, Path::new(".")).unwrap();
     let dir = Scratch::new(name);
-    let s = run_reference(&sc, terrain, dir.path(), &[], |_, _| {}).unwrap();
+    let s = run_reference(&sc, terrain, dir.path(), &[], |_, _, _| {}).unwrap();
     let t = &s.tracking;
     println!(
         "{name}: rms {:.4} r_P, p95 {:.4} r_P, max {:.2}, coverage {:.4}, first contact {:.2} s, loop {:.2} s, \
@@ -87,11 +87,11 @@ fn reference_runs_are_deterministic() {
     let a = Scratch::new("det-a");
     let b = Scratch::new("det-b");
     let c = Scratch::new("det-c");
-    run_reference(&sc, terrain.clone(), a.path(), &[], |_, _| {}).unwrap();
-    run_reference(&sc, terrain.clone(), b.path(), &[], |_, _| {}).unwrap();
+    run_reference(&sc, terrain.clone(), a.path(), &[], |_, _, _| {}).unwrap();
+    run_reference(&sc, terrain.clone(), b.path(), &[], |_, _, _| {}).unwrap();
     let mut other = sc.clone();
     other.seed = 99;
-    run_reference(&other, terrain, c.path(), &[], |_, _| {}).unwrap();
+    run_reference(&other, terrain, c.path(), &[], |_, _, _| {}).unwrap();
     let va = std::fs::read(a.join("vehicles.csv")).unwrap();
     let vb = std::fs::read(b.join("vehicles.csv")).unwrap();
     let vc = std::fs::read(c.join("vehicles.csv")).unwrap();

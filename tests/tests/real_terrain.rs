@@ -71,7 +71,7 @@ fn strait_of_georgia_375m_isobath() {
     );
 
     let scratch = Scratch::new("real-terrain");
-    let s = run_reference(&sc, terrain, scratch.path(), &[], |_, _| {}).unwrap();
+    let s = run_reference(&sc, terrain, scratch.path(), &[], |_, _, _| {}).unwrap();
     let t = &s.tracking;
     let rms = t.rms_distance_rel.unwrap();
     let p95 = t.p95_distance_rel.unwrap();

@@ -9,6 +9,21 @@ use fleet_tests::harness::{
 };
 use fleet_tests::scratch::Scratch;
 use std::path::Path;
+
+/// A `paper-fig5a` run of fleet `fleet` into `out`, quiet, with `extra`.
+fn fleet_args(fleet: &str, out: &Path, extra: &[&str]) -> Vec<String> {
+    let mut a = args(&[
+        "--scenario",
+        "paper-fig5a",
+        "--quiet",
+        "--fleet",
+        fleet,
+        "--out",
+    ]);
+    a.push(out.to_string_lossy().into_owned());
+    a.extend(args(extra));
+    a
+}
 use std::time::{Duration, Instant};
 
 /// Lockstep, one vehicle stopped for good: declared hung within
@@ -20,17 +35,7 @@ fn lockstep_a_vehicle_stopped_for_good_is_declared_hung_and_the_fleet_goes_on() 
     let dir = Scratch::new(tag);
     let fleet = fleet_name(tag);
     let out = dir.join("run");
-    let a = args(&[
-        "--scenario",
-        "paper-fig5a",
-        "--duration",
-        "100",
-        "--quiet",
-        "--fleet",
-        &fleet,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let a = fleet_args(&fleet, &out, &["--duration", "100"]);
     let child = start_until_tick(fleet_exe(), &a, &fleet, 2000, Duration::from_secs(120));
     let pid = pid_of(&fleet, "vehicle", Some(2));
     signal(pid, libc::SIGSTOP);
@@ -65,21 +70,18 @@ fn on_failure_a_killed_coordinator_is_back_within_2_s_and_tracking_resumes() {
     let dir = Scratch::new(tag);
     let fleet = fleet_name(tag);
     let out = dir.join("run");
-    let a = args(&[
-        "--scenario",
-        "paper-fig5a",
-        "--mode",
-        "realtime",
-        "--duration",
-        "30",
-        "--restart-policy",
-        "on-failure",
-        "--quiet",
-        "--fleet",
+    let a = fleet_args(
         &fleet,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+        &out,
+        &[
+            "--mode",
+            "realtime",
+            "--duration",
+            "30",
+            "--restart-policy",
+            "on-failure",
+        ],
+    );
     let child = start_until_tick(fleet_exe(), &a, &fleet, 2000, Duration::from_secs(90));
     let old = pid_of(&fleet, "coordinator", None);
     signal(old, libc::SIGKILL);
@@ -155,21 +157,18 @@ fn a_vehicle_crashing_at_every_start_is_given_up_after_max_restarts() {
     let bins = bins_with_a_crashing_vehicle(dir.path());
     let f = run_launcher_with(
         fleet_exe(),
-        &args(&[
-            "--scenario",
-            "paper-fig5a",
-            "--mode",
-            "realtime",
-            "--duration",
-            "20",
-            "--restart-policy",
-            "on-failure:3/60",
-            "--quiet",
-            "--fleet",
+        &fleet_args(
             &fleet,
-            "--out",
-            out.to_str().unwrap(),
-        ]),
+            &out,
+            &[
+                "--mode",
+                "realtime",
+                "--duration",
+                "20",
+                "--restart-policy",
+                "on-failure:3/60",
+            ],
+        ),
         &[("FLEET_BIN_DIR", bins.to_str().unwrap())],
         Duration::from_secs(60),
     );
@@ -238,15 +237,7 @@ fn a_full_disk_names_the_file_and_leaves_nothing_behind() {
     let out = mnt.join("run");
     let f = run_launcher_with(
         fleet_exe(),
-        &args(&[
-            "--scenario",
-            "paper-fig5a",
-            "--quiet",
-            "--fleet",
-            &fleet,
-            "--out",
-            out.to_str().unwrap(),
-        ]),
+        &fleet_args(&fleet, &out, &[]),
         &[],
         Duration::from_secs(120),
     );

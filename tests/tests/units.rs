@@ -20,9 +20,8 @@
 use fleet_common::geom::Vec2;
 use fleet_common::rundir::Metrics;
 use fleet_common::scenario::{ControlForm, Scenario, Strategy, TerrainKind};
-use fleet_launcher::reference::{formation_row, RefSim};
+use fleet_launcher::reference::{run_reference, RefSim};
 use fleet_tests::scratch::Scratch;
-use fleet_world::rundir::{RunInfo, RunRecorder};
 use fleet_world::sim::load_terrain;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -52,21 +51,7 @@ fn centre_path(sc: &Scenario, base: &Path) -> (Vec<Vec2>, f64) {
 fn metrics(sc: &Scenario, base: &Path, tag: &str) -> Metrics {
     let terrain = load_terrain(&sc.terrain, base).unwrap();
     let dir = Scratch::new(tag);
-    let mut sim = RefSim::new(sc, terrain.clone());
-    let mut rec = RunRecorder::create(dir.path(), sc, &terrain).unwrap();
-    for tick in 0..sc.ticks() {
-        let status = sim.control();
-        rec.tick(tick, &sim.rows, &formation_row(&status)).unwrap();
-        sim.advance();
-    }
-    let info = RunInfo {
-        mode: "reference".into(),
-        started: sc.vehicles,
-        final_active: sc.vehicles,
-        status: "completed".into(),
-        ..Default::default()
-    };
-    rec.finish(sc, &info).unwrap()
+    run_reference(sc, terrain, dir.path(), &[], |_, _, _| {}).unwrap()
 }
 
 /// The same scenario in other units: `a f + b`, level `a c + b`.

@@ -65,9 +65,7 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, WorldError> {
         let apply = w.commands_to_apply(tick);
         w.record_tick(tick, &apply)?;
         w.world.step(&apply);
-        if w.period.is_none() {
-            w.readmit_reporting(tick);
-        }
+        w.readmit_reporting(tick);
     }
     w.cpu.stop();
     w.stop_fleet()?;
@@ -209,6 +207,9 @@ impl<'a> WorldProcess<'a> {
     /// so to everyone. (A scheduled restart is admitted at its tick, after
     /// the hold.)
     fn readmit_reporting(&mut self, tick: u64) {
+        if !matches!(self.mode, TimeMode::Lockstep) {
+            return;
+        }
         for (i, a) in self.world.alive.iter_mut().enumerate() {
             if !*a && self.reported[i] == Some(tick) {
                 info!(vehicle = i, tick, "vehicle is back");
