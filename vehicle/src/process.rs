@@ -23,6 +23,9 @@ use tracing::{debug, info, warn};
 
 /// How often an unanswered report is sent again (lockstep).
 const RESEND: Duration = Duration::from_millis(50);
+/// How often a vehicle holding station for a dead coordinator looks for
+/// its return between held ticks (lockstep).
+const COORDINATOR_RECHECK: Duration = Duration::from_millis(100);
 
 /// Why a vehicle stopped with an error.
 #[derive(Debug, thiserror::Error)]
@@ -129,6 +132,10 @@ struct VehicleProcess<'a> {
     /// Newest setpoint seen (realtime acts on it when this tick's is late).
     newest_sp: Option<(u64, Setpoint)>,
     coordinator_seen_dead: bool,
+    /// When the dead coordinator's node was last looked for.
+    coordinator_checked: Option<Instant>,
+    /// The truth acted on is of a tick the world held before.
+    held: bool,
     link_silence_noted: bool,
     /// The watchdog's heartbeat.
     pulse: Pulse,
@@ -182,6 +189,8 @@ impl<'a> VehicleProcess<'a> {
             last_sign_of_world: Instant::now(),
             newest_sp: None,
             coordinator_seen_dead: false,
+            coordinator_checked: None,
+            held: false,
             link_silence_noted: false,
             pulse,
         })
@@ -251,6 +260,7 @@ impl<'a> VehicleProcess<'a> {
     fn report(&mut self, f: &TruthFrame) -> Result<Report, VehicleError> {
         self.last_sign_of_world = Instant::now();
         self.last_tick = Some(f.tick);
+        self.held = f.held();
         self.cpu.tick(f.tick);
         self.pulse.at_tick(f.tick);
         let me = f.vehicles[self.id];
@@ -329,6 +339,19 @@ impl<'a> VehicleProcess<'a> {
     fn wait_setpoint(&mut self, report: &Report) -> Result<Option<Setpoint>, VehicleError> {
         let (tick, id) = (report.tick, self.id);
         if self.coordinator_seen_dead {
+            // Listing the nodes costs milliseconds: look again at a tick
+            // the world held for a scheduled fault (a scheduled restart
+            // lands there, and is seen at that very tick) and otherwise at
+            // most every COORDINATOR_RECHECK (a restart by the launcher's
+            // policy comes at a wall-clock moment anyway).
+            let due = self.held
+                || self
+                    .coordinator_checked
+                    .is_none_or(|t| t.elapsed() >= COORDINATOR_RECHECK);
+            if !due {
+                return Ok(None);
+            }
+            self.coordinator_checked = Some(Instant::now());
             if !self.fleet.is_alive(process::COORDINATOR_NODE) {
                 return Ok(None);
             }
@@ -369,6 +392,7 @@ impl<'a> VehicleProcess<'a> {
                         tick, "coordinator is not alive: holding station"
                     );
                     self.coordinator_seen_dead = true;
+                    self.coordinator_checked = Some(Instant::now());
                     return Ok(None);
                 }
                 if last_send.elapsed() >= RESEND {

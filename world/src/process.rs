@@ -110,6 +110,8 @@ struct WorldProcess<'a> {
     cmds: Vec<Option<(u64, f64, f64)>>,
     /// Newest tick each vehicle reported on.
     reported: Vec<Option<u64>>,
+    /// The newest tick the world held before (lockstep faults).
+    held_at: Option<u64>,
     period: Option<Duration>,
     next_tick_at: Instant,
     cpu: process::CpuMeter,
@@ -174,6 +176,7 @@ impl<'a> WorldProcess<'a> {
             measured: vec![None; n],
             cmds: vec![None; n],
             reported: vec![None; n],
+            held_at: None,
             period: mode.tick_period(sc.dt),
             next_tick_at: Instant::now(),
             cpu: process::CpuMeter::default(),
@@ -224,6 +227,7 @@ impl<'a> WorldProcess<'a> {
             if matches!(self.mode, TimeMode::Lockstep) {
                 self.hold_for_fault(tick, index as u32)?;
                 self.refresh_alive();
+                self.held_at = Some(tick);
             }
         }
         Ok(())
@@ -292,6 +296,9 @@ impl<'a> WorldProcess<'a> {
                 }),
                 _pad: 0,
             };
+        }
+        if self.held_at == Some(tick) {
+            frame.flags |= TruthFrame::HELD;
         }
         frame.sent_ns = ipc::monotonic_ns();
         self.sent_ns[(tick % 1024) as usize] = frame.sent_ns;

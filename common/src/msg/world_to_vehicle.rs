@@ -59,6 +59,10 @@ impl TruthFrame {
     pub const STOP: u32 = 1;
     /// The run failed (the world is going down with an error).
     pub const FAILED: u32 = 2;
+    /// Lockstep: the world held before this tick while the launcher
+    /// injected a scheduled fault; who is alive may have changed, and every
+    /// process that watches a peer's node looks again at this tick.
+    pub const HELD: u32 = 4;
 
     pub fn new(tick: u64, n: usize) -> Self {
         TruthFrame {
@@ -71,6 +75,9 @@ impl TruthFrame {
     }
     pub fn stop(&self) -> bool {
         self.flags & Self::STOP != 0
+    }
+    pub fn held(&self) -> bool {
+        self.flags & Self::HELD != 0
     }
 }
 
