@@ -168,6 +168,8 @@ struct CoordinatorProcess<'a> {
     stats: IpcStats,
     /// Vehicles whose report each tick waits for.
     expected: Vec<bool>,
+    /// The tick at which each vehicle was last found dead (lockstep).
+    lost_at: Vec<Option<u64>>,
     pending: BTreeMap<u64, Vec<Option<Report>>>,
     latest: Vec<Option<(u64, Report)>>,
     last_done: Option<u64>,
@@ -226,6 +228,7 @@ impl<'a> CoordinatorProcess<'a> {
                 ..Default::default()
             },
             expected,
+            lost_at: vec![None; n],
             pending: BTreeMap::new(),
             latest: vec![None; n],
             last_done: None,
@@ -347,9 +350,13 @@ impl<'a> CoordinatorProcess<'a> {
         let first = *self.first_seen.get_or_insert_with(Instant::now);
         if !realtime {
             if let Some(alive) = self.alive_at.get(&target) {
-                let expected = &mut self.expected;
+                // The world's truth of a tick can still count a vehicle
+                // that died during it (the world had not looked yet): one
+                // found dead at this tick or later does not join again by
+                // that truth, only by a report or a later tick's truth.
+                let (expected, lost_at) = (&mut self.expected, &self.lost_at);
                 for i in 0..n {
-                    if alive[i] && !expected[i] {
+                    if alive[i] && !expected[i] && lost_at[i].is_none_or(|l| target > l) {
                         info!(vehicle = i, tick = target, "vehicle joined");
                         expected[i] = true;
                     }
@@ -372,7 +379,7 @@ impl<'a> CoordinatorProcess<'a> {
             && !realtime
         {
             let nodes = self.fleet.nodes();
-            let expected = &mut self.expected;
+            let (expected, lost_at) = (&mut self.expected, &mut self.lost_at);
             for i in 0..n {
                 if expected[i]
                     && got[i].is_none()
@@ -382,6 +389,7 @@ impl<'a> CoordinatorProcess<'a> {
                 {
                     warn!(vehicle = i, tick = target, "vehicle lost");
                     expected[i] = false;
+                    lost_at[i] = Some(target);
                 }
             }
         }

@@ -4,8 +4,8 @@
 //! restart policies `never` and `on-failure` (the policy restarts what
 //! dies or hangs), in lockstep and in realtime. Every run must end within
 //! its deadline, with a status and a fault list true to its schedule, and
-//! leave nothing behind; a lockstep run whose faults were all scheduled
-//! (`--kill P@T`) must equal its replay, tick for tick.
+//! leave nothing behind; a lockstep run without stops must equal its
+//! replay, tick for tick.
 //!
 //! The campaign is seeded: `CHAOS_SEED` (default below) and `CHAOS_RUNS`
 //! (runs per mode, default 30) choose it; every schedule is printed with
@@ -144,8 +144,6 @@ struct Done {
     lost: Vec<usize>,
     /// Any stop at all.
     stopped: bool,
-    /// Any op the wall clock timed (a signal from the test).
-    wall_clock: bool,
     /// Vehicles killed by the launcher's schedule.
     lost_planned: Vec<String>,
     /// Targets whose restart the run's end may have overtaken.
@@ -247,7 +245,6 @@ fn run(s: &Schedule, k: usize) -> Summary {
             done.lost_planned.push(name);
             continue;
         }
-        done.wall_clock = true;
         let pids = op.who.pids(&fleet);
         let [pid] = pids[..] else {
             continue; // gone and not back (yet): nothing to do to it
@@ -350,10 +347,9 @@ fn run(s: &Schedule, k: usize) -> Summary {
     assert_eq!(recorded, expected, "{}", ctx());
     assert!(fleet_pids(&fleet).is_empty(), "{}", ctx());
     assert_nothing_left(&fleet);
-    // Replay equals the run where nothing was timed by the wall clock: an
-    // outside kill is noticed by the coordinator through the node list at
-    // a moment the recording does not hold (see docs/architecture.md).
-    if s.mode == Mode::Lockstep && !done.wall_clock {
+    // A lockstep run without stops equals its replay, outside kills and
+    // the policy's restarts included (runs with a stop are not checked).
+    if s.mode == Mode::Lockstep && !done.stopped {
         let r = run_launcher(
             &sibling_exe("coordinator"),
             &args(&["--replay", out.join("bus.rec").to_str().unwrap()]),

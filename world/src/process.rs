@@ -204,17 +204,18 @@ impl<'a> WorldProcess<'a> {
         }
     }
 
-    /// Lockstep: a vehicle counted dead that reported on this tick's truth
-    /// is back (restarted by the launcher's restart policy, at a tick the
-    /// wall clock chose): it counts from the next tick on, whose truth says
-    /// so to everyone. (A scheduled restart is admitted at its tick, after
+    /// Lockstep: a vehicle counted dead that reported on this tick's truth,
+    /// or on the last one (a fresh process can be a tick behind), is back
+    /// (restarted by the launcher's restart policy, at a tick the wall
+    /// clock chose): it counts from the next tick on, whose truth says so
+    /// to everyone. (A scheduled restart is admitted at its tick, after
     /// the hold.)
     fn readmit_reporting(&mut self, tick: u64) {
         if !matches!(self.mode, TimeMode::Lockstep) {
             return;
         }
         for (i, a) in self.world.alive.iter_mut().enumerate() {
-            if !*a && self.reported[i] == Some(tick) {
+            if !*a && self.reported[i] >= Some(tick.saturating_sub(1)) {
                 info!(vehicle = i, tick, "vehicle is back");
                 *a = true;
             }
