@@ -532,9 +532,14 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
                 }
             }
             watched = procs.len();
+            // The world's heartbeat carries its tick: realtime faults fall
+            // due by it when no coordinator's status comes.
             heartbeats
-                .drain(|_, sender| {
+                .drain(|hb, sender| {
                     if let Some(name) = senders.name_of(sender) {
+                        if name == process::WORLD_NODE {
+                            newest_tick = newest_tick.max(hb.tick);
+                        }
                         watchdog.heard(&name);
                     }
                 })

@@ -220,6 +220,13 @@ fn run(s: &Schedule, k: usize) -> Summary {
     let first_tick = Instant::now();
     let until = started + deadline;
     let mut done = Done::default();
+    // Scheduled kills are the launcher's, each at its tick (recorded even
+    // when the vehicle was already gone); they are never restarted.
+    for op in s.ops.iter().filter(|o| o.act == Act::PlannedKill) {
+        let name = op.who.label();
+        done.expected_faults.push((name.clone(), "kill"));
+        done.lost_planned.push(name);
+    }
     let mut dead: Vec<String> = Vec::new();
     for op in &s.ops {
         if !reach(&mut child, &fleet, op.tick, until, s.on_failure) {
@@ -237,14 +244,10 @@ fn run(s: &Schedule, k: usize) -> Summary {
                 break;
             }
         }
-        let name = op.who.label();
         if op.act == Act::PlannedKill {
-            // The launcher does it at its tick (and records it even when
-            // the vehicle was already gone); it is never restarted.
-            done.expected_faults.push((name.clone(), "kill"));
-            done.lost_planned.push(name);
-            continue;
+            continue; // the launcher's
         }
+        let name = op.who.label();
         let pids = op.who.pids(&fleet);
         let [pid] = pids[..] else {
             continue; // gone and not back (yet): nothing to do to it
