@@ -4,8 +4,8 @@
 //! restart policies `never` and `on-failure` (the policy restarts what
 //! dies or hangs), in lockstep and in realtime. Every run must end within
 //! its deadline, with a status and a fault list true to its schedule, and
-//! leave nothing behind; a lockstep run without stops must equal its
-//! replay, tick for tick.
+//! leave nothing behind; a lockstep run without hangs (and without the
+//! policy's restarts) must equal its replay, tick for tick.
 //!
 //! The campaign is seeded: `CHAOS_SEED` (default below) and `CHAOS_RUNS`
 //! (runs per mode, default 30) choose it; every schedule is printed with
@@ -142,8 +142,8 @@ struct Done {
     expected_faults: Vec<(String, &'static str)>,
     /// Vehicles the run must end without.
     lost: Vec<usize>,
-    /// Any stop at all.
-    stopped: bool,
+    /// Any long stop (a hang).
+    hung: bool,
     /// Vehicles killed by the launcher's schedule.
     lost_planned: Vec<String>,
     /// Targets whose restart the run's end may have overtaken.
@@ -260,11 +260,11 @@ fn run(s: &Schedule, k: usize) -> Summary {
             }
             Act::PlannedKill => unreachable!("done by the launcher, above"),
             Act::Stop(d) => {
-                done.stopped = true;
                 signal(pid, libc::SIGSTOP);
                 std::thread::sleep(d); // sync-ok: the length of the stop is the stimulus
                 signal(pid, libc::SIGCONT);
                 if d >= LONG_STOP {
+                    done.hung = true;
                     done.expected_faults.push((name.clone(), "hung"));
                     dead.push(name);
                 }
@@ -350,9 +350,13 @@ fn run(s: &Schedule, k: usize) -> Summary {
     assert_eq!(recorded, expected, "{}", ctx());
     assert!(fleet_pids(&fleet).is_empty(), "{}", ctx());
     assert_nothing_left(&fleet);
-    // A lockstep run without stops equals its replay, outside kills and
-    // the policy's restarts included (runs with a stop are not checked).
-    if s.mode == Mode::Lockstep && !done.stopped {
+    // A lockstep run without hangs and without the policy's restarts
+    // equals its replay, outside kills and short stops included. (A
+    // vehicle restarted at a wall-clock moment can report at a tick the
+    // coordinator has decided but the world has not left: the recording,
+    // which is what the world heard, then holds a report the coordinator
+    // never used.)
+    if s.mode == Mode::Lockstep && !done.hung && !s.on_failure {
         let r = run_launcher(
             &sibling_exe("coordinator"),
             &args(&["--replay", out.join("bus.rec").to_str().unwrap()]),

@@ -131,6 +131,9 @@ struct VehicleProcess<'a> {
     last_sign_of_world: Instant,
     /// Newest setpoint seen (realtime acts on it when this tick's is late).
     newest_sp: Option<(u64, Setpoint)>,
+    /// Truth that came while a setpoint was awaited (lockstep), for the
+    /// next pass of the loop.
+    early_truth: Option<Truth>,
     coordinator_seen_dead: bool,
     /// When the dead coordinator's node was last looked for.
     coordinator_checked: Option<Instant>,
@@ -188,6 +191,7 @@ impl<'a> VehicleProcess<'a> {
             cpu: process::CpuMeter::default(),
             last_sign_of_world: Instant::now(),
             newest_sp: None,
+            early_truth: None,
             coordinator_seen_dead: false,
             coordinator_checked: None,
             held: false,
@@ -198,6 +202,9 @@ impl<'a> VehicleProcess<'a> {
 
     /// Drains the truth queue through the gate.
     fn drain_truth(&mut self) -> Result<Truth, VehicleError> {
+        if let Some(t) = self.early_truth.take() {
+            return Ok(t);
+        }
         let mut frame: Option<TruthFrame> = None;
         let mut stop = false;
         let gate = &mut self.gate;
@@ -378,6 +385,18 @@ impl<'a> VehicleProcess<'a> {
             // count yet, e.g. restarted, gets none): no use waiting on.
             if answered {
                 return Ok(got);
+            }
+            // The world moved on to a newer tick without this vehicle's
+            // command (it does not count it yet, e.g. just restarted):
+            // this tick's setpoint may never come; act on the newer truth.
+            // (A resent frame of this tick is no news.)
+            match self.drain_truth()? {
+                Truth::Nothing => {}
+                newer => {
+                    debug!(vehicle = id, tick, "the world moved on");
+                    self.early_truth = Some(newer);
+                    return Ok(None);
+                }
             }
             let now = Instant::now();
             if now >= deadline {
