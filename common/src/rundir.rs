@@ -192,11 +192,22 @@ impl RunDir {
             vehicles: open(VEHICLES, 1 << 20, VEHICLES_HEADER)?,
             formation: open(FORMATION, 1 << 18, FORMATION_HEADER)?,
             dir: self.clone(),
+            ticks: 0,
         })
     }
 
     /// Every row of `formation.csv`, parsed by column name.
     pub fn read_formation(&self) -> Result<Vec<FormationRecord>, RunDirError> {
+        self.formation_rows(false)
+    }
+
+    /// The rows of `formation.csv` up to the first that does not parse:
+    /// what a process killed in the middle of a write left.
+    pub fn read_formation_prefix(&self) -> Result<Vec<FormationRecord>, RunDirError> {
+        self.formation_rows(true)
+    }
+
+    fn formation_rows(&self, prefix: bool) -> Result<Vec<FormationRecord>, RunDirError> {
         let mut csv = CsvReader::open(&self.file(FORMATION))?;
         let c = csv.columns(&[
             "t",
@@ -214,23 +225,36 @@ impl RunDir {
         ])?;
         let joining = csv.column("joining").ok();
         let mut rows = Vec::new();
-        while csv.next_row()? {
-            rows.push(FormationRecord {
-                t: csv.f64(c[0])?,
-                centroid: (csv.f64(c[1])?, csv.f64(c[2])?),
-                desired_centre: (csv.f64_or_nan(c[3])?, csv.f64_or_nan(c[4])?),
-                phase: csv.uint(c[5])? as u32,
-                active: csv.uint(c[6])? as usize,
-                isocline_found: csv.uint(c[7])? != 0,
-                distance: csv.f64_or_nan(c[8])?,
-                level_error: csv.f64_or_nan(c[9])?,
-                radius_error: csv.f64_or_nan(c[10])?,
-                angle_error: csv.f64_or_nan(c[11])?,
-                joining: match joining {
-                    Some(j) => csv.uint(j)? as usize,
-                    None => 0,
-                },
-            });
+        loop {
+            match csv.next_row() {
+                Ok(true) => {}
+                Ok(false) => break,
+                Err(_) if prefix => break,
+                Err(e) => return Err(e),
+            }
+            let row = (|| -> Result<FormationRecord, RunDirError> {
+                Ok(FormationRecord {
+                    t: csv.f64(c[0])?,
+                    centroid: (csv.f64(c[1])?, csv.f64(c[2])?),
+                    desired_centre: (csv.f64_or_nan(c[3])?, csv.f64_or_nan(c[4])?),
+                    phase: csv.uint(c[5])? as u32,
+                    active: csv.uint(c[6])? as usize,
+                    isocline_found: csv.uint(c[7])? != 0,
+                    distance: csv.f64_or_nan(c[8])?,
+                    level_error: csv.f64_or_nan(c[9])?,
+                    radius_error: csv.f64_or_nan(c[10])?,
+                    angle_error: csv.f64_or_nan(c[11])?,
+                    joining: match joining {
+                        Some(j) => csv.uint(j)? as usize,
+                        None => 0,
+                    },
+                })
+            })();
+            match row {
+                Ok(r) => rows.push(r),
+                Err(_) if prefix => break,
+                Err(e) => return Err(e),
+            }
         }
         Ok(rows)
     }
@@ -464,6 +488,10 @@ pub struct CsvWriters {
     vehicles: BufWriter<File>,
     formation: BufWriter<File>,
     dir: RunDir,
+    /// Formation rows written: both files are flushed every
+    /// [`CsvWriters::FLUSH_TICKS`] ticks, so that a world killed mid-run
+    /// leaves the ticks before it on disk.
+    ticks: u64,
 }
 
 fn opt(x: Option<f64>) -> String {
@@ -471,6 +499,8 @@ fn opt(x: Option<f64>) -> String {
 }
 
 impl CsvWriters {
+    /// Ticks between flushes of the per-tick files.
+    pub const FLUSH_TICKS: u64 = 256;
     fn err(&self, name: &str) -> impl FnOnce(std::io::Error) -> RunDirError {
         let path = self.dir.file(name);
         move |source| RunDirError::Write { path, source }
@@ -517,7 +547,12 @@ impl CsvWriters {
             r.angle_error,
             r.joining
         )
-        .map_err(self.err(FORMATION))
+        .map_err(self.err(FORMATION))?;
+        self.ticks += 1;
+        if self.ticks.is_multiple_of(Self::FLUSH_TICKS) {
+            self.flush()?;
+        }
+        Ok(())
     }
 
     /// Flushes both files.
@@ -550,6 +585,12 @@ pub struct Tracking {
     pub first_contact_s: Option<f64>,
     pub loop_time_s: Option<f64>,
     pub isocline_length: Option<f64>,
+    /// The centre's smallest distance to the isocline over the whole run
+    /// and when it was reached: how close a run without contact came.
+    #[serde(default)]
+    pub closest_distance: Option<f64>,
+    #[serde(default)]
+    pub closest_at_s: Option<f64>,
 }
 
 /// How regular the polygon stayed.
@@ -735,9 +776,17 @@ pub struct Summary {
     pub seed: u64,
     /// `lockstep`, `realtime` or `reference`.
     pub mode: String,
-    /// `completed`, `interrupted`, or `holding: …` when fewer than three
+    /// How the run ended (see [`RunStatus`]): `completed`, `no-contact`,
+    /// `interrupted`, `failed`, or `holding: …` when fewer than three
     /// vehicles were left.
     pub status: String,
+    /// Why: the failure, the interruption, how close a run without contact
+    /// came; `null` for a completed run.
+    #[serde(default)]
+    pub reason: Option<String>,
+    /// Which program made the run, how it was called and when.
+    #[serde(default)]
+    pub provenance: Option<Provenance>,
     pub terrain: String,
     pub strategy: String,
     pub level: f64,
@@ -766,6 +815,73 @@ pub struct Summary {
     /// Where the fleet's processes ran (`--cpus`).
     #[serde(default)]
     pub placement: Option<Placement>,
+}
+
+/// How a run ended: the `status` of `summary.json` and the launcher's
+/// exit code (docs/architecture.md, "How a run ends").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunStatus {
+    /// Ran to its end with contact (exit 0).
+    Completed,
+    /// Ran to its end with fewer than three vehicles, holding its centre
+    /// (exit 0: the fleet did what it should).
+    Holding,
+    /// Ran to its end without ever coming within the contact distance of
+    /// the isocline: every distance is `null` (exit 3).
+    NoContact,
+    /// Stopped by SIGINT or SIGTERM; the files of what ran are there (exit 130).
+    Interrupted,
+    /// A process the fleet cannot do without failed (exit 1).
+    Failed,
+}
+
+impl RunStatus {
+    pub const HOLDING_TEXT: &'static str = "holding: fewer than three vehicles left";
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RunStatus::Completed => "completed",
+            RunStatus::Holding => Self::HOLDING_TEXT,
+            RunStatus::NoContact => "no-contact",
+            RunStatus::Interrupted => "interrupted",
+            RunStatus::Failed => "failed",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<RunStatus> {
+        [
+            RunStatus::Completed,
+            RunStatus::Holding,
+            RunStatus::NoContact,
+            RunStatus::Interrupted,
+            RunStatus::Failed,
+        ]
+        .into_iter()
+        .find(|r| r.as_str() == s || (*r == RunStatus::Holding && s.starts_with("holding")))
+    }
+
+    /// The launcher's exit code for a run that ended so.
+    pub fn exit_code(self) -> i32 {
+        match self {
+            RunStatus::Completed | RunStatus::Holding => 0,
+            RunStatus::Failed => 1,
+            RunStatus::NoContact => 3,
+            RunStatus::Interrupted => 130,
+        }
+    }
+}
+
+/// Which program made a run, how it was called and when.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// The launcher's version (`fleet --version`).
+    pub version: String,
+    /// The git commit the launcher was built from, when known.
+    pub commit: Option<String>,
+    /// The command line, one argument per element.
+    pub command_line: Vec<String>,
+    /// When the run started, UTC, ISO 8601.
+    pub date: String,
 }
 
 /// Where the fleet's processes ran.

@@ -522,6 +522,47 @@ impl Scenario {
         Ok(sc)
     }
 
+    /// This scenario with `key` (a dotted path, `tracking.beta1`) set to
+    /// `value` (a TOML value: `0.5`, `true`, `"sigmoid"`, `[1, 2]`; a bare
+    /// word is a string), checked as a scenario file is: an unknown key, a
+    /// value of the wrong type or out of range is an error naming the key.
+    pub fn with_value(&self, key: &str, value: &str) -> Result<Scenario, ScenarioError> {
+        let invalid = |reason: String| ScenarioError::Invalid {
+            key: key.to_string(),
+            reason,
+        };
+        let parts: Vec<&str> = key.split('.').collect();
+        if parts.iter().any(|p| p.is_empty()) {
+            return Err(invalid(
+                "expected a dotted key such as tracking.beta1".into(),
+            ));
+        }
+        let mut root = toml::Table::try_from(self).expect("a scenario always serialises");
+        let mut table = &mut root;
+        for p in &parts[..parts.len() - 1] {
+            let entry = table
+                .entry(p.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            table = entry
+                .as_table_mut()
+                .ok_or_else(|| invalid(format!("`{p}` is a value, not a section")))?;
+        }
+        let parsed = toml::from_str::<toml::Table>(&format!("v = {value}"))
+            .ok()
+            .and_then(|mut t| t.remove("v"));
+        let v = match parsed {
+            Some(v) => v,
+            None if !value.trim().is_empty() => toml::Value::String(value.to_string()),
+            None => return Err(invalid("no value: expected KEY=VALUE".into())),
+        };
+        table.insert(parts[parts.len() - 1].to_string(), v);
+        let sc: Scenario = toml::Value::Table(root)
+            .try_into()
+            .map_err(|e: toml::de::Error| invalid(e.message().to_string()))?;
+        sc.validate()?;
+        Ok(sc)
+    }
+
     /// Serialises to TOML (round-trips through [`Scenario::from_toml`]).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("a scenario always serialises")
@@ -853,6 +894,45 @@ mod tests {
             ScenarioError::Invalid { key, .. } => key,
             other => panic!("expected an Invalid error, got {other:?}"),
         }
+    }
+
+    #[test]
+    fn with_value_sets_any_key_checked_as_a_file_is() {
+        let sc = Scenario::builtin("paper-fig5a").unwrap();
+        let s = sc.with_value("tracking.beta1", "0.5").unwrap();
+        assert_eq!(s.tracking.beta1, 0.5);
+        let s = s.with_value("tracking.strategy", "sigmoid").unwrap();
+        assert_eq!(s.tracking.strategy, Strategy::Sigmoid);
+        let s = s
+            .with_value("formation.adaptive_radius", "[60, 140]")
+            .unwrap();
+        assert_eq!(s.formation.adaptive_radius, Some([60.0, 140.0]));
+        let s = s.with_value("seed", "7").unwrap();
+        assert_eq!(s.seed, 7);
+        // Everything else is untouched.
+        assert_eq!(
+            s.with_value("seed", &sc.seed.to_string()).unwrap().vehicle,
+            sc.vehicle
+        );
+        let err = |k: &str, v: &str| sc.with_value(k, v).unwrap_err().to_string();
+        let e = err("tracking.beta9", "1");
+        assert!(
+            e.contains("tracking.beta9") && e.contains("unknown field"),
+            "{e}"
+        );
+        let e = err("tracking.beta1", "fast");
+        assert!(
+            e.contains("tracking.beta1") && e.contains("invalid type"),
+            "{e}"
+        );
+        let e = err("dt", "-1");
+        assert!(e.contains("`dt`"), "{e}");
+        let e = err("level.x", "1");
+        assert!(e.contains("not a section"), "{e}");
+        let e = err("tracking..beta1", "1");
+        assert!(e.contains("dotted key"), "{e}");
+        let e = err("vehicles", "");
+        assert!(e.contains("no value"), "{e}");
     }
 
     #[test]

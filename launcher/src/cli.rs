@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 #[derive(Parser, Debug)]
 #[command(
     name = "launch.sh",
+    version,
     about = "Run an isocline-tracking fleet: one world, one coordinator and one process per vehicle over iceoryx2",
     args_conflicts_with_subcommands = true,
     allow_negative_numbers = true
@@ -86,6 +87,11 @@ pub struct RunArgs {
     /// Start centre of the fleet, `X,Y`.
     #[arg(long, value_name = "X,Y", allow_hyphen_values = true)]
     pub start: Option<String>,
+    /// Sets any scenario key (a dotted path: `tracking.beta1=0.5`,
+    /// `formation.radius=80`), checked as in a scenario file; repeatable,
+    /// applied in order after the scenario file and before the other options.
+    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
     /// Simulated duration, s.
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
@@ -353,6 +359,16 @@ pub fn resolve_scenario(a: &RunArgs) -> Result<(Scenario, PathBuf), UsageError> 
             PathBuf::from("."),
         ),
     };
+    for kv in &a.set {
+        let Some((key, value)) = kv.split_once('=') else {
+            return Err(UsageError(format!(
+                "--set {kv}: expected KEY=VALUE, e.g. --set tracking.beta1=0.5"
+            )));
+        };
+        sc = sc
+            .with_value(key.trim(), value.trim())
+            .map_err(|e| UsageError(format!("--set {kv}: {e}")))?;
+    }
     if let Some(n) = a.vehicles {
         sc.vehicles = n;
     }

@@ -1,6 +1,7 @@
 //! `fleet`: the launcher behind `launch.sh` (see `fleet --help`).
 
 use clap::Parser;
+use fleet_common::rundir::RunStatus;
 use fleet_launcher::cli::{Cli, Sub};
 use fleet_launcher::run::{execute, plan, Outcome};
 
@@ -43,9 +44,18 @@ fn main() {
             std::process::exit(2);
         }
     };
+    let out = plan.out.clone();
+    let summary = || fleet_common::rundir::RunDir::new(&out).read_summary().ok();
     match execute(&cli.run, plan) {
         Outcome::Completed(dir) => match fleet_common::rundir::RunDir::new(&dir).read_summary() {
-            Ok(s) => fleet_launcher::report::print_table(&s, &dir),
+            Ok(s) => {
+                fleet_launcher::report::print_table(&s, &dir);
+                let status = RunStatus::parse(&s.status).unwrap_or(RunStatus::Completed);
+                if let (RunStatus::NoContact, Some(why)) = (status, &s.reason) {
+                    eprintln!("no contact: {why}");
+                }
+                std::process::exit(status.exit_code());
+            }
             Err(e) => {
                 eprintln!("error: {e}");
                 println!("Results: {}", dir.display());
@@ -53,11 +63,26 @@ fn main() {
         },
         Outcome::Failed(why) => {
             eprintln!("error: {why}");
-            std::process::exit(1);
+            if summary().is_some() {
+                eprintln!(
+                    "the summary of what ran: {}",
+                    out.join("summary.json").display()
+                );
+            }
+            std::process::exit(RunStatus::Failed.exit_code());
         }
         Outcome::Interrupted => {
-            eprintln!("interrupted: the fleet was stopped");
-            std::process::exit(130);
+            match summary() {
+                Some(s) => {
+                    fleet_launcher::report::print_table(&s, &out);
+                    eprintln!(
+                        "interrupted: the fleet was stopped; the files of what ran are in {}",
+                        out.display()
+                    );
+                }
+                None => eprintln!("interrupted: the fleet was stopped"),
+            }
+            std::process::exit(RunStatus::Interrupted.exit_code());
         }
     }
 }

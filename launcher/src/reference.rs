@@ -136,7 +136,8 @@ pub fn formation_row(status: &Status) -> FormationRow {
     }
 }
 
-/// Runs the whole scenario in-process and writes the run directory `out`.
+/// Runs the whole scenario in-process and writes the run directory `out`;
+/// SIGINT or SIGTERM stops it early, with status `interrupted`.
 /// `watch` is called after every tick with (tick, the coordinator's
 /// status, the centre's distance to the isocline).
 pub fn run_reference(
@@ -150,7 +151,13 @@ pub fn run_reference(
     let mut sim = RefSim::new(sc, terrain.clone());
     let mut rec = RunRecorder::create(out, sc, &terrain)?;
     let mut tick_loop = None;
+    let mut interrupted = false;
     for tick in 0..sc.ticks() {
+        // SIGINT or SIGTERM ends the run where it is; its files stay.
+        if tick.is_multiple_of(64) && fleet_common::ipc::termination_requested() {
+            interrupted = true;
+            break;
+        }
         if tick == 1 {
             tick_loop = Some(Instant::now());
         }
@@ -169,7 +176,12 @@ pub fn run_reference(
         wall_time_s: wall.elapsed().as_secs_f64(),
         started: sc.vehicles,
         final_active: sim.world.alive.iter().filter(|a| **a).count(),
-        status: "completed".into(),
+        status: if interrupted {
+            "interrupted"
+        } else {
+            "completed"
+        }
+        .into(),
         tick_loop_s: tick_loop.map(|t| t.elapsed().as_secs_f64()),
     };
     rec.finish(sc, &info)

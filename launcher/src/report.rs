@@ -7,6 +7,28 @@ use std::path::Path;
 
 /// `YYYYmmdd-HHMMSS` (UTC) for default run directory names.
 pub fn timestamp() -> String {
+    let (y, m, d, h, min, s) = civil_now();
+    format!("{y:04}{m:02}{d:02}-{h:02}{min:02}{s:02}")
+}
+
+/// Now, UTC, ISO 8601 (`2026-12-16T21:05:09Z`).
+pub fn iso_date() -> String {
+    let (y, m, d, h, min, s) = civil_now();
+    format!("{y:04}-{m:02}-{d:02}T{h:02}:{min:02}:{s:02}Z")
+}
+
+/// Who made a run, how it was called and when (`summary.json`).
+pub fn provenance() -> fleet_common::rundir::Provenance {
+    fleet_common::rundir::Provenance {
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        commit: option_env!("FLEET_GIT_COMMIT").map(str::to_string),
+        command_line: std::env::args().collect(),
+        date: iso_date(),
+    }
+}
+
+/// Now, UTC: (year, month, day, hour, minute, second).
+fn civil_now() -> (i64, i64, i64, i64, i64, i64) {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_secs())
@@ -22,12 +44,7 @@ pub fn timestamp() -> String {
     let d = doy - (153 * mp + 2) / 5 + 1;
     let m = if mp < 10 { mp + 3 } else { mp - 9 };
     let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}{m:02}{d:02}-{:02}{:02}{:02}",
-        rem / 3600,
-        rem % 3600 / 60,
-        rem % 60
-    )
+    (y, m, d, rem / 3600, rem % 3600 / 60, rem % 60)
 }
 
 /// One row of `formation.csv`.
@@ -164,6 +181,20 @@ pub fn print_table(s: &Summary, dir: &Path) {
             f(fault.detected_s),
             f(fault.reformed_s)
         );
+    }
+    if !matches!(
+        fleet_common::rundir::RunStatus::parse(&s.status),
+        Some(fleet_common::rundir::RunStatus::Completed | fleet_common::rundir::RunStatus::Holding)
+    ) {
+        println!("  status                      {}", s.status);
+        if let Some(d) = s.tracking.closest_distance {
+            println!(
+                "  closest approach            {:>8}  ({}) at {} s",
+                f(Some(d)),
+                pct(Some(d)),
+                f(s.tracking.closest_at_s)
+            );
+        }
     }
     if let Some(since) = s.holding_since_s {
         println!("  status                      holding since {since:.2} s: fewer than three vehicles left");

@@ -17,11 +17,11 @@ use fleet_common::ipc::{self, Fleet};
 use fleet_common::msg::{Bounds, FaultSignal, Heartbeat, StatusMsg, TruthFrame, Validate};
 use fleet_common::process::{self, TimeMode};
 use fleet_common::rundir::{
-    HostsSummary, IpcSummary, Metrics, Placement, RunDir, RunDirError, Summary,
+    HostsSummary, IpcSummary, Metrics, Placement, RunDir, RunDirError, RunStatus, Summary,
 };
 use fleet_common::scenario::Scenario;
 use fleet_world::metrics::TrueIsocline;
-use fleet_world::sim::{check_start, load_terrain};
+use fleet_world::sim::{check_level, check_start, load_terrain};
 use fleet_world::Terrain;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -111,6 +111,8 @@ pub struct Plan {
     /// `--hang-timeout` and `--restart-policy`.
     pub hang_timeout: Duration,
     pub restart_policy: RestartPolicy,
+    /// The program, its command line and the start date, for the summary.
+    pub provenance: fleet_common::rundir::Provenance,
 }
 
 /// Resolves and validates everything; any error is one line for the user.
@@ -119,6 +121,7 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
     let terrain = load_terrain(&sc.terrain, Path::new("."))
         .map_err(|e| UsageError(format!("terrain: {e}")))?;
     check_start(&sc, &terrain)?;
+    check_level(&sc, &terrain)?;
     let time_mode = match a.mode.as_str() {
         "reference" => None,
         m => Some(TimeMode::parse(m, a.speed).map_err(|e| UsageError(e.to_string()))?),
@@ -238,6 +241,7 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
         cpus,
         hang_timeout: Duration::from_secs_f64(hang_s),
         restart_policy,
+        provenance: report::provenance(),
     })
 }
 
@@ -293,8 +297,21 @@ fn run_ref(plan: &Plan, show: bool) -> Outcome {
     );
     prog.finish();
     match res {
-        Ok(m) => finish_summary(plan, m, &[], None, None)
-            .map_or_else(Outcome::Failed, |_| Outcome::Completed(plan.out.clone())),
+        Ok(m) => {
+            let ended = match m.status.as_str() {
+                "interrupted" => Ended::Interrupted,
+                _ => Ended::Ran,
+            };
+            match (finish_summary(plan, m, &[], None, None, &ended), ended) {
+                (Err(e), Ended::Ran) => Outcome::Failed(e),
+                (Err(e), _) => {
+                    tracing::warn!(error = %e, "the summary of the stopped run is incomplete");
+                    Outcome::Interrupted
+                }
+                (Ok(_), Ended::Ran) => Outcome::Completed(plan.out.clone()),
+                (Ok(_), _) => Outcome::Interrupted,
+            }
+        }
         Err(e) => Outcome::Failed(RunError::Reference(e)),
     }
 }
@@ -434,212 +451,221 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
         // Faults nobody scheduled: hangs, deaths, the policy's restarts.
         let mut unplanned: Vec<Fault> = Vec::new();
         let mut world_hung: Option<f64> = None;
-        let result = loop {
-            if ipc::termination_requested() {
-                break Outcome::Interrupted;
-            }
-            // Sleep until the world holds for a fault, or 100 ms: progress
-            // needs no more than ten updates a second.
-            // A signal interrupts the wait: that is Ctrl-C, handled above.
-            if fault_sub.wait(Duration::from_millis(100)).is_err() && ipc::termination_requested() {
-                break Outcome::Interrupted;
-            }
-            let mut newest: Option<StatusMsg> = None;
-            status
-                .drain(|s, sender| {
-                    if s.validate(&bounds).is_ok()
-                        && senders.is(sender, process::COORDINATOR_NODE)
-                        && newest.is_none_or(|n| s.tick >= n.tick)
+        // An error inside the loop fails the run like a failed process: the
+        // fleet is stopped and the summary says why.
+        let result = (|| -> Result<Outcome, RunError> {
+            Ok(loop {
+                if ipc::termination_requested() {
+                    break Outcome::Interrupted;
+                }
+                // Sleep until the world holds for a fault, or 100 ms: progress
+                // needs no more than ten updates a second.
+                // A signal interrupts the wait: that is Ctrl-C, handled above.
+                if fault_sub.wait(Duration::from_millis(100)).is_err()
+                    && ipc::termination_requested()
+                {
+                    break Outcome::Interrupted;
+                }
+                let mut newest: Option<StatusMsg> = None;
+                status
+                    .drain(|s, sender| {
+                        if s.validate(&bounds).is_ok()
+                            && senders.is(sender, process::COORDINATOR_NODE)
+                            && newest.is_none_or(|n| s.tick >= n.tick)
+                        {
+                            newest = Some(*s);
+                        }
+                    })
+                    .map_err(ipc_err)?;
+                if let Some(s) = newest {
+                    newest_tick = newest_tick.max(s.tick);
+                    let c = fleet_common::geom::v2(s.centroid[0], s.centroid[1]);
+                    let phase = Phase::from_u32(s.phase).map(|p| p.as_str()).unwrap_or("?");
+                    prog.update(
+                        s.tick,
+                        phase,
+                        s.n_active as usize,
+                        Some(truth.index.distance(c)),
+                    );
+                }
+                // Faults: lockstep on the world's hold signal, realtime by the status tick.
+                let mut holds: Vec<FaultSignal> = Vec::new();
+                fault_sub
+                    .drain(|f, sender| {
+                        if senders.is(sender, process::WORLD_NODE) {
+                            holds.push(*f)
+                        }
+                    })
+                    .map_err(ipc_err)?;
+                for h in holds {
+                    if let Some(inj) = injected.get_mut(h.index as usize) {
+                        if !inj.done && inj.fault.tick == h.tick {
+                            inject(&spawner, &mut procs, &fleet, &inj.fault, host_run.as_mut())?;
+                            inj.done = true;
+                        }
+                    }
+                    // Acknowledge even a repeated signal: the world is waiting.
+                    fault_ack.send(&h).map_err(ipc_err)?;
+                }
+                if !lockstep {
+                    for inj in injected
+                        .iter_mut()
+                        .filter(|i| !i.done && newest_tick >= i.fault.tick)
                     {
-                        newest = Some(*s);
-                    }
-                })
-                .map_err(ipc_err)?;
-            if let Some(s) = newest {
-                newest_tick = newest_tick.max(s.tick);
-                let c = fleet_common::geom::v2(s.centroid[0], s.centroid[1]);
-                let phase = Phase::from_u32(s.phase).map(|p| p.as_str()).unwrap_or("?");
-                prog.update(
-                    s.tick,
-                    phase,
-                    s.n_active as usize,
-                    Some(truth.index.distance(c)),
-                );
-            }
-            // Faults: lockstep on the world's hold signal, realtime by the status tick.
-            let mut holds: Vec<FaultSignal> = Vec::new();
-            fault_sub
-                .drain(|f, sender| {
-                    if senders.is(sender, process::WORLD_NODE) {
-                        holds.push(*f)
-                    }
-                })
-                .map_err(ipc_err)?;
-            for h in holds {
-                if let Some(inj) = injected.get_mut(h.index as usize) {
-                    if !inj.done && inj.fault.tick == h.tick {
                         inject(&spawner, &mut procs, &fleet, &inj.fault, host_run.as_mut())?;
                         inj.done = true;
                     }
                 }
-                // Acknowledge even a repeated signal: the world is waiting.
-                fault_ack.send(&h).map_err(ipc_err)?;
-            }
-            if !lockstep {
-                for inj in injected
-                    .iter_mut()
-                    .filter(|i| !i.done && newest_tick >= i.fault.tick)
+                reap(&mut procs);
+                if let Some(why) = host_run.as_mut().and_then(|r| r.check_tunnels(show)) {
+                    break Outcome::Failed(why.into());
+                }
+                if let Some(w) = procs
+                    .iter()
+                    .find(|p| p.target == Target::World && p.exit.is_some() && !p.expected_death)
                 {
-                    inject(&spawner, &mut procs, &fleet, &inj.fault, host_run.as_mut())?;
-                    inj.done = true;
-                }
-            }
-            reap(&mut procs);
-            if let Some(why) = host_run.as_mut().and_then(|r| r.check_tunnels(show)) {
-                break Outcome::Failed(why.into());
-            }
-            if let Some(w) = procs
-                .iter()
-                .find(|p| p.target == Target::World && p.exit.is_some() && !p.expected_death)
-            {
-                let st = w.exit.expect("exited");
-                if st.success() {
-                    break Outcome::Completed(plan.out.clone());
-                }
-                break Outcome::Failed(RunError::ProcessFailed {
-                    name: "the world process".into(),
-                    status: st,
-                    note: failure_note(&w.tail, &w.log),
-                });
-            }
-            if procs
-                .iter()
-                .any(|p| p.target == Target::World && p.expected_death)
-            {
-                break Outcome::Failed(match world_hung {
-                    Some(silence_s) => RunError::WorldHung {
-                        silence_s,
-                        timeout_s: plan.hang_timeout.as_secs_f64(),
-                    },
-                    None => RunError::WorldKilled,
-                });
-            }
-            // The watchdog: new processes in, heartbeats in, hung
-            // processes killed.
-            for p in &procs[watched..] {
-                if local(p.target) {
-                    watchdog.started(&p.target.label());
-                }
-            }
-            watched = procs.len();
-            // The world's heartbeat carries its tick: realtime faults fall
-            // due by it when no coordinator's status comes.
-            heartbeats
-                .drain(|hb, sender| {
-                    if let Some(name) = senders.name_of(sender) {
-                        if name == process::WORLD_NODE {
-                            newest_tick = newest_tick.max(hb.tick);
-                        }
-                        watchdog.heard(&name);
+                    let st = w.exit.expect("exited");
+                    if st.success() {
+                        break Outcome::Completed(plan.out.clone());
                     }
-                })
-                .map_err(ipc_err)?;
-            watchdog.poll();
-            for (name, silence) in watchdog.hung() {
-                let Some(p) = procs
-                    .iter_mut()
-                    .find(|p| p.exit.is_none() && p.target.label() == name)
-                else {
-                    continue;
-                };
-                let target = p.target;
-                p.expected_death = true;
-                kill_now(p);
-                let fault = Fault::at_tick(target, FaultKind::Hung, newest_tick, dt);
-                let at = fault.at_s;
-                tracing::warn!(
-                    process = name,
-                    silence_s = silence.as_secs_f64(),
-                    at_s = at,
-                    "hung: no heartbeat within --hang-timeout; killed"
-                );
-                if show {
-                    eprintln!(
-                        "\n{name} hung (no heartbeat for {:.1} s): killed at t = {at:.2} s",
-                        silence.as_secs_f64()
+                    break Outcome::Failed(RunError::ProcessFailed {
+                        name: "the world process".into(),
+                        status: st,
+                        note: failure_note(&w.tail, &w.log),
+                    });
+                }
+                if procs
+                    .iter()
+                    .any(|p| p.target == Target::World && p.expected_death)
+                {
+                    break Outcome::Failed(match world_hung {
+                        Some(silence_s) => RunError::WorldHung {
+                            silence_s,
+                            timeout_s: plan.hang_timeout.as_secs_f64(),
+                        },
+                        None => RunError::WorldKilled,
+                    });
+                }
+                // The watchdog: new processes in, heartbeats in, hung
+                // processes killed.
+                for p in &procs[watched..] {
+                    if local(p.target) {
+                        watchdog.started(&p.target.label());
+                    }
+                }
+                watched = procs.len();
+                // The world's heartbeat carries its tick: realtime faults fall
+                // due by it when no coordinator's status comes.
+                heartbeats
+                    .drain(|hb, sender| {
+                        if let Some(name) = senders.name_of(sender) {
+                            if name == process::WORLD_NODE {
+                                newest_tick = newest_tick.max(hb.tick);
+                            }
+                            watchdog.heard(&name);
+                        }
+                    })
+                    .map_err(ipc_err)?;
+                watchdog.poll();
+                for (name, silence) in watchdog.hung() {
+                    let Some(p) = procs
+                        .iter_mut()
+                        .find(|p| p.exit.is_none() && p.target.label() == name)
+                    else {
+                        continue;
+                    };
+                    let target = p.target;
+                    p.expected_death = true;
+                    kill_now(p);
+                    let fault = Fault::at_tick(target, FaultKind::Hung, newest_tick, dt);
+                    let at = fault.at_s;
+                    tracing::warn!(
+                        process = name,
+                        silence_s = silence.as_secs_f64(),
+                        at_s = at,
+                        "hung: no heartbeat within --hang-timeout; killed"
                     );
-                }
-                unplanned.push(fault);
-                if target == Target::World {
-                    world_hung = Some(silence.as_secs_f64());
-                } else {
-                    let verdict = restarts.failed(&name, Instant::now());
-                    if let Verdict::Restart { after, n } = verdict {
-                        note_restart(show, &name, n, after, "hung");
-                        due.push((Instant::now() + after, target));
+                    if show {
+                        eprintln!(
+                            "\n{name} hung (no heartbeat for {:.1} s): killed at t = {at:.2} s",
+                            silence.as_secs_f64()
+                        );
                     }
-                }
-            }
-            // A vehicle or the coordinator that died unasked: restarted if
-            // the policy says so; otherwise killed from outside (e.g. `kill
-            // -9` by hand) is a fault the fleet survives, like `--kill`,
-            // and an exit with an error fails the run.
-            let mut failed: Option<RunError> = None;
-            for p in procs
-                .iter_mut()
-                .filter(|p| p.exit.is_some() && !p.expected_death && p.target != Target::World)
-            {
-                use std::os::unix::process::ExitStatusExt;
-                let st = p.exit.expect("exited");
-                if st.success() {
-                    continue;
-                }
-                let name = p.target.label();
-                p.expected_death = true;
-                unplanned.push(Fault::at_tick(p.target, FaultKind::Died, newest_tick, dt));
-                let verdict = restarts.failed(&name, Instant::now());
-                tracing::warn!(process = name, status = %st, ?verdict, "died unasked");
-                match verdict {
-                    Verdict::Restart { after, n } => {
-                        note_restart(show, &name, n, after, &st.to_string());
-                        due.push((Instant::now() + after, p.target));
-                    }
-                    _ if st.signal().is_some() => {
-                        if show {
-                            eprintln!("\n{name} was killed ({st}); the fleet goes on without it");
+                    unplanned.push(fault);
+                    if target == Target::World {
+                        world_hung = Some(silence.as_secs_f64());
+                    } else {
+                        let verdict = restarts.failed(&name, Instant::now());
+                        if let Verdict::Restart { after, n } = verdict {
+                            note_restart(show, &name, n, after, "hung");
+                            due.push((Instant::now() + after, target));
                         }
                     }
-                    Verdict::LimitReached { n } => {
-                        failed.get_or_insert(RunError::GaveUp {
-                            name,
-                            status: st,
-                            restarts: n,
-                            policy: plan.restart_policy.describe(),
-                            note: failure_note(&p.tail, &p.log),
-                        });
+                }
+                // A vehicle or the coordinator that died unasked: restarted if
+                // the policy says so; otherwise killed from outside (e.g. `kill
+                // -9` by hand) is a fault the fleet survives, like `--kill`,
+                // and an exit with an error fails the run.
+                let mut failed: Option<RunError> = None;
+                for p in procs
+                    .iter_mut()
+                    .filter(|p| p.exit.is_some() && !p.expected_death && p.target != Target::World)
+                {
+                    use std::os::unix::process::ExitStatusExt;
+                    let st = p.exit.expect("exited");
+                    if st.success() {
+                        continue;
                     }
-                    Verdict::No => {
-                        failed.get_or_insert(RunError::ProcessFailed {
-                            name,
-                            status: st,
-                            note: failure_note(&p.tail, &p.log),
-                        });
+                    let name = p.target.label();
+                    p.expected_death = true;
+                    unplanned.push(Fault::at_tick(p.target, FaultKind::Died, newest_tick, dt));
+                    let verdict = restarts.failed(&name, Instant::now());
+                    tracing::warn!(process = name, status = %st, ?verdict, "died unasked");
+                    match verdict {
+                        Verdict::Restart { after, n } => {
+                            note_restart(show, &name, n, after, &st.to_string());
+                            due.push((Instant::now() + after, p.target));
+                        }
+                        _ if st.signal().is_some() => {
+                            if show {
+                                eprintln!(
+                                    "\n{name} was killed ({st}); the fleet goes on without it"
+                                );
+                            }
+                        }
+                        Verdict::LimitReached { n } => {
+                            failed.get_or_insert(RunError::GaveUp {
+                                name,
+                                status: st,
+                                restarts: n,
+                                policy: plan.restart_policy.describe(),
+                                note: failure_note(&p.tail, &p.log),
+                            });
+                        }
+                        Verdict::No => {
+                            failed.get_or_insert(RunError::ProcessFailed {
+                                name,
+                                status: st,
+                                note: failure_note(&p.tail, &p.log),
+                            });
+                        }
                     }
                 }
-            }
-            if let Some(e) = failed {
-                break Outcome::Failed(e);
-            }
-            // Restarts whose backoff is over.
-            let now = Instant::now();
-            for (_, target) in due.iter().filter(|(t, _)| *t <= now) {
-                // What the dead one left, before its successor's node.
-                fleet.cleanup_dead_nodes();
-                start(&mut procs, *target, *target == Target::Coordinator)?;
-                unplanned.push(Fault::at_tick(*target, FaultKind::Restart, newest_tick, dt));
-            }
-            due.retain(|(t, _)| *t > now);
-        };
+                if let Some(e) = failed {
+                    break Outcome::Failed(e);
+                }
+                // Restarts whose backoff is over.
+                let now = Instant::now();
+                for (_, target) in due.iter().filter(|(t, _)| *t <= now) {
+                    // What the dead one left, before its successor's node.
+                    fleet.cleanup_dead_nodes();
+                    start(&mut procs, *target, *target == Target::Coordinator)?;
+                    unplanned.push(Fault::at_tick(*target, FaultKind::Restart, newest_tick, dt));
+                }
+                due.retain(|(t, _)| *t > now);
+            })
+        })()
+        .unwrap_or_else(Outcome::Failed);
         prog.finish();
         // Completed: the others saw the world's stop and are exiting.
         // After a completed run (the world said stop) and after the world's
@@ -683,24 +709,53 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
         if let Some(mut r) = host_run.take() {
             r.shutdown();
         }
-        if let Outcome::Completed(_) = &result {
-            let mut faults: Vec<Fault> = injected
-                .iter()
-                .filter(|i| i.done)
-                .map(|i| i.fault)
-                .chain(unplanned.iter().copied())
-                .collect();
-            faults.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
-            let metrics = RunDir::new(&plan.out)
-                .read_metrics()
-                .map_err(RunError::NoMetrics)?;
-            finish_summary(
-                plan,
-                metrics,
-                &faults,
-                Some(wall.elapsed().as_secs_f64()),
-                hosts_json,
-            )?;
+        let mut faults: Vec<Fault> = injected
+            .iter()
+            .filter(|i| i.done)
+            .map(|i| i.fault)
+            .chain(unplanned.iter().copied())
+            .collect();
+        faults.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+        let ended = Ended::of(&result);
+        let dir = RunDir::new(&plan.out);
+        let metrics = match dir.read_metrics() {
+            Ok(m) => m,
+            Err(e) if matches!(ended, Ended::Ran) => return Err(RunError::NoMetrics(e)),
+            // The world did not write its figures: those of the ticks on file.
+            Err(_) => match dir.read_formation_prefix() {
+                Ok(rows) => fleet_world::rundir::metrics_from_formation(
+                    &plan.sc,
+                    &plan.terrain,
+                    &rows,
+                    &fleet_world::rundir::RunInfo {
+                        mode: tm.name().into(),
+                        started: plan.sc.vehicles,
+                        final_active: procs
+                            .iter()
+                            .filter(|p| matches!(p.target, Target::Vehicle(_)))
+                            .filter(|p| p.exit.is_none_or(|st| st.success()))
+                            .count(),
+                        ..Default::default()
+                    },
+                ),
+                Err(e) => {
+                    tracing::warn!(error = %e, "no summary: the world left no figures");
+                    return Ok(result);
+                }
+            },
+        };
+        if let Err(e) = finish_summary(
+            plan,
+            metrics,
+            &faults,
+            Some(wall.elapsed().as_secs_f64()),
+            hosts_json,
+            &ended,
+        ) {
+            match ended {
+                Ended::Ran => return Err(e),
+                _ => tracing::warn!(error = %e, "the summary of the stopped run is incomplete"),
+            }
         }
         Ok(result)
     })();
@@ -798,24 +853,52 @@ fn inject(
     }
 }
 
+/// How the fleet's part of a run ended, for `summary.json`.
+enum Ended {
+    /// The world ran to the end of the scenario.
+    Ran,
+    /// SIGINT or SIGTERM.
+    Interrupted,
+    /// A process the fleet cannot do without failed: why.
+    Failed(String),
+}
+
+impl Ended {
+    fn of(o: &Outcome) -> Ended {
+        match o {
+            Outcome::Completed(_) => Ended::Ran,
+            Outcome::Interrupted => Ended::Interrupted,
+            Outcome::Failed(e) => Ended::Failed(e.to_string()),
+        }
+    }
+}
+
 /// Writes `summary.json`, once: the world's metrics, the faults (with
 /// detection and re-forming times from `formation.csv`), the IPC counters
 /// of every process, the launcher's wall time and (across hosts) the hosts
-/// and their tunnels; then the plots.
+/// and their tunnels, how the run ended and why; then the plots. A run
+/// that was stopped or failed gets the summary of the ticks it ran.
 fn finish_summary(
     plan: &Plan,
     m: Metrics,
     faults: &[Fault],
     wall: Option<f64>,
     hosts: Option<HostsSummary>,
+    ended: &Ended,
 ) -> Result<Summary, RunError> {
     let dir = RunDir::new(&plan.out);
-    let rows = dir.read_formation()?;
-    let ipc = if plan.time_mode.is_some() {
-        let stats = dir.read_ipc_stats()?;
-        Some(IpcSummary::merge(&stats))
-    } else {
-        None
+    let rows = match ended {
+        Ended::Ran => dir.read_formation()?,
+        _ => dir.read_formation_prefix()?,
+    };
+    let ipc = match plan.time_mode {
+        Some(_) => match dir.read_ipc_stats() {
+            Ok(stats) => Some(IpcSummary::merge(&stats)),
+            Err(e) if matches!(ended, Ended::Ran) => return Err(e.into()),
+            // A killed process leaves no counters.
+            Err(_) => None,
+        },
+        None => None,
     };
     let mut s = Summary {
         scenario: plan.sc.name.clone(),
@@ -831,6 +914,8 @@ fn finish_summary(
         wall_time_s: wall.unwrap_or(m.wall_time_s),
         tick_loop_s: m.tick_loop_s,
         ticks_per_s: None,
+        reason: None,
+        provenance: Some(plan.provenance.clone()),
         tracking: m.tracking,
         formation: m.formation,
         smoothness: m.smoothness,
@@ -864,8 +949,26 @@ fn finish_summary(
                 .take_while(|r| r.phase == Phase::Holding as u32)
                 .last()
                 .map(|r| r.t);
-            s.status = "holding: fewer than three vehicles left".into();
+            s.status = RunStatus::Holding.as_str().into();
         }
+    }
+    match ended {
+        Ended::Failed(why) => {
+            s.status = RunStatus::Failed.as_str().into();
+            s.reason = Some(why.clone());
+        }
+        Ended::Interrupted => {
+            s.status = RunStatus::Interrupted.as_str().into();
+            s.reason = Some(format!(
+                "stopped by a signal (Ctrl-C or SIGTERM) at t = {:.2} s of {:.2} s",
+                s.sim_time_s, plan.sc.duration
+            ));
+        }
+        Ended::Ran if s.tracking.first_contact_s.is_none() && s.holding_since_s.is_none() => {
+            s.status = RunStatus::NoContact.as_str().into();
+            s.reason = Some(no_contact_reason(&plan.sc, &s, &rows));
+        }
+        Ended::Ran => {}
     }
     // Throughput of the steady tick loop (ticks 1..; start-up, tick 0's
     // wait for every process to connect and the plots are in wall_time_s).
@@ -876,8 +979,58 @@ fn finish_summary(
         _ => None,
     };
     dir.write_summary(&s)?;
-    write_plots(plan, faults, &s)?;
+    match (write_plots(plan, faults, &s), ended) {
+        (Err(e), Ended::Ran) => return Err(e),
+        (Err(e), _) => tracing::warn!(error = %e, "no plots of the stopped run"),
+        (Ok(()), _) => {}
+    }
     Ok(s)
+}
+
+/// Why a run that ran to its end never came within the contact distance,
+/// as far as its figures tell: how close it came, and where it stopped.
+fn no_contact_reason(
+    sc: &Scenario,
+    s: &Summary,
+    rows: &[fleet_common::rundir::FormationRecord],
+) -> String {
+    let r = sc.formation.radius;
+    let closest = match (s.tracking.closest_distance, s.tracking.closest_at_s) {
+        (Some(d), Some(t)) => format!(
+            "the formation's centre came within {d:.4} ({:.1} % of r_P) of the isocline at best, at t = {t:.2} s",
+            100.0 * d / r
+        ),
+        _ => "the formation's centre never had a distance to the isocline (is the level in the field's range?)".into(),
+    };
+    let contact = format!(
+        "contact is {:.4} (5 % of r_P) while keeping the polygon",
+        0.05 * r
+    );
+    // Still closing in over the last tenth of the run?
+    let n = rows.len();
+    let why = match (rows.last(), n.checked_sub(n / 10 + 1).and_then(|k| rows.get(k))) {
+        (Some(last), _) if last.phase != Phase::Keeping as u32 => format!(
+            "the polygon was not formed at the end (phase {})",
+            Phase::from_u32(last.phase).map(|p| p.as_str()).unwrap_or("unknown")
+        ),
+        (Some(last), Some(earlier))
+            if last.distance.is_finite()
+                && earlier.distance.is_finite()
+                && last.distance < earlier.distance - 0.01 * r =>
+        {
+            format!(
+                "it was still closing in at the end ({:.4} → {:.4} over the last {:.1} s): a longer --duration may reach it",
+                earlier.distance,
+                last.distance,
+                last.t - earlier.t
+            )
+        }
+        _ => match sc.tracking.control {
+            fleet_common::scenario::ControlForm::Paper => "it stopped closing in: with tracking.control = \"paper\" the level climb's speed depends on the field's units (β3); try tracking.control = \"unit-free\"".into(),
+            fleet_common::scenario::ControlForm::UnitFree => "it stopped closing in: check that the level is in the field's range near the start, and the climb gains (tracking.climb_gain, tracking.climb_speed_max)".into(),
+        },
+    };
+    format!("{closest}; {contact}; {why}")
 }
 
 /// `plot.svg`, `plot.png` and `tracking.svg` in the run directory.

@@ -13,7 +13,7 @@
 //! `CHAOS_SEED=<seed> CHAOS_RUNS=1`.
 
 use fleet_common::rng::Rng;
-use fleet_common::rundir::Summary;
+use fleet_common::rundir::{RunStatus, Summary};
 use fleet_tests::harness::{
     args, assert_nothing_left, fleet_exe, fleet_name, fleet_pids, pids_of, run_launcher,
     sibling_exe, signal, start_until_tick, summary, wait_exit, wait_for_tick,
@@ -296,7 +296,6 @@ fn run(s: &Schedule, k: usize) -> Summary {
     }
     let st = wait_exit(child, deadline.saturating_sub(started.elapsed()));
     let wall = started.elapsed();
-    assert!(st.success(), "run {k} {s:?}: the launcher exited {st}");
     for n in dead.iter().chain(&done.lost_planned) {
         if let Some(i) = n.strip_prefix("vehicle-") {
             done.lost.push(i.parse().unwrap());
@@ -308,13 +307,31 @@ fn run(s: &Schedule, k: usize) -> Summary {
     let ctx = || format!("run {k} {s:?}: done {done:?}, faults {:?}", sum.faults);
     // Fewer than three vehicles cannot keep a polygon: the run says so.
     let left = VEHICLES - done.lost.len();
+    // A run whose faults kept it from the isocline says so (exit 3).
     let status = if left < 3 {
-        "holding: fewer than three vehicles left"
+        RunStatus::Holding
+    } else if sum.tracking.first_contact_s.is_none() {
+        RunStatus::NoContact
     } else {
-        "completed"
+        RunStatus::Completed
     };
+    let ended = RunStatus::parse(&sum.status);
+    assert!(
+        matches!(
+            ended,
+            Some(RunStatus::Completed | RunStatus::Holding | RunStatus::NoContact)
+        ),
+        "{}",
+        ctx()
+    );
+    assert_eq!(
+        st.code(),
+        ended.map(RunStatus::exit_code),
+        "run {k} {s:?}: the launcher exited {st} for status {}",
+        sum.status
+    );
     if done.unsure.is_empty() {
-        assert_eq!(sum.status, status, "{}", ctx());
+        assert_eq!(sum.status, status.as_str(), "{}", ctx());
     }
     assert_eq!(sum.ticks, s.mode.ticks(), "{}", ctx());
     // A restart the run's end overtook may or may not have happened.

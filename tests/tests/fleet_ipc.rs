@@ -110,7 +110,7 @@ fn two_fleets_side_by_side() {
         .map(|(n, o)| {
             let a = args(&[
                 "--duration",
-                "8",
+                "14",
                 "--fleet",
                 n,
                 "--out",
@@ -134,7 +134,7 @@ fn two_fleets_side_by_side() {
     run_ok(
         args(&[
             "--duration",
-            "8",
+            "14",
             "--mode",
             "reference",
             "--out",

@@ -185,7 +185,7 @@ fn every_run_directory_file_has_one_writer() {
             "--scenario",
             "paper-fig5a",
             "--duration",
-            "5",
+            "30",
             "--mode",
             "lockstep",
             "--record",

@@ -105,3 +105,71 @@ fn strait_of_georgia_375m_isobath() {
     assert!(rms <= 0.20, "RMS distance {rms:.4} r_P > 0.20");
     assert_eq!(s.vehicles.final_active, s.vehicles.started);
 }
+
+/// The shipped grid written as a GeoTIFF (f64 samples, Deflate, NODATA in
+/// the GDAL_NODATA tag, a projected CRS, the corner tie point and the
+/// pixel scale) runs exactly as the `.asc`: the same `vehicles.csv`, byte
+/// for byte.
+#[test]
+fn strait_of_georgia_from_a_geotiff_equals_the_ascii_grid() {
+    use tiff::encoder::{colortype::Gray64Float, Compression, DeflateLevel, TiffEncoder};
+    use tiff::tags::Tag;
+    let path = scenario_path();
+    let sc = Scenario::from_toml(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let dir = path.parent().unwrap();
+    let terrain = load_terrain(&sc.terrain, dir).expect("load the grid");
+    let Terrain::Grid(g) = &terrain else {
+        panic!("not a grid")
+    };
+    let nodata = g.nodata.expect("the shipped grid has NODATA");
+    let (w, h) = (g.ncols, g.nrows);
+    // GeoTIFF rows run north first.
+    let mut data = Vec::with_capacity(w * h);
+    for r in (0..h).rev() {
+        for c in 0..w {
+            data.push(g.get(c, r).unwrap_or(nodata));
+        }
+    }
+    let scratch = Scratch::new("geotiff-run");
+    let tif = scratch.join("strait_of_georgia.tif");
+    {
+        let file = std::fs::File::create(&tif).unwrap();
+        let mut enc = TiffEncoder::new(std::io::BufWriter::new(file))
+            .unwrap()
+            .with_compression(Compression::Deflate(DeflateLevel::Balanced));
+        let mut img = enc.new_image::<Gray64Float>(w as u32, h as u32).unwrap();
+        let cs = g.cellsize;
+        // The north-west corner of the north-west cell (pixel is area).
+        let (x_nw, y_nw) = (g.x0 - 0.5 * cs, g.y0 + (h as f64 - 0.5) * cs);
+        let d = img.encoder();
+        d.write_tag(Tag::Unknown(33550), &[cs, cs, 0.0][..])
+            .unwrap();
+        d.write_tag(Tag::Unknown(33922), &[0.0, 0.0, 0.0, x_nw, y_nw, 0.0][..])
+            .unwrap();
+        // GeoKeys: projected model (1024 = 1), pixel is area (1025 = 1),
+        // UTM zone 10N (3072 = 32610), the grid's local frame in metres.
+        let keys: [u16; 16] = [1, 1, 0, 3, 1024, 0, 1, 1, 1025, 0, 1, 1, 3072, 0, 1, 32610];
+        d.write_tag(Tag::Unknown(34735), &keys[..]).unwrap();
+        d.write_tag(Tag::Unknown(42113), format!("{nodata}").as_str())
+            .unwrap();
+        img.write_data(&data).unwrap();
+    }
+    let mut from_tif = sc.clone();
+    from_tif.terrain.file = Some(tif.to_string_lossy().into_owned());
+    let tif_terrain = load_terrain(&from_tif.terrain, dir).expect("load the GeoTIFF");
+    let a = scratch.join("asc");
+    let b = scratch.join("tif");
+    run_reference(&sc, terrain, &a, &[], |_, _, _| {}).unwrap();
+    let m = run_reference(&from_tif, tif_terrain, &b, &[], |_, _, _| {}).unwrap();
+    assert!(
+        m.tracking.first_contact_s.is_some(),
+        "never reached the isobath"
+    );
+    let va = std::fs::read(a.join("vehicles.csv")).unwrap();
+    let vb = std::fs::read(b.join("vehicles.csv")).unwrap();
+    assert!(va.len() > 1_000_000, "{} bytes", va.len());
+    assert!(
+        va == vb,
+        "vehicles.csv from the GeoTIFF differs from the .asc run"
+    );
+}

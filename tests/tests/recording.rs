@@ -248,7 +248,7 @@ fn a_realtime_recording_reads_back_and_replay_says_it_needs_lockstep() {
     let f = launch_recording(
         "recrt",
         &out,
-        &["--mode", "realtime", "--speed", "4", "--duration", "3"],
+        &["--mode", "realtime", "--speed", "4", "--duration", "14"],
     );
     assert!(f.status.success(), "{}\n{}", f.status, f.stderr);
     let (h, all) = frames(&out.join("bus.rec"));

@@ -55,6 +55,10 @@ struct TickSample {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Figures {
     pub first_contact_s: Option<f64>,
+    /// The centre's smallest distance to the isocline over the whole run,
+    /// and when (with or without contact).
+    pub closest_distance: f64,
+    pub closest_at_s: Option<f64>,
     pub mean_distance: f64,
     pub rms_distance: f64,
     pub p95_distance: f64,
@@ -128,12 +132,31 @@ impl MetricsAccumulator {
 
     pub fn finish(&self, truth: &TrueIsocline) -> Figures {
         let mut fig = Figures::default();
+        if let Some(c) = self
+            .ticks
+            .iter()
+            .filter(|s| s.distance.is_finite())
+            .min_by(|a, b| a.distance.total_cmp(&b.distance))
+        {
+            fig.closest_distance = c.distance;
+            fig.closest_at_s = Some(c.t);
+        } else {
+            fig.closest_distance = f64::NAN;
+        }
         let Some(k0) = self.first_contact else {
-            fig.max_distance = self
-                .ticks
-                .iter()
-                .map(|s| s.distance)
-                .fold(f64::NAN, f64::min);
+            // No contact: the figures measured from first contact do not
+            // exist (null in the summary, never 0); nothing was covered.
+            let nan = f64::NAN;
+            fig.mean_distance = nan;
+            fig.rms_distance = nan;
+            fig.p95_distance = nan;
+            fig.max_distance = nan;
+            fig.mean_level_error = nan;
+            fig.isocline_length = nan;
+            fig.rms_radius_error_rel = nan;
+            fig.rms_angle_error_rad = nan;
+            fig.rms_path_curvature = nan;
+            fig.rms_omega = nan;
             return fig;
         };
         let after = &self.ticks[k0..];

@@ -137,6 +137,36 @@ impl RunRecorder {
     }
 }
 
+/// The figures of a run whose world could not write `metrics.json` (it
+/// was killed or failed), from the `formation.csv` it left: the tracking
+/// and formation figures are those the world would have computed for the
+/// ticks on file; the turn rates (smoothness) are not on file and stay
+/// `null`.
+pub fn metrics_from_formation(
+    sc: &Scenario,
+    terrain: &Terrain,
+    rows: &[FormationRecord],
+    info: &RunInfo,
+) -> Metrics {
+    let truth = TrueIsocline::extract(terrain, sc.level);
+    let mut acc = MetricsAccumulator::new(sc.formation.radius);
+    for r in rows {
+        acc.tick(
+            &truth,
+            terrain,
+            r.t,
+            Vec2::new(r.centroid.0, r.centroid.1),
+            r.radius_error,
+            r.angle_error,
+            r.phase == fleet_common::control::Phase::Keeping as u32,
+        );
+    }
+    let mut f = acc.finish(&truth);
+    f.rms_omega = f64::NAN;
+    let ticks = rows.len() as u64;
+    metrics(sc, info, &f, ticks, ticks as f64 * sc.dt, terrain)
+}
+
 /// The world's figures of merit (docs/architecture.md, "Run directory").
 pub fn metrics(
     sc: &Scenario,
@@ -167,6 +197,8 @@ pub fn metrics(
             first_contact_s: f.first_contact_s,
             loop_time_s: f.loop_time_s,
             isocline_length: finite(f.isocline_length),
+            closest_distance: finite(f.closest_distance),
+            closest_at_s: f.closest_at_s,
         },
         formation: FormationFigures {
             rms_radius_error_rel: finite(f.rms_radius_error_rel),

@@ -89,6 +89,52 @@ pub fn check_start(sc: &Scenario, terrain: &Terrain) -> Result<(), ScenarioError
     Ok(())
 }
 
+/// The range of the true field over its bounds, sampled on the grid that
+/// the true isocline is traced on; `None` when no sample is in water.
+pub fn value_range(terrain: &Terrain) -> Option<(f64, f64)> {
+    let b = terrain.bounds();
+    let h = terrain.truth_spacing();
+    let nx = ((b.max.x - b.min.x) / h).floor() as usize + 1;
+    let ny = ((b.max.y - b.min.y) / h).floor() as usize + 1;
+    let mut range: Option<(f64, f64)> = None;
+    for j in 0..ny {
+        for i in 0..nx {
+            let p = v2(b.min.x + i as f64 * h, b.min.y + j as f64 * h);
+            if let Some(f) = terrain.truth_value(p) {
+                let r = range.get_or_insert((f, f));
+                r.0 = r.0.min(f);
+                r.1 = r.1.max(f);
+            }
+        }
+    }
+    range
+}
+
+/// A level the field takes somewhere in water: outside the field's range
+/// there is no isocline to track, and a run would end without contact.
+pub fn check_level(sc: &Scenario, terrain: &Terrain) -> Result<(), ScenarioError> {
+    let Some((lo, hi)) = value_range(terrain) else {
+        return Err(ScenarioError::Invalid {
+            key: "terrain".into(),
+            reason: format!(
+                "terrain `{}` has no water (every cell is NODATA)",
+                terrain.name()
+            ),
+        });
+    };
+    if !(lo < sc.level && sc.level < hi) {
+        return Err(ScenarioError::Invalid {
+            key: "level".into(),
+            reason: format!(
+                "{} is outside the range of terrain `{}` in water, {lo} to {hi}: it has no isocline there",
+                sc.level,
+                terrain.name()
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// The world of one run.
 #[derive(Debug, Clone)]
 pub struct World {
