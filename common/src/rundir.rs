@@ -55,6 +55,12 @@ pub fn log_write(path: &Path) {
 
 /// `vehicles.csv`'s header.
 pub const VEHICLES_HEADER: &str = "t,vehicle,x,y,theta,v,omega,measured,true_value,alive";
+/// The two columns `vehicles.csv` gains on a terrain that came in
+/// longitude and latitude: each position in degrees.
+pub const LAT_LON_COLUMNS: &str = ",lat,lon";
+
+/// Latitude and longitude (degrees) of a position (x, y) in metres.
+pub type LatLon = Box<dyn Fn(f64, f64) -> Option<(f64, f64)> + Send>;
 /// `formation.csv`'s header.
 pub const FORMATION_HEADER: &str = "t,cx,cy,desired_cx,desired_cy,phase,active,isocline_found,distance_to_isocline,level_error,radius_error,angle_error,joining";
 
@@ -175,6 +181,12 @@ impl RunDir {
 
     /// Creates `vehicles.csv` and `formation.csv` with their headers.
     pub fn create_csvs(&self) -> Result<CsvWriters, RunDirError> {
+        self.create_csvs_with(None)
+    }
+
+    /// [`RunDir::create_csvs`]; with `lat_lon`, `vehicles.csv` has the
+    /// columns `lat,lon` too.
+    pub fn create_csvs_with(&self, lat_lon: Option<LatLon>) -> Result<CsvWriters, RunDirError> {
         let open = |name: &str, cap: usize, header: &str| -> Result<_, RunDirError> {
             let path = self.file(name);
             log_write(&path);
@@ -189,7 +201,15 @@ impl RunDir {
             Ok(w)
         };
         Ok(CsvWriters {
-            vehicles: open(VEHICLES, 1 << 20, VEHICLES_HEADER)?,
+            vehicles: open(
+                VEHICLES,
+                1 << 20,
+                &match lat_lon {
+                    Some(_) => format!("{VEHICLES_HEADER}{LAT_LON_COLUMNS}"),
+                    None => VEHICLES_HEADER.to_string(),
+                },
+            )?,
+            lat_lon,
             formation: open(FORMATION, 1 << 18, FORMATION_HEADER)?,
             dir: self.clone(),
             ticks: 0,
@@ -492,6 +512,7 @@ pub struct CsvWriters {
     /// [`CsvWriters::FLUSH_TICKS`] ticks, so that a world killed mid-run
     /// leaves the ticks before it on disk.
     ticks: u64,
+    lat_lon: Option<LatLon>,
 }
 
 fn opt(x: Option<f64>) -> String {
@@ -509,7 +530,7 @@ impl CsvWriters {
     /// One row per vehicle at time `t`.
     pub fn vehicles(&mut self, t: f64, rows: &[VehicleRow]) -> Result<(), RunDirError> {
         for r in rows {
-            writeln!(
+            write!(
                 self.vehicles,
                 "{},{},{},{},{},{},{},{},{},{}",
                 t,
@@ -523,6 +544,12 @@ impl CsvWriters {
                 opt(r.true_value),
                 r.alive as u8
             )
+            .map_err(self.err(VEHICLES))?;
+            match self.lat_lon.as_ref().map(|f| f(r.x, r.y)) {
+                None => writeln!(self.vehicles),
+                Some(Some((lat, lon))) => writeln!(self.vehicles, ",{lat},{lon}"),
+                Some(None) => writeln!(self.vehicles, ",,"),
+            }
             .map_err(self.err(VEHICLES))?;
         }
         Ok(())

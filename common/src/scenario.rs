@@ -57,6 +57,11 @@ pub struct TerrainConfig {
     /// metres. `level` is given in the scaled units. `scale` must not be 0.
     pub scale: f64,
     pub offset: f64,
+    /// For a grid in longitude and latitude: the origin (0, 0) of the
+    /// tangent plane it is projected onto, `[latitude, longitude]` in
+    /// degrees; absent = the grid's centre (docs/terrain.md).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub origin: Option<[f64; 2]>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -355,6 +360,7 @@ impl Default for TerrainConfig {
             rugged_cell: 5.0,
             scale: 1.0,
             offset: 0.0,
+            origin: None,
         }
     }
 }
@@ -731,6 +737,14 @@ impl Scenario {
         }
         if self.sensor.dropout >= 1.0 {
             return Err(invalid("sensor.dropout", "must be in [0, 1)"));
+        }
+        if let Some([lat, lon]) = self.terrain.origin {
+            if !((-90.0..=90.0).contains(&lat) && (-180.0..=360.0).contains(&lon)) {
+                return Err(invalid(
+                    "terrain.origin",
+                    format!("[{lat}, {lon}] is not [latitude, longitude] in degrees"),
+                ));
+            }
         }
         let ticks = self.duration / self.dt;
         if ticks > 1e9 {

@@ -84,9 +84,15 @@ pub struct RunArgs {
     /// An ESRI ASCII grid (.asc) or a GeoTIFF (.tif, .tiff) to use as the terrain.
     #[arg(long, value_name = "FILE.asc")]
     pub terrain: Option<PathBuf>,
-    /// Start centre of the fleet, `X,Y`.
-    #[arg(long, value_name = "X,Y", allow_hyphen_values = true)]
+    /// Start centre of the fleet: `X,Y` in the terrain's units, or on a
+    /// grid in longitude and latitude `LAT,LON` in degrees marked with
+    /// hemispheres or degree signs (`49.25N,123.6W`, `49.25°,-123.6°`).
+    #[arg(long, value_name = "X,Y|LAT,LON", allow_hyphen_values = true)]
     pub start: Option<String>,
+    /// Origin of the tangent plane a grid in longitude and latitude is
+    /// projected onto, `LAT,LON` in degrees (default: the grid's centre).
+    #[arg(long, value_name = "LAT,LON", allow_hyphen_values = true)]
+    pub origin: Option<String>,
     /// Sets any scenario key (a dotted path: `tracking.beta1=0.5`,
     /// `formation.radius=80`), checked as in a scenario file; repeatable,
     /// applied in order after the scenario file and before the other options.
@@ -332,6 +338,35 @@ pub fn parse_adaptive_radius(r: &str) -> Result<[f64; 2], UsageError> {
 
 /// Loads `--scenario` (a file if it exists or ends in `.toml`, else a
 /// built-in name) and applies the command-line overrides; validates.
+/// `LAT,LON` in degrees: each part a number with a hemisphere letter
+/// (`49.25N`, `123.6W`) or a degree sign (`-123.6°`); with `plain`, bare
+/// numbers too. `None` if `s` is not that.
+pub fn parse_lat_lon(s: &str, plain: bool) -> Option<[f64; 2]> {
+    let part = |p: &str, pos: char, neg: char| -> Option<f64> {
+        let p = p.trim();
+        let (body, sign, marked) = if let Some(b) = p.strip_suffix(pos) {
+            (b, 1.0, true)
+        } else if let Some(b) = p.strip_suffix(neg) {
+            (b, -1.0, true)
+        } else {
+            (p, 1.0, false)
+        };
+        let (body, marked) = match body.trim().strip_suffix('°') {
+            Some(b) => (b, true),
+            None => (body.trim(), marked),
+        };
+        if !(marked || plain) {
+            return None;
+        }
+        let v: f64 = body.trim().parse().ok()?;
+        v.is_finite().then_some(sign * v)
+    };
+    let (lat, lon) = s.split_once(',')?;
+    let lat = part(lat, 'N', 'S')?;
+    let lon = part(lon, 'E', 'W')?;
+    ((-90.0..=90.0).contains(&lat) && (-180.0..=360.0).contains(&lon)).then_some([lat, lon])
+}
+
 pub fn resolve_scenario(a: &RunArgs) -> Result<(Scenario, PathBuf), UsageError> {
     let (mut sc, base) = match a.scenario.as_deref() {
         None => (
@@ -402,7 +437,19 @@ pub fn resolve_scenario(a: &RunArgs) -> Result<(Scenario, PathBuf), UsageError> 
     if let Some(r) = &a.adaptive_radius {
         sc.formation.adaptive_radius = Some(parse_adaptive_radius(r)?);
     }
-    if let Some(s) = &a.start {
+    if let Some(o) = &a.origin {
+        let ll = parse_lat_lon(o, true).ok_or_else(|| {
+            UsageError(format!(
+                "--origin {o}: expected LAT,LON in degrees, e.g. --origin 49.25,-123.6"
+            ))
+        })?;
+        sc.terrain.origin = Some(ll);
+    }
+    if let Some(s) = a
+        .start
+        .as_ref()
+        .filter(|s| parse_lat_lon(s, false).is_none())
+    {
         let xy: Vec<&str> = s.split(',').collect();
         let parsed: Vec<Option<f64>> = xy.iter().map(|v| v.trim().parse::<f64>().ok()).collect();
         match parsed.as_slice() {

@@ -117,9 +117,25 @@ pub struct Plan {
 
 /// Resolves and validates everything; any error is one line for the user.
 pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
-    let (sc, _) = resolve_scenario(a)?;
+    let (mut sc, _) = resolve_scenario(a)?;
     let terrain = load_terrain(&sc.terrain, Path::new("."))
         .map_err(|e| UsageError(format!("terrain: {e}")))?;
+    // A start in degrees is put on the terrain's tangent plane.
+    if let Some((s, [lat, lon])) = a
+        .start
+        .as_deref()
+        .and_then(|s| crate::cli::parse_lat_lon(s, false).map(|ll| (s, ll)))
+    {
+        let plane = terrain.tangent_plane().ok_or_else(|| {
+            UsageError(format!(
+                "--start {s}: a start in degrees needs a terrain in longitude and latitude; \
+                 `{}` is in its own units: give X,Y",
+                terrain.name()
+            ))
+        })?;
+        let (x, y) = plane.to_xy(lat, lon);
+        sc.start.centre = [x, y];
+    }
     check_start(&sc, &terrain)?;
     check_level(&sc, &terrain)?;
     let time_mode = match a.mode.as_str() {

@@ -59,6 +59,10 @@ pub enum GridError {
     /// see [`crate::geotiff`].
     #[error("GeoTIFF {path}: {reason}")]
     GeoTiff { path: String, reason: String },
+    /// A grid in longitude and latitude (an `.asc` with a geographic `.prj`)
+    /// that could not be projected, or a `.prj` that could not be used.
+    #[error("{path}: {reason}")]
+    Geographic { path: String, reason: String },
 }
 
 /// A parsed grid, sampled bilinearly between cell centres.
@@ -80,6 +84,9 @@ pub struct AscGrid {
     values: Vec<f64>,
     /// Display name (the file stem for [`AscGrid::load`]).
     pub name: String,
+    /// For a grid that came in longitude and latitude: the tangent plane
+    /// it was projected onto (docs/terrain.md, "Geographic grids").
+    pub plane: Option<crate::geotiff::TangentPlane>,
 }
 
 /// Tolerance (in cells) within which a position snaps onto a cell centre.
@@ -153,6 +160,7 @@ impl AscGrid {
             nodata: s.nodata,
             values,
             name: name.to_string(),
+            plane: None,
         })
     }
 
@@ -179,6 +187,7 @@ impl AscGrid {
             nodata,
             values,
             name: name.to_string(),
+            plane: None,
         }
     }
 

@@ -65,6 +65,19 @@ pub struct TangentPlane {
     pub projection_error_m: f64,
 }
 
+impl TangentPlane {
+    /// (latitude, longitude) in degrees of the point (`x`, `y`) metres east
+    /// and north of the origin on the plane; `None` beyond the limb.
+    pub fn to_lat_lon(&self, x: f64, y: f64) -> Option<(f64, f64)> {
+        Enu::new(self.origin_lat_deg, self.origin_lon_deg).inverse(x, y)
+    }
+
+    /// (x, y) metres east and north of the origin of (`lat`, `lon`) degrees.
+    pub fn to_xy(&self, lat: f64, lon: f64) -> (f64, f64) {
+        Enu::new(self.origin_lat_deg, self.origin_lon_deg).forward(lat, lon)
+    }
+}
+
 /// A GeoTIFF read into a grid.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GeoTiffGrid {
@@ -92,6 +105,12 @@ pub fn is_geotiff_path(path: &Path) -> bool {
 /// [`GridError::Io`] when the file cannot be read, otherwise
 /// [`GridError::GeoTiff`] as [`decode`].
 pub fn load(path: &Path) -> Result<GeoTiffGrid, GridError> {
+    load_with_origin(path, None)
+}
+
+/// [`load`], a geographic grid projected about `origin` (latitude,
+/// longitude in degrees) instead of its centre.
+pub fn load_with_origin(path: &Path, origin: Option<[f64; 2]>) -> Result<GeoTiffGrid, GridError> {
     let shown = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|e| GridError::Io {
         path: shown.clone(),
@@ -101,7 +120,7 @@ pub fn load(path: &Path) -> Result<GeoTiffGrid, GridError> {
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "grid".to_string());
-    decode(&bytes, &name).map_err(|reason| GridError::GeoTiff {
+    decode_with_origin(&bytes, &name, origin).map_err(|reason| GridError::GeoTiff {
         path: shown,
         reason,
     })
@@ -113,6 +132,15 @@ pub fn load(path: &Path) -> Result<GeoTiffGrid, GridError> {
 /// The reason the bytes are not a usable GeoTIFF, as text (wrapped in a
 /// [`GridError::GeoTiff`] with the path by [`load`]).
 pub fn decode(bytes: &[u8], name: &str) -> Result<GeoTiffGrid, String> {
+    decode_with_origin(bytes, name, None)
+}
+
+/// [`decode`] with the origin of a geographic grid's tangent plane.
+pub fn decode_with_origin(
+    bytes: &[u8],
+    name: &str,
+    origin_lat_lon: Option<[f64; 2]>,
+) -> Result<GeoTiffGrid, String> {
     let limits = {
         let mut l = Limits::default();
         l.decoding_buffer_size = MAX_CELLS * 8;
@@ -172,7 +200,7 @@ pub fn decode(bytes: &[u8], name: &str) -> Result<GeoTiffGrid, String> {
         }
         CrsKind::Geographic => {
             let src = AscGrid::from_parts(ncols, nrows, 1.0, (0.0, 0.0), nodata, values, name);
-            let (grid, plane) = project_geographic(&src, origin, step, name)?;
+            let (grid, plane) = project_geographic(&src, origin, step, name, origin_lat_lon)?;
             tracing::info!(
                 grid = name,
                 origin_lat_deg = plane.origin_lat_deg,
@@ -779,11 +807,12 @@ fn vincenty_inverse(lat1: f64, lon1: f64, lat2: f64, lon2: f64) -> Option<(f64, 
 /// sampling it at (u, v) interpolates at fractional column u and row v;
 /// `origin` is the (lon, lat) of its south-west centre and `step` the
 /// (dlon, dlat) spacing in degrees.
-fn project_geographic(
+pub(crate) fn project_geographic(
     src: &AscGrid,
     (lon_w, lat_s): (f64, f64),
     (dlon, dlat): (f64, f64),
     name: &str,
+    origin: Option<[f64; 2]>,
 ) -> Result<(AscGrid, TangentPlane), String> {
     let span_lon = dlon * (src.ncols - 1) as f64;
     let span_lat = dlat * (src.nrows - 1) as f64;
@@ -803,8 +832,24 @@ fn project_geographic(
              to metres with `gdalwarp -t_srs`"
         ));
     }
-    let lon0 = wrap_deg(lon_w + 0.5 * span_lon);
-    let lat0 = lat_s + 0.5 * span_lat;
+    let (lat0, lon0) = match origin {
+        None => (lat_s + 0.5 * span_lat, wrap_deg(lon_w + 0.5 * span_lon)),
+        Some([lat, lon]) => {
+            // Near the grid: the plane's error grows with the square of the
+            // distance from the origin.
+            let inside_lat = (lat_s - span_lat..=lat_n + span_lat).contains(&lat);
+            let dl = wrap_deg(lon - (lon_w + 0.5 * span_lon)).abs();
+            if !(lat.is_finite() && lon.is_finite() && inside_lat && dl <= span_lon.max(1e-9) * 1.5)
+            {
+                return Err(format!(
+                    "origin ({lat}, {lon}) is not on or next to the grid (latitude {lat_s:.6} to \
+                     {lat_n:.6}, longitude {lon_w:.6} to {:.6})",
+                    lon_w + span_lon
+                ));
+            }
+            (lat, wrap_deg(lon))
+        }
+    };
     let enu = Enu::new(lat0, lon0);
     let lon_e = lon_w + span_lon;
 
@@ -881,7 +926,7 @@ fn project_geographic(
             values.push(value);
         }
     }
-    let grid = AscGrid::from_parts(ncols, nrows, cs, (x0, y0), marker, values, name);
+    let mut grid = AscGrid::from_parts(ncols, nrows, cs, (x0, y0), marker, values, name);
 
     // Worst position error against the azimuthal equidistant projection,
     // over a lattice that includes the corners and edges.
@@ -900,15 +945,14 @@ fn project_geographic(
             worst = worst.max((x - ex).hypot(y - ey));
         }
     }
-    Ok((
-        grid,
-        TangentPlane {
-            origin_lat_deg: lat0,
-            origin_lon_deg: lon0,
-            source_cell_m: (sx, sy),
-            projection_error_m: worst,
-        },
-    ))
+    let plane = TangentPlane {
+        origin_lat_deg: lat0,
+        origin_lon_deg: lon0,
+        source_cell_m: (sx, sy),
+        projection_error_m: worst,
+    };
+    grid.plane = Some(plane);
+    Ok((grid, plane))
 }
 
 #[cfg(test)]

@@ -66,8 +66,12 @@ impl RunRecorder {
             source,
         })?;
         let dir = RunDir::new(dir);
+        // A grid that came in degrees: every position in degrees too.
+        let lat_lon = terrain.tangent_plane().map(|p| {
+            Box::new(move |x: f64, y: f64| p.to_lat_lon(x, y)) as fleet_common::rundir::LatLon
+        });
         Ok(RunRecorder {
-            csv: dir.create_csvs()?,
+            csv: dir.create_csvs_with(lat_lon)?,
             dir,
             truth: TrueIsocline::extract(terrain, sc.level),
             terrain: terrain.clone(),

@@ -278,6 +278,16 @@ impl Terrain {
         }
     }
 
+    /// For a grid that came in longitude and latitude, the tangent plane
+    /// its metres are on.
+    pub fn tangent_plane(&self) -> Option<crate::geotiff::TangentPlane> {
+        match self {
+            Terrain::Hills | Terrain::Rugged(_) => None,
+            Terrain::Grid(g) => g.plane,
+            Terrain::Affine { inner, .. } => inner.tangent_plane(),
+        }
+    }
+
     /// `"hills"`, `"rugged"`, or the grid's name (its file stem).
     pub fn name(&self) -> String {
         match self {
