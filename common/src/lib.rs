@@ -2,6 +2,7 @@
 //! configuration types, the message structs exchanged over iceoryx2 and the
 //! IPC plumbing (the only place that touches iceoryx2).
 
+pub mod comms;
 pub mod control;
 pub mod gate;
 pub mod geom;

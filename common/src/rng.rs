@@ -30,6 +30,19 @@ impl Rng {
         Rng { s }
     }
 
+    /// A generator keyed by a tuple of words: a pure function of
+    /// `(seed, key)`, for draws that must not depend on call order (each
+    /// packet's loss in `comms` is drawn from its own keyed generator).
+    pub fn keyed(seed: u64, key: &[u64]) -> Self {
+        let mut x = seed;
+        let mut h = splitmix64(&mut x);
+        for &k in key {
+            let mut y = h ^ k;
+            h = splitmix64(&mut y);
+        }
+        Rng::new(seed, h)
+    }
+
     /// Next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
         let result = self.s[1].wrapping_mul(5).rotate_left(7).wrapping_mul(9);

@@ -33,6 +33,10 @@ pub struct Scenario {
     pub sensor: SensorConfig,
     pub formation: FormationConfig,
     pub tracking: TrackingConfig,
+    /// The links between vehicles and coordinator (docs/comms.md); absent =
+    /// `ideal`, today's immediate lossless links.
+    #[serde(skip_serializing_if = "CommsConfig::is_default")]
+    pub comms: CommsConfig,
 }
 
 /// Which field the world serves (docs/architecture.md "Terrain input").
@@ -341,6 +345,7 @@ impl Default for Scenario {
             sensor: SensorConfig::default(),
             formation: FormationConfig::default(),
             tracking: TrackingConfig::default(),
+            comms: CommsConfig::default(),
         }
     }
 }
@@ -714,6 +719,7 @@ impl Scenario {
             ));
         }
         self.validate_beyond_paper()?;
+        self.validate_comms()?;
         if !(self.tracking.sigmoid_delta > 0.0 && self.tracking.sigmoid_delta < 0.5) {
             return Err(invalid("tracking.sigmoid_delta", "must be in (0, 0.5)"));
         }
@@ -843,6 +849,336 @@ pub const BUILTIN_NAMES: [&str; 5] = [
     "paper-fig6a",
     "paper-fig6b",
 ];
+
+/// Which link model carries reports and setpoints (docs/comms.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LinkModelKind {
+    /// Every message arrives at once, never lost (the default).
+    Ideal,
+    /// Acoustic modems: sound speed, packet time, TDMA or ALOHA, range, loss.
+    Acoustic,
+}
+
+/// Medium access of the acoustic model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Access {
+    /// Fixed slots in `order`, one per sender, repeated every cycle.
+    Tdma,
+    /// No schedule: each sender picks a random time in every
+    /// `aloha_interval`; packets overlapping at a receiver collide.
+    Aloha,
+}
+
+/// How the loss probability rises from `loss_p0` at range 0 to `loss_max`
+/// at `max_range`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LossCurve {
+    Linear,
+    /// A logistic step at `loss_midpoint · max_range`, `loss_width ·
+    /// max_range` wide, rescaled to pass through both end points.
+    Logistic,
+}
+
+/// The `[comms]` section (docs/comms.md). Only `model = "acoustic"` reads
+/// the other keys; their ranges are checked whatever the model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CommsConfig {
+    pub model: LinkModelKind,
+    /// Seed of every loss and access draw; absent = the scenario's seed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// Speed of sound, m/s.
+    pub sound_speed: f64,
+    /// Modem bit rate, bit/s: a packet lasts `packet_overhead + bits /
+    /// bit_rate` (sizes in docs/comms.md).
+    pub bit_rate: f64,
+    /// Fixed part of every packet's duration (acquisition, header), s.
+    pub packet_overhead: f64,
+    /// Duration of every packet, s, instead of the bit-rate rule.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub packet_duration: Option<f64>,
+    /// `tdma` (default) or `aloha`.
+    pub access: Access,
+    /// TDMA slot length, s; a packet and its flight over `max_range` must
+    /// fit in one.
+    pub slot: f64,
+    /// TDMA slot owners in order, `"coordinator"` and `"vehicle-K"`, each
+    /// once; absent = the coordinator, then every vehicle by id (the
+    /// coordinator's own vehicle has no slot of its own).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub order: Option<Vec<String>>,
+    /// ALOHA: each sender sends once in every interval of this length, s.
+    pub aloha_interval: f64,
+    /// Beyond this distance nothing is received, m.
+    pub max_range: f64,
+    /// Loss probability at range 0 and at `max_range`, in [0, 1].
+    pub loss_p0: f64,
+    pub loss_max: f64,
+    pub loss_curve: LossCurve,
+    /// Logistic curve: midpoint and width as fractions of `max_range`.
+    pub loss_midpoint: f64,
+    pub loss_width: f64,
+    /// Where the coordinator runs: `"gateway"` (a fixed surface node at
+    /// `gateway`) or `"vehicle-K"` (on vehicle K: its own reports and
+    /// setpoints need no modem).
+    pub coordinator: String,
+    /// Position of the gateway, m.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gateway: Option<[f64; 2]>,
+}
+
+impl Default for CommsConfig {
+    fn default() -> Self {
+        CommsConfig {
+            model: LinkModelKind::Ideal,
+            seed: None,
+            sound_speed: 1500.0,
+            bit_rate: 2400.0,
+            packet_overhead: 0.05,
+            packet_duration: None,
+            access: Access::Tdma,
+            slot: 1.0,
+            order: None,
+            aloha_interval: 6.0,
+            max_range: 1000.0,
+            loss_p0: 0.0,
+            loss_max: 0.2,
+            loss_curve: LossCurve::Linear,
+            loss_midpoint: 0.7,
+            loss_width: 0.1,
+            coordinator: "gateway".into(),
+            gateway: None,
+        }
+    }
+}
+
+/// A node of the acoustic network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Node {
+    Coordinator,
+    Vehicle(usize),
+}
+
+impl Node {
+    /// `"coordinator"` or `"vehicle-K"`.
+    pub fn parse(s: &str) -> Option<Node> {
+        if s == "coordinator" {
+            return Some(Node::Coordinator);
+        }
+        let k = s.strip_prefix("vehicle-")?;
+        if k.is_empty() || !k.bytes().all(|b| b.is_ascii_digit()) || k.len() > 4 {
+            return None;
+        }
+        k.parse().ok().map(Node::Vehicle)
+    }
+}
+
+impl fmt::Display for Node {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Node::Coordinator => write!(f, "coordinator"),
+            Node::Vehicle(k) => write!(f, "vehicle-{k}"),
+        }
+    }
+}
+
+impl CommsConfig {
+    pub fn is_default(&self) -> bool {
+        *self == CommsConfig::default()
+    }
+
+    /// The vehicle the coordinator runs on, or `None` for the gateway.
+    /// Call on a validated scenario.
+    pub fn host(&self) -> Option<usize> {
+        match Node::parse(&self.coordinator) {
+            Some(Node::Vehicle(k)) => Some(k),
+            _ => None,
+        }
+    }
+
+    /// The TDMA order as nodes (validated scenarios only).
+    pub fn slot_order(&self, vehicles: usize) -> Vec<Node> {
+        match &self.order {
+            Some(o) => o.iter().filter_map(|s| Node::parse(s)).collect(),
+            None => {
+                let host = self.host();
+                std::iter::once(Node::Coordinator)
+                    .chain(
+                        (0..vehicles)
+                            .filter(|&k| Some(k) != host)
+                            .map(Node::Vehicle),
+                    )
+                    .collect()
+            }
+        }
+    }
+}
+
+impl Scenario {
+    /// The keys of `[comms]`.
+    fn validate_comms(&self) -> Result<(), ScenarioError> {
+        let c = &self.comms;
+        let positive: [(&str, f64); 6] = [
+            ("comms.sound_speed", c.sound_speed),
+            ("comms.bit_rate", c.bit_rate),
+            ("comms.slot", c.slot),
+            ("comms.aloha_interval", c.aloha_interval),
+            ("comms.max_range", c.max_range),
+            ("comms.loss_width", c.loss_width),
+        ];
+        for (key, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(
+                    key,
+                    format!("must be a finite number > 0, got {v}"),
+                ));
+            }
+        }
+        if !(c.packet_overhead.is_finite() && c.packet_overhead >= 0.0) {
+            return Err(invalid(
+                "comms.packet_overhead",
+                format!("must be a finite number ≥ 0, got {}", c.packet_overhead),
+            ));
+        }
+        if let Some(d) = c.packet_duration {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(invalid(
+                    "comms.packet_duration",
+                    format!("must be a finite number > 0, got {d}"),
+                ));
+            }
+        }
+        for (key, p) in [("comms.loss_p0", c.loss_p0), ("comms.loss_max", c.loss_max)] {
+            if !(0.0..=1.0).contains(&p) {
+                return Err(invalid(key, format!("must be in [0, 1], got {p}")));
+            }
+        }
+        if c.loss_max < c.loss_p0 {
+            return Err(invalid(
+                "comms.loss_max",
+                format!(
+                    "must be ≥ comms.loss_p0 = {} (loss rises with range), got {}",
+                    c.loss_p0, c.loss_max
+                ),
+            ));
+        }
+        if !(c.loss_midpoint > 0.0 && c.loss_midpoint < 1.0) {
+            return Err(invalid(
+                "comms.loss_midpoint",
+                format!(
+                    "must be in (0, 1) (a fraction of max_range), got {}",
+                    c.loss_midpoint
+                ),
+            ));
+        }
+        if let Some([x, y]) = c.gateway {
+            if !(x.is_finite() && y.is_finite()) {
+                return Err(invalid(
+                    "comms.gateway",
+                    "must be two finite numbers [x, y]",
+                ));
+            }
+        }
+        let n = self.vehicles;
+        let site = Node::parse(&c.coordinator);
+        match site {
+            Some(Node::Coordinator) | None => {
+                if c.coordinator != "gateway" {
+                    return Err(invalid(
+                        "comms.coordinator",
+                        format!(
+                            "must be \"gateway\" or \"vehicle-K\" with K < {n}, got {:?}",
+                            c.coordinator
+                        ),
+                    ));
+                }
+            }
+            Some(Node::Vehicle(k)) if k >= n => {
+                return Err(invalid(
+                    "comms.coordinator",
+                    format!("vehicle-{k} does not exist (vehicles = {n})"),
+                ));
+            }
+            Some(Node::Vehicle(_)) => {}
+        }
+        let host = c.host();
+        if let Some(order) = &c.order {
+            let mut seen = std::collections::BTreeSet::new();
+            for s in order {
+                let node = match Node::parse(s) {
+                    Some(Node::Vehicle(k)) if k >= n => {
+                        return Err(invalid(
+                            "comms.order",
+                            format!("{s} does not exist (vehicles = {n})"),
+                        ))
+                    }
+                    Some(node) => node,
+                    None => {
+                        return Err(invalid(
+                            "comms.order",
+                            format!("{s:?} is neither \"coordinator\" nor \"vehicle-K\""),
+                        ))
+                    }
+                };
+                if let (Node::Vehicle(k), Some(h)) = (node, host) {
+                    if k == h {
+                        return Err(invalid(
+                            "comms.order",
+                            format!(
+                                "{s} carries the coordinator: its slot is the \"coordinator\" slot"
+                            ),
+                        ));
+                    }
+                }
+                if !seen.insert(node) {
+                    return Err(invalid("comms.order", format!("{s} appears twice")));
+                }
+            }
+            for node in std::iter::once(Node::Coordinator)
+                .chain((0..n).filter(|&k| Some(k) != host).map(Node::Vehicle))
+            {
+                if !seen.contains(&node) {
+                    return Err(invalid("comms.order", format!("{node} has no slot")));
+                }
+            }
+        }
+        if c.model == LinkModelKind::Acoustic {
+            if host.is_none() && c.gateway.is_none() {
+                return Err(invalid(
+                    "comms.gateway",
+                    "the acoustic model with coordinator = \"gateway\" needs the gateway's position [x, y]",
+                ));
+            }
+            if c.access == Access::Tdma {
+                let guard = c.max_range / c.sound_speed;
+                for node in c.slot_order(n) {
+                    let bits = match node {
+                        Node::Coordinator => crate::comms::setpoint_bits(n),
+                        Node::Vehicle(_) => crate::comms::REPORT_BITS,
+                    };
+                    let packet = c
+                        .packet_duration
+                        .unwrap_or(c.packet_overhead + bits as f64 / c.bit_rate);
+                    if packet + guard > c.slot {
+                        return Err(invalid(
+                            "comms.slot",
+                            format!(
+                                "{} s is too short for the {node}'s packet ({packet:.3} s) and its \
+                                 flight over max_range ({guard:.3} s)",
+                                c.slot
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
 
 #[cfg(test)]
 mod tests {
@@ -990,6 +1326,92 @@ mod tests {
         "[terrain]\nkind = \"grid\"",
         "terrain.file"
     );
+
+    rejects!(rejects_zero_comms_slot, "[comms]\nslot = 0.0", "comms.slot");
+    rejects!(
+        rejects_loss_above_one,
+        "[comms]\nloss_max = 1.5",
+        "comms.loss_max"
+    );
+    rejects!(
+        rejects_negative_loss,
+        "[comms]\nloss_p0 = -0.1",
+        "comms.loss_p0"
+    );
+    rejects!(
+        rejects_loss_falling_with_range,
+        "[comms]\nloss_p0 = 0.5\nloss_max = 0.2",
+        "comms.loss_max"
+    );
+    rejects!(
+        rejects_zero_range,
+        "[comms]\nmax_range = 0.0",
+        "comms.max_range"
+    );
+    rejects!(
+        rejects_zero_sound_speed,
+        "[comms]\nsound_speed = 0.0",
+        "comms.sound_speed"
+    );
+    rejects!(
+        rejects_bad_coordinator_site,
+        "[comms]\ncoordinator = \"boat\"",
+        "comms.coordinator"
+    );
+    rejects!(
+        rejects_coordinator_on_missing_vehicle,
+        "[comms]\ncoordinator = \"vehicle-5\"",
+        "comms.coordinator"
+    );
+    rejects!(
+        rejects_acoustic_gateway_without_position,
+        "[comms]\nmodel = \"acoustic\"",
+        "comms.gateway"
+    );
+    rejects!(
+        rejects_slot_shorter_than_packet_and_flight,
+        "[comms]\nmodel = \"acoustic\"\ngateway = [0.0, 0.0]\nslot = 0.5",
+        "comms.slot"
+    );
+    rejects!(
+        rejects_order_missing_a_vehicle,
+        "[comms]\norder = [\"coordinator\", \"vehicle-0\", \"vehicle-1\", \"vehicle-2\", \"vehicle-3\"]",
+        "comms.order"
+    );
+    rejects!(
+        rejects_order_with_duplicate,
+        "[comms]\norder = [\"coordinator\", \"vehicle-0\", \"vehicle-0\", \"vehicle-1\", \"vehicle-2\", \"vehicle-3\", \"vehicle-4\"]",
+        "comms.order"
+    );
+    rejects!(
+        rejects_host_vehicle_in_order,
+        "[comms]\ncoordinator = \"vehicle-1\"\norder = [\"coordinator\", \"vehicle-0\", \"vehicle-1\", \"vehicle-2\", \"vehicle-3\", \"vehicle-4\"]",
+        "comms.order"
+    );
+
+    #[test]
+    fn unknown_link_model_is_a_parse_error_on_its_line() {
+        let err = Scenario::from_toml("[comms]\nmodel = \"optical\"\n").unwrap_err();
+        let msg = err.to_string();
+        assert!(
+            msg.starts_with("line 2") && msg.contains("optical"),
+            "{msg}"
+        );
+        let err = Scenario::from_toml("[comms]\nslots = 1.0\n").unwrap_err();
+        assert!(err.to_string().contains("slots"), "{err}");
+    }
+
+    #[test]
+    fn comms_absent_is_ideal_and_round_trips() {
+        let s = Scenario::default();
+        assert_eq!(s.comms.model, LinkModelKind::Ideal);
+        assert!(!s.to_toml().contains("[comms]"));
+        let text = "[comms]\nmodel = \"acoustic\"\ngateway = [10.0, -5.0]\nloss_p0 = 0.05\n\
+                    loss_max = 0.3\naccess = \"aloha\"\nloss_curve = \"logistic\"\nseed = 7\n";
+        let s = Scenario::from_toml(text).unwrap();
+        assert_eq!(s.comms.model, LinkModelKind::Acoustic);
+        assert_eq!(Scenario::from_toml(&s.to_toml()).unwrap(), s);
+    }
 
     #[test]
     fn wrong_type_is_a_parse_error_with_line() {
