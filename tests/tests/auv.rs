@@ -1,0 +1,54 @@
+//! `scenarios/auv-hills.toml`, the paper's set-up at the scale of a small
+//! AUV (docs/comms.md): r_P = 100 m, cruise 1.5 m/s, at most 2 m/s and
+//! 0.3 rad/s, dt = 0.1 s, about two hours of simulated time. With ideal
+//! links the reference loop forms the pentagon, reaches the 600 m isobath
+//! and goes all the way round it: RMS distance of the centre to the true
+//! isobath ≤ 5 % of r_P after first contact, coverage ≥ 0.98.
+
+use fleet_common::scenario::{LinkModelKind, Scenario};
+use fleet_launcher::reference::run_reference;
+use fleet_tests::scratch::Scratch;
+use fleet_world::sim::load_terrain;
+use std::path::Path;
+
+#[test]
+fn auv_hills_forms_reaches_and_loops_the_isobath_with_ideal_links() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/auv-hills.toml");
+    let text = std::fs::read_to_string(&path).expect("read the scenario");
+    let sc = Scenario::from_toml(&text).expect("valid scenario");
+    assert_eq!(sc.comms.model, LinkModelKind::Ideal);
+    assert_eq!(sc.formation.radius, 100.0);
+    assert_eq!(
+        (sc.vehicle.v_max, sc.vehicle.omega_max, sc.dt),
+        (2.0, 0.3, 0.1)
+    );
+    let terrain = load_terrain(&sc.terrain, path.parent().unwrap()).expect("terrain");
+    let dir = Scratch::new("auv-hills");
+    let mut phases_seen = [false; 4];
+    let m = run_reference(&sc, terrain, dir.path(), &[], |_, status, _| {
+        phases_seen[status.phase as usize] = true;
+    })
+    .expect("run");
+    let t = &m.tracking;
+    println!(
+        "auv-hills: rms {:.4} r_P, p95 {:.4} r_P, max {:.2} m, coverage {:.4}, first contact {:.0} s, \
+         loop {:.0} s, radius rms {:.2e}",
+        t.rms_distance_rel.unwrap_or(f64::NAN),
+        t.p95_distance_rel.unwrap_or(f64::NAN),
+        t.max_distance.unwrap_or(f64::NAN),
+        t.coverage.unwrap_or(f64::NAN),
+        t.first_contact_s.unwrap_or(f64::NAN),
+        t.loop_time_s.unwrap_or(f64::NAN),
+        m.formation.rms_radius_error_rel.unwrap_or(f64::NAN),
+    );
+    assert!(
+        phases_seen[1] && phases_seen[2],
+        "formed and kept: {phases_seen:?}"
+    );
+    assert!(t.first_contact_s.is_some(), "never reached the isobath");
+    let rms = t.rms_distance_rel.unwrap();
+    assert!(rms <= 0.05, "RMS distance {rms:.4} r_P > 0.05");
+    let cov = t.coverage.unwrap();
+    assert!(cov >= 0.98, "coverage {cov}");
+    assert!(t.loop_time_s.is_some(), "did not go all the way round");
+}
