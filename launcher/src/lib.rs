@@ -9,6 +9,7 @@ pub mod cli;
 pub mod compare;
 pub mod fleet;
 pub mod hosts;
+pub mod links;
 pub mod placement;
 pub mod plot;
 pub mod progress;

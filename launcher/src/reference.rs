@@ -11,6 +11,7 @@
 //! Same scenario and seed ⇒ the same `vehicles.csv` as the IPC fleet in
 //! lockstep mode, byte for byte.
 
+use crate::links::{Links, Truth};
 use fleet_common::control::Setpoint;
 use fleet_common::geom::v2;
 use fleet_common::rundir::{Metrics, RunDirError};
@@ -42,6 +43,8 @@ pub struct RefSim {
     commands: Vec<Option<(f64, f64)>>,
     /// This tick's rows (after `step`).
     pub rows: Vec<VehicleRow>,
+    /// The acoustic links (docs/comms.md); `None` for ideal links.
+    pub links: Option<Links>,
 }
 
 impl RefSim {
@@ -60,7 +63,27 @@ impl RefSim {
             reports: Vec::with_capacity(n),
             commands: vec![None; n],
             rows: Vec::with_capacity(n),
+            links: None,
         }
+        .with_links(sc)
+    }
+
+    fn with_links(mut self, sc: &Scenario) -> Self {
+        let start: Vec<Truth> = self
+            .world
+            .poses
+            .iter()
+            .map(|p| Truth {
+                alive: true,
+                pos: v2(p.x, p.y),
+                theta: p.theta,
+                v: 0.0,
+                omega: 0.0,
+                measurement: None,
+            })
+            .collect();
+        self.links = Links::new(sc, &start);
+        self
     }
 
     /// Runs one tick up to (not including) the world's integration; the
@@ -98,13 +121,41 @@ impl RefSim {
                 alive,
             });
         }
+        let mut truth = Vec::new();
+        if let Some(links) = &mut self.links {
+            truth = (0..n)
+                .map(|i| {
+                    let p = self.world.poses[i];
+                    let (v, omega) = self.commands[i]
+                        .map(|(v, w)| self.limits.apply(v, w))
+                        .unwrap_or((0.0, 0.0));
+                    Truth {
+                        alive: self.world.alive[i],
+                        pos: v2(p.x, p.y),
+                        theta: p.theta,
+                        v,
+                        omega,
+                        measurement: self.rows[i].measured,
+                    }
+                })
+                .collect();
+            self.reports = links.reports(self.tick, &truth);
+        }
         let (setpoints, status) = self.coordinator.step(self.tick, &self.reports);
+        let held = match &mut self.links {
+            Some(links) => links.setpoints(self.tick, &setpoints, &truth),
+            None => Vec::new(),
+        };
         for i in 0..n {
             self.commands[i] = None;
             if !self.world.alive[i] {
                 continue;
             }
-            let sp: Option<&Setpoint> = setpoints.iter().find(|s| s.0 == i).map(|s| &s.1);
+            let sp: Option<&Setpoint> = if self.links.is_some() {
+                held.get(i).and_then(|h| h.as_ref())
+            } else {
+                setpoints.iter().find(|s| s.0 == i).map(|s| &s.1)
+            };
             let p = self.world.poses[i];
             let cmd = self.vehicles[i].command(v2(p.x, p.y), p.theta, sp);
             self.commands[i] = Some(cmd);

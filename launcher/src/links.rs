@@ -1,0 +1,412 @@
+//! The link model applied in the reference loop (docs/comms.md, "Applying
+//! it"): every receiver holds each message until the model's arrival time
+//! and never sees what the model drops. Vehicles report in their TDMA slot
+//! (or at their ALOHA time); the coordinator works from the newest report of
+//! each vehicle, propagated as a unicycle at its reported speed and turn
+//! rate to the current time, and forgets a vehicle that missed three
+//! consecutive sends (silent for three cycles and a packet's delay);
+//! the coordinator broadcasts in its slot, and each vehicle follows the
+//! newest setpoint it has, its leader point propagated at the leader's
+//! velocity from the broadcast's time stamp.
+//!
+//! Only used with `[comms] model = "acoustic"`; the ideal model never
+//! builds one, so ideal runs are today's, tick for tick.
+
+use fleet_common::comms::{Delivery, Drop, Link, Message, Node, Transmission};
+use fleet_common::control::Setpoint;
+use fleet_common::geom::wrap_angle;
+use fleet_common::scenario::{Access, Scenario};
+use fleet_common::Vec2;
+use fleet_coordinator::Report;
+
+/// What the coordinator last heard from a vehicle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Heard {
+    /// Time of the reading, s.
+    time: f64,
+    pos: Vec2,
+    theta: f64,
+    v: f64,
+    omega: f64,
+    measurement: Option<f64>,
+}
+
+/// ALOHA: the packet id and the receiver's index in it, to check for a
+/// collision at arrival; `None` under TDMA and between co-located nodes.
+type Check = Option<(u64, usize)>;
+
+/// A vehicle's view of one broadcast entry.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Held {
+    /// Time the coordinator computed it, s.
+    time: f64,
+    setpoint: Setpoint,
+}
+
+/// One vehicle's state as the reference loop knows it at a tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Truth {
+    pub alive: bool,
+    pub pos: Vec2,
+    pub theta: f64,
+    /// The command applied over the last tick.
+    pub v: f64,
+    pub omega: f64,
+    pub measurement: Option<f64>,
+}
+
+/// Counts of packets, for the summary line of a run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LinkStats {
+    pub reports_sent: u64,
+    pub reports_received: u64,
+    pub broadcasts: u64,
+    pub setpoints_received: u64,
+    pub lost: u64,
+    pub out_of_range: u64,
+    pub collisions: u64,
+}
+
+/// The links between the vehicles and the coordinator of one run.
+pub struct Links {
+    pub link: Link,
+    dt: f64,
+    n: usize,
+    /// Reports in flight: arrival, vehicle, content, and (ALOHA) the
+    /// packet and receiver to check for collisions at arrival.
+    to_coordinator: Vec<(f64, usize, Heard, Check)>,
+    heard: Vec<Option<Heard>>,
+    fresh: Vec<bool>,
+    to_vehicle: Vec<Vec<(f64, Held, Check)>>,
+    /// ALOHA: every recent packet, by id, for the collision check.
+    history: std::collections::VecDeque<(u64, Transmission)>,
+    next_id: u64,
+    /// Longest packet plus its flight over `max_range`, s.
+    overlap: f64,
+    held: Vec<Option<Held>>,
+    /// A vehicle unheard for longer than this is left out, s.
+    pub silence: f64,
+    pub stats: LinkStats,
+}
+
+/// Pose after moving at `v`, `omega` for `t` seconds from `(p, theta)`.
+fn propagate(p: Vec2, theta: f64, v: f64, omega: f64, t: f64) -> (Vec2, f64) {
+    if t <= 0.0 {
+        return (p, theta);
+    }
+    let th = theta + omega * t;
+    let d = if omega.abs() < 1e-9 {
+        Vec2::new(theta.cos(), theta.sin()) * (v * t)
+    } else {
+        Vec2::new(th.sin() - theta.sin(), theta.cos() - th.cos()) * (v / omega)
+    };
+    (p + d, wrap_angle(th))
+}
+
+impl Links {
+    /// The links of an acoustic scenario, or `None` for ideal links.
+    /// `start` is every vehicle's deployment truth: the coordinator knows
+    /// where it put them.
+    pub fn new(sc: &Scenario, start: &[Truth]) -> Option<Links> {
+        let link = Link::new(sc);
+        if link.is_ideal() {
+            return None;
+        }
+        let n = sc.vehicles;
+        let period = match link.access {
+            Access::Tdma => link.cycle(),
+            Access::Aloha => 2.0 * link.aloha_interval,
+        };
+        Some(Links {
+            dt: sc.dt,
+            n,
+            to_coordinator: Vec::new(),
+            heard: start
+                .iter()
+                .map(|s| {
+                    Some(Heard {
+                        time: 0.0,
+                        pos: s.pos,
+                        theta: s.theta,
+                        v: 0.0,
+                        omega: 0.0,
+                        measurement: None,
+                    })
+                })
+                .collect(),
+            fresh: vec![false; n],
+            to_vehicle: vec![Vec::new(); n],
+            history: std::collections::VecDeque::new(),
+            next_id: 0,
+            overlap: link
+                .packet_time(Message::Setpoints { vehicles: n })
+                .max(link.packet_time(Message::Report))
+                + link.max_range / link.sound_speed,
+            held: vec![None; n],
+            // Three missed sends: three periods after the last report's
+            // reading, plus the time the fourth report takes to arrive.
+            silence: 3.0 * period
+                + link.packet_time(Message::Report)
+                + link.max_range / link.sound_speed
+                + sc.dt,
+            stats: LinkStats::default(),
+            link,
+        })
+    }
+
+    /// Whether `node`'s send time falls in tick `tick`.
+    fn sends_at(&self, node: Node, tick: u64) -> bool {
+        let t0 = tick as f64 * self.dt - 0.5 * self.dt;
+        self.link
+            .next_slot(node, t0)
+            .is_some_and(|s| s < t0 + self.dt)
+    }
+
+    /// Keeps an ALOHA packet for the collision checks; its id.
+    fn remember(&mut self, tx: &Transmission) -> Option<u64> {
+        if self.link.access != Access::Aloha {
+            return None;
+        }
+        let id = self.next_id;
+        self.next_id += 1;
+        self.history.push_back((id, tx.clone()));
+        let keep = tx.time - 2.0 * self.overlap - self.dt;
+        while self.history.front().is_some_and(|(_, h)| h.time < keep) {
+            self.history.pop_front();
+        }
+        Some(id)
+    }
+
+    /// Whether ALOHA packet `id` collided at its receiver `ri` (decided at
+    /// its arrival, when every packet that can overlap it has been sent).
+    fn collided(&self, id: u64, ri: usize) -> bool {
+        let Some((_, tx)) = self.history.iter().find(|(k, _)| *k == id) else {
+            return false;
+        };
+        let batch: Vec<Transmission> = self
+            .history
+            .iter()
+            .filter(|(k, h)| *k == id || (h.time - tx.time).abs() <= self.overlap)
+            .map(|(_, h)| h.clone())
+            .collect();
+        let pos = self
+            .history
+            .iter()
+            .filter(|(k, h)| *k == id || (h.time - tx.time).abs() <= self.overlap)
+            .position(|(k, _)| *k == id)
+            .unwrap_or(0);
+        self.link.resolve(&batch)[pos][ri] == Delivery::Dropped(Drop::Collision)
+    }
+
+    fn count(&mut self, d: Delivery) {
+        match d {
+            Delivery::Arrives(_) => {}
+            Delivery::Dropped(Drop::Lost) => self.stats.lost += 1,
+            Delivery::Dropped(Drop::OutOfRange) => self.stats.out_of_range += 1,
+            Delivery::Dropped(Drop::Collision) => self.stats.collisions += 1,
+        }
+    }
+
+    /// The reports the coordinator has at tick `tick`, from every vehicle's
+    /// truth (its own report, if it sends at this tick).
+    pub fn reports(&mut self, tick: u64, truth: &[Truth]) -> Vec<Report> {
+        let t = tick as f64 * self.dt;
+        let positions: Vec<Vec2> = truth.iter().map(|s| s.pos).collect();
+        let coord = self
+            .link
+            .coordinator_position(&positions)
+            .unwrap_or_else(Vec2::zeros);
+        let mut txs = Vec::new();
+        for (i, s) in truth.iter().enumerate() {
+            if !s.alive {
+                continue;
+            }
+            let heard = Heard {
+                time: t,
+                pos: s.pos,
+                theta: s.theta,
+                v: s.v,
+                omega: s.omega,
+                measurement: s.measurement,
+            };
+            if self.link.colocated(Node::Vehicle(i), Node::Coordinator) {
+                self.to_coordinator.push((t, i, heard, None));
+                continue;
+            }
+            if !self.sends_at(Node::Vehicle(i), tick) {
+                continue;
+            }
+            self.stats.reports_sent += 1;
+            txs.push((
+                i,
+                heard,
+                Transmission {
+                    sender: Node::Vehicle(i),
+                    from: s.pos,
+                    time: t,
+                    seq: tick,
+                    message: Message::Report,
+                    receivers: vec![(Node::Coordinator, coord)],
+                },
+            ));
+        }
+        self.deliver_reports(txs);
+        // Everything that has arrived by now.
+        let eps = 1e-9 * self.dt;
+        self.fresh.iter_mut().for_each(|f| *f = false);
+        let mut pending = std::mem::take(&mut self.to_coordinator);
+        pending.retain(|&(arrival, i, h, check)| {
+            if arrival > t + eps {
+                return true;
+            }
+            if check.is_some_and(|(id, ri)| self.collided(id, ri)) {
+                self.stats.collisions += 1;
+                self.stats.reports_received -= 1;
+                return false;
+            }
+            if self.heard[i].is_none_or(|old| old.time <= h.time) {
+                self.heard[i] = Some(h);
+                self.fresh[i] = true;
+            }
+            false
+        });
+        self.to_coordinator = pending;
+        let mut out = Vec::with_capacity(self.n);
+        for i in 0..self.n {
+            let Some(h) = self.heard[i] else { continue };
+            if t - h.time > self.silence {
+                continue;
+            }
+            let (pos, theta) = propagate(h.pos, h.theta, h.v, h.omega, t - h.time);
+            out.push(Report {
+                id: i,
+                pos,
+                theta,
+                measurement: if self.fresh[i] { h.measurement } else { None },
+            });
+        }
+        out
+    }
+
+    fn deliver_reports(&mut self, txs: Vec<(usize, Heard, Transmission)>) {
+        for (i, h, tx) in txs {
+            let id = self.remember(&tx);
+            let d = self.link.send(&tx)[0];
+            self.count(d);
+            if let Delivery::Arrives(a) = d {
+                self.stats.reports_received += 1;
+                self.to_coordinator.push((a, i, h, id.map(|id| (id, 0))));
+            }
+        }
+    }
+
+    /// What each vehicle follows at tick `tick`, given the coordinator's
+    /// setpoints of this tick (sent if the coordinator sends now).
+    pub fn setpoints(
+        &mut self,
+        tick: u64,
+        setpoints: &[(usize, Setpoint)],
+        truth: &[Truth],
+    ) -> Vec<Option<Setpoint>> {
+        let t = tick as f64 * self.dt;
+        let positions: Vec<Vec2> = truth.iter().map(|s| s.pos).collect();
+        let coord = self
+            .link
+            .coordinator_position(&positions)
+            .unwrap_or_else(Vec2::zeros);
+        let entry = |i: usize| setpoints.iter().find(|s| s.0 == i).map(|s| s.1);
+        // The coordinator's own vehicle gets its setpoint every tick.
+        for (i, s) in truth.iter().enumerate() {
+            if s.alive && self.link.colocated(Node::Vehicle(i), Node::Coordinator) {
+                if let Some(sp) = entry(i) {
+                    self.to_vehicle[i].push((
+                        t,
+                        Held {
+                            time: t,
+                            setpoint: sp,
+                        },
+                        None,
+                    ));
+                }
+            }
+        }
+        if self.sends_at(Node::Coordinator, tick) {
+            self.stats.broadcasts += 1;
+            let receivers: Vec<(Node, Vec2)> = (0..self.n)
+                .filter(|&i| {
+                    truth[i].alive && !self.link.colocated(Node::Vehicle(i), Node::Coordinator)
+                })
+                .map(|i| (Node::Vehicle(i), truth[i].pos))
+                .collect();
+            let tx = Transmission {
+                sender: Node::Coordinator,
+                from: coord,
+                time: t,
+                seq: tick,
+                message: Message::Setpoints { vehicles: self.n },
+                receivers: receivers.clone(),
+            };
+            let id = self.remember(&tx);
+            let fates = self.link.send(&tx);
+            for (ri, ((node, _), d)) in receivers.into_iter().zip(fates).enumerate() {
+                self.count(d);
+                let Node::Vehicle(i) = node else { continue };
+                if let (Delivery::Arrives(a), Some(sp)) = (d, entry(i)) {
+                    self.stats.setpoints_received += 1;
+                    self.to_vehicle[i].push((
+                        a,
+                        Held {
+                            time: t,
+                            setpoint: sp,
+                        },
+                        id.map(|id| (id, ri)),
+                    ));
+                }
+            }
+        }
+        let eps = 1e-9 * self.dt;
+        (0..self.n)
+            .map(|i| {
+                let mut pending = std::mem::take(&mut self.to_vehicle[i]);
+                pending.retain(|&(arrival, h, check)| {
+                    if arrival > t + eps {
+                        return true;
+                    }
+                    if check.is_some_and(|(id, ri)| self.collided(id, ri)) {
+                        self.stats.collisions += 1;
+                        self.stats.setpoints_received -= 1;
+                        return false;
+                    }
+                    if self.held[i].is_none_or(|old| old.time <= h.time) {
+                        self.held[i] = Some(h);
+                    }
+                    false
+                });
+                self.to_vehicle[i] = pending;
+                self.held[i].map(|h| match h.setpoint {
+                    Setpoint::Leader { point, velocity } => Setpoint::Leader {
+                        point: point + velocity * (t - h.time),
+                        velocity,
+                    },
+                    other => other,
+                })
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn propagation_follows_the_unicycle() {
+        let (p, th) = propagate(Vec2::zeros(), 0.0, 2.0, 0.0, 3.0);
+        assert!((p - Vec2::new(6.0, 0.0)).norm() < 1e-12 && th == 0.0);
+        // A quarter circle of radius 1.
+        let w = 0.5;
+        let (p, th) = propagate(Vec2::zeros(), 0.0, w, w, std::f64::consts::PI);
+        assert!((p - Vec2::new(1.0, 1.0)).norm() < 1e-12, "{p:?}");
+        assert!((th - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    }
+}

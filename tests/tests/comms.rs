@@ -1,0 +1,187 @@
+//! The link model in the reference loop (docs/comms.md): `model = "ideal"`
+//! written out changes nothing (the same `vehicles.csv` as the recorded
+//! paper runs); the acoustic model is deterministic per seed, with and
+//! without a vehicle killed, and differs from ideal links; `auv-hills` on a
+//! 6 s TDMA cycle with 10 % loss forms, reaches the isobath and follows it
+//! and goes round it (the numbers are printed).
+
+use fleet_common::scenario::{LinkModelKind, Scenario};
+use fleet_launcher::reference::{run_reference, RefKill, RefSim};
+use fleet_tests::scratch::Scratch;
+use fleet_world::sim::load_terrain;
+use sha2::{Digest, Sha256};
+use std::path::Path;
+
+/// The recorded `vehicles.csv` of paper-fig5a and paper-fig5b
+/// (tests/tests/house.rs).
+const PAPER_FIG5A: &str = "0e6d1c305ad8d8ea214a05ffdd6faf99e377fba540a560c88a5b437f283d8a2a";
+const PAPER_FIG5B: &str = "6616d07313fa605b75e3246f2503fcb99225de5da9a8db2eb6e83b1d2c82b851";
+
+fn run(sc: &Scenario, tag: &str, kills: &[RefKill]) -> (Vec<u8>, fleet_common::rundir::Metrics) {
+    let terrain = load_terrain(&sc.terrain, Path::new(env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let dir = Scratch::new(tag);
+    let m = run_reference(sc, terrain, dir.path(), kills, |_, _, _| {}).unwrap();
+    (std::fs::read(dir.path().join("vehicles.csv")).unwrap(), m)
+}
+
+fn hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+fn auv_hills() -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/auv-hills.toml");
+    Scenario::from_toml(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn explicit_ideal_links_change_nothing() {
+    for (name, want) in [("paper-fig5a", PAPER_FIG5A), ("paper-fig5b", PAPER_FIG5B)] {
+        let base = Scenario::builtin(name).unwrap();
+        // Every acoustic key set, but the model ideal: none of them counts.
+        let text = format!(
+            "{}\n[comms]\nmodel = \"ideal\"\nloss_p0 = 0.5\nloss_max = 0.9\nslot = 3.0\nmax_range = 10.0\n",
+            base.to_toml()
+        );
+        let sc = Scenario::from_toml(&text).unwrap();
+        assert_eq!(sc.comms.model, LinkModelKind::Ideal);
+        let (csv, _) = run(&sc, name, &[]);
+        assert_eq!(hex(&csv), want, "{name}");
+    }
+}
+
+/// `auv-hills` on a 6 s TDMA cycle with 10 % loss: the coordinator on
+/// vehicle 0, 5 slots (coordinator, vehicles 1-4) of 1.2 s; the formation
+/// is always within range.
+fn acoustic_auv(seed: u64) -> Scenario {
+    let mut sc = auv_hills();
+    sc.comms.model = LinkModelKind::Acoustic;
+    sc.comms.coordinator = "vehicle-0".into();
+    sc.comms.slot = 1.2;
+    sc.comms.loss_p0 = 0.1;
+    sc.comms.loss_max = 0.1;
+    sc.comms.seed = Some(seed);
+    sc.validate().unwrap();
+    sc
+}
+
+#[test]
+fn acoustic_reference_runs_are_deterministic_with_and_without_a_kill() {
+    let short = |mut sc: Scenario| {
+        sc.duration = 4000.0;
+        sc
+    };
+    let ideal = run(&short(auv_hills()), "ideal", &[]).0;
+    let kill = [RefKill {
+        id: 2,
+        tick: 20_000,
+    }];
+    for kills in [&[][..], &kill[..]] {
+        let (a, _) = run(&short(acoustic_auv(1)), "ac-a", kills);
+        let (b, _) = run(&short(acoustic_auv(1)), "ac-b", kills);
+        let (c, _) = run(&short(acoustic_auv(2)), "ac-c", kills);
+        assert_eq!(a, b, "same seed, kills {kills:?}");
+        assert_ne!(a, c, "another link seed, kills {kills:?}");
+        assert_ne!(a, ideal);
+    }
+}
+
+#[test]
+fn auv_hills_on_a_six_second_tdma_cycle_with_ten_percent_loss() {
+    let sc = acoustic_auv(1);
+    let (_, m) = run(&sc, "auv-acoustic", &[]);
+    let t = &m.tracking;
+    println!(
+        "auv-hills, 6 s TDMA, 10 % loss: rms {:.4} r_P, p95 {:.4} r_P, max {:.2} m, coverage {:.4}, \
+         first contact {:.0} s, loop {:?} s, radius rms {:.4}",
+        t.rms_distance_rel.unwrap_or(f64::NAN),
+        t.p95_distance_rel.unwrap_or(f64::NAN),
+        t.max_distance.unwrap_or(f64::NAN),
+        t.coverage.unwrap_or(f64::NAN),
+        t.first_contact_s.unwrap_or(f64::NAN),
+        t.loop_time_s,
+        m.formation.rms_radius_error_rel.unwrap_or(f64::NAN),
+    );
+    // What the first application reaches (docs/comms.md): it reaches the
+    // isobath and goes round it within 5 % of r_P RMS (measured 2.7 %; the
+    // formation's radius error, 5 %, is not bounded here).
+    assert!(t.first_contact_s.is_some(), "never reached the isobath");
+    assert!(t.rms_distance_rel.unwrap() <= 0.05);
+    assert!(t.coverage.unwrap() >= 0.98, "coverage {:?}", t.coverage);
+    assert!(t.loop_time_s.is_some(), "did not go all the way round");
+}
+
+/// Steps `sc` in the reference loop; `each` sees every tick's status.
+fn step_all(
+    sc: &Scenario,
+    kill: Option<(usize, u64)>,
+    mut each: impl FnMut(u64, &fleet_coordinator::Status, &[bool]),
+) -> fleet_launcher::links::LinkStats {
+    let terrain = load_terrain(&sc.terrain, Path::new(env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let mut sim = RefSim::new(sc, terrain);
+    for tick in 0..sc.ticks() {
+        if let Some((id, at)) = kill {
+            if tick == at {
+                sim.world.alive[id] = false;
+            }
+        }
+        let status = sim.control();
+        each(tick, &status, &sim.world.alive);
+        sim.advance();
+    }
+    sim.links.expect("acoustic links").stats
+}
+
+#[test]
+fn a_killed_vehicle_is_dropped_by_its_silence_within_three_cycles() {
+    let mut sc = acoustic_auv(1);
+    sc.duration = 4000.0;
+    let cycle_ticks = (6.0 / sc.dt).round() as u64;
+    let kill_tick = 30_017;
+    let mut dropped_at = None;
+    let mut false_drops = 0;
+    let mut was_active = [true; 5];
+    let stats = step_all(&sc, Some((2, kill_tick)), |tick, status, alive| {
+        for i in 0..5 {
+            let active = status.active.contains(&i) || status.joining.contains(&i);
+            if was_active[i] && !active {
+                if alive[i] {
+                    false_drops += 1;
+                } else if dropped_at.is_none() {
+                    dropped_at = Some(tick);
+                }
+            }
+            was_active[i] = active;
+        }
+    });
+    println!("kill at tick {kill_tick}: dropped at {dropped_at:?}, live vehicles dropped {false_drops}, {stats:?}");
+    let at = dropped_at.expect("vehicle 2 never dropped");
+    assert!(
+        at > kill_tick && at - kill_tick <= 3 * cycle_ticks,
+        "dropped {} ticks after the kill",
+        at - kill_tick
+    );
+    assert!(stats.lost > 0 && stats.reports_received < stats.reports_sent);
+    assert_eq!(stats.collisions, 0, "TDMA packets collided");
+}
+
+#[test]
+fn aloha_packets_collide_and_runs_stay_deterministic() {
+    let aloha = |seed| {
+        let mut sc = acoustic_auv(seed);
+        sc.duration = 2000.0;
+        sc.comms.access = fleet_common::scenario::Access::Aloha;
+        sc.comms.aloha_interval = 6.0;
+        sc.comms.packet_duration = Some(0.8);
+        sc.validate().unwrap();
+        sc
+    };
+    let a = step_all(&aloha(1), None, |_, _, _| {});
+    let b = step_all(&aloha(1), None, |_, _, _| {});
+    println!("ALOHA: {a:?}");
+    assert_eq!(a, b);
+    assert!(a.collisions > 0, "{a:?}");
+    assert_eq!(run(&aloha(1), "al-a", &[]).0, run(&aloha(1), "al-b", &[]).0);
+}
