@@ -84,10 +84,11 @@ pub struct RunArgs {
     /// An ESRI ASCII grid (.asc) or a GeoTIFF (.tif, .tiff) to use as the terrain.
     #[arg(long, value_name = "FILE.asc")]
     pub terrain: Option<PathBuf>,
-    /// Start centre of the fleet: `X,Y` in the terrain's units, or on a
-    /// grid in longitude and latitude `LAT,LON` in degrees marked with
-    /// hemispheres or degree signs (`49.25N,123.6W`, `49.25°,-123.6°`).
-    #[arg(long, value_name = "X,Y|LAT,LON", allow_hyphen_values = true)]
+    /// Start centre of the fleet: `X,Y` in the terrain's units; on a grid
+    /// in longitude and latitude `LAT,LON` in degrees marked with
+    /// hemispheres or degree signs (`49.25N,123.6W`, `49.25°,-123.6°`); or
+    /// `auto`: in water, a few formation radii off the isocline.
+    #[arg(long, value_name = "X,Y|LAT,LON|auto", allow_hyphen_values = true)]
     pub start: Option<String>,
     /// Origin of the tangent plane a grid in longitude and latitude is
     /// projected onto, `LAT,LON` in degrees (default: the grid's centre).
@@ -448,7 +449,7 @@ pub fn resolve_scenario(a: &RunArgs) -> Result<(Scenario, PathBuf), UsageError> 
     if let Some(s) = a
         .start
         .as_ref()
-        .filter(|s| parse_lat_lon(s, false).is_none())
+        .filter(|s| *s != "auto" && parse_lat_lon(s, false).is_none())
     {
         let xy: Vec<&str> = s.split(',').collect();
         let parsed: Vec<Option<f64>> = xy.iter().map(|v| v.trim().parse::<f64>().ok()).collect();

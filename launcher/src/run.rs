@@ -136,8 +136,12 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
         let (x, y) = plane.to_xy(lat, lon);
         sc.start.centre = [x, y];
     }
-    check_start(&sc, &terrain)?;
     check_level(&sc, &terrain)?;
+    if a.start.as_deref() == Some("auto") {
+        sc.start.centre = fleet_world::sim::auto_start(&sc, &terrain)?;
+        tracing::info!(centre = ?sc.start.centre, "--start auto");
+    }
+    check_start(&sc, &terrain)?;
     let time_mode = match a.mode.as_str() {
         "reference" => None,
         m => Some(TimeMode::parse(m, a.speed).map_err(|e| UsageError(e.to_string()))?),

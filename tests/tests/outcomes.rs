@@ -217,3 +217,56 @@ fn impossible_levels_and_starts_are_refused() {
     }
     assert!(!out.exists(), "nothing is written for a refused run");
 }
+
+/// `--start auto` finds a start in water off the isocline, on the paper's
+/// field and on real bathymetry, and the fleet reaches and follows it.
+#[test]
+fn start_auto_reaches_the_isocline() {
+    let dir = Scratch::new("start-auto");
+    let strait = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenarios/strait-of-georgia.toml"
+    );
+    for (tag, scenario) in [("hills", "paper-fig5a"), ("strait", strait)] {
+        let out = dir.join(tag);
+        let r = run_launcher(
+            fleet_exe(),
+            &args(&[
+                "--mode",
+                "reference",
+                "--quiet",
+                "--scenario",
+                scenario,
+                "--start",
+                "auto",
+                "--out",
+                out.to_str().unwrap(),
+            ]),
+            DEADLINE,
+        );
+        assert_eq!(r.status.code(), Some(0), "{tag}: {}", r.stderr);
+        let s = summary(&out);
+        let sc = fleet_common::scenario::Scenario::from_toml(
+            &std::fs::read_to_string(out.join("scenario.toml")).unwrap(),
+        )
+        .unwrap();
+        let rows = fleet_common::rundir::RunDir::new(&out)
+            .read_formation()
+            .unwrap();
+        println!(
+            "{tag}: start {:?}, distance at t = 0 {:.1} ({:.1} r_P), first contact {:?} s, coverage {:?}",
+            sc.start.centre,
+            rows[0].distance,
+            rows[0].distance / s.formation_radius,
+            s.tracking.first_contact_s,
+            s.tracking.coverage
+        );
+        assert_eq!(s.status, "completed", "{tag}");
+        assert!(
+            rows[0].distance >= 1.5 * s.formation_radius,
+            "{tag}: started {} from the isocline",
+            rows[0].distance
+        );
+        assert!(s.tracking.coverage.unwrap() >= 0.95, "{tag}");
+    }
+}

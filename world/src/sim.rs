@@ -213,6 +213,48 @@ pub fn check_level(sc: &Scenario, terrain: &Terrain) -> Result<(), ScenarioError
     Ok(())
 }
 
+/// `--start auto`: a start centre in water, off the isocline. Along the
+/// longest lines of the true isocline (up to eight), at 32 points evenly
+/// spaced over each, the centre is put `3 r_P + spread` away along the
+/// normal, on either side; the first candidate whose every start pose is in
+/// water (as [`check_start`] checks) and which is at least `2 r_P` from
+/// every line of the level is taken. Deterministic for a scenario.
+pub fn auto_start(sc: &Scenario, terrain: &Terrain) -> Result<[f64; 2], ScenarioError> {
+    let truth = crate::metrics::TrueIsocline::extract(terrain, sc.level);
+    let r = sc.formation.radius;
+    let off = 3.0 * r + sc.start.spread;
+    let mut lines: Vec<_> = truth.lines().iter().collect();
+    lines.sort_by(|a, b| b.length().total_cmp(&a.length()));
+    for line in lines.iter().take(8) {
+        let n = line.segment_count();
+        for k in 0..32.min(n) {
+            let (a, b) = line.segment(k * n / 32.min(n));
+            let d = b - a;
+            if d.norm() == 0.0 {
+                continue;
+            }
+            let normal = fleet_common::geom::perp(d / d.norm());
+            for side in [1.0, -1.0] {
+                let c = (a + b) * 0.5 + normal * (side * off);
+                let mut cand = sc.clone();
+                cand.start.centre = [c.x, c.y];
+                if check_start(&cand, terrain).is_ok() && truth.index.distance(c) >= 2.0 * r {
+                    return Ok(cand.start.centre);
+                }
+            }
+        }
+    }
+    Err(ScenarioError::Invalid {
+        key: "start".into(),
+        reason: format!(
+            "--start auto found no start in water {off:.1} off the level-{} isocline of \
+             terrain `{}` with every vehicle in water; give --start X,Y",
+            sc.level,
+            terrain.name()
+        ),
+    })
+}
+
 /// The world of one run.
 #[derive(Debug, Clone)]
 pub struct World {
