@@ -370,6 +370,23 @@ pub fn parse_lat_lon(s: &str, plain: bool) -> Option<[f64; 2]> {
 
 pub fn resolve_scenario(a: &RunArgs) -> Result<(Scenario, PathBuf), UsageError> {
     let (mut sc, base) = match a.scenario.as_deref() {
+        // Your own terrain: the method's defaults (unit-free control, bias
+        // correction), not the paper's reproduction of its figure 5(a).
+        None if a.terrain.is_some() => {
+            let name = a
+                .terrain
+                .as_deref()
+                .and_then(Path::file_stem)
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "terrain".into());
+            (
+                Scenario {
+                    name,
+                    ..Scenario::default()
+                },
+                PathBuf::from("."),
+            )
+        }
         None => (
             Scenario::builtin("paper-fig5a").expect("built-in"),
             PathBuf::from("."),
