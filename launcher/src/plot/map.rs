@@ -47,6 +47,10 @@ pub(super) struct Scene {
     polygons: Vec<Vec<P>>,
     snapshot_every: f64,
     faults: Vec<(P, String)>,
+    /// Axis labels: metres, and on a grid that came in degrees, from which
+    /// origin.
+    x_desc: String,
+    y_desc: String,
 }
 
 /// Pixel size of the map's plotting area (see `render`'s layout).
@@ -212,7 +216,16 @@ impl Scene {
                 .collect(),
             snapshot_every: run.snapshot_every,
             faults,
+            x_desc: "x (m)".into(),
+            y_desc: "y (m)".into(),
         };
+        if let Some(p) = terrain.tangent_plane() {
+            let (lat, lon) = (p.origin_lat_deg, p.origin_lon_deg);
+            let ns = if lat < 0.0 { 'S' } else { 'N' };
+            let ew = if lon < 0.0 { 'W' } else { 'E' };
+            s.x_desc = format!("x (m east of {:.4}°{ns} {:.4}°{ew})", lat.abs(), lon.abs());
+            s.y_desc = "y (m north)".into();
+        }
         let stride = run.formation.len().div_ceil(super::data::MAX_POINTS).max(1);
         let mut centre: Vec<P> = run.formation.iter().step_by(stride).map(|f| f.c).collect();
         if let Some(last) = run
@@ -329,8 +342,8 @@ pub(super) fn render<DB: DrawingBackend>(
     chart
         .configure_mesh()
         .disable_mesh()
-        .x_desc("x (m)")
-        .y_desc("y (m)")
+        .x_desc(s.x_desc.as_str())
+        .y_desc(s.y_desc.as_str())
         .label_style((FONT, 18))
         .axis_desc_style((FONT, 21))
         .x_labels(8)
