@@ -911,6 +911,7 @@ fn finish_summary(
         Ended::Ran => dir.read_formation()?,
         _ => dir.read_formation_prefix()?,
     };
+    let faults = &died_when_the_world_saw_it(&dir, faults, plan.sc.dt);
     let ipc = match plan.time_mode {
         Some(_) => match dir.read_ipc_stats() {
             Ok(stats) => Some(IpcSummary::merge(&stats)),
@@ -1005,6 +1006,56 @@ fn finish_summary(
         (Ok(()), _) => {}
     }
     Ok(s)
+}
+
+/// A vehicle that died unasked is found by the launcher when it next looks
+/// (every 100 ms of wall time: in lockstep that can be seconds of simulated
+/// time later). The world marked it dead at the tick it stopped answering:
+/// `vehicles.csv`'s `alive` column. Each `died` fault of a vehicle moves to
+/// the last tick before the launcher's notice at which the world's view of
+/// that vehicle went from alive to dead.
+fn died_when_the_world_saw_it(dir: &RunDir, faults: &[Fault], dt: f64) -> Vec<Fault> {
+    let mut out = faults.to_vec();
+    let wanted: Vec<usize> = faults
+        .iter()
+        .filter_map(|f| match (f.target, f.kind) {
+            (Target::Vehicle(i), FaultKind::Died) => Some(i),
+            _ => None,
+        })
+        .collect();
+    if wanted.is_empty() {
+        return out;
+    }
+    // Per vehicle: the times it went from alive to dead.
+    let mut last_alive: std::collections::HashMap<usize, bool> = Default::default();
+    let mut deaths: std::collections::HashMap<usize, Vec<f64>> = Default::default();
+    let read = dir.for_each_vehicle(|r| {
+        let id = r.row.id;
+        if !wanted.contains(&id) {
+            return;
+        }
+        let was = last_alive.insert(id, r.row.alive).unwrap_or(true);
+        if was && !r.row.alive {
+            deaths.entry(id).or_default().push(r.t);
+        }
+    });
+    if let Err(e) = read {
+        tracing::warn!(error = %e, "died faults keep the launcher's time");
+        return out;
+    }
+    for f in out.iter_mut() {
+        if let (Target::Vehicle(i), FaultKind::Died) = (f.target, f.kind) {
+            if let Some(t) = deaths
+                .get(&i)
+                .and_then(|d| d.iter().rev().find(|t| **t <= f.at_s + 1e-9))
+            {
+                f.tick = (t / dt).round() as u64;
+                f.at_s = *t;
+            }
+        }
+    }
+    out.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+    out
 }
 
 /// Why a run that ran to its end never came within the contact distance,

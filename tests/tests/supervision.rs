@@ -262,3 +262,45 @@ fn a_full_disk_names_the_file_and_leaves_nothing_behind() {
     assert!(fleet_pids(&fleet).is_empty());
     assert_nothing_left(&fleet);
 }
+
+/// Lockstep, a vehicle killed from outside: the launcher notices within
+/// its 100 ms poll, which in lockstep is many ticks later; the `died` fault
+/// is dated by the world's own record of the death (`vehicles.csv`), so the
+/// fleet's detection follows it closely and the re-forming is measured.
+#[test]
+fn lockstep_a_vehicle_killed_from_outside_is_dated_by_the_world() {
+    let tag = "died-at";
+    let dir = Scratch::new(tag);
+    let fleet = fleet_name(tag);
+    let out = dir.join("run");
+    let a = fleet_args(&fleet, &out, &["--mode", "lockstep", "--duration", "90"]);
+    let child = start_until_tick(fleet_exe(), &a, &fleet, 1500, Duration::from_secs(120));
+    signal(pid_of(&fleet, "vehicle", Some(2)), libc::SIGKILL);
+    let st = wait_exit(child, Duration::from_secs(120));
+    assert!(st.success(), "{st}");
+    let s = summary(&out);
+    let died = s
+        .faults
+        .iter()
+        .find(|f| f.target == "vehicle-2" && f.kind == "died")
+        .unwrap_or_else(|| panic!("no died fault: {:?}", s.faults));
+    // The world's last tick with the vehicle alive, then dead.
+    let rows = fleet_common::rundir::RunDir::new(&out)
+        .read_vehicles()
+        .unwrap();
+    let first_dead = rows
+        .iter()
+        .find(|r| r.row.id == 2 && !r.row.alive)
+        .map(|r| r.t)
+        .expect("vehicle 2 dead in vehicles.csv");
+    println!("died at {} s (world: {first_dead} s): {died:?}", died.at_s);
+    assert_eq!(died.at_s, first_dead);
+    let detected = died.detected_s.expect("detected");
+    assert!(
+        (0.0..=1.0).contains(&(detected - died.at_s)),
+        "detected {detected} s for a death at {} s",
+        died.at_s
+    );
+    assert!(died.reformed_s.is_some(), "{died:?}");
+    assert_nothing_left(&fleet);
+}
