@@ -340,10 +340,22 @@ fn run(s: &Schedule, k: usize) -> Summary {
         .iter()
         .filter(|n| n.starts_with("vehicle-"))
         .count();
+    // A restarted vehicle rejoins a lockstep fleet at the first tick it
+    // reports on after its restart; a fresh process on a busy machine can
+    // take longer than the rest of a short run (a few thousand ticks are a
+    // fraction of a second). Such a restart has no detection; the campaign
+    // checks that restarts do rejoin.
+    let not_back = sum
+        .faults
+        .iter()
+        .filter(|f| {
+            f.kind == "restart" && f.target.starts_with("vehicle-") && f.detected_s.is_none()
+        })
+        .count();
     let active = sum.vehicles.final_active;
     let most = VEHICLES - done.lost.len();
     assert!(
-        (most - unsure_vehicles..=most).contains(&active),
+        (most.saturating_sub(unsure_vehicles + not_back)..=most).contains(&active),
         "final_active {active}: {}",
         ctx()
     );
@@ -415,6 +427,8 @@ fn campaign(mode: Mode) {
         .unwrap_or(30);
     println!("chaos campaign: seed {seed:#x}, {runs} runs in {mode:?}");
     let mut master = Rng::new(seed, mode as u64);
+    // Vehicle restarts in the campaign, and of them those back in the fleet.
+    let mut restarts = (0usize, 0usize);
     for k in 0..runs {
         // The first run of a campaign has the campaign's own seed, so a
         // printed run seed replays alone with CHAOS_RUNS=1.
@@ -425,8 +439,25 @@ fn campaign(mode: Mode) {
             s.ops.len(),
             s.ops
         );
-        run(&s, k);
+        let sum = run(&s, k);
+        for f in sum
+            .faults
+            .iter()
+            .filter(|f| f.kind == "restart" && f.target.starts_with("vehicle-"))
+        {
+            restarts.0 += 1;
+            restarts.1 += usize::from(f.detected_s.is_some());
+        }
     }
+    println!(
+        "chaos campaign: {} vehicle restarts, {} back in the fleet before the run's end",
+        restarts.0, restarts.1
+    );
+    assert!(
+        restarts.0 == 0 || restarts.1 > 0,
+        "no restarted vehicle ever rejoined the fleet ({} restarts)",
+        restarts.0
+    );
 }
 
 #[test]

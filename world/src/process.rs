@@ -110,6 +110,8 @@ struct WorldProcess<'a> {
     cmds: Vec<Option<(u64, f64, f64)>>,
     /// Newest tick each vehicle reported on.
     reported: Vec<Option<u64>>,
+    /// Since which tick each vehicle has been dead (lockstep readmission).
+    dead_since: Vec<Option<u64>>,
     /// The newest tick the world held before (lockstep faults).
     held_at: Option<u64>,
     period: Option<Duration>,
@@ -176,6 +178,7 @@ impl<'a> WorldProcess<'a> {
             measured: vec![None; n],
             cmds: vec![None; n],
             reported: vec![None; n],
+            dead_since: vec![None; n],
             held_at: None,
             period: mode.tick_period(sc.dt),
             next_tick_at: Instant::now(),
@@ -204,20 +207,29 @@ impl<'a> WorldProcess<'a> {
         }
     }
 
-    /// Lockstep: a vehicle counted dead that reported on this tick's truth,
-    /// or on the last one (a fresh process can be a tick behind), is back
-    /// (restarted by the launcher's restart policy, at a tick the wall
-    /// clock chose): it counts from the next tick on, whose truth says so
-    /// to everyone. (A scheduled restart is admitted at its tick, after
-    /// the hold.)
+    /// Lockstep: a vehicle counted dead that reported on a tick after the
+    /// world found it dead is back (restarted by the launcher's restart
+    /// policy, at a tick the wall clock chose): it counts from the next
+    /// tick on, whose truth says so to everyone, and the world waits for
+    /// it from then on. Its old process saw no truth after that tick, so
+    /// none of its reports can readmit it; a fresh process may lag the
+    /// world by any number of ticks (on a busy machine, many), and is
+    /// readmitted all the same. (A scheduled restart is admitted at its
+    /// tick, after the hold.)
     fn readmit_reporting(&mut self, tick: u64) {
         if !matches!(self.mode, TimeMode::Lockstep) {
             return;
         }
         for (i, a) in self.world.alive.iter_mut().enumerate() {
-            if !*a && self.reported[i] >= Some(tick.saturating_sub(1)) {
+            if *a {
+                self.dead_since[i] = None;
+                continue;
+            }
+            let since = *self.dead_since[i].get_or_insert(tick);
+            if self.reported[i] > Some(since) {
                 info!(vehicle = i, tick, "vehicle is back");
                 *a = true;
+                self.dead_since[i] = None;
             }
         }
     }
