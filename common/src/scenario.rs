@@ -33,6 +33,12 @@ pub struct Scenario {
     pub sensor: SensorConfig,
     pub formation: FormationConfig,
     pub tracking: TrackingConfig,
+    /// The water's motion (docs/ocean.md); absent = still water.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub current: Option<CurrentConfig>,
+    /// On-board options beyond the paper (docs/ocean.md); all off by default.
+    #[serde(skip_serializing_if = "OnboardConfig::is_default")]
+    pub onboard: OnboardConfig,
 }
 
 /// Which field the world serves (docs/architecture.md "Terrain input").
@@ -341,6 +347,8 @@ impl Default for Scenario {
             sensor: SensorConfig::default(),
             formation: FormationConfig::default(),
             tracking: TrackingConfig::default(),
+            current: None,
+            onboard: OnboardConfig::default(),
         }
     }
 }
@@ -714,6 +722,7 @@ impl Scenario {
             ));
         }
         self.validate_beyond_paper()?;
+        self.validate_ocean()?;
         if !(self.tracking.sigmoid_delta > 0.0 && self.tracking.sigmoid_delta < 0.5) {
             return Err(invalid("tracking.sigmoid_delta", "must be in (0, 0.5)"));
         }
@@ -832,6 +841,233 @@ impl Scenario {
         s.tracking.control = ControlForm::Paper;
         s.name = name.to_string();
         Some(s)
+    }
+}
+
+/// The water's motion, the sum of a steady uniform part and optional tidal,
+/// vortex and shear parts (docs/ocean.md). The world moves every vehicle by
+/// its through-water motion plus this current; the vehicles are not told.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CurrentConfig {
+    /// Steady uniform current (east, north), units/s.
+    pub velocity: [f64; 2],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tidal: Option<TidalCurrent>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub vortex: Option<VortexCurrent>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shear: Option<ShearCurrent>,
+}
+
+impl Default for CurrentConfig {
+    fn default() -> Self {
+        CurrentConfig {
+            velocity: [0.0, 0.0],
+            tidal: None,
+            vortex: None,
+            shear: None,
+        }
+    }
+}
+
+/// A spatially uniform tidal stream:
+/// `amplitude · cos(2π t / period + phase) · (cos direction, sin direction)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TidalCurrent {
+    /// Direction of the flood stream, rad (0 = +x, counter-clockwise).
+    pub direction: f64,
+    /// Peak speed, units/s.
+    pub amplitude: f64,
+    /// Period, s (> 0).
+    pub period: f64,
+    /// Phase at t = 0, rad.
+    #[serde(default)]
+    pub phase: f64,
+}
+
+/// A Lamb–Oseen vortex: azimuthal speed
+/// `speed · (r_m/r)(1 - e^{-α r²/r_m²}) / (1 - e^{-α})`, α = 1.25643, which
+/// peaks at exactly `speed` on the circle of radius `radius` = r_m and falls
+/// off as 1/r outside it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VortexCurrent {
+    pub centre: [f64; 2],
+    /// Peak azimuthal speed, units/s; > 0 turns counter-clockwise.
+    pub speed: f64,
+    /// Radius of the peak, units (> 0).
+    pub radius: f64,
+}
+
+/// A shear layer: flow along `direction` at `speed · tanh(η / width)`, η
+/// the signed distance from the line through `centre` along `direction`
+/// (positive on its left).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShearCurrent {
+    /// Direction of the flow on the left of the line, rad.
+    pub direction: f64,
+    /// Speed far from the line, units/s.
+    pub speed: f64,
+    pub centre: [f64; 2],
+    /// Half-width of the layer, units (> 0).
+    pub width: f64,
+}
+
+impl CurrentConfig {
+    /// An upper bound of the current's speed anywhere, at any time.
+    pub fn max_speed(&self) -> f64 {
+        let [u, v] = self.velocity;
+        (u * u + v * v).sqrt()
+            + self.tidal.as_ref().map_or(0.0, |t| t.amplitude.abs())
+            + self.vortex.as_ref().map_or(0.0, |w| w.speed.abs())
+            + self.shear.as_ref().map_or(0.0, |s| s.speed.abs())
+    }
+}
+
+/// Vehicle software beyond the paper (docs/ocean.md). Every option is off
+/// by default: the vehicles then run the paper's controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OnboardConfig {
+    /// Estimate the current from the drift between the motion the vehicle
+    /// commanded and the motion it observed, and track the leader through
+    /// the water (`fleet_vehicle::drift`).
+    pub current_estimate: bool,
+    /// Time constant of the current estimate's low-pass filter, s.
+    pub current_tau: f64,
+}
+
+impl Default for OnboardConfig {
+    fn default() -> Self {
+        OnboardConfig {
+            current_estimate: false,
+            current_tau: 0.5,
+        }
+    }
+}
+
+impl OnboardConfig {
+    pub fn is_default(&self) -> bool {
+        *self == OnboardConfig::default()
+    }
+}
+
+impl Scenario {
+    /// The keys of `[current]` and `[onboard]`.
+    fn validate_ocean(&self) -> Result<(), ScenarioError> {
+        let o = &self.onboard;
+        if !(o.current_tau.is_finite() && o.current_tau > 0.0) {
+            return Err(invalid(
+                "onboard.current_tau",
+                format!("must be a finite number > 0, got {}", o.current_tau),
+            ));
+        }
+        let Some(c) = &self.current else {
+            return Ok(());
+        };
+        let mut finite: Vec<(&str, f64)> = vec![
+            ("current.velocity", c.velocity[0]),
+            ("current.velocity", c.velocity[1]),
+        ];
+        if let Some(t) = &c.tidal {
+            finite.extend([
+                ("current.tidal.direction", t.direction),
+                ("current.tidal.amplitude", t.amplitude),
+                ("current.tidal.period", t.period),
+                ("current.tidal.phase", t.phase),
+            ]);
+        }
+        if let Some(w) = &c.vortex {
+            finite.extend([
+                ("current.vortex.centre", w.centre[0]),
+                ("current.vortex.centre", w.centre[1]),
+                ("current.vortex.speed", w.speed),
+                ("current.vortex.radius", w.radius),
+            ]);
+        }
+        if let Some(s) = &c.shear {
+            finite.extend([
+                ("current.shear.direction", s.direction),
+                ("current.shear.speed", s.speed),
+                ("current.shear.centre", s.centre[0]),
+                ("current.shear.centre", s.centre[1]),
+                ("current.shear.width", s.width),
+            ]);
+        }
+        for (key, v) in finite {
+            if !v.is_finite() {
+                return Err(invalid(key, format!("must be a finite number, got {v}")));
+            }
+        }
+        let mut positive: Vec<(&str, f64)> = Vec::new();
+        if let Some(t) = &c.tidal {
+            positive.push(("current.tidal.period", t.period));
+        }
+        if let Some(w) = &c.vortex {
+            positive.push(("current.vortex.radius", w.radius));
+        }
+        if let Some(s) = &c.shear {
+            positive.push(("current.shear.width", s.width));
+        }
+        for (key, v) in positive {
+            if v <= 0.0 {
+                return Err(invalid(key, format!("must be > 0, got {v}")));
+            }
+        }
+        if let Some(t) = &c.tidal {
+            if t.amplitude < 0.0 {
+                return Err(invalid(
+                    "current.tidal.amplitude",
+                    format!(
+                        "must be ≥ 0 (reverse the stream with `phase` or `direction`), got {}",
+                        t.amplitude
+                    ),
+                ));
+            }
+        }
+        // A vehicle must be able to make way against the current.
+        let v_max = self.vehicle.v_max;
+        let [u, v] = c.velocity;
+        let parts = [
+            ("current.velocity", (u * u + v * v).sqrt()),
+            (
+                "current.tidal.amplitude",
+                c.tidal.as_ref().map_or(0.0, |t| t.amplitude.abs()),
+            ),
+            (
+                "current.vortex.speed",
+                c.vortex.as_ref().map_or(0.0, |w| w.speed.abs()),
+            ),
+            (
+                "current.shear.speed",
+                c.shear.as_ref().map_or(0.0, |s| s.speed.abs()),
+            ),
+        ];
+        for (key, speed) in parts {
+            if speed >= v_max {
+                return Err(invalid(
+                    key,
+                    format!(
+                        "a current of {speed} units/s is not slower than the vehicles \
+                         (vehicle.v_max = {v_max}): they could not make way against it"
+                    ),
+                ));
+            }
+        }
+        if c.max_speed() >= v_max {
+            return Err(invalid(
+                "current",
+                format!(
+                    "the parts of the current add up to {} units/s, not slower than the \
+                     vehicles (vehicle.v_max = {v_max})",
+                    c.max_speed()
+                ),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -1008,5 +1244,105 @@ mod tests {
         // N = 4: π/(8 sin(π/4)) = π/(4√2)
         let r = Scenario::critical_pursuit_ratio(4);
         assert!((r - std::f64::consts::PI / (4.0 * 2f64.sqrt())).abs() < 1e-12);
+    }
+}
+
+#[cfg(test)]
+mod ocean_tests {
+    use super::*;
+
+    fn rejected_key(text: &str) -> String {
+        match Scenario::from_toml(text) {
+            Err(ScenarioError::Invalid { key, reason }) => {
+                let msg = format!("`{key}`: {reason}");
+                assert!(msg.contains(&key), "{msg}");
+                key
+            }
+            other => panic!("expected an Invalid error for {text:?}, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn no_current_by_default_and_the_toml_is_unchanged() {
+        let s = Scenario::default();
+        assert!(s.current.is_none());
+        assert!(!s.onboard.current_estimate);
+        let t = s.to_toml();
+        assert!(!t.contains("current") && !t.contains("onboard"), "{t}");
+    }
+
+    #[test]
+    fn current_sections_round_trip() {
+        let text = "[onboard]\ncurrent_estimate = true\n\
+                    [current]\nvelocity = [10.0, -20.0]\n\
+                    [current.tidal]\ndirection = 1.0\namplitude = 50.0\nperiod = 20.0\n\
+                    [current.vortex]\ncentre = [0.0, 0.0]\nspeed = 30.0\nradius = 500.0\n\
+                    [current.shear]\ndirection = 0.5\nspeed = 20.0\ncentre = [1.0, 2.0]\nwidth = 100.0\n";
+        let s = Scenario::from_toml(text).unwrap();
+        let c = s.current.as_ref().unwrap();
+        assert_eq!(c.velocity, [10.0, -20.0]);
+        assert_eq!(c.tidal.as_ref().unwrap().phase, 0.0);
+        assert!(s.onboard.current_estimate);
+        assert_eq!(Scenario::from_toml(&s.to_toml()).unwrap(), s);
+    }
+
+    #[test]
+    fn bad_currents_name_their_key() {
+        let cases = [
+            ("[current]\nvelocity = [600.0, 0.0]", "current.velocity"),
+            ("[current]\nvelocity = [nan, 0.0]", "current.velocity"),
+            (
+                "[current.tidal]\ndirection = 0.0\namplitude = 50.0\nperiod = -3.0",
+                "current.tidal.period",
+            ),
+            (
+                "[current.tidal]\ndirection = 0.0\namplitude = 50.0\nperiod = 0.0",
+                "current.tidal.period",
+            ),
+            (
+                "[current.tidal]\ndirection = 0.0\namplitude = -5.0\nperiod = 10.0",
+                "current.tidal.amplitude",
+            ),
+            (
+                "[current.tidal]\ndirection = 0.0\namplitude = 700.0\nperiod = 10.0",
+                "current.tidal.amplitude",
+            ),
+            (
+                "[current.vortex]\ncentre = [0.0, 0.0]\nspeed = 30.0\nradius = 0.0",
+                "current.vortex.radius",
+            ),
+            (
+                "[current.vortex]\ncentre = [0.0, 0.0]\nspeed = -650.0\nradius = 10.0",
+                "current.vortex.speed",
+            ),
+            (
+                "[current.shear]\ndirection = 0.0\nspeed = 20.0\ncentre = [0.0, 0.0]\nwidth = -1.0",
+                "current.shear.width",
+            ),
+            (
+                "[current]\nvelocity = [300.0, 0.0]\n[current.tidal]\ndirection = 0.0\namplitude = 300.0\nperiod = 10.0",
+                "current",
+            ),
+            ("[onboard]\ncurrent_tau = 0.0", "onboard.current_tau"),
+        ];
+        for (text, key) in cases {
+            assert_eq!(rejected_key(text), key, "{text}");
+        }
+        // A slower vehicle makes the same current too fast.
+        assert_eq!(
+            rejected_key("[vehicle]\nv_max = 50.0\n[current]\nvelocity = [0.0, 60.0]"),
+            "current.velocity"
+        );
+        // Missing and unknown keys are parse errors naming the key.
+        for (text, word) in [
+            (
+                "[current.tidal]\ndirection = 0.0\namplitude = 5.0",
+                "period",
+            ),
+            ("[current]\nspeed = 3.0", "speed"),
+        ] {
+            let err = Scenario::from_toml(text).unwrap_err().to_string();
+            assert!(err.contains(word), "{err}");
+        }
     }
 }

@@ -106,7 +106,7 @@ impl RefSim {
             }
             let sp: Option<&Setpoint> = setpoints.iter().find(|s| s.0 == i).map(|s| &s.1);
             let p = self.world.poses[i];
-            let cmd = self.vehicles[i].command(v2(p.x, p.y), p.theta, sp);
+            let cmd = self.vehicles[i].command(self.tick, v2(p.x, p.y), p.theta, sp);
             self.commands[i] = Some(cmd);
             let (v, w) = self.limits.apply(cmd.0, cmd.1);
             self.rows[i].v = v;

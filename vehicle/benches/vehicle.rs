@@ -22,7 +22,14 @@ fn bench_controller(c: &mut Criterion) {
     };
     let mut onboard = Onboard::new(&sc, 0);
     g.bench_function("onboard/command/leader", |b| {
-        b.iter(|| onboard.command(black_box(pos), black_box(theta), black_box(Some(&sp))))
+        b.iter(|| {
+            onboard.command(
+                black_box(0),
+                black_box(pos),
+                black_box(theta),
+                black_box(Some(&sp)),
+            )
+        })
     });
 
     let gains = TrackerGains {

@@ -2,6 +2,7 @@
 //! controller, the cyclic-pursuit rule and the sensor model. No IPC here;
 //! `main.rs` is the adapter.
 
+pub mod drift;
 pub mod onboard;
 pub mod process;
 pub mod pursuit;

@@ -2,6 +2,7 @@
 //! the coordinator's setpoint. The process adapter and the in-process
 //! reference loop both drive exactly this.
 
+use crate::drift::DriftEstimator;
 use crate::{pursuit_command, PointTracker, Sensor, TrackerGains};
 use fleet_common::control::Setpoint;
 use fleet_common::scenario::Scenario;
@@ -16,6 +17,8 @@ pub struct Onboard {
     sensor: Sensor,
     /// Last leader point received: where to hold station without setpoints.
     last_leader: Option<Vec2>,
+    /// The on-board current estimate (`onboard.current_estimate`).
+    drift: Option<DriftEstimator>,
 }
 
 impl Onboard {
@@ -32,6 +35,7 @@ impl Onboard {
             tracker: PointTracker::new(),
             sensor: Sensor::new(&sc.sensor, sc.seed, id),
             last_leader: None,
+            drift: sc.onboard.current_estimate.then(|| DriftEstimator::new(sc)),
         }
     }
 
@@ -40,10 +44,45 @@ impl Onboard {
         self.sensor.measure(true_value)
     }
 
-    /// The command `(v, ω)` for this tick. `setpoint` is None when the
-    /// coordinator's setpoint did not arrive: the vehicle then holds station
-    /// at its last leader point (or stops if it never had one).
-    pub fn command(&mut self, pos: Vec2, theta: f64, setpoint: Option<&Setpoint>) -> (f64, f64) {
+    /// The current the vehicle estimates it drifts in (zero when it does
+    /// not estimate one).
+    pub fn current_estimate(&self) -> Vec2 {
+        self.drift
+            .as_ref()
+            .map_or(Vec2::zeros(), DriftEstimator::estimate)
+    }
+
+    /// The command `(v, ω)` for tick `tick`, from the pose observed then.
+    /// `setpoint` is None when the coordinator's setpoint did not arrive:
+    /// the vehicle then holds station at its last leader point (or stops if
+    /// it never had one).
+    pub fn command(
+        &mut self,
+        tick: u64,
+        pos: Vec2,
+        theta: f64,
+        setpoint: Option<&Setpoint>,
+    ) -> (f64, f64) {
+        let Some(drift) = &mut self.drift else {
+            return self.steer(pos, theta, setpoint, Vec2::zeros());
+        };
+        drift.observe(tick, pos, theta);
+        let c = drift.estimate();
+        let (v, w) = self.steer(pos, theta, setpoint, c);
+        if let Some(d) = &mut self.drift {
+            d.commanded(tick, pos, theta, v, w);
+        }
+        (v, w)
+    }
+
+    /// The paper's steering, through water moving at `current`.
+    fn steer(
+        &mut self,
+        pos: Vec2,
+        theta: f64,
+        setpoint: Option<&Setpoint>,
+        current: Vec2,
+    ) -> (f64, f64) {
         match setpoint {
             Some(Setpoint::Hold) => {
                 self.tracker.reset();
@@ -65,10 +104,13 @@ impl Onboard {
             Some(Setpoint::Leader { point, velocity }) => {
                 self.last_leader = Some(*point);
                 self.tracker
-                    .step(&self.gains, pos, theta, *point, *velocity)
+                    .step_in_current(&self.gains, pos, theta, *point, *velocity, current)
             }
             None => match self.last_leader {
-                Some(p) => self.tracker.step(&self.gains, pos, theta, p, Vec2::zeros()),
+                Some(p) => {
+                    self.tracker
+                        .step_in_current(&self.gains, pos, theta, p, Vec2::zeros(), current)
+                }
                 None => {
                     self.tracker.reset();
                     (0.0, 0.0)

@@ -311,7 +311,9 @@ impl<'a> VehicleProcess<'a> {
     /// Steers toward `sp` from truth `f`'s pose and sends the command.
     fn send_command(&mut self, f: &TruthFrame, sp: Option<&Setpoint>) -> Result<(), VehicleError> {
         let me = f.vehicles[self.id];
-        let (v, omega) = self.onboard.command(Vec2::new(me.x, me.y), me.theta, sp);
+        let (v, omega) = self
+            .onboard
+            .command(f.tick, Vec2::new(me.x, me.y), me.theta, sp);
         self.p.command.send(&Command {
             tick: f.tick,
             vehicle: self.id as u32,

@@ -52,6 +52,27 @@ impl PointTracker {
         leader: Vec2,
         leader_vel: Vec2,
     ) -> (f64, f64) {
+        self.step_in_current(g, pos, theta, leader, leader_vel, Vec2::zeros())
+    }
+
+    /// [`PointTracker::step`] in water moving at `current` (an estimate):
+    /// the law runs in the water's frame, where the leader moves at
+    /// `leader_vel - current` and the vehicle is a plain unicycle, toward the
+    /// leader shifted by `-current / k_v`. In steady state the proportional
+    /// law trails a leader by its water-frame velocity over k_v; the shift
+    /// puts the vehicle where it trails in still water (docs/ocean.md).
+    /// With `current = 0` this is the paper's law exactly.
+    pub fn step_in_current(
+        &mut self,
+        g: &TrackerGains,
+        pos: Vec2,
+        theta: f64,
+        leader: Vec2,
+        leader_vel: Vec2,
+        current: Vec2,
+    ) -> (f64, f64) {
+        let leader = leader - current / g.k_v;
+        let leader_vel = leader_vel - current;
         let h = heading(theta);
         let d = leader - pos;
         let dist2 = d.norm_squared();

@@ -5,6 +5,7 @@
 pub mod asc;
 pub mod bus;
 pub mod contour;
+pub mod current;
 pub mod dynamics;
 pub mod error;
 pub mod geotiff;

@@ -2,6 +2,7 @@
 //! alive. Truth out, commands in, exact integration per tick.
 
 use crate::asc::{AscGrid, GridError};
+use crate::current::Current;
 use crate::dynamics::{step_exact, Limits, Pose};
 use crate::geotiff;
 use crate::terrain::{Rugged, Terrain};
@@ -99,6 +100,10 @@ pub struct World {
     pub applied: Vec<(f64, f64)>,
     limits: Limits,
     dt: f64,
+    /// The current the vehicles drift in (None: still water).
+    current: Option<Current>,
+    /// Ticks integrated so far: the world's time is `steps · dt`.
+    steps: u64,
 }
 
 impl World {
@@ -116,7 +121,19 @@ impl World {
                 allow_reverse: sc.vehicle.allow_reverse,
             },
             dt: sc.dt,
+            current: sc.current.as_ref().map(Current::new),
+            steps: 0,
         }
+    }
+
+    /// The current the vehicles drift in, if any.
+    pub fn current(&self) -> Option<&Current> {
+        self.current.as_ref()
+    }
+
+    /// The world's time, s.
+    pub fn time(&self) -> f64 {
+        self.steps as f64 * self.dt
     }
 
     /// The field value at vehicle i (None on land or outside the terrain).
@@ -128,14 +145,19 @@ impl World {
     /// Integrates one tick. `commands[i]` is None for a vehicle that sent
     /// none: it is inert (no thrust, no turn).
     pub fn step(&mut self, commands: &[Option<(f64, f64)>]) {
+        let t = self.time();
         for (i, pose) in self.poses.iter_mut().enumerate() {
             let (v, w) = match commands.get(i).copied().flatten() {
                 Some((v, w)) => self.limits.apply(v, w),
                 None => (0.0, 0.0),
             };
             self.applied[i] = (v, w);
-            *pose = step_exact(*pose, v, w, self.dt);
+            *pose = match &self.current {
+                None => step_exact(*pose, v, w, self.dt),
+                Some(c) => c.step(*pose, v, w, t, self.dt),
+            };
         }
+        self.steps += 1;
     }
 }
 

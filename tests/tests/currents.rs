@@ -1,0 +1,255 @@
+//! The fleet in a current (docs/ocean.md), on the paper's fig 5a setup
+//! (`paper-fig5a`: hills, level 4000, five vehicles, r_P = 100, the
+//! formation cruising along the isocline at β2 = 400 units/s):
+//!
+//! 1. A steady current of 20 % of the cruise speed (80 units/s) from each
+//!    of 8 directions, and a tide of 30 % amplitude (120 units/s, period
+//!    20 s): with the on-board current estimate (`onboard.current_estimate`)
+//!    the RMS distance of the centre to the true isocline stays within
+//!    1.5 × the still-water figure and the coverage ≥ 0.98. The paper's
+//!    method (no estimate) is run on the same currents and its figures are
+//!    printed beside them.
+//! 2. Lockstep over IPC writes the same `vehicles.csv` as the reference loop
+//!    with a current on (a tide plus a vortex, the estimate on), with and
+//!    without a vehicle killed.
+
+use fleet_common::rundir::Metrics;
+use fleet_common::scenario::{CurrentConfig, Scenario, TidalCurrent, VortexCurrent};
+use fleet_launcher::reference::run_reference;
+use fleet_tests::harness::{args, assert_nothing_left, fleet_exe, fleet_name, run_launcher};
+use fleet_tests::scratch::Scratch;
+use fleet_world::sim::load_terrain;
+use std::f64::consts::PI;
+use std::path::Path;
+use std::time::Duration;
+
+/// The formation's cruise speed along the isocline on `paper-fig5a` (β2).
+const CRUISE: f64 = 400.0;
+
+fn run(sc: &Scenario, tag: &str) -> Metrics {
+    sc.validate().unwrap();
+    let terrain = load_terrain(&sc.terrain, Path::new(".")).unwrap();
+    let dir = Scratch::new(tag);
+    run_reference(sc, terrain, dir.path(), &[], |_, _, _| {}).unwrap()
+}
+
+fn figures(m: &Metrics) -> (f64, f64) {
+    (
+        m.tracking.rms_distance.unwrap_or(f64::INFINITY),
+        m.tracking.coverage.unwrap_or(0.0),
+    )
+}
+
+fn in_current(current: CurrentConfig, estimate: bool) -> Scenario {
+    let mut sc = Scenario::builtin("paper-fig5a").unwrap();
+    sc.current = Some(current);
+    sc.onboard.current_estimate = estimate;
+    sc
+}
+
+fn steady(speed: f64, direction: f64) -> CurrentConfig {
+    CurrentConfig {
+        velocity: [speed * direction.cos(), speed * direction.sin()],
+        ..CurrentConfig::default()
+    }
+}
+
+fn tide(amplitude: f64, direction: f64) -> CurrentConfig {
+    CurrentConfig {
+        tidal: Some(TidalCurrent {
+            direction,
+            amplitude,
+            period: 20.0,
+            phase: 0.0,
+        }),
+        ..CurrentConfig::default()
+    }
+}
+
+#[test]
+fn the_current_estimate_keeps_tracking_in_steady_and_tidal_currents() {
+    let still = run(&Scenario::builtin("paper-fig5a").unwrap(), "cur-still");
+    let (rms0, cov0) = figures(&still);
+    // The estimate in still water changes nothing that matters.
+    let mut est = Scenario::builtin("paper-fig5a").unwrap();
+    est.onboard.current_estimate = true;
+    let (rms_e, cov_e) = figures(&run(&est, "cur-still-est"));
+    println!("still water: paper RMS {rms0:.3} coverage {cov0:.4}; estimate RMS {rms_e:.3} coverage {cov_e:.4}");
+    let mut cases: Vec<(String, CurrentConfig)> = (0..8)
+        .map(|k| {
+            let dir = k as f64 * PI / 4.0;
+            (
+                format!("steady 20 % from {:>3}°", k * 45),
+                steady(0.2 * CRUISE, dir),
+            )
+        })
+        .collect();
+    for k in [0, 3] {
+        let dir = k as f64 * PI / 4.0;
+        cases.push((
+            format!("tide 30 %, axis {:>3}°", k * 45),
+            tide(0.3 * CRUISE, dir),
+        ));
+    }
+    let mut table = String::new();
+    let mut failures = Vec::new();
+    for (i, (name, c)) in cases.iter().enumerate() {
+        let (rms_p, cov_p) = figures(&run(&in_current(c.clone(), false), &format!("cur-p{i}")));
+        let (rms_c, cov_c) = figures(&run(&in_current(c.clone(), true), &format!("cur-e{i}")));
+        table += &format!(
+            "{name}: paper RMS {rms_p:8.3} ({:5.2}×) cov {cov_p:.4} | estimate RMS {rms_c:7.3} ({:4.2}×) cov {cov_c:.4}\n",
+            rms_p / rms0,
+            rms_c / rms0
+        );
+        if !(rms_c <= 1.5 * rms0 && cov_c >= 0.98) {
+            failures.push(name.clone());
+        }
+    }
+    println!("still-water RMS {rms0:.3}, coverage {cov0:.4}\n{table}");
+    assert!(failures.is_empty(), "failed: {failures:?}\n{table}");
+}
+
+fn sha_free_read(p: &Path) -> Vec<u8> {
+    std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn lockstep_equals_the_reference_loop_in_a_current() {
+    let dir = Scratch::new("cur-lock");
+    let mut sc = in_current(tide(0.3 * CRUISE, 0.5), true);
+    let c = sc.current.as_mut().unwrap();
+    c.velocity = [20.0, -30.0];
+    c.vortex = Some(VortexCurrent {
+        centre: [-2000.0, -800.0],
+        speed: 60.0,
+        radius: 400.0,
+    });
+    sc.duration = 40.0;
+    sc.name = "current-lockstep".into();
+    let file = dir.join("current.toml");
+    std::fs::write(&file, sc.to_toml()).unwrap();
+    for kill in [None, Some("2@20")] {
+        let mut csv = Vec::new();
+        for mode in ["reference", "lockstep"] {
+            let tag = format!("cur-{mode}-{}", kill.is_some());
+            let out = dir.join(&tag);
+            let fleet = fleet_name(&tag);
+            let mut a = args(&[
+                "--scenario",
+                file.to_str().unwrap(),
+                "--mode",
+                mode,
+                "--quiet",
+                "--fleet",
+                &fleet,
+                "--out",
+                out.to_str().unwrap(),
+            ]);
+            if let Some(k) = kill {
+                a.extend(args(&["--kill", k]));
+            }
+            let f = run_launcher(fleet_exe(), &a, Duration::from_secs(300));
+            assert!(f.status.success(), "{a:?}: {}\n{}", f.status, f.stderr);
+            assert_nothing_left(&fleet);
+            csv.push(sha_free_read(&out.join("vehicles.csv")));
+        }
+        assert!(
+            csv[0] == csv[1],
+            "lockstep differs from the reference loop (kill {kill:?})"
+        );
+        if kill.is_none() {
+            // The current is on: the same run in still water differs.
+            let mut still = sc.clone();
+            still.current = None;
+            let out = dir.join("still");
+            let terrain = load_terrain(&still.terrain, Path::new(".")).unwrap();
+            run_reference(&still, terrain, &out, &[], |_, _, _| {}).unwrap();
+            assert!(sha_free_read(&out.join("vehicles.csv")) != csv[0]);
+        }
+    }
+}
+
+/// Figures for the docs: RMS and coverage against the current's speed
+/// (0 to 50 % of the cruise speed, from 45°), and in a vortex and a shear
+/// layer across the isocline's loop, the paper's method beside the
+/// estimate. Asserts that in a steady current every vehicle's estimate
+/// ends within 1 % of the true current.
+#[test]
+fn figures_against_current_speed_and_the_estimate_finds_the_current() {
+    use fleet_common::scenario::ShearCurrent;
+    use fleet_launcher::reference::RefSim;
+    let mut rows = String::new();
+    for pct in [0, 10, 20, 30, 40, 50] {
+        let c = steady(pct as f64 / 100.0 * CRUISE, PI / 4.0);
+        let mut line = format!("steady {pct:>2} %:");
+        for est in [false, true] {
+            let m = run(
+                &in_current(c.clone(), est),
+                &format!("cur-sweep-{pct}-{est}"),
+            );
+            let (rms, cov) = figures(&m);
+            line += &format!(
+                " {} RMS {rms:7.3} cov {cov:.4} radius err {:.4} |",
+                if est { "estimate" } else { "paper" },
+                m.formation.rms_radius_error_rel.unwrap_or(f64::NAN)
+            );
+        }
+        rows += &line;
+        rows.push('\n');
+    }
+    let spatial = [
+        (
+            "vortex 30 %",
+            CurrentConfig {
+                vortex: Some(VortexCurrent {
+                    centre: [0.0, 0.0],
+                    speed: 0.3 * CRUISE,
+                    radius: 1500.0,
+                }),
+                ..CurrentConfig::default()
+            },
+        ),
+        (
+            "shear 30 %",
+            CurrentConfig {
+                shear: Some(ShearCurrent {
+                    direction: 0.0,
+                    speed: 0.3 * CRUISE,
+                    centre: [0.0, 0.0],
+                    width: 500.0,
+                }),
+                ..CurrentConfig::default()
+            },
+        ),
+    ];
+    for (name, c) in spatial {
+        let mut line = format!("{name}:");
+        for est in [false, true] {
+            let m = run(&in_current(c.clone(), est), &format!("cur-{name}-{est}"));
+            let (rms, cov) = figures(&m);
+            line += &format!(
+                " {} RMS {rms:7.3} cov {cov:.4} radius err {:.4} |",
+                if est { "estimate" } else { "paper" },
+                m.formation.rms_radius_error_rel.unwrap_or(f64::NAN)
+            );
+        }
+        rows += &line;
+        rows.push('\n');
+    }
+    println!("{rows}");
+    // The estimate in closed loop.
+    let c = steady(0.2 * CRUISE, 2.0);
+    let sc = in_current(c.clone(), true);
+    let terrain = load_terrain(&sc.terrain, Path::new(".")).unwrap();
+    let mut sim = RefSim::new(&sc, terrain);
+    for _ in 0..1000 {
+        sim.control();
+        sim.advance();
+    }
+    let truth = fleet_common::geom::v2(c.velocity[0], c.velocity[1]);
+    for v in &sim.vehicles {
+        let e = v.current_estimate();
+        println!("vehicle {}: estimate {e:?}, truth {truth:?}", v.id);
+        assert!((e - truth).norm() < 0.01 * truth.norm(), "{e:?}");
+    }
+}

@@ -1,0 +1,185 @@
+//! The water's motion (docs/ocean.md): a current `c(p, t)` the world adds
+//! to every vehicle's through-water motion, `ṗ = v (cos θ, sin θ) + c(p, t)`,
+//! `θ̇ = ω`. The vehicles are not told.
+//!
+//! Integration over a tick with `(v, ω)` held: the through-water arc is
+//! exact (as in still water, `dynamics::step_exact`). A current that is the
+//! same everywhere (the steady and tidal parts) adds its exact time
+//! integral, so the step stays exact and independent of the step size. With
+//! a spatial part (vortex, shear) the drift `z(s) = p(s) - p(0) - arc(s)`
+//! obeys `ż = c(p(0) + arc(s) + z, t + s)` with the arc known in closed form;
+//! one classical Runge–Kutta step (RK4) integrates it, a local error of
+//! O(dt⁵ · ‖∇c‖⁴ ‖c‖), global O(dt⁴).
+
+use crate::dynamics::{step_exact, Pose};
+use fleet_common::geom::{v2, Vec2};
+use fleet_common::scenario::CurrentConfig;
+use std::f64::consts::TAU;
+
+/// α of the Lamb–Oseen profile whose peak is at `r = r_m`: the root of
+/// `e^α = 1 + 2α`.
+pub const LAMB_OSEEN_ALPHA: f64 = 1.256_431_208_626_17;
+
+/// A current ready to evaluate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Current {
+    cfg: CurrentConfig,
+}
+
+impl Current {
+    pub fn new(cfg: &CurrentConfig) -> Self {
+        Current { cfg: cfg.clone() }
+    }
+
+    /// True when the current depends on the position (vortex or shear).
+    pub fn is_spatial(&self) -> bool {
+        self.cfg.vortex.is_some() || self.cfg.shear.is_some()
+    }
+
+    /// The spatially uniform part (steady plus tidal) at time `t`.
+    pub fn uniform_at(&self, t: f64) -> Vec2 {
+        let [u, v] = self.cfg.velocity;
+        let mut c = v2(u, v);
+        if let Some(td) = &self.cfg.tidal {
+            let s = td.amplitude * (TAU * t / td.period + td.phase).cos();
+            c += v2(td.direction.cos(), td.direction.sin()) * s;
+        }
+        c
+    }
+
+    /// Exact integral of the uniform part over `[t, t + dt]`.
+    pub fn uniform_displacement(&self, t: f64, dt: f64) -> Vec2 {
+        let [u, v] = self.cfg.velocity;
+        let mut d = v2(u, v) * dt;
+        if let Some(td) = &self.cfg.tidal {
+            let w = TAU / td.period;
+            let a = w * t + td.phase;
+            // ∫ cos(w s + φ) ds = (sin(w(t+dt) + φ) - sin(w t + φ)) / w,
+            // written with a difference of sines that keeps its precision
+            // for small w dt: 2 cos(a + w dt/2) sin(w dt/2) / w.
+            let h = 0.5 * w * dt;
+            let s = td.amplitude * 2.0 * (a + h).cos() * h.sin() / w;
+            d += v2(td.direction.cos(), td.direction.sin()) * s;
+        }
+        d
+    }
+
+    /// The spatial part (vortex plus shear) at `p`.
+    pub fn spatial_at(&self, p: Vec2) -> Vec2 {
+        let mut c = Vec2::zeros();
+        if let Some(w) = &self.cfg.vortex {
+            let d = p - v2(w.centre[0], w.centre[1]);
+            let r2 = d.norm_squared();
+            if r2 > 0.0 {
+                // u_θ / r = speed · r_m (1 - e^{-α r²/r_m²}) / (r² (1 - e^{-α}))
+                let rm = w.radius;
+                let a = LAMB_OSEEN_ALPHA;
+                let k = w.speed * rm * -(-a * r2 / (rm * rm)).exp_m1() / (r2 * -(-a).exp_m1());
+                c += v2(-d.y, d.x) * k;
+            }
+        }
+        if let Some(s) = &self.cfg.shear {
+            let dir = v2(s.direction.cos(), s.direction.sin());
+            let n = v2(-dir.y, dir.x);
+            let eta = (p - v2(s.centre[0], s.centre[1])).dot(&n);
+            c += dir * (s.speed * (eta / s.width).tanh());
+        }
+        c
+    }
+
+    /// The current at `p`, time `t`.
+    pub fn at(&self, p: Vec2, t: f64) -> Vec2 {
+        self.uniform_at(t) + self.spatial_at(p)
+    }
+
+    /// One tick of `dt` from time `t` with `(v, ω)` held.
+    pub fn step(&self, p: Pose, v: f64, omega: f64, t: f64, dt: f64) -> Pose {
+        let still = step_exact(p, v, omega, dt);
+        let z = if !self.is_spatial() {
+            self.uniform_displacement(t, dt)
+        } else {
+            let p0 = v2(p.x, p.y);
+            let half = step_exact(p, v, omega, 0.5 * dt);
+            let a_half = v2(half.x, half.y) - p0;
+            let a_full = v2(still.x, still.y) - p0;
+            let h = 0.5 * dt;
+            let k1 = self.at(p0, t);
+            let k2 = self.at(p0 + a_half + k1 * h, t + h);
+            let k3 = self.at(p0 + a_half + k2 * h, t + h);
+            let k4 = self.at(p0 + a_full + k3 * dt, t + dt);
+            (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0)
+        };
+        Pose {
+            x: still.x + z.x,
+            y: still.y + z.y,
+            theta: still.theta,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fleet_common::scenario::{ShearCurrent, TidalCurrent, VortexCurrent};
+
+    fn cfg() -> CurrentConfig {
+        CurrentConfig::default()
+    }
+
+    #[test]
+    fn vortex_peaks_at_its_radius() {
+        let c = Current::new(&CurrentConfig {
+            vortex: Some(VortexCurrent {
+                centre: [10.0, -5.0],
+                speed: 30.0,
+                radius: 200.0,
+            }),
+            ..cfg()
+        });
+        let speed = |r: f64| c.spatial_at(v2(10.0 + r, -5.0)).norm();
+        assert!((speed(200.0) - 30.0).abs() < 1e-9);
+        assert!(speed(190.0) < 30.0 && speed(210.0) < 30.0);
+        assert_eq!(speed(0.0), 0.0);
+        // Counter-clockwise: at +x of the centre the flow is +y.
+        assert!(c.spatial_at(v2(110.0, -5.0)).y > 0.0);
+        // Far out it falls off as 1/r.
+        assert!((speed(20_000.0) * 20_000.0 / (speed(40_000.0) * 40_000.0) - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn shear_flows_both_ways() {
+        let c = Current::new(&CurrentConfig {
+            shear: Some(ShearCurrent {
+                direction: 0.0,
+                speed: 20.0,
+                centre: [0.0, 0.0],
+                width: 50.0,
+            }),
+            ..cfg()
+        });
+        assert!((c.spatial_at(v2(3.0, 1e4)).x - 20.0).abs() < 1e-9);
+        assert!((c.spatial_at(v2(3.0, -1e4)).x + 20.0).abs() < 1e-9);
+        assert_eq!(c.spatial_at(v2(7.0, 0.0)).x, 0.0);
+    }
+
+    #[test]
+    fn tidal_displacement_is_the_integral_of_the_speed() {
+        let c = Current::new(&CurrentConfig {
+            tidal: Some(TidalCurrent {
+                direction: 0.7,
+                amplitude: 120.0,
+                period: 20.0,
+                phase: 0.3,
+            }),
+            ..cfg()
+        });
+        // Over whole periods the tide carries nothing.
+        assert!(c.uniform_displacement(3.0, 40.0).norm() < 1e-9);
+        // Many small exact steps add up to one big one.
+        let one = c.uniform_displacement(1.0, 7.0);
+        let many: Vec2 = (0..7000)
+            .map(|k| c.uniform_displacement(1.0 + k as f64 * 1e-3, 1e-3))
+            .sum();
+        assert!((one - many).norm() < 1e-9, "{one:?} {many:?}");
+    }
+}

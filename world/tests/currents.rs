@@ -1,0 +1,189 @@
+//! The world in a current (docs/ocean.md):
+//!
+//! 1. A vehicle at rest drifts with the current exactly: a steady current
+//!    carries it `c t`, a tide the closed-form integral of its speed (to
+//!    1e-9 units over 60 s, i.e. rounding).
+//! 2. The world's tick (exact arc + exact drift, or exact arc + RK4 drift
+//!    for a spatial current) agrees with a fine, independent integration of
+//!    the full equations `ṗ = v (cos θ, sin θ) + c(p, t)`, `θ̇ = ω` (classical
+//!    RK4 on (x, y, θ) at dt/100): within 1e-6 units after 20 s for a
+//!    turning vehicle in a vortex, a shear and a tide together, and the
+//!    error shrinks like dt⁴ (halving dt divides it by more than 10).
+//! 3. Without a current the world moves exactly as before (bit for bit).
+
+use fleet_common::geom::{v2, Vec2};
+use fleet_common::scenario::{CurrentConfig, Scenario, ShearCurrent, TidalCurrent, VortexCurrent};
+use fleet_world::current::Current;
+use fleet_world::dynamics::step_exact;
+use fleet_world::{Pose, Terrain, World};
+use std::f64::consts::TAU;
+
+fn tide() -> TidalCurrent {
+    TidalCurrent {
+        direction: 0.6,
+        amplitude: 120.0,
+        period: 20.0,
+        phase: 0.4,
+    }
+}
+
+fn spatial() -> CurrentConfig {
+    CurrentConfig {
+        velocity: [15.0, -10.0],
+        tidal: Some(tide()),
+        vortex: Some(VortexCurrent {
+            centre: [-2200.0, -1000.0],
+            speed: 150.0,
+            radius: 300.0,
+        }),
+        shear: Some(ShearCurrent {
+            direction: 2.0,
+            speed: 60.0,
+            centre: [-2400.0, -1200.0],
+            width: 150.0,
+        }),
+    }
+}
+
+fn world_with(current: Option<CurrentConfig>, dt: f64) -> World {
+    let mut sc = Scenario::builtin("paper-fig5a").unwrap();
+    sc.dt = dt;
+    // (coarse steps for the convergence rate: not a valid scenario, whose
+    // heading loop needs k_ω·dt < 2, but a valid world)
+    sc.current = current;
+    World::new(&sc, Terrain::Hills)
+}
+
+#[test]
+fn a_vehicle_at_rest_drifts_with_a_steady_current_exactly() {
+    let c = v2(80.0, -35.0);
+    let mut w = world_with(
+        Some(CurrentConfig {
+            velocity: [c.x, c.y],
+            ..CurrentConfig::default()
+        }),
+        0.01,
+    );
+    let start = w.poses.clone();
+    let n = 6000;
+    for _ in 0..n {
+        w.step(&vec![None; start.len()]);
+    }
+    let t = w.time();
+    assert!((t - 60.0).abs() < 1e-9);
+    for (p, p0) in w.poses.iter().zip(&start) {
+        let err = (v2(p.x, p.y) - (v2(p0.x, p0.y) + c * t)).norm();
+        assert!(err < 1e-9, "drift error {err}");
+        assert_eq!(p.theta, p0.theta);
+    }
+}
+
+#[test]
+fn a_vehicle_at_rest_drifts_with_the_tide_exactly() {
+    let td = tide();
+    let mut w = world_with(
+        Some(CurrentConfig {
+            tidal: Some(td.clone()),
+            ..CurrentConfig::default()
+        }),
+        0.01,
+    );
+    let start = w.poses.clone();
+    for _ in 0..6000 {
+        w.step(&vec![None; start.len()]);
+    }
+    let t = w.time();
+    let wgt = TAU / td.period;
+    let s = td.amplitude * ((wgt * t + td.phase).sin() - td.phase.sin()) / wgt;
+    let d = v2(td.direction.cos(), td.direction.sin()) * s;
+    for (p, p0) in w.poses.iter().zip(&start) {
+        let err = (v2(p.x, p.y) - (v2(p0.x, p0.y) + d)).norm();
+        assert!(err < 1e-9, "tidal drift error {err}");
+    }
+}
+
+/// Independent fine integration: RK4 on the full state (x, y, θ).
+fn reference(c: &Current, p0: Pose, v: f64, w: f64, t_end: f64, h: f64) -> Pose {
+    let f = |x: Vec2, th: f64, t: f64| v2(th.cos(), th.sin()) * v + c.at(x, t);
+    let n = (t_end / h).round() as usize;
+    let (mut x, mut th) = (v2(p0.x, p0.y), p0.theta);
+    for k in 0..n {
+        let t = k as f64 * h;
+        let k1 = f(x, th, t);
+        let k2 = f(x + k1 * (h / 2.0), th + w * h / 2.0, t + h / 2.0);
+        let k3 = f(x + k2 * (h / 2.0), th + w * h / 2.0, t + h / 2.0);
+        let k4 = f(x + k3 * h, th + w * h, t + h);
+        x += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
+        th += w * h;
+    }
+    Pose {
+        x: x.x,
+        y: x.y,
+        theta: th,
+    }
+}
+
+fn world_error(dt: f64, v: f64, w: f64, t_end: f64) -> f64 {
+    let cfg = spatial();
+    let mut world = world_with(Some(cfg.clone()), dt);
+    let p0 = world.poses[0];
+    let n = (t_end / dt).round() as usize;
+    for _ in 0..n {
+        world.step(&vec![Some((v, w)); world.poses.len()]);
+    }
+    let r = reference(&Current::new(&cfg), p0, v, w, t_end, dt / 100.0);
+    let p = world.poses[0];
+    (v2(p.x, p.y) - v2(r.x, r.y)).norm()
+}
+
+#[test]
+fn spatial_currents_integrate_consistently_with_a_fine_reference() {
+    let (v, w, t_end) = (300.0, 0.4, 20.0);
+    let e = world_error(0.01, v, w, t_end);
+    println!("spatial current, 20 s, dt 0.01: |world - fine reference| = {e:.3e} units");
+    assert!(e < 1e-6, "error {e}");
+    // Fourth order: coarse steps show the rate above rounding.
+    let e1 = world_error(0.2, v, w, t_end);
+    let e2 = world_error(0.1, v, w, t_end);
+    println!("dt 0.2: {e1:.3e}, dt 0.1: {e2:.3e}, ratio {:.1}", e1 / e2);
+    assert!(e1 / e2 > 10.0, "ratio {}", e1 / e2);
+    // A vehicle at rest in the spatial current too.
+    let e0 = world_error(0.01, 0.0, 0.0, t_end);
+    println!("at rest: {e0:.3e}");
+    assert!(e0 < 1e-6, "at rest {e0}");
+}
+
+#[test]
+fn uniform_and_tidal_steps_do_not_depend_on_the_step_size() {
+    let cfg = CurrentConfig {
+        velocity: [40.0, 20.0],
+        tidal: Some(tide()),
+        ..CurrentConfig::default()
+    };
+    let c = Current::new(&cfg);
+    let p0 = Pose {
+        x: 1.0,
+        y: 2.0,
+        theta: 0.3,
+    };
+    let one = c.step(p0, 250.0, 0.7, 2.0, 1.0);
+    let mut many = p0;
+    for k in 0..1000 {
+        many = c.step(many, 250.0, 0.7, 2.0 + k as f64 * 1e-3, 1e-3);
+    }
+    assert!((v2(one.x, one.y) - v2(many.x, many.y)).norm() < 1e-9);
+}
+
+#[test]
+fn still_water_moves_exactly_as_before() {
+    let mut w = world_with(None, 0.01);
+    let mut poses = w.poses.clone();
+    for k in 0..500 {
+        let cmd = (100.0 + k as f64, 0.01 * k as f64 - 2.0);
+        w.step(&vec![Some(cmd); poses.len()]);
+        for p in &mut poses {
+            *p = step_exact(*p, cmd.0, cmd.1, 0.01);
+        }
+    }
+    assert_eq!(w.poses, poses);
+}
