@@ -39,6 +39,10 @@ pub struct Scenario {
     /// On-board options beyond the paper (docs/ocean.md); all off by default.
     #[serde(skip_serializing_if = "OnboardConfig::is_default")]
     pub onboard: OnboardConfig,
+    /// Navigation error (docs/ocean.md); absent = every vehicle knows
+    /// exactly where it is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub navigation: Option<NavigationConfig>,
 }
 
 /// Which field the world serves (docs/architecture.md "Terrain input").
@@ -349,6 +353,7 @@ impl Default for Scenario {
             tracking: TrackingConfig::default(),
             current: None,
             onboard: OnboardConfig::default(),
+            navigation: None,
         }
     }
 }
@@ -723,6 +728,7 @@ impl Scenario {
         }
         self.validate_beyond_paper()?;
         self.validate_ocean()?;
+        self.validate_navigation()?;
         if !(self.tracking.sigmoid_delta > 0.0 && self.tracking.sigmoid_delta < 0.5) {
             return Err(invalid("tracking.sigmoid_delta", "must be in (0, 0.5)"));
         }
@@ -1071,6 +1077,79 @@ impl Scenario {
     }
 }
 
+/// Navigation error (docs/ocean.md): each vehicle's position estimate
+/// drifts from the truth and is reset by fixes. Vehicles and coordinator act
+/// on the estimates; readings are taken where the vehicle is; the metrics
+/// use the truth.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NavigationConfig {
+    /// Random-walk drift, units/√s (per axis).
+    pub drift_rate: f64,
+    /// Dead-reckoning drift as a fraction of the distance travelled, along
+    /// a direction drawn afresh at every fix.
+    pub drift_fraction: f64,
+    /// Time between position fixes, s (> 0).
+    pub fix_interval: f64,
+    /// Standard deviation of a fix's error, units (per axis).
+    pub fix_noise: f64,
+}
+
+impl Default for NavigationConfig {
+    fn default() -> Self {
+        NavigationConfig {
+            drift_rate: 0.0,
+            drift_fraction: 0.0,
+            fix_interval: 60.0,
+            fix_noise: 0.0,
+        }
+    }
+}
+
+impl Scenario {
+    /// The keys of `[navigation]`.
+    fn validate_navigation(&self) -> Result<(), ScenarioError> {
+        let Some(n) = &self.navigation else {
+            return Ok(());
+        };
+        let keys = [
+            ("navigation.drift_rate", n.drift_rate),
+            ("navigation.drift_fraction", n.drift_fraction),
+            ("navigation.fix_noise", n.fix_noise),
+        ];
+        for (key, v) in keys {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid(
+                    key,
+                    format!("must be a finite number ≥ 0, got {v}"),
+                ));
+            }
+        }
+        if !(n.fix_interval.is_finite() && n.fix_interval > 0.0) {
+            return Err(invalid(
+                "navigation.fix_interval",
+                format!(
+                    "must be a finite number of seconds > 0, got {}",
+                    n.fix_interval
+                ),
+            ));
+        }
+        if n.fix_interval < self.dt {
+            return Err(invalid(
+                "navigation.fix_interval",
+                format!(
+                    "{} s is shorter than a tick (dt = {} s)",
+                    n.fix_interval, self.dt
+                ),
+            ));
+        }
+        if n.drift_fraction >= 1.0 {
+            return Err(invalid("navigation.drift_fraction", "must be < 1"));
+        }
+        Ok(())
+    }
+}
+
 /// Names of the built-in scenarios.
 pub const BUILTIN_NAMES: [&str; 5] = [
     "paper-fig5a",
@@ -1324,6 +1403,10 @@ mod ocean_tests {
                 "current",
             ),
             ("[onboard]\ncurrent_tau = 0.0", "onboard.current_tau"),
+            ("[navigation]\nfix_interval = 0.0", "navigation.fix_interval"),
+            ("[navigation]\nfix_interval = -5.0", "navigation.fix_interval"),
+            ("[navigation]\ndrift_rate = -1.0", "navigation.drift_rate"),
+            ("[navigation]\nfix_noise = nan", "navigation.fix_noise"),
         ];
         for (text, key) in cases {
             assert_eq!(rejected_key(text), key, "{text}");

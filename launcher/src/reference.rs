@@ -40,6 +40,9 @@ pub struct RefSim {
     pub tick: u64,
     reports: Vec<Report>,
     commands: Vec<Option<(f64, f64)>>,
+    /// Where each vehicle thinks it is this tick (the truth without
+    /// navigation error).
+    located: Vec<fleet_common::Vec2>,
     /// This tick's rows (after `step`).
     pub rows: Vec<VehicleRow>,
 }
@@ -59,6 +62,7 @@ impl RefSim {
             tick: 0,
             reports: Vec::with_capacity(n),
             commands: vec![None; n],
+            located: vec![fleet_common::Vec2::zeros(); n],
             rows: Vec::with_capacity(n),
         }
     }
@@ -79,9 +83,11 @@ impl RefSim {
                 (None, None)
             };
             if alive {
+                let pos = self.vehicles[i].locate(self.tick, v2(p.x, p.y));
+                self.located[i] = pos;
                 self.reports.push(Report {
                     id: i,
-                    pos: v2(p.x, p.y),
+                    pos,
                     theta: p.theta,
                     measurement: m,
                 });
@@ -106,7 +112,7 @@ impl RefSim {
             }
             let sp: Option<&Setpoint> = setpoints.iter().find(|s| s.0 == i).map(|s| &s.1);
             let p = self.world.poses[i];
-            let cmd = self.vehicles[i].command(self.tick, v2(p.x, p.y), p.theta, sp);
+            let cmd = self.vehicles[i].command(self.tick, self.located[i], p.theta, sp);
             self.commands[i] = Some(cmd);
             let (v, w) = self.limits.apply(cmd.0, cmd.1);
             self.rows[i].v = v;

@@ -10,11 +10,18 @@
 //!    method (no estimate) is run on the same currents and its figures are
 //!    printed beside them.
 //! 2. Lockstep over IPC writes the same `vehicles.csv` as the reference loop
-//!    with a current on (a tide plus a vortex, the estimate on), with and
+//!    with a current on (a tide plus a vortex, the estimate on) and
+//!    navigation error, with and
 //!    without a vehicle killed.
+//! 3. Navigation error: exact navigation (no drift, exact fixes) writes
+//!    the same `vehicles.csv` as none; a drift of 1 unit per 100 travelled
+//!    with fixes every 60 s (σ = 2) completes, and its RMS against the
+//!    truth is printed beside shorter fix intervals.
 
 use fleet_common::rundir::Metrics;
-use fleet_common::scenario::{CurrentConfig, Scenario, TidalCurrent, VortexCurrent};
+use fleet_common::scenario::{
+    CurrentConfig, NavigationConfig, Scenario, TidalCurrent, VortexCurrent,
+};
 use fleet_launcher::reference::run_reference;
 use fleet_tests::harness::{args, assert_nothing_left, fleet_exe, fleet_name, run_launcher};
 use fleet_tests::scratch::Scratch;
@@ -124,6 +131,12 @@ fn lockstep_equals_the_reference_loop_in_a_current() {
         speed: 60.0,
         radius: 400.0,
     });
+    sc.navigation = Some(NavigationConfig {
+        drift_rate: 0.5,
+        drift_fraction: 0.01,
+        fix_interval: 5.0,
+        fix_noise: 2.0,
+    });
     sc.duration = 40.0;
     sc.name = "current-lockstep".into();
     let file = dir.join("current.toml");
@@ -158,9 +171,11 @@ fn lockstep_equals_the_reference_loop_in_a_current() {
             "lockstep differs from the reference loop (kill {kill:?})"
         );
         if kill.is_none() {
-            // The current is on: the same run in still water differs.
+            // The current is on: the same run in still water (and exact
+            // navigation) differs.
             let mut still = sc.clone();
             still.current = None;
+            still.navigation = None;
             let out = dir.join("still");
             let terrain = load_terrain(&still.terrain, Path::new(".")).unwrap();
             run_reference(&still, terrain, &out, &[], |_, _, _| {}).unwrap();
@@ -251,5 +266,42 @@ fn figures_against_current_speed_and_the_estimate_finds_the_current() {
         let e = v.current_estimate();
         println!("vehicle {}: estimate {e:?}, truth {truth:?}", v.id);
         assert!((e - truth).norm() < 0.01 * truth.norm(), "{e:?}");
+    }
+}
+
+#[test]
+fn navigation_error_runs_against_the_truth() {
+    let base = Scenario::builtin("paper-fig5a").unwrap();
+    let dir = Scratch::new("nav-exact");
+    let terrain = load_terrain(&base.terrain, Path::new(".")).unwrap();
+    run_reference(&base, terrain.clone(), &dir.join("none"), &[], |_, _, _| {}).unwrap();
+    let mut exact = base.clone();
+    exact.navigation = Some(NavigationConfig::default());
+    run_reference(&exact, terrain, &dir.join("exact"), &[], |_, _, _| {}).unwrap();
+    assert!(
+        sha_free_read(&dir.join("none").join("vehicles.csv"))
+            == sha_free_read(&dir.join("exact").join("vehicles.csv")),
+        "exact navigation changed the run"
+    );
+    let (rms0, cov0) = figures(&run(&base, "nav-0"));
+    println!("exact navigation: RMS {rms0:.3} coverage {cov0:.4}");
+    for fix in [60.0, 20.0, 5.0, 1.0] {
+        for est in [false, true] {
+            let mut sc = base.clone();
+            sc.navigation = Some(NavigationConfig {
+                drift_rate: 0.0,
+                drift_fraction: 0.01,
+                fix_interval: fix,
+                fix_noise: 2.0,
+            });
+            sc.onboard.current_estimate = est;
+            let m = run(&sc, &format!("nav-{fix}-{est}"));
+            let (rms, cov) = figures(&m);
+            println!(
+                "drift 1 %, fixes every {fix:>4} s, σ 2, estimate {est}: RMS {rms:.3} coverage {cov:.4} radius error {:.4}",
+                m.formation.rms_radius_error_rel.unwrap_or(f64::NAN)
+            );
+            assert!(rms.is_finite() && m.status == "completed");
+        }
     }
 }

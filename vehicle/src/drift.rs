@@ -76,6 +76,11 @@ impl DriftEstimator {
         self.last = None;
     }
 
+    /// Forgets the last command without learning from it.
+    pub fn skip(&mut self) {
+        self.last = None;
+    }
+
     /// Notes the command sent at `tick` from the pose observed then.
     pub fn commanded(&mut self, tick: u64, pos: Vec2, theta: f64, v: f64, omega: f64) {
         let v = if v.is_finite() { v } else { 0.0 };

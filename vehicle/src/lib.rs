@@ -3,6 +3,7 @@
 //! `main.rs` is the adapter.
 
 pub mod drift;
+pub mod nav;
 pub mod onboard;
 pub mod process;
 pub mod pursuit;

@@ -3,6 +3,7 @@
 //! reference loop both drive exactly this.
 
 use crate::drift::DriftEstimator;
+use crate::nav::Navigator;
 use crate::{pursuit_command, PointTracker, Sensor, TrackerGains};
 use fleet_common::control::Setpoint;
 use fleet_common::scenario::Scenario;
@@ -19,6 +20,8 @@ pub struct Onboard {
     last_leader: Option<Vec2>,
     /// The on-board current estimate (`onboard.current_estimate`).
     drift: Option<DriftEstimator>,
+    /// The navigation error (`[navigation]`).
+    nav: Option<Navigator>,
 }
 
 impl Onboard {
@@ -36,12 +39,23 @@ impl Onboard {
             sensor: Sensor::new(&sc.sensor, sc.seed, id),
             last_leader: None,
             drift: sc.onboard.current_estimate.then(|| DriftEstimator::new(sc)),
+            nav: Navigator::new(sc, id),
         }
     }
 
     /// The sensor reading of the true field value at the vehicle.
     pub fn sense(&mut self, true_value: Option<f64>) -> Option<f64> {
         self.sensor.measure(true_value)
+    }
+
+    /// Where the vehicle thinks it is at `tick` when it truly is at
+    /// `truth` (the truth without `[navigation]`). It reports and steers
+    /// from this position.
+    pub fn locate(&mut self, tick: u64, truth: Vec2) -> Vec2 {
+        match &mut self.nav {
+            None => truth,
+            Some(n) => n.locate(tick, truth),
+        }
     }
 
     /// The current the vehicle estimates it drifts in (zero when it does
@@ -66,7 +80,12 @@ impl Onboard {
         let Some(drift) = &mut self.drift else {
             return self.steer(pos, theta, setpoint, Vec2::zeros());
         };
-        drift.observe(tick, pos, theta);
+        // A fix jumps the position estimate: no drift to learn from.
+        if self.nav.as_ref().is_some_and(|n| n.is_fix(tick)) {
+            drift.skip();
+        } else {
+            drift.observe(tick, pos, theta);
+        }
         let c = drift.estimate();
         let (v, w) = self.steer(pos, theta, setpoint, c);
         if let Some(d) = &mut self.drift {

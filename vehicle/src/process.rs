@@ -272,6 +272,7 @@ impl<'a> VehicleProcess<'a> {
         self.pulse.at_tick(f.tick);
         let me = f.vehicles[self.id];
         let m = self.onboard.sense(me.value());
+        let pos = self.onboard.locate(f.tick, Vec2::new(me.x, me.y));
         let report = Report {
             tick: f.tick,
             vehicle: self.id as u32,
@@ -280,8 +281,8 @@ impl<'a> VehicleProcess<'a> {
             } else {
                 0
             },
-            x: me.x,
-            y: me.y,
+            x: pos.x,
+            y: pos.y,
             theta: me.theta,
             measurement: m.unwrap_or(0.0),
         };
@@ -311,9 +312,8 @@ impl<'a> VehicleProcess<'a> {
     /// Steers toward `sp` from truth `f`'s pose and sends the command.
     fn send_command(&mut self, f: &TruthFrame, sp: Option<&Setpoint>) -> Result<(), VehicleError> {
         let me = f.vehicles[self.id];
-        let (v, omega) = self
-            .onboard
-            .command(f.tick, Vec2::new(me.x, me.y), me.theta, sp);
+        let pos = self.onboard.locate(f.tick, Vec2::new(me.x, me.y));
+        let (v, omega) = self.onboard.command(f.tick, pos, me.theta, sp);
         self.p.command.send(&Command {
             tick: f.tick,
             vehicle: self.id as u32,
