@@ -89,12 +89,10 @@ mod tests {
         let mut last = 0.0;
         for tick in 0..1000u64 {
             let truth = v2(tick as f64, 0.0);
-            let e = (n.locate(tick, truth) - truth).norm();
-            assert_eq!(
-                n.locate(tick, truth),
-                truth + (n.locate(tick, truth) - truth)
-            );
-            last = e;
+            let est = n.locate(tick, truth);
+            // Asked again for the same tick: the same answer, no new draw.
+            assert_eq!(n.locate(tick, truth), est);
+            last = (est - truth).norm();
         }
         assert!((last - 9.99).abs() < 1e-9, "{last}");
         let truth = v2(1000.0, 0.0);
