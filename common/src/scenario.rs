@@ -43,6 +43,9 @@ pub struct Scenario {
     /// exactly where it is.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub navigation: Option<NavigationConfig>,
+    /// A field that moves (docs/ocean.md); absent = a frozen field.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field_motion: Option<FieldMotionConfig>,
 }
 
 /// Which field the world serves (docs/architecture.md "Terrain input").
@@ -354,6 +357,7 @@ impl Default for Scenario {
             current: None,
             onboard: OnboardConfig::default(),
             navigation: None,
+            field_motion: None,
         }
     }
 }
@@ -729,6 +733,7 @@ impl Scenario {
         self.validate_beyond_paper()?;
         self.validate_ocean()?;
         self.validate_navigation()?;
+        self.validate_field_motion()?;
         if !(self.tracking.sigmoid_delta > 0.0 && self.tracking.sigmoid_delta < 0.5) {
             return Err(invalid("tracking.sigmoid_delta", "must be in (0, 0.5)"));
         }
@@ -1150,6 +1155,62 @@ impl Scenario {
     }
 }
 
+/// A field that moves rigidly (docs/ocean.md): the field at time t is the
+/// field at time 0 rotated by `rotation_rate · t` about `centre` and then
+/// translated by `velocity · t`: `f(p, t) = f₀(R(-ω t)(p - centre - v t) + centre)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FieldMotionConfig {
+    /// Translation velocity, units/s.
+    pub velocity: [f64; 2],
+    /// Rotation rate, rad/s (> 0 counter-clockwise).
+    pub rotation_rate: f64,
+    /// Centre of the rotation (at time 0).
+    pub centre: [f64; 2],
+}
+
+impl Default for FieldMotionConfig {
+    fn default() -> Self {
+        FieldMotionConfig {
+            velocity: [0.0, 0.0],
+            rotation_rate: 0.0,
+            centre: [0.0, 0.0],
+        }
+    }
+}
+
+impl Scenario {
+    /// The keys of `[field_motion]`.
+    fn validate_field_motion(&self) -> Result<(), ScenarioError> {
+        let Some(m) = &self.field_motion else {
+            return Ok(());
+        };
+        let keys = [
+            ("field_motion.velocity", m.velocity[0]),
+            ("field_motion.velocity", m.velocity[1]),
+            ("field_motion.rotation_rate", m.rotation_rate),
+            ("field_motion.centre", m.centre[0]),
+            ("field_motion.centre", m.centre[1]),
+        ];
+        for (key, v) in keys {
+            if !v.is_finite() {
+                return Err(invalid(key, format!("must be a finite number, got {v}")));
+            }
+        }
+        let speed = m.velocity[0].hypot(m.velocity[1]);
+        if speed >= self.vehicle.v_max {
+            return Err(invalid(
+                "field_motion.velocity",
+                format!(
+                    "a field moving at {speed} units/s outruns the vehicles (vehicle.v_max = {})",
+                    self.vehicle.v_max
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Names of the built-in scenarios.
 pub const BUILTIN_NAMES: [&str; 5] = [
     "paper-fig5a",
@@ -1404,6 +1465,8 @@ mod ocean_tests {
             ),
             ("[onboard]\ncurrent_tau = 0.0", "onboard.current_tau"),
             ("[navigation]\nfix_interval = 0.0", "navigation.fix_interval"),
+            ("[field_motion]\nvelocity = [0.0, 650.0]", "field_motion.velocity"),
+            ("[field_motion]\nrotation_rate = inf", "field_motion.rotation_rate"),
             ("[navigation]\nfix_interval = -5.0", "navigation.fix_interval"),
             ("[navigation]\ndrift_rate = -1.0", "navigation.drift_rate"),
             ("[navigation]\nfix_noise = nan", "navigation.fix_noise"),

@@ -11,12 +11,14 @@
 //!    printed beside them.
 //! 2. Lockstep over IPC writes the same `vehicles.csv` as the reference loop
 //!    with a current on (a tide plus a vortex, the estimate on) and
-//!    navigation error, with and
+//!    navigation error and a moving field, with and
 //!    without a vehicle killed.
 //! 3. Navigation error: exact navigation (no drift, exact fixes) writes
 //!    the same `vehicles.csv` as none; a drift of 1 unit per 100 travelled
 //!    with fixes every 60 s (σ = 2) completes, and its RMS against the
 //!    truth is printed beside shorter fix intervals.
+//! 4. A moving field (ignored: its bounds are not met yet; the figures are
+//!    in docs/ocean.md).
 
 use fleet_common::rundir::Metrics;
 use fleet_common::scenario::{
@@ -137,6 +139,11 @@ fn lockstep_equals_the_reference_loop_in_a_current() {
         fix_interval: 5.0,
         fix_noise: 2.0,
     });
+    sc.field_motion = Some(fleet_common::scenario::FieldMotionConfig {
+        velocity: [-20.0, 15.0],
+        rotation_rate: 0.002,
+        centre: [0.0, 0.0],
+    });
     sc.duration = 40.0;
     sc.name = "current-lockstep".into();
     let file = dir.join("current.toml");
@@ -176,6 +183,7 @@ fn lockstep_equals_the_reference_loop_in_a_current() {
             let mut still = sc.clone();
             still.current = None;
             still.navigation = None;
+            still.field_motion = None;
             let out = dir.join("still");
             let terrain = load_terrain(&still.terrain, Path::new(".")).unwrap();
             run_reference(&still, terrain, &out, &[], |_, _, _| {}).unwrap();
@@ -304,4 +312,56 @@ fn navigation_error_runs_against_the_truth() {
             assert!(rms.is_finite() && m.status == "completed");
         }
     }
+}
+
+/// A field translating at 10 % of the cruise speed (and one turning):
+/// the three strategies with bias correction on, RMS against the isocline
+/// of each tick's time and coverage in the field's frame, beside the static
+/// figures. Asserts the bounds asked of them (RMS ≤ 2 × static, coverage
+/// ≥ 0.98) for the translation; prints the rotation's figures. The bounds
+/// are not met yet (docs/ocean.md "Moving fields": the reconstruction and
+/// the bias-correcting fit still assume a frozen field), hence ignored;
+/// run it with `--ignored` for the figures.
+#[test]
+#[ignore = "not met yet: the reconstruction assumes a frozen field (docs/ocean.md)"]
+fn a_moving_field_is_tracked_by_every_strategy() {
+    use fleet_common::scenario::FieldMotionConfig;
+    let mut table = String::new();
+    let mut failures = Vec::new();
+    for name in ["paper-fig5a", "paper-fig6a", "paper-fig6b"] {
+        let mut base = Scenario::builtin(name).unwrap();
+        base.tracking.bias_correction = true;
+        let (rms0, cov0) = figures(&run(&base, &format!("mf-{name}")));
+        let strategy = base.tracking.strategy.as_str();
+        table += &format!("{strategy:>15} static: RMS {rms0:.3} cov {cov0:.4}\n");
+        for dir_deg in [0.0f64, 135.0, 270.0] {
+            let d = dir_deg.to_radians();
+            let mut sc = base.clone();
+            sc.field_motion = Some(FieldMotionConfig {
+                velocity: [0.1 * CRUISE * d.cos(), 0.1 * CRUISE * d.sin()],
+                ..FieldMotionConfig::default()
+            });
+            let (rms, cov) = figures(&run(&sc, &format!("mf-{name}-{dir_deg}")));
+            table += &format!(
+                "{strategy:>15} moving 10 % toward {dir_deg:>3}°: RMS {rms:.3} ({:.2}×) cov {cov:.4}\n",
+                rms / rms0
+            );
+            if !(rms <= 2.0 * rms0 && cov >= 0.98) {
+                failures.push(format!("{strategy} {dir_deg}°"));
+            }
+        }
+        let mut sc = base.clone();
+        sc.field_motion = Some(FieldMotionConfig {
+            rotation_rate: 0.01,
+            centre: [0.0, 0.0],
+            ..FieldMotionConfig::default()
+        });
+        let (rms, cov) = figures(&run(&sc, &format!("mf-{name}-rot")));
+        table += &format!(
+            "{strategy:>15} turning 0.01 rad/s about the origin: RMS {rms:.3} ({:.2}×) cov {cov:.4}\n",
+            rms / rms0
+        );
+    }
+    println!("{table}");
+    assert!(failures.is_empty(), "failed: {failures:?}\n{table}");
 }

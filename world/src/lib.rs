@@ -11,6 +11,7 @@ pub mod error;
 pub mod geotiff;
 mod inputs;
 pub mod metrics;
+pub mod motion;
 pub mod process;
 pub mod rundir;
 pub mod sim;

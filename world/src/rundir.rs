@@ -56,6 +56,7 @@ pub struct RunRecorder {
     metrics: MetricsAccumulator,
     ticks: u64,
     dt: f64,
+    motion: Option<crate::motion::FieldMotion>,
 }
 
 impl RunRecorder {
@@ -74,6 +75,10 @@ impl RunRecorder {
             metrics: MetricsAccumulator::new(sc.formation.radius),
             ticks: 0,
             dt: sc.dt,
+            motion: sc
+                .field_motion
+                .as_ref()
+                .map(crate::motion::FieldMotion::new),
         })
     }
 
@@ -88,11 +93,16 @@ impl RunRecorder {
         let t = tick as f64 * self.dt;
         self.csv.vehicles(t, vehicles)?;
         let keeping = f.phase == fleet_common::control::Phase::Keeping as u32;
+        // A moving field: the centre in the field's own frame.
+        let centre = match &self.motion {
+            None => f.centroid,
+            Some(m) => m.to_field(f.centroid, t),
+        };
         let (d, le) = self.metrics.tick(
             &self.truth,
             &self.terrain,
             t,
-            f.centroid,
+            centre,
             f.radius_error,
             f.angle_error,
             keeping,

@@ -5,6 +5,7 @@ use crate::asc::{AscGrid, GridError};
 use crate::current::Current;
 use crate::dynamics::{step_exact, Limits, Pose};
 use crate::geotiff;
+use crate::motion::FieldMotion;
 use crate::terrain::{Rugged, Terrain};
 use fleet_common::geom::v2;
 use fleet_common::rng::Rng;
@@ -102,6 +103,8 @@ pub struct World {
     dt: f64,
     /// The current the vehicles drift in (None: still water).
     current: Option<Current>,
+    /// The field's motion (None: frozen).
+    motion: Option<FieldMotion>,
     /// Ticks integrated so far: the world's time is `steps · dt`.
     steps: u64,
 }
@@ -122,6 +125,7 @@ impl World {
             },
             dt: sc.dt,
             current: sc.current.as_ref().map(Current::new),
+            motion: sc.field_motion.as_ref().map(FieldMotion::new),
             steps: 0,
         }
     }
@@ -138,8 +142,11 @@ impl World {
 
     /// The field value at vehicle i (None on land or outside the terrain).
     pub fn reading(&self, i: usize) -> Option<f64> {
-        let p = self.poses[i];
-        self.terrain.value(v2(p.x, p.y))
+        let p = v2(self.poses[i].x, self.poses[i].y);
+        match &self.motion {
+            None => self.terrain.value(p),
+            Some(m) => self.terrain.value(m.to_field(p, self.time())),
+        }
     }
 
     /// Integrates one tick. `commands[i]` is None for a vehicle that sent

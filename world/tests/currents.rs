@@ -187,3 +187,48 @@ fn still_water_moves_exactly_as_before() {
     }
     assert_eq!(w.poses, poses);
 }
+
+#[test]
+fn a_moving_fields_isocline_at_t_is_the_transformed_isocline_at_0() {
+    use fleet_common::scenario::FieldMotionConfig;
+    use fleet_world::metrics::TrueIsocline;
+    use fleet_world::motion::FieldMotion;
+    let cfg = FieldMotionConfig {
+        velocity: [40.0, -25.0],
+        rotation_rate: 0.02,
+        centre: [-1000.0, 500.0],
+    };
+    let mut sc = Scenario::builtin("paper-fig5a").unwrap();
+    sc.field_motion = Some(cfg.clone());
+    sc.validate().unwrap();
+    let mut w = World::new(&sc, Terrain::Hills);
+    for _ in 0..2500 {
+        w.step(&vec![None; w.poses.len()]);
+    }
+    let t = w.time();
+    let m = FieldMotion::new(&cfg);
+    let iso = TrueIsocline::extract(&Terrain::Hills, sc.level);
+    let mut checked = 0;
+    for line in iso.lines() {
+        for q in line.points.iter().step_by(25) {
+            // The point of the isocline at time 0, carried to time t, reads
+            // there what it read at time 0.
+            let p = m.from_field(*q, t);
+            w.poses[0].x = p.x;
+            w.poses[0].y = p.y;
+            let now = w.reading(0).unwrap();
+            let then = Terrain::Hills.value(*q).unwrap();
+            assert!(
+                (now - then).abs() < 1e-6 * then.abs().max(1.0),
+                "{now} vs {then}"
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 10);
+    // And the field did move: the same place reads otherwise.
+    let q = iso.lines()[0].points[0];
+    w.poses[0].x = q.x;
+    w.poses[0].y = q.y;
+    assert!((w.reading(0).unwrap() - sc.level).abs() > 1.0);
+}
