@@ -11,6 +11,7 @@
 //! Same scenario and seed ⇒ the same `vehicles.csv` as the IPC fleet in
 //! lockstep mode, byte for byte.
 
+use crate::links::{Links, Truth};
 use fleet_common::control::Setpoint;
 use fleet_common::geom::v2;
 use fleet_common::rundir::{Metrics, RunDirError};
@@ -45,6 +46,8 @@ pub struct RefSim {
     located: Vec<fleet_common::Vec2>,
     /// This tick's rows (after `step`).
     pub rows: Vec<VehicleRow>,
+    /// The acoustic links (docs/comms.md); `None` for ideal links.
+    pub links: Option<Links>,
 }
 
 impl RefSim {
@@ -64,7 +67,27 @@ impl RefSim {
             commands: vec![None; n],
             located: vec![fleet_common::Vec2::zeros(); n],
             rows: Vec::with_capacity(n),
+            links: None,
         }
+        .with_links(sc)
+    }
+
+    fn with_links(mut self, sc: &Scenario) -> Self {
+        let start: Vec<Truth> = self
+            .world
+            .poses
+            .iter()
+            .map(|p| Truth {
+                alive: true,
+                pos: v2(p.x, p.y),
+                theta: p.theta,
+                v: 0.0,
+                omega: 0.0,
+                measurement: None,
+            })
+            .collect();
+        self.links = Links::new(sc, &start);
+        self
     }
 
     /// Runs one tick up to (not including) the world's integration; the
@@ -104,13 +127,41 @@ impl RefSim {
                 alive,
             });
         }
+        let mut truth = Vec::new();
+        if let Some(links) = &mut self.links {
+            truth = (0..n)
+                .map(|i| {
+                    let p = self.world.poses[i];
+                    let (v, omega) = self.commands[i]
+                        .map(|(v, w)| self.limits.apply(v, w))
+                        .unwrap_or((0.0, 0.0));
+                    Truth {
+                        alive: self.world.alive[i],
+                        pos: v2(p.x, p.y),
+                        theta: p.theta,
+                        v,
+                        omega,
+                        measurement: self.rows[i].measured,
+                    }
+                })
+                .collect();
+            self.reports = links.reports(self.tick, &truth);
+        }
         let (setpoints, status) = self.coordinator.step(self.tick, &self.reports);
+        let held = match &mut self.links {
+            Some(links) => links.setpoints(self.tick, &setpoints, &truth),
+            None => Vec::new(),
+        };
         for i in 0..n {
             self.commands[i] = None;
             if !self.world.alive[i] {
                 continue;
             }
-            let sp: Option<&Setpoint> = setpoints.iter().find(|s| s.0 == i).map(|s| &s.1);
+            let sp: Option<&Setpoint> = if self.links.is_some() {
+                held.get(i).and_then(|h| h.as_ref())
+            } else {
+                setpoints.iter().find(|s| s.0 == i).map(|s| &s.1)
+            };
             let p = self.world.poses[i];
             let cmd = self.vehicles[i].command(self.tick, self.located[i], p.theta, sp);
             self.commands[i] = Some(cmd);
@@ -142,7 +193,8 @@ pub fn formation_row(status: &Status) -> FormationRow {
     }
 }
 
-/// Runs the whole scenario in-process and writes the run directory `out`.
+/// Runs the whole scenario in-process and writes the run directory `out`;
+/// SIGINT or SIGTERM stops it early, with status `interrupted`.
 /// `watch` is called after every tick with (tick, the coordinator's
 /// status, the centre's distance to the isocline).
 pub fn run_reference(
@@ -156,7 +208,13 @@ pub fn run_reference(
     let mut sim = RefSim::new(sc, terrain.clone());
     let mut rec = RunRecorder::create(out, sc, &terrain)?;
     let mut tick_loop = None;
+    let mut interrupted = false;
     for tick in 0..sc.ticks() {
+        // SIGINT or SIGTERM ends the run where it is; its files stay.
+        if tick.is_multiple_of(64) && fleet_common::ipc::termination_requested() {
+            interrupted = true;
+            break;
+        }
         if tick == 1 {
             tick_loop = Some(Instant::now());
         }
@@ -175,7 +233,12 @@ pub fn run_reference(
         wall_time_s: wall.elapsed().as_secs_f64(),
         started: sc.vehicles,
         final_active: sim.world.alive.iter().filter(|a| **a).count(),
-        status: "completed".into(),
+        status: if interrupted {
+            "interrupted"
+        } else {
+            "completed"
+        }
+        .into(),
         tick_loop_s: tick_loop.map(|t| t.elapsed().as_secs_f64()),
     };
     rec.finish(sc, &info)

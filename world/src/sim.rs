@@ -37,14 +37,92 @@ pub fn load_terrain(cfg: &TerrainConfig, base_dir: &Path) -> Result<Terrain, Gri
                 base_dir.join(p)
             };
             let grid = if geotiff::is_geotiff_path(&p) {
-                geotiff::load(&p)?.grid
+                geotiff::load_with_origin(&p, cfg.origin)?.grid
             } else {
-                AscGrid::load(&p)?
+                load_asc(&p, cfg.origin)?
             };
+            if cfg.origin.is_some() && grid.plane.is_none() {
+                return Err(GridError::Geographic {
+                    path: p.display().to_string(),
+                    reason: "terrain.origin (--origin) is for grids in longitude and latitude; \
+                             this one is in metres"
+                        .into(),
+                });
+            }
             Terrain::Grid(Arc::new(grid))
         }
     };
     Ok(t.affine(cfg.scale, cfg.offset))
+}
+
+/// An ESRI ASCII grid; with a `.prj` beside it (same stem) whose CRS is
+/// geographic (`GEOGCS[…]`, `GEOGCRS[…]`), its header is in degrees
+/// (`xllcorner` a longitude, `yllcorner` a latitude, `cellsize` in degrees
+/// of both) and the grid is projected onto
+/// the tangent plane at `origin` (default its centre), as a geographic
+/// GeoTIFF is. Without a `.prj`, a header that looks like degrees is
+/// warned about: it runs in the file's units as they are.
+fn load_asc(p: &Path, origin: Option<[f64; 2]>) -> Result<AscGrid, GridError> {
+    let grid = AscGrid::load(p)?;
+    let prj = p.with_extension("prj");
+    let shown = || p.display().to_string();
+    let Ok(wkt) = std::fs::read_to_string(&prj) else {
+        let (w, s) = (grid.x0, grid.y0);
+        let (e, n) = (
+            w + grid.cellsize * (grid.ncols - 1) as f64,
+            s + grid.cellsize * (grid.nrows - 1) as f64,
+        );
+        if grid.cellsize < 0.1 && w >= -180.0 && e <= 360.0 && s >= -90.0 && n <= 90.0 {
+            tracing::warn!(
+                "{}: its coordinates look like degrees (x {w:.4} to {e:.4}, y {s:.4} to {n:.4},                  cells of {}) but nothing says so: they are taken as metres. If they are                  longitude and latitude, put a {} with GEOGCS[\"WGS 84\", …] beside it",
+                shown(),
+                grid.cellsize,
+                prj.display()
+            );
+        }
+        return Ok(grid);
+    };
+    let head = wkt.trim_start().to_ascii_uppercase();
+    if head.starts_with("PROJCS") || head.starts_with("PROJCRS") {
+        return Ok(grid);
+    }
+    if !(head.starts_with("GEOGCS") || head.starts_with("GEOGCRS")) {
+        return Err(GridError::Geographic {
+            path: prj.display().to_string(),
+            reason: "expected a WKT coordinate system, GEOGCS[…] (longitude and latitude) or \
+                     PROJCS[…] (metres)"
+                .into(),
+        });
+    }
+    let src = AscGrid::from_parts(
+        grid.ncols,
+        grid.nrows,
+        1.0,
+        (0.0, 0.0),
+        grid.nodata,
+        grid.values().to_vec(),
+        &grid.name,
+    );
+    let (projected, plane) = geotiff::project_geographic(
+        &src,
+        (grid.x0, grid.y0),
+        (grid.cellsize, grid.cellsize),
+        &grid.name,
+        origin,
+    )
+    .map_err(|reason| GridError::Geographic {
+        path: shown(),
+        reason,
+    })?;
+    tracing::info!(
+        grid = grid.name,
+        origin_lat_deg = plane.origin_lat_deg,
+        origin_lon_deg = plane.origin_lon_deg,
+        cellsize_m = projected.cellsize,
+        projection_error_m = plane.projection_error_m,
+        "geographic grid (.prj) projected onto the local tangent plane"
+    );
+    Ok(projected)
 }
 
 /// Start poses: N positions uniform in the disc of radius `start.spread`
@@ -87,6 +165,52 @@ pub fn check_start(sc: &Scenario, terrain: &Terrain) -> Result<(), ScenarioError
                 ),
             });
         }
+    }
+    Ok(())
+}
+
+/// The range of the true field over its bounds, sampled on the grid that
+/// the true isocline is traced on; `None` when no sample is in water.
+pub fn value_range(terrain: &Terrain) -> Option<(f64, f64)> {
+    let b = terrain.bounds();
+    let h = terrain.truth_spacing();
+    let nx = ((b.max.x - b.min.x) / h).floor() as usize + 1;
+    let ny = ((b.max.y - b.min.y) / h).floor() as usize + 1;
+    let mut range: Option<(f64, f64)> = None;
+    for j in 0..ny {
+        for i in 0..nx {
+            let p = v2(b.min.x + i as f64 * h, b.min.y + j as f64 * h);
+            if let Some(f) = terrain.truth_value(p) {
+                let r = range.get_or_insert((f, f));
+                r.0 = r.0.min(f);
+                r.1 = r.1.max(f);
+            }
+        }
+    }
+    range
+}
+
+/// A level the field takes somewhere in water: outside the field's range
+/// there is no isocline to track, and a run would end without contact.
+pub fn check_level(sc: &Scenario, terrain: &Terrain) -> Result<(), ScenarioError> {
+    let Some((lo, hi)) = value_range(terrain) else {
+        return Err(ScenarioError::Invalid {
+            key: "terrain".into(),
+            reason: format!(
+                "terrain `{}` has no water (every cell is NODATA)",
+                terrain.name()
+            ),
+        });
+    };
+    if !(lo < sc.level && sc.level < hi) {
+        return Err(ScenarioError::Invalid {
+            key: "level".into(),
+            reason: format!(
+                "{} is outside the range of terrain `{}` in water, {lo} to {hi}: it has no isocline there",
+                sc.level,
+                terrain.name()
+            ),
+        });
     }
     Ok(())
 }
