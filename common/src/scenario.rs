@@ -33,6 +33,19 @@ pub struct Scenario {
     pub sensor: SensorConfig,
     pub formation: FormationConfig,
     pub tracking: TrackingConfig,
+    /// The water's motion (docs/ocean.md); absent = still water.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub current: Option<CurrentConfig>,
+    /// On-board options beyond the paper (docs/ocean.md); all off by default.
+    #[serde(skip_serializing_if = "OnboardConfig::is_default")]
+    pub onboard: OnboardConfig,
+    /// Navigation error (docs/ocean.md); absent = every vehicle knows
+    /// exactly where it is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub navigation: Option<NavigationConfig>,
+    /// A field that moves (docs/ocean.md); absent = a frozen field.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field_motion: Option<FieldMotionConfig>,
     /// The links between vehicles and coordinator (docs/comms.md); absent =
     /// `ideal`, today's immediate lossless links.
     #[serde(skip_serializing_if = "CommsConfig::is_default")]
@@ -350,6 +363,10 @@ impl Default for Scenario {
             sensor: SensorConfig::default(),
             formation: FormationConfig::default(),
             tracking: TrackingConfig::default(),
+            current: None,
+            onboard: OnboardConfig::default(),
+            navigation: None,
+            field_motion: None,
             comms: CommsConfig::default(),
         }
     }
@@ -774,6 +791,9 @@ impl Scenario {
             ));
         }
         self.validate_beyond_paper()?;
+        self.validate_ocean()?;
+        self.validate_navigation()?;
+        self.validate_field_motion()?;
         self.validate_comms()?;
         if !(self.tracking.sigmoid_delta > 0.0 && self.tracking.sigmoid_delta < 0.5) {
             return Err(invalid("tracking.sigmoid_delta", "must be in (0, 0.5)"));
@@ -893,6 +913,362 @@ impl Scenario {
         s.tracking.control = ControlForm::Paper;
         s.name = name.to_string();
         Some(s)
+    }
+}
+
+/// The water's motion, the sum of a steady uniform part and optional tidal,
+/// vortex and shear parts (docs/ocean.md). The world moves every vehicle by
+/// its through-water motion plus this current; the vehicles are not told.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CurrentConfig {
+    /// Steady uniform current (east, north), units/s.
+    pub velocity: [f64; 2],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tidal: Option<TidalCurrent>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub vortex: Option<VortexCurrent>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shear: Option<ShearCurrent>,
+}
+
+impl Default for CurrentConfig {
+    fn default() -> Self {
+        CurrentConfig {
+            velocity: [0.0, 0.0],
+            tidal: None,
+            vortex: None,
+            shear: None,
+        }
+    }
+}
+
+/// A spatially uniform tidal stream:
+/// `amplitude · cos(2π t / period + phase) · (cos direction, sin direction)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TidalCurrent {
+    /// Direction of the flood stream, rad (0 = +x, counter-clockwise).
+    pub direction: f64,
+    /// Peak speed, units/s.
+    pub amplitude: f64,
+    /// Period, s (> 0).
+    pub period: f64,
+    /// Phase at t = 0, rad.
+    #[serde(default)]
+    pub phase: f64,
+}
+
+/// A Lamb–Oseen vortex: azimuthal speed
+/// `speed · (r_m/r)(1 - e^{-α r²/r_m²}) / (1 - e^{-α})`, α = 1.25643, which
+/// peaks at exactly `speed` on the circle of radius `radius` = r_m and falls
+/// off as 1/r outside it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VortexCurrent {
+    pub centre: [f64; 2],
+    /// Peak azimuthal speed, units/s; > 0 turns counter-clockwise.
+    pub speed: f64,
+    /// Radius of the peak, units (> 0).
+    pub radius: f64,
+}
+
+/// A shear layer: flow along `direction` at `speed · tanh(η / width)`, η
+/// the signed distance from the line through `centre` along `direction`
+/// (positive on its left).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShearCurrent {
+    /// Direction of the flow on the left of the line, rad.
+    pub direction: f64,
+    /// Speed far from the line, units/s.
+    pub speed: f64,
+    pub centre: [f64; 2],
+    /// Half-width of the layer, units (> 0).
+    pub width: f64,
+}
+
+impl CurrentConfig {
+    /// An upper bound of the current's speed anywhere, at any time.
+    pub fn max_speed(&self) -> f64 {
+        let [u, v] = self.velocity;
+        (u * u + v * v).sqrt()
+            + self.tidal.as_ref().map_or(0.0, |t| t.amplitude.abs())
+            + self.vortex.as_ref().map_or(0.0, |w| w.speed.abs())
+            + self.shear.as_ref().map_or(0.0, |s| s.speed.abs())
+    }
+}
+
+/// Vehicle software beyond the paper (docs/ocean.md). Every option is off
+/// by default: the vehicles then run the paper's controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OnboardConfig {
+    /// Estimate the current from the drift between the motion the vehicle
+    /// commanded and the motion it observed, and track the leader through
+    /// the water (`fleet_vehicle::drift`).
+    pub current_estimate: bool,
+    /// Time constant of the current estimate's low-pass filter, s.
+    pub current_tau: f64,
+}
+
+impl Default for OnboardConfig {
+    fn default() -> Self {
+        OnboardConfig {
+            current_estimate: false,
+            current_tau: 0.5,
+        }
+    }
+}
+
+impl OnboardConfig {
+    pub fn is_default(&self) -> bool {
+        *self == OnboardConfig::default()
+    }
+}
+
+impl Scenario {
+    /// The keys of `[current]` and `[onboard]`.
+    fn validate_ocean(&self) -> Result<(), ScenarioError> {
+        let o = &self.onboard;
+        if !(o.current_tau.is_finite() && o.current_tau > 0.0) {
+            return Err(invalid(
+                "onboard.current_tau",
+                format!("must be a finite number > 0, got {}", o.current_tau),
+            ));
+        }
+        let Some(c) = &self.current else {
+            return Ok(());
+        };
+        let mut finite: Vec<(&str, f64)> = vec![
+            ("current.velocity", c.velocity[0]),
+            ("current.velocity", c.velocity[1]),
+        ];
+        if let Some(t) = &c.tidal {
+            finite.extend([
+                ("current.tidal.direction", t.direction),
+                ("current.tidal.amplitude", t.amplitude),
+                ("current.tidal.period", t.period),
+                ("current.tidal.phase", t.phase),
+            ]);
+        }
+        if let Some(w) = &c.vortex {
+            finite.extend([
+                ("current.vortex.centre", w.centre[0]),
+                ("current.vortex.centre", w.centre[1]),
+                ("current.vortex.speed", w.speed),
+                ("current.vortex.radius", w.radius),
+            ]);
+        }
+        if let Some(s) = &c.shear {
+            finite.extend([
+                ("current.shear.direction", s.direction),
+                ("current.shear.speed", s.speed),
+                ("current.shear.centre", s.centre[0]),
+                ("current.shear.centre", s.centre[1]),
+                ("current.shear.width", s.width),
+            ]);
+        }
+        for (key, v) in finite {
+            if !v.is_finite() {
+                return Err(invalid(key, format!("must be a finite number, got {v}")));
+            }
+        }
+        let mut positive: Vec<(&str, f64)> = Vec::new();
+        if let Some(t) = &c.tidal {
+            positive.push(("current.tidal.period", t.period));
+        }
+        if let Some(w) = &c.vortex {
+            positive.push(("current.vortex.radius", w.radius));
+        }
+        if let Some(s) = &c.shear {
+            positive.push(("current.shear.width", s.width));
+        }
+        for (key, v) in positive {
+            if v <= 0.0 {
+                return Err(invalid(key, format!("must be > 0, got {v}")));
+            }
+        }
+        if let Some(t) = &c.tidal {
+            if t.amplitude < 0.0 {
+                return Err(invalid(
+                    "current.tidal.amplitude",
+                    format!(
+                        "must be ≥ 0 (reverse the stream with `phase` or `direction`), got {}",
+                        t.amplitude
+                    ),
+                ));
+            }
+        }
+        // A vehicle must be able to make way against the current.
+        let v_max = self.vehicle.v_max;
+        let [u, v] = c.velocity;
+        let parts = [
+            ("current.velocity", (u * u + v * v).sqrt()),
+            (
+                "current.tidal.amplitude",
+                c.tidal.as_ref().map_or(0.0, |t| t.amplitude.abs()),
+            ),
+            (
+                "current.vortex.speed",
+                c.vortex.as_ref().map_or(0.0, |w| w.speed.abs()),
+            ),
+            (
+                "current.shear.speed",
+                c.shear.as_ref().map_or(0.0, |s| s.speed.abs()),
+            ),
+        ];
+        for (key, speed) in parts {
+            if speed >= v_max {
+                return Err(invalid(
+                    key,
+                    format!(
+                        "a current of {speed} units/s is not slower than the vehicles \
+                         (vehicle.v_max = {v_max}): they could not make way against it"
+                    ),
+                ));
+            }
+        }
+        if c.max_speed() >= v_max {
+            return Err(invalid(
+                "current",
+                format!(
+                    "the parts of the current add up to {} units/s, not slower than the \
+                     vehicles (vehicle.v_max = {v_max})",
+                    c.max_speed()
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Navigation error (docs/ocean.md): each vehicle's position estimate
+/// drifts from the truth and is reset by fixes. Vehicles and coordinator act
+/// on the estimates; readings are taken where the vehicle is; the metrics
+/// use the truth.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NavigationConfig {
+    /// Random-walk drift, units/√s (per axis).
+    pub drift_rate: f64,
+    /// Dead-reckoning drift as a fraction of the distance travelled, along
+    /// a direction drawn afresh at every fix.
+    pub drift_fraction: f64,
+    /// Time between position fixes, s (> 0).
+    pub fix_interval: f64,
+    /// Standard deviation of a fix's error, units (per axis).
+    pub fix_noise: f64,
+}
+
+impl Default for NavigationConfig {
+    fn default() -> Self {
+        NavigationConfig {
+            drift_rate: 0.0,
+            drift_fraction: 0.0,
+            fix_interval: 60.0,
+            fix_noise: 0.0,
+        }
+    }
+}
+
+impl Scenario {
+    /// The keys of `[navigation]`.
+    fn validate_navigation(&self) -> Result<(), ScenarioError> {
+        let Some(n) = &self.navigation else {
+            return Ok(());
+        };
+        let keys = [
+            ("navigation.drift_rate", n.drift_rate),
+            ("navigation.drift_fraction", n.drift_fraction),
+            ("navigation.fix_noise", n.fix_noise),
+        ];
+        for (key, v) in keys {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid(
+                    key,
+                    format!("must be a finite number ≥ 0, got {v}"),
+                ));
+            }
+        }
+        if !(n.fix_interval.is_finite() && n.fix_interval > 0.0) {
+            return Err(invalid(
+                "navigation.fix_interval",
+                format!(
+                    "must be a finite number of seconds > 0, got {}",
+                    n.fix_interval
+                ),
+            ));
+        }
+        if n.fix_interval < self.dt {
+            return Err(invalid(
+                "navigation.fix_interval",
+                format!(
+                    "{} s is shorter than a tick (dt = {} s)",
+                    n.fix_interval, self.dt
+                ),
+            ));
+        }
+        if n.drift_fraction >= 1.0 {
+            return Err(invalid("navigation.drift_fraction", "must be < 1"));
+        }
+        Ok(())
+    }
+}
+
+/// A field that moves rigidly (docs/ocean.md): the field at time t is the
+/// field at time 0 rotated by `rotation_rate · t` about `centre` and then
+/// translated by `velocity · t`: `f(p, t) = f₀(R(-ω t)(p - centre - v t) + centre)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FieldMotionConfig {
+    /// Translation velocity, units/s.
+    pub velocity: [f64; 2],
+    /// Rotation rate, rad/s (> 0 counter-clockwise).
+    pub rotation_rate: f64,
+    /// Centre of the rotation (at time 0).
+    pub centre: [f64; 2],
+}
+
+impl Default for FieldMotionConfig {
+    fn default() -> Self {
+        FieldMotionConfig {
+            velocity: [0.0, 0.0],
+            rotation_rate: 0.0,
+            centre: [0.0, 0.0],
+        }
+    }
+}
+
+impl Scenario {
+    /// The keys of `[field_motion]`.
+    fn validate_field_motion(&self) -> Result<(), ScenarioError> {
+        let Some(m) = &self.field_motion else {
+            return Ok(());
+        };
+        let keys = [
+            ("field_motion.velocity", m.velocity[0]),
+            ("field_motion.velocity", m.velocity[1]),
+            ("field_motion.rotation_rate", m.rotation_rate),
+            ("field_motion.centre", m.centre[0]),
+            ("field_motion.centre", m.centre[1]),
+        ];
+        for (key, v) in keys {
+            if !v.is_finite() {
+                return Err(invalid(key, format!("must be a finite number, got {v}")));
+            }
+        }
+        let speed = m.velocity[0].hypot(m.velocity[1]);
+        if speed >= self.vehicle.v_max {
+            return Err(invalid(
+                "field_motion.velocity",
+                format!(
+                    "a field moving at {speed} units/s outruns the vehicles (vehicle.v_max = {})",
+                    self.vehicle.v_max
+                ),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -1524,5 +1900,111 @@ mod tests {
         // N = 4: π/(8 sin(π/4)) = π/(4√2)
         let r = Scenario::critical_pursuit_ratio(4);
         assert!((r - std::f64::consts::PI / (4.0 * 2f64.sqrt())).abs() < 1e-12);
+    }
+}
+
+#[cfg(test)]
+mod ocean_tests {
+    use super::*;
+
+    fn rejected_key(text: &str) -> String {
+        match Scenario::from_toml(text) {
+            Err(ScenarioError::Invalid { key, reason }) => {
+                let msg = format!("`{key}`: {reason}");
+                assert!(msg.contains(&key), "{msg}");
+                key
+            }
+            other => panic!("expected an Invalid error for {text:?}, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn no_current_by_default_and_the_toml_is_unchanged() {
+        let s = Scenario::default();
+        assert!(s.current.is_none());
+        assert!(!s.onboard.current_estimate);
+        let t = s.to_toml();
+        assert!(!t.contains("current") && !t.contains("onboard"), "{t}");
+    }
+
+    #[test]
+    fn current_sections_round_trip() {
+        let text = "[onboard]\ncurrent_estimate = true\n\
+                    [current]\nvelocity = [10.0, -20.0]\n\
+                    [current.tidal]\ndirection = 1.0\namplitude = 50.0\nperiod = 20.0\n\
+                    [current.vortex]\ncentre = [0.0, 0.0]\nspeed = 30.0\nradius = 500.0\n\
+                    [current.shear]\ndirection = 0.5\nspeed = 20.0\ncentre = [1.0, 2.0]\nwidth = 100.0\n";
+        let s = Scenario::from_toml(text).unwrap();
+        let c = s.current.as_ref().unwrap();
+        assert_eq!(c.velocity, [10.0, -20.0]);
+        assert_eq!(c.tidal.as_ref().unwrap().phase, 0.0);
+        assert!(s.onboard.current_estimate);
+        assert_eq!(Scenario::from_toml(&s.to_toml()).unwrap(), s);
+    }
+
+    #[test]
+    fn bad_currents_name_their_key() {
+        let cases = [
+            ("[current]\nvelocity = [600.0, 0.0]", "current.velocity"),
+            ("[current]\nvelocity = [nan, 0.0]", "current.velocity"),
+            (
+                "[current.tidal]\ndirection = 0.0\namplitude = 50.0\nperiod = -3.0",
+                "current.tidal.period",
+            ),
+            (
+                "[current.tidal]\ndirection = 0.0\namplitude = 50.0\nperiod = 0.0",
+                "current.tidal.period",
+            ),
+            (
+                "[current.tidal]\ndirection = 0.0\namplitude = -5.0\nperiod = 10.0",
+                "current.tidal.amplitude",
+            ),
+            (
+                "[current.tidal]\ndirection = 0.0\namplitude = 700.0\nperiod = 10.0",
+                "current.tidal.amplitude",
+            ),
+            (
+                "[current.vortex]\ncentre = [0.0, 0.0]\nspeed = 30.0\nradius = 0.0",
+                "current.vortex.radius",
+            ),
+            (
+                "[current.vortex]\ncentre = [0.0, 0.0]\nspeed = -650.0\nradius = 10.0",
+                "current.vortex.speed",
+            ),
+            (
+                "[current.shear]\ndirection = 0.0\nspeed = 20.0\ncentre = [0.0, 0.0]\nwidth = -1.0",
+                "current.shear.width",
+            ),
+            (
+                "[current]\nvelocity = [300.0, 0.0]\n[current.tidal]\ndirection = 0.0\namplitude = 300.0\nperiod = 10.0",
+                "current",
+            ),
+            ("[onboard]\ncurrent_tau = 0.0", "onboard.current_tau"),
+            ("[navigation]\nfix_interval = 0.0", "navigation.fix_interval"),
+            ("[field_motion]\nvelocity = [0.0, 650.0]", "field_motion.velocity"),
+            ("[field_motion]\nrotation_rate = inf", "field_motion.rotation_rate"),
+            ("[navigation]\nfix_interval = -5.0", "navigation.fix_interval"),
+            ("[navigation]\ndrift_rate = -1.0", "navigation.drift_rate"),
+            ("[navigation]\nfix_noise = nan", "navigation.fix_noise"),
+        ];
+        for (text, key) in cases {
+            assert_eq!(rejected_key(text), key, "{text}");
+        }
+        // A slower vehicle makes the same current too fast.
+        assert_eq!(
+            rejected_key("[vehicle]\nv_max = 50.0\n[current]\nvelocity = [0.0, 60.0]"),
+            "current.velocity"
+        );
+        // Missing and unknown keys are parse errors naming the key.
+        for (text, word) in [
+            (
+                "[current.tidal]\ndirection = 0.0\namplitude = 5.0",
+                "period",
+            ),
+            ("[current]\nspeed = 3.0", "speed"),
+        ] {
+            let err = Scenario::from_toml(text).unwrap_err().to_string();
+            assert!(err.contains(word), "{err}");
+        }
     }
 }

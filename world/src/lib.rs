@@ -5,11 +5,13 @@
 pub mod asc;
 pub mod bus;
 pub mod contour;
+pub mod current;
 pub mod dynamics;
 pub mod error;
 pub mod geotiff;
 mod inputs;
 pub mod metrics;
+pub mod motion;
 pub mod process;
 pub mod rundir;
 pub mod sim;
