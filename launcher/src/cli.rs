@@ -45,6 +45,10 @@ pub enum Sub {
     /// radius, gradient-kf) on the same scenarios and seeds; writes
     /// comparison.md and comparison.svg.
     Compare(super::compare::CompareArgs),
+    /// Run a campaign: a base scenario over axes of scenario keys × seeds,
+    /// in parallel; writes runs.csv, summary.csv and report.md
+    /// (docs/campaigns.md). `sweep merge DIR... --out DIR` joins shards.
+    Sweep(super::sweep::SweepArgs),
     /// The echo peer of the bench's round-trip measurement.
     #[command(hide = true)]
     BenchEcho {

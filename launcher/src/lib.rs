@@ -2,7 +2,7 @@
 //! line into one validated scenario, starts the fleet's processes (or runs
 //! the in-process reference loop), shows progress, injects faults, stops
 //! everything cleanly, writes the summary and the plots, and hosts the
-//! `compare` and `bench` commands.
+//! `compare`, `sweep` and `bench` commands.
 
 pub mod bench;
 pub mod cli;
@@ -17,4 +17,5 @@ pub mod report;
 pub mod run;
 pub mod skeleton;
 pub mod supervise;
+pub mod sweep;
 pub mod targets;

@@ -34,6 +34,7 @@ fn main() {
                 std::process::exit(2);
             }
         },
+        Some(Sub::Sweep(a)) => std::process::exit(fleet_launcher::sweep::main(&a)),
         None => {}
     }
     let plan = match plan(&cli.run) {

@@ -136,6 +136,16 @@ pub fn formation_row(status: &Status) -> FormationRow {
     }
 }
 
+/// What the reference loop leaves on disk.
+#[derive(Debug, Clone, Copy)]
+pub enum Record<'a> {
+    /// The run directory's per-tick CSVs and `metrics.json`.
+    Files(&'a Path),
+    /// Nothing: the same metrics, no row formatted (campaigns keeping
+    /// summaries only).
+    MetricsOnly,
+}
+
 /// Runs the whole scenario in-process and writes the run directory `out`.
 /// `watch` is called after every tick with (tick, the coordinator's
 /// status, the centre's distance to the isocline).
@@ -146,9 +156,28 @@ pub fn run_reference(
     kills: &[RefKill],
     mut watch: impl FnMut(u64, &Status, f64),
 ) -> Result<Metrics, RunDirError> {
+    let m = run_reference_to(sc, terrain, Record::Files(out), kills, |t, s, d| {
+        watch(t, s, d);
+        true
+    })?;
+    Ok(m.expect("never stopped"))
+}
+
+/// [`run_reference`] recording as `record` says; `watch` returns false to
+/// stop the run (then `Ok(None)`, and a run directory is left incomplete).
+pub fn run_reference_to(
+    sc: &Scenario,
+    terrain: Terrain,
+    record: Record<'_>,
+    kills: &[RefKill],
+    mut watch: impl FnMut(u64, &Status, f64) -> bool,
+) -> Result<Option<Metrics>, RunDirError> {
     let wall = Instant::now();
     let mut sim = RefSim::new(sc, terrain.clone());
-    let mut rec = RunRecorder::create(out, sc, &terrain)?;
+    let mut rec = match record {
+        Record::Files(out) => RunRecorder::create(out, sc, &terrain)?,
+        Record::MetricsOnly => RunRecorder::metrics_only(sc, &terrain),
+    };
     let mut tick_loop = None;
     for tick in 0..sc.ticks() {
         if tick == 1 {
@@ -162,7 +191,9 @@ pub fn run_reference(
         let status = sim.control();
         let d = rec.tick(tick, &sim.rows, &formation_row(&status))?;
         sim.advance();
-        watch(tick, &status, d);
+        if !watch(tick, &status, d) {
+            return Ok(None);
+        }
     }
     let info = RunInfo {
         mode: "reference".into(),
@@ -172,5 +203,5 @@ pub fn run_reference(
         status: "completed".into(),
         tick_loop_s: tick_loop.map(|t| t.elapsed().as_secs_f64()),
     };
-    rec.finish(sc, &info)
+    rec.finish(sc, &info).map(Some)
 }

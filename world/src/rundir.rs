@@ -47,10 +47,11 @@ pub struct RunInfo {
 }
 
 /// Writes the world's files of the run directory and measures the run as
-/// it goes.
+/// it goes; or, made by [`RunRecorder::metrics_only`], only measures it
+/// (no file, no row formatted: what a campaign keeping summaries needs).
 pub struct RunRecorder {
-    dir: RunDir,
-    csv: CsvWriters,
+    /// `None`: metrics only.
+    files: Option<(RunDir, CsvWriters)>,
     truth: TrueIsocline,
     terrain: Terrain,
     metrics: MetricsAccumulator,
@@ -66,15 +67,23 @@ impl RunRecorder {
             source,
         })?;
         let dir = RunDir::new(dir);
-        Ok(RunRecorder {
-            csv: dir.create_csvs()?,
-            dir,
+        let csv = dir.create_csvs()?;
+        let mut rec = Self::metrics_only(sc, terrain);
+        rec.files = Some((dir, csv));
+        Ok(rec)
+    }
+
+    /// A recorder that writes nothing: the same measurements (the same
+    /// metrics, bit for bit) without formatting a single row.
+    pub fn metrics_only(sc: &Scenario, terrain: &Terrain) -> Self {
+        RunRecorder {
+            files: None,
             truth: TrueIsocline::extract(terrain, sc.level),
             terrain: terrain.clone(),
             metrics: MetricsAccumulator::new(sc.formation.radius),
             ticks: 0,
             dt: sc.dt,
-        })
+        }
     }
 
     /// Records tick `tick`: one row per vehicle, one formation row.
@@ -86,7 +95,9 @@ impl RunRecorder {
         f: &FormationRow,
     ) -> Result<f64, RunDirError> {
         let t = tick as f64 * self.dt;
-        self.csv.vehicles(t, vehicles)?;
+        if let Some((_, csv)) = &mut self.files {
+            csv.vehicles(t, vehicles)?;
+        }
         let keeping = f.phase == fleet_common::control::Phase::Keeping as u32;
         let (d, le) = self.metrics.tick(
             &self.truth,
@@ -99,19 +110,21 @@ impl RunRecorder {
         );
         self.metrics
             .omegas(vehicles.iter().filter(|r| r.alive).map(|r| r.omega));
-        self.csv.formation(&FormationRecord {
-            t,
-            centroid: (f.centroid.x, f.centroid.y),
-            desired_centre: (f.desired_centre.x, f.desired_centre.y),
-            phase: f.phase,
-            active: f.active,
-            isocline_found: f.isocline_found,
-            distance: d,
-            level_error: le,
-            radius_error: f.radius_error,
-            angle_error: f.angle_error,
-            joining: f.joining,
-        })?;
+        if let Some((_, csv)) = &mut self.files {
+            csv.formation(&FormationRecord {
+                t,
+                centroid: (f.centroid.x, f.centroid.y),
+                desired_centre: (f.desired_centre.x, f.desired_centre.y),
+                phase: f.phase,
+                active: f.active,
+                isocline_found: f.isocline_found,
+                distance: d,
+                level_error: le,
+                radius_error: f.radius_error,
+                angle_error: f.angle_error,
+                joining: f.joining,
+            })?;
+        }
         self.ticks = tick + 1;
         Ok(d)
     }
@@ -121,9 +134,12 @@ impl RunRecorder {
         self.metrics.finish(&self.truth)
     }
 
-    /// Flushes the CSVs and writes `metrics.json`; returns the metrics.
+    /// Flushes the CSVs and writes `metrics.json` (nothing for a
+    /// metrics-only recorder); returns the metrics.
     pub fn finish(mut self, sc: &Scenario, info: &RunInfo) -> Result<Metrics, RunDirError> {
-        self.csv.flush()?;
+        if let Some((_, csv)) = &mut self.files {
+            csv.flush()?;
+        }
         let m = metrics(
             sc,
             info,
@@ -132,7 +148,9 @@ impl RunRecorder {
             self.ticks as f64 * self.dt,
             &self.terrain,
         );
-        self.dir.write_metrics(&m)?;
+        if let Some((dir, _)) = &self.files {
+            dir.write_metrics(&m)?;
+        }
         Ok(m)
     }
 }
