@@ -247,6 +247,93 @@ fn recording_cost(dir: &Path, duration: f64) -> Result<(), BenchError> {
     Ok(())
 }
 
+/// What campaigns spend their time in: the reference loop of
+/// `paper-fig5a` with and without its per-tick rows, and `sweep` runs of
+/// it (summaries only) on one job and on every core, with the sweep's
+/// peak memory (which must not grow with the number of runs).
+fn campaign_speed(dir: &Path, quick: bool) -> Result<(), BenchError> {
+    use crate::sweep::{run_one, Keep};
+    let sc = Scenario::builtin("paper-fig5a").expect("built-in");
+    let terrain = fleet_world::sim::load_terrain(&sc.terrain, Path::new("."))
+        .map_err(|e| UsageError(format!("terrain: {e}")))?;
+    for (keep, measure) in [
+        (Keep::Csv, "reference_rows_ticks_per_s"),
+        (Keep::Summary, "reference_no_rows_ticks_per_s"),
+    ] {
+        let d = dir.join(measure);
+        std::fs::create_dir_all(&d).map_err(|source| BenchError::File {
+            path: d.clone(),
+            source,
+        })?;
+        let s = run_one(&sc, &terrain, &d, keep, || false)
+            .map_err(UsageError)?
+            .ok_or(BenchError::Interrupted)?;
+        line(measure, Some(5), s.ticks_per_s.unwrap_or(0.0), "ticks/s");
+    }
+    let exe = std::env::current_exe().map_err(BenchError::Spawn)?;
+    let sweep = |runs: usize, jobs: usize| -> Result<(f64, f64), BenchError> {
+        let spec = dir.join(format!("sweep-{runs}.toml"));
+        std::fs::write(&spec, format!("base = \"paper-fig5a\"\nseeds = {runs}\n")).map_err(
+            |source| BenchError::File {
+                path: spec.clone(),
+                source,
+            },
+        )?;
+        let out = dir.join(format!("sweep-{runs}-{jobs}"));
+        let t = Instant::now();
+        let o = std::process::Command::new(&exe)
+            .arg("sweep")
+            .arg(&spec)
+            .arg("--out")
+            .arg(&out)
+            .args(["--quiet", "--jobs", &jobs.to_string()])
+            .output()
+            .map_err(BenchError::Spawn)?;
+        let wall = t.elapsed().as_secs_f64();
+        if !o.status.success() {
+            return Err(BenchError::Peer("a sweep failed"));
+        }
+        let _ = std::fs::remove_dir_all(&out);
+        let text = String::from_utf8_lossy(&o.stdout);
+        let rss = text
+            .split("peak RSS ")
+            .nth(1)
+            .and_then(|r| r.split_whitespace().next())
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0.0);
+        Ok((wall, rss))
+    };
+    let runs = if quick { 20 } else { 200 };
+    let all = num_cpus();
+    let (w1, rss_small) = sweep(runs, 1)?;
+    let (wn, _) = sweep(runs, all)?;
+    line_at("sweep_runs_per_s", 5, "jobs-1", runs as f64 / w1, "runs/s");
+    line_at(
+        "sweep_runs_per_s",
+        5,
+        "jobs-all",
+        runs as f64 / wn,
+        "runs/s",
+    );
+    line("sweep_jobs_all_over_jobs_1", Some(5), w1 / wn, "ratio");
+    let big = if quick { 100 } else { 1000 };
+    let (wb, rss_big) = sweep(big, all)?;
+    line(&format!("sweep_{big}_runs_wall_s"), Some(5), wb, "s");
+    line(
+        &format!("sweep_{runs}_runs_peak_rss_mb"),
+        Some(5),
+        rss_small,
+        "MB",
+    );
+    line(
+        &format!("sweep_{big}_runs_peak_rss_mb"),
+        Some(5),
+        rss_big,
+        "MB",
+    );
+    Ok(())
+}
+
 /// Runs the whole benchmark; returns the exit status.
 pub fn run(quick: bool, check: bool) -> i32 {
     let dir = std::env::temp_dir().join(format!("isocline-fleet-bench-{}", std::process::id()));
@@ -398,6 +485,7 @@ fn run_in(dir: &Path, quick: bool) -> Result<(), BenchError> {
     }
     lockstep_placements(dir, duration, quick)?;
     recording_cost(dir, duration)?;
+    campaign_speed(dir, quick)?;
     let (p50, p99) = event_round_trip(if quick { 2000 } else { 20000 })?;
     line("event_round_trip_us", None, p50, "us");
     line("event_round_trip_p99_us", None, p99, "us");

@@ -9,6 +9,7 @@
 //! `--shard K/M` runs every M-th case from the K-th; `sweep merge` joins
 //! the slices' case directories and computes the same outputs.
 
+mod plot;
 pub mod spec;
 pub mod stats;
 
@@ -108,6 +109,8 @@ pub const CASES: &str = "cases";
 pub const RUNS_CSV: &str = "runs.csv";
 pub const SUMMARY_CSV: &str = "summary.csv";
 pub const REPORT: &str = "report.md";
+/// Each metric against each axis, and a heat map for two axes.
+pub const PLOTS: &str = "plots";
 /// In a case directory: why the case failed.
 pub const FAILED: &str = "failed.json";
 
@@ -250,8 +253,9 @@ fn run(a: &SweepArgs) -> Result<i32, SpecError> {
     }
     let missing = write_outputs(&out, &s, &mine)?;
     println!(
-        "sweep {}: ran {ran} runs ({done_before} were already done); results: {}",
+        "sweep {}: ran {ran} runs ({done_before} were already done); peak RSS {:.1} MB; results: {}",
         s.name,
+        fleet_common::process::self_usage().1 as f64 / 1024.0,
         out.display()
     );
     if missing > 0 {
@@ -781,11 +785,16 @@ fn write_outputs(out: &Path, s: &Sweep, cases: &[&Case]) -> Result<usize, SpecEr
         &out.join(REPORT),
         &report(s, cases.len(), missing, wall_total, &table),
     )?;
+    let plots = out.join(PLOTS);
+    std::fs::create_dir_all(&plots).map_err(|e| io_err(&plots, e))?;
+    for (name, svg) in plot::plots(s, &table, &STAT_METRICS) {
+        write(&plots.join(name), &svg)?;
+    }
     Ok(missing)
 }
 
 /// One setting for the report: axis labels, runs, status counts, figures.
-type SettingRow = (Vec<String>, usize, [usize; 4], Vec<stats::Stats>);
+pub(crate) type SettingRow = (Vec<String>, usize, [usize; 4], Vec<stats::Stats>);
 
 /// `report.md`: the sweep, a table of the settings, the best setting.
 fn report(s: &Sweep, runs: usize, missing: usize, wall_total: f64, table: &[SettingRow]) -> String {
