@@ -13,7 +13,7 @@ use super::cli::{parse_adaptive_radius, resolve_scenario, RunArgs, UsageError};
 use super::run::{execute, plan, Outcome};
 use clap::Args;
 use fleet_common::rundir::{RunDir, Summary};
-use fleet_common::scenario::Strategy;
+use fleet_common::scenario::{Scenario, Strategy};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -43,6 +43,11 @@ pub struct CompareArgs {
     /// Fleet name prefix (lockstep mode).
     #[arg(long, default_value = "compare")]
     pub fleet: String,
+    /// Run every method on seeds 1..=N (reference mode, on every core):
+    /// the table gives each method's mean with its 95 % interval and says
+    /// whether the best method's lead exceeds the intervals.
+    #[arg(long, value_name = "N", conflicts_with = "seed")]
+    pub seeds: Option<u64>,
 }
 
 /// One row of the comparison.
@@ -103,6 +108,28 @@ pub struct Row {
     pub error: Option<String>,
 }
 
+/// `base` run with method `m` (`bounds`: the adaptive method's, if given).
+pub fn with_method(base: &Scenario, m: Method, bounds: Option<[f64; 2]>) -> Scenario {
+    let mut sc = base.clone();
+    sc.tracking.bias_correction = false;
+    sc.formation.adaptive_radius = None;
+    match m {
+        Method::Paper(s) => sc.tracking.strategy = s,
+        Method::BiasCorrected => {
+            sc.tracking.strategy = Strategy::NormalTangent;
+            sc.tracking.bias_correction = true;
+        }
+        Method::Adaptive => {
+            sc.tracking.strategy = Strategy::NormalTangent;
+            let r = sc.formation.radius;
+            sc.formation.adaptive_radius =
+                Some(bounds.unwrap_or([ADAPTIVE_DEFAULT[0] * r, ADAPTIVE_DEFAULT[1] * r]));
+        }
+        Method::GradientKf => sc.tracking.strategy = Strategy::GradientKf,
+    }
+    sc
+}
+
 /// Runs the comparison; prints the table and writes comparison.md/.svg.
 pub fn run(a: &CompareArgs) -> Result<PathBuf, UsageError> {
     if !matches!(a.mode.as_str(), "reference" | "lockstep") {
@@ -110,6 +137,19 @@ pub fn run(a: &CompareArgs) -> Result<PathBuf, UsageError> {
             "--mode {}: compare runs in reference or lockstep mode",
             a.mode
         )));
+    }
+    if let Some(n) = a.seeds {
+        if a.mode != "reference" {
+            return Err(UsageError(format!(
+                "--seeds {n} --mode {}: compare with seeds runs in reference mode",
+                a.mode
+            )));
+        }
+        if !(2..=100_000).contains(&n) {
+            return Err(UsageError(format!(
+                "--seeds {n}: expected 2 to 100000 (an interval needs two runs)"
+            )));
+        }
     }
     let methods: Vec<Method> = match &a.only {
         None => Method::ALL.to_vec(),
@@ -160,28 +200,16 @@ pub fn run(a: &CompareArgs) -> Result<PathBuf, UsageError> {
     }
     std::fs::create_dir_all(&out)
         .map_err(|e| UsageError(format!("--out {}: {e}", out.display())))?;
+    if let Some(n) = a.seeds {
+        return super::sweep::compare::run_seeded(a, &methods, &resolved, bounds, &out, n)
+            .map(|_| out);
+    }
     let mut rows = Vec::new();
     let mut k = 0;
     for base in &resolved {
         for &m in &methods {
             k += 1;
-            let mut sc = base.clone();
-            sc.tracking.bias_correction = false;
-            sc.formation.adaptive_radius = None;
-            match m {
-                Method::Paper(s) => sc.tracking.strategy = s,
-                Method::BiasCorrected => {
-                    sc.tracking.strategy = Strategy::NormalTangent;
-                    sc.tracking.bias_correction = true;
-                }
-                Method::Adaptive => {
-                    sc.tracking.strategy = Strategy::NormalTangent;
-                    let r = sc.formation.radius;
-                    sc.formation.adaptive_radius =
-                        Some(bounds.unwrap_or([ADAPTIVE_DEFAULT[0] * r, ADAPTIVE_DEFAULT[1] * r]));
-                }
-                Method::GradientKf => sc.tracking.strategy = Strategy::GradientKf,
-            }
+            let sc = with_method(base, m, bounds);
             let sdir = out.join(&sc.name);
             let _ = std::fs::create_dir_all(&sdir);
             let file = sdir.join(format!("{}.toml", m.label()));

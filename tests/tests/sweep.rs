@@ -536,3 +536,63 @@ fn bad_specs_and_options_exit_2_naming_what_is_wrong() {
     assert_eq!(f.status.code(), Some(2), "{}", f.stderr);
     assert!(f.stderr.contains("another sweep"), "{}", f.stderr);
 }
+
+#[test]
+fn compare_with_seeds_gives_each_methods_mean_and_interval_and_a_verdict() {
+    let dir = Scratch::new("compare-seeds");
+    let file = dir.join("short.toml");
+    let mut sc = fleet_common::scenario::Scenario::builtin("paper-fig5a").unwrap();
+    sc.name = "short-fig5a".into();
+    sc.duration = 16.0;
+    std::fs::write(&file, sc.to_toml()).unwrap();
+    let out = dir.join("out");
+    let f = run_launcher(
+        fleet_exe(),
+        &args(&[
+            "compare",
+            "--scenario",
+            file.to_str().unwrap(),
+            "--seeds",
+            "3",
+            "--only",
+            "normal-tangent,bias-corrected",
+            "--out",
+            out.to_str().unwrap(),
+        ]),
+        DEADLINE,
+    );
+    ok(&f);
+    let md = std::fs::read_to_string(out.join("comparison.md")).unwrap();
+    for m in ["normal-tangent", "bias-corrected"] {
+        let rms: Vec<f64> = (1..=3)
+            .map(|s| {
+                let d = out.join("short-fig5a").join(m).join(format!("seed-{s}"));
+                let sum = RunDir::new(&d).read_summary().unwrap();
+                assert_eq!(sum.seed, s);
+                sum.tracking.rms_distance_rel.unwrap()
+            })
+            .collect();
+        let st = stats::stats(&rms);
+        let (lo, hi) = st.ci95.unwrap();
+        let cell = format!(
+            "| `short-fig5a` | {m} | 3 | 0 | 0 | 0 | {:.2} ± {:.2} % |",
+            100.0 * st.mean.unwrap(),
+            100.0 * (hi - lo) / 2.0
+        );
+        assert!(md.contains(&cell), "{cell} not in\n{md}");
+    }
+    assert!(md.contains("- `short-fig5a`: lowest mean RMS **"), "{md}");
+    assert!(md.contains("the lead is"), "{md}");
+    // Seeds need the reference mode and two runs at least.
+    for bad in [
+        vec!["--seeds", "1"],
+        vec!["--seeds", "3", "--mode", "lockstep"],
+    ] {
+        let mut a = args(&["compare", "--scenario", file.to_str().unwrap(), "--out"]);
+        a.push(dir.join("bad").to_string_lossy().into_owned());
+        a.extend(args(&bad));
+        let f = run_launcher(fleet_exe(), &a, DEADLINE);
+        assert_eq!(f.status.code(), Some(2), "{bad:?}: {}", f.stderr);
+        assert!(f.stderr.contains("--seeds"), "{}", f.stderr);
+    }
+}

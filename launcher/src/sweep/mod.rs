@@ -9,6 +9,7 @@
 //! `--shard K/M` runs every M-th case from the K-th; `sweep merge` joins
 //! the slices' case directories and computes the same outputs.
 
+pub mod compare;
 mod plot;
 pub mod spec;
 pub mod stats;
