@@ -596,3 +596,55 @@ fn compare_with_seeds_gives_each_methods_mean_and_interval_and_a_verdict() {
         assert!(f.stderr.contains("--seeds"), "{}", f.stderr);
     }
 }
+
+#[test]
+fn a_lockstep_sweep_runs_real_fleets_and_leaves_nothing_behind() {
+    let dir = Scratch::new("sweep-lockstep");
+    let text = "base = \"paper-fig5a\"\nseeds = 2\n[set]\nduration = 16.0\n\
+                [[axis]]\nkey = \"tracking.beta1\"\nvalues = [20.0, 30.0, 40.0, 50.0, 60.0]\n";
+    let spec = write_spec(&dir, "sweep.toml", text);
+    let prefix = fleet_tests::harness::fleet_name("sweep-lock");
+    let out = dir.join("lockstep");
+    ok(&sweep(&[
+        &spec,
+        "--mode",
+        "lockstep",
+        "--jobs",
+        "2",
+        "--fleet",
+        &prefix,
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]));
+    let rows = read_csv(&out.join("runs.csv"));
+    assert_eq!(rows.len() - 1, 10);
+    let st = col(&rows[0], "status");
+    assert!(rows[1..].iter().all(|r| r[st] == "completed"), "{rows:?}");
+    for r in &rows[1..] {
+        let s = RunDir::new(out.join("cases").join(&r[0]))
+            .read_summary()
+            .unwrap();
+        assert_eq!(s.mode, "lockstep");
+    }
+    for i in 0..10 {
+        let fleet = format!("{prefix}-{i}");
+        fleet_tests::harness::assert_nothing_left(&fleet);
+        assert!(
+            fleet_tests::harness::fleet_pids(&fleet).is_empty(),
+            "{fleet}"
+        );
+    }
+    // The fleets measured what the reference loop measures.
+    let reference = dir.join("reference");
+    ok(&sweep(&[
+        &spec,
+        "--out",
+        reference.to_str().unwrap(),
+        "--quiet",
+    ]));
+    assert_eq!(
+        runs_without_wall_time(&out),
+        runs_without_wall_time(&reference)
+    );
+}

@@ -51,6 +51,13 @@ pub struct SweepArgs {
     /// Run only the K-th of M slices (cases K, K+M, K+2M, ...; 1 ≤ K ≤ M).
     #[arg(long, value_name = "K/M")]
     pub shard: Option<String>,
+    /// reference (in-process, the default) | lockstep (every case a real
+    /// fleet of processes over IPC, each with its own fleet name).
+    #[arg(long, default_value = "reference", value_name = "reference|lockstep")]
+    pub mode: String,
+    /// Fleet name prefix in lockstep mode: case i runs as fleet PREFIX-i.
+    #[arg(long, default_value = "sweep", value_name = "PREFIX")]
+    pub fleet: String,
     /// No progress line.
     #[arg(long)]
     pub quiet: bool,
@@ -206,6 +213,19 @@ fn run(a: &SweepArgs) -> Result<i32, SpecError> {
         Some(n) => n,
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
+    let lockstep = match a.mode.as_str() {
+        "reference" | "" => None,
+        "lockstep" => {
+            fleet_common::ipc::Fleet::new(&format!("{}-0", a.fleet))
+                .map_err(|e| SpecError(format!("--fleet {}: {e}", a.fleet)))?;
+            Some(a.fleet.as_str())
+        }
+        m => {
+            return Err(SpecError(format!(
+                "--mode {m}: a sweep runs in reference or lockstep mode"
+            )))
+        }
+    };
     let s = spec::load(&spec_path)?;
     let out = a
         .out
@@ -243,7 +263,7 @@ fn run(a: &SweepArgs) -> Result<i32, SpecError> {
     // Installs iceoryx2's SIGINT/SIGTERM handler (it latches the signal).
     let _ = fleet_common::ipc::termination_requested();
     let show = !a.quiet;
-    let ran = run_cases(&s, &todo, &cases_dir, keep, jobs, show);
+    let ran = run_cases(&s, &todo, &cases_dir, keep, jobs, show, lockstep);
     if STOP.load(Ordering::Relaxed) {
         eprintln!(
             "interrupted: {} of {} runs done; the same command resumes the sweep",
@@ -287,7 +307,15 @@ enum Ran {
 /// Runs `todo` on `jobs` threads taking cases from a shared counter; the
 /// calling thread shows progress and watches for SIGINT. Returns how many
 /// cases finished (done or failed).
-fn run_cases(s: &Sweep, todo: &[&Case], dir: &Path, keep: Keep, jobs: usize, show: bool) -> usize {
+fn run_cases(
+    s: &Sweep,
+    todo: &[&Case],
+    dir: &Path,
+    keep: Keep,
+    jobs: usize,
+    show: bool,
+    lockstep: Option<&str>,
+) -> usize {
     let next = AtomicUsize::new(0);
     let (tx, rx) = std::sync::mpsc::channel::<Ran>();
     let mut prog = SweepProgress::new(show, todo.len());
@@ -302,7 +330,7 @@ fn run_cases(s: &Sweep, todo: &[&Case], dir: &Path, keep: Keep, jobs: usize, sho
                 }
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 let Some(c) = todo.get(i) else { break };
-                let r = run_case(c, &s.terrains[c.terrain], dir, keep);
+                let r = run_case(c, &s.terrains[c.terrain], dir, keep, lockstep);
                 if tx.send(r).is_err() {
                     break;
                 }
@@ -333,7 +361,7 @@ fn run_cases(s: &Sweep, todo: &[&Case], dir: &Path, keep: Keep, jobs: usize, sho
 }
 
 /// Runs one case into `dir/.tmp-<hash>` and moves it to `dir/<hash>`.
-fn run_case(c: &Case, terrain: &Terrain, dir: &Path, keep: Keep) -> Ran {
+fn run_case(c: &Case, terrain: &Terrain, dir: &Path, keep: Keep, lockstep: Option<&str>) -> Ran {
     let tmp = dir.join(format!(".tmp-{}", c.hash));
     let _ = std::fs::remove_dir_all(&tmp);
     if let Err(e) = std::fs::create_dir_all(&tmp) {
@@ -342,8 +370,9 @@ fn run_case(c: &Case, terrain: &Terrain, dir: &Path, keep: Keep) -> Ran {
     }
     let rd = RunDir::new(&tmp);
     let wall = Instant::now();
-    let res = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        run_one(&c.sc, terrain, &tmp, keep, || STOP.load(Ordering::Relaxed))
+    let res = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match lockstep {
+        None => run_one(&c.sc, terrain, &tmp, keep, || STOP.load(Ordering::Relaxed)),
+        Some(prefix) => run_fleet(&c.sc, &tmp, keep, &format!("{prefix}-{}", c.index)),
     }));
     let failure = match res {
         Ok(Ok(Some(summary))) => rd.write_summary(&summary).err().map(|e| e.to_string()),
@@ -422,6 +451,64 @@ pub fn run_one(
             .map_err(|e| format!("plots: {e}"))?;
     }
     Ok(Some(s))
+}
+
+/// Runs one scenario as a real lockstep fleet named `fleet` (the
+/// launcher's ordinary run) into `dir`, then removes what `keep` does not
+/// keep; `None` if it was interrupted.
+fn run_fleet(
+    sc: &Scenario,
+    dir: &Path,
+    keep: Keep,
+    fleet: &str,
+) -> Result<Option<Summary>, String> {
+    use crate::run::{execute, plan, Outcome};
+    let file = dir.with_extension("toml");
+    std::fs::write(&file, sc.to_toml()).map_err(|e| format!("{}: {e}", file.display()))?;
+    let args = crate::cli::RunArgs {
+        scenario: Some(file.to_string_lossy().into_owned()),
+        out: Some(dir.to_path_buf()),
+        mode: "lockstep".into(),
+        speed: 1.0,
+        fleet: fleet.to_string(),
+        quiet: true,
+        ..Default::default()
+    };
+    let res = match plan(&args) {
+        Err(e) => Err(e.to_string()),
+        Ok(p) => match execute(&args, p) {
+            Outcome::Completed(d) => RunDir::new(&d)
+                .read_summary()
+                .map(Some)
+                .map_err(|e| e.to_string()),
+            Outcome::Failed(why) => Err(why.to_string()),
+            Outcome::Interrupted => Ok(None),
+        },
+    };
+    let _ = std::fs::remove_file(&file);
+    let kept: &[&str] = match keep {
+        Keep::Summary => &[
+            fleet_common::rundir::SUMMARY,
+            fleet_common::rundir::SCENARIO,
+        ],
+        Keep::Csv => &[
+            fleet_common::rundir::SUMMARY,
+            fleet_common::rundir::SCENARIO,
+            fleet_common::rundir::VEHICLES,
+            fleet_common::rundir::FORMATION,
+            fleet_common::rundir::METRICS,
+        ],
+        Keep::All => &[],
+    };
+    if keep != Keep::All {
+        for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if !kept.contains(&name.as_str()) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+    res
 }
 
 /// The summary of a reference run without faults.
@@ -803,7 +890,7 @@ fn report(s: &Sweep, runs: usize, missing: usize, wall_total: f64, table: &[Sett
     let _ = writeln!(o, "# Sweep `{}`\n", s.name);
     let _ = writeln!(
         o,
-        "Base scenario `{}`; {} settings × {} seeds = {} runs in these results ({} of the sweep's {}), reference mode; {:.1} s of run wall time in all.\n",
+        "Base scenario `{}`; {} settings × {} seeds = {} runs in these results ({} of the sweep's {}); {:.1} s of run wall time in all.\n",
         s.base.name,
         table.len(),
         s.seeds.len(),
