@@ -305,8 +305,10 @@ fn campaign_speed(dir: &Path, quick: bool) -> Result<(), BenchError> {
     };
     let runs = if quick { 20 } else { 200 };
     let all = num_cpus();
-    let (w1, rss_small) = sweep(runs, 1)?;
-    let (wn, _) = sweep(runs, all)?;
+    let (w1, _) = sweep(runs, 1)?;
+    // Peak memory at the same --jobs for both sizes: it is that of the
+    // runs at once, not of the number of runs.
+    let (wn, rss_small) = sweep(runs, all)?;
     line_at("sweep_runs_per_s", 5, "jobs-1", runs as f64 / w1, "runs/s");
     line_at(
         "sweep_runs_per_s",
