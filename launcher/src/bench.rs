@@ -265,7 +265,7 @@ fn campaign_speed(dir: &Path, quick: bool) -> Result<(), BenchError> {
             path: d.clone(),
             source,
         })?;
-        let s = run_one(&sc, &terrain, &d, keep, || false)
+        let s = run_one(&sc, &terrain, None, &d, keep, || false)
             .map_err(UsageError)?
             .ok_or(BenchError::Interrupted)?;
         line(measure, Some(5), s.ticks_per_s.unwrap_or(0.0), "ticks/s");

@@ -18,9 +18,11 @@ use fleet_common::scenario::Scenario;
 use fleet_coordinator::{Coordinator, Report, Status};
 use fleet_vehicle::Onboard;
 use fleet_world::dynamics::Limits;
+use fleet_world::metrics::TrueIsocline;
 use fleet_world::rundir::{FormationRow, RunInfo, RunRecorder, VehicleRow};
 use fleet_world::{Terrain, World};
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// A vehicle fault for the reference loop: vehicle `id` stops at `tick`
@@ -137,13 +139,14 @@ pub fn formation_row(status: &Status) -> FormationRow {
 }
 
 /// What the reference loop leaves on disk.
-#[derive(Debug, Clone, Copy)]
+#[derive(Clone, Copy)]
 pub enum Record<'a> {
     /// The run directory's per-tick CSVs and `metrics.json`.
     Files(&'a Path),
     /// Nothing: the same metrics, no row formatted (campaigns keeping
-    /// summaries only).
-    MetricsOnly,
+    /// summaries only); measured against the given true isocline of the
+    /// scenario's terrain and level, if given (shared by many runs).
+    MetricsOnly(Option<&'a Arc<TrueIsocline>>),
 }
 
 /// Runs the whole scenario in-process and writes the run directory `out`.
@@ -176,7 +179,8 @@ pub fn run_reference_to(
     let mut sim = RefSim::new(sc, terrain.clone());
     let mut rec = match record {
         Record::Files(out) => RunRecorder::create(out, sc, &terrain)?,
-        Record::MetricsOnly => RunRecorder::metrics_only(sc, &terrain),
+        Record::MetricsOnly(None) => RunRecorder::metrics_only(sc, &terrain),
+        Record::MetricsOnly(Some(t)) => RunRecorder::metrics_only_with(sc, &terrain, t.clone()),
     };
     let mut tick_loop = None;
     for tick in 0..sc.ticks() {

@@ -14,6 +14,7 @@ use fleet_common::rundir::{
 };
 use fleet_common::scenario::Scenario;
 use std::path::Path;
+use std::sync::Arc;
 
 pub use fleet_common::rundir::VehicleRow;
 
@@ -52,7 +53,7 @@ pub struct RunInfo {
 pub struct RunRecorder {
     /// `None`: metrics only.
     files: Option<(RunDir, CsvWriters)>,
-    truth: TrueIsocline,
+    truth: Arc<TrueIsocline>,
     terrain: Terrain,
     metrics: MetricsAccumulator,
     ticks: u64,
@@ -76,9 +77,20 @@ impl RunRecorder {
     /// A recorder that writes nothing: the same measurements (the same
     /// metrics, bit for bit) without formatting a single row.
     pub fn metrics_only(sc: &Scenario, terrain: &Terrain) -> Self {
+        Self::metrics_only_with(
+            sc,
+            terrain,
+            Arc::new(TrueIsocline::extract(terrain, sc.level)),
+        )
+    }
+
+    /// [`RunRecorder::metrics_only`] measuring against `truth`, the true
+    /// isocline of `terrain` at `sc.level` extracted once for many runs
+    /// (the extraction is a large part of a short run's cost).
+    pub fn metrics_only_with(sc: &Scenario, terrain: &Terrain, truth: Arc<TrueIsocline>) -> Self {
         RunRecorder {
             files: None,
-            truth: TrueIsocline::extract(terrain, sc.level),
+            truth,
             terrain: terrain.clone(),
             metrics: MetricsAccumulator::new(sc.formation.radius),
             ticks: 0,

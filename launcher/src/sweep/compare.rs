@@ -9,11 +9,12 @@ use crate::cli::UsageError;
 use crate::compare::{with_method, CompareArgs, Method};
 use fleet_common::rundir::{RunDir, Summary};
 use fleet_common::scenario::Scenario;
+use fleet_world::metrics::TrueIsocline;
 use fleet_world::sim::load_terrain;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 struct Job {
     scenario: usize,
@@ -31,11 +32,12 @@ pub fn run_seeded(
     n: u64,
 ) -> Result<(), UsageError> {
     let mut terrains = Vec::new();
+    let mut truths = Vec::new();
     for sc in scenarios {
-        terrains.push(
-            load_terrain(&sc.terrain, Path::new("."))
-                .map_err(|e| UsageError(format!("{}: terrain: {e}", sc.name)))?,
-        );
+        let t = load_terrain(&sc.terrain, Path::new("."))
+            .map_err(|e| UsageError(format!("{}: terrain: {e}", sc.name)))?;
+        truths.push(Arc::new(TrueIsocline::extract(&t, sc.level)));
+        terrains.push(t);
     }
     let mut jobs = Vec::new();
     for (si, base) in scenarios.iter().enumerate() {
@@ -74,7 +76,14 @@ pub fn run_seeded(
                 let r = std::fs::create_dir_all(&dir)
                     .map_err(|e| format!("{}: {e}", dir.display()))
                     .and_then(|_| {
-                        run_one(&j.sc, &terrains[j.scenario], &dir, Keep::Summary, || false)
+                        run_one(
+                            &j.sc,
+                            &terrains[j.scenario],
+                            Some(&truths[j.scenario]),
+                            &dir,
+                            Keep::Summary,
+                            || false,
+                        )
                     })
                     .and_then(|s| s.ok_or_else(|| "stopped".to_string()))
                     .and_then(|s| {

@@ -19,12 +19,14 @@ use clap::{Args, Subcommand};
 use fleet_common::control::Phase;
 use fleet_common::rundir::{Metrics, Placement, RunDir, Summary};
 use fleet_common::scenario::Scenario;
+use fleet_world::metrics::TrueIsocline;
 use fleet_world::Terrain;
 use spec::{label, Case, SpecError, Sweep};
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// Options of `launch.sh sweep`.
@@ -330,7 +332,7 @@ fn run_cases(
                 }
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 let Some(c) = todo.get(i) else { break };
-                let r = run_case(c, &s.terrains[c.terrain], dir, keep, lockstep);
+                let r = run_case(c, s, dir, keep, lockstep);
                 if tx.send(r).is_err() {
                     break;
                 }
@@ -361,7 +363,9 @@ fn run_cases(
 }
 
 /// Runs one case into `dir/.tmp-<hash>` and moves it to `dir/<hash>`.
-fn run_case(c: &Case, terrain: &Terrain, dir: &Path, keep: Keep, lockstep: Option<&str>) -> Ran {
+fn run_case(c: &Case, s: &Sweep, dir: &Path, keep: Keep, lockstep: Option<&str>) -> Ran {
+    let terrain = &s.terrains[c.terrain];
+    let truth = &s.truths[c.truth];
     let tmp = dir.join(format!(".tmp-{}", c.hash));
     let _ = std::fs::remove_dir_all(&tmp);
     if let Err(e) = std::fs::create_dir_all(&tmp) {
@@ -371,7 +375,9 @@ fn run_case(c: &Case, terrain: &Terrain, dir: &Path, keep: Keep, lockstep: Optio
     let rd = RunDir::new(&tmp);
     let wall = Instant::now();
     let res = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match lockstep {
-        None => run_one(&c.sc, terrain, &tmp, keep, || STOP.load(Ordering::Relaxed)),
+        None => run_one(&c.sc, terrain, Some(truth), &tmp, keep, || {
+            STOP.load(Ordering::Relaxed)
+        }),
         Some(prefix) => run_fleet(&c.sc, &tmp, keep, &format!("{prefix}-{}", c.index)),
     }));
     let failure = match res {
@@ -419,12 +425,13 @@ fn run_case(c: &Case, terrain: &Terrain, dir: &Path, keep: Keep, lockstep: Optio
 pub fn run_one(
     sc: &Scenario,
     terrain: &Terrain,
+    truth: Option<&Arc<TrueIsocline>>,
     dir: &Path,
     keep: Keep,
     stop: impl Fn() -> bool,
 ) -> Result<Option<Summary>, String> {
     let record = match keep {
-        Keep::Summary => Record::MetricsOnly,
+        Keep::Summary => Record::MetricsOnly(truth),
         Keep::Csv | Keep::All => Record::Files(dir),
     };
     // The phase of the last tick and the first tick of its final stretch.
@@ -1083,12 +1090,28 @@ mod tests {
             let csv_dir = dir.join(format!("{name}-csv"));
             let bare_dir = dir.join(format!("{name}-bare"));
             std::fs::create_dir_all(&bare_dir).unwrap();
-            let with_rows = run_one(&sc, &terrain, &csv_dir, Keep::Csv, || false)
+            let with_rows = run_one(&sc, &terrain, None, &csv_dir, Keep::Csv, || false)
                 .unwrap()
                 .unwrap();
-            let bare = run_one(&sc, &terrain, &bare_dir, Keep::Summary, || false)
+            let bare = run_one(&sc, &terrain, None, &bare_dir, Keep::Summary, || false)
                 .unwrap()
                 .unwrap();
+            let truth = Arc::new(TrueIsocline::extract(&terrain, sc.level));
+            let shared = run_one(
+                &sc,
+                &terrain,
+                Some(&truth),
+                &bare_dir,
+                Keep::Summary,
+                || false,
+            )
+            .unwrap()
+            .unwrap();
+            assert_eq!(
+                without_timings(shared),
+                without_timings(bare.clone()),
+                "{name}"
+            );
             assert!(with_rows.tracking.first_contact_s.is_some(), "{name}");
             assert_eq!(
                 without_timings(bare),
@@ -1112,7 +1135,7 @@ mod tests {
         let mut sc = Scenario::builtin("paper-fig5a").unwrap();
         sc.duration = 5.0;
         let terrain = load_terrain(&sc.terrain, Path::new(".")).unwrap();
-        let r = run_one(&sc, &terrain, Path::new("."), Keep::Summary, || true).unwrap();
+        let r = run_one(&sc, &terrain, None, Path::new("."), Keep::Summary, || true).unwrap();
         assert!(r.is_none());
     }
 

@@ -5,11 +5,13 @@
 use crate::cli::{resolve_scenario, RunArgs};
 use fleet_common::msg::layout::fnv1a;
 use fleet_common::scenario::Scenario;
+use fleet_world::metrics::TrueIsocline;
 use fleet_world::sim::{check_start, load_terrain};
 use fleet_world::Terrain;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// A bad specification: one line naming the key.
 #[derive(Debug, Clone, PartialEq)]
@@ -98,6 +100,8 @@ pub struct Case {
     pub hash: String,
     /// Index into [`Sweep::terrains`].
     pub terrain: usize,
+    /// Index into [`Sweep::truths`].
+    pub truth: usize,
 }
 
 /// A resolved sweep.
@@ -109,6 +113,9 @@ pub struct Sweep {
     pub seeds: Vec<u64>,
     pub cases: Vec<Case>,
     pub terrains: Vec<Terrain>,
+    /// The true isocline of each (terrain, level) of the cases, extracted
+    /// once.
+    pub truths: Vec<Arc<TrueIsocline>>,
     /// FNV-1a of the axes and every case's hash, in order: two directories
     /// hold slices of the same sweep iff their ids are equal.
     pub id: String,
@@ -235,6 +242,8 @@ pub fn parse(text: &str, dir: &Path) -> Result<Sweep, SpecError> {
     let mut terrains: Vec<Terrain> = Vec::new();
     let mut terrain_keys: Vec<String> = Vec::new();
     let mut seen: BTreeMap<String, usize> = BTreeMap::new();
+    let mut truths: Vec<Arc<TrueIsocline>> = Vec::new();
+    let mut truth_keys: Vec<(usize, u64)> = Vec::new();
     let mut combo = vec![0usize; axes.len()];
     for setting in 0..total / seeds.len() {
         // Mixed-radix digits, the first axis outermost.
@@ -269,6 +278,18 @@ pub fn parse(text: &str, dir: &Path) -> Result<Sweep, SpecError> {
             }
         };
         check_start(&sc, &terrains[terrain]).map_err(|e| SpecError(format!("at {}: {e}", at())))?;
+        let tk = (terrain, sc.level.to_bits());
+        let truth = match truth_keys.iter().position(|k| *k == tk) {
+            Some(i) => i,
+            None => {
+                truths.push(Arc::new(TrueIsocline::extract(
+                    &terrains[terrain],
+                    sc.level,
+                )));
+                truth_keys.push(tk);
+                truths.len() - 1
+            }
+        };
         for &seed in &seeds {
             let mut sc = sc.clone();
             sc.seed = seed;
@@ -288,6 +309,7 @@ pub fn parse(text: &str, dir: &Path) -> Result<Sweep, SpecError> {
                 sc,
                 hash,
                 terrain,
+                truth,
             });
         }
     }
@@ -307,6 +329,7 @@ pub fn parse(text: &str, dir: &Path) -> Result<Sweep, SpecError> {
         seeds,
         cases,
         terrains,
+        truths,
         id: format!("{:016x}", fnv1a(id_text.as_bytes())),
     })
 }
