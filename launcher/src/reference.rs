@@ -19,9 +19,11 @@ use fleet_common::scenario::Scenario;
 use fleet_coordinator::{Coordinator, Report, Status};
 use fleet_vehicle::Onboard;
 use fleet_world::dynamics::Limits;
+use fleet_world::metrics::TrueIsocline;
 use fleet_world::rundir::{FormationRow, RunInfo, RunRecorder, VehicleRow};
 use fleet_world::{Terrain, World};
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// A vehicle fault for the reference loop: vehicle `id` stops at `tick`
@@ -193,8 +195,20 @@ pub fn formation_row(status: &Status) -> FormationRow {
     }
 }
 
+/// What the reference loop leaves on disk.
+#[derive(Clone, Copy)]
+pub enum Record<'a> {
+    /// The run directory's per-tick CSVs and `metrics.json`.
+    Files(&'a Path),
+    /// Nothing: the same metrics, no row formatted (campaigns keeping
+    /// summaries only); measured against the given true isocline of the
+    /// scenario's terrain and level, if given (shared by many runs).
+    MetricsOnly(Option<&'a Arc<TrueIsocline>>),
+}
+
 /// Runs the whole scenario in-process and writes the run directory `out`;
-/// SIGINT or SIGTERM stops it early, with status `interrupted`.
+/// SIGINT or SIGTERM stops it early, with status `interrupted` (its files
+/// are complete for the ticks it ran).
 /// `watch` is called after every tick with (tick, the coordinator's
 /// status, the centre's distance to the isocline).
 pub fn run_reference(
@@ -204,14 +218,38 @@ pub fn run_reference(
     kills: &[RefKill],
     mut watch: impl FnMut(u64, &Status, f64),
 ) -> Result<Metrics, RunDirError> {
+    let m = run_reference_to(sc, terrain, Record::Files(out), kills, |t, s, d| {
+        watch(t, s, d);
+        true
+    })?;
+    Ok(m.expect("never stopped"))
+}
+
+/// [`run_reference`] recording as `record` says; `watch` returns false to
+/// stop the run (then `Ok(None)`, and a run directory is left incomplete).
+pub fn run_reference_to(
+    sc: &Scenario,
+    terrain: Terrain,
+    record: Record<'_>,
+    kills: &[RefKill],
+    mut watch: impl FnMut(u64, &Status, f64) -> bool,
+) -> Result<Option<Metrics>, RunDirError> {
     let wall = Instant::now();
     let mut sim = RefSim::new(sc, terrain.clone());
-    let mut rec = RunRecorder::create(out, sc, &terrain)?;
+    let mut rec = match record {
+        Record::Files(out) => RunRecorder::create(out, sc, &terrain)?,
+        Record::MetricsOnly(None) => RunRecorder::metrics_only(sc, &terrain),
+        Record::MetricsOnly(Some(t)) => RunRecorder::metrics_only_with(sc, &terrain, t.clone()),
+    };
     let mut tick_loop = None;
     let mut interrupted = false;
     for tick in 0..sc.ticks() {
-        // SIGINT or SIGTERM ends the run where it is; its files stay.
-        if tick.is_multiple_of(64) && fleet_common::ipc::termination_requested() {
+        // SIGINT or SIGTERM ends a run with files where it is; its files
+        // stay. (A campaign's `watch` decides for runs without files.)
+        if matches!(record, Record::Files(_))
+            && tick.is_multiple_of(64)
+            && fleet_common::ipc::termination_requested()
+        {
             interrupted = true;
             break;
         }
@@ -226,7 +264,9 @@ pub fn run_reference(
         let status = sim.control();
         let d = rec.tick(tick, &sim.rows, &formation_row(&status))?;
         sim.advance();
-        watch(tick, &status, d);
+        if !watch(tick, &status, d) {
+            return Ok(None);
+        }
     }
     let info = RunInfo {
         mode: "reference".into(),
@@ -241,5 +281,5 @@ pub fn run_reference(
         .into(),
         tick_loop_s: tick_loop.map(|t| t.elapsed().as_secs_f64()),
     };
-    rec.finish(sc, &info)
+    rec.finish(sc, &info).map(Some)
 }

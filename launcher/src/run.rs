@@ -1060,7 +1060,7 @@ fn died_when_the_world_saw_it(dir: &RunDir, faults: &[Fault], dt: f64) -> Vec<Fa
 
 /// Why a run that ran to its end never came within the contact distance,
 /// as far as its figures tell: how close it came, and where it stopped.
-fn no_contact_reason(
+pub(crate) fn no_contact_reason(
     sc: &Scenario,
     s: &Summary,
     rows: &[fleet_common::rundir::FormationRecord],
@@ -1079,6 +1079,9 @@ fn no_contact_reason(
     );
     // Still closing in over the last tenth of the run?
     let n = rows.len();
+    if rows.is_empty() {
+        return format!("{closest}; {contact}");
+    }
     let why = match (rows.last(), n.checked_sub(n / 10 + 1).and_then(|k| rows.get(k))) {
         (Some(last), _) if last.phase != Phase::Keeping as u32 => format!(
             "the polygon was not formed at the end (phase {})",

@@ -14,6 +14,7 @@ use fleet_common::rundir::{
 };
 use fleet_common::scenario::Scenario;
 use std::path::Path;
+use std::sync::Arc;
 
 pub use fleet_common::rundir::VehicleRow;
 
@@ -47,11 +48,12 @@ pub struct RunInfo {
 }
 
 /// Writes the world's files of the run directory and measures the run as
-/// it goes.
+/// it goes; or, made by [`RunRecorder::metrics_only`], only measures it
+/// (no file, no row formatted: what a campaign keeping summaries needs).
 pub struct RunRecorder {
-    dir: RunDir,
-    csv: CsvWriters,
-    truth: TrueIsocline,
+    /// `None`: metrics only.
+    files: Option<(RunDir, CsvWriters)>,
+    truth: Arc<TrueIsocline>,
     terrain: Terrain,
     metrics: MetricsAccumulator,
     ticks: u64,
@@ -71,10 +73,29 @@ impl RunRecorder {
         let lat_lon = terrain.tangent_plane().map(|p| {
             Box::new(move |x: f64, y: f64| p.to_lat_lon(x, y)) as fleet_common::rundir::LatLon
         });
-        Ok(RunRecorder {
-            csv: dir.create_csvs_with(lat_lon)?,
-            dir,
-            truth: TrueIsocline::extract(terrain, sc.level),
+        let csv = dir.create_csvs_with(lat_lon)?;
+        let mut rec = Self::metrics_only(sc, terrain);
+        rec.files = Some((dir, csv));
+        Ok(rec)
+    }
+
+    /// A recorder that writes nothing: the same measurements (the same
+    /// metrics, bit for bit) without formatting a single row.
+    pub fn metrics_only(sc: &Scenario, terrain: &Terrain) -> Self {
+        Self::metrics_only_with(
+            sc,
+            terrain,
+            Arc::new(TrueIsocline::extract(terrain, sc.level)),
+        )
+    }
+
+    /// [`RunRecorder::metrics_only`] measuring against `truth`, the true
+    /// isocline of `terrain` at `sc.level` extracted once for many runs
+    /// (the extraction is a large part of a short run's cost).
+    pub fn metrics_only_with(sc: &Scenario, terrain: &Terrain, truth: Arc<TrueIsocline>) -> Self {
+        RunRecorder {
+            files: None,
+            truth,
             terrain: terrain.clone(),
             metrics: MetricsAccumulator::new(sc.formation.radius),
             ticks: 0,
@@ -83,7 +104,7 @@ impl RunRecorder {
                 .field_motion
                 .as_ref()
                 .map(crate::motion::FieldMotion::new),
-        })
+        }
     }
 
     /// Records tick `tick`: one row per vehicle, one formation row.
@@ -95,7 +116,9 @@ impl RunRecorder {
         f: &FormationRow,
     ) -> Result<f64, RunDirError> {
         let t = tick as f64 * self.dt;
-        self.csv.vehicles(t, vehicles)?;
+        if let Some((_, csv)) = &mut self.files {
+            csv.vehicles(t, vehicles)?;
+        }
         let keeping = f.phase == fleet_common::control::Phase::Keeping as u32;
         // A moving field: the centre in the field's own frame.
         let centre = match &self.motion {
@@ -113,19 +136,21 @@ impl RunRecorder {
         );
         self.metrics
             .omegas(vehicles.iter().filter(|r| r.alive).map(|r| r.omega));
-        self.csv.formation(&FormationRecord {
-            t,
-            centroid: (f.centroid.x, f.centroid.y),
-            desired_centre: (f.desired_centre.x, f.desired_centre.y),
-            phase: f.phase,
-            active: f.active,
-            isocline_found: f.isocline_found,
-            distance: d,
-            level_error: le,
-            radius_error: f.radius_error,
-            angle_error: f.angle_error,
-            joining: f.joining,
-        })?;
+        if let Some((_, csv)) = &mut self.files {
+            csv.formation(&FormationRecord {
+                t,
+                centroid: (f.centroid.x, f.centroid.y),
+                desired_centre: (f.desired_centre.x, f.desired_centre.y),
+                phase: f.phase,
+                active: f.active,
+                isocline_found: f.isocline_found,
+                distance: d,
+                level_error: le,
+                radius_error: f.radius_error,
+                angle_error: f.angle_error,
+                joining: f.joining,
+            })?;
+        }
         self.ticks = tick + 1;
         Ok(d)
     }
@@ -135,9 +160,12 @@ impl RunRecorder {
         self.metrics.finish(&self.truth)
     }
 
-    /// Flushes the CSVs and writes `metrics.json`; returns the metrics.
+    /// Flushes the CSVs and writes `metrics.json` (nothing for a
+    /// metrics-only recorder); returns the metrics.
     pub fn finish(mut self, sc: &Scenario, info: &RunInfo) -> Result<Metrics, RunDirError> {
-        self.csv.flush()?;
+        if let Some((_, csv)) = &mut self.files {
+            csv.flush()?;
+        }
         let m = metrics(
             sc,
             info,
@@ -146,7 +174,9 @@ impl RunRecorder {
             self.ticks as f64 * self.dt,
             &self.terrain,
         );
-        self.dir.write_metrics(&m)?;
+        if let Some((dir, _)) = &self.files {
+            dir.write_metrics(&m)?;
+        }
         Ok(m)
     }
 }
