@@ -106,10 +106,17 @@ fn sorted_lines(p: &Path) -> Vec<String> {
     v
 }
 
+/// A summary without what differs between two runs of the same case: the
+/// wall-clock timings, and the command line and date of its provenance.
 fn without_timings(mut s: Summary) -> Summary {
     s.wall_time_s = 0.0;
     s.tick_loop_s = None;
     s.ticks_per_s = None;
+    if let Some(p) = &mut s.provenance {
+        assert!(!p.command_line.is_empty() && !p.date.is_empty());
+        p.command_line.clear();
+        p.date.clear();
+    }
     s
 }
 

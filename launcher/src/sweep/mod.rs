@@ -679,7 +679,7 @@ pub fn metric_columns() -> Vec<String> {
     out.into_iter().map(|(k, _)| k).collect()
 }
 
-const NOT_METRICS: [&str; 15] = [
+const NOT_METRICS: [&str; 16] = [
     "scenario",
     "seed",
     "mode",
@@ -695,6 +695,9 @@ const NOT_METRICS: [&str; 15] = [
     "ipc",
     "hosts",
     "placement",
+    // Which program, command line and date: the same for every run of a
+    // sweep but for the date, and no figure of the run.
+    "provenance",
 ];
 
 fn flatten(v: &serde_json::Value, prefix: &str, out: &mut Vec<(String, serde_json::Value)>) {
