@@ -656,6 +656,10 @@ pub struct Metrics {
     /// Wall time of ticks 1.. (the steady tick loop, without start-up and
     /// tick 0, which waits for every process to connect).
     pub tick_loop_s: Option<f64>,
+    /// Moves the world's guard refused: a vehicle's step that would have
+    /// ended on land or off the field (it stayed where it was).
+    #[serde(default)]
+    pub guard_stops: u64,
     pub tracking: Tracking,
     pub formation: FormationFigures,
     pub smoothness: Smoothness,
@@ -825,6 +829,9 @@ pub struct Summary {
     pub tick_loop_s: Option<f64>,
     /// Ticks per second of the steady tick loop.
     pub ticks_per_s: Option<f64>,
+    /// Moves the world's guard refused (land or off the field).
+    #[serde(default)]
+    pub guard_stops: u64,
     pub tracking: Tracking,
     pub formation: FormationFigures,
     pub smoothness: Smoothness,

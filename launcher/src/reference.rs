@@ -280,6 +280,7 @@ pub fn run_reference_to(
         }
         .into(),
         tick_loop_s: tick_loop.map(|t| t.elapsed().as_secs_f64()),
+        guard_stops: sim.world.guard_stops,
     };
     rec.finish(sc, &info).map(Some)
 }

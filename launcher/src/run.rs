@@ -935,6 +935,7 @@ fn finish_summary(
         wall_time_s: wall.unwrap_or(m.wall_time_s),
         tick_loop_s: m.tick_loop_s,
         ticks_per_s: None,
+        guard_stops: m.guard_stops,
         reason: None,
         provenance: Some(plan.provenance.clone()),
         tracking: m.tracking,

@@ -173,3 +173,51 @@ fn strait_of_georgia_from_a_geotiff_equals_the_ascii_grid() {
         "vehicles.csv from the GeoTIFF differs from the .asc run"
     );
 }
+
+/// An isobath that runs into the coast (the 200 m isobath of the shipped
+/// grid): the world's guard keeps every vehicle in water, however hard the
+/// control pushes it toward land, and counts the refused moves; the centre
+/// stays at the isobath instead of leaving the grid (it did, 75 km away,
+/// before the guard). Following it back from its end is not built yet.
+#[test]
+fn an_isobath_into_the_coast_never_puts_a_vehicle_on_land() {
+    let path = scenario_path();
+    let mut sc = Scenario::from_toml(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let dir = path.parent().unwrap();
+    let terrain = load_terrain(&sc.terrain, dir).unwrap();
+    sc.level = -200.0;
+    sc.duration = 300.0;
+    sc.start.centre = fleet_world::sim::auto_start(&sc, &terrain).unwrap();
+    let scratch = Scratch::new("open-isobath");
+    let m = run_reference(&sc, terrain, scratch.path(), &[], |_, _, _| {}).unwrap();
+    let mut rows = 0u64;
+    fleet_common::rundir::RunDir::new(scratch.path())
+        .for_each_vehicle(|r| {
+            rows += 1;
+            assert!(
+                !r.row.alive || r.row.true_value.is_some(),
+                "vehicle {} on land or off the grid at t = {} s: ({}, {})",
+                r.row.id,
+                r.t,
+                r.row.x,
+                r.row.y
+            );
+        })
+        .unwrap();
+    let t = &m.tracking;
+    println!(
+        "200 m isobath: guard stops {}, first contact {:?} s, RMS {:?}, max {:?} m, coverage {:?}",
+        m.guard_stops, t.first_contact_s, t.rms_distance, t.max_distance, t.coverage
+    );
+    assert_eq!(rows, sc.ticks() * sc.vehicles as u64);
+    assert!(
+        m.guard_stops > 0,
+        "the isobath does not reach the coast here"
+    );
+    assert!(t.first_contact_s.is_some());
+    let max = t.max_distance.unwrap();
+    assert!(
+        max <= 0.5 * sc.formation.radius,
+        "the centre went {max} m from the isobath"
+    );
+}

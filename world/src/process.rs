@@ -579,6 +579,7 @@ impl<'a> WorldProcess<'a> {
                 "completed".into()
             },
             tick_loop_s: tick_loop.map(|t| t.elapsed().as_secs_f64()),
+            guard_stops: world.guard_stops,
         };
         rec.finish(&sc, &info).map_err(WorldError::RunDir)?;
         stats.latency_us = LatencyStats::from_samples(latencies);

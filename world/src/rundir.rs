@@ -45,6 +45,8 @@ pub struct RunInfo {
     /// Wall time of ticks 1.. (the steady tick loop, without start-up and
     /// tick 0, which waits for every process to connect).
     pub tick_loop_s: Option<f64>,
+    /// Moves the world's guard refused (land or off the field).
+    pub guard_stops: u64,
 }
 
 /// Writes the world's files of the run directory and measures the run as
@@ -229,6 +231,7 @@ pub fn metrics(
         sim_time_s: sim_time,
         wall_time_s: info.wall_time_s,
         tick_loop_s: info.tick_loop_s,
+        guard_stops: info.guard_stops,
         tracking: Tracking {
             rms_distance: finite(f.rms_distance),
             p95_distance: finite(f.p95_distance),

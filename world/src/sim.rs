@@ -7,7 +7,7 @@ use crate::dynamics::{step_exact, Limits, Pose};
 use crate::geotiff;
 use crate::motion::FieldMotion;
 use crate::terrain::{Rugged, Terrain};
-use fleet_common::geom::v2;
+use fleet_common::geom::{v2, Vec2};
 use fleet_common::rng::Rng;
 use fleet_common::scenario::{Scenario, ScenarioError, TerrainConfig, TerrainKind};
 use std::path::Path;
@@ -273,6 +273,9 @@ pub struct World {
     motion: Option<FieldMotion>,
     /// Ticks integrated so far: the world's time is `steps · dt`.
     steps: u64,
+    /// Moves the world refused because they ended on land or off the
+    /// field (the guard; see [`World::step`]).
+    pub guard_stops: u64,
 }
 
 impl World {
@@ -293,6 +296,7 @@ impl World {
             current: sc.current.as_ref().map(Current::new),
             motion: sc.field_motion.as_ref().map(FieldMotion::new),
             steps: 0,
+            guard_stops: 0,
         }
     }
 
@@ -315,19 +319,46 @@ impl World {
         }
     }
 
+    /// Whether `p` is in water at time `t`: on the field and not on land.
+    fn in_water(&self, p: Vec2, t: f64) -> bool {
+        match &self.motion {
+            None => self.terrain.in_water(p),
+            Some(m) => self.terrain.in_water(m.to_field(p, t)),
+        }
+    }
+
     /// Integrates one tick. `commands[i]` is None for a vehicle that sent
     /// none: it is inert (no thrust, no turn).
+    ///
+    /// The guard: a vehicle in water whose step would end on land or off
+    /// the field stays where it is (it still turns) and the refusal is
+    /// counted in `guard_stops`. A vehicle never leaves the water; runs
+    /// that stay in it are not changed.
     pub fn step(&mut self, commands: &[Option<(f64, f64)>]) {
         let t = self.time();
-        for (i, pose) in self.poses.iter_mut().enumerate() {
+        for i in 0..self.poses.len() {
             let (v, w) = match commands.get(i).copied().flatten() {
                 Some((v, w)) => self.limits.apply(v, w),
                 None => (0.0, 0.0),
             };
             self.applied[i] = (v, w);
-            *pose = match &self.current {
-                None => step_exact(*pose, v, w, self.dt),
-                Some(c) => c.step(*pose, v, w, t, self.dt),
+            let pose = self.poses[i];
+            let next = match &self.current {
+                None => step_exact(pose, v, w, self.dt),
+                Some(c) => c.step(pose, v, w, t, self.dt),
+            };
+            let moved = next.x != pose.x || next.y != pose.y;
+            self.poses[i] = if moved
+                && !self.in_water(v2(next.x, next.y), t + self.dt)
+                && self.in_water(v2(pose.x, pose.y), t)
+            {
+                self.guard_stops += 1;
+                Pose {
+                    theta: next.theta,
+                    ..pose
+                }
+            } else {
+                next
             };
         }
         self.steps += 1;

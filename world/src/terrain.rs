@@ -227,6 +227,16 @@ impl Terrain {
         }
     }
 
+    /// Whether [`Terrain::value`] is defined at `p` (on the field, not on
+    /// land), without computing an analytic field's value.
+    pub fn in_water(&self, p: Vec2) -> bool {
+        match self {
+            Terrain::Hills | Terrain::Rugged(_) => HILLS_BOUNDS.contains(p),
+            Terrain::Grid(g) => g.sample(p).is_some(),
+            Terrain::Affine { inner, .. } => inner.in_water(p),
+        }
+    }
+
     /// `scale · self + offset`; the terrain itself when that is the identity.
     pub fn affine(self, scale: f64, offset: f64) -> Terrain {
         if scale == 1.0 && offset == 0.0 {

@@ -534,6 +534,7 @@ fn reference_summary(sc: &Scenario, m: Metrics, last_phase: Option<(Phase, u64)>
         wall_time_s: m.wall_time_s,
         tick_loop_s: m.tick_loop_s,
         ticks_per_s: None,
+        guard_stops: m.guard_stops,
         reason: None,
         provenance: Some(crate::report::provenance()),
         tracking: m.tracking,
