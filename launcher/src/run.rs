@@ -1013,8 +1013,9 @@ fn finish_summary(
 /// (every 100 ms of wall time: in lockstep that can be seconds of simulated
 /// time later). The world marked it dead at the tick it stopped answering:
 /// `vehicles.csv`'s `alive` column. Each `died` fault of a vehicle moves to
-/// the last tick before the launcher's notice at which the world's view of
-/// that vehicle went from alive to dead.
+/// the tick nearest the launcher's notice at which the world's view of that
+/// vehicle went from alive to dead (usually before it; a tick after when the
+/// launcher saw the process gone first).
 fn died_when_the_world_saw_it(dir: &RunDir, faults: &[Fault], dt: f64) -> Vec<Fault> {
     let mut out = faults.to_vec();
     let wanted: Vec<usize> = faults
@@ -1046,10 +1047,13 @@ fn died_when_the_world_saw_it(dir: &RunDir, faults: &[Fault], dt: f64) -> Vec<Fa
     }
     for f in out.iter_mut() {
         if let (Target::Vehicle(i), FaultKind::Died) = (f.target, f.kind) {
-            if let Some(t) = deaths
-                .get(&i)
-                .and_then(|d| d.iter().rev().find(|t| **t <= f.at_s + 1e-9))
-            {
+            // The world's record nearest the launcher's: the launcher may
+            // see the process gone a tick before the world marks it dead,
+            // or many ticks after.
+            if let Some(t) = deaths.get(&i).and_then(|d| {
+                d.iter()
+                    .min_by(|a, b| (*a - f.at_s).abs().total_cmp(&(*b - f.at_s).abs()))
+            }) {
                 f.tick = (t / dt).round() as u64;
                 f.at_s = *t;
             }
