@@ -618,6 +618,14 @@ pub struct Tracking {
     pub closest_distance: Option<f64>,
     #[serde(default)]
     pub closest_at_s: Option<f64>,
+    /// For an isocline that is not a closed loop in water (it runs into
+    /// land or off the grid): the length of the stretch the formation can
+    /// reach, of which `coverage` is then the fraction passed, and how often
+    /// the fleet turned round at its ends. Null for a closed loop.
+    #[serde(default)]
+    pub reachable_length: Option<f64>,
+    #[serde(default)]
+    pub turns: Option<u32>,
 }
 
 /// How regular the polygon stayed.

@@ -278,6 +278,14 @@ pub struct TrackingConfig {
     pub kf_normal_gain: f64,
     /// `gradient-kf`: saturation of the normal speed, units/s.
     pub kf_normal_speed_max: f64,
+    /// Turn round at the end of an open isocline (one that runs into land
+    /// or off the grid): when the fleet stops although the strategy drives
+    /// it, the direction of travel is reversed (docs/method.md §13).
+    /// Unit-free control only.
+    pub turn_at_ends: bool,
+    /// The fleet counts as stopped when, over one formation radius of
+    /// commanded travel, its centroid moved less than this fraction of it.
+    pub turn_stall: f64,
 }
 
 /// Form of the tracking control law (docs/method.md §12).
@@ -482,6 +490,8 @@ impl Default for TrackingConfig {
             kf_speed: 400.0,
             kf_normal_gain: 3.0,
             kf_normal_speed_max: 400.0,
+            turn_at_ends: true,
+            turn_stall: 0.2,
         }
     }
 }
@@ -834,6 +844,12 @@ impl Scenario {
                     format!("must be a finite number > 0, got {v}"),
                 ));
             }
+        }
+        if !(t.turn_stall > 0.0 && t.turn_stall < 1.0) {
+            return Err(invalid(
+                "tracking.turn_stall",
+                format!("must be in (0, 1), got {}", t.turn_stall),
+            ));
         }
         if !(0.0..=1.0).contains(&t.fit_smoothing) {
             return Err(invalid(

@@ -4,6 +4,7 @@
 //! (setpoints, status)`.
 
 use crate::adaptive::RadiusControl;
+use crate::ends::EndWatch;
 use crate::formation::{ccw_angle, ccw_order, formation_error, FormationError};
 use crate::interp::{PolygonError, Wachspress};
 use crate::isocline::{reconstruct, trace_field, TraceParams};
@@ -92,6 +93,14 @@ pub struct Coordinator {
     /// Mean heading of the vehicles when a restarted coordinator took over:
     /// its orientation is the one that keeps the fleet going that way.
     resume_heading: Option<Vec2>,
+    /// Whether the fleet is blocked at an end of an open isocline.
+    ends: EndWatch,
+    /// Whether the isocline was ever found in phase 2 (the fleet follows
+    /// it from then on), and the strategy's last non-zero velocity of the
+    /// centre: what the fleet means to do while a squeezed polygon gives
+    /// the strategy nothing to work on.
+    tracked: bool,
+    intent: Vec2,
 }
 
 /// A newcomer farther than this (× r_P) from the centroid first flies to
@@ -142,6 +151,9 @@ impl Coordinator {
                 .then(|| Kf::new(sc.formation.radius)),
             orientation: None,
             resume_heading: None,
+            ends: EndWatch::default(),
+            tracked: false,
+            intent: Vec2::zeros(),
         }
     }
 
@@ -328,7 +340,11 @@ impl Coordinator {
                 self.values[r.id] = Some(m);
             }
         }
+        let before = (self.order.clone(), self.joining.len());
         self.update_membership(&rep);
+        if before != (self.order.clone(), self.joining.len()) || !self.joining.is_empty() {
+            self.ends.restart();
+        }
         let by_id = |id: usize| rep.iter().find(|r| r.id == id).copied();
         let ordered: Vec<Report> = self.order.iter().filter_map(|&id| by_id(id)).collect();
         let pts: Vec<Vec2> = ordered.iter().map(|r| r.pos).collect();
@@ -608,6 +624,32 @@ impl Coordinator {
         if !v_c.iter().all(|x| x.is_finite()) {
             v_c = Vec2::zeros();
         }
+        self.tracked |= status.isocline_found;
+        if v_c.norm() > 0.0 {
+            self.intent = v_c;
+        }
+        if blocked_at_an_end(&mut self.ends, sc, r_p, c, self.intent, self.tracked) {
+            // Reverse the direction of travel, and restart the shape keeping
+            // about a centre one radius back from the end, where the polygon
+            // has room to form again: every leader point (they ran ahead,
+            // onto land, while the guard held the vehicles) goes to the
+            // circle round that centre, in its vehicle's direction.
+            tracing::info!(
+                centre_x = c.x,
+                centre_y = c.y,
+                turns = self.ends.turns(),
+                "the fleet is blocked at an end of the isocline: turning round"
+            );
+            self.orientation = Some(-orient);
+            self.strategy = StrategyState::default();
+            self.centre_d = c - unit(self.intent, 1e-12).unwrap_or_else(Vec2::zeros) * r_p;
+            for r in ordered {
+                let out = unit(r.pos - c, 1e-9).unwrap_or_else(|| Vec2::new(1.0, 0.0));
+                self.leaders[r.id] = Some(self.centre_d + out * r_p);
+            }
+            self.intent = Vec2::zeros();
+            v_c = Vec2::zeros();
+        }
         // Eq 30: slow down while out of shape (a joiner's distance to its
         // slot counts too: the formation waits for it).
         let mut lag: f64 = ordered
@@ -666,6 +708,24 @@ impl Coordinator {
         }
         out
     }
+}
+
+/// At an end of an open isocline (see [`crate::ends`]): whether the fleet,
+/// following the curve, is blocked and must turn round.
+fn blocked_at_an_end(
+    ends: &mut EndWatch,
+    sc: &Scenario,
+    radius: f64,
+    c: Vec2,
+    v_c: Vec2,
+    following: bool,
+) -> bool {
+    let t = &sc.tracking;
+    if !(t.turn_at_ends && t.control == ControlForm::UnitFree && following) {
+        ends.restart();
+        return false;
+    }
+    ends.blocked(c, v_c, sc.dt, radius, t.turn_stall)
 }
 
 /// The direction of travel this tick (see [`TrackInput::orientation`]): in

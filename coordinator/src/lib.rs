@@ -4,6 +4,7 @@
 
 pub mod adaptive;
 pub mod control;
+pub mod ends;
 pub mod formation;
 pub mod interp;
 pub mod isocline;

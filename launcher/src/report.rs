@@ -138,12 +138,22 @@ pub fn print_table(s: &Summary, dir: &Path) {
         f(t.max_distance),
         pct(t.max_distance)
     );
-    println!(
-        "  coverage of the loop        {:>8}",
-        t.coverage
-            .map(|c| format!("{:.1} %", 100.0 * c))
-            .unwrap_or("—".into())
-    );
+    let coverage = t
+        .coverage
+        .map(|c| format!("{:.1} %", 100.0 * c))
+        .unwrap_or("—".into());
+    match t.reachable_length {
+        // An open isocline: coverage is of the stretch the formation can
+        // reach, and the fleet turns round at its ends.
+        Some(len) => {
+            println!("  coverage of the stretch     {coverage:>8} of {len:.0}");
+            println!(
+                "  turns at its ends           {:>8}",
+                t.turns.map(|n| n.to_string()).unwrap_or("—".into())
+            );
+        }
+        None => println!("  coverage of the loop        {coverage:>8}"),
+    }
     println!(
         "  first contact / loop        {:>8} s / {} s",
         f(t.first_contact_s),

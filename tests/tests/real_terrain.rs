@@ -175,10 +175,12 @@ fn strait_of_georgia_from_a_geotiff_equals_the_ascii_grid() {
 }
 
 /// An isobath that runs into the coast (the 200 m isobath of the shipped
-/// grid): the world's guard keeps every vehicle in water, however hard the
-/// control pushes it toward land, and counts the refused moves; the centre
-/// stays at the isobath instead of leaving the grid (it did, 75 km away,
-/// before the guard). Following it back from its end is not built yet.
+/// grid, from the grid's south-east edge to its west edge past the coast):
+/// the world's guard keeps every vehicle in water, however hard the
+/// control pushes it toward land, and counts the refused moves; the fleet
+/// follows the isobath to its end and turns round there (it left the grid,
+/// the centre 75 km away, before the guard, and waited at the end before
+/// it turned), covering the stretch it can reach.
 #[test]
 fn an_isobath_into_the_coast_never_puts_a_vehicle_on_land() {
     let path = scenario_path();
@@ -205,19 +207,28 @@ fn an_isobath_into_the_coast_never_puts_a_vehicle_on_land() {
         })
         .unwrap();
     let t = &m.tracking;
-    println!(
-        "200 m isobath: guard stops {}, first contact {:?} s, RMS {:?}, max {:?} m, coverage {:?}",
-        m.guard_stops, t.first_contact_s, t.rms_distance, t.max_distance, t.coverage
+    let line = format!(
+        "200 m isobath: guard stops {}, first contact {:?} s, turns {:?}, reachable {:?} m of {:?} m, \
+         coverage {:?}, RMS {:?}, p95 {:?}, max {:?} m",
+        m.guard_stops,
+        t.first_contact_s,
+        t.turns,
+        t.reachable_length,
+        t.isocline_length,
+        t.coverage,
+        t.rms_distance,
+        t.p95_distance,
+        t.max_distance
     );
+    println!("{line}");
     assert_eq!(rows, sc.ticks() * sc.vehicles as u64);
     assert!(
         m.guard_stops > 0,
         "the isobath does not reach the coast here"
     );
-    assert!(t.first_contact_s.is_some());
-    let max = t.max_distance.unwrap();
-    assert!(
-        max <= 0.5 * sc.formation.radius,
-        "the centre went {max} m from the isobath"
-    );
+    assert!(t.first_contact_s.is_some(), "{line}");
+    // 71 km of reachable stretch: in 300 s the fleet reaches one end,
+    // turns, and has covered all of it on the way back.
+    assert!(t.turns.unwrap_or(0) >= 1, "{line}: never turned round");
+    assert!(t.coverage.unwrap_or(0.0) >= 0.95, "{line}");
 }

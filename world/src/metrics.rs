@@ -37,6 +37,9 @@ pub struct MetricsAccumulator {
     ticks: Vec<TickSample>,
     omegas_sq: Vec<(f64, f64)>,
     first_contact: Option<usize>,
+    /// The stretch of the isocline the formation can reach, found at first
+    /// contact, when it is not the whole closed curve.
+    reachable: Option<Polyline>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -69,6 +72,12 @@ pub struct Figures {
     /// isocline first reached one full loop.
     pub loop_time_s: Option<f64>,
     pub isocline_length: f64,
+    /// Length of the stretch of the isocline the formation can reach
+    /// ([`reachable_stretch`]) when it is not the whole closed curve;
+    /// coverage is then of this stretch.
+    pub reachable_length: Option<f64>,
+    /// Turns of the centre's direction along that stretch (at its ends).
+    pub turns: Option<u32>,
     pub rms_radius_error_rel: f64,
     pub rms_angle_error_rad: f64,
     pub rms_path_curvature: f64,
@@ -105,6 +114,10 @@ impl MetricsAccumulator {
             .unwrap_or(f64::NAN);
         if self.first_contact.is_none() && keeping && distance <= self.contact_distance {
             self.first_contact = Some(self.ticks.len());
+            self.reachable = truth
+                .index
+                .nearest(c)
+                .and_then(|(_, li, _)| reachable_stretch(&truth.lines()[li], terrain, self.r_p, c));
         }
         self.ticks.push(TickSample {
             t,
@@ -184,8 +197,17 @@ impl MetricsAccumulator {
         if let Some((_, line_idx, s0)) = truth.index.nearest(after[0].c) {
             let line = &truth.lines()[line_idx];
             fig.isocline_length = line.length();
-            fig.coverage = coverage(line, &path, self.r_p);
-            fig.loop_time_s = loop_time(truth, line_idx, s0, after);
+            match &self.reachable {
+                None => {
+                    fig.coverage = coverage(line, &path, self.r_p);
+                    fig.loop_time_s = loop_time(truth, line_idx, s0, after);
+                }
+                Some(stretch) => {
+                    fig.reachable_length = Some(stretch.length());
+                    fig.coverage = coverage(stretch, &path, self.r_p);
+                    fig.turns = Some(turns_along(stretch, &path, self.r_p));
+                }
+            }
         }
         fig.rms_path_curvature = rms_curvature(&path, 10);
         let (s, c) = self
@@ -195,6 +217,140 @@ impl MetricsAccumulator {
         fig.rms_omega = if c > 0.0 { (s / c).sqrt() } else { 0.0 };
         fig
     }
+}
+
+/// Whether a formation of radius `r_p` centred at `p` is in water: the
+/// centre, 8 points at half the radius and 24 on the circle.
+pub fn formation_fits(terrain: &Terrain, p: Vec2, r_p: f64) -> bool {
+    terrain.in_water(p)
+        && ring_in_water(terrain, p, 0.5 * r_p, 8)
+        && ring_in_water(terrain, p, r_p, 24)
+}
+
+fn ring_in_water(terrain: &Terrain, p: Vec2, r: f64, n: usize) -> bool {
+    (0..n).all(|k| {
+        let a = std::f64::consts::TAU * (k as f64 + 0.5) / n as f64;
+        terrain.in_water(p + Vec2::new(a.cos(), a.sin()) * r)
+    })
+}
+
+/// How far from `p` the water reaches in every direction, in steps of
+/// `step` up to `max`: the radius of the first ring (24 points) that leaves
+/// the water, or `max`. 0 when `p` itself is not in water.
+pub fn clearance(terrain: &Terrain, p: Vec2, step: f64, max: f64) -> f64 {
+    if !terrain.in_water(p) {
+        return 0.0;
+    }
+    let mut r = step;
+    while r <= max {
+        if !ring_in_water(terrain, p, r, 24) {
+            return r - step;
+        }
+        r += step;
+    }
+    max
+}
+
+/// The stretch of `line` that a formation of radius `r_p` reaches from
+/// `from`: the connected part, nearest `from`, of the points where the
+/// formation fits in water ([`formation_fits`], sampled every r_P/10).
+/// None when that is the whole of a closed line (coverage is then of the
+/// loop, as before); an open line always gives its stretch.
+pub fn reachable_stretch(
+    line: &Polyline,
+    terrain: &Terrain,
+    r_p: f64,
+    from: Vec2,
+) -> Option<Polyline> {
+    let piece = r_p / 10.0;
+    // Samples along the line, in order: (point, fits).
+    let mut samples: Vec<(Vec2, bool)> = Vec::new();
+    for k in 0..line.segment_count() {
+        let (a, b) = line.segment(k);
+        let n = ((b - a).norm() / piece).ceil().max(1.0) as usize;
+        for m in 0..n {
+            let p = a + (b - a) * (m as f64 / n as f64);
+            samples.push((p, formation_fits(terrain, p, r_p)));
+        }
+    }
+    if let Some(&last) = line.points.last() {
+        if !line.closed {
+            samples.push((last, formation_fits(terrain, last, r_p)));
+        }
+    }
+    if samples.is_empty() {
+        return None;
+    }
+    if line.closed && samples.iter().all(|s| s.1) {
+        return None;
+    }
+    // Runs of fitting samples; on a closed line the run through the start
+    // continues at the end.
+    let n = samples.len();
+    let start = if line.closed {
+        samples.iter().position(|s| !s.1).unwrap_or(0)
+    } else {
+        0
+    };
+    let mut runs: Vec<Vec<Vec2>> = Vec::new();
+    let mut cur: Vec<Vec2> = Vec::new();
+    for k in 0..n {
+        let (p, fits) = samples[(start + k) % n];
+        if fits {
+            cur.push(p);
+        } else if !cur.is_empty() {
+            runs.push(std::mem::take(&mut cur));
+        }
+    }
+    if !cur.is_empty() {
+        runs.push(cur);
+    }
+    let dist = |run: &Vec<Vec2>| {
+        run.iter()
+            .map(|p| (p - from).norm())
+            .fold(f64::INFINITY, f64::min)
+    };
+    let best = runs
+        .into_iter()
+        .min_by(|a, b| dist(a).total_cmp(&dist(b)))
+        .unwrap_or_default();
+    Some(Polyline {
+        points: best,
+        closed: false,
+    })
+}
+
+/// How often the centre's progress along an open `stretch` changed
+/// direction: a turn is counted when the centre's nearest point on it has
+/// come back by more than `r_p` from its farthest point in the direction it
+/// was going.
+fn turns_along(stretch: &Polyline, path: &[Vec2], r_p: f64) -> u32 {
+    let index = DistanceIndex::new(std::slice::from_ref(stretch));
+    let (mut turns, mut dir, mut extreme) = (0u32, 0.0f64, None::<f64>);
+    for c in path.iter().step_by(5) {
+        let Some((_, _, s)) = index.nearest(*c) else {
+            continue;
+        };
+        let Some(e) = extreme else {
+            extreme = Some(s);
+            continue;
+        };
+        if dir == 0.0 {
+            if (s - e).abs() > r_p {
+                dir = (s - e).signum();
+                extreme = Some(s);
+            }
+            continue;
+        }
+        if (s - e) * dir > 0.0 {
+            extreme = Some(s);
+        } else if (e - s) * dir > r_p {
+            turns += 1;
+            dir = -dir;
+            extreme = Some(s);
+        }
+    }
+    turns
 }
 
 /// First time the unwrapped progress of the centre's nearest point along a

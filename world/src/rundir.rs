@@ -244,6 +244,8 @@ pub fn metrics(
             first_contact_s: f.first_contact_s,
             loop_time_s: f.loop_time_s,
             isocline_length: finite(f.isocline_length),
+            reachable_length: f.reachable_length,
+            turns: f.turns,
             closest_distance: finite(f.closest_distance),
             closest_at_s: f.closest_at_s,
         },

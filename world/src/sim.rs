@@ -215,18 +215,26 @@ pub fn check_level(sc: &Scenario, terrain: &Terrain) -> Result<(), ScenarioError
     Ok(())
 }
 
-/// `--start auto`: a start centre in water, off the isocline. Along the
-/// longest lines of the true isocline (up to eight), at 32 points evenly
-/// spaced over each, the centre is put `3 r_P + spread` away along the
-/// normal, on either side; the first candidate whose every start pose is in
-/// water (as [`check_start`] checks) and which is at least `2 r_P` from
-/// every line of the level is taken. Deterministic for a scenario.
+/// `--start auto`: a start centre in water, off the isocline, with room.
+/// Along the longest lines of the true isocline (up to eight), at 32 points
+/// evenly spaced over each, a candidate centre is put `3 r_P + spread` away
+/// along the normal, on either side. A candidate qualifies when every start
+/// pose is in water (as [`check_start`] checks), it is at least `2 r_P` from
+/// every line of the level, and a formation fits in water at it, at its
+/// foot on the line and on the way between. Of those, the one with the most
+/// water round both it and its foot (the smaller [`clearance`], up to
+/// 10 r_P) is taken, the first on a tie: a start in the open, not in a bay
+/// or against the grid's edge. Deterministic for a scenario.
+///
+/// [`clearance`]: crate::metrics::clearance
 pub fn auto_start(sc: &Scenario, terrain: &Terrain) -> Result<[f64; 2], ScenarioError> {
+    use crate::metrics::{clearance, formation_fits};
     let truth = crate::metrics::TrueIsocline::extract(terrain, sc.level);
     let r = sc.formation.radius;
     let off = 3.0 * r + sc.start.spread;
     let mut lines: Vec<_> = truth.lines().iter().collect();
     lines.sort_by(|a, b| b.length().total_cmp(&a.length()));
+    let mut best: Option<([f64; 2], f64)> = None;
     for line in lines.iter().take(8) {
         let n = line.segment_count();
         for k in 0..32.min(n) {
@@ -236,21 +244,36 @@ pub fn auto_start(sc: &Scenario, terrain: &Terrain) -> Result<[f64; 2], Scenario
                 continue;
             }
             let normal = fleet_common::geom::perp(d / d.norm());
+            let foot = (a + b) * 0.5;
             for side in [1.0, -1.0] {
-                let c = (a + b) * 0.5 + normal * (side * off);
+                let c = foot + normal * (side * off);
                 let mut cand = sc.clone();
                 cand.start.centre = [c.x, c.y];
-                if check_start(&cand, terrain).is_ok() && truth.index.distance(c) >= 2.0 * r {
-                    return Ok(cand.start.centre);
+                let room = (0..=8)
+                    .all(|j| formation_fits(terrain, foot + (c - foot) * (j as f64 / 8.0), r));
+                if !(room
+                    && check_start(&cand, terrain).is_ok()
+                    && truth.index.distance(c) >= 2.0 * r)
+                {
+                    continue;
+                }
+                let score = clearance(terrain, c, 0.5 * r, 10.0 * r).min(clearance(
+                    terrain,
+                    foot,
+                    0.5 * r,
+                    10.0 * r,
+                ));
+                if best.is_none_or(|(_, s)| score > s) {
+                    best = Some((cand.start.centre, score));
                 }
             }
         }
     }
-    Err(ScenarioError::Invalid {
+    best.map(|(c, _)| c).ok_or_else(|| ScenarioError::Invalid {
         key: "start".into(),
         reason: format!(
             "--start auto found no start in water {off:.1} off the level-{} isocline of \
-             terrain `{}` with every vehicle in water; give --start X,Y",
+             terrain `{}` with room for the formation; give --start X,Y",
             sc.level,
             terrain.name()
         ),
@@ -353,9 +376,25 @@ impl World {
                 && self.in_water(v2(pose.x, pose.y), t)
             {
                 self.guard_stops += 1;
+                // Slide along the coast: the step's larger component along
+                // one grid axis that stays in water, else stay. (A grid's
+                // coast is a staircase of cells; without the slide a vehicle
+                // in one of its corners, heading out of it at an angle,
+                // could never leave.)
+                let (dx, dy) = (next.x - pose.x, next.y - pose.y);
+                let mut slides = [(dx, 0.0), (0.0, dy)];
+                if dy.abs() > dx.abs() {
+                    slides.swap(0, 1);
+                }
+                let slide = slides.into_iter().find(|&(sx, sy)| {
+                    (sx != 0.0 || sy != 0.0)
+                        && self.in_water(v2(pose.x + sx, pose.y + sy), t + self.dt)
+                });
+                let (sx, sy) = slide.unwrap_or((0.0, 0.0));
                 Pose {
+                    x: pose.x + sx,
+                    y: pose.y + sy,
                     theta: next.theta,
-                    ..pose
                 }
             } else {
                 next
