@@ -1,0 +1,123 @@
+//! `fleet-bridge`: watching a fleet (docs/live.md). The launcher runs it
+//! for `--live`, `--mcap`, `export-mcap` and `top`.
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::time::Duration;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "fleet-bridge",
+    version,
+    about = "Watch a fleet: Foxglove bridge, MCAP, terminal monitor"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(Subcommand, Debug)]
+enum Cmd {
+    /// Serve the fleet over the Foxglove WebSocket protocol.
+    Live {
+        #[arg(long)]
+        fleet: String,
+        /// HOST:PORT or PORT.
+        #[arg(long, default_value = "127.0.0.1:8765")]
+        addr: String,
+        /// The run directory (its scenario and process logs).
+        #[arg(long)]
+        run_dir: PathBuf,
+        /// Exit when this process is gone.
+        #[arg(long)]
+        parent: Option<u32>,
+    },
+    /// Write RUN_DIR/run.mcap from the run's files.
+    ExportMcap {
+        run_dir: PathBuf,
+        /// Another output file.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// A terminal monitor of a running fleet.
+    Top {
+        #[arg(long, default_value = "fleet")]
+        fleet: String,
+        /// How long to wait for the fleet to appear, s.
+        #[arg(long, default_value_t = 10.0)]
+        wait: f64,
+    },
+}
+
+fn main() {
+    fleet_common::process::init_logging_with("warn");
+    fleet_common::ipc::init_iceoryx_logging();
+    let cli = Cli::parse();
+    let code = match cli.command {
+        Cmd::Live {
+            fleet,
+            addr,
+            run_dir,
+            parent,
+        } => match fleet_bridge::live::parse_addr(&addr) {
+            Err(e) => {
+                eprintln!("error: {e}");
+                2
+            }
+            Ok(addr) => {
+                let o = fleet_bridge::live::Options {
+                    fleet,
+                    addr,
+                    run_dir,
+                    parent,
+                };
+                let ready = |port: u16| {
+                    use std::io::Write;
+                    println!("{} {}:{port}", fleet_bridge::live::READY, addr.ip());
+                    let _ = std::io::stdout().flush();
+                };
+                match fleet_bridge::live::run(&o, ready) {
+                    Ok(()) => 0,
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        2
+                    }
+                }
+            }
+        },
+        Cmd::ExportMcap { run_dir, out } => {
+            let r = match &out {
+                Some(o) => fleet_bridge::export::export_to(&run_dir, o),
+                None => fleet_bridge::export::export_run_dir(&run_dir),
+            };
+            match r {
+                Ok(e) => {
+                    println!(
+                        "{} ({} ticks, {} scenes)",
+                        e.path.display(),
+                        e.ticks,
+                        e.scenes
+                    );
+                    0
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    2
+                }
+            }
+        }
+        Cmd::Top { fleet, wait } => {
+            if !(wait.is_finite() && wait >= 0.0) {
+                eprintln!("error: --wait {wait}: expected seconds ≥ 0");
+                2
+            } else {
+                fleet_bridge::top::run(
+                    &fleet,
+                    Duration::from_secs_f64(wait),
+                    Duration::from_secs(2),
+                )
+            }
+        }
+    };
+    std::process::exit(code);
+}
