@@ -50,6 +50,22 @@ pub enum Sub {
     /// in parallel; writes runs.csv, summary.csv and report.md
     /// (docs/campaigns.md). `sweep merge DIR... --out DIR` joins shards.
     Sweep(super::sweep::SweepArgs),
+    /// Write RUN_DIR/run.mcap (for Foxglove) from a run directory's files
+    /// (docs/live.md).
+    ExportMcap {
+        #[arg(value_name = "RUN_DIR")]
+        run_dir: PathBuf,
+    },
+    /// A terminal monitor of a running fleet: its processes, the tick
+    /// rate, the vehicles; exits when the fleet ends (docs/live.md).
+    Top {
+        /// The fleet's name (its --fleet).
+        #[arg(long, default_value = "fleet")]
+        fleet: String,
+        /// How long to wait for the fleet to appear, s.
+        #[arg(long, default_value_t = 10.0)]
+        wait: f64,
+    },
     /// The echo peer of the bench's round-trip measurement.
     #[command(hide = true)]
     BenchEcho {
@@ -141,6 +157,14 @@ pub struct RunArgs {
     /// (replay it with `coordinator --replay RUN_DIR/bus.rec`).
     #[arg(long)]
     pub record: bool,
+    /// Serve the fleet live to Foxglove over WebSocket at ADDR (HOST:PORT
+    /// or PORT; default 127.0.0.1:8765): a bridge process that only reads
+    /// the fleet (docs/live.md).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8765")]
+    pub live: Option<String>,
+    /// Also write RUN_DIR/run.mcap (for Foxglove) at the end of the run.
+    #[arg(long)]
+    pub mcap: bool,
     /// Split the fleet across hosts bridged by the iceoryx2 link over Zenoh:
     /// `split` (world and coordinator on one host, each vehicle on its own)
     /// or groups like `world+coordinator/0+1/2/each` (`/` between hosts,

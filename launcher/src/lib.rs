@@ -10,6 +10,7 @@ pub mod compare;
 pub mod fleet;
 pub mod hosts;
 pub mod links;
+pub mod live;
 pub mod placement;
 pub mod plot;
 pub mod progress;

@@ -5,6 +5,28 @@ use fleet_common::rundir::RunStatus;
 use fleet_launcher::cli::{Cli, Sub};
 use fleet_launcher::run::{execute, plan, Outcome};
 
+/// Starts the `--live` bridge for a planned run.
+fn live_bridge(
+    a: &fleet_launcher::cli::RunArgs,
+    plan: &fleet_launcher::run::Plan,
+) -> Result<Option<fleet_launcher::live::Bridge>, String> {
+    let Some(addr) = &a.live else {
+        return Ok(None);
+    };
+    let addr = fleet_launcher::live::parse_addr(addr)?;
+    if plan.time_mode.is_none() {
+        return Err("--live serves the fleet's bus: use --mode lockstep or realtime".into());
+    }
+    if plan.layout.is_some() {
+        return Err("--live with --hosts is not supported: the bridge reads one host's bus".into());
+    }
+    let b = fleet_launcher::live::Bridge::start(&a.fleet, addr, &plan.out)?;
+    if !a.quiet {
+        eprintln!("live: ws://{} (Foxglove: open connection, Foxglove WebSocket)", b.addr);
+    }
+    Ok(Some(b))
+}
+
 fn main() {
     fleet_common::process::init_logging_with("warn");
     let cli = Cli::parse();
@@ -36,6 +58,19 @@ fn main() {
             }
         },
         Some(Sub::Sweep(a)) => std::process::exit(fleet_launcher::sweep::main(&a)),
+        Some(Sub::ExportMcap { run_dir }) => std::process::exit(fleet_launcher::live::run_bridge(
+            &["export-mcap".as_ref(), run_dir.as_os_str()],
+        )),
+        Some(Sub::Top { fleet, wait }) => {
+            let wait = wait.to_string();
+            std::process::exit(fleet_launcher::live::run_bridge(&[
+                "top".as_ref(),
+                "--fleet".as_ref(),
+                fleet.as_ref(),
+                "--wait".as_ref(),
+                wait.as_ref(),
+            ]))
+        }
         None => {}
     }
     let plan = match plan(&cli.run) {
@@ -46,8 +81,32 @@ fn main() {
         }
     };
     let out = plan.out.clone();
+    // `--live`: the bridge listens before the fleet starts (a bad address
+    // or a port in use stops here, before anything is created).
+    let bridge = match live_bridge(&cli.run, &plan) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(2);
+        }
+    };
+    let outcome = execute(&cli.run, plan);
+    if let Some(b) = bridge {
+        b.stop();
+        // The fleet's domain outlived the launcher's own clean-up while the
+        // bridge's node was in it.
+        if let Ok(f) = fleet_common::ipc::Fleet::new(&cli.run.fleet) {
+            f.remove_domain_if_unused();
+        }
+    }
+    if cli.run.mcap && out.join(fleet_common::rundir::VEHICLES).is_file() {
+        match fleet_launcher::live::write_mcap(&out) {
+            Ok(()) => {}
+            Err(e) => eprintln!("error: --mcap: {e}"),
+        }
+    }
     let summary = || fleet_common::rundir::RunDir::new(&out).read_summary().ok();
-    match execute(&cli.run, plan) {
+    match outcome {
         Outcome::Completed(dir) => match fleet_common::rundir::RunDir::new(&dir).read_summary() {
             Ok(s) => {
                 fleet_launcher::report::print_table(&s, &dir);

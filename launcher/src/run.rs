@@ -784,7 +784,8 @@ fn run_fleet(a: &RunArgs, plan: &Plan, tm: TimeMode, scenario_file: &Path, show:
     let left = Fleet::new(&a.fleet)
         .map(|f| f.leftover_files())
         .unwrap_or_default();
-    if !left.is_empty() {
+    // With --live the bridge's node still holds the domain: main clears it.
+    if !left.is_empty() && a.live.is_none() {
         tracing::warn!(files = ?left, "shared-memory resources of the fleet are left behind");
     }
     let netns_left = hosts::stale_namespaces(&a.fleet);
