@@ -8,6 +8,9 @@ pub mod live;
 pub mod scene;
 pub mod top;
 
+/// The SDK, for readers of what the bridge writes (its message types).
+pub use foxglove;
+
 use foxglove::messages::{log, Grid, Log, PoseInFrame, SceneUpdate};
 use foxglove::{Channel, Context, RawChannel, Schema, SinkId};
 use scene::{Status, VehicleState};

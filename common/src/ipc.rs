@@ -41,18 +41,25 @@ pub struct ServiceSpec {
 /// Room for the scenario's vehicles, restarted ones and a few tools.
 const PEERS: usize = MAX_VEHICLES + 8;
 
+/// Extra subscribers for watchers (the live bridge, `fleet top`): they
+/// open quiet subscribers, never the fleet's own places. Publishers
+/// overwrite a slow subscriber's oldest sample (iceoryx2's safe overflow,
+/// on by default and never turned off here), so a watcher cannot make
+/// them wait or fail.
+const WATCHERS: usize = 4;
+
 /// world → vehicles.
 pub const TRUTH: ServiceSpec = ServiceSpec {
     name: "truth",
     max_publishers: 4,
-    max_subscribers: PEERS,
+    max_subscribers: PEERS + WATCHERS,
     buffer: 4,
 };
 /// vehicles → coordinator, world.
 pub const REPORT: ServiceSpec = ServiceSpec {
     name: "report",
     max_publishers: PEERS,
-    max_subscribers: 8,
+    max_subscribers: 8 + WATCHERS,
     buffer: 16,
 };
 /// coordinator → vehicles.
@@ -73,7 +80,7 @@ pub const COMMAND: ServiceSpec = ServiceSpec {
 pub const STATUS: ServiceSpec = ServiceSpec {
     name: "status",
     max_publishers: 4,
-    max_subscribers: 16,
+    max_subscribers: 16 + WATCHERS,
     buffer: 8,
 };
 /// world → launcher: holding before a fault's tick.

@@ -111,7 +111,9 @@ impl Bridge {
                     .find(|l| !l.trim().is_empty())
                     .map(|l| l.trim_start_matches("error: ").to_string());
                 Err(line.unwrap_or_else(|| match other {
-                    Err(_) => format!("--live {addr}: the bridge did not start within {START_TIMEOUT:?}"),
+                    Err(_) => {
+                        format!("--live {addr}: the bridge did not start within {START_TIMEOUT:?}")
+                    }
                     _ => format!("--live {addr}: the bridge exited"),
                 }))
             }

@@ -22,7 +22,10 @@ fn live_bridge(
     }
     let b = fleet_launcher::live::Bridge::start(&a.fleet, addr, &plan.out)?;
     if !a.quiet {
-        eprintln!("live: ws://{} (Foxglove: open connection, Foxglove WebSocket)", b.addr);
+        eprintln!(
+            "live: ws://{} (Foxglove: open connection, Foxglove WebSocket)",
+            b.addr
+        );
     }
     Ok(Some(b))
 }
@@ -58,9 +61,12 @@ fn main() {
             }
         },
         Some(Sub::Sweep(a)) => std::process::exit(fleet_launcher::sweep::main(&a)),
-        Some(Sub::ExportMcap { run_dir }) => std::process::exit(fleet_launcher::live::run_bridge(
-            &["export-mcap".as_ref(), run_dir.as_os_str()],
-        )),
+        Some(Sub::ExportMcap { run_dir }) => {
+            std::process::exit(fleet_launcher::live::run_bridge(&[
+                "export-mcap".as_ref(),
+                run_dir.as_os_str(),
+            ]))
+        }
         Some(Sub::Top { fleet, wait }) => {
             let wait = wait.to_string();
             std::process::exit(fleet_launcher::live::run_bridge(&[
