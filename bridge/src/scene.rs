@@ -422,3 +422,41 @@ mod tests {
         assert_eq!((s.sec(), s.nsec()), (2, 500_000_000));
     }
 }
+
+#[cfg(test)]
+mod layout {
+    use super::*;
+
+    /// Every topic the Foxglove layout in docs/ names is one the bridge
+    /// sends.
+    #[test]
+    fn the_layout_names_only_topics_the_bridge_sends() {
+        let text = include_str!("../../docs/foxglove-layout.json");
+        let v: serde_json::Value = serde_json::from_str(text).unwrap();
+        let mut topics: Vec<String> = Vec::new();
+        for (_, panel) in v["configById"].as_object().unwrap() {
+            if let Some(t) = panel["topics"].as_object() {
+                topics.extend(t.keys().cloned());
+            }
+            if let Some(t) = panel["topicToRender"].as_str() {
+                topics.push(t.into());
+            }
+            for p in panel["paths"].as_array().into_iter().flatten() {
+                let path = p["value"].as_str().unwrap();
+                topics.push(path.split('.').next().unwrap().into());
+            }
+        }
+        let known: Vec<String> = [TERRAIN, STATIC_SCENE, SCENE, STATUS, FAULTS, LOG]
+            .iter()
+            .map(|s| s.to_string())
+            .chain((0..5).flat_map(|i| [pose_topic(i), reading_topic(i)]))
+            .collect();
+        assert!(topics.len() >= 6);
+        for t in &topics {
+            assert!(known.contains(t), "{t} is not a topic of the bridge");
+        }
+        for want in [SCENE, STATUS, LOG] {
+            assert!(topics.iter().any(|t| t == want), "{want} not in the layout");
+        }
+    }
+}
