@@ -7,6 +7,7 @@ pub mod export;
 pub mod live;
 pub mod scene;
 pub mod top;
+pub mod viewer;
 
 /// The SDK, for readers of what the bridge writes (its message types).
 pub use foxglove;

@@ -39,6 +39,14 @@ enum Cmd {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// A viewer that subscribes to everything and counts (for the bench).
+    #[command(hide = true)]
+    View {
+        #[arg(long)]
+        addr: String,
+        #[arg(long)]
+        seconds: f64,
+    },
     /// A terminal monitor of a running fleet.
     Top {
         #[arg(long, default_value = "fleet")]
@@ -106,6 +114,16 @@ fn main() {
                 }
             }
         }
+        Cmd::View { addr, seconds } => match fleet_bridge::viewer::watch(&addr, seconds) {
+            Ok(n) => {
+                println!("{n}");
+                0
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                2
+            }
+        },
         Cmd::Top { fleet, wait } => {
             if !(wait.is_finite() && wait >= 0.0) {
                 eprintln!("error: --wait {wait}: expected seconds ≥ 0");

@@ -36,6 +36,8 @@ pub enum BenchError {
     Ipc(Box<dyn std::error::Error + Send + Sync>),
     #[error("{0}")]
     Peer(&'static str),
+    #[error("the live bridge: {0}")]
+    Bridge(String),
     #[error("tick {0}: the skeleton peers stopped answering")]
     Stalled(u64),
     #[error("unknown role {0}")]
@@ -210,6 +212,83 @@ fn scenario(n: usize, duration: f64) -> Scenario {
     sc.formation.radius = 100.0 * (n as f64 / 5.0).max(1.0);
     sc.start.spread = 2.0 * sc.formation.radius;
     sc
+}
+
+/// `run_one` with the live bridge serving the fleet, and with `viewer` a
+/// viewer connected to it that subscribes to every channel.
+fn run_watched(
+    dir: &Path,
+    tag: &str,
+    sc: &Scenario,
+    mode: &str,
+    viewer: bool,
+) -> Result<Summary, BenchError> {
+    let fleet = format!("bench-{}", std::process::id());
+    let addr = std::net::SocketAddr::from(([127, 0, 0, 1], 0));
+    let bridge = crate::live::Bridge::start(&fleet, addr, &dir.join(tag))
+        .map_err(|e| BenchError::Bridge(e.to_string()))?;
+    let view = if viewer {
+        let exe = crate::fleet::bin_dir().join(crate::live::BRIDGE_BIN);
+        let secs = (sc.duration + 30.0).to_string();
+        Some(
+            std::process::Command::new(exe)
+                .args(["view", "--addr", &bridge.addr, "--seconds", &secs])
+                .stdin(std::process::Stdio::null())
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .spawn()
+                .map_err(|e| BenchError::Bridge(e.to_string()))?,
+        )
+    } else {
+        None
+    };
+    let r = run_one(dir, tag, sc, mode, |_| {});
+    if let Some(mut v) = view {
+        let _ = v.kill();
+        let _ = v.wait();
+    }
+    bridge.stop();
+    if let Ok(f) = fleet_common::ipc::Fleet::new(&fleet) {
+        f.remove_domain_if_unused();
+    }
+    r
+}
+
+/// The live bridge's cost: lockstep N = 5 with and without it, in three
+/// alternated pairs (the median pair's ratio of ticks/s), and realtime
+/// N = 5 without it and with it serving a connected viewer, in two
+/// alternated pairs (p99 sensor-to-command latency, the median ratio).
+fn live_cost(dir: &Path, duration: f64, rt_secs: f64) -> Result<(), BenchError> {
+    let sc = scenario(5, duration);
+    let mut pairs = Vec::new();
+    for round in 0..3 {
+        let p = run_one(dir, &format!("nolive-{round}"), &sc, "lockstep", |_| {})?;
+        let l = run_watched(dir, &format!("live-{round}"), &sc, "lockstep", false)?;
+        let rate = |v: &Summary| v.ticks_per_s.unwrap_or(0.0);
+        pairs.push((rate(&p), rate(&l)));
+    }
+    pairs.sort_by(|a, b| (a.1 / a.0).total_cmp(&(b.1 / b.0)));
+    let (plain, live) = pairs[1];
+    line("lockstep_live_ticks_per_s", Some(5), live, "ticks/s");
+    line("lockstep_live_over_plain", Some(5), live / plain, "ratio");
+    let rt = scenario(5, rt_secs);
+    let mut lat = Vec::new();
+    for round in 0..2 {
+        let p = run_one(dir, &format!("rt-nolive-{round}"), &rt, "realtime", |_| {})?;
+        let v = run_watched(dir, &format!("rt-live-{round}"), &rt, "realtime", true)?;
+        let p99 = |s: &Summary| latency(s).map_or(f64::NAN, |l| l.p99_us);
+        lat.push((p99(&p), p99(&v)));
+    }
+    lat.sort_by(|a, b| (a.1 / a.0).total_cmp(&(b.1 / b.0)));
+    let (plain, viewed) = lat[lat.len() / 2];
+    line("realtime_latency_p99_us_viewed", Some(5), viewed, "us");
+    line(
+        "realtime_latency_p99_viewed_over_plain",
+        Some(5),
+        viewed / plain,
+        "ratio",
+    );
+    Ok(())
 }
 
 /// Lockstep N = 5 with and without `--record`, in three alternated pairs
@@ -487,6 +566,7 @@ fn run_in(dir: &Path, quick: bool) -> Result<(), BenchError> {
     }
     lockstep_placements(dir, duration, quick)?;
     recording_cost(dir, duration)?;
+    live_cost(dir, duration, if quick { 10.0 } else { 30.0 })?;
     campaign_speed(dir, quick)?;
     let (p50, p99) = event_round_trip(if quick { 2000 } else { 20000 })?;
     line("event_round_trip_us", None, p50, "us");
