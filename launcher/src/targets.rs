@@ -113,6 +113,20 @@ pub const TARGETS: &[Target] = &[
         run: Run::Fleet,
     },
     Target {
+        measure: "lockstep_live_over_plain",
+        vehicles: Some(5),
+        placement: None,
+        bound: Bound::AtLeast(0.9),
+        run: Run::Fleet,
+    },
+    Target {
+        measure: "realtime_latency_p99_viewed_over_plain",
+        vehicles: Some(5),
+        placement: None,
+        bound: Bound::Below(1.1),
+        run: Run::Fleet,
+    },
+    Target {
         measure: "cross_host_latency_p99_us",
         vehicles: Some(5),
         placement: None,
