@@ -251,7 +251,7 @@ impl TunnelKind {
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let log_path = tools.join(format!("install-{}.log", self.exe_name()));
         eprintln!(
-            "installing the link tunnel {} into {} (first use only, about 8 minutes on 2 cores; log: {})",
+            "installing the link tunnel {} into {} (first use only, about 5 minutes on 2 cores; log: {})",
             self.exe_name(),
             install.display(),
             log_path.display()

@@ -7,7 +7,7 @@
 //!
 //! Where network namespaces cannot be made here (no root, no `ip`), every
 //! test prints why and passes without running. The first test to run
-//! installs the link tunnel into `.tools/` (about 8 minutes, once).
+//! installs the link tunnel into `.tools/` (about 5 minutes, once).
 //! The tests run one at a time: each is a realtime run of 13 processes on
 //! two cores.
 
