@@ -127,6 +127,9 @@ pub struct Wachspress {
     eps: f64,
 }
 
+/// An edge band a point is in: (edge, distance, τ, projects onto the edge).
+type Near = (usize, f64, f64, bool);
+
 /// Where a point falls with respect to the polygon.
 enum Locus {
     Outside,
@@ -241,7 +244,7 @@ impl Wachspress {
     #[inline]
     fn locate(&self, p: Vec2) -> Locus {
         // (k, distance, tau, projects onto the edge)
-        let mut near: Option<(usize, f64, f64, bool)> = None;
+        let mut near = None;
         for (k, (q, nd)) in self.verts.iter().zip(&self.nodes).enumerate() {
             let r = p - q;
             let a2 = cross(nd.e, r);
@@ -249,23 +252,37 @@ impl Wachspress {
                 return Locus::Outside;
             }
             if a2 <= nd.eps_len {
-                let tau = r.dot(&nd.e) * nd.inv_len2;
-                let on = (0.0..=1.0).contains(&tau);
-                let d = a2.abs() * nd.inv_len;
-                // At a vertex both incident edges are at distance 0: prefer the
-                // one whose τ is exactly at an end, so the value is exactly f_k.
-                let end = |t: f64| t.min(1.0 - t).abs();
-                let better = match near {
-                    None => true,
-                    Some((_, db, tb, onb)) => {
-                        (on && !onb) || (on == onb && (d < db || (d == db && end(tau) < end(tb))))
-                    }
-                };
-                if better {
-                    near = Some((k, d, tau, on));
-                }
+                Self::nearer(&mut near, k, nd, r, a2);
             }
         }
+        Self::locus(near)
+    }
+
+    /// Keeps in `near` the better of it and edge `k`, whose line is within
+    /// ε of the point (`r` = p − q_k, `a2` = e_k × r): one onto which the
+    /// point projects first, then the nearest, then (ties) τ nearest an end.
+    #[inline]
+    fn nearer(near: &mut Option<Near>, k: usize, nd: &Node, r: Vec2, a2: f64) {
+        let tau = r.dot(&nd.e) * nd.inv_len2;
+        let on = (0.0..=1.0).contains(&tau);
+        let d = a2.abs() * nd.inv_len;
+        // At a vertex both incident edges are at distance 0: prefer the
+        // one whose τ is exactly at an end, so the value is exactly f_k.
+        let end = |t: f64| t.min(1.0 - t).abs();
+        let better = match *near {
+            None => true,
+            Some((_, db, tb, onb)) => {
+                (on && !onb) || (on == onb && (d < db || (d == db && end(tau) < end(tb))))
+            }
+        };
+        if better {
+            *near = Some((k, d, tau, on));
+        }
+    }
+
+    /// The locus of an inside point from the edge band it is nearest, if any.
+    #[inline]
+    fn locus(near: Option<Near>) -> Locus {
         match near {
             Some((k, _, tau, _)) => Locus::Edge {
                 k,
@@ -349,7 +366,37 @@ impl Wachspress {
             n,
             "value_gradient: values has the wrong length"
         );
-        match self.locate(p) {
+        // One pass both locates `p` (as `locate`) and sums the interior
+        // weights, which need the same areas; the sums are dropped if `p`
+        // turns out to be in an edge's band.
+        let f0 = values[0];
+        let last = &self.nodes[n - 1];
+        let mut a_prev = cross(last.e, p - self.verts[n - 1]);
+        let mut g_prev = perp(last.e) / a_prev;
+        let (mut sw, mut swf) = (0.0, 0.0);
+        let (mut sg, mut sgf) = (Vec2::zeros(), Vec2::zeros());
+        let mut near = None;
+        for (k, ((q, nd), f)) in self.verts.iter().zip(&self.nodes).zip(values).enumerate() {
+            let r = p - q;
+            let a = cross(nd.e, r);
+            if a < -nd.eps_len {
+                return None;
+            }
+            if a <= nd.eps_len {
+                Self::nearer(&mut near, k, nd, r, a);
+            }
+            let g = perp(nd.e) / a;
+            let w = nd.corner2 / (a_prev * a);
+            let gw = (g_prev + g) * (-w);
+            let df = f - f0;
+            sw += w;
+            swf += w * df;
+            sg += gw;
+            sgf += gw * df;
+            a_prev = a;
+            g_prev = g;
+        }
+        match Self::locus(near) {
             Locus::Outside => None,
             Locus::Edge { k, tau } => {
                 let (fa, fb) = (values[k], values[(k + 1) % n]);
@@ -360,25 +407,6 @@ impl Wachspress {
                 ))
             }
             Locus::Interior => {
-                let f0 = values[0];
-                let last = &self.nodes[n - 1];
-                let mut a_prev = cross(last.e, p - self.verts[n - 1]);
-                let mut g_prev = perp(last.e) / a_prev;
-                let (mut sw, mut swf) = (0.0, 0.0);
-                let (mut sg, mut sgf) = (Vec2::zeros(), Vec2::zeros());
-                for ((q, nd), f) in self.verts.iter().zip(&self.nodes).zip(values) {
-                    let a = cross(nd.e, p - q);
-                    let g = perp(nd.e) / a;
-                    let w = nd.corner2 / (a_prev * a);
-                    let gw = (g_prev + g) * (-w);
-                    let df = f - f0;
-                    sw += w;
-                    swf += w * df;
-                    sg += gw;
-                    sgf += gw * df;
-                    a_prev = a;
-                    g_prev = g;
-                }
                 let inv = 1.0 / sw;
                 let dv = swf * inv;
                 Some((f0 + dv, (sgf - sg * dv) * inv))

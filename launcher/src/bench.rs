@@ -349,6 +349,7 @@ fn campaign_speed(dir: &Path, quick: bool) -> Result<(), BenchError> {
             .ok_or(BenchError::Interrupted)?;
         line(measure, Some(5), s.ticks_per_s.unwrap_or(0.0), "ticks/s");
     }
+    reference_split(&sc, &terrain)?;
     let exe = std::env::current_exe().map_err(BenchError::Spawn)?;
     let sweep = |runs: usize, jobs: usize| -> Result<(f64, f64), BenchError> {
         let spec = dir.join(format!("sweep-{runs}.toml"));
@@ -411,6 +412,49 @@ fn campaign_speed(dir: &Path, quick: bool) -> Result<(), BenchError> {
         Some(5),
         rss_big,
         "MB",
+    );
+    Ok(())
+}
+
+/// Where a tick of the measuring-only reference loop goes: the
+/// coordinator's step (the method: reconstruction, trace, strategy) against
+/// everything else (world, vehicles, metrics). The loop can never be faster
+/// than the coordinator's step alone allows.
+fn reference_split(sc: &Scenario, terrain: &fleet_world::Terrain) -> Result<(), BenchError> {
+    use crate::reference::{formation_row, RefSim};
+    use fleet_world::rundir::RunRecorder;
+    let truth = std::sync::Arc::new(fleet_world::metrics::TrueIsocline::extract(
+        terrain, sc.level,
+    ));
+    let mut sim = RefSim::new(sc, terrain.clone());
+    let mut rec = RunRecorder::metrics_only_with(sc, terrain, truth);
+    let t0 = Instant::now();
+    for tick in 0..sc.ticks() {
+        let status = sim.control();
+        rec.tick(tick, &sim.rows, &formation_row(&status))
+            .map_err(|e| UsageError(format!("reference loop: {e}")))?;
+        sim.advance();
+    }
+    let all = t0.elapsed().as_secs_f64();
+    let coordinator = sim.coordinator_time.as_secs_f64();
+    let ticks = sc.ticks() as f64;
+    line(
+        "reference_coordinator_share",
+        Some(5),
+        coordinator / all,
+        "ratio",
+    );
+    line(
+        "reference_coordinator_only_ticks_per_s",
+        Some(5),
+        ticks / coordinator,
+        "ticks/s",
+    );
+    line(
+        "reference_without_coordinator_ticks_per_s",
+        Some(5),
+        ticks / (all - coordinator),
+        "ticks/s",
     );
     Ok(())
 }

@@ -50,6 +50,9 @@ pub struct RefSim {
     pub rows: Vec<VehicleRow>,
     /// The acoustic links (docs/comms.md); `None` for ideal links.
     pub links: Option<Links>,
+    /// Wall time spent in the coordinator's step so far (the bench's split
+    /// of the loop between the method and the rest).
+    pub coordinator_time: std::time::Duration,
 }
 
 impl RefSim {
@@ -70,6 +73,7 @@ impl RefSim {
             located: vec![fleet_common::Vec2::zeros(); n],
             rows: Vec::with_capacity(n),
             links: None,
+            coordinator_time: std::time::Duration::ZERO,
         }
         .with_links(sc)
     }
@@ -149,7 +153,9 @@ impl RefSim {
                 .collect();
             self.reports = links.reports(self.tick, &truth);
         }
+        let t = Instant::now();
         let (setpoints, status) = self.coordinator.step(self.tick, &self.reports);
+        self.coordinator_time += t.elapsed();
         let held = match &mut self.links {
             Some(links) => links.setpoints(self.tick, &setpoints, &truth),
             None => Vec::new(),

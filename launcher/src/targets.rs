@@ -71,6 +71,20 @@ pub const TARGETS: &[Target] = &[
         run: Run::Fleet,
     },
     Target {
+        measure: "reference_no_rows_ticks_per_s",
+        vehicles: Some(5),
+        placement: None,
+        bound: Bound::AtLeast(200_000.0),
+        run: Run::Fleet,
+    },
+    Target {
+        measure: "sweep_1000_runs_wall_s",
+        vehicles: Some(5),
+        placement: None,
+        bound: Bound::Below(60.0),
+        run: Run::Fleet,
+    },
+    Target {
         measure: "lockstep_over_floor",
         vehicles: Some(5),
         placement: None,
