@@ -1,6 +1,8 @@
-//! `run.mcap` from a run directory's files: the scenario (terrain and
-//! level), `vehicles.csv` and `formation.csv`, with the channels of the
-//! live bridge (docs/live.md). The run's own files are only read.
+//! `run.mcap` from a run directory's files, with the channels of the live
+//! bridge (docs/live.md): from the scenario (terrain and level),
+//! `vehicles.csv` and `formation.csv`, or from the bus recording `bus.rec`
+//! (which also holds the coordinator's reconstructed curve). The run's own
+//! files are only read.
 
 use crate::scene::{self, Status, VehicleState};
 use crate::{Channels, Emitter, StaticScene, SCENE_EVERY};
@@ -9,6 +11,7 @@ use fleet_common::scenario::Scenario;
 use foxglove::messages::log;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// The MCAP file's name in the run directory.
 pub const MCAP_FILE: &str = "run.mcap";
@@ -41,14 +44,193 @@ pub fn read_scenario(dir: &Path) -> Result<Scenario, ExportError> {
     Scenario::from_toml(&text).map_err(|e| ExportError(format!("{}: {e}", f.display())))
 }
 
-/// Writes `<dir>/run.mcap` (replacing an earlier one) from the run's CSVs.
+/// Which of a run directory's files an export reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Source {
+    /// The CSVs when the run left them, else `bus.rec`.
+    Auto,
+    /// `scenario.toml`, `vehicles.csv`, `formation.csv`.
+    Csv,
+    /// `bus.rec` (a run with `--record`).
+    Bus,
+}
+
+impl std::str::FromStr for Source {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "auto" => Ok(Source::Auto),
+            "csv" => Ok(Source::Csv),
+            "bus" => Ok(Source::Bus),
+            _ => Err(format!("expected auto, csv or bus, got {s:?}")),
+        }
+    }
+}
+
+/// Writes `<dir>/run.mcap` (replacing an earlier one) from the run's CSVs,
+/// or from its bus recording if it has no CSVs.
 pub fn export_run_dir(dir: &Path) -> Result<Exported, ExportError> {
     export_to(dir, &dir.join(MCAP_FILE))
 }
 
-/// [`export_run_dir`] into `out`. The file is written beside its final
-/// name and renamed at the end: a reader never sees half a file.
+/// [`export_run_dir`] into `out`.
 pub fn export_to(dir: &Path, out: &Path) -> Result<Exported, ExportError> {
+    export_from(dir, out, Source::Auto)
+}
+
+/// Exports `dir` into `out` from `source`. The file is written beside its
+/// final name and renamed at the end: a reader never sees half a file.
+pub fn export_from(dir: &Path, out: &Path, source: Source) -> Result<Exported, ExportError> {
+    let bus = dir.join(rundir::BUS_RECORDING);
+    match source {
+        Source::Csv => export_csv(dir, out),
+        Source::Bus => export_bus(dir, &bus, out),
+        Source::Auto if !dir.join(rundir::VEHICLES).exists() && bus.exists() => {
+            export_bus(dir, &bus, out)
+        }
+        Source::Auto => export_csv(dir, out),
+    }
+}
+
+/// The MCAP writer of `out`, written as `<out>.part` until [`finish`].
+fn create(ctx: &Arc<foxglove::Context>, out: &Path) -> Result<McapWriter, ExportError> {
+    let tmp = out.with_extension("mcap.part");
+    let writer = ctx
+        .mcap_writer()
+        .create_new_buffered_file(&tmp)
+        .map_err(|e| ExportError(format!("{}: {e}", tmp.display())))?;
+    Ok(McapWriter { writer, tmp })
+}
+
+struct McapWriter {
+    writer: foxglove::McapWriterHandle<std::io::BufWriter<std::fs::File>>,
+    tmp: PathBuf,
+}
+
+/// Closes the file and gives it its name.
+fn finish(w: McapWriter, out: &Path, em: &Emitter) -> Result<Exported, ExportError> {
+    w.writer
+        .close()
+        .map_err(|e| ExportError(format!("{}: {e}", w.tmp.display())))?;
+    std::fs::rename(&w.tmp, out).map_err(|e| ExportError(format!("{}: {e}", out.display())))?;
+    Ok(Exported {
+        path: out.to_path_buf(),
+        ticks: em.ticks,
+        scenes: em.scenes,
+    })
+}
+
+/// The run's end on `/log`: the launcher's injected faults and the run's
+/// status, from `summary.json` if there is one.
+fn log_end(ch: &Channels, rd: &RunDir, t: Option<f64>) {
+    let end_ns = t.map(scene::nanos).unwrap_or(0);
+    let t = t.unwrap_or(0.0);
+    if let Ok(s) = rd.read_summary() {
+        for f in &s.faults {
+            ch.log.log_with_time(
+                &scene::log_line(
+                    t,
+                    log::Level::Warning,
+                    "launcher",
+                    format!("fault: {} {} at t = {} s", f.kind, f.target, f.at_s),
+                ),
+                end_ns,
+            );
+        }
+        ch.log.log_with_time(
+            &scene::log_line(
+                t,
+                log::Level::Info,
+                "launcher",
+                format!("run {}: {} ({} ticks)", s.scenario, s.status, s.ticks),
+            ),
+            end_ns,
+        );
+    }
+}
+
+/// From `bus.rec`: every tick's truth frame (the world's own) with the
+/// newest status of the coordinator up to that tick, as the live bridge
+/// shows them. The recording's header holds the scenario.
+fn export_bus(dir: &Path, bus: &Path, out: &Path) -> Result<Exported, ExportError> {
+    use fleet_common::msg::{StatusMsg, TruthFrame};
+    use fleet_common::record::{Payload, Reader};
+    let (mut reader, header) = Reader::open(bus).map_err(|e| ExportError(e.to_string()))?;
+    let sc = Scenario::from_toml(&header.scenario_toml).map_err(|e| {
+        ExportError(format!(
+            "{}: the scenario in its header: {e}",
+            bus.display()
+        ))
+    })?;
+    let terrain = fleet_world::sim::load_terrain(&sc.terrain, dir)
+        .map_err(|e| ExportError(format!("terrain: {e}")))?;
+    let truth = fleet_world::metrics::TrueIsocline::extract(&terrain, sc.level);
+    let ctx = foxglove::Context::new();
+    let ch = Channels::new(&ctx, sc.vehicles);
+    let w = create(&ctx, out)?;
+    StaticScene::new(&terrain, sc.level).send(&ch, 0, None);
+    let mut em = Emitter::new(sc.vehicles, sc.formation.radius);
+    // A tick is sent once its status has come, or when the next tick's
+    // truth does (a tick without a status keeps the last one).
+    let mut pending: Option<TruthFrame> = None;
+    let mut status: Option<StatusMsg> = None;
+    let mut last: Option<u64> = None;
+    let send = |f: &TruthFrame, s: Option<&StatusMsg>, em: &mut Emitter| {
+        let t = f.tick as f64 * sc.dt;
+        let st = s.map(|s| crate::status_of(s, sc.dt, &truth));
+        em.tick(
+            &ch,
+            f.tick,
+            t,
+            &crate::vehicles_of(f),
+            st.as_ref(),
+            SCENE_EVERY,
+        );
+    };
+    loop {
+        let frame = match reader.next_frame() {
+            Ok(Some(f)) => f,
+            Ok(None) => break,
+            // A recording cut short by a crash: export what it holds.
+            Err(e) if em.ticks > 0 => {
+                eprintln!("warning: {}: {e}; exported up to there", bus.display());
+                break;
+            }
+            Err(e) => return Err(ExportError(e.to_string())),
+        };
+        if !frame.accepted {
+            continue;
+        }
+        match frame.payload {
+            Payload::Truth(f) if f.flags & TruthFrame::STOP == 0 => {
+                if last.is_some_and(|l| f.tick <= l) {
+                    continue;
+                }
+                if let Some(p) = pending.take() {
+                    send(&p, status.as_ref(), &mut em);
+                }
+                last = Some(f.tick);
+                pending = Some(f);
+            }
+            Payload::Status(s) => {
+                let tick = s.tick;
+                status = Some(s);
+                if let Some(p) = pending.take_if(|p| p.tick == tick) {
+                    send(&p, status.as_ref(), &mut em);
+                }
+            }
+            _ => {}
+        }
+    }
+    if let Some(p) = pending.take() {
+        send(&p, status.as_ref(), &mut em);
+    }
+    log_end(&ch, &RunDir::new(dir), last.map(|l| l as f64 * sc.dt));
+    finish(w, out, &em)
+}
+
+/// From the CSVs.
+fn export_csv(dir: &Path, out: &Path) -> Result<Exported, ExportError> {
     let sc = read_scenario(dir)?;
     let terrain = fleet_world::sim::load_terrain(&sc.terrain, dir)
         .map_err(|e| ExportError(format!("terrain: {e}")))?;
@@ -59,13 +241,9 @@ pub fn export_to(dir: &Path, out: &Path) -> Result<Exported, ExportError> {
     // formation.csv: one row a tick, keyed by its time.
     let by_t: HashMap<u64, &rundir::FormationRecord> =
         formation.iter().map(|r| (scene::nanos(r.t), r)).collect();
-    let tmp = out.with_extension("mcap.part");
     let ctx = foxglove::Context::new();
     let ch = Channels::new(&ctx, sc.vehicles);
-    let writer = ctx
-        .mcap_writer()
-        .create_new_buffered_file(&tmp)
-        .map_err(|e| ExportError(format!("{}: {e}", tmp.display())))?;
+    let w = create(&ctx, out)?;
     StaticScene::new(&terrain, sc.level).send(&ch, 0, None);
     let mut em = Emitter::new(sc.vehicles, sc.formation.radius);
     let mut rows: Vec<VehicleState> = Vec::new();
@@ -111,36 +289,6 @@ pub fn export_to(dir: &Path, out: &Path) -> Result<Exported, ExportError> {
     if let Some(t) = cur_t {
         flush(t, &mut rows, &mut em);
     }
-    let end_ns = cur_t.map(scene::nanos).unwrap_or(0);
-    if let Ok(s) = rd.read_summary() {
-        for f in &s.faults {
-            ch.log.log_with_time(
-                &scene::log_line(
-                    cur_t.unwrap_or(0.0),
-                    log::Level::Warning,
-                    "launcher",
-                    format!("fault: {} {} at t = {} s", f.kind, f.target, f.at_s),
-                ),
-                end_ns,
-            );
-        }
-        ch.log.log_with_time(
-            &scene::log_line(
-                cur_t.unwrap_or(0.0),
-                log::Level::Info,
-                "launcher",
-                format!("run {}: {} ({} ticks)", s.scenario, s.status, s.ticks),
-            ),
-            end_ns,
-        );
-    }
-    writer
-        .close()
-        .map_err(|e| ExportError(format!("{}: {e}", tmp.display())))?;
-    std::fs::rename(&tmp, out).map_err(|e| ExportError(format!("{}: {e}", out.display())))?;
-    Ok(Exported {
-        path: out.to_path_buf(),
-        ticks: em.ticks,
-        scenes: em.scenes,
-    })
+    log_end(&ch, &rd, cur_t);
+    finish(w, out, &em)
 }

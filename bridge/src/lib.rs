@@ -188,3 +188,47 @@ impl Emitter {
         }
     }
 }
+
+/// The vehicles of a truth frame, as the scene shows them.
+pub fn vehicles_of(f: &fleet_common::msg::TruthFrame) -> Vec<VehicleState> {
+    let n = (f.n as usize).min(f.vehicles.len());
+    f.vehicles[..n]
+        .iter()
+        .enumerate()
+        .map(|(id, v)| VehicleState {
+            id,
+            x: v.x,
+            y: v.y,
+            theta: v.theta,
+            reading: v.value(),
+            alive: v.alive(),
+        })
+        .collect()
+}
+
+/// The coordinator's status message as the scene shows it, with the
+/// centre's true distance to the isocline.
+pub fn status_of(
+    s: &fleet_common::msg::StatusMsg,
+    dt: f64,
+    truth: &fleet_world::metrics::TrueIsocline,
+) -> Status {
+    let n = (s.n_active as usize).min(s.active.len());
+    let c = s.centroid;
+    let curve_len = (s.curve_len as usize).min(s.curve.len());
+    Status {
+        tick: s.tick,
+        t: s.tick as f64 * dt,
+        phase: s.phase,
+        active: s.active[..n].to_vec(),
+        centre: (c[0].is_finite() && c[1].is_finite()).then_some(c),
+        desired: (s.desired[0].is_finite() && s.desired[1].is_finite()).then_some(s.desired),
+        distance: Some(truth.index.distance(fleet_common::geom::v2(c[0], c[1])))
+            .filter(|d| d.is_finite()),
+        radius: Some(s.radius).filter(|r| r.is_finite() && *r > 0.0),
+        field_at_centre: (s.flags & fleet_common::msg::StatusMsg::HAS_FIELD != 0)
+            .then_some(s.field_at_centre),
+        isocline_found: s.isocline_found(),
+        curve: s.curve[..curve_len].to_vec(),
+    }
+}

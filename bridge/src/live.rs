@@ -8,7 +8,7 @@
 //! never held back). A viewer that subscribes to the terrain or the static
 //! scene gets them at once, however late it connects.
 
-use crate::scene::{self, Status, VehicleState};
+use crate::scene;
 use crate::{Channels, Emitter, StaticScene};
 use fleet_common::ipc::{self, Fleet};
 use fleet_common::msg::{StatusMsg, TruthFrame};
@@ -241,20 +241,10 @@ fn serve(
         });
         if let Some(f) = newest.filter(|f| last_tick.is_none_or(|l| f.tick > l)) {
             let t = f.tick as f64 * sc.dt;
-            let n = (f.n as usize).min(f.vehicles.len());
-            let vehicles: Vec<VehicleState> = f.vehicles[..n]
-                .iter()
-                .enumerate()
-                .map(|(id, v)| VehicleState {
-                    id,
-                    x: v.x,
-                    y: v.y,
-                    theta: v.theta,
-                    reading: v.value(),
-                    alive: v.alive(),
-                })
-                .collect();
-            let status = last_status.as_ref().map(|s| status_of(s, sc.dt, &truth));
+            let vehicles = crate::vehicles_of(&f);
+            let status = last_status
+                .as_ref()
+                .map(|s| crate::status_of(s, sc.dt, &truth));
             em.tick(&ch, f.tick, t, &vehicles, status.as_ref(), 1);
             last_tick = Some(f.tick);
             last_ns = scene::nanos(t);
@@ -275,26 +265,6 @@ fn serve(
         std::thread::sleep(POLL); // sync-ok: the bridge reads at its own pace; the fleet never waits for it
     }
     Ok(())
-}
-
-fn status_of(s: &StatusMsg, dt: f64, truth: &fleet_world::metrics::TrueIsocline) -> Status {
-    let n = (s.n_active as usize).min(s.active.len());
-    let c = s.centroid;
-    let curve_len = (s.curve_len as usize).min(s.curve.len());
-    Status {
-        tick: s.tick,
-        t: s.tick as f64 * dt,
-        phase: s.phase,
-        active: s.active[..n].to_vec(),
-        centre: (c[0].is_finite() && c[1].is_finite()).then_some(c),
-        desired: (s.desired[0].is_finite() && s.desired[1].is_finite()).then_some(s.desired),
-        distance: Some(truth.index.distance(fleet_common::geom::v2(c[0], c[1])))
-            .filter(|d| d.is_finite()),
-        radius: Some(s.radius).filter(|r| r.is_finite() && *r > 0.0),
-        field_at_centre: (s.flags & StatusMsg::HAS_FIELD != 0).then_some(s.field_at_centre),
-        isocline_found: s.isocline_found(),
-        curve: s.curve[..curve_len].to_vec(),
-    }
 }
 
 #[cfg(test)]

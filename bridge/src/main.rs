@@ -38,6 +38,9 @@ enum Cmd {
         /// Another output file.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// The files to read: auto (the CSVs, else bus.rec), csv or bus.
+        #[arg(long, default_value = "auto")]
+        from: fleet_bridge::export::Source,
     },
     /// A viewer that subscribes to everything and counts (for the bench).
     #[command(hide = true)]
@@ -93,11 +96,9 @@ fn main() {
                 }
             }
         },
-        Cmd::ExportMcap { run_dir, out } => {
-            let r = match &out {
-                Some(o) => fleet_bridge::export::export_to(&run_dir, o),
-                None => fleet_bridge::export::export_run_dir(&run_dir),
-            };
+        Cmd::ExportMcap { run_dir, out, from } => {
+            let out = out.unwrap_or_else(|| run_dir.join(fleet_bridge::export::MCAP_FILE));
+            let r = fleet_bridge::export::export_from(&run_dir, &out, from);
             match r {
                 Ok(e) => {
                     println!(

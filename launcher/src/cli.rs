@@ -55,6 +55,11 @@ pub enum Sub {
     ExportMcap {
         #[arg(value_name = "RUN_DIR")]
         run_dir: PathBuf,
+        /// The files to read: auto (the CSVs, else bus.rec), csv, or bus
+        /// (the recording of `--record`, which also has the reconstructed
+        /// curve).
+        #[arg(long, default_value = "auto", value_parser = ["auto", "csv", "bus"])]
+        from: String,
     },
     /// A terminal monitor of a running fleet: its processes, the tick
     /// rate, the vehicles; exits when the fleet ends (docs/live.md).

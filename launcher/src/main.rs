@@ -61,10 +61,12 @@ fn main() {
             }
         },
         Some(Sub::Sweep(a)) => std::process::exit(fleet_launcher::sweep::main(&a)),
-        Some(Sub::ExportMcap { run_dir }) => {
+        Some(Sub::ExportMcap { run_dir, from }) => {
             std::process::exit(fleet_launcher::live::run_bridge(&[
                 "export-mcap".as_ref(),
                 run_dir.as_os_str(),
+                "--from".as_ref(),
+                from.as_ref(),
             ]))
         }
         Some(Sub::Top { fleet, wait }) => {

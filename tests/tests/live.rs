@@ -74,6 +74,8 @@ struct McapContents {
     terrain: Option<Vec<u8>>,
     in_order: bool,
     last_scene_time: u64,
+    /// Scenes whose reconstructed curve γ has at least two points.
+    scenes_with_curve: usize,
 }
 
 fn read_mcap(path: &Path) -> McapContents {
@@ -85,6 +87,7 @@ fn read_mcap(path: &Path) -> McapContents {
         terrain: None,
         in_order: true,
         last_scene_time: 0,
+        scenes_with_curve: 0,
     };
     let mut last = 0u64;
     for m in mcap::MessageStream::new(&bytes).unwrap() {
@@ -111,6 +114,14 @@ fn read_mcap(path: &Path) -> McapContents {
                 c.first_scene = Some(m.data.to_vec());
             }
             c.last_scene_time = m.log_time;
+            let sc = SceneUpdate::decode(&m.data[..]).unwrap();
+            if sc
+                .entities
+                .iter()
+                .any(|e| e.id == "reconstructed" && e.lines.iter().any(|l| l.points.len() >= 2))
+            {
+                c.scenes_with_curve += 1;
+            }
         }
         if topic == scene::TERRAIN {
             c.terrain = Some(m.data.to_vec());
@@ -224,6 +235,50 @@ fn mcap_of_a_lockstep_run_and_the_run_unchanged() {
     let e = read_mcap(&plain.join("run.mcap"));
     assert_eq!(e.counts, c.counts);
     assert_eq!(e.channels, c.channels);
+}
+
+/// `export-mcap --from bus` reads the bus recording of `--record`: the
+/// same channels and message counts as the export from the CSVs, and its
+/// scenes also carry the coordinator's reconstructed curve, which the CSVs
+/// do not hold. Asking for a recording a run does not have is an error.
+#[test]
+fn mcap_from_the_bus_recording_has_the_reconstructed_curve() {
+    let s = Scratch::new("live-bus");
+    let dir = s.join("recorded");
+    lockstep("lvbus", &dir, "20", &["--record"]);
+    let export = |from: &str| {
+        let out = run_launcher(
+            fleet_exe(),
+            &args(&["export-mcap", dir.to_str().unwrap(), "--from", from]),
+            DEADLINE,
+        );
+        assert!(out.status.success(), "--from {from}: {}", out.stderr);
+        read_mcap(&dir.join("run.mcap"))
+    };
+    let csv = export("csv");
+    let bus = export("bus");
+    assert_eq!(bus.channels, csv.channels);
+    assert_eq!(bus.counts, csv.counts);
+    assert!(bus.in_order, "timestamps out of order");
+    assert_eq!(csv.scenes_with_curve, 0);
+    // The fleet meets the isocline about 13 s into this run.
+    assert!(
+        bus.scenes_with_curve >= 10,
+        "{} scenes with a curve of {}",
+        bus.scenes_with_curve,
+        bus.counts[scene::SCENE]
+    );
+
+    let plain = s.join("plain");
+    lockstep("lvnobus", &plain, "2", &[]);
+    let out = run_launcher(
+        fleet_exe(),
+        &args(&["export-mcap", plain.to_str().unwrap(), "--from", "bus"]),
+        DEADLINE,
+    );
+    assert_eq!(out.status.code(), Some(2), "{}", out.stderr);
+    assert!(out.stderr.contains("bus.rec"), "{}", out.stderr);
+    assert!(!plain.join("run.mcap").exists());
 }
 
 /// A launcher started in the background with stderr read line by line.
