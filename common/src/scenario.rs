@@ -286,6 +286,22 @@ pub struct TrackingConfig {
     /// The fleet counts as stopped when, over one formation radius of
     /// commanded travel, its centroid moved less than this fraction of it.
     pub turn_stall: f64,
+    /// A field that changes with time (docs/method.md §14, docs/ocean.md
+    /// "Moving fields"): the quadratic fit also estimates `∂f/∂t` and
+    /// `∂∇f/∂t` at the centroid, so that its model is the field of this
+    /// tick rather than an average over its window. Turns the fit on.
+    /// Off (the frozen field the paper assumes) by default.
+    pub field_rate: bool,
+    /// Forgetting of the quadratic fit, s: a reading of age a weighs
+    /// `exp(-a / fit_memory)`; 0 weighs every reading of the window alike.
+    pub fit_memory: f64,
+    /// Move the virtual centre with the isocline's estimated velocity
+    /// `-∂f/∂t ∇f / ‖∇f‖²` (its normal speed is `-∂f/∂t / ‖∇f‖`), added to
+    /// the strategy's velocity in the climb and on the curve. Needs
+    /// `field_rate`.
+    pub isocline_feed_forward: bool,
+    /// Cap of that feed-forward speed, units/s.
+    pub isocline_speed_max: f64,
 }
 
 /// Form of the tracking control law (docs/method.md §12).
@@ -492,6 +508,10 @@ impl Default for TrackingConfig {
             kf_normal_speed_max: 400.0,
             turn_at_ends: true,
             turn_stall: 0.2,
+            field_rate: false,
+            fit_memory: 0.0,
+            isocline_feed_forward: false,
+            isocline_speed_max: 200.0,
         }
     }
 }
@@ -849,6 +869,27 @@ impl Scenario {
             return Err(invalid(
                 "tracking.turn_stall",
                 format!("must be in (0, 1), got {}", t.turn_stall),
+            ));
+        }
+        if !(t.fit_memory.is_finite() && t.fit_memory >= 0.0) {
+            return Err(invalid(
+                "tracking.fit_memory",
+                format!(
+                    "must be a finite number of seconds ≥ 0 (0: no forgetting), got {}",
+                    t.fit_memory
+                ),
+            ));
+        }
+        if !(t.isocline_speed_max.is_finite() && t.isocline_speed_max > 0.0) {
+            return Err(invalid(
+                "tracking.isocline_speed_max",
+                format!("must be a finite speed > 0, got {}", t.isocline_speed_max),
+            ));
+        }
+        if t.isocline_feed_forward && !t.field_rate {
+            return Err(invalid(
+                "tracking.isocline_feed_forward",
+                "needs tracking.field_rate = true (the isocline's velocity comes from the fit's ∂f/∂t)",
             ));
         }
         if !(0.0..=1.0).contains(&t.fit_smoothing) {
@@ -1760,6 +1801,21 @@ mod tests {
         rejects_negative_kf_memory,
         "[tracking]\nkf_memory = -1.0",
         "tracking.kf_memory"
+    );
+    rejects!(
+        rejects_negative_fit_memory,
+        "[tracking]\nfit_memory = -2.0",
+        "tracking.fit_memory"
+    );
+    rejects!(
+        rejects_zero_isocline_speed_max,
+        "[tracking]\nisocline_speed_max = 0.0",
+        "tracking.isocline_speed_max"
+    );
+    rejects!(
+        rejects_isocline_feed_forward_without_field_rate,
+        "[tracking]\nisocline_feed_forward = true",
+        "tracking.isocline_feed_forward"
     );
 
     #[test]

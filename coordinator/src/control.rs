@@ -9,7 +9,7 @@ use crate::formation::{ccw_angle, ccw_order, formation_error, FormationError};
 use crate::interp::{PolygonError, Wachspress};
 use crate::isocline::{reconstruct, trace_field, TraceParams};
 use crate::kf::{Kf, KfGains, KfTracker};
-use crate::quadfit::{CorrectedField, QuadFit, Quadratic};
+use crate::quadfit::{CorrectedField, FieldRate, QuadFit, Quadratic};
 use crate::strategy::{orientation, StrategyState, TrackInput};
 use fleet_common::control::{Phase, Setpoint};
 use fleet_common::geom::{centroid, unit, Vec2};
@@ -137,16 +137,20 @@ impl Coordinator {
                     sc.formation.adaptive_noise,
                 )
             }),
-            fit: (sc.tracking.bias_correction || sc.formation.adaptive_radius.is_some()).then(
-                || {
-                    let window = (sc.tracking.fit_window / sc.dt).round().max(1.0) as usize;
-                    QuadFit::new(
-                        window,
-                        sc.tracking.fit_reach * sc.formation.radius,
-                        sc.tracking.fit_levels,
-                    )
-                },
-            ),
+            fit: (sc.tracking.bias_correction
+                || sc.formation.adaptive_radius.is_some()
+                || sc.tracking.field_rate)
+                .then(|| {
+                    let t = &sc.tracking;
+                    let window = (t.fit_window / sc.dt).round().max(1.0) as usize;
+                    let fit = QuadFit::new(window, t.fit_reach * sc.formation.radius, t.fit_levels)
+                        .with_memory((t.fit_memory > 0.0).then(|| t.fit_memory / sc.dt));
+                    if t.field_rate {
+                        fit.with_rate(sc.dt)
+                    } else {
+                        fit
+                    }
+                }),
             kf: (sc.tracking.strategy == Strategy::GradientKf)
                 .then(|| Kf::new(sc.formation.radius)),
             orientation: None,
@@ -510,10 +514,11 @@ impl Coordinator {
         let pts: Vec<Vec2> = ordered.iter().map(|r| r.pos).collect();
         let values: Option<Vec<f64>> = ordered.iter().map(|r| self.values[r.id]).collect();
         // The local quadratic model (bias correction, adaptive radius).
-        let model: Option<Quadratic> = self
+        let (model, rate): (Option<Quadratic>, Option<FieldRate>) = self
             .fit
             .as_mut()
-            .and_then(|fit| fit.fit(c, sc.formation.radius));
+            .and_then(|fit| fit.fit_with_rate(c, sc.formation.radius))
+            .map_or((None, None), |(q, r)| (Some(q), r));
         // Tracking: velocity of the virtual centre.
         let mut v_c = Vec2::zeros();
         let mut orient = match sc.tracking.control {
@@ -663,6 +668,16 @@ impl Coordinator {
             }
         }
         v_c *= (-f.centre_wait * lag).exp();
+        // A moving field: the centre also moves with the isocline
+        // (docs/method.md §14), after the wait of eq 30, which is for the
+        // formation's shape and must not hold the fleet behind the field.
+        if sc.tracking.isocline_feed_forward {
+            v_c += isocline_feed_forward(
+                model.as_ref(),
+                rate.as_ref(),
+                sc.tracking.isocline_speed_max,
+            );
+        }
         self.last_vc = v_c;
         self.centre_d += v_c * dt;
         let eta = |u: f64| {
@@ -707,6 +722,24 @@ impl Coordinator {
             ));
         }
         out
+    }
+}
+
+/// The isocline's velocity at the centroid from the fit of a moving field,
+/// `-∂f/∂t ∇f / ‖∇f‖²` (docs/method.md §14), capped at `cap`; zero without
+/// a fit or where its gradient vanishes.
+fn isocline_feed_forward(model: Option<&Quadratic>, rate: Option<&FieldRate>, cap: f64) -> Vec2 {
+    let (Some(q), Some(r)) = (model, rate) else {
+        return Vec2::zeros();
+    };
+    let Some(v) = r.isocline_velocity(q.gradient) else {
+        return Vec2::zeros();
+    };
+    let s = v.norm();
+    if s > cap {
+        v * (cap / s)
+    } else {
+        v
     }
 }
 

@@ -137,41 +137,49 @@ pub fn solve_spd<const N: usize>(
 }
 
 /// Normal equations of the least-squares quadratic in scaled coordinates
-/// `x = (p - c)/s` with basis `[1, x, y, ½x², xy, ½y²]`, values relative to
-/// an offset `f0` (for cancellation).
+/// `x = (p - c)/s` with basis `[1, x, y, ½x², xy, ½y²]` (N = 6), or, for a
+/// moving field, that basis and `[τ, xτ, yτ]` (N = 9, τ the sample's time
+/// before now in scaled units, see [`QuadFit::with_rate`]); values relative
+/// to an offset `f0` (for cancellation). Samples may be weighted (the
+/// fit's forgetting, [`QuadFit::with_memory`]); unweighted samples have
+/// weight 1, which leaves every sum exactly as without weights.
 #[derive(Debug, Clone, Copy)]
-struct NormalEq {
-    a: [[f64; 6]; 6],
-    b: [f64; 6],
-    /// Σ (f - f0)².
+struct NormalEq<const N: usize> {
+    a: [[f64; N]; N],
+    b: [f64; N],
+    /// Σ w (f - f0)².
     ff: f64,
     n: usize,
+    /// Σ w.
+    wsum: f64,
 }
 
-impl NormalEq {
+impl<const N: usize> NormalEq<N> {
     fn new() -> Self {
         NormalEq {
-            a: [[0.0; 6]; 6],
-            b: [0.0; 6],
+            a: [[0.0; N]; N],
+            b: [0.0; N],
             ff: 0.0,
             n: 0,
+            wsum: 0.0,
         }
     }
 
-    fn add(&mut self, x: f64, y: f64, df: f64) {
-        let phi = [1.0, x, y, 0.5 * x * x, x * y, 0.5 * y * y];
-        for i in 0..6 {
-            self.b[i] += phi[i] * df;
+    fn add(&mut self, phi: &[f64; N], df: f64, w: f64) {
+        for i in 0..N {
+            let wp = w * phi[i];
+            self.b[i] += wp * df;
             for j in 0..=i {
-                self.a[i][j] += phi[i] * phi[j];
+                self.a[i][j] += wp * phi[j];
             }
         }
-        self.ff += df * df;
+        self.ff += w * df * df;
         self.n += 1;
+        self.wsum += w;
     }
 
-    fn merge(&mut self, o: &NormalEq) {
-        for i in 0..6 {
+    fn merge(&mut self, o: &NormalEq<N>) {
+        for i in 0..N {
             self.b[i] += o.b[i];
             for j in 0..=i {
                 self.a[i][j] += o.a[i][j];
@@ -179,42 +187,95 @@ impl NormalEq {
         }
         self.ff += o.ff;
         self.n += o.n;
+        self.wsum += o.wsum;
     }
 
-    /// The fit and the variance of its Laplacian `f_xx + f_yy` (from the
-    /// residual variance, samples taken as independent), or `None`.
-    fn solve(&self, centre: Vec2, scale: f64, f0: f64) -> Option<(Quadratic, f64)> {
-        if self.n < 6 {
+    /// The coefficients, the RMS residual and the variance of the
+    /// Laplacian `f_xx + f_yy` in scaled units (from the residual variance,
+    /// samples taken as independent), or `None`.
+    fn solve_raw(&self) -> Option<([f64; N], f64, f64)> {
+        if self.n < N {
             return None;
         }
         let mut a = self.a;
-        for i in 0..6 {
-            for j in i + 1..6 {
+        for i in 0..N {
+            for j in i + 1..N {
                 a[i][j] = a[j][i];
             }
         }
         let c = solve_spd(&a, &self.b, 1e-9)?;
-        let lap_sel = [0.0, 0.0, 0.0, 1.0, 0.0, 1.0];
+        let mut lap_sel = [0.0; N];
+        lap_sel[3] = 1.0;
+        lap_sel[5] = 1.0;
         let x = solve_spd(&a, &lap_sel, 1e-9)?;
-        let cb: f64 = (0..6).map(|i| c[i] * self.b[i]).sum();
+        let cb: f64 = (0..N).map(|i| c[i] * self.b[i]).sum();
         let ss = (self.ff - cb).max(0.0);
-        let s2 = scale * scale;
-        let dof = (self.n as f64 - 6.0).max(1.0);
+        let dof = (self.wsum - N as f64).max(1.0);
         let sigma2 = ss / dof;
-        let lap_var = sigma2 * (x[3] + x[5]) / (s2 * s2);
+        let lap_var = sigma2 * (x[3] + x[5]);
+        Some((c, (ss / self.wsum).sqrt(), lap_var))
+    }
+
+    /// The fit and the variance of its Laplacian, or `None`.
+    fn solve(&self, centre: Vec2, scale: f64, f0: f64) -> Option<(Quadratic, f64, [f64; N])> {
+        let (c, rms, lap_var) = self.solve_raw()?;
+        let s2 = scale * scale;
+        let lap_var = lap_var / (s2 * s2);
         let q = Quadratic {
             centre,
             value: f0 + c[0],
             gradient: Vec2::new(c[1] / scale, c[2] / scale),
             hessian: [[c[3] / s2, c[4] / s2], [c[4] / s2, c[5] / s2]],
-            residual_rms: (ss / self.n as f64).sqrt(),
+            residual_rms: rms,
             samples: self.n,
         };
         let finite = q.value.is_finite()
             && q.gradient.iter().all(|v| v.is_finite())
             && q.hessian.iter().flatten().all(|v| v.is_finite())
+            && c.iter().all(|v| v.is_finite())
             && lap_var.is_finite();
-        finite.then_some((q, lap_var.max(0.0)))
+        finite.then_some((q, lap_var.max(0.0), c))
+    }
+}
+
+/// The quadratic basis `[1, x, y, ½x², xy, ½y²]` at scaled coordinates.
+fn basis6(x: f64, y: f64) -> [f64; 6] {
+    [1.0, x, y, 0.5 * x * x, x * y, 0.5 * y * y]
+}
+
+/// The basis of a moving field: [`basis6`] and `[τ, xτ, yτ]`.
+fn basis9(x: f64, y: f64, tau: f64) -> [f64; 9] {
+    [
+        1.0,
+        x,
+        y,
+        0.5 * x * x,
+        x * y,
+        0.5 * y * y,
+        tau,
+        x * tau,
+        y * tau,
+    ]
+}
+
+/// How fast the field changes where the fit is centred (a moving field,
+/// [`QuadFit::with_rate`]): `∂f/∂t` and `∂∇f/∂t` at the reference point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FieldRate {
+    /// ∂f/∂t, value units per s.
+    pub value: f64,
+    /// ∂∇f/∂t, value units per length per s.
+    pub gradient: Vec2,
+}
+
+impl FieldRate {
+    /// Velocity of the level line through the reference point along the
+    /// gradient `g` (the isocline's normal velocity, `-∂f/∂t ∇f / ‖∇f‖²`),
+    /// `None` where `g` vanishes.
+    pub fn isocline_velocity(&self, g: Vec2) -> Option<Vec2> {
+        let g2 = g.norm_squared();
+        let v = g * (-self.value / g2);
+        (g2 > 0.0 && v.iter().all(|x| x.is_finite())).then_some(v)
     }
 }
 
@@ -227,11 +288,12 @@ pub fn fit_quadratic(samples: &[(Vec2, f64)], centre: Vec2, scale: f64) -> Optio
         return None;
     }
     let f0 = samples.iter().map(|s| s.1).sum::<f64>() / samples.len() as f64;
-    let mut ne = NormalEq::new();
+    let mut ne = NormalEq::<6>::new();
     for (p, f) in samples {
-        ne.add((p.x - centre.x) / scale, (p.y - centre.y) / scale, f - f0);
+        let phi = basis6((p.x - centre.x) / scale, (p.y - centre.y) / scale);
+        ne.add(&phi, f - f0, 1.0);
     }
-    let (q, _) = ne.solve(centre, scale, f0)?;
+    let (q, _, _) = ne.solve(centre, scale, f0)?;
     // The residual exactly (the normal equations' Σf² - cᵀb cancels).
     let ss: f64 = samples.iter().map(|(p, f)| (f - q.eval(*p)).powi(2)).sum();
     Some(Quadratic {
@@ -258,6 +320,10 @@ pub struct QuadFit {
     window: usize,
     reach: f64,
     levels: usize,
+    /// A moving field: fit `∂f/∂t` and `∂∇f/∂t` too (the control step, s).
+    rate_dt: Option<f64>,
+    /// Forgetting: weight `exp(-age / memory)` (ticks), none when `None`.
+    memory_ticks: Option<f64>,
 }
 
 /// Agreement threshold of the scale selection, in standard errors. The
@@ -281,7 +347,28 @@ impl QuadFit {
             window,
             reach,
             levels,
+            rate_dt: None,
+            memory_ticks: None,
         }
+    }
+
+    /// For a field that changes with time (docs/method.md §14): the model
+    /// gains the terms `(t - now) (∂f/∂t + (p - c)ᵀ ∂∇f/∂t)`, so that its
+    /// value, gradient and Hessian are those of the field *now* (a frozen
+    /// model averages a moving field over the window) and
+    /// [`QuadFit::fit_with_rate`] also returns the rates. `dt` is the
+    /// time between two pushes, s.
+    pub fn with_rate(mut self, dt: f64) -> Self {
+        self.rate_dt = (dt.is_finite() && dt > 0.0).then_some(dt);
+        self
+    }
+
+    /// Exponential forgetting: a sample `age` pushes old weighs
+    /// `exp(-age / memory_ticks)` (`None` or a non-positive memory: every
+    /// sample weighs 1).
+    pub fn with_memory(mut self, memory_ticks: Option<f64>) -> Self {
+        self.memory_ticks = memory_ticks.filter(|m| m.is_finite() && *m > 0.0);
+        self
     }
 
     fn max_ticks(&self) -> usize {
@@ -307,11 +394,50 @@ impl QuadFit {
     /// Fits the window around `centre` (scale `scale`); `None` when the
     /// samples do not determine a quadratic (no correction is then applied).
     pub fn fit(&mut self, centre: Vec2, scale: f64) -> Option<Quadratic> {
+        self.fit_with_rate(centre, scale).map(|(q, _)| q)
+    }
+
+    /// [`QuadFit::fit`], and for a fit [`QuadFit::with_rate`] the field's
+    /// rate of change at `centre` now.
+    pub fn fit_with_rate(
+        &mut self,
+        centre: Vec2,
+        scale: f64,
+    ) -> Option<(Quadratic, Option<FieldRate>)> {
         if !(scale.is_finite() && scale > 0.0) {
             return None;
         }
+        match self.rate_dt {
+            None => self
+                .fit_ladder::<6>(centre, scale, |x, y, _| basis6(x, y))
+                .map(|(q, _)| (q, None)),
+            Some(dt) => {
+                // τ in units of the base window, so that the time columns
+                // are of the order of the others.
+                let t_scale = self.window as f64 * dt;
+                let (q, c) = self.fit_ladder::<9>(centre, scale, |x, y, age| {
+                    basis9(x, y, -(age as f64) / self.window as f64)
+                })?;
+                let rate = FieldRate {
+                    value: c[6] / t_scale,
+                    gradient: Vec2::new(c[7], c[8]) / (scale * t_scale),
+                };
+                Some((q, Some(rate)))
+            }
+        }
+    }
+
+    /// The ladder of fits and Lepski's choice among them (the type's doc),
+    /// with the basis `phi(x, y, age in ticks)`; the chosen fit and its
+    /// coefficients.
+    fn fit_ladder<const N: usize>(
+        &self,
+        centre: Vec2,
+        scale: f64,
+        phi: impl Fn(f64, f64, usize) -> [f64; N],
+    ) -> Option<(Quadratic, [f64; N])> {
         let f0 = self.ticks.back()?.first()?.1;
-        let mut ne = vec![NormalEq::new(); self.levels];
+        let mut ne = vec![NormalEq::<N>::new(); self.levels];
         let reach2: Vec<f64> = (0..self.levels)
             .map(|k| self.reach * self.reach * (1u64 << k) as f64)
             .collect();
@@ -321,11 +447,12 @@ impl QuadFit {
         for (age, t) in self.ticks.iter().rev().enumerate() {
             let k_age = (0..self.levels).find(|&k| age < self.window << k);
             let Some(k_age) = k_age else { continue };
+            let w = self.memory_ticks.map_or(1.0, |m| (-(age as f64) / m).exp());
             for (p, f) in t {
                 let d = p - centre;
                 let d2 = d.norm_squared();
                 if let Some(k) = (k_age..self.levels).find(|&k| d2 <= reach2[k]) {
-                    ne[k].add(d.x / scale, d.y / scale, f - f0);
+                    ne[k].add(&phi(d.x / scale, d.y / scale, age), f - f0, w);
                 }
             }
         }
@@ -333,10 +460,10 @@ impl QuadFit {
             let prev = ne[k - 1];
             ne[k].merge(&prev);
         }
-        let mut best: Option<Quadratic> = None;
+        let mut best: Option<(Quadratic, [f64; N])> = None;
         let mut accepted: Vec<(f64, f64)> = Vec::new();
         for eq in &ne {
-            let Some((q, var)) = eq.solve(centre, scale, f0) else {
+            let Some((q, var, c)) = eq.solve(centre, scale, f0) else {
                 if best.is_some() {
                     break;
                 }
@@ -350,7 +477,7 @@ impl QuadFit {
                 break;
             }
             accepted.push((lap, var));
-            best = Some(q);
+            best = Some((q, c));
         }
         best
     }
@@ -520,5 +647,115 @@ mod tests {
             (bias - 100.0f64.powi(2) / 4.0 * 0.06).abs() < 1e-9,
             "{bias}"
         );
+    }
+
+    /// Samples of `field(p, t)` along five parallel tracks (a formation of
+    /// radius 100 moving along x at 400 units/s), one tick of `dt` apart,
+    /// pushed into `w`; returns the time of the last tick.
+    fn push_moving(
+        w: &mut QuadFit,
+        ticks: usize,
+        dt: f64,
+        field: impl Fn(Vec2, f64) -> f64,
+    ) -> f64 {
+        let mut t = 0.0;
+        for k in 0..ticks {
+            t = k as f64 * dt;
+            let c = v2(1000.0 + 400.0 * t, -500.0);
+            w.push((0..5).map(|i| {
+                let a = 2.0 * std::f64::consts::PI * i as f64 / 5.0 + 0.1 * k as f64;
+                let p = c + v2(a.cos(), a.sin()) * 100.0;
+                (p, field(p, t))
+            }));
+        }
+        t
+    }
+
+    #[test]
+    fn rate_terms_recover_a_field_changing_linearly_in_time() {
+        // f(p, t) = q(p) + t (α + βᵀ(p - c₀)): exactly the model.
+        let (alpha, beta) = (-40.0, v2(0.02, -0.05));
+        let c0 = v2(1100.0, -480.0);
+        let field = |p: Vec2, t: f64| quad_field(p) + t * (alpha + beta.dot(&(p - c0)));
+        let dt = 0.01;
+        let mut w = QuadFit::new(50, 300.0, 1).with_rate(dt);
+        let t = push_moving(&mut w, 50, dt, field);
+        let c = v2(1000.0 + 400.0 * t, -500.0);
+        let (q, r) = w.fit_with_rate(c, 100.0).expect("well posed");
+        let r = r.expect("a rate fit");
+        assert!(
+            (q.value - field(c, t)).abs() < 1e-6,
+            "{} vs {}",
+            q.value,
+            field(c, t)
+        );
+        assert!(
+            (r.value - (alpha + beta.dot(&(c - c0)))).abs() < 1e-6,
+            "{r:?}"
+        );
+        assert!((r.gradient - beta).norm() < 1e-7, "{r:?}");
+        assert!((q.hessian[0][0] - 0.04).abs() < 1e-9 && (q.hessian[1][1] - 0.02).abs() < 1e-9);
+        // The frozen model on the same samples is off by the field's change
+        // over the window, and gives no rate.
+        let mut frozen = QuadFit::new(50, 300.0, 1);
+        push_moving(&mut frozen, 50, dt, field);
+        let (qf, none) = frozen.fit_with_rate(c, 100.0).unwrap();
+        assert!(none.is_none());
+        assert!(
+            (qf.value - field(c, t)).abs() > 1.0,
+            "{}",
+            qf.value - field(c, t)
+        );
+    }
+
+    #[test]
+    fn a_translating_field_gives_the_isocline_velocity() {
+        // A quadratic bowl moving at u: the level line through c moves
+        // along ∇f at u·n(∇f) (its normal speed is -∂f/∂t / ‖∇f‖).
+        let u = v2(30.0, -20.0);
+        let bowl = |p: Vec2| 0.002 * (p.x * p.x + 2.0 * p.y * p.y) + 0.5 * p.x;
+        let field = |p: Vec2, t: f64| bowl(p - u * t);
+        let dt = 0.01;
+        let mut w = QuadFit::new(50, 300.0, 1).with_rate(dt);
+        let t = push_moving(&mut w, 50, dt, field);
+        let c = v2(1000.0 + 400.0 * t, -500.0);
+        let (q, r) = w.fit_with_rate(c, 100.0).unwrap();
+        let v = r.unwrap().isocline_velocity(q.gradient).unwrap();
+        let g = q.gradient / q.gradient.norm();
+        let truth = g * u.dot(&g);
+        assert!((v - truth).norm() < 0.01 * u.norm(), "{v:?} vs {truth:?}");
+        // A vanishing gradient gives none.
+        let flat = FieldRate {
+            value: 1.0,
+            gradient: Vec2::zeros(),
+        };
+        assert!(flat.isocline_velocity(Vec2::zeros()).is_none());
+    }
+
+    #[test]
+    fn forgetting_leaves_an_exact_model_exact_and_favours_recent_samples() {
+        let dt = 0.01;
+        // An exact quadratic: any weights recover it.
+        let mut w = QuadFit::new(50, 300.0, 1).with_memory(Some(10.0));
+        let t = push_moving(&mut w, 50, dt, |p, _| quad_field(p));
+        let c = v2(1000.0 + 400.0 * t, -500.0);
+        let q = w.fit(c, 100.0).unwrap();
+        assert!((q.value - quad_field(c)).abs() < 1e-6);
+        // A field that stepped by 10 halfway through the window: the
+        // forgetting fit is nearer the new value than the plain one.
+        let step = |p: Vec2, t: f64| quad_field(p) + if t > 0.25 { 10.0 } else { 0.0 };
+        let mut plain = QuadFit::new(50, 300.0, 1);
+        let mut forget = QuadFit::new(50, 300.0, 1).with_memory(Some(5.0));
+        push_moving(&mut plain, 50, dt, step);
+        push_moving(&mut forget, 50, dt, step);
+        let now = step(c, t);
+        let e_plain = (plain.fit(c, 100.0).unwrap().value - now).abs();
+        let e_forget = (forget.fit(c, 100.0).unwrap().value - now).abs();
+        assert!(e_forget < 0.5 * e_plain, "{e_forget} vs {e_plain}");
+        // No memory is no weighting.
+        assert!(QuadFit::new(3, 1.0, 1)
+            .with_memory(Some(0.0))
+            .memory_ticks
+            .is_none());
     }
 }
