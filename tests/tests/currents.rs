@@ -11,14 +11,18 @@
 //!    printed beside them.
 //! 2. Lockstep over IPC writes the same `vehicles.csv` as the reference loop
 //!    with a current on (a tide plus a vortex, the estimate on) and
-//!    navigation error and a moving field, with and
-//!    without a vehicle killed.
+//!    navigation error and a moving field (its estimate and feed-forward
+//!    on), with and without a vehicle killed.
 //! 3. Navigation error: exact navigation (no drift, exact fixes) writes
 //!    the same `vehicles.csv` as none; a drift of 1 unit per 100 travelled
 //!    with fixes every 60 s (σ = 2) completes, and its RMS against the
 //!    truth is printed beside shorter fix intervals.
-//! 4. A moving field (ignored: its bounds are not met yet; the figures are
-//!    in docs/ocean.md).
+//! 4. A moving field (10 % of the cruise speed, three directions): with
+//!    the coping options (`tracking.field_rate`,
+//!    `tracking.isocline_feed_forward`) every strategy keeps the RMS
+//!    distance within 2 × the static figure and the coverage ≥ 0.98; the
+//!    figures of the paper's method beside them are printed by an ignored
+//!    test (docs/ocean.md "Moving fields").
 
 use fleet_common::rundir::Metrics;
 use fleet_common::scenario::{
@@ -144,6 +148,11 @@ fn lockstep_equals_the_reference_loop_in_a_current() {
         rotation_rate: 0.002,
         centre: [0.0, 0.0],
     });
+    // The moving field's estimate and feed-forward, with forgetting and
+    // bias correction: their state must be as deterministic as the rest.
+    sc.tracking.bias_correction = true;
+    sc.tracking.fit_memory = 0.5;
+    let mut sc = coping(sc);
     sc.duration = 40.0;
     sc.name = "current-lockstep".into();
     let file = dir.join("current.toml");
@@ -314,54 +323,131 @@ fn navigation_error_runs_against_the_truth() {
     }
 }
 
-/// A field translating at 10 % of the cruise speed (and one turning):
-/// the three strategies with bias correction on, RMS against the isocline
-/// of each tick's time and coverage in the field's frame, beside the static
-/// figures. Asserts the bounds asked of them (RMS ≤ 2 × static, coverage
-/// ≥ 0.98) for the translation; prints the rotation's figures. The bounds
-/// are not met yet (docs/ocean.md "Moving fields": the reconstruction and
-/// the bias-correcting fit still assume a frozen field), hence ignored;
-/// run it with `--ignored` for the figures.
+/// A scenario that copes with a moving field (docs/method.md §14): the fit
+/// estimates `∂f/∂t` and the centre moves with the isocline's estimated
+/// velocity.
+fn coping(mut sc: Scenario) -> Scenario {
+    sc.tracking.field_rate = true;
+    sc.tracking.isocline_feed_forward = true;
+    sc
+}
+
+fn translating(speed: f64, dir_deg: f64) -> fleet_common::scenario::FieldMotionConfig {
+    let d = dir_deg.to_radians();
+    fleet_common::scenario::FieldMotionConfig {
+        velocity: [speed * d.cos(), speed * d.sin()],
+        ..Default::default()
+    }
+}
+
+fn turning(rate: f64) -> fleet_common::scenario::FieldMotionConfig {
+    fleet_common::scenario::FieldMotionConfig {
+        rotation_rate: rate,
+        centre: [0.0, 0.0],
+        ..Default::default()
+    }
+}
+
+/// The three strategies with bias correction on (the paper's method
+/// otherwise, its static figure the reference).
+fn moving_field_bases() -> Vec<Scenario> {
+    ["paper-fig5a", "paper-fig6a", "paper-fig6b"]
+        .iter()
+        .map(|name| {
+            let mut base = Scenario::builtin(name).unwrap();
+            base.tracking.bias_correction = true;
+            base
+        })
+        .collect()
+}
+
+/// A field translating at 10 % of the cruise speed toward 0°, 135° and
+/// 270°: with the coping options on, the three strategies (bias correction
+/// on) keep the RMS distance to the isocline of each tick's time within
+/// 2 × the static figure of the paper's method and the coverage (in the
+/// field's frame) ≥ 0.98. The paper's method misses these bounds (no
+/// contact toward 0°; docs/ocean.md "Moving fields" has its figures, and
+/// `moving_field_figures` prints them).
 #[test]
-#[ignore = "not met yet: the reconstruction assumes a frozen field (docs/ocean.md)"]
 fn a_moving_field_is_tracked_by_every_strategy() {
-    use fleet_common::scenario::FieldMotionConfig;
     let mut table = String::new();
     let mut failures = Vec::new();
-    for name in ["paper-fig5a", "paper-fig6a", "paper-fig6b"] {
-        let mut base = Scenario::builtin(name).unwrap();
-        base.tracking.bias_correction = true;
+    for base in moving_field_bases() {
+        let name = base.name.clone();
         let (rms0, cov0) = figures(&run(&base, &format!("mf-{name}")));
         let strategy = base.tracking.strategy.as_str();
-        table += &format!("{strategy:>15} static: RMS {rms0:.3} cov {cov0:.4}\n");
+        table += &format!("{strategy:>15} static (paper's method): RMS {rms0:.3} cov {cov0:.4}\n");
         for dir_deg in [0.0f64, 135.0, 270.0] {
-            let d = dir_deg.to_radians();
-            let mut sc = base.clone();
-            sc.field_motion = Some(FieldMotionConfig {
-                velocity: [0.1 * CRUISE * d.cos(), 0.1 * CRUISE * d.sin()],
-                ..FieldMotionConfig::default()
-            });
+            let mut sc = coping(base.clone());
+            sc.field_motion = Some(translating(0.1 * CRUISE, dir_deg));
             let (rms, cov) = figures(&run(&sc, &format!("mf-{name}-{dir_deg}")));
             table += &format!(
-                "{strategy:>15} moving 10 % toward {dir_deg:>3}°: RMS {rms:.3} ({:.2}×) cov {cov:.4}\n",
+                "{strategy:>15} moving 10 % toward {dir_deg:>3}°, coping: RMS {rms:.3} ({:.2}×) cov {cov:.4}\n",
                 rms / rms0
             );
             if !(rms <= 2.0 * rms0 && cov >= 0.98) {
                 failures.push(format!("{strategy} {dir_deg}°"));
             }
         }
-        let mut sc = base.clone();
-        sc.field_motion = Some(FieldMotionConfig {
-            rotation_rate: 0.01,
-            centre: [0.0, 0.0],
-            ..FieldMotionConfig::default()
-        });
-        let (rms, cov) = figures(&run(&sc, &format!("mf-{name}-rot")));
-        table += &format!(
-            "{strategy:>15} turning 0.01 rad/s about the origin: RMS {rms:.3} ({:.2}×) cov {cov:.4}\n",
-            rms / rms0
-        );
     }
     println!("{table}");
     assert!(failures.is_empty(), "failed: {failures:?}\n{table}");
+}
+
+/// `scenarios/moving-field.toml` is the normal-tangent case toward 0° of
+/// the test above.
+#[test]
+fn the_moving_field_scenario_file_is_the_tested_case() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/moving-field.toml");
+    let file = Scenario::from_toml(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    file.validate().unwrap();
+    let mut sc = coping(moving_field_bases().remove(0));
+    sc.field_motion = Some(translating(0.1 * CRUISE, 0.0));
+    sc.name = file.name.clone();
+    assert_eq!(file, sc);
+}
+
+/// Figures for docs/ocean.md: the paper's method beside the coping one
+/// (and with forgetting), static, translating at 10 % and 20 % of the
+/// cruise speed, turning at 0.01 rad/s about the origin. Prints only;
+/// run with `--ignored` (45 runs).
+#[test]
+#[ignore = "figures for the docs (45 runs); the bounds are asserted by a_moving_field_is_tracked_by_every_strategy"]
+fn moving_field_figures() {
+    let mut table = String::new();
+    for base in moving_field_bases() {
+        let name = base.name.clone();
+        let strategy = base.tracking.strategy.as_str();
+        let methods: [(&str, Scenario); 3] = [
+            ("paper's method", base.clone()),
+            ("coping", coping(base.clone())),
+            ("coping, fit_memory 0.5 s", {
+                let mut sc = coping(base.clone());
+                sc.tracking.fit_memory = 0.5;
+                sc
+            }),
+        ];
+        for (label, m) in methods {
+            let mut line = format!("{strategy:>15} {label:>26}:");
+            let cases = [
+                ("static", None),
+                ("10 % 0°", Some(translating(0.1 * CRUISE, 0.0))),
+                ("10 % 135°", Some(translating(0.1 * CRUISE, 135.0))),
+                ("10 % 270°", Some(translating(0.1 * CRUISE, 270.0))),
+                ("20 % 0°", Some(translating(0.2 * CRUISE, 0.0))),
+                ("20 % 135°", Some(translating(0.2 * CRUISE, 135.0))),
+                ("20 % 270°", Some(translating(0.2 * CRUISE, 270.0))),
+                ("turning", Some(turning(0.01))),
+            ];
+            for (k, (case, motion)) in cases.into_iter().enumerate() {
+                let mut sc = m.clone();
+                sc.field_motion = motion;
+                let (rms, cov) = figures(&run(&sc, &format!("mff-{name}-{k}-{}", label.len())));
+                line += &format!(" {case} {rms:.3}/{cov:.3} |");
+            }
+            table += &line;
+            table.push('\n');
+        }
+    }
+    println!("{table}");
 }
