@@ -836,3 +836,50 @@ pub fn virtual_pursuit_velocity(
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fleet_common::geom::v2;
+
+    fn model(scale: f64, gradient: Vec2) -> Quadratic {
+        Quadratic {
+            centre: v2(10.0, -3.0),
+            value: 4000.0 * scale + 7.0,
+            gradient: gradient * scale,
+            hessian: [[1e-3 * scale, 0.0], [0.0, 2e-3 * scale]],
+            residual_rms: 0.0,
+            samples: 100,
+        }
+    }
+
+    #[test]
+    fn the_isocline_feed_forward_is_unit_free_capped_and_zero_without_a_rate() {
+        // ∂f/∂t = -92 with ∇f = (2.3, 0): the level line moves at +40 along x.
+        let g = v2(2.3, 0.0);
+        let rate = |a: f64| FieldRate {
+            value: -92.0 * a,
+            gradient: Vec2::zeros(),
+        };
+        for a in [1.0, 1e-3, -1.0, 1e4] {
+            let v = isocline_feed_forward(Some(&model(a, g)), Some(&rate(a)), 200.0);
+            assert!((v - v2(40.0, 0.0)).norm() < 1e-9, "a = {a}: {v:?}");
+        }
+        let v = isocline_feed_forward(Some(&model(1.0, g)), Some(&rate(1.0)), 25.0);
+        assert!((v - v2(25.0, 0.0)).norm() < 1e-9, "{v:?}");
+        assert_eq!(
+            isocline_feed_forward(Some(&model(1.0, g)), None, 200.0),
+            Vec2::zeros()
+        );
+        assert_eq!(
+            isocline_feed_forward(None, Some(&rate(1.0)), 200.0),
+            Vec2::zeros()
+        );
+        // A vanishing gradient gives no motion (and no NaN).
+        let flat = model(1.0, Vec2::zeros());
+        assert_eq!(
+            isocline_feed_forward(Some(&flat), Some(&rate(1.0)), 200.0),
+            Vec2::zeros()
+        );
+    }
+}
