@@ -216,10 +216,16 @@ impl Coordinator {
     /// the cycle (order of the others kept); a newcomer near the formation
     /// is inserted into the largest angular gap at once (re-sorted while
     /// forming), one far from it joins on arrival at its slot.
-    fn update_membership(&mut self, reports: &[Report]) {
+    /// Follows who reports: the lost leave, newcomers join (at once, or
+    /// through `joining` when far). Returns whether the polygon's order or
+    /// the number joining changed.
+    fn update_membership(&mut self, reports: &[Report]) -> bool {
         let has = |id: usize| reports.iter().any(|r| r.id == id);
+        let before = (self.order.len(), self.joining.len());
+        // Removals keep the order of the rest, so a change shows in the lengths.
         self.order.retain(|&id| has(id));
         self.joining.retain(|&id| has(id));
+        let mut changed = before != (self.order.len(), self.joining.len());
         let new: Vec<Report> = reports
             .iter()
             .filter(|r| !self.order.contains(&r.id) && !self.joining.contains(&r.id))
@@ -232,13 +238,17 @@ impl Coordinator {
                     .filter(|r| !self.joining.contains(&r.id))
                     .copied()
                     .collect();
+                let old = self.order.clone();
                 self.set_order_from(&members);
+                changed |= self.order != old;
                 for r in &new {
                     self.leaders[r.id] = Some(r.pos);
                 }
             }
-            return;
+            return changed;
         }
+        // Every newcomer enters the order or the joiners.
+        changed |= !new.is_empty();
         for r in new {
             let c = self.active_centroid(reports);
             if (r.pos - c).norm() > JOIN_DISTANCE * self.radius {
@@ -260,12 +270,14 @@ impl Coordinator {
                 pos.is_some_and(|p| (p - self.slot(reports)).norm() < JOIN_ARRIVAL * r_p)
             })
             .collect();
+        changed |= !arrived.is_empty();
         for id in arrived {
             let (k, _) = self.largest_gap(reports);
             self.order.insert(k + 1, id);
             self.joining.retain(|&j| j != id);
             self.leaders[id] = reports.iter().find(|r| r.id == id).map(|r| r.pos);
         }
+        changed
     }
 
     fn active_centroid(&self, reports: &[Report]) -> Vec2 {
@@ -344,9 +356,7 @@ impl Coordinator {
                 self.values[r.id] = Some(m);
             }
         }
-        let before = (self.order.clone(), self.joining.len());
-        self.update_membership(&rep);
-        if before != (self.order.clone(), self.joining.len()) || !self.joining.is_empty() {
+        if self.update_membership(&rep) || !self.joining.is_empty() {
             self.ends.restart();
         }
         let by_id = |id: usize| rep.iter().find(|r| r.id == id).copied();

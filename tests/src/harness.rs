@@ -346,3 +346,24 @@ pub fn gone_within(pid: i32, deadline: Duration) -> Option<Duration> {
     }
     None
 }
+
+/// Asserts that every live vehicle of the run in `dir` read the field at
+/// every tick, i.e. was in water and on the grid (a reading is `None` on
+/// land or off the grid); returns the number of rows of `vehicles.csv`.
+pub fn assert_always_in_water(dir: &Path, tag: &str) -> u64 {
+    let mut rows = 0u64;
+    RunDir::new(dir)
+        .for_each_vehicle(|r| {
+            rows += 1;
+            assert!(
+                !r.row.alive || r.row.true_value.is_some(),
+                "{tag}: vehicle {} on land or off the grid at t = {} s: ({}, {})",
+                r.row.id,
+                r.t,
+                r.row.x,
+                r.row.y
+            );
+        })
+        .unwrap_or_else(|e| panic!("{tag}: {}: {e}", dir.display()));
+    rows
+}

@@ -13,7 +13,7 @@
 //! Each test prints its measured numbers.
 
 use fleet_common::geom::Vec2;
-use fleet_common::rundir::{Metrics, RunDir};
+use fleet_common::rundir::Metrics;
 use fleet_common::scenario::{Scenario, TerrainKind};
 use fleet_launcher::reference::run_reference;
 use fleet_tests::harness::{args, assert_nothing_left, fleet_name, run_launcher, summary};
@@ -141,20 +141,7 @@ fn follows_to_both_ends_and_back(sc: &Scenario, tag: &str) -> Metrics {
     let terrain = load_terrain(&sc.terrain, Path::new(".")).unwrap();
     let scratch = Scratch::new(tag);
     let m = run_reference(sc, terrain, scratch.path(), &[], |_, _, _| {}).unwrap();
-    let mut rows = 0u64;
-    RunDir::new(scratch.path())
-        .for_each_vehicle(|r| {
-            rows += 1;
-            assert!(
-                !r.row.alive || r.row.true_value.is_some(),
-                "{tag}: vehicle {} on land or off the grid at t = {} s: ({}, {})",
-                r.row.id,
-                r.t,
-                r.row.x,
-                r.row.y
-            );
-        })
-        .unwrap();
+    let rows = fleet_tests::harness::assert_always_in_water(scratch.path(), tag);
     assert_eq!(rows, sc.ticks() * sc.vehicles as u64);
     let t = &m.tracking;
     let line = format!(

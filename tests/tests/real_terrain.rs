@@ -192,20 +192,7 @@ fn an_isobath_into_the_coast_never_puts_a_vehicle_on_land() {
     sc.start.centre = fleet_world::sim::auto_start(&sc, &terrain).unwrap();
     let scratch = Scratch::new("open-isobath");
     let m = run_reference(&sc, terrain, scratch.path(), &[], |_, _, _| {}).unwrap();
-    let mut rows = 0u64;
-    fleet_common::rundir::RunDir::new(scratch.path())
-        .for_each_vehicle(|r| {
-            rows += 1;
-            assert!(
-                !r.row.alive || r.row.true_value.is_some(),
-                "vehicle {} on land or off the grid at t = {} s: ({}, {})",
-                r.row.id,
-                r.t,
-                r.row.x,
-                r.row.y
-            );
-        })
-        .unwrap();
+    let rows = fleet_tests::harness::assert_always_in_water(scratch.path(), "200 m isobath");
     let t = &m.tracking;
     let line = format!(
         "200 m isobath: guard stops {}, first contact {:?} s, turns {:?}, reachable {:?} m of {:?} m, \

@@ -1081,10 +1081,15 @@ mod tests {
     use super::*;
     use fleet_world::sim::load_terrain;
 
+    /// The summary without what depends on when and how fast it ran (two
+    /// runs can straddle a second of the provenance's date).
     fn without_timings(mut s: Summary) -> Summary {
         s.wall_time_s = 0.0;
         s.tick_loop_s = None;
         s.ticks_per_s = None;
+        if let Some(p) = &mut s.provenance {
+            p.date.clear();
+        }
         s
     }
 
