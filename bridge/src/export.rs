@@ -125,27 +125,17 @@ fn finish(w: McapWriter, out: &Path, em: &Emitter) -> Result<Exported, ExportErr
 fn log_end(ch: &Channels, rd: &RunDir, t: Option<f64>) {
     let end_ns = t.map(scene::nanos).unwrap_or(0);
     let t = t.unwrap_or(0.0);
+    let say = |level, line: String| {
+        ch.log
+            .log_with_time(&scene::log_line(t, level, "launcher", line), end_ns)
+    };
     if let Ok(s) = rd.read_summary() {
         for f in &s.faults {
-            ch.log.log_with_time(
-                &scene::log_line(
-                    t,
-                    log::Level::Warning,
-                    "launcher",
-                    format!("fault: {} {} at t = {} s", f.kind, f.target, f.at_s),
-                ),
-                end_ns,
-            );
+            let line = format!("fault: {} {} at t = {} s", f.kind, f.target, f.at_s);
+            say(log::Level::Warning, line);
         }
-        ch.log.log_with_time(
-            &scene::log_line(
-                t,
-                log::Level::Info,
-                "launcher",
-                format!("run {}: {} ({} ticks)", s.scenario, s.status, s.ticks),
-            ),
-            end_ns,
-        );
+        let line = format!("run {}: {} ({} ticks)", s.scenario, s.status, s.ticks);
+        say(log::Level::Info, line);
     }
 }
 

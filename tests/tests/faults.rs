@@ -274,10 +274,21 @@ fn after_sigkill_of_every_process_the_next_launch_works() {
 /// A lockstep fleet (`extra` options) with a `rogue` (`rogue_args`)
 /// started once it reaches tick 100; returns the run directory's summary.
 /// Before the rogue starts, checks that the fleet's files are the owner's
-/// only.
+/// only. The hang watchdog, lockstep's only wall-clock path, gets 30 s: a
+/// flood on a machine busy with the other tests' fleets can stall a
+/// process for longer than the default 2 s, and this is about messages,
+/// not hangs.
 fn run_with_rogue(dir: &Scratch, fleet: &str, extra: &[&str], rogue_args: &[&str]) -> Summary {
     let out = dir.join("run");
-    let mut a = args(&["--fleet", fleet, "--out", out.to_str().unwrap(), "--quiet"]);
+    let mut a = args(&[
+        "--fleet",
+        fleet,
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--hang-timeout",
+        "30",
+    ]);
     a.extend(extra.iter().map(|s| s.to_string()));
     let launcher = std::thread::spawn(move || {
         run_launcher(
@@ -320,6 +331,11 @@ fn run_with_rogue(dir: &Scratch, fleet: &str, extra: &[&str], rogue_args: &[&str
     println!(
         "rejected: total {}, by service {:?}",
         s.messages.rejected, s.messages.rejected_by_service
+    );
+    assert!(
+        s.faults.is_empty(),
+        "faults under the rogue: {:?}",
+        s.faults
     );
     s
 }
