@@ -847,6 +847,13 @@ fn inject(
                 .iter_mut()
                 .filter(|p| p.target == f.target && p.exit.is_none())
             {
+                // Dead already but not yet reaped (killed from outside a
+                // moment ago): that death is its own, recorded as `died`
+                // by the run's loop; the scheduled kill finds no one.
+                if let Ok(Some(st)) = p.child.try_wait() {
+                    p.exit = Some(st);
+                    continue;
+                }
                 p.expected_death = true;
                 kill_now(p);
             }
