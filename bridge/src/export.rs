@@ -67,19 +67,9 @@ impl std::str::FromStr for Source {
     }
 }
 
-/// Writes `<dir>/run.mcap` (replacing an earlier one) from the run's CSVs,
-/// or from its bus recording if it has no CSVs.
-pub fn export_run_dir(dir: &Path) -> Result<Exported, ExportError> {
-    export_to(dir, &dir.join(MCAP_FILE))
-}
-
-/// [`export_run_dir`] into `out`.
-pub fn export_to(dir: &Path, out: &Path) -> Result<Exported, ExportError> {
-    export_from(dir, out, Source::Auto)
-}
-
-/// Exports `dir` into `out` from `source`. The file is written beside its
-/// final name and renamed at the end: a reader never sees half a file.
+/// Exports `dir` into `out` (usually `<dir>/run.mcap`, replacing an
+/// earlier one) from `source`. The file is written beside its final name
+/// and renamed at the end: a reader never sees half a file.
 pub fn export_from(dir: &Path, out: &Path, source: Source) -> Result<Exported, ExportError> {
     let bus = dir.join(rundir::BUS_RECORDING);
     match source {

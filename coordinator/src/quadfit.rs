@@ -245,17 +245,8 @@ fn basis6(x: f64, y: f64) -> [f64; 6] {
 
 /// The basis of a moving field: [`basis6`] and `[τ, xτ, yτ]`.
 fn basis9(x: f64, y: f64, tau: f64) -> [f64; 9] {
-    [
-        1.0,
-        x,
-        y,
-        0.5 * x * x,
-        x * y,
-        0.5 * y * y,
-        tau,
-        x * tau,
-        y * tau,
-    ]
+    let [b0, b1, b2, b3, b4, b5] = basis6(x, y);
+    [b0, b1, b2, b3, b4, b5, tau, x * tau, y * tau]
 }
 
 /// How fast the field changes where the fit is centred (a moving field,

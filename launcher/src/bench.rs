@@ -427,6 +427,7 @@ fn reference_split(sc: &Scenario, terrain: &fleet_world::Terrain) -> Result<(), 
         terrain, sc.level,
     ));
     let mut sim = RefSim::new(sc, terrain.clone());
+    sim.coordinator_time = Some(Duration::ZERO);
     let mut rec = RunRecorder::metrics_only_with(sc, terrain, truth);
     let t0 = Instant::now();
     for tick in 0..sc.ticks() {
@@ -436,7 +437,7 @@ fn reference_split(sc: &Scenario, terrain: &fleet_world::Terrain) -> Result<(), 
         sim.advance();
     }
     let all = t0.elapsed().as_secs_f64();
-    let coordinator = sim.coordinator_time.as_secs_f64();
+    let coordinator = sim.coordinator_time.unwrap_or_default().as_secs_f64();
     let ticks = sc.ticks() as f64;
     line(
         "reference_coordinator_share",

@@ -50,9 +50,10 @@ pub struct RefSim {
     pub rows: Vec<VehicleRow>,
     /// The acoustic links (docs/comms.md); `None` for ideal links.
     pub links: Option<Links>,
-    /// Wall time spent in the coordinator's step so far (the bench's split
-    /// of the loop between the method and the rest).
-    pub coordinator_time: std::time::Duration,
+    /// Wall time spent in the coordinator's step so far, when timed (the
+    /// bench's split of the loop between the method and the rest; `None`,
+    /// the default, keeps the clock out of the loop).
+    pub coordinator_time: Option<std::time::Duration>,
 }
 
 impl RefSim {
@@ -73,7 +74,7 @@ impl RefSim {
             located: vec![fleet_common::Vec2::zeros(); n],
             rows: Vec::with_capacity(n),
             links: None,
-            coordinator_time: std::time::Duration::ZERO,
+            coordinator_time: None,
         }
         .with_links(sc)
     }
@@ -153,9 +154,11 @@ impl RefSim {
                 .collect();
             self.reports = links.reports(self.tick, &truth);
         }
-        let t = Instant::now();
+        let t = self.coordinator_time.map(|_| Instant::now());
         let (setpoints, status) = self.coordinator.step(self.tick, &self.reports);
-        self.coordinator_time += t.elapsed();
+        if let (Some(total), Some(t)) = (&mut self.coordinator_time, t) {
+            *total += t.elapsed();
+        }
         let held = match &mut self.links {
             Some(links) => links.setpoints(self.tick, &setpoints, &truth),
             None => Vec::new(),
