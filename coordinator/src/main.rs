@@ -55,12 +55,14 @@ fn replay(path: &std::path::Path) -> i32 {
         Ok(s) => {
             println!(
                 "replay matched on every tick: {} ticks ({}..={}) of {} recorded frames, \
-                 {} coordinator restart(s), {:.2} s",
+                 {} coordinator restart(s), {} tick(s) cut short by a coordinator's death, \
+                 {:.2} s",
                 s.ticks,
                 s.first_tick.unwrap_or(0),
                 s.last_tick.unwrap_or(0),
                 s.frames,
                 s.restarts,
+                s.cut_short,
                 started.elapsed().as_secs_f64()
             );
             0

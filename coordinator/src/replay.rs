@@ -8,7 +8,10 @@
 //! reports of tick k, deduplicated per vehicle, are its input. A coordinator
 //! restarted mid-run shows as a new sender of the status; the replay then
 //! starts a fresh coordinator that rebuilds its state from the reports, as
-//! `--resume` does.
+//! `--resume` does. A coordinator killed between sending its status and
+//! its setpoints leaves a tick with a status alone: that status is compared,
+//! and the same coordinator deciding again afterwards is an incomplete
+//! recording.
 
 use crate::process::{report_of, setpoint_frame, status_msg};
 use crate::Coordinator;
@@ -30,6 +33,10 @@ pub struct Summary {
     pub last_tick: Option<u64>,
     /// Coordinator restarts seen in the recording (each replayed as a resume).
     pub restarts: u32,
+    /// Ticks a coordinator died in between publishing its status and its
+    /// setpoints (a kill lands at any instruction): their status is
+    /// compared, they have no setpoint frame to compare.
+    pub cut_short: u32,
 }
 
 /// Why a replay did not match or could not run.
@@ -92,6 +99,9 @@ struct Replayer {
     coord: Coordinator,
     need_resume: bool,
     coordinator_id: Option<u128>,
+    /// The tick and the sender of a status without its setpoint frame: that
+    /// coordinator must not decide again.
+    cut_short: Option<(u64, u128)>,
     summary: Summary,
 }
 
@@ -106,12 +116,12 @@ impl Replayer {
                 None => Ok(()), // no coordinator decided this tick
             };
         };
-        let Some(recorded_frame) = b.setpoint else {
+        if let Some((t, _)) = self.cut_short.filter(|&(_, s)| s == sender) {
             return Err(ReplayError::Unusable(format!(
-                "tick {tick}: a status but no setpoint frame was recorded (the recording is \
-                 incomplete)"
+                "tick {t}: a status but no setpoint frame was recorded, and the same \
+                 coordinator decided again at tick {tick} (the recording is incomplete)"
             )));
-        };
+        }
         if self.coordinator_id.is_some_and(|c| c != sender) {
             self.coord = Coordinator::new(&self.sc);
             self.need_resume = true;
@@ -134,6 +144,13 @@ impl Replayer {
                 replayed,
             });
         }
+        let Some(recorded_frame) = b.setpoint else {
+            // Died between its two sends, unless it decides again later.
+            self.cut_short = Some((tick, sender));
+            self.summary.cut_short += 1;
+            self.count(tick);
+            return Ok(());
+        };
         let frame = setpoint_frame(tick, self.sc.vehicles, &setpoints, &status);
         if let Some((field, recorded, replayed)) = diff_setpoints(&recorded_frame, &frame) {
             return Err(ReplayError::Differs {
@@ -143,10 +160,14 @@ impl Replayer {
                 replayed,
             });
         }
+        self.count(tick);
+        Ok(())
+    }
+
+    fn count(&mut self, tick: u64) {
         self.summary.ticks += 1;
         self.summary.first_tick.get_or_insert(tick);
         self.summary.last_tick = Some(tick);
-        Ok(())
     }
 }
 
@@ -172,6 +193,7 @@ pub fn replay(path: &Path) -> Result<Summary, ReplayError> {
         sc,
         need_resume: false,
         coordinator_id: None,
+        cut_short: None,
         summary: Summary::default(),
     };
     let mut buckets: BTreeMap<u64, Bucket> = BTreeMap::new();

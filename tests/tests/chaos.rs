@@ -88,8 +88,9 @@ struct Schedule {
 impl Mode {
     fn ticks(&self) -> u64 {
         match self {
-            // 100 s of fig5a: one or two seconds of wall time in lockstep.
-            Mode::Lockstep => 10_000,
+            // 60 s of fig5a (first contact at 12.8 s): about 2.3 s of the
+            // debug profile's recorded tick loop.
+            Mode::Lockstep => 6_000,
             // 16 s at 6×: under 3 s of wall time.
             Mode::Realtime => 1_600,
         }

@@ -239,6 +239,53 @@ fn a_fault_run_replays_exactly_through_a_kill_and_a_coordinator_restart() {
     let n = matched_ticks(&r.stdout);
     assert!((2800..3000).contains(&n), "{}", r.stdout);
     println!("fault run: {}", r.stdout.trim());
+
+    // A kill can land between the coordinator's status and its setpoints:
+    // without the setpoint frame of its last tick the replay still matches
+    // and says so; without one of a tick it went on from, it is incomplete.
+    let (_, all) = frames(&out.join("bus.rec"));
+    let first = all
+        .iter()
+        .find(|f| f.payload.service() == Service::Status)
+        .unwrap()
+        .sender;
+    let last = all
+        .iter()
+        .filter_map(|f| match &f.payload {
+            Payload::Status(s) if f.sender == first => Some(s.tick),
+            _ => None,
+        })
+        .max()
+        .unwrap();
+    let without = |tick: u64, name: &str| {
+        let path = dir.join(name);
+        let (h, v) = frames(&out.join("bus.rec"));
+        let mut w = Writer::create(&path, &h).unwrap();
+        for f in v
+            .iter()
+            .filter(|f| !matches!(&f.payload, Payload::Setpoint(sp) if sp.tick == tick))
+        {
+            w.write(f).unwrap();
+        }
+        w.flush().unwrap();
+        replay(&path)
+    };
+    let r = without(last, "cut-short.rec");
+    assert!(r.status.success(), "{}\n{}", r.stdout, r.stderr);
+    assert!(
+        r.stdout
+            .contains("1 tick(s) cut short by a coordinator's death"),
+        "{}",
+        r.stdout
+    );
+    assert_eq!(matched_ticks(&r.stdout), n, "{}", r.stdout);
+    let r = without(last / 2, "gap.rec");
+    assert_eq!(r.status.code(), Some(2), "{}\n{}", r.stdout, r.stderr);
+    let want = format!(
+        "tick {}: a status but no setpoint frame was recorded, and the same coordinator decided again",
+        last / 2
+    );
+    assert!(r.stderr.contains(&want), "{}", r.stderr);
 }
 
 #[test]
