@@ -1,5 +1,6 @@
 //! Planar geometry shared by every crate: the vector type, angle wrapping,
-//! the 2-D cross product and the signed triangle area of docs/method.md §5.
+//! the 2-D cross product, the signed triangle area of docs/method.md §5 and
+//! a polygon's formation error (§2).
 //!
 //! Units: positions in field units (metres for real terrain), angles in rad.
 
@@ -72,6 +73,66 @@ pub fn centroid(points: &[Vec2]) -> Option<Vec2> {
 #[inline]
 pub fn heading(theta: f64) -> Vec2 {
     Vec2::new(theta.cos(), theta.sin())
+}
+
+/// The angle from `a` to `b` counter-clockwise, in [0, 2π).
+pub fn ccw_angle(a: Vec2, b: Vec2) -> f64 {
+    use std::f64::consts::PI;
+    let g = cross(a, b).atan2(a.dot(&b));
+    if g < 0.0 {
+        g + 2.0 * PI
+    } else {
+        g
+    }
+}
+
+/// How far a polygon (vertices in cyclic order) is from the regular N-gon
+/// (the paper's eqs 2-8). The coordinator measures it on the positions it
+/// knows, the world on the true ones.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FormationError {
+    /// RMS of (‖x_i‖ - r_P) / r_P.
+    pub radius_rms_rel: f64,
+    /// RMS of (g_i - 2π/N), rad; g_i the CCW angle from x_i to x_{i+1}.
+    pub angle_rms: f64,
+    /// RMS of (‖x_i‖ - ρ̄)/ρ̄: the shape's radius spread, whatever its size.
+    pub spread_rel: f64,
+    /// ρ̄, the mean distance from the centroid.
+    pub mean_radius: f64,
+    /// Orientation atan2 of x_0 (eq 8, with atan2).
+    pub orientation: f64,
+}
+
+/// Formation error of `pts` (cyclic order) against radius `r_p` (eqs 2-8).
+pub fn formation_error(pts: &[Vec2], r_p: f64) -> FormationError {
+    use std::f64::consts::PI;
+    let n = pts.len();
+    let Some(c) = centroid(pts) else {
+        return FormationError::default();
+    };
+    let nf = n as f64;
+    let radii: Vec<f64> = pts.iter().map(|p| (p - c).norm()).collect();
+    let mean = radii.iter().sum::<f64>() / nf;
+    let radius_rms_rel = (radii.iter().map(|r| (r - r_p).powi(2)).sum::<f64>() / nf).sqrt() / r_p;
+    let spread_rel = if mean > 0.0 {
+        (radii.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / nf).sqrt() / mean
+    } else {
+        f64::INFINITY
+    };
+    let ideal = 2.0 * PI / nf;
+    let mut a2 = 0.0;
+    for i in 0..n {
+        let g = ccw_angle(pts[i] - c, pts[(i + 1) % n] - c);
+        a2 += (g - ideal).powi(2);
+    }
+    let x0 = pts[0] - c;
+    FormationError {
+        radius_rms_rel,
+        angle_rms: (a2 / nf).sqrt(),
+        spread_rel,
+        mean_radius: mean,
+        orientation: x0.y.atan2(x0.x),
+    }
 }
 
 #[cfg(test)]

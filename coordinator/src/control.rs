@@ -634,6 +634,8 @@ impl Coordinator {
             self.radius = rc.step(model.as_ref(), dt);
             r_dot = rc.rate_now();
             status.radius = self.radius;
+            // Reported against the radius reported with it.
+            status.error = formation_error(&pts, self.radius);
         }
         let r_p = self.radius;
         if !v_c.iter().all(|x| x.is_finite()) {

@@ -2,8 +2,8 @@
 //! the cyclic order, and the two normalised error numbers of
 //! docs/method.md §2.
 
-use fleet_common::geom::{centroid, cross, Vec2};
-use std::f64::consts::PI;
+pub use fleet_common::geom::{ccw_angle, formation_error, FormationError};
+use fleet_common::geom::{centroid, Vec2};
 
 /// Sorts vehicle ids counter-clockwise by their angle around the centroid
 /// of `members` (docs/method.md §3: pursuit needs this order, or it can
@@ -23,62 +23,6 @@ pub fn ccw_order(members: &[(usize, Vec2)]) -> Vec<usize> {
     keyed.into_iter().map(|k| k.1).collect()
 }
 
-/// The angle from `a` to `b` counter-clockwise, in [0, 2π).
-pub fn ccw_angle(a: Vec2, b: Vec2) -> f64 {
-    let g = cross(a, b).atan2(a.dot(&b));
-    if g < 0.0 {
-        g + 2.0 * PI
-    } else {
-        g
-    }
-}
-
-/// How far a polygon (vertices in cyclic order) is from the regular N-gon.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct FormationError {
-    /// RMS of (‖x_i‖ - r_P) / r_P.
-    pub radius_rms_rel: f64,
-    /// RMS of (g_i - 2π/N), rad; g_i the CCW angle from x_i to x_{i+1}.
-    pub angle_rms: f64,
-    /// RMS of (‖x_i‖ - ρ̄)/ρ̄: the shape's radius spread, whatever its size.
-    pub spread_rel: f64,
-    /// ρ̄, the mean distance from the centroid.
-    pub mean_radius: f64,
-    /// Orientation atan2 of x_0 (eq 8, with atan2).
-    pub orientation: f64,
-}
-
-/// Formation error of `pts` (cyclic order) against radius `r_p` (eqs 2-8).
-pub fn formation_error(pts: &[Vec2], r_p: f64) -> FormationError {
-    let n = pts.len();
-    let Some(c) = centroid(pts) else {
-        return FormationError::default();
-    };
-    let nf = n as f64;
-    let radii: Vec<f64> = pts.iter().map(|p| (p - c).norm()).collect();
-    let mean = radii.iter().sum::<f64>() / nf;
-    let radius_rms_rel = (radii.iter().map(|r| (r - r_p).powi(2)).sum::<f64>() / nf).sqrt() / r_p;
-    let spread_rel = if mean > 0.0 {
-        (radii.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / nf).sqrt() / mean
-    } else {
-        f64::INFINITY
-    };
-    let ideal = 2.0 * PI / nf;
-    let mut a2 = 0.0;
-    for i in 0..n {
-        let g = ccw_angle(pts[i] - c, pts[(i + 1) % n] - c);
-        a2 += (g - ideal).powi(2);
-    }
-    let x0 = pts[0] - c;
-    FormationError {
-        radius_rms_rel,
-        angle_rms: (a2 / nf).sqrt(),
-        spread_rel,
-        mean_radius: mean,
-        orientation: x0.y.atan2(x0.x),
-    }
-}
-
 /// The potential G_p of eq 7: Σ(‖x_i‖ - r_P)² + Σ(g_i - 2π/N)².
 pub fn potential(pts: &[Vec2], r_p: f64) -> f64 {
     let e = formation_error(pts, r_p);
@@ -90,6 +34,7 @@ pub fn potential(pts: &[Vec2], r_p: f64) -> f64 {
 mod tests {
     use super::*;
     use fleet_common::geom::v2;
+    use std::f64::consts::PI;
 
     fn regular(n: usize, r: f64, c: Vec2, phase: f64) -> Vec<Vec2> {
         (0..n)

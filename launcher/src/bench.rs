@@ -432,7 +432,7 @@ fn reference_split(sc: &Scenario, terrain: &fleet_world::Terrain) -> Result<(), 
     let t0 = Instant::now();
     for tick in 0..sc.ticks() {
         let status = sim.control();
-        rec.tick(tick, &sim.rows, &formation_row(&status))
+        rec.tick(tick, &sim.rows, &formation_row(&status, &sim.rows))
             .map_err(|e| UsageError(format!("reference loop: {e}")))?;
         sim.advance();
     }

@@ -190,8 +190,9 @@ impl RefSim {
     }
 }
 
-/// The formation row of the run directory from a coordinator status.
-pub fn formation_row(status: &Status) -> FormationRow {
+/// The formation row of the run directory from a coordinator status and
+/// this tick's true `rows`.
+pub fn formation_row(status: &Status, rows: &[VehicleRow]) -> FormationRow {
     FormationRow {
         centroid: status.centroid,
         desired_centre: status.desired_centre,
@@ -202,6 +203,7 @@ pub fn formation_row(status: &Status) -> FormationRow {
         angle_error: status.error.angle_rms,
         joining: status.joining.len(),
     }
+    .on_truth(rows, status.active.iter().copied(), status.radius)
 }
 
 /// What the reference loop leaves on disk.
@@ -271,7 +273,7 @@ pub fn run_reference_to(
             }
         }
         let status = sim.control();
-        let d = rec.tick(tick, &sim.rows, &formation_row(&status))?;
+        let d = rec.tick(tick, &sim.rows, &formation_row(&status, &sim.rows))?;
         sim.advance();
         if !watch(tick, &status, d) {
             return Ok(None);

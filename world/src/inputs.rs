@@ -1,7 +1,7 @@
 //! What the world makes of its inputs: the gate's rule for them, the
 //! commands and their latencies, the formation row of a tick.
 
-use crate::rundir::FormationRow;
+use crate::rundir::{FormationRow, VehicleRow};
 use crate::World;
 use fleet_common::gate::Rule;
 use fleet_common::geom::{centroid, v2, Vec2};
@@ -66,6 +66,7 @@ pub(crate) fn formation_row(
     tick: u64,
     mode: TimeMode,
     world: &World,
+    rows: &[VehicleRow],
 ) -> FormationRow {
     let fresh = status.filter(|s| match mode {
         TimeMode::Lockstep => s.tick == tick,
@@ -81,7 +82,14 @@ pub(crate) fn formation_row(
             radius_error: s.radius_error,
             angle_error: s.angle_error,
             joining: s.n_joining as usize,
-        },
+        }
+        .on_truth(
+            rows,
+            s.active[..(s.n_active as usize).min(s.active.len())]
+                .iter()
+                .map(|&i| i as usize),
+            s.radius,
+        ),
         None => {
             let pts: Vec<Vec2> = (0..world.poses.len())
                 .filter(|&i| world.alive[i])

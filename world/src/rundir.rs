@@ -7,7 +7,7 @@
 
 use crate::metrics::{Figures, MetricsAccumulator, TrueIsocline};
 use crate::terrain::Terrain;
-use fleet_common::geom::Vec2;
+use fleet_common::geom::{centroid, formation_error, Vec2};
 use fleet_common::rundir::{
     finite, CsvWriters, FormationFigures, FormationRecord, Metrics, RunDir, RunDirError,
     Smoothness, Tracking, VehicleCounts,
@@ -18,7 +18,8 @@ use std::sync::Arc;
 
 pub use fleet_common::rundir::VehicleRow;
 
-/// The formation's row for one tick (what the coordinator reported).
+/// The formation's row for one tick (what the coordinator reported, its
+/// centroid and errors measured on the truth: [`FormationRow::on_truth`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FormationRow {
     pub centroid: Vec2,
@@ -30,6 +31,43 @@ pub struct FormationRow {
     pub angle_error: f64,
     /// Vehicles flying to their slot before joining (an extra column).
     pub joining: usize,
+}
+
+impl FormationRow {
+    /// This row with its centroid and formation errors measured on the
+    /// truth: the true positions of the coordinator's `active` vehicles (in
+    /// its cyclic order) that are alive in `vehicles`, against its commanded
+    /// `radius`. The coordinator measures them on the positions it knows (a
+    /// report an acoustic link delayed, a drifting navigation estimate); the
+    /// metrics are of the truth. With exact navigation and ideal links the
+    /// two are the same numbers, bit for bit. A row without a live active
+    /// vehicle is left as it is.
+    pub fn on_truth(
+        mut self,
+        vehicles: &[VehicleRow],
+        active: impl IntoIterator<Item = usize>,
+        radius: f64,
+    ) -> Self {
+        let mut buf = [Vec2::zeros(); fleet_common::scenario::MAX_VEHICLES];
+        let mut n = 0;
+        for i in active {
+            let Some(r) = vehicles.get(i).filter(|r| r.id == i && r.alive) else {
+                continue;
+            };
+            if n < buf.len() {
+                buf[n] = Vec2::new(r.x, r.y);
+                n += 1;
+            }
+        }
+        let pts = &buf[..n];
+        if let Some(c) = centroid(pts) {
+            let e = formation_error(pts, radius);
+            self.centroid = c;
+            self.radius_error = e.radius_rms_rel;
+            self.angle_error = e.angle_rms;
+        }
+        self
+    }
 }
 
 /// What the recorder cannot see for itself, for `metrics.json`.
