@@ -43,8 +43,9 @@ pub const fn setpoint_bits(vehicles: usize) -> u32 {
 /// What a packet carries (it sets the packet's size).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Message {
-    /// One vehicle's report ([`REPORT_BITS`]).
-    Report,
+    /// One vehicle's report ([`REPORT_BITS`]) and its heard bits, one per
+    /// vehicle of the fleet.
+    Report { vehicles: usize },
     /// The coordinator's broadcast with one entry per vehicle
     /// ([`setpoint_bits`]).
     Setpoints { vehicles: usize },
@@ -53,7 +54,7 @@ pub enum Message {
 impl Message {
     pub fn bits(self) -> u32 {
         match self {
-            Message::Report => REPORT_BITS,
+            Message::Report { vehicles } => REPORT_BITS + vehicles as u32,
             Message::Setpoints { vehicles } => setpoint_bits(vehicles),
         }
     }
@@ -372,7 +373,7 @@ mod tests {
             from: v2(0.0, 0.0),
             time,
             seq,
-            message: Message::Report,
+            message: Message::Report { vehicles: 0 },
             receivers: receivers.to_vec(),
         }
     }
@@ -386,6 +387,7 @@ mod tests {
     #[test]
     fn message_sizes() {
         assert_eq!(REPORT_BITS, 130);
+        assert_eq!(Message::Report { vehicles: 5 }.bits(), 135);
         assert_eq!(setpoint_bits(5), 24 + 5 * 74 + 16);
         assert_eq!(Message::Setpoints { vehicles: 5 }.bits(), 410);
     }
@@ -406,7 +408,7 @@ mod tests {
         let link =
             acoustic("loss_max = 0.0\nbit_rate = 1300.0\npacket_overhead = 0.2\nslot = 2.0\n");
         let packet = 0.2 + 130.0 / 1300.0;
-        assert!((link.packet_time(Message::Report) - packet).abs() < 1e-12);
+        assert!((link.packet_time(Message::Report { vehicles: 0 }) - packet).abs() < 1e-12);
         for d in [0.0, 1.0, 450.0, 999.0] {
             let t = tx(
                 Node::Vehicle(0),
@@ -655,7 +657,7 @@ mod tests {
                     ),
                     Node::Vehicle(k) => (
                         pos(k),
-                        Message::Report,
+                        Message::Report { vehicles: 0 },
                         vec![(Node::Coordinator, v2(0.0, 0.0))],
                     ),
                 };

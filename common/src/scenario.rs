@@ -1359,6 +1359,19 @@ pub enum Access {
     Aloha,
 }
 
+/// How the coordinator and the vehicles use what the acoustic links bring.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Coordination {
+    /// The coordinator propagates each vehicle from its newest report's
+    /// time stamp, and each vehicle its leader point from the broadcast's
+    /// (the default).
+    DelayAware,
+    /// Both use the newest message as it stands: a vehicle is where it last
+    /// said it was, a leader point stays where it was sent (for comparison).
+    Naive,
+}
+
 /// How the loss probability rises from `loss_p0` at range 0 to `loss_max`
 /// at `max_range`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -1417,6 +1430,8 @@ pub struct CommsConfig {
     /// Position of the gateway, m.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gateway: Option<[f64; 2]>,
+    /// `delay-aware` (default) or `naive`.
+    pub coordination: Coordination,
 }
 
 impl Default for CommsConfig {
@@ -1440,6 +1455,7 @@ impl Default for CommsConfig {
             loss_width: 0.1,
             coordinator: "gateway".into(),
             gateway: None,
+            coordination: Coordination::DelayAware,
         }
     }
 }

@@ -4,10 +4,13 @@
 //! (or at their ALOHA time); the coordinator works from the newest report of
 //! each vehicle, propagated as a unicycle at its reported speed and turn
 //! rate to the current time, and forgets a vehicle that missed three
-//! consecutive sends (silent for three cycles and a packet's delay);
+//! consecutive sends (silent for three cycles and a packet's delay) unless
+//! the other vehicles, which overhear every report, say in their own
+//! reports' heard bits that they heard it;
 //! the coordinator broadcasts in its slot, and each vehicle follows the
 //! newest setpoint it has, its leader point propagated at the leader's
-//! velocity from the broadcast's time stamp.
+//! velocity from the broadcast's time stamp. With `coordination =
+//! "naive"` neither propagates: the newest message is used as it stands.
 //!
 //! Only used with `[comms] model = "acoustic"`; the ideal model never
 //! builds one, so ideal runs are today's, tick for tick.
@@ -15,7 +18,7 @@
 use fleet_common::comms::{Delivery, Drop, Link, Message, Node, Transmission};
 use fleet_common::control::Setpoint;
 use fleet_common::geom::wrap_angle;
-use fleet_common::scenario::{Access, Scenario};
+use fleet_common::scenario::{Access, Coordination, Scenario};
 use fleet_common::Vec2;
 use fleet_coordinator::Report;
 
@@ -30,6 +33,10 @@ struct Heard {
     omega: f64,
     measurement: Option<f64>,
 }
+
+/// Heard bits as the coordinator reads them: (vehicle, the time it was
+/// alive at).
+type Vouch = Vec<(usize, f64)>;
 
 /// ALOHA: the packet id and the receiver's index in it, to check for a
 /// collision at arrival; `None` under TDMA and between co-located nodes.
@@ -65,6 +72,8 @@ pub struct LinkStats {
     pub lost: u64,
     pub out_of_range: u64,
     pub collisions: u64,
+    /// Reports overheard by other vehicles (relayed as heard bits).
+    pub overheard: u64,
 }
 
 /// The links between the vehicles and the coordinator of one run.
@@ -72,9 +81,23 @@ pub struct Links {
     pub link: Link,
     dt: f64,
     n: usize,
-    /// Reports in flight: arrival, vehicle, content, and (ALOHA) the
+    /// Reports in flight: arrival, vehicle, content, the vehicles its heard
+    /// bits vouch for with the time each was alive at, and (ALOHA) the
     /// packet and receiver to check for collisions at arrival.
-    to_coordinator: Vec<(f64, usize, Heard, Check)>,
+    to_coordinator: Vec<(f64, usize, Heard, Vouch, Check)>,
+    /// Reports in flight to the vehicles that overhear them: arrival,
+    /// listener, sender, the report's time, the collision check.
+    to_listeners: Vec<(f64, usize, usize, f64, Check)>,
+    /// `overheard[k][j]`: the newest time stamp of vehicle j's report that
+    /// vehicle k has received.
+    overheard: Vec<Vec<f64>>,
+    /// Time of each vehicle's previous report.
+    last_send: Vec<f64>,
+    /// The newest time some other vehicle's heard bits show vehicle j alive
+    /// at, at the coordinator.
+    vouched: Vec<f64>,
+    /// The sends' period (the TDMA cycle, or two ALOHA intervals), s.
+    period: f64,
     heard: Vec<Option<Heard>>,
     fresh: Vec<bool>,
     to_vehicle: Vec<Vec<(f64, Held, Check)>>,
@@ -87,6 +110,9 @@ pub struct Links {
     /// A vehicle unheard for longer than this is left out, s.
     pub silence: f64,
     pub stats: LinkStats,
+    /// `coordination = "naive"`: messages are used as they stand, never
+    /// propagated from their time stamps.
+    naive: bool,
 }
 
 /// Pose after moving at `v`, `omega` for `t` seconds from `(p, theta)`.
@@ -121,6 +147,11 @@ impl Links {
             dt: sc.dt,
             n,
             to_coordinator: Vec::new(),
+            to_listeners: Vec::new(),
+            overheard: vec![vec![f64::NEG_INFINITY; n]; n],
+            last_send: vec![f64::NEG_INFINITY; n],
+            vouched: vec![f64::NEG_INFINITY; n],
+            period,
             heard: start
                 .iter()
                 .map(|s| {
@@ -140,16 +171,17 @@ impl Links {
             next_id: 0,
             overlap: link
                 .packet_time(Message::Setpoints { vehicles: n })
-                .max(link.packet_time(Message::Report))
+                .max(link.packet_time(Message::Report { vehicles: n }))
                 + link.max_range / link.sound_speed,
             held: vec![None; n],
             // Three missed sends: three periods after the last report's
             // reading, plus the time the fourth report takes to arrive.
             silence: 3.0 * period
-                + link.packet_time(Message::Report)
+                + link.packet_time(Message::Report { vehicles: n })
                 + link.max_range / link.sound_speed
                 + sc.dt,
             stats: LinkStats::default(),
+            naive: sc.comms.coordination == Coordination::Naive,
             link,
         })
     }
@@ -216,6 +248,20 @@ impl Links {
             .link
             .coordinator_position(&positions)
             .unwrap_or_else(Vec2::zeros);
+        let eps = 1e-9 * self.dt;
+        // What the vehicles overheard of each other by now.
+        let mut pending = std::mem::take(&mut self.to_listeners);
+        pending.retain(|&(arrival, k, j, time, check)| {
+            if arrival > t + eps {
+                return true;
+            }
+            if !check.is_some_and(|(id, ri)| self.collided(id, ri)) {
+                self.overheard[k][j] = self.overheard[k][j].max(time);
+                self.stats.overheard += 1;
+            }
+            false
+        });
+        self.to_listeners = pending;
         let mut txs = Vec::new();
         for (i, s) in truth.iter().enumerate() {
             if !s.alive {
@@ -230,33 +276,64 @@ impl Links {
                 measurement: s.measurement,
             };
             if self.link.colocated(Node::Vehicle(i), Node::Coordinator) {
-                self.to_coordinator.push((t, i, heard, None));
+                self.to_coordinator.push((t, i, heard, Vec::new(), None));
                 continue;
             }
             if !self.sends_at(Node::Vehicle(i), tick) {
                 continue;
             }
             self.stats.reports_sent += 1;
+            // Heard bits: the vehicles whose report this one received since
+            // its own previous report. Under TDMA the coordinator knows the
+            // one slot of vehicle j in between, so the bit dates j's report
+            // exactly; under ALOHA only to within a period.
+            let since = self.last_send[i];
+            let tdma = self.link.access == Access::Tdma;
+            let vouch: Vouch = (0..self.n)
+                .filter(|&j| j != i && self.overheard[i][j] > since)
+                .map(|j| {
+                    (
+                        j,
+                        if tdma {
+                            self.overheard[i][j]
+                        } else {
+                            t - self.period
+                        },
+                    )
+                })
+                .collect();
+            self.last_send[i] = t;
+            // Every other vehicle away from the coordinator overhears it.
+            let mut receivers = vec![(Node::Coordinator, coord)];
+            receivers.extend(
+                (0..self.n)
+                    .filter(|&k| {
+                        k != i
+                            && truth[k].alive
+                            && !self.link.colocated(Node::Vehicle(k), Node::Coordinator)
+                    })
+                    .map(|k| (Node::Vehicle(k), truth[k].pos)),
+            );
             txs.push((
                 i,
                 heard,
+                vouch,
                 Transmission {
                     sender: Node::Vehicle(i),
                     from: s.pos,
                     time: t,
                     seq: tick,
-                    message: Message::Report,
-                    receivers: vec![(Node::Coordinator, coord)],
+                    message: Message::Report { vehicles: self.n },
+                    receivers,
                 },
             ));
         }
         self.deliver_reports(txs);
         // Everything that has arrived by now.
-        let eps = 1e-9 * self.dt;
         self.fresh.iter_mut().for_each(|f| *f = false);
         let mut pending = std::mem::take(&mut self.to_coordinator);
-        pending.retain(|&(arrival, i, h, check)| {
-            if arrival > t + eps {
+        pending.retain(|(arrival, i, h, vouch, check)| {
+            if *arrival > t + eps {
                 return true;
             }
             if check.is_some_and(|(id, ri)| self.collided(id, ri)) {
@@ -264,9 +341,12 @@ impl Links {
                 self.stats.reports_received -= 1;
                 return false;
             }
-            if self.heard[i].is_none_or(|old| old.time <= h.time) {
-                self.heard[i] = Some(h);
-                self.fresh[i] = true;
+            for &(j, alive_at) in vouch.iter() {
+                self.vouched[j] = self.vouched[j].max(alive_at);
+            }
+            if self.heard[*i].is_none_or(|old| old.time <= h.time) {
+                self.heard[*i] = Some(*h);
+                self.fresh[*i] = true;
             }
             false
         });
@@ -274,10 +354,13 @@ impl Links {
         let mut out = Vec::with_capacity(self.n);
         for i in 0..self.n {
             let Some(h) = self.heard[i] else { continue };
-            if t - h.time > self.silence {
+            // Silent: neither its own report nor another's heard bits
+            // for three sends.
+            if t - h.time.max(self.vouched[i]) > self.silence {
                 continue;
             }
-            let (pos, theta) = propagate(h.pos, h.theta, h.v, h.omega, t - h.time);
+            let age = if self.naive { 0.0 } else { t - h.time };
+            let (pos, theta) = propagate(h.pos, h.theta, h.v, h.omega, age);
             out.push(Report {
                 id: i,
                 pos,
@@ -288,14 +371,22 @@ impl Links {
         out
     }
 
-    fn deliver_reports(&mut self, txs: Vec<(usize, Heard, Transmission)>) {
-        for (i, h, tx) in txs {
+    fn deliver_reports(&mut self, txs: Vec<(usize, Heard, Vouch, Transmission)>) {
+        for (i, h, vouch, tx) in txs {
             let id = self.remember(&tx);
-            let d = self.link.send(&tx)[0];
+            let fates = self.link.send(&tx);
+            let d = fates[0];
             self.count(d);
             if let Delivery::Arrives(a) = d {
                 self.stats.reports_received += 1;
-                self.to_coordinator.push((a, i, h, id.map(|id| (id, 0))));
+                self.to_coordinator
+                    .push((a, i, h, vouch, id.map(|id| (id, 0))));
+            }
+            for (ri, (&(node, _), fate)) in tx.receivers.iter().zip(&fates).enumerate().skip(1) {
+                if let (Node::Vehicle(k), Delivery::Arrives(a)) = (node, *fate) {
+                    self.to_listeners
+                        .push((a, k, i, h.time, id.map(|id| (id, ri))));
+                }
             }
         }
     }
@@ -383,8 +474,9 @@ impl Links {
                     false
                 });
                 self.to_vehicle[i] = pending;
+                let naive = self.naive;
                 self.held[i].map(|h| match h.setpoint {
-                    Setpoint::Leader { point, velocity } => Setpoint::Leader {
+                    Setpoint::Leader { point, velocity } if !naive => Setpoint::Leader {
                         point: point + velocity * (t - h.time),
                         velocity,
                     },

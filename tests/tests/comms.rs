@@ -2,8 +2,10 @@
 //! written out changes nothing (the same `vehicles.csv` as the recorded
 //! paper runs); the acoustic model is deterministic per seed, with and
 //! without a vehicle killed, and differs from ideal links; `auv-hills` on a
-//! 6 s TDMA cycle with 10 % loss forms, reaches the isobath and follows it
-//! and goes round it (the numbers are printed).
+//! 6 s TDMA cycle with 10 % loss forms, reaches the isobath and goes round
+//! it within the bounds; the delay-aware coordination beats the naive one;
+//! a killed vehicle is left out by its silence, a live one (nearly) never
+//! (the numbers are printed).
 
 use fleet_common::scenario::{LinkModelKind, Scenario};
 use fleet_launcher::reference::{run_reference, RefKill, RefSim};
@@ -104,13 +106,52 @@ fn auv_hills_on_a_six_second_tdma_cycle_with_ten_percent_loss() {
         t.loop_time_s,
         m.formation.rms_radius_error_rel.unwrap_or(f64::NAN),
     );
-    // What the first application reaches (docs/comms.md): it reaches the
-    // isobath and goes round it within 5 % of r_P RMS (measured 2.7 %; the
-    // formation's radius error, 5 %, is not bounded here).
+    // The bounds with bias correction (auv-hills has it): RMS ≤ 3 % of
+    // r_P, coverage ≥ 0.98, radius error ≤ 3 %.
     assert!(t.first_contact_s.is_some(), "never reached the isobath");
-    assert!(t.rms_distance_rel.unwrap() <= 0.05);
+    assert!(t.rms_distance_rel.unwrap() <= 0.03);
     assert!(t.coverage.unwrap() >= 0.98, "coverage {:?}", t.coverage);
     assert!(t.loop_time_s.is_some(), "did not go all the way round");
+    assert!(m.formation.rms_radius_error_rel.unwrap() <= 0.03);
+}
+
+/// The delay-aware coordination (reports and leader points propagated from
+/// their time stamps) against the naive one (the newest message as it
+/// stands), on 6 s and 12 s cycles with 10 % loss: nearer the isobath and a
+/// rounder polygon on both.
+#[test]
+fn delay_aware_coordination_beats_the_naive_one() {
+    use fleet_common::scenario::Coordination;
+    for slot in [1.2, 2.4] {
+        let figures = |coordination| {
+            let mut sc = acoustic_auv(1);
+            sc.comms.slot = slot;
+            sc.comms.coordination = coordination;
+            let m = run(&sc, "aware-naive", &[]).1;
+            (
+                m.tracking.rms_distance_rel.unwrap_or(f64::INFINITY),
+                m.formation.rms_radius_error_rel.unwrap_or(f64::INFINITY),
+                m.tracking.coverage.unwrap_or(0.0),
+            )
+        };
+        let aware = figures(Coordination::DelayAware);
+        let naive = figures(Coordination::Naive);
+        println!(
+            "cycle {:.0} s: delay-aware RMS {:.4} radius {:.4} coverage {:.3}; naive RMS {:.4} radius {:.4} coverage {:.3}",
+            5.0 * slot,
+            aware.0,
+            aware.1,
+            aware.2,
+            naive.0,
+            naive.1,
+            naive.2
+        );
+        assert!(
+            aware.0 < naive.0 && aware.1 < naive.1,
+            "cycle {}: {aware:?} {naive:?}",
+            5.0 * slot
+        );
+    }
 }
 
 /// Steps `sc` in the reference loop; `each` sees every tick's status.
@@ -165,6 +206,40 @@ fn a_killed_vehicle_is_dropped_by_its_silence_within_three_cycles() {
     );
     assert!(stats.lost > 0 && stats.reports_received < stats.reports_sent);
     assert_eq!(stats.collisions, 0, "TDMA packets collided");
+    assert_eq!(false_drops, 0, "a live vehicle was left out");
+}
+
+/// Two hours at 30 % loss. A vehicle whose own reports alone counted would
+/// be left out whenever three in a row were lost: p³ = 2.7 % of its sends,
+/// about 130 times in 4800 sends. The heard bits of the others cut that by
+/// more than ten times; they cannot make it zero while a dead vehicle must
+/// be left out within three cycles (docs/comms.md).
+#[test]
+fn two_hours_at_thirty_percent_loss_rarely_leave_a_live_vehicle_out() {
+    let mut sc = acoustic_auv(3);
+    sc.duration = 7200.0;
+    sc.comms.loss_p0 = 0.3;
+    sc.comms.loss_max = 0.3;
+    let mut was_active = [true; 5];
+    let mut false_drops = 0u64;
+    let stats = step_all(&sc, None, |_, status, _| {
+        for (i, was) in was_active.iter_mut().enumerate() {
+            let active = status.active.contains(&i) || status.joining.contains(&i);
+            if *was && !active {
+                false_drops += 1;
+            }
+            *was = active;
+        }
+    });
+    let own_reports_alone = stats.reports_sent as f64 * 0.3f64.powi(3);
+    println!(
+        "30 % loss, 7200 s: live vehicles left out {false_drops} (own reports alone: about {own_reports_alone:.0}), {stats:?}"
+    );
+    assert!(stats.lost * 10 > stats.reports_sent * 2, "{stats:?}");
+    assert!(
+        (false_drops as f64) * 10.0 < own_reports_alone,
+        "{false_drops} live vehicles left out"
+    );
 }
 
 #[test]
