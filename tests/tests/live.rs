@@ -440,11 +440,14 @@ fn viewers_of_a_realtime_fleet() {
     let s = Scratch::new("live-ws");
     let fleet = fleet_name("lvws");
     let out = s.join("run");
+    // Longer than the test needs (it interrupts the fleet when done): a
+    // fleet that ended first would close the viewers' connections while a
+    // loaded machine still delivered the first scenes.
     let b = start(&args(&[
         "--mode",
         "realtime",
         "--duration",
-        "40",
+        "300",
         "--speed",
         "2",
         "--fleet",
