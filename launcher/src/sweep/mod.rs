@@ -756,14 +756,13 @@ fn csv_line(fields: impl IntoIterator<Item = String>) -> String {
 /// isocline) or `holding` (fewer than three vehicles left).
 pub fn status_class(summary: &serde_json::Value) -> &'static str {
     let status = summary["status"].as_str().unwrap_or("");
-    if status.starts_with("holding") {
-        "holding"
-    } else if status != "completed" {
-        "failed"
-    } else if summary["tracking"]["first_contact_s"].is_null() {
-        "no-contact"
-    } else {
-        "completed"
+    let contact = !summary["tracking"]["first_contact_s"].is_null();
+    match status {
+        s if s.starts_with("holding") => "holding",
+        "no-contact" => "no-contact",
+        "completed" if contact => "completed",
+        "completed" => "no-contact",
+        _ => "failed",
     }
 }
 
@@ -1079,6 +1078,22 @@ fn copy_dir(src: &Path, dst: &Path) -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_run_that_never_reached_the_isocline_is_no_contact_not_failed() {
+        let of = |status: &str, contact: Option<f64>| {
+            status_class(&serde_json::json!({
+                "status": status,
+                "tracking": { "first_contact_s": contact }
+            }))
+        };
+        assert_eq!(of("no-contact", None), "no-contact");
+        assert_eq!(of("completed", None), "no-contact");
+        assert_eq!(of("completed", Some(12.8)), "completed");
+        assert_eq!(of("holding", Some(3.0)), "holding");
+        assert_eq!(of("failed", None), "failed");
+        assert_eq!(of("interrupted", Some(1.0)), "failed");
+    }
     use fleet_world::sim::load_terrain;
 
     /// The summary without what depends on when and how fast it ran (two

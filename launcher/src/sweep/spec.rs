@@ -501,10 +501,17 @@ fn flatten_set(t: &toml::Table, prefix: &str, out: &mut Vec<(String, toml::Value
 }
 
 fn to_table(sc: &Scenario) -> toml::Table {
-    match toml::Value::try_from(sc).expect("a scenario serialises") {
+    let mut t = match toml::Value::try_from(sc).expect("a scenario serialises") {
         toml::Value::Table(t) => t,
         _ => unreachable!("a scenario is a table"),
-    }
+    };
+    // The sections a scenario's TOML leaves out while they hold their
+    // defaults are sweepable all the same.
+    t.entry("comms")
+        .or_insert_with(|| toml::Value::try_from(&sc.comms).expect("a section serialises"));
+    t.entry("onboard")
+        .or_insert_with(|| toml::Value::try_from(&sc.onboard).expect("a section serialises"));
+    t
 }
 
 /// Sets the dotted `key` of a scenario table; the run options' spellings
@@ -643,6 +650,21 @@ mod tests {
     fn rejects(text: &str, needle: &str) {
         let e = sweep(text).err().expect("an error").0;
         assert!(e.contains(needle), "{e:?} lacks {needle:?}");
+    }
+
+    #[test]
+    fn sections_left_out_as_defaults_are_sweepable() {
+        let s = sweep(
+            "base = \"paper-fig5a\"\nseeds = 1\n[set]\ncomms.model = \"acoustic\"\n\
+             comms.gateway = [0.0, 0.0]\n[[axis]]\nkey = \"comms.coordination\"\n\
+             values = [\"delay-aware\", \"naive\"]\n",
+        )
+        .unwrap_or_else(|e| panic!("{}", e.0));
+        assert_eq!(s.cases.len(), 2);
+        assert_eq!(
+            s.cases[1].sc.comms.coordination,
+            fleet_common::scenario::Coordination::Naive
+        );
     }
 
     #[test]
