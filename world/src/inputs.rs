@@ -2,7 +2,6 @@
 //! commands and their latencies, the formation row of a tick.
 
 use crate::rundir::{FormationRow, VehicleRow};
-use crate::World;
 use fleet_common::gate::Rule;
 use fleet_common::geom::{centroid, v2, Vec2};
 use fleet_common::msg::{Command, StatusMsg};
@@ -60,12 +59,12 @@ pub(crate) fn note_command(
 
 /// The formation row of tick `tick`: from the coordinator's status of that
 /// tick (lockstep) or its newest (realtime); without one, the world's own
-/// centroid of the live vehicles, phase 0.
+/// centroid of the live vehicles, phase 0. `rows` are the tick's true
+/// vehicle rows.
 pub(crate) fn formation_row(
     status: &Option<StatusMsg>,
     tick: u64,
     mode: TimeMode,
-    world: &World,
     rows: &[VehicleRow],
 ) -> FormationRow {
     let fresh = status.filter(|s| match mode {
@@ -91,9 +90,10 @@ pub(crate) fn formation_row(
             s.radius,
         ),
         None => {
-            let pts: Vec<Vec2> = (0..world.poses.len())
-                .filter(|&i| world.alive[i])
-                .map(|i| v2(world.poses[i].x, world.poses[i].y))
+            let pts: Vec<Vec2> = rows
+                .iter()
+                .filter(|r| r.alive)
+                .map(|r| v2(r.x, r.y))
                 .collect();
             let c = centroid(&pts).unwrap_or_else(|| v2(f64::NAN, f64::NAN));
             FormationRow {

@@ -527,7 +527,7 @@ impl<'a> WorldProcess<'a> {
                 }
             })
             .collect();
-        let frow = formation_row(&self.status_of, tick, self.mode, world, &rows);
+        let frow = formation_row(&self.status_of, tick, self.mode, &rows);
         self.rec
             .tick(tick, &rows, &frow)
             .map_err(WorldError::RunDir)?;
