@@ -30,7 +30,7 @@ use std::path::{Path, PathBuf};
 /// The first bytes of every recording.
 pub const MAGIC: &[u8; 8] = b"ISOFLREC";
 /// Format version; a reader refuses any other.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 /// No record of ours is near this; a larger length means a damaged file.
 const MAX_RECORD: usize = 1 << 20;
 
@@ -412,7 +412,9 @@ wire!(VehicleTruth {
     theta,
     value,
     flags,
-    _pad
+    _pad,
+    v,
+    omega
 });
 wire!(SetpointEntry { kind, _pad, a, b });
 

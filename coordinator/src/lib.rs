@@ -9,6 +9,7 @@ pub mod formation;
 pub mod interp;
 pub mod isocline;
 pub mod kf;
+pub mod links;
 pub mod process;
 pub mod quadfit;
 pub mod replay;

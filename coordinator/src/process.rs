@@ -4,6 +4,7 @@
 //! waits; a restarted coordinator (`--resume`) rebuilds its state from the
 //! vehicles' reports and goes straight to formation keeping.
 
+use crate::links::{Links, Truth};
 use crate::{Coordinator, Report, Status};
 use fleet_common::gate::{Gate, Rule};
 use fleet_common::geom::v2;
@@ -184,6 +185,13 @@ struct CoordinatorProcess<'a> {
     last_sign_of_world: Instant,
     /// The watchdog's heartbeat.
     pulse: Pulse,
+    /// `[comms] model = "acoustic"`: the coordinator decides behind the
+    /// link model (docs/comms.md), built at its first decision.
+    acoustic: bool,
+    links: Option<Links>,
+    /// The world's truth frames not yet decided (acoustic links only: the
+    /// model's ranges and the vehicles' applied motion).
+    truths: BTreeMap<u64, TruthFrame>,
 }
 
 impl<'a> CoordinatorProcess<'a> {
@@ -216,7 +224,6 @@ impl<'a> CoordinatorProcess<'a> {
         info!(mode = mode.name(), resume, "coordinator up");
         Ok(CoordinatorProcess {
             args,
-            sc,
             mode,
             fleet,
             p,
@@ -239,6 +246,10 @@ impl<'a> CoordinatorProcess<'a> {
             cpu: process::CpuMeter::default(),
             last_sign_of_world: Instant::now(),
             pulse,
+            acoustic: !fleet_common::comms::Link::new(&sc).is_ideal(),
+            links: None,
+            truths: BTreeMap::new(),
+            sc,
         })
     }
 
@@ -252,6 +263,9 @@ impl<'a> CoordinatorProcess<'a> {
             gate,
             world_tick,
             alive_at,
+            acoustic,
+            truths,
+            last_done,
             ..
         } = self;
         let rule = Rule::new(ipc::TRUTH.name, process::WORLD_NODE);
@@ -261,6 +275,12 @@ impl<'a> CoordinatorProcess<'a> {
                 *world_tick = (*world_tick).max(f.tick);
                 let alive: Vec<bool> = f.vehicles[..n].iter().map(|v| v.alive()).collect();
                 alive_at.insert(f.tick, alive);
+                if *acoustic && !f.stop() && last_done.is_none_or(|d| f.tick > d) {
+                    truths.insert(f.tick, *f);
+                    while truths.len() > 4096 {
+                        truths.pop_first();
+                    }
+                }
             }
         })?;
         Ok(stop)
@@ -401,6 +421,9 @@ impl<'a> CoordinatorProcess<'a> {
     fn decide(&mut self, target: u64, got: &[Option<Report>]) -> Result<(), CoordinatorError> {
         let n = self.sc.vehicles;
         let mut reports: Vec<Report> = got.iter().flatten().copied().collect();
+        // Every vehicle as the coordinator sees it this tick (realtime: a
+        // late vehicle by its newest report while it is fresh).
+        let mut seen = got.to_vec();
         if matches!(self.mode, TimeMode::Realtime { .. }) {
             let (expected, latest) = (&self.expected, &self.latest);
             for i in 0..n {
@@ -408,6 +431,7 @@ impl<'a> CoordinatorProcess<'a> {
                     if let Some((t, r)) = latest[i] {
                         if (target.saturating_sub(t) as f64) * self.sc.dt <= 0.5 {
                             reports.push(r);
+                            seen[i] = Some(r);
                         }
                     }
                 }
@@ -422,7 +446,11 @@ impl<'a> CoordinatorProcess<'a> {
                 "state rebuilt from reports; keeping formation"
             );
         }
-        let (setpoints, status) = self.coord.step(target, &reports);
+        let (setpoints, status) = if self.acoustic {
+            self.step_behind_links(target, &seen)?
+        } else {
+            self.coord.step(target, &reports)
+        };
         self.p.status.send(&status_msg(&status))?;
         self.p
             .setpoint
@@ -432,7 +460,49 @@ impl<'a> CoordinatorProcess<'a> {
         self.pulse.at_tick(target);
         self.first_seen = None;
         self.pending = self.pending.split_off(&(target + 1));
+        self.truths = self.truths.split_off(&(target + 1));
         Ok(())
+    }
+
+    /// Acoustic links: steps the coordinator on what has reached it by tick
+    /// `target` and answers each vehicle with the setpoint it holds. The
+    /// model's ranges come from the world's truth frame of the tick (sent
+    /// before any vehicle could report it; drained again if it came in
+    /// after the reports).
+    fn step_behind_links(
+        &mut self,
+        target: u64,
+        got: &[Option<Report>],
+    ) -> Result<(Vec<(usize, fleet_common::control::Setpoint)>, Status), CoordinatorError> {
+        if !self.truths.contains_key(&target) {
+            self.drain_truth()?;
+        }
+        let frame = match self.truths.range(..=target).next_back() {
+            Some((&t, f)) => {
+                if t != target {
+                    warn!(
+                        tick = target,
+                        truth = t,
+                        "no truth of this tick: the links use an older one"
+                    );
+                }
+                *f
+            }
+            None => {
+                warn!(
+                    tick = target,
+                    "no truth frame yet: these reports pass as over ideal links"
+                );
+                let reports: Vec<Report> = got.iter().flatten().copied().collect();
+                return Ok(self.coord.step(target, &reports));
+            }
+        };
+        if self.links.is_none() {
+            let start = Truth::of_frame(&frame, &vec![None; got.len()]);
+            self.links = Links::new(&self.sc, &start, target as f64 * self.sc.dt);
+        }
+        let links = self.links.as_mut().expect("acoustic links");
+        Ok(links.step(&mut self.coord, target, &Truth::of_frame(&frame, got)))
     }
 
     /// Writes the coordinator's IPC counters into the run directory.

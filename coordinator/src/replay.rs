@@ -13,9 +13,10 @@
 //! and the same coordinator deciding again afterwards is an incomplete
 //! recording.
 
+use crate::links::{Links, Truth};
 use crate::process::{report_of, setpoint_frame, status_msg};
 use crate::Coordinator;
-use fleet_common::msg::{SetpointFrame, StatusMsg};
+use fleet_common::msg::{SetpointFrame, StatusMsg, TruthFrame};
 use fleet_common::record::{Payload, Reader, RecordError};
 use fleet_common::scenario::Scenario;
 use std::collections::BTreeMap;
@@ -89,6 +90,8 @@ impl std::error::Error for ReplayError {}
 /// What the recording holds for one tick (accepted messages only).
 #[derive(Default)]
 struct Bucket {
+    /// The world's truth of the tick (the acoustic links' ranges).
+    truth: Option<TruthFrame>,
     reports: BTreeMap<usize, fleet_common::msg::Report>,
     status: Option<(u128, StatusMsg)>,
     setpoint: Option<SetpointFrame>,
@@ -97,6 +100,10 @@ struct Bucket {
 struct Replayer {
     sc: Scenario,
     coord: Coordinator,
+    /// Acoustic links: the coordinator decides behind them, as in the
+    /// process (built at its first decision, again after a restart).
+    acoustic: bool,
+    links: Option<Links>,
     need_resume: bool,
     coordinator_id: Option<u128>,
     /// The tick and the sender of a status without its setpoint frame: that
@@ -124,6 +131,7 @@ impl Replayer {
         }
         if self.coordinator_id.is_some_and(|c| c != sender) {
             self.coord = Coordinator::new(&self.sc);
+            self.links = None;
             self.need_resume = true;
             self.summary.restarts += 1;
         }
@@ -133,7 +141,25 @@ impl Replayer {
             self.coord.resume_keeping(&reports);
             self.need_resume = false;
         }
-        let (setpoints, status) = self.coord.step(tick, &reports);
+        let (setpoints, status) = if self.acoustic {
+            let Some(frame) = b.truth else {
+                return Err(ReplayError::Unusable(format!(
+                    "tick {tick}: no truth frame was recorded, and the acoustic links \
+                     need it (the recording is incomplete)"
+                )));
+            };
+            let seen: Vec<_> = (0..self.sc.vehicles)
+                .map(|i| b.reports.get(&i).map(report_of))
+                .collect();
+            if self.links.is_none() {
+                let start = Truth::of_frame(&frame, &vec![None; seen.len()]);
+                self.links = Links::new(&self.sc, &start, tick as f64 * self.sc.dt);
+            }
+            let links = self.links.as_mut().expect("acoustic links");
+            links.step(&mut self.coord, tick, &Truth::of_frame(&frame, &seen))
+        } else {
+            self.coord.step(tick, &reports)
+        };
         if let Some((field, recorded, replayed)) =
             diff_status(&recorded_status, &status_msg(&status))
         {
@@ -190,6 +216,8 @@ pub fn replay(path: &Path) -> Result<Summary, ReplayError> {
     let n = sc.vehicles;
     let mut r = Replayer {
         coord: Coordinator::new(&sc),
+        acoustic: !fleet_common::comms::Link::new(&sc).is_ideal(),
+        links: None,
         sc,
         need_resume: false,
         coordinator_id: None,
@@ -223,6 +251,9 @@ pub fn replay(path: &Path) -> Result<Summary, ReplayError> {
                     }
                     let (tick, b) = entry.remove_entry();
                     r.decide(tick, b)?;
+                }
+                if !t.stop() {
+                    buckets.entry(t.tick).or_default().truth.get_or_insert(t);
                 }
             }
             Payload::Report(rep) if (rep.vehicle as usize) < n => {

@@ -260,15 +260,11 @@ fn run_watched(
 /// alternated pairs (p99 sensor-to-command latency, the median ratio).
 fn live_cost(dir: &Path, duration: f64, rt_secs: f64) -> Result<(), BenchError> {
     let sc = scenario(5, duration);
-    let mut pairs = Vec::new();
-    for round in 0..3 {
+    let (plain, live) = median_pair(|round| {
         let p = run_one(dir, &format!("nolive-{round}"), &sc, "lockstep", |_| {})?;
         let l = run_watched(dir, &format!("live-{round}"), &sc, "lockstep", false)?;
-        let rate = |v: &Summary| v.ticks_per_s.unwrap_or(0.0);
-        pairs.push((rate(&p), rate(&l)));
-    }
-    pairs.sort_by(|a, b| (a.1 / a.0).total_cmp(&(b.1 / b.0)));
-    let (plain, live) = pairs[1];
+        Ok((rate(&p), rate(&l)))
+    })?;
     line("lockstep_live_ticks_per_s", Some(5), live, "ticks/s");
     line("lockstep_live_over_plain", Some(5), live / plain, "ratio");
     let rt = scenario(5, rt_secs);
@@ -291,25 +287,39 @@ fn live_cost(dir: &Path, duration: f64, rt_secs: f64) -> Result<(), BenchError> 
     Ok(())
 }
 
-/// Lockstep N = 5 with and without `--record`, in three alternated pairs
-/// (the machine is shared: a pair's two runs see the same conditions);
-/// the median pair's ratio is reported, and the recording's size.
+/// Three alternated pairs of runs (the machine is shared: a pair's two
+/// runs see the same conditions): the pair whose ratio `b / a` is the
+/// median, as (a, b).
+fn median_pair(
+    mut pair: impl FnMut(usize) -> Result<(f64, f64), BenchError>,
+) -> Result<(f64, f64), BenchError> {
+    let mut pairs = Vec::new();
+    for round in 0..3 {
+        pairs.push(pair(round)?);
+    }
+    pairs.sort_by(|a, b| (a.1 / a.0).total_cmp(&(b.1 / b.0)));
+    Ok(pairs[1])
+}
+
+fn rate(s: &Summary) -> f64 {
+    s.ticks_per_s.unwrap_or(0.0)
+}
+
+/// Lockstep N = 5 with and without `--record` (the median of three
+/// alternated pairs), and the recording's size.
 fn recording_cost(dir: &Path, duration: f64) -> Result<(), BenchError> {
     let sc = scenario(5, duration);
-    let (mut pairs, mut bytes) = (Vec::new(), 0u64);
-    for round in 0..3 {
+    let mut bytes = 0u64;
+    let (plain, rec) = median_pair(|round| {
         let p = run_one(dir, &format!("plain-{round}"), &sc, "lockstep", |_| {})?;
         let tag = format!("rec-{round}");
         let r = run_one(dir, &tag, &sc, "lockstep", |a| a.record = true)?;
-        let rate = |v: &Summary| v.ticks_per_s.unwrap_or(0.0);
-        pairs.push((rate(&p), rate(&r)));
-        let rec = dir.join(tag).join(fleet_common::rundir::BUS_RECORDING);
-        bytes = std::fs::metadata(&rec)
-            .map_err(|source| BenchError::File { path: rec, source })?
+        let file = dir.join(tag).join(fleet_common::rundir::BUS_RECORDING);
+        bytes = std::fs::metadata(&file)
+            .map_err(|source| BenchError::File { path: file, source })?
             .len();
-    }
-    pairs.sort_by(|a, b| (a.1 / a.0).total_cmp(&(b.1 / b.0)));
-    let (plain, rec) = pairs[1];
+        Ok((rate(&p), rate(&r)))
+    })?;
     line("lockstep_recording_ticks_per_s", Some(5), rec, "ticks/s");
     line(
         "recording_cost_percent",
@@ -322,6 +332,48 @@ fn recording_cost(dir: &Path, duration: f64) -> Result<(), BenchError> {
         Some(5),
         bytes as f64 / sc.ticks() as f64,
         "bytes",
+    );
+    Ok(())
+}
+
+/// The AUV-scale scenario the link model is meant for.
+fn auv_hills(ticks: u64) -> Scenario {
+    let text = include_str!("../../scenarios/auv-hills.toml");
+    let mut sc = Scenario::from_toml(text).expect("scenarios/auv-hills.toml loads");
+    sc.duration = ticks as f64 * sc.dt;
+    sc
+}
+
+/// The acoustic links' cost to the lockstep fleet: `auv-hills` N = 5 with
+/// ideal links and with the acoustic model (a 6 s TDMA cycle, 10 % loss,
+/// the coordinator on vehicle 0, as in docs/comms.md), the median of three
+/// alternated pairs.
+fn acoustic_cost(dir: &Path, ticks: u64) -> Result<(), BenchError> {
+    let ideal = auv_hills(ticks);
+    let mut acoustic = ideal.clone();
+    let c = &mut acoustic.comms;
+    c.model = fleet_common::scenario::LinkModelKind::Acoustic;
+    c.coordinator = "vehicle-0".into();
+    c.slot = 1.2;
+    c.loss_p0 = 0.1;
+    c.loss_max = 0.1;
+    let (plain, linked) = median_pair(|round| {
+        let p = run_one(dir, &format!("ideal-{round}"), &ideal, "lockstep", |_| {})?;
+        let a = run_one(
+            dir,
+            &format!("acoustic-{round}"),
+            &acoustic,
+            "lockstep",
+            |_| {},
+        )?;
+        Ok((rate(&p), rate(&a)))
+    })?;
+    line("lockstep_acoustic_ticks_per_s", Some(5), linked, "ticks/s");
+    line(
+        "lockstep_acoustic_over_ideal",
+        Some(5),
+        linked / plain,
+        "ratio",
     );
     Ok(())
 }
@@ -611,6 +663,7 @@ fn run_in(dir: &Path, quick: bool) -> Result<(), BenchError> {
     }
     lockstep_placements(dir, duration, quick)?;
     recording_cost(dir, duration)?;
+    acoustic_cost(dir, if quick { 1000 } else { 6000 })?;
     live_cost(dir, duration, if quick { 10.0 } else { 30.0 })?;
     campaign_speed(dir, quick)?;
     let (p50, p99) = event_round_trip(if quick { 2000 } else { 20000 })?;

@@ -533,14 +533,5 @@ pub fn resolve_scenario(a: &RunArgs) -> Result<(Scenario, PathBuf), UsageError> 
         sc.terrain.file = Some(abs.to_string_lossy().to_string());
     }
     sc.validate()?;
-    if sc.comms.model == fleet_common::scenario::LinkModelKind::Acoustic && a.mode != "reference" {
-        // Only the reference loop applies the link model so far
-        // (docs/comms.md): refuse rather than run with ideal links.
-        return Err(UsageError(format!(
-            "scenario: `comms.model`: \"acoustic\" is applied only by --mode reference so far \
-             (docs/comms.md), not by --mode {}",
-            a.mode
-        )));
-    }
     Ok((sc, PathBuf::from(".")))
 }

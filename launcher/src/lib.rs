@@ -9,7 +9,6 @@ pub mod cli;
 pub mod compare;
 pub mod fleet;
 pub mod hosts;
-pub mod links;
 pub mod live;
 pub mod placement;
 pub mod plot;

@@ -11,11 +11,11 @@
 //! Same scenario and seed ⇒ the same `vehicles.csv` as the IPC fleet in
 //! lockstep mode, byte for byte.
 
-use crate::links::{Links, Truth};
 use fleet_common::control::Setpoint;
 use fleet_common::geom::v2;
 use fleet_common::rundir::{Metrics, RunDirError};
 use fleet_common::scenario::Scenario;
+use fleet_coordinator::links::{Links, Truth};
 use fleet_coordinator::{Coordinator, Report, Status};
 use fleet_vehicle::Onboard;
 use fleet_world::dynamics::Limits;
@@ -87,13 +87,14 @@ impl RefSim {
             .map(|p| Truth {
                 alive: true,
                 pos: v2(p.x, p.y),
+                located: v2(p.x, p.y),
                 theta: p.theta,
                 v: 0.0,
                 omega: 0.0,
                 measurement: None,
             })
             .collect();
-        self.links = Links::new(sc, &start);
+        self.links = Links::new(sc, &start, 0.0);
         self
     }
 
@@ -134,45 +135,37 @@ impl RefSim {
                 alive,
             });
         }
-        let mut truth = Vec::new();
-        if let Some(links) = &mut self.links {
-            truth = (0..n)
-                .map(|i| {
-                    let p = self.world.poses[i];
-                    let (v, omega) = self.commands[i]
-                        .map(|(v, w)| self.limits.apply(v, w))
-                        .unwrap_or((0.0, 0.0));
-                    Truth {
-                        alive: self.world.alive[i],
-                        pos: v2(p.x, p.y),
-                        theta: p.theta,
-                        v,
-                        omega,
-                        measurement: self.rows[i].measured,
-                    }
-                })
-                .collect();
-            self.reports = links.reports(self.tick, &truth);
-        }
         let t = self.coordinator_time.map(|_| Instant::now());
-        let (setpoints, status) = self.coordinator.step(self.tick, &self.reports);
+        let (setpoints, status) = match &mut self.links {
+            Some(links) => {
+                let truth: Vec<Truth> = (0..n)
+                    .map(|i| {
+                        let p = self.world.poses[i];
+                        let (v, omega) = self.world.applied[i];
+                        Truth {
+                            alive: self.world.alive[i],
+                            pos: v2(p.x, p.y),
+                            located: self.located[i],
+                            theta: p.theta,
+                            v,
+                            omega,
+                            measurement: self.rows[i].measured,
+                        }
+                    })
+                    .collect();
+                links.step(&mut self.coordinator, self.tick, &truth)
+            }
+            None => self.coordinator.step(self.tick, &self.reports),
+        };
         if let (Some(total), Some(t)) = (&mut self.coordinator_time, t) {
             *total += t.elapsed();
         }
-        let held = match &mut self.links {
-            Some(links) => links.setpoints(self.tick, &setpoints, &truth),
-            None => Vec::new(),
-        };
         for i in 0..n {
             self.commands[i] = None;
             if !self.world.alive[i] {
                 continue;
             }
-            let sp: Option<&Setpoint> = if self.links.is_some() {
-                held.get(i).and_then(|h| h.as_ref())
-            } else {
-                setpoints.iter().find(|s| s.0 == i).map(|s| &s.1)
-            };
+            let sp: Option<&Setpoint> = setpoints.iter().find(|s| s.0 == i).map(|s| &s.1);
             let p = self.world.poses[i];
             let cmd = self.vehicles[i].command(self.tick, self.located[i], p.theta, sp);
             self.commands[i] = Some(cmd);

@@ -115,6 +115,22 @@ pub fn args(list: &[&str]) -> Vec<String> {
     list.iter().map(|s| s.to_string()).collect()
 }
 
+/// The launcher's arguments for a quiet run of scenario file `file` in
+/// `mode`, as fleet `fleet`, into run directory `out`.
+pub fn run_args(file: &Path, mode: &str, fleet: &str, out: &Path) -> Vec<String> {
+    args(&[
+        "--scenario",
+        &file.to_string_lossy(),
+        "--mode",
+        mode,
+        "--quiet",
+        "--fleet",
+        fleet,
+        "--out",
+        &out.to_string_lossy(),
+    ])
+}
+
 /// Asserts the fleet left no node and no shared-memory file.
 pub fn assert_nothing_left(fleet: &str) {
     let f = Fleet::new(fleet).expect("fleet name");

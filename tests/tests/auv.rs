@@ -52,3 +52,60 @@ fn auv_hills_forms_reaches_and_loops_the_isobath_with_ideal_links() {
     assert!(cov >= 0.98, "coverage {cov}");
     assert!(t.loop_time_s.is_some(), "did not go all the way round");
 }
+
+/// `scenarios/auv-strait-of-georgia.toml`: the same vehicles and gains on
+/// the real Strait of Georgia grid (its 375 m isobath, 112 km long, about
+/// 21 h of simulated time at 1.5 m/s). With ideal links and with acoustic
+/// links (a 6 s TDMA cycle with 10 % loss, the coordinator on vehicle 0)
+/// the reference loop reaches the isobath and goes all the way round it:
+/// RMS ≤ 5 % of r_P, coverage ≥ 0.98.
+#[test]
+fn auv_strait_of_georgia_goes_round_the_real_isobath_over_ideal_and_acoustic_links() {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/auv-strait-of-georgia.toml");
+    let text = std::fs::read_to_string(&path).expect("read the scenario");
+    let ideal = Scenario::from_toml(&text).expect("valid scenario");
+    assert_eq!(
+        (ideal.vehicle.v_max, ideal.vehicle.omega_max, ideal.dt),
+        (2.0, 0.3, 0.1)
+    );
+    let mut acoustic = ideal.clone();
+    acoustic.comms.model = LinkModelKind::Acoustic;
+    acoustic.comms.coordinator = "vehicle-0".into();
+    acoustic.comms.slot = 1.2;
+    acoustic.comms.loss_p0 = 0.1;
+    acoustic.comms.loss_max = 0.1;
+    acoustic.validate().unwrap();
+    let terrain = load_terrain(&ideal.terrain, path.parent().unwrap()).expect("terrain");
+    for (name, sc) in [("ideal", &ideal), ("acoustic", &acoustic)] {
+        let dir = Scratch::new(&format!("auv-strait-{name}"));
+        let m = run_reference(sc, terrain.clone(), dir.path(), &[], |_, _, _| {}).expect("run");
+        let t = &m.tracking;
+        let rms = t.rms_distance_rel.unwrap_or(f64::NAN);
+        let cov = t.coverage.unwrap_or(f64::NAN);
+        println!(
+            "auv-strait-of-georgia, {name} links: rms {rms:.4} r_P, p95 {:.4} r_P, max {:.1} m, \
+             coverage {cov:.4}, first contact {:.0} s, loop {:.0} s, isobath {:.0} m, radius rms {:.2e}",
+            t.p95_distance_rel.unwrap_or(f64::NAN),
+            t.max_distance.unwrap_or(f64::NAN),
+            t.first_contact_s.unwrap_or(f64::NAN),
+            t.loop_time_s.unwrap_or(f64::NAN),
+            t.isocline_length.unwrap_or(f64::NAN),
+            m.formation.rms_radius_error_rel.unwrap_or(f64::NAN),
+        );
+        assert!(
+            t.first_contact_s.is_some(),
+            "{name}: never reached the isobath"
+        );
+        assert!(
+            t.isocline_length.unwrap() > 100_000.0,
+            "{name}: tracked another line"
+        );
+        assert!(
+            t.loop_time_s.is_some(),
+            "{name}: did not go all the way round"
+        );
+        assert!(rms <= 0.05, "{name}: RMS distance {rms:.4} r_P > 0.05");
+        assert!(cov >= 0.98, "{name}: coverage {cov}");
+    }
+}

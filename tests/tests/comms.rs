@@ -159,7 +159,7 @@ fn step_all(
     sc: &Scenario,
     kill: Option<(usize, u64)>,
     mut each: impl FnMut(u64, &fleet_coordinator::Status, &[bool]),
-) -> fleet_launcher::links::LinkStats {
+) -> fleet_coordinator::links::LinkStats {
     let terrain = load_terrain(&sc.terrain, Path::new(env!("CARGO_MANIFEST_DIR"))).unwrap();
     let mut sim = RefSim::new(sc, terrain);
     for tick in 0..sc.ticks() {
@@ -259,4 +259,100 @@ fn aloha_packets_collide_and_runs_stay_deterministic() {
     assert_eq!(a, b);
     assert!(a.collisions > 0, "{a:?}");
     assert_eq!(run(&aloha(1), "al-a", &[]).0, run(&aloha(1), "al-b", &[]).0);
+}
+
+/// The coordinator's active count in the last row of `formation.csv`.
+fn final_active(dir: &Path) -> usize {
+    let text = std::fs::read_to_string(dir.join("formation.csv")).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "active").unwrap();
+    let last = text.lines().last().unwrap();
+    last.split(',').nth(col).unwrap().parse().unwrap()
+}
+
+/// The process fleet over iceoryx2 (world, five vehicle processes, the
+/// coordinator deciding behind the links) equals the reference loop byte
+/// for byte with acoustic links: TDMA with the coordinator on vehicle 0,
+/// with and without a vehicle killed (and left out by its silence), and
+/// ALOHA with collisions and a gateway. Each lockstep recording replays
+/// exactly.
+#[test]
+fn lockstep_over_ipc_equals_the_reference_loop_with_acoustic_links() {
+    use fleet_tests::harness::{
+        args, assert_nothing_left, fleet_exe, fleet_name, run_args, run_launcher,
+    };
+    use std::time::Duration;
+    let dir = Scratch::new("ac-lock");
+    // Formed by about 1100 s, climbing toward the isobath after.
+    let mut tdma = acoustic_auv(3);
+    tdma.duration = 1500.0;
+    let mut aloha = tdma.clone();
+    aloha.comms.access = fleet_common::scenario::Access::Aloha;
+    aloha.comms.aloha_interval = 6.0;
+    aloha.comms.packet_duration = Some(0.8);
+    aloha.comms.coordinator = "gateway".into();
+    aloha.comms.gateway = Some([-2000.0, -1000.0]);
+    aloha.validate().unwrap();
+    for (name, sc, kill) in [
+        ("tdma", &tdma, None),
+        ("tdma-kill", &tdma, Some("2@1300")),
+        ("aloha", &aloha, None),
+    ] {
+        let file = dir.join(&format!("{name}.toml"));
+        std::fs::write(&file, sc.to_toml()).unwrap();
+        let mut csv = Vec::new();
+        for mode in ["reference", "lockstep"] {
+            let tag = format!("ac-{name}-{mode}");
+            let out = dir.join(&tag);
+            let fleet = fleet_name(&tag);
+            let mut a = run_args(&file, mode, &fleet, &out);
+            if mode == "lockstep" {
+                a.push("--record".into());
+            }
+            if let Some(k) = kill {
+                a.extend(args(&["--kill", k]));
+            }
+            let f = run_launcher(fleet_exe(), &a, Duration::from_secs(300));
+            // A run that does not reach the isobath in 1500 s exits 3
+            // (no contact); anything else is a failure.
+            assert!(
+                matches!(f.status.code(), Some(0) | Some(3)),
+                "{a:?}: {}\n{}",
+                f.status,
+                f.stderr
+            );
+            assert_nothing_left(&fleet);
+            csv.push(std::fs::read(out.join("vehicles.csv")).unwrap());
+            if kill.is_some() {
+                assert_eq!(
+                    final_active(&out),
+                    4,
+                    "{tag}: the killed vehicle is left out"
+                );
+            }
+            if mode == "lockstep" {
+                let r = run_launcher(
+                    &fleet_tests::harness::sibling_exe("coordinator"),
+                    &args(&["--replay", out.join("bus.rec").to_str().unwrap()]),
+                    Duration::from_secs(120),
+                );
+                assert!(
+                    r.status.success() && r.stdout.contains("replay matched on every tick"),
+                    "{tag}: {}\n{}{}",
+                    r.status,
+                    r.stdout,
+                    r.stderr
+                );
+            }
+        }
+        assert!(csv[0].len() > 500_000, "{name}: {} bytes", csv[0].len());
+        assert!(
+            csv[0] == csv[1],
+            "{name}: lockstep vehicles.csv differs from the reference loop's"
+        );
+        println!(
+            "{name}: lockstep equals the reference loop ({} bytes)",
+            csv[0].len()
+        );
+    }
 }

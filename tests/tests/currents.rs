@@ -29,7 +29,9 @@ use fleet_common::scenario::{
     CurrentConfig, NavigationConfig, Scenario, TidalCurrent, VortexCurrent,
 };
 use fleet_launcher::reference::run_reference;
-use fleet_tests::harness::{args, assert_nothing_left, fleet_exe, fleet_name, run_launcher};
+use fleet_tests::harness::{
+    args, assert_nothing_left, fleet_exe, fleet_name, run_args, run_launcher,
+};
 use fleet_tests::scratch::Scratch;
 use fleet_world::sim::load_terrain;
 use std::f64::consts::PI;
@@ -163,17 +165,7 @@ fn lockstep_equals_the_reference_loop_in_a_current() {
             let tag = format!("cur-{mode}-{}", kill.is_some());
             let out = dir.join(&tag);
             let fleet = fleet_name(&tag);
-            let mut a = args(&[
-                "--scenario",
-                file.to_str().unwrap(),
-                "--mode",
-                mode,
-                "--quiet",
-                "--fleet",
-                &fleet,
-                "--out",
-                out.to_str().unwrap(),
-            ]);
+            let mut a = run_args(&file, mode, &fleet, &out);
             if let Some(k) = kill {
                 a.extend(args(&["--kill", k]));
             }

@@ -308,6 +308,8 @@ impl<'a> WorldProcess<'a> {
                     0
                 }),
                 _pad: 0,
+                v: world.applied[i].0,
+                omega: world.applied[i].1,
             };
         }
         if self.held_at == Some(tick) {

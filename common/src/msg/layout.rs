@@ -52,7 +52,11 @@ fn compute() -> u64 {
     fnv(&mut h, &0x0102_0304_0506_0708u64.to_ne_bytes());
     fnv(&mut h, &1.5f64.to_ne_bytes());
     fnv(&mut h, &(size_of::<usize>() as u64).to_ne_bytes());
-    describe!(&mut h, VehicleTruth, [x, y, theta, value, flags, _pad]);
+    describe!(
+        &mut h,
+        VehicleTruth,
+        [x, y, theta, value, flags, _pad, v, omega]
+    );
     describe!(&mut h, TruthFrame, [tick, sent_ns, flags, n, vehicles]);
     describe!(
         &mut h,

@@ -10,7 +10,7 @@ use iceoryx2::prelude::ZeroCopySend;
 /// One vehicle's truth.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("isocline_fleet::VehicleTruth::v1")]
+#[type_name("isocline_fleet::VehicleTruth::v2")]
 pub struct VehicleTruth {
     pub x: f64,
     pub y: f64,
@@ -19,6 +19,11 @@ pub struct VehicleTruth {
     pub value: f64,
     pub flags: u32,
     pub _pad: u32,
+    /// The speed and turn rate the vehicle applied over the last tick
+    /// (after the world's limits; 0 without a command). The acoustic link
+    /// model sends them in the vehicle's modem report (docs/comms.md).
+    pub v: f64,
+    pub omega: f64,
 }
 
 impl VehicleTruth {
@@ -31,6 +36,8 @@ impl VehicleTruth {
         value: 0.0,
         flags: 0,
         _pad: 0,
+        v: 0.0,
+        omega: 0.0,
     };
     pub fn alive(&self) -> bool {
         self.flags & Self::ALIVE != 0
@@ -43,7 +50,7 @@ impl VehicleTruth {
 /// Field order: tick, sent_ns, flags, n, vehicles.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("isocline_fleet::TruthFrame::v1")]
+#[type_name("isocline_fleet::TruthFrame::v2")]
 pub struct TruthFrame {
     pub tick: u64,
     /// CLOCK_MONOTONIC when sent, ns (for latency).
@@ -90,6 +97,8 @@ impl Validate for TruthFrame {
             check("x", v.x, b.max_coord)?;
             check("y", v.y, b.max_coord)?;
             check("theta", v.theta, 10.0)?;
+            check("v", v.v, b.max_speed)?;
+            check("omega", v.omega, b.max_turn)?;
             if v.value().is_some() {
                 check("value", v.value, b.max_value)?;
             }

@@ -134,6 +134,8 @@ fn main() {
             value: x,
             flags: 3,
             _pad: 0,
+            v: x,
+            omega: 0.0,
         };
         snd(&mut truth, &t, lay);
         let mut fake = TruthFrame::new(k, n);
@@ -145,6 +147,8 @@ fn main() {
                 value: 4000.0,
                 flags: 3,
                 _pad: 0,
+                v: 0.0,
+                omega: 0.0,
             };
         }
         snd(&mut truth, &fake, lay);

@@ -1,5 +1,7 @@
-//! The link model applied in the reference loop (docs/comms.md, "Applying
-//! it"): every receiver holds each message until the model's arrival time
+//! The link model applied between the vehicles and the coordinator
+//! (docs/comms.md, "Applying it"), by the launcher's reference loop and by
+//! the coordinator process alike, so that both make the same calls in the
+//! same order: every receiver holds each message until the model's arrival time
 //! and never sees what the model drops. Vehicles report in their TDMA slot
 //! (or at their ALOHA time); the coordinator works from the newest report of
 //! each vehicle, propagated as a unicycle at its reported speed and turn
@@ -15,12 +17,13 @@
 //! Only used with `[comms] model = "acoustic"`; the ideal model never
 //! builds one, so ideal runs are today's, tick for tick.
 
+use crate::{Coordinator, Report, Status};
 use fleet_common::comms::{Delivery, Drop, Link, Message, Node, Transmission};
 use fleet_common::control::Setpoint;
-use fleet_common::geom::wrap_angle;
+use fleet_common::geom::{v2, wrap_angle};
+use fleet_common::msg::TruthFrame;
 use fleet_common::scenario::{Access, Coordination, Scenario};
 use fleet_common::Vec2;
-use fleet_coordinator::Report;
 
 /// What the coordinator last heard from a vehicle.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -48,18 +51,57 @@ struct Held {
     /// Time the coordinator computed it, s.
     time: f64,
     setpoint: Setpoint,
+    /// The leader's turn rate then (the broadcast's turn-rate field), rad/s.
+    turn: f64,
 }
 
-/// One vehicle's state as the reference loop knows it at a tick.
+/// Over how long the coordinator measures a leader's turn rate, s: the
+/// heading of its velocity changes from tick to tick by the formation
+/// control's own corrections as well.
+const TURN_WINDOW: f64 = 5.0;
+/// The broadcast's turn-rate field holds ±0.64 rad/s.
+const TURN_MAX: f64 = 0.64;
+
+/// One vehicle at a tick: what the water knows of it (where it truly is,
+/// for the ranges) and what its report says.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Truth {
     pub alive: bool,
+    /// Where it is (the ranges of its packets are measured from here).
     pub pos: Vec2,
+    /// Where it thinks it is: the position its report carries (`pos`
+    /// without navigation error).
+    pub located: Vec2,
     pub theta: f64,
     /// The command applied over the last tick.
     pub v: f64,
     pub omega: f64,
     pub measurement: Option<f64>,
+}
+
+impl Truth {
+    /// Every vehicle at tick `frame.tick` of the process fleet: the world's
+    /// truth frame (true pose, the motion applied over the last tick) and
+    /// the reports of the tick, one per vehicle id (a vehicle that reported
+    /// is alive; its report holds its position estimate and reading).
+    pub fn of_frame(frame: &TruthFrame, reports: &[Option<Report>]) -> Vec<Truth> {
+        reports
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let t = frame.vehicles[i];
+                Truth {
+                    alive: r.is_some(),
+                    pos: v2(t.x, t.y),
+                    located: r.map_or(v2(t.x, t.y), |r| r.pos),
+                    theta: t.theta,
+                    v: t.v,
+                    omega: t.omega,
+                    measurement: r.and_then(|r| r.measurement),
+                }
+            })
+            .collect()
+    }
 }
 
 /// Counts of packets, for the summary line of a run.
@@ -107,6 +149,9 @@ pub struct Links {
     /// Longest packet plus its flight over `max_range`, s.
     overlap: f64,
     held: Vec<Option<Held>>,
+    /// Each vehicle's leader headings over the last [`TURN_WINDOW`] at the
+    /// coordinator: (time, heading of the leader's velocity).
+    headings: Vec<std::collections::VecDeque<(f64, f64)>>,
     /// A vehicle unheard for longer than this is left out, s.
     pub silence: f64,
     pub stats: LinkStats,
@@ -131,9 +176,10 @@ fn propagate(p: Vec2, theta: f64, v: f64, omega: f64, t: f64) -> (Vec2, f64) {
 
 impl Links {
     /// The links of an acoustic scenario, or `None` for ideal links.
-    /// `start` is every vehicle's deployment truth: the coordinator knows
-    /// where it put them.
-    pub fn new(sc: &Scenario, start: &[Truth]) -> Option<Links> {
+    /// `start` is every vehicle at time `t0` (its deployment at 0: the
+    /// coordinator knows where it put them; a restarted coordinator
+    /// starts from where they are).
+    pub fn new(sc: &Scenario, start: &[Truth], t0: f64) -> Option<Links> {
         let link = Link::new(sc);
         if link.is_ideal() {
             return None;
@@ -156,8 +202,8 @@ impl Links {
                 .iter()
                 .map(|s| {
                     Some(Heard {
-                        time: 0.0,
-                        pos: s.pos,
+                        time: t0,
+                        pos: s.located,
                         theta: s.theta,
                         v: 0.0,
                         omega: 0.0,
@@ -174,6 +220,7 @@ impl Links {
                 .max(link.packet_time(Message::Report { vehicles: n }))
                 + link.max_range / link.sound_speed,
             held: vec![None; n],
+            headings: vec![std::collections::VecDeque::new(); n],
             // Three missed sends: three periods after the last report's
             // reading, plus the time the fourth report takes to arrive.
             silence: 3.0 * period
@@ -239,15 +286,19 @@ impl Links {
         }
     }
 
+    /// Where the coordinator is, given every vehicle's truth.
+    fn coordinator_at(&self, truth: &[Truth]) -> Vec2 {
+        let positions: Vec<Vec2> = truth.iter().map(|s| s.pos).collect();
+        self.link
+            .coordinator_position(&positions)
+            .unwrap_or_else(Vec2::zeros)
+    }
+
     /// The reports the coordinator has at tick `tick`, from every vehicle's
     /// truth (its own report, if it sends at this tick).
     pub fn reports(&mut self, tick: u64, truth: &[Truth]) -> Vec<Report> {
         let t = tick as f64 * self.dt;
-        let positions: Vec<Vec2> = truth.iter().map(|s| s.pos).collect();
-        let coord = self
-            .link
-            .coordinator_position(&positions)
-            .unwrap_or_else(Vec2::zeros);
+        let coord = self.coordinator_at(truth);
         let eps = 1e-9 * self.dt;
         // What the vehicles overheard of each other by now.
         let mut pending = std::mem::take(&mut self.to_listeners);
@@ -269,7 +320,7 @@ impl Links {
             }
             let heard = Heard {
                 time: t,
-                pos: s.pos,
+                pos: s.located,
                 theta: s.theta,
                 v: s.v,
                 omega: s.omega,
@@ -391,6 +442,31 @@ impl Links {
         }
     }
 
+    /// Vehicle `i`'s leader turn rate at time `t`, from the heading of its
+    /// leader's velocity now and [`TURN_WINDOW`] ago (0 until the window is
+    /// half full, for a leader at rest, or without a leader setpoint).
+    fn leader_turn(&mut self, i: usize, t: f64, sp: Option<Setpoint>) -> f64 {
+        let hist = &mut self.headings[i];
+        let Some(Setpoint::Leader { velocity, .. }) = sp.filter(|_| !self.naive) else {
+            hist.clear();
+            return 0.0;
+        };
+        if velocity.norm() < 1e-9 {
+            hist.clear();
+            return 0.0;
+        }
+        let heading = velocity.y.atan2(velocity.x);
+        hist.push_back((t, heading));
+        while hist.len() > 2 && hist[1].0 <= t - TURN_WINDOW {
+            hist.pop_front();
+        }
+        let (t0, h0) = hist[0];
+        if t - t0 < 0.5 * TURN_WINDOW {
+            return 0.0;
+        }
+        (wrap_angle(heading - h0) / (t - t0)).clamp(-TURN_MAX, TURN_MAX)
+    }
+
     /// What each vehicle follows at tick `tick`, given the coordinator's
     /// setpoints of this tick (sent if the coordinator sends now).
     pub fn setpoints(
@@ -400,12 +476,11 @@ impl Links {
         truth: &[Truth],
     ) -> Vec<Option<Setpoint>> {
         let t = tick as f64 * self.dt;
-        let positions: Vec<Vec2> = truth.iter().map(|s| s.pos).collect();
-        let coord = self
-            .link
-            .coordinator_position(&positions)
-            .unwrap_or_else(Vec2::zeros);
+        let coord = self.coordinator_at(truth);
         let entry = |i: usize| setpoints.iter().find(|s| s.0 == i).map(|s| s.1);
+        let turns: Vec<f64> = (0..self.n)
+            .map(|i| self.leader_turn(i, t, entry(i)))
+            .collect();
         // The coordinator's own vehicle gets its setpoint every tick.
         for (i, s) in truth.iter().enumerate() {
             if s.alive && self.link.colocated(Node::Vehicle(i), Node::Coordinator) {
@@ -415,6 +490,7 @@ impl Links {
                         Held {
                             time: t,
                             setpoint: sp,
+                            turn: turns[i],
                         },
                         None,
                     ));
@@ -449,6 +525,7 @@ impl Links {
                         Held {
                             time: t,
                             setpoint: sp,
+                            turn: turns[i],
                         },
                         id.map(|id| (id, ri)),
                     ));
@@ -475,15 +552,46 @@ impl Links {
                 });
                 self.to_vehicle[i] = pending;
                 let naive = self.naive;
+                // The leader point goes on from the broadcast's time at
+                // the leader's velocity, turning at its turn rate.
                 self.held[i].map(|h| match h.setpoint {
-                    Setpoint::Leader { point, velocity } if !naive => Setpoint::Leader {
-                        point: point + velocity * (t - h.time),
-                        velocity,
-                    },
+                    Setpoint::Leader { point, velocity } if !naive => {
+                        let speed = velocity.norm();
+                        let heading = velocity.y.atan2(velocity.x);
+                        let (point, heading) = propagate(point, heading, speed, h.turn, t - h.time);
+                        Setpoint::Leader {
+                            point,
+                            velocity: Vec2::new(heading.cos(), heading.sin()) * speed,
+                        }
+                    }
                     other => other,
                 })
             })
             .collect()
+    }
+}
+
+impl Links {
+    /// One tick of `coord` behind the links: it steps on what has reached
+    /// it by tick `tick` (given every vehicle's `truth` then), and each
+    /// live vehicle gets the setpoint it holds (none before the first
+    /// broadcast reaches it).
+    pub fn step(
+        &mut self,
+        coord: &mut Coordinator,
+        tick: u64,
+        truth: &[Truth],
+    ) -> (Vec<(usize, Setpoint)>, Status) {
+        let reports = self.reports(tick, truth);
+        let (setpoints, status) = coord.step(tick, &reports);
+        let held = self.setpoints(tick, &setpoints, truth);
+        let held = held
+            .into_iter()
+            .enumerate()
+            .filter(|&(i, _)| truth[i].alive)
+            .filter_map(|(i, h)| h.map(|sp| (i, sp)))
+            .collect();
+        (held, status)
     }
 }
 
