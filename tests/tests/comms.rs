@@ -261,6 +261,21 @@ fn aloha_packets_collide_and_runs_stay_deterministic() {
     assert_eq!(run(&aloha(1), "al-a", &[]).0, run(&aloha(1), "al-b", &[]).0);
 }
 
+/// Runs the launcher with `a` as fleet `fleet`, a run too short to reach
+/// the isobath (it exits 3, no contact; anything else but 0 is a failure),
+/// and checks that it left nothing behind.
+fn run_short(a: &[String], fleet: &str) {
+    use fleet_tests::harness::{assert_nothing_left, fleet_exe, run_launcher};
+    let f = run_launcher(fleet_exe(), a, std::time::Duration::from_secs(300));
+    assert!(
+        matches!(f.status.code(), Some(0) | Some(3)),
+        "{a:?}: {}\n{}",
+        f.status,
+        f.stderr
+    );
+    assert_nothing_left(fleet);
+}
+
 /// The coordinator's active count in the last row of `formation.csv`.
 fn final_active(dir: &Path) -> usize {
     let text = std::fs::read_to_string(dir.join("formation.csv")).unwrap();
@@ -278,9 +293,7 @@ fn final_active(dir: &Path) -> usize {
 /// exactly.
 #[test]
 fn lockstep_over_ipc_equals_the_reference_loop_with_acoustic_links() {
-    use fleet_tests::harness::{
-        args, assert_nothing_left, fleet_exe, fleet_name, run_args, run_launcher,
-    };
+    use fleet_tests::harness::{args, fleet_name, run_args, run_launcher};
     use std::time::Duration;
     let dir = Scratch::new("ac-lock");
     // Formed by about 1100 s, climbing toward the isobath after.
@@ -312,16 +325,7 @@ fn lockstep_over_ipc_equals_the_reference_loop_with_acoustic_links() {
             if let Some(k) = kill {
                 a.extend(args(&["--kill", k]));
             }
-            let f = run_launcher(fleet_exe(), &a, Duration::from_secs(300));
-            // A run that does not reach the isobath in 1500 s exits 3
-            // (no contact); anything else is a failure.
-            assert!(
-                matches!(f.status.code(), Some(0) | Some(3)),
-                "{a:?}: {}\n{}",
-                f.status,
-                f.stderr
-            );
-            assert_nothing_left(&fleet);
+            run_short(&a, &fleet);
             csv.push(std::fs::read(out.join("vehicles.csv")).unwrap());
             if kill.is_some() {
                 assert_eq!(
@@ -355,4 +359,28 @@ fn lockstep_over_ipc_equals_the_reference_loop_with_acoustic_links() {
             csv[0].len()
         );
     }
+}
+
+/// A realtime fleet (×100) on the same TDMA links: the coordinator decides
+/// behind them on the reports that came in time, and the pentagon forms
+/// (it is keeping formation by the end of 1500 s, as in lockstep, where
+/// it forms at about 1100 s); nothing rejected, nothing left behind.
+#[test]
+fn a_realtime_fleet_forms_over_acoustic_links() {
+    use fleet_tests::harness::{fleet_name, run_args};
+    let dir = Scratch::new("ac-rt");
+    let mut sc = acoustic_auv(3);
+    sc.duration = 1500.0;
+    let file = dir.join("rt.toml");
+    std::fs::write(&file, sc.to_toml()).unwrap();
+    let out = dir.join("rt");
+    let fleet = fleet_name("ac-rt");
+    let mut a = run_args(&file, "realtime", &fleet, &out);
+    a.extend(["--speed".to_string(), "100".to_string()]);
+    run_short(&a, &fleet);
+    let s = fleet_tests::harness::summary(&out);
+    assert_eq!(s.messages.rejected, 0);
+    assert_eq!(s.vehicles.final_active, 5);
+    assert_eq!(s.final_phase.as_deref(), Some("keeping"), "{s:?}");
+    assert_eq!(final_active(&out), 5, "no live vehicle left out at the end");
 }
