@@ -987,6 +987,8 @@ pub struct CurrentConfig {
     pub vortex: Option<VortexCurrent>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shear: Option<ShearCurrent>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub grid: Option<GridCurrent>,
 }
 
 impl Default for CurrentConfig {
@@ -996,6 +998,53 @@ impl Default for CurrentConfig {
             tidal: None,
             vortex: None,
             shear: None,
+            grid: None,
+        }
+    }
+}
+
+/// A current given on a pair of grids, its east (`u`) and north (`v`)
+/// components, in any format the terrain reader takes, on the same cells
+/// (docs/ocean.md). Bilinear between cell centres; zero on NODATA and off
+/// the grids.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GridCurrent {
+    /// The east component's grid file (relative to the scenario file).
+    pub u: String,
+    /// The north component's grid file.
+    pub v: String,
+    /// Multiplies both components into units/s (e.g. 0.01 for cm/s).
+    #[serde(default = "one")]
+    pub scale: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// `file` made absolute against `base` (canonical where it exists).
+pub fn resolve_file(file: &str, base: &std::path::Path) -> String {
+    let p = std::path::Path::new(file);
+    let abs = if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        base.join(p)
+    };
+    std::fs::canonicalize(&abs)
+        .unwrap_or(abs)
+        .to_string_lossy()
+        .into_owned()
+}
+
+impl Scenario {
+    /// Makes the current's grid files absolute against `base` (the
+    /// scenario file's folder), so that the scenario written into a run
+    /// directory names the same files.
+    pub fn resolve_current_files(&mut self, base: &std::path::Path) {
+        if let Some(g) = self.current.as_mut().and_then(|c| c.grid.as_mut()) {
+            g.u = resolve_file(&g.u, base);
+            g.v = resolve_file(&g.v, base);
         }
     }
 }
@@ -1101,6 +1150,14 @@ impl Scenario {
             ("current.velocity", c.velocity[0]),
             ("current.velocity", c.velocity[1]),
         ];
+        if let Some(g) = &c.grid {
+            finite.push(("current.grid.scale", g.scale));
+            for (key, file) in [("current.grid.u", &g.u), ("current.grid.v", &g.v)] {
+                if file.trim().is_empty() {
+                    return Err(invalid(key, "the grid file's path is empty"));
+                }
+            }
+        }
         if let Some(t) = &c.tidal {
             finite.extend([
                 ("current.tidal.direction", t.direction),
@@ -2035,6 +2092,11 @@ mod ocean_tests {
         let cases = [
             ("[current]\nvelocity = [600.0, 0.0]", "current.velocity"),
             ("[current]\nvelocity = [nan, 0.0]", "current.velocity"),
+            (
+                "[current.grid]\nu = \"u.asc\"\nv = \"v.asc\"\nscale = nan",
+                "current.grid.scale",
+            ),
+            ("[current.grid]\nu = \"\"\nv = \"v.asc\"", "current.grid.u"),
             (
                 "[current.tidal]\ndirection = 0.0\namplitude = 50.0\nperiod = -3.0",
                 "current.tidal.period",

@@ -517,20 +517,14 @@ pub fn resolve_scenario(a: &RunArgs) -> Result<(Scenario, PathBuf), UsageError> 
         sc.terrain.file = Some(t.to_string_lossy().to_string());
     }
     // Terrain paths become absolute so every process finds the file.
+    sc.resolve_current_files(&base);
     let base_for_file = if a.terrain.is_some() {
         PathBuf::from(".")
     } else {
         base
     };
     if let Some(f) = &sc.terrain.file {
-        let p = Path::new(f);
-        let abs = if p.is_absolute() {
-            p.to_path_buf()
-        } else {
-            base_for_file.join(p)
-        };
-        let abs = std::fs::canonicalize(&abs).unwrap_or(abs);
-        sc.terrain.file = Some(abs.to_string_lossy().to_string());
+        sc.terrain.file = Some(fleet_common::scenario::resolve_file(f, &base_for_file));
     }
     sc.validate()?;
     Ok((sc, PathBuf::from(".")))

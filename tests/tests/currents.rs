@@ -154,6 +154,23 @@ fn lockstep_equals_the_reference_loop_in_a_current() {
     // bias correction: their state must be as deterministic as the rest.
     sc.tracking.bias_correction = true;
     sc.tracking.fit_memory = 0.5;
+    // And a current on a pair of u/v grids beside the scenario file (its
+    // relative paths), over the whole field.
+    let area = (-7500.0, -6500.0, 500.0);
+    let asc = |name: &str, f: fn(f64, f64) -> f64| {
+        std::fs::write(
+            dir.join(name),
+            fleet_world::asc::asc_text((30, 26), area, f),
+        )
+        .unwrap()
+    };
+    asc("u.asc", |x, _| 30.0 * (x / 1500.0).sin());
+    asc("v.asc", |_, y| 20.0 * (y / 1200.0).cos());
+    c.grid = Some(fleet_common::scenario::GridCurrent {
+        u: "u.asc".into(),
+        v: "v.asc".into(),
+        scale: 0.5,
+    });
     let mut sc = coping(sc);
     sc.duration = 40.0;
     sc.name = "current-lockstep".into();
@@ -179,6 +196,13 @@ fn lockstep_equals_the_reference_loop_in_a_current() {
             "lockstep differs from the reference loop (kill {kill:?})"
         );
         if kill.is_none() {
+            // The grids count: the same run without them differs.
+            let mut no_grid = sc.clone();
+            no_grid.current.as_mut().unwrap().grid = None;
+            let out = dir.join("no-grid");
+            let terrain = load_terrain(&no_grid.terrain, Path::new(".")).unwrap();
+            run_reference(&no_grid, terrain, &out, &[], |_, _, _| {}).unwrap();
+            assert!(sha_free_read(&out.join("vehicles.csv")) != csv[0]);
             // The current is on: the same run in still water (and exact
             // navigation) differs.
             let mut still = sc.clone();
@@ -191,6 +215,48 @@ fn lockstep_equals_the_reference_loop_in_a_current() {
             assert!(sha_free_read(&out.join("vehicles.csv")) != csv[0]);
         }
     }
+}
+
+/// Current grids the launcher cannot use: one clear line naming the key,
+/// exit 2, no process started and nothing left behind.
+#[test]
+fn current_grids_of_different_shapes_are_refused_with_one_line() {
+    let dir = Scratch::new("cur-bad-grid");
+    let area = (-7500.0, -6500.0, 500.0);
+    std::fs::write(
+        dir.join("u.asc"),
+        fleet_world::asc::asc_text((30, 26), area, |_, _| 1.0),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("v.asc"),
+        fleet_world::asc::asc_text((30, 27), area, |_, _| 1.0),
+    )
+    .unwrap();
+    let mut sc = in_current(tide(0.3 * CRUISE, 0.5), false);
+    sc.current.as_mut().unwrap().grid = Some(fleet_common::scenario::GridCurrent {
+        u: "u.asc".into(),
+        v: "v.asc".into(),
+        scale: 1.0,
+    });
+    let file = dir.join("bad.toml");
+    std::fs::write(&file, sc.to_toml()).unwrap();
+    let fleet = fleet_name("cur-bad-grid");
+    let out = dir.join("out");
+    let f = run_launcher(
+        fleet_exe(),
+        &run_args(&file, "lockstep", &fleet, &out),
+        Duration::from_secs(60),
+    );
+    assert_eq!(f.status.code(), Some(2), "{}", f.stderr);
+    let lines: Vec<&str> = f.stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "{}", f.stderr);
+    assert!(
+        lines[0].contains("current.grid: the u and v grids differ in shape"),
+        "{}",
+        lines[0]
+    );
+    assert_nothing_left(&fleet);
 }
 
 /// Figures for the docs: RMS and coverage against the current's speed

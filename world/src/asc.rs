@@ -89,6 +89,29 @@ pub struct AscGrid {
     pub plane: Option<crate::geotiff::TangentPlane>,
 }
 
+/// The text of an ESRI ASCII grid of `ncols` × `nrows` cells of `cell`
+/// whose south-west corner is at `(xll, yll)`, valued `f(x, y)` at the cell
+/// centres (for tests and for writing fields such as current grids).
+pub fn asc_text(
+    (ncols, nrows): (usize, usize),
+    (xll, yll, cell): (f64, f64, f64),
+    f: impl Fn(f64, f64) -> f64,
+) -> String {
+    let mut text = format!(
+        "ncols {ncols}\nnrows {nrows}\nxllcorner {xll}\nyllcorner {yll}\ncellsize {cell}\n\
+         NODATA_value -9999\n"
+    );
+    for row in (0..nrows).rev() {
+        let y = yll + (row as f64 + 0.5) * cell;
+        let line: Vec<String> = (0..ncols)
+            .map(|c| format!("{}", f(xll + (c as f64 + 0.5) * cell, y)))
+            .collect();
+        text.push_str(&line.join(" "));
+        text.push('\n');
+    }
+    text
+}
+
 /// Tolerance (in cells) within which a position snaps onto a cell centre.
 const SNAP: f64 = 1e-9;
 

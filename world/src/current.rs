@@ -11,29 +11,204 @@
 //! one classical Runge–Kutta step (RK4) integrates it, a local error of
 //! O(dt⁵ · ‖∇c‖⁴ ‖c‖), global O(dt⁴).
 
+use crate::asc::{AscGrid, GridError};
 use crate::dynamics::{step_exact, Pose};
+use crate::terrain::Terrain;
 use fleet_common::geom::{v2, Vec2};
-use fleet_common::scenario::CurrentConfig;
+use fleet_common::scenario::{CurrentConfig, GridCurrent, TerrainConfig, TerrainKind};
 use std::f64::consts::TAU;
+use std::path::Path;
+use std::sync::{Arc, Mutex};
 
 /// α of the Lamb–Oseen profile whose peak is at `r = r_m`: the root of
 /// `e^α = 1 + 2α`.
 pub const LAMB_OSEEN_ALPHA: f64 = 1.256_431_208_626_17;
 
+/// A current given on a pair of grids (`[current.grid]`), loaded.
+#[derive(Debug, PartialEq)]
+pub struct CurrentGrids {
+    u: Arc<AscGrid>,
+    v: Arc<AscGrid>,
+    scale: f64,
+}
+
+impl CurrentGrids {
+    /// The current at `p`, units/s: bilinear in each component; zero off
+    /// the grids and where a neighbour with weight is NODATA.
+    pub fn at(&self, p: Vec2) -> Vec2 {
+        v2(
+            self.u.sample(p).unwrap_or(0.0),
+            self.v.sample(p).unwrap_or(0.0),
+        ) * self.scale
+    }
+
+    /// The fastest cell: its speed (units/s) and centre.
+    pub fn fastest(&self) -> (f64, Vec2) {
+        let mut best = (0.0, v2(self.u.x0, self.u.y0));
+        for j in 0..self.u.nrows {
+            for i in 0..self.u.ncols {
+                let (Some(a), Some(b)) = (self.u.get(i, j), self.v.get(i, j)) else {
+                    continue;
+                };
+                let speed = (a * a + b * b).sqrt() * self.scale.abs();
+                if speed > best.0 {
+                    best = (speed, self.u.cell_center(i, j));
+                }
+            }
+        }
+        best
+    }
+}
+
+/// Why a scenario's current grids cannot be used; each names its key.
+#[derive(Debug, thiserror::Error)]
+pub enum CurrentGridError {
+    #[error("current.grid.{component}: {source}")]
+    Load {
+        component: &'static str,
+        source: GridError,
+    },
+    #[error(
+        "current.grid: the u and v grids differ in shape ({u} against {v}); \
+         they must have the same cells"
+    )]
+    Shape { u: String, v: String },
+    #[error(
+        "current.grid: a current of {speed} units/s at ({x}, {y}) is not slower than the \
+         vehicles (vehicle.v_max = {v_max}): they could not make way against it"
+    )]
+    TooFast {
+        speed: f64,
+        x: f64,
+        y: f64,
+        v_max: f64,
+    },
+}
+
+/// Current grids loaded in this process, by their configuration: every
+/// entry point loads (and checks) them with [`load_grids`] before a world
+/// is built, so that [`Current::new`] finds them here.
+static LOADED: Mutex<Vec<(GridCurrent, Arc<CurrentGrids>)>> = Mutex::new(Vec::new());
+
+fn shape(g: &AscGrid) -> String {
+    format!(
+        "{} x {} cells of {} from ({}, {})",
+        g.ncols, g.nrows, g.cellsize, g.x0, g.y0
+    )
+}
+
+/// Loads the current grids of `cfg` (paths relative to `base` unless
+/// absolute; grids in longitude and latitude go onto the tangent plane at
+/// `origin`, the terrain's), checks that the two have the same cells and
+/// that the current is slower than `v_max` everywhere, and keeps them for
+/// [`Current::new`]. `Ok(None)` without grids.
+pub fn load_grids(
+    cfg: &CurrentConfig,
+    base: &Path,
+    origin: Option<[f64; 2]>,
+    v_max: f64,
+) -> Result<Option<Arc<CurrentGrids>>, CurrentGridError> {
+    let Some(g) = &cfg.grid else {
+        return Ok(None);
+    };
+    let load = |component: &'static str, file: &str| {
+        let tc = TerrainConfig {
+            kind: TerrainKind::Grid,
+            file: Some(file.to_string()),
+            origin,
+            ..TerrainConfig::default()
+        };
+        match crate::sim::load_terrain(&tc, base) {
+            Ok(Terrain::Grid(grid)) if grid.plane.is_some() && origin.is_none() => {
+                Err(CurrentGridError::Load {
+                    component,
+                    source: GridError::Geographic {
+                        path: file.to_string(),
+                        reason: "a grid in longitude and latitude needs terrain.origin, \
+                                 the tangent plane it and the terrain are put on"
+                            .into(),
+                    },
+                })
+            }
+            Ok(Terrain::Grid(grid)) => Ok(grid),
+            Ok(_) => unreachable!("a grid configuration loads a grid"),
+            Err(source) => Err(CurrentGridError::Load { component, source }),
+        }
+    };
+    let (u, v) = (load("u", &g.u)?, load("v", &g.v)?);
+    let same = u.ncols == v.ncols
+        && u.nrows == v.nrows
+        && u.cellsize == v.cellsize
+        && u.x0 == v.x0
+        && u.y0 == v.y0;
+    if !same {
+        return Err(CurrentGridError::Shape {
+            u: shape(&u),
+            v: shape(&v),
+        });
+    }
+    let grids = Arc::new(CurrentGrids {
+        u,
+        v,
+        scale: g.scale,
+    });
+    let (fastest, at) = grids.fastest();
+    let rest = CurrentConfig {
+        grid: None,
+        ..cfg.clone()
+    }
+    .max_speed();
+    if fastest + rest >= v_max {
+        return Err(CurrentGridError::TooFast {
+            speed: fastest + rest,
+            x: at.x,
+            y: at.y,
+            v_max,
+        });
+    }
+    let mut loaded = LOADED.lock().unwrap_or_else(|e| e.into_inner());
+    loaded.retain(|(k, _)| k != g);
+    loaded.push((g.clone(), grids.clone()));
+    Ok(Some(grids))
+}
+
+/// The grids [`load_grids`] loaded for `g`.
+fn loaded(g: &GridCurrent) -> Option<Arc<CurrentGrids>> {
+    let loaded = LOADED.lock().unwrap_or_else(|e| e.into_inner());
+    loaded.iter().find(|(k, _)| k == g).map(|(_, v)| v.clone())
+}
+
 /// A current ready to evaluate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Current {
     cfg: CurrentConfig,
+    grids: Option<Arc<CurrentGrids>>,
 }
 
 impl Current {
+    /// The current of `cfg`. Its grids, if any, must have been loaded by
+    /// [`load_grids`] in this process (every entry point does, and reports
+    /// a grid that cannot be used as an error there).
     pub fn new(cfg: &CurrentConfig) -> Self {
-        Current { cfg: cfg.clone() }
+        let grids = cfg.grid.as_ref().map(|g| {
+            loaded(g).unwrap_or_else(|| {
+                panic!(
+                    "the current grids {} and {} were not loaded: call \
+                     fleet_world::current::load_grids before building the world",
+                    g.u, g.v
+                )
+            })
+        });
+        Current {
+            cfg: cfg.clone(),
+            grids,
+        }
     }
 
-    /// True when the current depends on the position (vortex or shear).
+    /// True when the current depends on the position (vortex, shear or
+    /// grids).
     pub fn is_spatial(&self) -> bool {
-        self.cfg.vortex.is_some() || self.cfg.shear.is_some()
+        self.cfg.vortex.is_some() || self.cfg.shear.is_some() || self.grids.is_some()
     }
 
     /// The spatially uniform part (steady plus tidal) at time `t`.
@@ -83,6 +258,9 @@ impl Current {
             let n = v2(-dir.y, dir.x);
             let eta = (p - v2(s.centre[0], s.centre[1])).dot(&n);
             c += dir * (s.speed * (eta / s.width).tanh());
+        }
+        if let Some(g) = &self.grids {
+            c += g.at(p);
         }
         c
     }

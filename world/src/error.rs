@@ -19,6 +19,9 @@ pub enum WorldError {
     /// The scenario's terrain cannot be loaded.
     #[error("terrain: {0}")]
     Terrain(#[from] crate::asc::GridError),
+    /// The scenario's current grids cannot be used.
+    #[error(transparent)]
+    CurrentGrid(#[from] crate::current::CurrentGridError),
     /// The vehicles do not start inside the terrain.
     #[error(transparent)]
     Start(#[from] ScenarioError),

@@ -10,6 +10,11 @@
 //!    turning vehicle in a vortex, a shear and a tide together, and the
 //!    error shrinks like dt⁴ (halving dt divides it by more than 10).
 //! 3. Without a current the world moves exactly as before (bit for bit).
+//! 4. A current on a pair of u/v grids: a pair holding one uniform current
+//!    carries a vehicle at rest exactly as that uniform current does; the
+//!    grids are bilinear between cell centres, zero off them; grids of
+//!    different shapes, a current faster than the vehicles and a missing
+//!    file are each refused with an error naming the key.
 
 use fleet_common::geom::{v2, Vec2};
 use fleet_common::scenario::{CurrentConfig, Scenario, ShearCurrent, TidalCurrent, VortexCurrent};
@@ -42,6 +47,7 @@ fn spatial() -> CurrentConfig {
             centre: [-2400.0, -1200.0],
             width: 150.0,
         }),
+        grid: None,
     }
 }
 
@@ -231,4 +237,103 @@ fn a_moving_fields_isocline_at_t_is_the_transformed_isocline_at_0() {
     w.poses[0].x = q.x;
     w.poses[0].y = q.y;
     assert!((w.reading(0).unwrap() - sc.level).abs() > 1.0);
+}
+
+/// Writes an ESRI ASCII grid valued `f` at its cell centres.
+fn write_asc(
+    path: &std::path::Path,
+    cells: (usize, usize),
+    area: (f64, f64, f64),
+    f: impl Fn(f64, f64) -> f64,
+) {
+    std::fs::write(path, fleet_world::asc::asc_text(cells, area, f)).unwrap();
+}
+
+fn grid_current(dir: &std::path::Path, u: &str, v: &str) -> CurrentConfig {
+    CurrentConfig {
+        grid: Some(fleet_common::scenario::GridCurrent {
+            u: dir.join(u).to_string_lossy().into_owned(),
+            v: dir.join(v).to_string_lossy().into_owned(),
+            scale: 1.0,
+        }),
+        ..CurrentConfig::default()
+    }
+}
+
+#[test]
+fn a_current_on_grids_drifts_like_the_current_it_holds() {
+    use fleet_world::current::load_grids;
+    let dir = tempfile::tempdir().unwrap();
+    let area = (-8000.0, -7000.0, 500.0);
+    write_asc(&dir.path().join("u.asc"), (32, 28), area, |_, _| 80.0);
+    write_asc(&dir.path().join("v.asc"), (32, 28), area, |_, _| -35.0);
+    let cfg = grid_current(dir.path(), "u.asc", "v.asc");
+    let grids = load_grids(&cfg, dir.path(), None, 600.0).unwrap().unwrap();
+    let mut w = world_with(Some(cfg.clone()), 0.01);
+    let mut uniform = world_with(
+        Some(CurrentConfig {
+            velocity: [80.0, -35.0],
+            ..CurrentConfig::default()
+        }),
+        0.01,
+    );
+    for _ in 0..1000 {
+        w.step(&[None; 5]);
+        uniform.step(&[None; 5]);
+    }
+    for (a, b) in w.poses.iter().zip(&uniform.poses) {
+        let d = v2(a.x - b.x, a.y - b.y).norm();
+        assert!(d < 1e-9, "grid drift differs from the uniform one by {d}");
+    }
+    // Bilinear between centres (a linear field is reproduced), zero off
+    // the grid.
+    write_asc(&dir.path().join("lu.asc"), (32, 28), area, |x, y| {
+        0.01 * x - 0.02 * y
+    });
+    let lin = grid_current(dir.path(), "lu.asc", "v.asc");
+    let g = load_grids(&lin, dir.path(), None, 600.0).unwrap().unwrap();
+    let p = v2(-1234.5, 2345.6);
+    assert!((g.at(p).x - (0.01 * p.x - 0.02 * p.y)).abs() < 1e-9);
+    assert_eq!(g.at(v2(20_000.0, 0.0)), Vec2::zeros());
+    assert!((grids.fastest().0 - (80.0f64.hypot(35.0))).abs() < 1e-9);
+}
+
+#[test]
+fn bad_current_grids_name_their_key() {
+    use fleet_world::current::load_grids;
+    let dir = tempfile::tempdir().unwrap();
+    let area = (-8000.0, -7000.0, 500.0);
+    write_asc(&dir.path().join("u.asc"), (32, 28), area, |_, _| 10.0);
+    write_asc(&dir.path().join("v.asc"), (32, 28), area, |_, _| 10.0);
+    write_asc(&dir.path().join("v-wide.asc"), (33, 28), area, |_, _| 10.0);
+    write_asc(&dir.path().join("v-fast.asc"), (32, 28), area, |x, _| {
+        if x > 0.0 {
+            700.0
+        } else {
+            0.0
+        }
+    });
+    let cases = [
+        (
+            "u.asc",
+            "v-wide.asc",
+            "current.grid: the u and v grids differ in shape",
+        ),
+        ("u.asc", "v-fast.asc", "current.grid: a current of"),
+        ("missing.asc", "v.asc", "current.grid.u:"),
+        ("u.asc", "missing.asc", "current.grid.v:"),
+    ];
+    for (u, v, want) in cases {
+        let e = load_grids(&grid_current(dir.path(), u, v), dir.path(), None, 600.0)
+            .expect_err(want)
+            .to_string();
+        assert!(e.starts_with(want), "{u}, {v}: {e}");
+    }
+    assert!(load_grids(
+        &grid_current(dir.path(), "u.asc", "v.asc"),
+        dir.path(),
+        None,
+        600.0
+    )
+    .is_ok());
 }

@@ -10,7 +10,7 @@ use fleet_world::sim::{check_start, load_terrain};
 use fleet_world::Terrain;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 
 /// A bad specification: one line naming the key.
@@ -278,6 +278,15 @@ pub fn parse(text: &str, dir: &Path) -> Result<Sweep, SpecError> {
             }
         };
         check_start(&sc, &terrains[terrain]).map_err(|e| SpecError(format!("at {}: {e}", at())))?;
+        if let Some(c) = &sc.current {
+            fleet_world::current::load_grids(
+                c,
+                Path::new("."),
+                sc.terrain.origin,
+                sc.vehicle.v_max,
+            )
+            .map_err(|e| SpecError(format!("at {}: {e}", at())))?;
+        }
         let tk = (terrain, sc.level.to_bits());
         let truth = match truth_keys.iter().position(|k| *k == tk) {
             Some(i) => i,
@@ -562,13 +571,9 @@ fn from_table(t: toml::Table, dir: &Path) -> Result<Scenario, String> {
         .try_into()
         .map_err(|e: toml::de::Error| e.message().to_string())?;
     if let Some(f) = &sc.terrain.file {
-        let p = PathBuf::from(f);
-        if !p.is_absolute() {
-            let abs = dir.join(p);
-            let abs = std::fs::canonicalize(&abs).unwrap_or(abs);
-            sc.terrain.file = Some(abs.to_string_lossy().into_owned());
-        }
+        sc.terrain.file = Some(fleet_common::scenario::resolve_file(f, dir));
     }
+    sc.resolve_current_files(dir);
     sc.validate().map_err(|e| format!("scenario: {e}"))?;
     Ok(sc)
 }
