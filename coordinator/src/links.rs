@@ -262,18 +262,13 @@ impl Links {
         let Some((_, tx)) = self.history.iter().find(|(k, _)| *k == id) else {
             return false;
         };
-        let batch: Vec<Transmission> = self
+        let (ids, batch): (Vec<u64>, Vec<Transmission>) = self
             .history
             .iter()
             .filter(|(k, h)| *k == id || (h.time - tx.time).abs() <= self.overlap)
-            .map(|(_, h)| h.clone())
-            .collect();
-        let pos = self
-            .history
-            .iter()
-            .filter(|(k, h)| *k == id || (h.time - tx.time).abs() <= self.overlap)
-            .position(|(k, _)| *k == id)
-            .unwrap_or(0);
+            .map(|(k, h)| (*k, h.clone()))
+            .unzip();
+        let pos = ids.iter().position(|k| *k == id).unwrap_or(0);
         self.link.resolve(&batch)[pos][ri] == Delivery::Dropped(Drop::Collision)
     }
 
@@ -592,6 +587,29 @@ impl Links {
             .filter_map(|(i, h)| h.map(|sp| (i, sp)))
             .collect();
         (held, status)
+    }
+    /// One tick of `coord` in the process fleet (and in its replay) behind
+    /// `links`: [`Links::step`] on the world's truth frame of the tick and
+    /// the tick's reports, one per vehicle id. The links are built at the
+    /// first tick (again after a restart: `links` is then `None`), starting
+    /// from where the frame puts every vehicle.
+    pub fn step_on_frame(
+        links: &mut Option<Links>,
+        sc: &Scenario,
+        coord: &mut Coordinator,
+        tick: u64,
+        frame: &TruthFrame,
+        reports: &[Option<Report>],
+    ) -> (Vec<(usize, Setpoint)>, Status) {
+        if links.is_none() {
+            let start = Truth::of_frame(frame, &vec![None; reports.len()]);
+            *links = Links::new(sc, &start, tick as f64 * sc.dt);
+        }
+        match links {
+            Some(l) => l.step(coord, tick, &Truth::of_frame(frame, reports)),
+            // Ideal links: the reports as they stand.
+            None => coord.step(tick, &reports.iter().flatten().copied().collect::<Vec<_>>()),
+        }
     }
 }
 

@@ -4,7 +4,7 @@
 //! waits; a restarted coordinator (`--resume`) rebuilds its state from the
 //! vehicles' reports and goes straight to formation keeping.
 
-use crate::links::{Links, Truth};
+use crate::links::Links;
 use crate::{Coordinator, Report, Status};
 use fleet_common::gate::{Gate, Rule};
 use fleet_common::geom::v2;
@@ -246,7 +246,7 @@ impl<'a> CoordinatorProcess<'a> {
             cpu: process::CpuMeter::default(),
             last_sign_of_world: Instant::now(),
             pulse,
-            acoustic: !fleet_common::comms::Link::new(&sc).is_ideal(),
+            acoustic: sc.comms.model == fleet_common::scenario::LinkModelKind::Acoustic,
             links: None,
             truths: BTreeMap::new(),
             sc,
@@ -497,12 +497,14 @@ impl<'a> CoordinatorProcess<'a> {
                 return Ok(self.coord.step(target, &reports));
             }
         };
-        if self.links.is_none() {
-            let start = Truth::of_frame(&frame, &vec![None; got.len()]);
-            self.links = Links::new(&self.sc, &start, target as f64 * self.sc.dt);
-        }
-        let links = self.links.as_mut().expect("acoustic links");
-        Ok(links.step(&mut self.coord, target, &Truth::of_frame(&frame, got)))
+        Ok(Links::step_on_frame(
+            &mut self.links,
+            &self.sc,
+            &mut self.coord,
+            target,
+            &frame,
+            got,
+        ))
     }
 
     /// Writes the coordinator's IPC counters into the run directory.

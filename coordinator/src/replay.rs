@@ -13,7 +13,7 @@
 //! and the same coordinator deciding again afterwards is an incomplete
 //! recording.
 
-use crate::links::{Links, Truth};
+use crate::links::Links;
 use crate::process::{report_of, setpoint_frame, status_msg};
 use crate::Coordinator;
 use fleet_common::msg::{SetpointFrame, StatusMsg, TruthFrame};
@@ -151,12 +151,14 @@ impl Replayer {
             let seen: Vec<_> = (0..self.sc.vehicles)
                 .map(|i| b.reports.get(&i).map(report_of))
                 .collect();
-            if self.links.is_none() {
-                let start = Truth::of_frame(&frame, &vec![None; seen.len()]);
-                self.links = Links::new(&self.sc, &start, tick as f64 * self.sc.dt);
-            }
-            let links = self.links.as_mut().expect("acoustic links");
-            links.step(&mut self.coord, tick, &Truth::of_frame(&frame, &seen))
+            Links::step_on_frame(
+                &mut self.links,
+                &self.sc,
+                &mut self.coord,
+                tick,
+                &frame,
+                &seen,
+            )
         } else {
             self.coord.step(tick, &reports)
         };
@@ -216,7 +218,7 @@ pub fn replay(path: &Path) -> Result<Summary, ReplayError> {
     let n = sc.vehicles;
     let mut r = Replayer {
         coord: Coordinator::new(&sc),
-        acoustic: !fleet_common::comms::Link::new(&sc).is_ideal(),
+        acoustic: sc.comms.model == fleet_common::scenario::LinkModelKind::Acoustic,
         links: None,
         sc,
         need_resume: false,

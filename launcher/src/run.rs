@@ -120,10 +120,8 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
     let (mut sc, _) = resolve_scenario(a)?;
     let terrain = load_terrain(&sc.terrain, Path::new("."))
         .map_err(|e| UsageError(format!("terrain: {e}")))?;
-    if let Some(c) = &sc.current {
-        fleet_world::current::load_grids(c, Path::new("."), sc.terrain.origin, sc.vehicle.v_max)
-            .map_err(|e| UsageError(e.to_string()))?;
-    }
+    fleet_world::current::load_scenario_grids(&sc, Path::new("."))
+        .map_err(|e| UsageError(e.to_string()))?;
     // A start in degrees is put on the terrain's tangent plane.
     if let Some((s, [lat, lon])) = a
         .start

@@ -172,6 +172,19 @@ pub fn load_grids(
     Ok(Some(grids))
 }
 
+/// [`load_grids`] for a scenario's current, if it has one: what every
+/// entry point calls before it builds a world (grids on the terrain's
+/// plane, slower than the scenario's vehicles).
+pub fn load_scenario_grids(
+    sc: &fleet_common::scenario::Scenario,
+    base: &Path,
+) -> Result<(), CurrentGridError> {
+    if let Some(c) = &sc.current {
+        load_grids(c, base, sc.terrain.origin, sc.vehicle.v_max)?;
+    }
+    Ok(())
+}
+
 /// The grids [`load_grids`] loaded for `g`.
 fn loaded(g: &GridCurrent) -> Option<Arc<CurrentGrids>> {
     let loaded = LOADED.lock().unwrap_or_else(|e| e.into_inner());

@@ -129,9 +129,7 @@ impl<'a> WorldProcess<'a> {
         let base = args.scenario.parent().unwrap_or(Path::new("."));
         let terrain = load_terrain(&sc.terrain, base)?;
         check_start(&sc, &terrain)?;
-        if let Some(c) = &sc.current {
-            crate::current::load_grids(c, base, sc.terrain.origin, sc.vehicle.v_max)?;
-        }
+        crate::current::load_scenario_grids(&sc, base)?;
         let fleet = args.fleet()?;
         let node = fleet.node(process::WORLD_NODE)?;
         let p = Ports {

@@ -36,15 +36,8 @@ pub fn run_seeded(
     for sc in scenarios {
         let t = load_terrain(&sc.terrain, Path::new("."))
             .map_err(|e| UsageError(format!("{}: terrain: {e}", sc.name)))?;
-        if let Some(c) = &sc.current {
-            fleet_world::current::load_grids(
-                c,
-                Path::new("."),
-                sc.terrain.origin,
-                sc.vehicle.v_max,
-            )
+        fleet_world::current::load_scenario_grids(sc, Path::new("."))
             .map_err(|e| UsageError(format!("{}: {e}", sc.name)))?;
-        }
         truths.push(Arc::new(TrueIsocline::extract(&t, sc.level)));
         terrains.push(t);
     }

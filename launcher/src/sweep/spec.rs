@@ -278,15 +278,8 @@ pub fn parse(text: &str, dir: &Path) -> Result<Sweep, SpecError> {
             }
         };
         check_start(&sc, &terrains[terrain]).map_err(|e| SpecError(format!("at {}: {e}", at())))?;
-        if let Some(c) = &sc.current {
-            fleet_world::current::load_grids(
-                c,
-                Path::new("."),
-                sc.terrain.origin,
-                sc.vehicle.v_max,
-            )
+        fleet_world::current::load_scenario_grids(&sc, Path::new("."))
             .map_err(|e| SpecError(format!("at {}: {e}", at())))?;
-        }
         let tk = (terrain, sc.level.to_bits());
         let truth = match truth_keys.iter().position(|k| *k == tk) {
             Some(i) => i,
