@@ -109,3 +109,94 @@ fn auv_strait_of_georgia_goes_round_the_real_isobath_over_ideal_and_acoustic_lin
         assert!(cov >= 0.98, "{name}: coverage {cov}");
     }
 }
+
+/// `auv-hills` in currents (docs/ocean.md, "At the scale of an AUV"): a
+/// steady current of 20 % of the cruise speed (0.3 m/s) from each of 8
+/// directions, and a semi-diurnal tide of 30 % (0.45 m/s peak, axis 0° and
+/// 90°, from the flood's peak). With the on-board current estimate the RMS
+/// distance stays within 1.5 × the still-water figure and the coverage ≥
+/// 0.98. The paper's method's figures over the same currents are the sweeps
+/// `scenarios/sweeps/current-directions.toml` and `current-tide.toml`.
+#[test]
+fn auv_hills_keeps_tracking_in_a_current_from_any_direction_and_in_a_tide() {
+    use fleet_common::scenario::{CurrentConfig, TidalCurrent};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/auv-hills.toml");
+    let base = Scenario::from_toml(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let cruise = base.tracking.beta2;
+    assert_eq!(cruise, 1.5);
+    let mut cases: Vec<(String, Option<CurrentConfig>)> = vec![("still water".into(), None)];
+    for k in 0..8 {
+        let d = k as f64 * std::f64::consts::FRAC_PI_4;
+        cases.push((
+            format!("steady 0.3 m/s toward {:>3}°", k * 45),
+            Some(CurrentConfig {
+                velocity: [0.2 * cruise * d.cos(), 0.2 * cruise * d.sin()],
+                ..CurrentConfig::default()
+            }),
+        ));
+    }
+    for axis in [0.0f64, 90.0] {
+        cases.push((
+            format!("tide 0.45 m/s, axis {axis:>3}°"),
+            Some(CurrentConfig {
+                tidal: Some(TidalCurrent {
+                    direction: axis.to_radians(),
+                    amplitude: 0.3 * cruise,
+                    period: 44712.0,
+                    phase: 0.0,
+                }),
+                ..CurrentConfig::default()
+            }),
+        ));
+    }
+    let terrain = load_terrain(&base.terrain, path.parent().unwrap()).unwrap();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results = std::sync::Mutex::new(vec![None; cases.len()]);
+    std::thread::scope(|s| {
+        for _ in 0..2 {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some((name, current)) = cases.get(i) else {
+                    break;
+                };
+                let mut sc = base.clone();
+                sc.current = current.clone();
+                sc.onboard.current_estimate = current.is_some();
+                let dir = Scratch::new(&format!("auv-current-{i}"));
+                let m = run_reference(&sc, terrain.clone(), dir.path(), &[], |_, _, _| {})
+                    .unwrap_or_else(|e| panic!("{name}: {e}"));
+                let fig = (
+                    m.tracking.rms_distance_rel.unwrap_or(f64::INFINITY),
+                    m.tracking.coverage.unwrap_or(0.0),
+                    m.status.clone(),
+                );
+                results.lock().unwrap()[i] = Some(fig);
+            });
+        }
+    });
+    let results: Vec<_> = results
+        .into_inner()
+        .unwrap()
+        .into_iter()
+        .map(Option::unwrap)
+        .collect();
+    let (rms0, cov0, _) = results[0].clone();
+    let mut table = format!(
+        "still water: RMS {:.3} % of r_P, coverage {cov0:.4}\n",
+        100.0 * rms0
+    );
+    let mut failures = Vec::new();
+    for ((name, _), (rms, cov, status)) in cases.iter().zip(&results).skip(1) {
+        table += &format!(
+            "{name}, estimate: RMS {:.3} % ({:.2}×), coverage {cov:.4}, {status}\n",
+            100.0 * rms,
+            rms / rms0
+        );
+        if !(*rms <= 1.5 * rms0 && *cov >= 0.98 && status == "completed") {
+            failures.push(name.clone());
+        }
+    }
+    println!("{table}");
+    assert!(cov0 >= 0.98, "still water: coverage {cov0}");
+    assert!(failures.is_empty(), "failed: {failures:?}\n{table}");
+}

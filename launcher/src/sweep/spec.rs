@@ -516,6 +516,9 @@ fn to_table(sc: &Scenario) -> toml::Table {
     t
 }
 
+/// The top-level sections a scenario holds only when its file gives them.
+const OPTIONAL_SECTIONS: [&str; 3] = ["current", "navigation", "field_motion"];
+
 /// Sets the dotted `key` of a scenario table; the run options' spellings
 /// are accepted (`bias_correction = "on"`, `adaptive_radius = "off"`).
 pub fn set_path(t: &mut toml::Table, key: &str, v: toml::Value) -> Result<(), String> {
@@ -531,6 +534,13 @@ pub fn set_path(t: &mut toml::Table, key: &str, v: toml::Value) -> Result<(), St
             path.push('.');
         }
         path += s;
+        // A section a scenario may leave out (`[current]`, or a nested one
+        // such as `[current.tidal]`) is created empty, as `--set` does; the
+        // strict reading of the result then names any key it lacks.
+        let optional = path.contains('.') || OPTIONAL_SECTIONS.contains(&path.as_str());
+        if at.get(*s).is_none() && optional {
+            at.insert(s.to_string(), toml::Value::Table(toml::Table::new()));
+        }
         at = match at.get_mut(*s) {
             Some(toml::Value::Table(sub)) => sub,
             Some(_) => return Err(format!("`{path}` is a value, not a section")),
@@ -663,6 +673,34 @@ mod tests {
             s.cases[1].sc.comms.coordination,
             fleet_common::scenario::Coordination::Naive
         );
+    }
+
+    #[test]
+    fn an_axis_may_set_a_section_the_base_leaves_out() {
+        let s = sweep(
+            "base = \"paper-fig5a\"\nseeds = 1\n\
+             [[axis]]\nkey = \"current.velocity\"\nvalues = [[0.0, 0.0], [80.0, 0.0]]\n\
+             [[axis]]\nkey = \"current.tidal.period\"\nvalues = [20.0]\n",
+        );
+        // The tide has keys without defaults: the strict reading names one.
+        let Err(e) = s else {
+            panic!("a tide without its keys")
+        };
+        let e = e.to_string();
+        assert!(
+            e.contains("current.tidal.period") && e.contains("missing field"),
+            "{e}"
+        );
+        let s = sweep(
+            "base = \"paper-fig5a\"\nseeds = 1\n\
+             [[axis]]\nkey = \"current.velocity\"\nvalues = [[0.0, 0.0], [80.0, 0.0]]\n\
+             [[axis]]\nkey = \"navigation.fix_interval\"\nvalues = [5.0]\n",
+        )
+        .unwrap();
+        assert_eq!(s.cases.len(), 2);
+        let c = s.cases[1].sc.current.as_ref().unwrap();
+        assert_eq!(c.velocity, [80.0, 0.0]);
+        assert_eq!(s.cases[1].sc.navigation.as_ref().unwrap().fix_interval, 5.0);
     }
 
     #[test]
