@@ -30,7 +30,7 @@ use std::path::{Path, PathBuf};
 /// The first bytes of every recording.
 pub const MAGIC: &[u8; 8] = b"ISOFLREC";
 /// Format version; a reader refuses any other.
-pub const VERSION: u32 = 2;
+pub const VERSION: u32 = 3;
 /// No record of ours is near this; a larger length means a damaged file.
 const MAX_RECORD: usize = 1 << 20;
 
@@ -494,6 +494,7 @@ impl Encode for StatusMsg {
         self.flags.encode(e)?;
         self.pieces.encode(e)?;
         self.n_joining.encode(e)?;
+        self.inputs.encode(e)?;
         let n = count(self.n_active, MAX_VEHICLES, e)?;
         self.active[..n].iter().try_for_each(|v| v.encode(e))?;
         self.centroid.encode(e)?;
@@ -515,6 +516,7 @@ impl<C> Decode<C> for StatusMsg {
         m.flags = Decode::decode(d)?;
         m.pieces = Decode::decode(d)?;
         m.n_joining = Decode::decode(d)?;
+        m.inputs = Decode::decode(d)?;
         m.n_active = read_count(d, MAX_VEHICLES, "status n_active")?;
         for v in &mut m.active[..m.n_active as usize] {
             *v = Decode::decode(d)?;

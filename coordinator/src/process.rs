@@ -102,6 +102,15 @@ pub fn status_msg(s: &Status) -> StatusMsg {
     m
 }
 
+/// The status's `inputs`: bit i set when vehicle i's report was decided on.
+pub fn inputs_mask(seen: &[Option<Report>]) -> u64 {
+    seen.iter()
+        .take(64)
+        .enumerate()
+        .filter(|(_, r)| r.is_some())
+        .fold(0, |m, (i, _)| m | 1 << i)
+}
+
 /// A vehicle's report as the coordinator uses it.
 pub fn report_of(r: &msg::Report) -> Report {
     Report {
@@ -320,7 +329,9 @@ impl<'a> CoordinatorProcess<'a> {
                 expected[id] = true;
             }
             latest[id] = Some((r.tick, rep));
-            pending.entry(r.tick).or_insert_with(|| vec![None; n])[id] = Some(rep);
+            // The first report of a tick counts, as in a replay (a vehicle
+            // restarted within the tick may report it twice).
+            pending.entry(r.tick).or_insert_with(|| vec![None; n])[id].get_or_insert(rep);
         })?;
         Ok(())
     }
@@ -451,7 +462,9 @@ impl<'a> CoordinatorProcess<'a> {
         } else {
             self.coord.step(target, &reports)
         };
-        self.p.status.send(&status_msg(&status))?;
+        let mut msg = status_msg(&status);
+        msg.inputs = inputs_mask(&seen);
+        self.p.status.send(&msg)?;
         self.p
             .setpoint
             .send(&setpoint_frame(target, n, &setpoints, &status))?;

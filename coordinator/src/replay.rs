@@ -136,6 +136,19 @@ impl Replayer {
             self.summary.restarts += 1;
         }
         self.coordinator_id = Some(sender);
+        // Exactly the reports the coordinator decided on: one recorded after
+        // its decision (a restarted vehicle's first, say) was not among them.
+        let used = |i: usize| i < 64 && recorded_status.inputs & (1 << i) != 0;
+        if let Some(i) =
+            (0..self.sc.vehicles.min(64)).find(|&i| used(i) && !b.reports.contains_key(&i))
+        {
+            return Err(ReplayError::Unusable(format!(
+                "tick {tick}: the coordinator decided on vehicle {i}'s report, which was \
+                 not recorded (the recording is incomplete)"
+            )));
+        }
+        let mut b = b;
+        b.reports.retain(|&i, _| used(i));
         let reports: Vec<_> = b.reports.values().map(report_of).collect();
         if self.need_resume && reports.len() >= 3 {
             self.coord.resume_keeping(&reports);

@@ -4,8 +4,8 @@
 //! restart policies `never` and `on-failure` (the policy restarts what
 //! dies or hangs), in lockstep and in realtime. Every run must end within
 //! its deadline, with a status and a fault list true to its schedule, and
-//! leave nothing behind; a lockstep run without hangs (and without the
-//! policy's restarts) must equal its replay, tick for tick.
+//! leave nothing behind; a lockstep run without hangs (restarts by the
+//! policy included) must equal its replay, tick for tick.
 //!
 //! The campaign is seeded: `CHAOS_SEED` (default below) and `CHAOS_RUNS`
 //! (runs per mode, default 30) choose it; every schedule is printed with
@@ -380,13 +380,13 @@ fn run(s: &Schedule, k: usize) -> Summary {
     assert_eq!(recorded, expected, "{}", ctx());
     assert!(fleet_pids(&fleet).is_empty(), "{}", ctx());
     assert_nothing_left(&fleet);
-    // A lockstep run without hangs and without the policy's restarts
-    // equals its replay, outside kills and short stops included. (A
-    // vehicle restarted at a wall-clock moment can report at a tick the
-    // coordinator has decided but the world has not left: the recording,
-    // which is what the world heard, then holds a report the coordinator
-    // never used.)
-    if s.mode == Mode::Lockstep && !done.hung && !s.on_failure {
+    // A lockstep run without hangs equals its replay, outside kills, short
+    // stops and the policy's restarts included. (A vehicle restarted at a
+    // wall-clock moment can report at a tick the coordinator has decided
+    // but the world has not left: the recording then holds a report the
+    // coordinator never used, and the status's `inputs` tells the replay
+    // to leave it out.)
+    if s.mode == Mode::Lockstep && !done.hung {
         let r = run_launcher(
             &sibling_exe("coordinator"),
             &args(&["--replay", out.join("bus.rec").to_str().unwrap()]),

@@ -286,6 +286,68 @@ fn a_fault_run_replays_exactly_through_a_kill_and_a_coordinator_restart() {
         last / 2
     );
     assert!(r.stderr.contains(&want), "{}", r.stderr);
+
+    // A report the coordinator did not decide on (as a restarted vehicle's
+    // first can be, sent at a tick already decided) is recorded but left
+    // out by the replay: the status's `inputs` names the reports used.
+    // Vehicle 2 is dead from 12 s: a report of it at tick 1500, recorded
+    // just before that tick's status, was never used.
+    let (h, v) = frames(&out.join("bus.rec"));
+    let late = v
+        .iter()
+        .rev()
+        .find_map(|f| match &f.payload {
+            Payload::Report(r) if r.vehicle == 2 => Some(f.clone()),
+            _ => None,
+        })
+        .unwrap();
+    let at = v
+        .iter()
+        .position(|f| matches!(&f.payload, Payload::Status(s) if s.tick == 1500))
+        .unwrap();
+    let inputs = match &v[at].payload {
+        Payload::Status(s) => s.inputs,
+        _ => unreachable!(),
+    };
+    assert_eq!(
+        inputs, 0b11011,
+        "vehicle 2 is not among the inputs of tick 1500"
+    );
+    let mut fake = late.clone();
+    if let Payload::Report(r) = &mut fake.payload {
+        r.tick = 1500;
+    }
+    let path = dir.join("unused-report.rec");
+    let mut w = Writer::create(&path, &h).unwrap();
+    for (k, f) in v.iter().enumerate() {
+        if k == at {
+            w.write(&fake).unwrap();
+        }
+        w.write(f).unwrap();
+    }
+    w.flush().unwrap();
+    let r = replay(&path);
+    assert!(r.status.success(), "{}\n{}", r.stdout, r.stderr);
+    assert_eq!(matched_ticks(&r.stdout), n, "{}", r.stdout);
+    // A report it did decide on, missing from the recording: incomplete.
+    let path = dir.join("missing-report.rec");
+    let mut w = Writer::create(&path, &h).unwrap();
+    for f in v
+        .iter()
+        .filter(|f| !matches!(&f.payload, Payload::Report(r) if r.tick == 1500 && r.vehicle == 3))
+    {
+        w.write(f).unwrap();
+    }
+    w.flush().unwrap();
+    let r = replay(&path);
+    assert_eq!(r.status.code(), Some(2), "{}\n{}", r.stdout, r.stderr);
+    assert!(
+        r.stderr.contains(
+            "tick 1500: the coordinator decided on vehicle 3's report, which was not recorded"
+        ),
+        "{}",
+        r.stderr
+    );
 }
 
 #[test]

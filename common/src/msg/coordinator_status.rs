@@ -8,11 +8,11 @@ use iceoryx2::prelude::ZeroCopySend;
 /// Most curve points a status carries (the curve is subsampled to fit).
 pub const MAX_CURVE: usize = 256;
 
-/// Field order: tick, phase, n_active, flags, pieces, curve_len, n_joining, active,
-/// centroid, desired, radius_error, angle_error, field_at_centre, radius, curve.
+/// Field order: tick, phase, n_active, flags, pieces, curve_len, n_joining, inputs,
+/// active, centroid, desired, radius_error, angle_error, field_at_centre, radius, curve.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("isocline_fleet::Status::v3")]
+#[type_name("isocline_fleet::Status::v4")]
 pub struct StatusMsg {
     pub tick: u64,
     pub phase: u32,
@@ -22,6 +22,11 @@ pub struct StatusMsg {
     pub curve_len: u32,
     /// Vehicles flying to their slot before joining the polygon.
     pub n_joining: u32,
+    /// The vehicles whose report the coordinator decided on (bit i: vehicle
+    /// i; in lockstep, their reports of this tick). A replay decides on
+    /// exactly these: a report that came in after the decision (a
+    /// restarted vehicle's first, say) is recorded but was not used.
+    pub inputs: u64,
     /// Active vehicle ids in cyclic (CCW) order; first `n_active` valid.
     pub active: [u32; MAX_VEHICLES],
     pub centroid: [f64; 2],
@@ -49,6 +54,7 @@ impl StatusMsg {
             pieces: 0,
             curve_len: 0,
             n_joining: 0,
+            inputs: 0,
             active: [0; MAX_VEHICLES],
             centroid: [0.0; 2],
             desired: [0.0; 2],
@@ -75,6 +81,9 @@ impl Validate for StatusMsg {
         }
         if (self.n_active + self.n_joining.min(MAX_VEHICLES as u32)) as usize > b.vehicles {
             return Err(Reject::OutOfRange("n_joining"));
+        }
+        if b.vehicles < 64 && self.inputs >> b.vehicles != 0 {
+            return Err(Reject::OutOfRange("inputs"));
         }
         if self.curve_len as usize > MAX_CURVE {
             return Err(Reject::OutOfRange("curve_len"));
