@@ -98,11 +98,34 @@ pub const TARGETS: &[Target] = &[
         bound: Bound::AtLeast(0.125),
         run: Run::Fleet,
     },
+    // The lockstep fleet at the machine's wake-up floor, with the
+    // placement chosen by `--cpus auto` (docs/benchmarks.md, "Placement").
+    Target {
+        measure: "lockstep_ticks_per_s",
+        vehicles: Some(5),
+        placement: Some("auto"),
+        bound: Bound::AtLeast(8_000.0),
+        run: Run::Fleet,
+    },
+    Target {
+        measure: "lockstep_over_floor",
+        vehicles: Some(5),
+        placement: Some("auto"),
+        bound: Bound::AtLeast(0.9),
+        run: Run::Fleet,
+    },
+    Target {
+        measure: "lockstep_n32_over_n5",
+        vehicles: Some(32),
+        placement: Some("auto"),
+        bound: Bound::AtLeast(1.0 / 6.0),
+        run: Run::Fleet,
+    },
     Target {
         measure: "realtime_latency_p99_us",
         vehicles: Some(5),
         placement: Some("auto"),
-        bound: Bound::Below(1000.0),
+        bound: Bound::Below(200.0),
         run: Run::Fleet,
     },
     Target {
