@@ -935,6 +935,18 @@ pub struct Placement {
     pub cpus: Option<Vec<usize>>,
     /// `unpinned`, `cpu 0`, `cpus 0-1`.
     pub label: String,
+    /// What `auto` measured before it chose (a lockstep fleet small enough
+    /// for one core): the empty-fleet floor at both placements.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probe: Option<PlacementProbe>,
+}
+
+/// The empty-fleet floor (the lockstep fleet's hops with no work) measured
+/// unpinned and on one core, in ticks per second.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct PlacementProbe {
+    pub unpinned_floor_ticks_per_s: f64,
+    pub one_core_floor_ticks_per_s: f64,
 }
 
 #[cfg(test)]

@@ -98,10 +98,10 @@ fn placements() -> Vec<(&'static str, Cpus)> {
     ]
 }
 
-/// The empty-fleet floor of `n` vehicles at the lockstep placement of
-/// `cpus` (the bench process plays the world, so it moves too).
-fn floor_at(n: usize, cpus: &Cpus, ticks: u64) -> Result<f64, BenchError> {
-    let pin = cpus.resolve(Some(fleet_common::process::TimeMode::Lockstep), n);
+/// The empty-fleet floor of `n` vehicles at the placement the lockstep
+/// run `s` used (the bench process plays the world, so it moves too).
+fn floor_at(n: usize, s: &Summary, ticks: u64) -> Result<f64, BenchError> {
+    let pin = s.placement.as_ref().and_then(|p| p.cpus.clone());
     with_cpus(pin.as_deref(), || crate::skeleton::run(n, ticks)).map_err(BenchError::Spawn)?
 }
 
@@ -116,10 +116,36 @@ fn lockstep_placements(dir: &Path, duration: f64, quick: bool) -> Result<(), Ben
             let tag = format!("place-{name}-{n}");
             let s = run_one(dir, &tag, &sc, "lockstep", |a| a.cpus = cpus.as_str())?;
             let lt = s.ticks_per_s.unwrap_or(0.0);
-            let floor = floor_at(n, &cpus, if quick { 1000 } else { 4000 })?;
+            let floor = floor_at(n, &s, if quick { 1000 } else { 4000 })?;
             line_at("lockstep_ticks_per_s", n, name, lt, "ticks/s");
             line_at("lockstep_floor_ticks_per_s", n, name, floor, "ticks/s");
             line_at("lockstep_over_floor", n, name, lt / floor, "ratio");
+            if let Some(p) = s.placement.as_ref().and_then(|p| p.probe) {
+                // What `auto` measured before it chose, and the choice.
+                let (one, unpinned) = (p.one_core_floor_ticks_per_s, p.unpinned_floor_ticks_per_s);
+                line_at(
+                    "auto_probe_one_core_floor_ticks_per_s",
+                    n,
+                    name,
+                    one,
+                    "ticks/s",
+                );
+                line_at(
+                    "auto_probe_unpinned_floor_ticks_per_s",
+                    n,
+                    name,
+                    unpinned,
+                    "ticks/s",
+                );
+                let pinned = s.placement.as_ref().is_some_and(|p| p.cpus.is_some());
+                line_at(
+                    "auto_chose_one_core",
+                    n,
+                    name,
+                    f64::from(u8::from(pinned)),
+                    "bool",
+                );
+            }
             if let Some(ipc) = &s.ipc {
                 let w = ipc.wakeups_per_tick.unwrap_or(f64::NAN);
                 line_at("wakeups_per_tick", n, name, w, "wake-ups (all processes)");
@@ -649,7 +675,7 @@ fn run_in(dir: &Path, quick: bool) -> Result<(), BenchError> {
         );
         // The same four hops with no work at the fleet's own placement:
         // the ceiling of lockstep here.
-        let floor = floor_at(n, &Cpus::Auto, if quick { 1000 } else { 4000 })?;
+        let floor = floor_at(n, &l, if quick { 1000 } else { 4000 })?;
         line("lockstep_floor_ticks_per_s", Some(n), floor, "ticks/s");
         line("lockstep_over_floor", Some(n), lt / floor, "ratio");
         if n == 5 {

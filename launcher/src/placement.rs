@@ -2,28 +2,42 @@
 //!
 //! A lockstep tick is a chain of hand-offs (truth → vehicles → reports →
 //! coordinator → setpoints → vehicles → commands → world): each hop wakes
-//! the next process, whose work takes microseconds. Waking a process on a
-//! core that sleeps costs far more than switching on a core that is awake
-//! (on a 2-core VM an event round trip between two processes is about
-//! 6.5 µs on one core against 84 µs across cores), so the serial chain runs
-//! fastest with the whole fleet on one core, as long as the vehicles'
-//! share of a tick is small. With many vehicles their work, done side by
-//! side, outweighs the wake-ups: on a 2-core VM one core ran N = 5 at
-//! 1.76× the unpinned rate and N = 12 at 1.13×, while N = 16 was 0.95× and
-//! N = 32 0.71×. `auto` therefore puts a lockstep fleet of up to
-//! [`ONE_CORE_UP_TO`] vehicles on one core, and leaves larger ones, a
-//! realtime fleet (woken by the clock, where pinning did not lower the
-//! latency) and the one-process reference loop where the system puts them.
-//! `./launch.sh bench` measures every placement side by side, so a user
-//! can check the choice on their own machine and pass `--cpus` instead.
-//! The launcher applies the choice to itself while the fleet runs; every
+//! the next process, whose work takes microseconds. Whether that chain
+//! runs faster with every process on one core or spread over all of them
+//! depends on the host, not on the fleet. On one 2-core VM an event round
+//! trip between two processes was 6.5 µs on one core against 84 µs across
+//! cores, and one core ran N = 5 at 1.5-1.8× the unpinned rate; on another
+//! the same round trips were 2.5 and 8.8 µs, and one core ran N = 5 at
+//! 0.79× unpinned. So `auto` measures before it chooses: for a lockstep
+//! fleet of up to [`ONE_CORE_UP_TO`] vehicles it runs the empty-fleet
+//! floor (the same hops with no work, [`crate::skeleton`]) unpinned and
+//! on one core, a few hundred ticks each, and pins the fleet to one core
+//! only when that floor is at least [`ONE_CORE_MARGIN`] times faster (the
+//! fleet's own work, which one core serialises, takes back about a tenth
+//! of the floor's gain). Larger fleets, whose vehicles' work done side by
+//! side outweighs the wake-ups (one core ran N = 16 at 0.95× and N = 32
+//! at 0.71× even on the first VM), a realtime fleet (woken by the clock,
+//! where pinning did not lower the latency) and the one-process reference
+//! loop run where the system puts them. The summary's `placement` records
+//! the choice and what was measured; `./launch.sh bench` measures every
+//! placement side by side, and `--cpus` overrides the choice. The
+//! launcher applies the choice to itself while the fleet runs; every
 //! process it starts inherits it.
 
+use crate::bench::BenchError;
 use crate::cli::UsageError;
 use fleet_common::process::TimeMode;
+use fleet_common::rundir::PlacementProbe;
 
 /// The largest lockstep fleet `auto` puts on one core.
 pub const ONE_CORE_UP_TO: usize = 12;
+
+/// How much faster the one-core floor must be for `auto` to pin.
+pub const ONE_CORE_MARGIN: f64 = 1.1;
+
+/// Ticks of each floor measurement `auto` makes (after the first, which
+/// waits for the peers to connect).
+const PROBE_TICKS: u64 = 300;
 
 /// What `--cpus` asked for.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -81,18 +95,23 @@ impl Cpus {
     }
 
     /// The CPUs to pin a fleet of `vehicles` to in `mode` (`None`:
-    /// reference), or `None` for no pinning.
-    pub fn resolve(&self, mode: Option<TimeMode>, vehicles: usize) -> Option<Vec<usize>> {
+    /// reference), or `None` for no pinning. Where `auto` measures
+    /// ([`Cpus::measures`]) this is `None` until [`measure_auto`] decides.
+    pub fn resolve(&self, _mode: Option<TimeMode>, _vehicles: usize) -> Option<Vec<usize>> {
         match self {
-            Cpus::All => None,
+            Cpus::All | Cpus::Auto => None,
             Cpus::List(v) => Some(v.clone()),
-            Cpus::Auto => match mode {
-                Some(TimeMode::Lockstep) if vehicles <= ONE_CORE_UP_TO => {
-                    allowed_cpus().first().map(|c| vec![*c])
-                }
-                _ => None,
-            },
         }
+    }
+
+    /// Whether `auto` measures the floor before it places this fleet: a
+    /// lockstep fleet of up to [`ONE_CORE_UP_TO`] vehicles on a host with
+    /// more than one CPU.
+    pub fn measures(&self, mode: Option<TimeMode>, vehicles: usize) -> bool {
+        *self == Cpus::Auto
+            && mode == Some(TimeMode::Lockstep)
+            && vehicles <= ONE_CORE_UP_TO
+            && allowed_cpus().len() > 1
     }
 
     pub fn as_str(&self) -> String {
@@ -121,6 +140,50 @@ pub fn list(cpus: &[usize]) -> String {
         i = j + 1;
     }
     out.join(",")
+}
+
+/// Whether a floor measured at `probe` says one core is the faster
+/// placement for a lockstep fleet.
+pub fn prefers_one_core(probe: &PlacementProbe) -> bool {
+    probe.one_core_floor_ticks_per_s >= ONE_CORE_MARGIN * probe.unpinned_floor_ticks_per_s
+}
+
+/// `auto` for a lockstep fleet of `vehicles`: measures the empty-fleet
+/// floor unpinned and on the first allowed CPU (twice each, alternated,
+/// keeping the better of each pair, so one noisy moment does not decide)
+/// and returns the placement to use with what was measured. A floor that
+/// cannot be measured leaves the fleet unpinned.
+pub fn measure_auto(vehicles: usize) -> (Option<Vec<usize>>, Option<PlacementProbe>) {
+    let Some(&first) = allowed_cpus().first() else {
+        return (None, None);
+    };
+    let one = [first];
+    let mut probe = PlacementProbe::default();
+    for _ in 0..2 {
+        let pinned = with_cpus(Some(&one), || crate::skeleton::run(vehicles, PROBE_TICKS))
+            .map_err(BenchError::Spawn)
+            .and_then(|r| r);
+        match (pinned, crate::skeleton::run(vehicles, PROBE_TICKS)) {
+            (Ok(p), Ok(u)) => {
+                probe.one_core_floor_ticks_per_s = probe.one_core_floor_ticks_per_s.max(p);
+                probe.unpinned_floor_ticks_per_s = probe.unpinned_floor_ticks_per_s.max(u);
+            }
+            (Err(e), _) | (_, Err(e)) => {
+                tracing::warn!(
+                    "--cpus auto: cannot measure the floor ({e}); leaving the fleet unpinned"
+                );
+                return (None, None);
+            }
+        }
+    }
+    let cpus = prefers_one_core(&probe).then(|| one.to_vec());
+    tracing::info!(
+        "--cpus auto: empty-fleet floor {:.0} ticks/s on cpu {first}, {:.0} unpinned: {}",
+        probe.one_core_floor_ticks_per_s,
+        probe.unpinned_floor_ticks_per_s,
+        describe(cpus.as_deref())
+    );
+    (cpus, Some(probe))
 }
 
 /// The CPUs this thread may run on.
@@ -210,17 +273,31 @@ mod tests {
     }
 
     #[test]
-    fn auto_pins_small_lockstep_fleets_to_one_core_only() {
+    fn auto_measures_small_lockstep_fleets_only() {
         let lockstep = Some(TimeMode::Lockstep);
-        let one = Cpus::Auto.resolve(lockstep, 5).unwrap();
-        assert_eq!(one.len(), 1);
-        assert_eq!(Cpus::Auto.resolve(lockstep, ONE_CORE_UP_TO + 1), None);
-        assert_eq!(Cpus::Auto.resolve(None, 5), None);
-        assert_eq!(
-            Cpus::Auto.resolve(Some(TimeMode::Realtime { speed: 1.0 }), 5),
-            None
-        );
+        let many = allowed_cpus().len() > 1;
+        assert_eq!(Cpus::Auto.measures(lockstep, 5), many);
+        assert_eq!(Cpus::Auto.resolve(lockstep, 5), None);
+        assert!(!Cpus::Auto.measures(lockstep, ONE_CORE_UP_TO + 1));
+        assert!(!Cpus::Auto.measures(None, 5));
+        assert!(!Cpus::Auto.measures(Some(TimeMode::Realtime { speed: 1.0 }), 5));
+        assert!(!Cpus::All.measures(lockstep, 5));
         assert_eq!(Cpus::All.resolve(lockstep, 5), None);
+        assert_eq!(Cpus::List(vec![0]).resolve(lockstep, 5), Some(vec![0]));
+    }
+
+    #[test]
+    fn one_core_only_when_its_floor_is_clearly_faster() {
+        let p = |one, unpinned| PlacementProbe {
+            unpinned_floor_ticks_per_s: unpinned,
+            one_core_floor_ticks_per_s: one,
+        };
+        // The two hosts of the module docs.
+        assert!(prefers_one_core(&p(9_916.0, 5_907.0)));
+        assert!(!prefers_one_core(&p(8_380.0, 9_186.0)));
+        // Within the margin the system's own placement is kept.
+        assert!(!prefers_one_core(&p(10_500.0, 10_000.0)));
+        assert!(prefers_one_core(&p(11_000.0, 10_000.0)));
     }
 
     #[test]

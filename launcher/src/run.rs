@@ -108,6 +108,8 @@ pub struct Plan {
     /// `--cpus` as asked, and the CPUs it resolved to (`None`: unpinned).
     pub cpus_requested: Cpus,
     pub cpus: Option<Vec<usize>>,
+    /// What `auto` measured to choose `cpus`, once [`execute`] has.
+    pub probe: Option<fleet_common::rundir::PlacementProbe>,
     /// `--hang-timeout` and `--restart-policy`.
     pub hang_timeout: Duration,
     pub restart_policy: RestartPolicy,
@@ -261,6 +263,7 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
         tunnel,
         cpus_requested,
         cpus,
+        probe: None,
         hang_timeout: Duration::from_secs_f64(hang_s),
         restart_policy,
         provenance: report::provenance(),
@@ -268,7 +271,7 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
 }
 
 /// Runs a planned run to the end.
-pub fn execute(a: &RunArgs, plan: Plan) -> Outcome {
+pub fn execute(a: &RunArgs, mut plan: Plan) -> Outcome {
     if std::fs::read_dir(&plan.out).is_ok_and(|mut d| d.next().is_some()) {
         return Outcome::Failed(RunError::OutNotEmpty(plan.out.clone()));
     }
@@ -282,6 +285,12 @@ pub fn execute(a: &RunArgs, plan: Plan) -> Outcome {
         Ok(p) => p,
         Err(e) => return Outcome::Failed(e.into()),
     };
+    if plan
+        .cpus_requested
+        .measures(plan.time_mode, plan.sc.vehicles)
+    {
+        (plan.cpus, plan.probe) = placement::measure_auto(plan.sc.vehicles);
+    }
     let show = !a.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
     let run = || match plan.time_mode {
         None => run_ref(&plan, show),
@@ -965,6 +974,7 @@ fn finish_summary(
             requested: plan.cpus_requested.as_str(),
             cpus: plan.cpus.clone(),
             label: placement::describe(plan.cpus.as_deref()),
+            probe: plan.probe,
         }),
     };
     // How the formation ended: a fleet that fell below three vehicles holds

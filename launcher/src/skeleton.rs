@@ -34,8 +34,13 @@ fn err(e: impl std::error::Error + Send + Sync + 'static) -> BenchError {
     BenchError::ipc(e)
 }
 
-/// Waits on `sub` until `f` says done; false after [`SILENCE`] of nothing.
-fn wait_until(sub: &mut Sub<u64>, mut f: impl FnMut(u64) -> bool) -> Result<bool, BenchError> {
+/// Waits on `sub` until `f` says done; false after [`SILENCE`] of nothing
+/// or as soon as `stop` (asked whenever a wait times out) says so.
+fn wait_until(
+    sub: &mut Sub<u64>,
+    mut f: impl FnMut(u64) -> bool,
+    mut stop: impl FnMut() -> Result<bool, BenchError>,
+) -> Result<bool, BenchError> {
     let mut last = Instant::now();
     loop {
         let mut done = false;
@@ -54,7 +59,9 @@ fn wait_until(sub: &mut Sub<u64>, mut f: impl FnMut(u64) -> bool) -> Result<bool
         if last.elapsed() > SILENCE || ipc::termination_requested() {
             return Ok(false);
         }
-        sub.wait(Duration::from_millis(100)).map_err(err)?;
+        if !sub.wait(Duration::from_millis(20)).map_err(err)? && stop()? {
+            return Ok(false);
+        }
     }
 }
 
@@ -72,14 +79,18 @@ pub fn peer(fleet_name: &str, role: &str, id: usize, n: usize) -> i32 {
                 let mut done: Option<u64> = None;
                 loop {
                     let mut tick = None;
-                    if !wait_until(&mut truth, |v| {
-                        if v == STOP || done.is_none_or(|d| v > d) {
-                            tick = Some(v);
-                            true
-                        } else {
-                            false
-                        }
-                    })? {
+                    if !wait_until(
+                        &mut truth,
+                        |v| {
+                            if v == STOP || done.is_none_or(|d| v > d) {
+                                tick = Some(v);
+                                true
+                            } else {
+                                false
+                            }
+                        },
+                        || Ok(false),
+                    )? {
                         return Err(BenchError::Peer("no truth"));
                     }
                     let t = tick.expect("set when done");
@@ -118,16 +129,24 @@ pub fn peer(fleet_name: &str, role: &str, id: usize, n: usize) -> i32 {
                         return Ok(());
                     }
                     let mut ready = Vec::new();
-                    let ok = wait_until(&mut report, |v| {
-                        let (t, i) = (v >> 8, (v & 0xFF) as usize);
-                        let mask = seen.entry(t).or_default();
-                        let before = *mask;
-                        *mask |= 1 << i;
-                        if before != *mask && mask.count_ones() as usize == n {
-                            ready.push(t);
-                        }
-                        !ready.is_empty()
-                    })?;
+                    let ok = wait_until(
+                        &mut report,
+                        |v| {
+                            let (t, i) = (v >> 8, (v & 0xFF) as usize);
+                            let mask = seen.entry(t).or_default();
+                            let before = *mask;
+                            *mask |= 1 << i;
+                            if before != *mask && mask.count_ones() as usize == n {
+                                ready.push(t);
+                            }
+                            !ready.is_empty()
+                        },
+                        || {
+                            // The world's stop, while every vehicle is idle.
+                            truth.drain(|v, _| stop |= *v == STOP).map_err(err)?;
+                            Ok(stop)
+                        },
+                    )?;
                     for t in ready {
                         setpoint.send(&t).map_err(err)?;
                         seen = seen.split_off(&(t + 1));

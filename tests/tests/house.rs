@@ -96,18 +96,19 @@ fn vehicles_csv_is_unchanged_in_every_mode() {
     }
 }
 
-/// Lockstep writes the same bytes wherever its processes run: `auto` (one
-/// core for lockstep), one core named explicitly, and unpinned; the
-/// summary says where they ran.
+/// Lockstep writes the same bytes wherever its processes run: `auto`
+/// (which measures the floor and chooses), one core named explicitly, and
+/// unpinned; the summary says where they ran and, for `auto`, what it
+/// measured, and the choice follows that measurement.
 #[test]
 fn lockstep_is_the_same_under_every_placement() {
     let dir = Scratch::new("placement");
     let first = fleet_launcher::placement::allowed_cpus()[0].to_string();
     let one_core = format!("cpu {first}");
-    let cases: [(&str, &str, &str); 3] = [
-        ("auto", "auto", one_core.as_str()),
-        ("one", first.as_str(), one_core.as_str()),
-        ("all", "all", "unpinned"),
+    let cases: [(&str, &str, Option<&str>); 3] = [
+        ("auto", "auto", None),
+        ("one", first.as_str(), Some(one_core.as_str())),
+        ("all", "all", Some("unpinned")),
     ];
     for (tag, cpus, label) in cases {
         let out = dir.join(tag);
@@ -133,7 +134,28 @@ fn lockstep_is_the_same_under_every_placement() {
         let p = fleet_tests::harness::summary(&out)
             .placement
             .expect("placement");
-        assert_eq!((p.requested.as_str(), p.label.as_str()), (cpus, label));
+        assert_eq!(p.requested, cpus);
+        match label {
+            Some(label) => {
+                assert_eq!(p.label, label, "--cpus {cpus}");
+                assert!(p.probe.is_none(), "--cpus {cpus} measures nothing");
+            }
+            None if fleet_launcher::placement::allowed_cpus().len() > 1 => {
+                let probe = p.probe.expect("auto measured the floor");
+                assert!(
+                    probe.one_core_floor_ticks_per_s > 0.0
+                        && probe.unpinned_floor_ticks_per_s > 0.0,
+                    "{probe:?}"
+                );
+                let chosen = if fleet_launcher::placement::prefers_one_core(&probe) {
+                    one_core.as_str()
+                } else {
+                    "unpinned"
+                };
+                assert_eq!(p.label, chosen, "{probe:?}");
+            }
+            None => assert_eq!(p.label, "unpinned"),
+        }
         assert_nothing_left(&fleet);
     }
 }

@@ -551,6 +551,7 @@ fn reference_summary(sc: &Scenario, m: Metrics, last_phase: Option<(Phase, u64)>
             requested: "auto".into(),
             cpus: None,
             label: crate::placement::describe(None),
+            probe: None,
         }),
     };
     if let Some((phase, since)) = last_phase {
