@@ -11,7 +11,11 @@
 //! `--resume` does. A coordinator killed between sending its status and
 //! its setpoints leaves a tick with a status alone: that status is compared,
 //! and the same coordinator deciding again afterwards is an incomplete
-//! recording.
+//! recording. A restarted coordinator can decide a tick late, after the
+//! vehicles stopped waiting for it and the world went on: its status then
+//! comes during a later tick (and its setpoints can come after the next
+//! truth), and the replay decides it with that tick's reports, in the
+//! order the coordinator did.
 
 use crate::links::Links;
 use crate::process::{report_of, setpoint_frame, status_msg};
@@ -212,6 +216,26 @@ impl Replayer {
     }
 }
 
+/// How many undecided ticks the replay keeps for a late decision.
+const UNDECIDED_KEPT: usize = 256;
+
+/// How many ticks a status waits for its setpoint frame (or a setpoint
+/// frame for its status) before the replay takes it for a coordinator
+/// that died between its two sends (or an incomplete recording).
+const LATE_GRACE_TICKS: u64 = 64;
+
+/// The open bucket of `tick`, reopened from `undecided` when the world
+/// left that tick without a decision.
+fn bucket<'a>(
+    buckets: &'a mut BTreeMap<u64, Bucket>,
+    undecided: &mut BTreeMap<u64, Bucket>,
+    tick: u64,
+) -> &'a mut Bucket {
+    buckets
+        .entry(tick)
+        .or_insert_with(|| undecided.remove(&tick).unwrap_or_default())
+}
+
 /// Replays `path`; `Ok` when every decided tick matched.
 pub fn replay(path: &Path) -> Result<Summary, ReplayError> {
     let (mut reader, header) = Reader::open(path).map_err(|err| ReplayError::Record {
@@ -240,6 +264,11 @@ pub fn replay(path: &Path) -> Result<Summary, ReplayError> {
         summary: Summary::default(),
     };
     let mut buckets: BTreeMap<u64, Bucket> = BTreeMap::new();
+    // Recent ticks the world left without a coordinator's decision: a
+    // coordinator restarted mid-tick can decide such a tick late, after the
+    // vehicles gave up waiting and the world went on; its status and
+    // setpoints then come during a later tick and join the tick's reports.
+    let mut undecided: BTreeMap<u64, Bucket> = BTreeMap::new();
     loop {
         let frame = match reader.next_frame() {
             Ok(Some(f)) => f,
@@ -261,32 +290,44 @@ pub fn replay(path: &Path) -> Result<Summary, ReplayError> {
             // earlier tick is complete.
             Payload::Truth(t) => {
                 while let Some(entry) = buckets.first_entry() {
-                    if *entry.key() >= t.tick {
+                    // Half a decision: a late decision's status and setpoints
+                    // can each follow a later truth (and the world can
+                    // record the setpoints first: it drains the status
+                    // before them). Later ticks wait behind it, so
+                    // decisions keep their order.
+                    let b = entry.get();
+                    let awaiting = b.status.is_some() != b.setpoint.is_some()
+                        && t.tick - *entry.key() <= LATE_GRACE_TICKS;
+                    if *entry.key() >= t.tick || awaiting {
                         break;
                     }
                     let (tick, b) = entry.remove_entry();
-                    r.decide(tick, b)?;
+                    if b.status.is_none() && b.setpoint.is_none() {
+                        // Nothing decided (yet): kept for a late decision.
+                        undecided.insert(tick, b);
+                    } else {
+                        r.decide(tick, b)?;
+                    }
+                }
+                while undecided.len() > UNDECIDED_KEPT {
+                    undecided.pop_first();
                 }
                 if !t.stop() {
                     buckets.entry(t.tick).or_default().truth.get_or_insert(t);
                 }
             }
             Payload::Report(rep) if (rep.vehicle as usize) < n => {
-                buckets
-                    .entry(rep.tick)
-                    .or_default()
+                bucket(&mut buckets, &mut undecided, rep.tick)
                     .reports
                     .entry(rep.vehicle as usize)
                     .or_insert(rep);
             }
             Payload::Status(s) => {
-                let b = buckets.entry(s.tick).or_default();
+                let b = bucket(&mut buckets, &mut undecided, s.tick);
                 b.status.get_or_insert((frame.sender, s));
             }
             Payload::Setpoint(sp) => {
-                buckets
-                    .entry(sp.tick)
-                    .or_default()
+                bucket(&mut buckets, &mut undecided, sp.tick)
                     .setpoint
                     .get_or_insert(sp);
             }

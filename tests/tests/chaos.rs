@@ -278,7 +278,9 @@ fn run(s: &Schedule, k: usize) -> Summary {
                 let back = Instant::now();
                 let mut seen = false;
                 while back.elapsed() < Duration::from_secs(10) {
-                    if op.who.pids(&fleet).len() == 1 {
+                    // A successor, not the victim still being torn down
+                    // (a SIGKILLed process is listed for a moment after).
+                    if matches!(op.who.pids(&fleet)[..], [p] if p != pid) {
                         seen = true;
                         break;
                     }
@@ -366,12 +368,17 @@ fn run(s: &Schedule, k: usize) -> Summary {
         .map(|f| (f.target.clone(), f.kind.as_str()))
         .collect();
     for n in &done.unsure {
-        // At most one restart per overtaken one may be there.
-        if let Some(k) = recorded
-            .iter()
-            .rposition(|(t, k)| t == n && *k == "restart")
-        {
-            recorded.remove(k);
+        // At most one restart per overtaken one may be there, beyond the
+        // restarts the campaign saw come back.
+        let count =
+            |v: &[(String, &str)]| v.iter().filter(|(t, k)| t == n && *k == "restart").count();
+        if count(&recorded) > count(&done.expected_faults) {
+            if let Some(k) = recorded
+                .iter()
+                .rposition(|(t, k)| t == n && *k == "restart")
+            {
+                recorded.remove(k);
+            }
         }
     }
     let mut expected = done.expected_faults.clone();

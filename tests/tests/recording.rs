@@ -329,6 +329,35 @@ fn a_fault_run_replays_exactly_through_a_kill_and_a_coordinator_restart() {
     let r = replay(&path);
     assert!(r.status.success(), "{}\n{}", r.stdout, r.stderr);
     assert_eq!(matched_ticks(&r.stdout), n, "{}", r.stdout);
+    // A late decision (a restarted coordinator deciding a tick the world
+    // had already left): tick 1600's setpoints, then its status, recorded
+    // after the truth of tick 1601. The replay decides it with its reports,
+    // before tick 1601, as the coordinator did.
+    let decision = |f: &Frame| {
+        matches!(&f.payload, Payload::Status(s) if s.tick == 1600)
+            || matches!(&f.payload, Payload::Setpoint(s) if s.tick == 1600)
+    };
+    let mut moved: Vec<Frame> = v.iter().filter(|f| decision(f)).cloned().collect();
+    assert_eq!(
+        moved.len(),
+        2,
+        "tick 1600 has one status and one setpoint frame"
+    );
+    moved.reverse();
+    let path = dir.join("late-decision.rec");
+    let mut w = Writer::create(&path, &h).unwrap();
+    for f in v.iter().filter(|f| !decision(f)) {
+        w.write(f).unwrap();
+        if matches!(&f.payload, Payload::Truth(t) if t.tick == 1601) {
+            for m in &moved {
+                w.write(m).unwrap();
+            }
+        }
+    }
+    w.flush().unwrap();
+    let r = replay(&path);
+    assert!(r.status.success(), "{}\n{}", r.stdout, r.stderr);
+    assert_eq!(matched_ticks(&r.stdout), n, "{}", r.stdout);
     // A report it did decide on, missing from the recording: incomplete.
     let path = dir.join("missing-report.rec");
     let mut w = Writer::create(&path, &h).unwrap();
@@ -359,7 +388,15 @@ fn a_realtime_recording_reads_back_and_replay_says_it_needs_lockstep() {
         &out,
         &["--mode", "realtime", "--speed", "4", "--duration", "14"],
     );
-    assert!(f.status.success(), "{}\n{}", f.status, f.stderr);
+    // First contact comes at about 12.8 s: a realtime run on a loaded host
+    // may end before it (no-contact, exit 3). The recording is what this
+    // test is about, and it is whole either way.
+    assert!(
+        matches!(f.status.code(), Some(0 | 3)),
+        "{}\n{}",
+        f.status,
+        f.stderr
+    );
     let (h, all) = frames(&out.join("bus.rec"));
     assert_eq!(h.mode, "realtime");
     assert!(all.iter().any(|f| f.payload.service() == Service::Setpoint));
