@@ -697,6 +697,40 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
         Ok(woken)
     }
 
+    /// [`Self::wait`] for a reader that expects the rest of a batch right
+    /// behind what it has (lockstep: the other vehicles' reports, sent
+    /// microseconds after the first): for up to `spin` it gives its core
+    /// away (`sched_yield`) and looks for a notification without sleeping,
+    /// and only then sleeps as [`Self::wait`] does. On a shared core the
+    /// yield runs the senders at once; on another core it saves the
+    /// sleep and the wake-up, which on some hosts cost tens of
+    /// microseconds each.
+    pub fn wait_spinning(&self, spin: Duration, timeout: Duration) -> Result<bool, WaitError> {
+        let Some(listener) = &self.listener else {
+            return self.wait(timeout);
+        };
+        let start = std::time::Instant::now();
+        while start.elapsed() < spin.min(timeout) {
+            match listener.try_wait(|_| {}) {
+                Ok(n) if n > 0 => {
+                    if self.linked {
+                        self.await_relayed_sample();
+                    }
+                    return Ok(true);
+                }
+                Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {}
+                Err(cause) => {
+                    return Err(WaitError {
+                        service: self.name,
+                        cause,
+                    })
+                }
+            }
+            std::thread::yield_now();
+        }
+        self.wait(timeout.saturating_sub(start.elapsed()))
+    }
+
     /// The link tunnel relays a service's samples and its notifications
     /// through separate bridges, in an order of its own: a notification
     /// from another host can arrive a moment before its sample, and nothing

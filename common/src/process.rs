@@ -104,6 +104,13 @@ impl TimeMode {
 /// liveness (dead-node detection) and termination requests.
 pub const LIVENESS_SLICE: Duration = Duration::from_millis(20);
 
+/// How long the lockstep world and coordinator look for the rest of a
+/// tick's batch (commands, reports) without sleeping, once part of it has
+/// come ([`crate::ipc::Sub::wait_spinning`]). With it each of them wakes
+/// once per tick, as the empty-fleet floor does (N = 5: 2.1-3.2 wake-ups
+/// per tick each without it).
+pub const BATCH_SPIN: Duration = Duration::from_micros(50);
+
 /// How long without any sign of the world a vehicle or the coordinator
 /// waits before concluding the world is gone.
 pub const WORLD_SILENCE: Duration = Duration::from_secs(2);

@@ -402,7 +402,13 @@ impl<'a> CoordinatorProcess<'a> {
             return Ok(Some(got));
         }
         let left = report_wait.saturating_sub(first.elapsed());
-        if !self.p.report.wait(left.min(process::LIVENESS_SLICE))?
+        let slice = left.min(process::LIVENESS_SLICE);
+        let woken = if realtime {
+            self.p.report.wait(slice)?
+        } else {
+            self.p.report.wait_spinning(process::BATCH_SPIN, slice)?
+        };
+        if !woken
             // Lockstep: a quiet slice means someone may be dead; ask the
             // node list (about 3 ms). Realtime never lists nodes here: a
             // late report is normal jitter, and a silent vehicle drops

@@ -268,7 +268,10 @@ fn run_watched(
     } else {
         None
     };
-    let r = run_one(dir, tag, sc, mode, |_| {});
+    // The bridge's node is in the fleet's domain until it stops: the run
+    // is told it is watched, so it does not count that node as left over.
+    let live = bridge.addr.clone();
+    let r = run_one(dir, tag, sc, mode, |a| a.live = Some(live));
     if let Some(mut v) = view {
         let _ = v.kill();
         let _ = v.wait();
