@@ -216,6 +216,13 @@ pub fn run(n: usize, ticks: u64) -> Result<f64, BenchError> {
                     break;
                 }
                 if !command.wait(Duration::from_millis(20)).map_err(err)? {
+                    // A peer that is gone will never answer.
+                    if peers
+                        .iter_mut()
+                        .any(|p| p.try_wait().ok().flatten().is_some())
+                    {
+                        return Err(BenchError::Peer("a peer exited"));
+                    }
                     // Peers still connecting (tick 0): say it again.
                     truth.send(&t).map_err(err)?;
                 }
