@@ -13,8 +13,8 @@
 //! floor (the same hops with no work, [`crate::skeleton`]) unpinned and
 //! on one core, a few hundred ticks each, and pins the fleet to one core
 //! only when that floor is at least [`ONE_CORE_MARGIN`] times faster (the
-//! fleet's own work, which one core serialises, takes back about a tenth
-//! of the floor's gain). Larger fleets, whose vehicles' work done side by
+//! fleet's own work, which one core serialises, takes back part of the
+//! floor's gain: on the first VM the fleet's gain was 0.92 of it). Larger fleets, whose vehicles' work done side by
 //! side outweighs the wake-ups (one core ran N = 16 at 0.95× and N = 32
 //! at 0.71× even on the first VM), a realtime fleet (woken by the clock,
 //! where pinning did not lower the latency) and the one-process reference
@@ -94,10 +94,10 @@ impl Cpus {
         Ok(Cpus::List(cpus))
     }
 
-    /// The CPUs to pin a fleet of `vehicles` to in `mode` (`None`:
-    /// reference), or `None` for no pinning. Where `auto` measures
-    /// ([`Cpus::measures`]) this is `None` until [`measure_auto`] decides.
-    pub fn resolve(&self, _mode: Option<TimeMode>, _vehicles: usize) -> Option<Vec<usize>> {
+    /// The CPUs to pin every process to, or `None` for no pinning. `auto`
+    /// is `None` here: where it measures ([`Cpus::measures`]),
+    /// [`measure_auto`] decides when the run starts.
+    pub fn resolve(&self) -> Option<Vec<usize>> {
         match self {
             Cpus::All | Cpus::Auto => None,
             Cpus::List(v) => Some(v.clone()),
@@ -277,13 +277,13 @@ mod tests {
         let lockstep = Some(TimeMode::Lockstep);
         let many = allowed_cpus().len() > 1;
         assert_eq!(Cpus::Auto.measures(lockstep, 5), many);
-        assert_eq!(Cpus::Auto.resolve(lockstep, 5), None);
+        assert_eq!(Cpus::Auto.resolve(), None);
         assert!(!Cpus::Auto.measures(lockstep, ONE_CORE_UP_TO + 1));
         assert!(!Cpus::Auto.measures(None, 5));
         assert!(!Cpus::Auto.measures(Some(TimeMode::Realtime { speed: 1.0 }), 5));
         assert!(!Cpus::All.measures(lockstep, 5));
-        assert_eq!(Cpus::All.resolve(lockstep, 5), None);
-        assert_eq!(Cpus::List(vec![0]).resolve(lockstep, 5), Some(vec![0]));
+        assert_eq!(Cpus::All.resolve(), None);
+        assert_eq!(Cpus::List(vec![0]).resolve(), Some(vec![0]));
     }
 
     #[test]

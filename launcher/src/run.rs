@@ -169,7 +169,7 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
         "" => Cpus::Auto,
         s => Cpus::parse(s)?,
     };
-    let cpus = cpus_requested.resolve(time_mode, sc.vehicles);
+    let cpus = cpus_requested.resolve();
     // Zero (a struct literal's default) means the default.
     let hang_s = match a.hang_timeout {
         0.0 => crate::supervise::DEFAULT_HANG_TIMEOUT_S,
