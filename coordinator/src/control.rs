@@ -231,7 +231,11 @@ impl Coordinator {
             .filter(|r| !self.order.contains(&r.id) && !self.joining.contains(&r.id))
             .copied()
             .collect();
-        if self.phase == Phase::Forming || self.order.len() < 2 {
+        // Still forming (or held while forming, too few to go on): a
+        // newcomer is one more vehicle of the polygon being formed.
+        let forming = self.phase == Phase::Forming
+            || (self.phase == Phase::Holding && self.resume == Phase::Forming);
+        if forming || self.order.len() < 2 {
             if !new.is_empty() {
                 let members: Vec<Report> = reports
                     .iter()

@@ -20,7 +20,7 @@ use fleet_common::process::{
 use fleet_common::scenario::{Scenario, MAX_VEHICLES};
 use fleet_common::watchdog::Pulse;
 use std::collections::BTreeMap;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 use tracing::{info, warn};
 
 /// Why the coordinator stopped with an error.
@@ -56,6 +56,10 @@ pub enum CoordinatorError {
 const REPORT_AHEAD: u64 = 1000;
 /// Reports further behind the newest tick than this are refused.
 const REPORT_BEHIND: u64 = 50;
+/// Realtime: how long the first decision waits for every vehicle's first
+/// report (one that never comes, a vehicle dead at the start, is left out
+/// after this and joins when it reports).
+const FIRST_REPORTS_DEADLINE: Duration = Duration::from_secs(2);
 
 struct Ports {
     report: Sub<msg::Report>,
@@ -396,11 +400,26 @@ impl<'a> CoordinatorProcess<'a> {
             self.alive_at = self.alive_at.split_off(&target.saturating_sub(1));
         }
         let complete = (0..n).all(|i| !self.expected[i] || got[i].is_some());
-        let report_wait = self.mode.report_wait(self.sc.dt);
-        let timed_out = first.elapsed() > report_wait || newer_begun;
+        // Realtime, first decision: every vehicle has reported this tick
+        // before the world starts its clock (it waits for all of them at
+        // tick 0), so wait for all of their reports as the world did. On a
+        // busy host they trickle in over milliseconds; deciding on the
+        // first few would start the fleet with a polygon of two or three
+        // and the rest flying in as joiners.
+        let starting = realtime && self.last_done.is_none() && !self.need_resume;
+        let timed_out = if starting {
+            first.elapsed() > FIRST_REPORTS_DEADLINE
+        } else {
+            first.elapsed() > self.mode.report_wait(self.sc.dt) || newer_begun
+        };
         if complete || timed_out {
             return Ok(Some(got));
         }
+        let report_wait = if starting {
+            FIRST_REPORTS_DEADLINE
+        } else {
+            self.mode.report_wait(self.sc.dt)
+        };
         let left = report_wait.saturating_sub(first.elapsed());
         let slice = left.min(process::LIVENESS_SLICE);
         let woken = if realtime {

@@ -41,6 +41,26 @@ fn read_formation(dir: &Path) -> Vec<FormationRecord> {
         .unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// The formation's changes of phase, active count and joiners, one line
+/// each: what a failed assertion prints, to tell a slow start from a
+/// stuck formation.
+fn formation_story(dir: &Path) -> String {
+    let rows = RunDir::new(dir).read_formation().unwrap_or_default();
+    let mut out = String::new();
+    let mut last = None;
+    for r in &rows {
+        let key = (r.phase, r.active, r.joining, r.isocline_found);
+        if last != Some(key) {
+            out += &format!(
+                "t={:.2} phase={} active={} joining={} found={} distance={:.1}\n",
+                r.t, r.phase, r.active, r.joining, r.isocline_found, r.distance
+            );
+            last = Some(key);
+        }
+    }
+    out
+}
+
 /// RMS distance to the true isocline over the rows from `t0` on.
 fn rms_after(rows: &[FormationRecord], t0: f64) -> f64 {
     let d: Vec<f64> = rows
@@ -486,9 +506,10 @@ fn a_vehicle_killed_by_hand_is_survived() {
         libc::kill(victim, libc::SIGKILL);
     }
     let f = launcher.join().unwrap();
-    assert!(f.status.success(), "{}", f.stderr);
+    let story = formation_story(&out);
+    assert!(f.status.success(), "{}\n{story}", f.stderr);
     let s = summary(&out);
-    assert_eq!(s.vehicles.final_active, 4);
+    assert_eq!(s.vehicles.final_active, 4, "{story}");
     let last = read_formation(&out).pop().unwrap();
     assert_eq!(last.active, 4);
     assert!(last.radius_error < 0.02, "{last:?}");
