@@ -283,11 +283,19 @@ fn run_watched(
     r
 }
 
+/// Realtime runs the viewer's cost is measured over: alternated pairs, in
+/// the order plain-viewed, viewed-plain, … so that a drift of the host's
+/// load over the minutes favours neither. Two identical plain runs of this
+/// host's realtime fleet differ by up to a sixth in p99; two pairs did not
+/// tell a tenth apart from that.
+const VIEWER_PAIRS: usize = 6;
+
 /// The live bridge's cost: lockstep N = 5 with and without it, in three
 /// alternated pairs (the median pair's ratio of ticks/s), and realtime
-/// N = 5 without it and with it serving a connected viewer, in two
-/// alternated pairs (p99 sensor-to-command latency, the median ratio).
-fn live_cost(dir: &Path, duration: f64, rt_secs: f64) -> Result<(), BenchError> {
+/// N = 5 without it and with it serving a connected viewer, in
+/// [`VIEWER_PAIRS`] alternated pairs (p99 sensor-to-command latency: the
+/// median of the pairs' ratios, and their least and greatest).
+fn live_cost(dir: &Path, duration: f64, rt_secs: f64, pairs: usize) -> Result<(), BenchError> {
     let sc = scenario(5, duration);
     let (plain, live) = median_pair(|round| {
         let p = run_one(dir, &format!("nolive-{round}"), &sc, "lockstep", |_| {})?;
@@ -297,23 +305,62 @@ fn live_cost(dir: &Path, duration: f64, rt_secs: f64) -> Result<(), BenchError> 
     line("lockstep_live_ticks_per_s", Some(5), live, "ticks/s");
     line("lockstep_live_over_plain", Some(5), live / plain, "ratio");
     let rt = scenario(5, rt_secs);
+    let p99 = |s: &Summary| latency(s).map_or(f64::NAN, |l| l.p99_us);
     let mut lat = Vec::new();
-    for round in 0..2 {
-        let p = run_one(dir, &format!("rt-nolive-{round}"), &rt, "realtime", |_| {})?;
-        let v = run_watched(dir, &format!("rt-live-{round}"), &rt, "realtime", true)?;
-        let p99 = |s: &Summary| latency(s).map_or(f64::NAN, |l| l.p99_us);
+    for round in 0..pairs {
+        let plain =
+            |dir: &Path| run_one(dir, &format!("rt-nolive-{round}"), &rt, "realtime", |_| {});
+        let viewed =
+            |dir: &Path| run_watched(dir, &format!("rt-live-{round}"), &rt, "realtime", true);
+        let (p, v) = if round % 2 == 0 {
+            let p = plain(dir)?;
+            (p, viewed(dir)?)
+        } else {
+            let v = viewed(dir)?;
+            (plain(dir)?, v)
+        };
         lat.push((p99(&p), p99(&v)));
     }
-    lat.sort_by(|a, b| (a.1 / a.0).total_cmp(&(b.1 / b.0)));
-    let (plain, viewed) = lat[lat.len() / 2];
-    line("realtime_latency_p99_us_viewed", Some(5), viewed, "us");
+    let mut ratios: Vec<f64> = lat.iter().map(|(p, v)| v / p).collect();
+    ratios.sort_by(f64::total_cmp);
+    let mut viewed: Vec<f64> = lat.iter().map(|l| l.1).collect();
+    viewed.sort_by(f64::total_cmp);
+    line(
+        "realtime_latency_p99_us_viewed",
+        Some(5),
+        median(&viewed),
+        "us",
+    );
     line(
         "realtime_latency_p99_viewed_over_plain",
         Some(5),
-        viewed / plain,
+        median(&ratios),
+        "ratio",
+    );
+    line(
+        "realtime_latency_p99_viewed_over_plain_min",
+        Some(5),
+        ratios[0],
+        "ratio",
+    );
+    line(
+        "realtime_latency_p99_viewed_over_plain_max",
+        Some(5),
+        ratios[ratios.len() - 1],
         "ratio",
     );
     Ok(())
+}
+
+/// The median of sorted values (the mean of the middle two for an even
+/// count).
+fn median(sorted: &[f64]) -> f64 {
+    let n = sorted.len();
+    if n % 2 == 1 {
+        sorted[n / 2]
+    } else {
+        (sorted[n / 2 - 1] + sorted[n / 2]) / 2.0
+    }
 }
 
 /// Three alternated pairs of runs (the machine is shared: a pair's two
@@ -693,7 +740,12 @@ fn run_in(dir: &Path, quick: bool) -> Result<(), BenchError> {
     lockstep_placements(dir, duration, quick)?;
     recording_cost(dir, duration)?;
     acoustic_cost(dir, if quick { 1000 } else { 6000 })?;
-    live_cost(dir, duration, if quick { 10.0 } else { 30.0 })?;
+    live_cost(
+        dir,
+        duration,
+        if quick { 10.0 } else { 20.0 },
+        if quick { 2 } else { VIEWER_PAIRS },
+    )?;
     campaign_speed(dir, quick)?;
     let (p50, p99) = event_round_trip(if quick { 2000 } else { 20000 })?;
     line("event_round_trip_us", None, p50, "us");

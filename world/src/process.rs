@@ -48,14 +48,28 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, WorldError> {
     let wall = Instant::now();
     let mut w = WorldProcess::open(args, opts)?;
     let mut interrupted = false;
+    // The rows of the tick before, written once the next truth is out: the
+    // run directory's CSVs and metrics are off the path the fleet waits on
+    // (the vehicles and the coordinator work on the new tick meanwhile).
+    let mut rows_due: Option<(u64, Vec<VehicleRow>)> = None;
     for tick in 0..w.sc.ticks() {
         if tick == 1 {
             w.tick_loop = Some(Instant::now());
         }
         w.pulse.at_tick(tick);
+        if w.holds_at(tick) {
+            // A fault is injected before this tick: the tick before is on
+            // disk first, as a world killed during the hold would leave it.
+            if let Some((t, rows)) = rows_due.take() {
+                w.record_tick(t, &rows)?;
+            }
+        }
         w.hold_for_fault_if_due(tick)?;
         w.cpu.tick(tick);
         let frame = w.publish_truth(tick)?;
+        if let Some((t, rows)) = rows_due.take() {
+            w.record_tick(t, &rows)?;
+        }
         w.clear_lockstep_inputs();
         if !w.collect_commands(tick, &frame)? {
             interrupted = true;
@@ -63,9 +77,12 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, WorldError> {
         }
         w.follow_clock(tick);
         let apply = w.commands_to_apply(tick);
-        w.record_tick(tick, &apply)?;
+        rows_due = Some((tick, w.rows_of_tick(&apply)));
         w.world.step(&apply);
         w.readmit_reporting(tick);
+    }
+    if let Some((t, rows)) = rows_due.take() {
+        w.record_tick(t, &rows)?;
     }
     w.cpu.stop();
     w.stop_fleet()?;
@@ -235,14 +252,18 @@ impl<'a> WorldProcess<'a> {
         }
     }
 
+    /// Whether the world holds for a fault before tick `tick`.
+    fn holds_at(&self, tick: u64) -> bool {
+        matches!(self.mode, TimeMode::Lockstep) && self.opts.hold_ticks.contains(&tick)
+    }
+
     /// Lockstep, before a fault's tick: hold until the launcher injected it.
     fn hold_for_fault_if_due(&mut self, tick: u64) -> Result<(), WorldError> {
-        if let Some(index) = self.opts.hold_ticks.iter().position(|&t| t == tick) {
-            if matches!(self.mode, TimeMode::Lockstep) {
-                self.hold_for_fault(tick, index as u32)?;
-                self.refresh_alive();
-                self.held_at = Some(tick);
-            }
+        if self.holds_at(tick) {
+            let index = self.opts.hold_ticks.iter().position(|&t| t == tick);
+            self.hold_for_fault(tick, index.unwrap_or(0) as u32)?;
+            self.refresh_alive();
+            self.held_at = Some(tick);
         }
         Ok(())
     }
@@ -502,9 +523,9 @@ impl<'a> WorldProcess<'a> {
             .collect()
     }
 
-    /// Writes tick `tick`'s rows into the run directory, flushes the
-    /// recording.
-    fn record_tick(&mut self, tick: u64, apply: &[Option<(f64, f64)>]) -> Result<(), WorldError> {
+    /// Tick `tick`'s rows as the world is before its step, with the
+    /// commands it applies and the readings the vehicles reported.
+    fn rows_of_tick(&self, apply: &[Option<(f64, f64)>]) -> Vec<VehicleRow> {
         let sc = &self.sc;
         let world = &self.world;
         let limits = crate::dynamics::Limits {
@@ -512,7 +533,7 @@ impl<'a> WorldProcess<'a> {
             omega_max: sc.vehicle.omega_max,
             allow_reverse: sc.vehicle.allow_reverse,
         };
-        let rows: Vec<VehicleRow> = (0..sc.vehicles)
+        (0..sc.vehicles)
             .map(|i| {
                 let (v, omega) = apply[i]
                     .map(|(v, w)| limits.apply(v, w))
@@ -538,10 +559,16 @@ impl<'a> WorldProcess<'a> {
                     alive: world.alive[i],
                 }
             })
-            .collect();
-        let frow = formation_row(&self.status_of, tick, self.mode, &rows);
+            .collect()
+    }
+
+    /// Writes tick `tick`'s rows (and the coordinator's status of that
+    /// tick, the newest the world has) into the run directory, flushes the
+    /// recording.
+    fn record_tick(&mut self, tick: u64, rows: &[VehicleRow]) -> Result<(), WorldError> {
+        let frow = formation_row(&self.status_of, tick, self.mode, rows);
         self.rec
-            .tick(tick, &rows, &frow)
+            .tick(tick, rows, &frow)
             .map_err(WorldError::RunDir)?;
         if let Some(b) = &mut self.p.bus {
             b.flush()?;
