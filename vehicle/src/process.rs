@@ -83,9 +83,21 @@ pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, VehicleError> {
                 }
             }
             Truth::Frame(f) => {
-                let report = v.report(&f)?;
-                let sp = v.setpoint_for(&report)?;
-                v.send_command(&f, sp.as_ref())?;
+                let report = v.sense(&f);
+                if matches!(v.mode, TimeMode::Lockstep) {
+                    // The setpoint answers this report: report first.
+                    v.p.report.send(&report)?;
+                    let sp = v.setpoint_for(&report)?;
+                    v.send_command(&f, sp.as_ref())?;
+                } else {
+                    // Realtime acts on the newest setpoint it has, which
+                    // does not wait for this report: the command goes out
+                    // first, and the report (and the coordinator's
+                    // wake-up) is off the path from truth to command.
+                    let sp = v.setpoint_for(&report)?;
+                    v.send_command(&f, sp.as_ref())?;
+                    v.p.report.send(&report)?;
+                }
             }
         }
     };
@@ -263,8 +275,8 @@ impl<'a> VehicleProcess<'a> {
         Ok(None)
     }
 
-    /// Senses at the pose of truth `f` and reports it.
-    fn report(&mut self, f: &TruthFrame) -> Result<Report, VehicleError> {
+    /// Senses at the pose of truth `f`: the report to send.
+    fn sense(&mut self, f: &TruthFrame) -> Report {
         self.last_sign_of_world = Instant::now();
         self.last_tick = Some(f.tick);
         self.held = f.held();
@@ -273,7 +285,7 @@ impl<'a> VehicleProcess<'a> {
         let me = f.vehicles[self.id];
         let m = self.onboard.sense(me.value());
         let pos = self.onboard.locate(f.tick, Vec2::new(me.x, me.y));
-        let report = Report {
+        Report {
             tick: f.tick,
             vehicle: self.id as u32,
             flags: if m.is_some() {
@@ -285,9 +297,7 @@ impl<'a> VehicleProcess<'a> {
             y: pos.y,
             theta: me.theta,
             measurement: m.unwrap_or(0.0),
-        };
-        self.p.report.send(&report)?;
-        Ok(report)
+        }
     }
 
     /// The setpoint to act on after `report`.

@@ -48,9 +48,10 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, WorldError> {
     let wall = Instant::now();
     let mut w = WorldProcess::open(args, opts)?;
     let mut interrupted = false;
-    // The rows of the tick before, written once the next truth is out: the
-    // run directory's CSVs and metrics are off the path the fleet waits on
-    // (the vehicles and the coordinator work on the new tick meanwhile).
+    // Lockstep: the rows of the tick before, written once the next truth
+    // is out: the run directory's CSVs and metrics are off the path the
+    // fleet waits on (the vehicles and the coordinator work on the new
+    // tick meanwhile).
     let mut rows_due: Option<(u64, Vec<VehicleRow>)> = None;
     for tick in 0..w.sc.ticks() {
         if tick == 1 {
@@ -77,7 +78,14 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, WorldError> {
         }
         w.follow_clock(tick);
         let apply = w.commands_to_apply(tick);
-        rows_due = Some((tick, w.rows_of_tick(&apply)));
+        let rows = w.rows_of_tick(&apply);
+        if w.period.is_none() {
+            rows_due = Some((tick, rows));
+        } else {
+            // Realtime: the world has the rest of the period to itself;
+            // after the next truth the vehicles are at work.
+            w.record_tick(tick, &rows)?;
+        }
         w.world.step(&apply);
         w.readmit_reporting(tick);
     }
