@@ -272,11 +272,19 @@ fn run_watched(
     // is told it is watched, so it does not count that node as left over.
     let live = bridge.addr.clone();
     let r = run_one(dir, tag, sc, mode, |a| a.live = Some(live));
-    if let Some(mut v) = view {
-        let _ = v.kill();
-        let _ = v.wait();
-    }
+    // The bridge first: it closes its connections, and the viewer, seeing
+    // the server go, ends by itself (killed first, it would leave the
+    // bridge to log a connection reset without a closing handshake).
     bridge.stop();
+    if let Some(mut v) = view {
+        let end = std::time::Instant::now() + std::time::Duration::from_secs(3);
+        while std::time::Instant::now() < end && matches!(v.try_wait(), Ok(None)) {
+            std::thread::sleep(std::time::Duration::from_millis(10)); // sync-ok: polling a child's exit, bounded
+        }
+        if matches!(v.try_wait(), Ok(None)) {
+            crate::fleet::stop_child(&mut v, std::time::Duration::from_secs(1));
+        }
+    }
     if let Ok(f) = fleet_common::ipc::Fleet::new(&fleet) {
         f.remove_domain_if_unused();
     }
