@@ -482,6 +482,18 @@ fn bad_specs_and_options_exit_2_naming_what_is_wrong() {
             vec!["--keep", "rows"],
             "--keep rows",
         ),
+        (
+            "cpus",
+            base.to_string(),
+            vec!["--mode", "lockstep", "--cpus", "one"],
+            "--cpus",
+        ),
+        (
+            "a cpu this process may not use",
+            base.to_string(),
+            vec!["--mode", "lockstep", "--cpus", "4095"],
+            "--cpus 4095: CPU 4095 is not available",
+        ),
     ];
     for (what, text, extra, needle) in cases {
         let spec = write_spec(&dir, "bad.toml", &text);
@@ -633,6 +645,13 @@ fn a_lockstep_sweep_runs_real_fleets_and_leaves_nothing_behind() {
             .read_summary()
             .unwrap();
         assert_eq!(s.mode, "lockstep");
+        // The sweep placed its fleets once: no case probed for itself.
+        let pl = s.placement.expect("placement");
+        assert!(pl.probe.is_none(), "{pl:?}");
+        assert!(
+            pl.requested == "all" || pl.requested.parse::<usize>().is_ok(),
+            "{pl:?}"
+        );
     }
     for i in 0..10 {
         let fleet = format!("{prefix}-{i}");

@@ -14,6 +14,7 @@ mod plot;
 pub mod spec;
 pub mod stats;
 
+use crate::placement::Cpus;
 use crate::reference::{run_reference_to, Record};
 use clap::{Args, Subcommand};
 use fleet_common::control::Phase;
@@ -60,6 +61,12 @@ pub struct SweepArgs {
     /// Fleet name prefix in lockstep mode: case i runs as fleet PREFIX-i.
     #[arg(long, default_value = "sweep", value_name = "PREFIX")]
     pub fleet: String,
+    /// Lockstep mode: where the fleets run. `auto` measures once for the
+    /// whole sweep (as a run's `--cpus auto` does) and, if one core is the
+    /// faster, gives each job a core of its own; `all` leaves every fleet
+    /// unpinned; a list gives job j the j-th CPU of it (round robin).
+    #[arg(long, default_value = "auto", value_name = "auto|all|LIST")]
+    pub cpus: String,
     /// No progress line.
     #[arg(long)]
     pub quiet: bool,
@@ -215,6 +222,10 @@ fn run(a: &SweepArgs) -> Result<i32, SpecError> {
         Some(n) => n,
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
+    let cpus = match a.cpus.as_str() {
+        "" => Cpus::Auto,
+        c => Cpus::parse(c).map_err(|e| SpecError(e.to_string()))?,
+    };
     let lockstep = match a.mode.as_str() {
         "reference" | "" => None,
         "lockstep" => {
@@ -265,7 +276,11 @@ fn run(a: &SweepArgs) -> Result<i32, SpecError> {
     // Installs iceoryx2's SIGINT/SIGTERM handler (it latches the signal).
     let _ = fleet_common::ipc::termination_requested();
     let show = !a.quiet;
-    let ran = run_cases(&s, &todo, &cases_dir, keep, jobs, show, lockstep);
+    let fleets = lockstep.map(|prefix| Fleets {
+        prefix,
+        cpus: JobCpus::choose(&cpus, &todo),
+    });
+    let ran = run_cases(&s, &todo, &cases_dir, keep, jobs, show, fleets.as_ref());
     if STOP.load(Ordering::Relaxed) {
         eprintln!(
             "interrupted: {} of {} runs done; the same command resumes the sweep",
@@ -299,6 +314,68 @@ fn clean_partial(cases_dir: &Path) {
     }
 }
 
+/// A lockstep sweep's fleets: their names' prefix and where they run.
+struct Fleets<'a> {
+    prefix: &'a str,
+    cpus: JobCpus,
+}
+
+/// Where a lockstep sweep's jobs run their fleets, decided once for the
+/// sweep: a probe per case would cost a third of a second each and
+/// measure the floor while the other jobs' fleets load the cores, and
+/// every case that found one core faster would pin itself to the same
+/// first CPU as the others.
+#[derive(Debug, Clone, PartialEq)]
+enum JobCpus {
+    /// Every fleet where the system puts it.
+    Unpinned,
+    /// Job j's fleets on the j-th of these CPUs (round robin).
+    OneEach(Vec<usize>),
+}
+
+impl JobCpus {
+    fn choose(cpus: &Cpus, todo: &[&Case]) -> JobCpus {
+        let choice = match cpus {
+            Cpus::All => JobCpus::Unpinned,
+            Cpus::List(list) => JobCpus::OneEach(list.clone()),
+            Cpus::Auto => {
+                // The largest fleet of the sweep decides (a fleet too
+                // large for one core is never pinned by `auto`).
+                let n = todo.iter().map(|c| c.sc.vehicles).max().unwrap_or(0);
+                let lockstep = Some(fleet_common::process::TimeMode::Lockstep);
+                if n == 0 || !cpus.measures(lockstep, n) {
+                    JobCpus::Unpinned
+                } else {
+                    match crate::placement::measure_auto(n) {
+                        (Some(_), _) => JobCpus::OneEach(crate::placement::allowed_cpus()),
+                        (None, _) => JobCpus::Unpinned,
+                    }
+                }
+            }
+        };
+        eprintln!(
+            "sweep: fleets {} (--cpus {})",
+            match &choice {
+                JobCpus::Unpinned => "unpinned".to_string(),
+                JobCpus::OneEach(l) => format!(
+                    "each on one core: job j on cpu {} (round robin)",
+                    crate::placement::list(l)
+                ),
+            },
+            cpus.as_str()
+        );
+        choice
+    }
+
+    /// The `--cpus` of a fleet run by job `job`.
+    fn for_job(&self, job: usize) -> String {
+        match self {
+            JobCpus::OneEach(l) if !l.is_empty() => l[job % l.len()].to_string(),
+            _ => "all".into(),
+        }
+    }
+}
+
 /// What one case did.
 enum Ran {
     Done,
@@ -316,14 +393,14 @@ fn run_cases(
     keep: Keep,
     jobs: usize,
     show: bool,
-    lockstep: Option<&str>,
+    fleets: Option<&Fleets>,
 ) -> usize {
     let next = AtomicUsize::new(0);
     let (tx, rx) = std::sync::mpsc::channel::<Ran>();
     let mut prog = SweepProgress::new(show, todo.len());
     let mut finished = 0;
     std::thread::scope(|scope| {
-        for _ in 0..jobs.min(todo.len()) {
+        for job in 0..jobs.min(todo.len()) {
             let tx = tx.clone();
             let next = &next;
             scope.spawn(move || loop {
@@ -332,7 +409,8 @@ fn run_cases(
                 }
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 let Some(c) = todo.get(i) else { break };
-                let r = run_case(c, s, dir, keep, lockstep);
+                let fleet = fleets.map(|f| (f.prefix, f.cpus.for_job(job)));
+                let r = run_case(c, s, dir, keep, fleet);
                 if tx.send(r).is_err() {
                     break;
                 }
@@ -363,7 +441,8 @@ fn run_cases(
 }
 
 /// Runs one case into `dir/.tmp-<hash>` and moves it to `dir/<hash>`.
-fn run_case(c: &Case, s: &Sweep, dir: &Path, keep: Keep, lockstep: Option<&str>) -> Ran {
+/// `fleet`: lockstep, as (the fleets' name prefix, the `--cpus` to use).
+fn run_case(c: &Case, s: &Sweep, dir: &Path, keep: Keep, fleet: Option<(&str, String)>) -> Ran {
     let terrain = &s.terrains[c.terrain];
     let truth = &s.truths[c.truth];
     let tmp = dir.join(format!(".tmp-{}", c.hash));
@@ -374,11 +453,13 @@ fn run_case(c: &Case, s: &Sweep, dir: &Path, keep: Keep, lockstep: Option<&str>)
     }
     let rd = RunDir::new(&tmp);
     let wall = Instant::now();
-    let res = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match lockstep {
+    let res = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match &fleet {
         None => run_one(&c.sc, terrain, Some(truth), &tmp, keep, || {
             STOP.load(Ordering::Relaxed)
         }),
-        Some(prefix) => run_fleet(&c.sc, &tmp, keep, &format!("{prefix}-{}", c.index)),
+        Some((prefix, cpus)) => {
+            run_fleet(&c.sc, &tmp, keep, &format!("{prefix}-{}", c.index), cpus)
+        }
     }));
     let failure = match res {
         Ok(Ok(Some(summary))) => rd.write_summary(&summary).err().map(|e| e.to_string()),
@@ -468,6 +549,7 @@ fn run_fleet(
     dir: &Path,
     keep: Keep,
     fleet: &str,
+    cpus: &str,
 ) -> Result<Option<Summary>, String> {
     use crate::run::{execute, plan, Outcome};
     let file = dir.with_extension("toml");
@@ -478,6 +560,7 @@ fn run_fleet(
         mode: "lockstep".into(),
         speed: 1.0,
         fleet: fleet.to_string(),
+        cpus: cpus.to_string(),
         quiet: true,
         ..Default::default()
     };
@@ -1079,6 +1162,18 @@ fn copy_dir(src: &Path, dst: &Path) -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_lockstep_sweep_places_its_jobs_round_robin_without_probing_per_case() {
+        assert_eq!(JobCpus::choose(&Cpus::All, &[]), JobCpus::Unpinned);
+        assert_eq!(JobCpus::Unpinned.for_job(3), "all");
+        let each = JobCpus::choose(&Cpus::List(vec![2, 5]), &[]);
+        assert_eq!(each, JobCpus::OneEach(vec![2, 5]));
+        let jobs: Vec<String> = (0..5).map(|j| each.for_job(j)).collect();
+        assert_eq!(jobs, ["2", "5", "2", "5", "2"]);
+        // Nothing to run: nothing to measure.
+        assert_eq!(JobCpus::choose(&Cpus::Auto, &[]), JobCpus::Unpinned);
+    }
 
     #[test]
     fn a_run_that_never_reached_the_isocline_is_no_contact_not_failed() {
