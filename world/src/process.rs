@@ -48,29 +48,15 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, WorldError> {
     let wall = Instant::now();
     let mut w = WorldProcess::open(args, opts)?;
     let mut interrupted = false;
-    // Lockstep: the rows of the tick before, written once the next truth
-    // is out: the run directory's CSVs and metrics are off the path the
-    // fleet waits on (the vehicles and the coordinator work on the new
-    // tick meanwhile).
-    let mut rows_due: Option<(u64, Vec<VehicleRow>)> = None;
     for tick in 0..w.sc.ticks() {
         if tick == 1 {
             w.tick_loop = Some(Instant::now());
         }
         w.pulse.at_tick(tick);
-        if w.holds_at(tick) {
-            // A fault is injected before this tick: the tick before is on
-            // disk first, as a world killed during the hold would leave it.
-            if let Some((t, rows)) = rows_due.take() {
-                w.record_tick(t, &rows)?;
-            }
-        }
         w.hold_for_fault_if_due(tick)?;
         w.cpu.tick(tick);
         let frame = w.publish_truth(tick)?;
-        if let Some((t, rows)) = rows_due.take() {
-            w.record_tick(t, &rows)?;
-        }
+        w.write_rows_due()?;
         w.clear_lockstep_inputs();
         if !w.collect_commands(tick, &frame)? {
             interrupted = true;
@@ -78,20 +64,16 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, WorldError> {
         }
         w.follow_clock(tick);
         let apply = w.commands_to_apply(tick);
-        let rows = w.rows_of_tick(&apply);
-        if w.period.is_none() {
-            rows_due = Some((tick, rows));
-        } else {
+        w.rows_due = Some((tick, w.rows_of_tick(&apply)));
+        if !matches!(w.mode, TimeMode::Lockstep) {
             // Realtime: the world has the rest of the period to itself;
             // after the next truth the vehicles are at work.
-            w.record_tick(tick, &rows)?;
+            w.write_rows_due()?;
         }
         w.world.step(&apply);
         w.readmit_reporting(tick);
     }
-    if let Some((t, rows)) = rows_due.take() {
-        w.record_tick(t, &rows)?;
-    }
+    w.write_rows_due()?;
     w.cpu.stop();
     w.stop_fleet()?;
     w.finish(wall, interrupted)
@@ -143,6 +125,11 @@ struct WorldProcess<'a> {
     next_tick_at: Instant,
     cpu: process::CpuMeter,
     tick_loop: Option<Instant>,
+    /// Lockstep: the rows of the tick before, written once the next truth
+    /// is out, so that the run directory's CSVs and metrics are off the
+    /// path the fleet waits on (the vehicles and the coordinator work on
+    /// the new tick meanwhile).
+    rows_due: Option<(u64, Vec<VehicleRow>)>,
 }
 
 impl<'a> WorldProcess<'a> {
@@ -210,6 +197,7 @@ impl<'a> WorldProcess<'a> {
             next_tick_at: Instant::now(),
             cpu: process::CpuMeter::default(),
             tick_loop: None,
+            rows_due: None,
             sc,
         };
         w.refresh_alive();
@@ -260,18 +248,17 @@ impl<'a> WorldProcess<'a> {
         }
     }
 
-    /// Whether the world holds for a fault before tick `tick`.
-    fn holds_at(&self, tick: u64) -> bool {
-        matches!(self.mode, TimeMode::Lockstep) && self.opts.hold_ticks.contains(&tick)
-    }
-
-    /// Lockstep, before a fault's tick: hold until the launcher injected it.
+    /// Lockstep, before a fault's tick: hold until the launcher injected it
+    /// (the tick before on disk first, as a world killed during the hold
+    /// would leave it).
     fn hold_for_fault_if_due(&mut self, tick: u64) -> Result<(), WorldError> {
-        if self.holds_at(tick) {
-            let index = self.opts.hold_ticks.iter().position(|&t| t == tick);
-            self.hold_for_fault(tick, index.unwrap_or(0) as u32)?;
-            self.refresh_alive();
-            self.held_at = Some(tick);
+        if let Some(index) = self.opts.hold_ticks.iter().position(|&t| t == tick) {
+            if matches!(self.mode, TimeMode::Lockstep) {
+                self.write_rows_due()?;
+                self.hold_for_fault(tick, index as u32)?;
+                self.refresh_alive();
+                self.held_at = Some(tick);
+            }
         }
         Ok(())
     }
@@ -570,13 +557,16 @@ impl<'a> WorldProcess<'a> {
             .collect()
     }
 
-    /// Writes tick `tick`'s rows (and the coordinator's status of that
-    /// tick, the newest the world has) into the run directory, flushes the
+    /// Writes the rows due (and the coordinator's status of their tick,
+    /// the newest the world has) into the run directory, flushes the
     /// recording.
-    fn record_tick(&mut self, tick: u64, rows: &[VehicleRow]) -> Result<(), WorldError> {
-        let frow = formation_row(&self.status_of, tick, self.mode, rows);
+    fn write_rows_due(&mut self) -> Result<(), WorldError> {
+        let Some((tick, rows)) = self.rows_due.take() else {
+            return Ok(());
+        };
+        let frow = formation_row(&self.status_of, tick, self.mode, &rows);
         self.rec
-            .tick(tick, rows, &frow)
+            .tick(tick, &rows, &frow)
             .map_err(WorldError::RunDir)?;
         if let Some(b) = &mut self.p.bus {
             b.flush()?;
