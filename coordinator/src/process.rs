@@ -407,19 +407,15 @@ impl<'a> CoordinatorProcess<'a> {
         // first few would start the fleet with a polygon of two or three
         // and the rest flying in as joiners.
         let starting = realtime && self.last_done.is_none() && !self.need_resume;
-        let timed_out = if starting {
-            first.elapsed() > FIRST_REPORTS_DEADLINE
-        } else {
-            first.elapsed() > self.mode.report_wait(self.sc.dt) || newer_begun
-        };
-        if complete || timed_out {
-            return Ok(Some(got));
-        }
         let report_wait = if starting {
             FIRST_REPORTS_DEADLINE
         } else {
             self.mode.report_wait(self.sc.dt)
         };
+        let timed_out = first.elapsed() > report_wait || (newer_begun && !starting);
+        if complete || timed_out {
+            return Ok(Some(got));
+        }
         let left = report_wait.saturating_sub(first.elapsed());
         let slice = left.min(process::LIVENESS_SLICE);
         let woken = if realtime {
