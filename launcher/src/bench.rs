@@ -277,12 +277,8 @@ fn run_watched(
     // bridge to log a connection reset without a closing handshake).
     bridge.stop();
     if let Some(mut v) = view {
-        let end = std::time::Instant::now() + std::time::Duration::from_secs(3);
-        while std::time::Instant::now() < end && matches!(v.try_wait(), Ok(None)) {
-            std::thread::sleep(std::time::Duration::from_millis(10)); // sync-ok: polling a child's exit, bounded
-        }
-        if matches!(v.try_wait(), Ok(None)) {
-            crate::fleet::stop_child(&mut v, std::time::Duration::from_secs(1));
+        if !crate::fleet::wait_child(&mut v, Duration::from_secs(3)) {
+            crate::fleet::stop_child(&mut v, Duration::from_secs(1));
         }
     }
     if let Ok(f) = fleet_common::ipc::Fleet::new(&fleet) {
@@ -336,13 +332,13 @@ fn live_cost(dir: &Path, duration: f64, rt_secs: f64, pairs: usize) -> Result<()
     line(
         "realtime_latency_p99_us_viewed",
         Some(5),
-        median(&viewed),
+        crate::sweep::stats::quantile(&viewed, 0.5),
         "us",
     );
     line(
         "realtime_latency_p99_viewed_over_plain",
         Some(5),
-        median(&ratios),
+        crate::sweep::stats::quantile(&ratios, 0.5),
         "ratio",
     );
     line(
@@ -358,17 +354,6 @@ fn live_cost(dir: &Path, duration: f64, rt_secs: f64, pairs: usize) -> Result<()
         "ratio",
     );
     Ok(())
-}
-
-/// The median of sorted values (the mean of the middle two for an even
-/// count).
-fn median(sorted: &[f64]) -> f64 {
-    let n = sorted.len();
-    if n % 2 == 1 {
-        sorted[n / 2]
-    } else {
-        (sorted[n / 2 - 1] + sorted[n / 2]) / 2.0
-    }
 }
 
 /// Three alternated pairs of runs (the machine is shared: a pair's two

@@ -207,18 +207,28 @@ pub fn reap(procs: &mut [Proc]) {
     }
 }
 
-/// SIGTERM, up to `grace` to exit, then SIGKILL; reaped either way.
-pub fn stop_child(child: &mut Child, grace: Duration) {
-    terminate(child);
+/// Waits up to `grace` for `child` to end by itself (reaped if it did);
+/// whether it did.
+pub fn wait_child(child: &mut Child, grace: Duration) -> bool {
     let end = Instant::now() + grace;
-    while Instant::now() < end {
+    loop {
         if let Ok(Some(_)) = child.try_wait() {
-            return;
+            return true;
+        }
+        if Instant::now() >= end {
+            return false;
         }
         std::thread::sleep(Duration::from_millis(5)); // sync-ok: polling a child's exit, bounded by `grace`
     }
-    let _ = child.kill();
-    let _ = child.wait();
+}
+
+/// SIGTERM, up to `grace` to exit, then SIGKILL; reaped either way.
+pub fn stop_child(child: &mut Child, grace: Duration) {
+    terminate(child);
+    if !wait_child(child, grace) {
+        let _ = child.kill();
+        let _ = child.wait();
+    }
 }
 
 /// Waits up to `grace` for every process to end by itself, recording exit
