@@ -14,8 +14,8 @@
 //! on one core, a few hundred ticks each, and pins the fleet to one core
 //! only when that floor is at least [`ONE_CORE_MARGIN`] times faster (the
 //! fleet's own work, which one core serialises, takes back part of the
-//! floor's gain: on the first VM the fleet's gain was 0.92 of it). Larger fleets, whose vehicles' work done side by
-//! side outweighs the wake-ups (one core ran N = 16 at 0.95× and N = 32
+//! floor's gain: on the first VM the fleet's gain was 0.92 of it). Larger
+//! fleets, whose vehicles' work done side by side outweighs the wake-ups (one core ran N = 16 at 0.95× and N = 32
 //! at 0.71× even on the first VM), a realtime fleet (woken by the clock,
 //! where pinning did not lower the latency) and the one-process reference
 //! loop run where the system puts them. The summary's `placement` records

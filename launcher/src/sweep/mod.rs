@@ -276,9 +276,17 @@ fn run(a: &SweepArgs) -> Result<i32, SpecError> {
     // Installs iceoryx2's SIGINT/SIGTERM handler (it latches the signal).
     let _ = fleet_common::ipc::termination_requested();
     let show = !a.quiet;
-    let fleets = lockstep.map(|prefix| Fleets {
-        prefix,
-        cpus: JobCpus::choose(&cpus, &todo),
+    let fleets = lockstep.map(|prefix| {
+        let placed = JobCpus::choose(&cpus, &todo);
+        eprintln!(
+            "sweep: fleets {} (--cpus {})",
+            placed.describe(),
+            cpus.as_str()
+        );
+        Fleets {
+            prefix,
+            cpus: placed,
+        }
     });
     let ran = run_cases(&s, &todo, &cases_dir, keep, jobs, show, fleets.as_ref());
     if STOP.load(Ordering::Relaxed) {
@@ -335,7 +343,7 @@ enum JobCpus {
 
 impl JobCpus {
     fn choose(cpus: &Cpus, todo: &[&Case]) -> JobCpus {
-        let choice = match cpus {
+        match cpus {
             Cpus::All => JobCpus::Unpinned,
             Cpus::List(list) => JobCpus::OneEach(list.clone()),
             Cpus::Auto => {
@@ -352,19 +360,18 @@ impl JobCpus {
                     }
                 }
             }
-        };
-        eprintln!(
-            "sweep: fleets {} (--cpus {})",
-            match &choice {
-                JobCpus::Unpinned => "unpinned".to_string(),
-                JobCpus::OneEach(l) => format!(
-                    "each on one core: job j on cpu {} (round robin)",
-                    crate::placement::list(l)
-                ),
-            },
-            cpus.as_str()
-        );
-        choice
+        }
+    }
+
+    /// What the sweep says of its choice.
+    fn describe(&self) -> String {
+        match self {
+            JobCpus::Unpinned => "unpinned".to_string(),
+            JobCpus::OneEach(l) => format!(
+                "each on one core: job j on cpu {} (round robin)",
+                crate::placement::list(l)
+            ),
+        }
     }
 
     /// The `--cpus` of a fleet run by job `job`.
