@@ -700,31 +700,23 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
     /// [`Self::wait`] for a reader that expects the rest of a batch right
     /// behind what it has (lockstep: the other vehicles' reports, sent
     /// microseconds after the first): for up to `spin` it gives its core
-    /// away (`sched_yield`) and looks for a notification without sleeping,
-    /// and only then sleeps as [`Self::wait`] does. On a shared core the
-    /// yield runs the senders at once; on another core it saves the
-    /// sleep and the wake-up, which on some hosts cost tens of
-    /// microseconds each.
+    /// away (`sched_yield`) and looks for a sample without sleeping, and
+    /// only then sleeps as [`Self::wait`] does. On a shared core the yield
+    /// runs the senders at once; on another core it saves the sleep and
+    /// the wake-up, which on some hosts cost tens of microseconds each. It
+    /// looks at the subscriber's queue in shared memory rather than at
+    /// the listener: a listener's `try_wait` is two syscalls per look.
     pub fn wait_spinning(&self, spin: Duration, timeout: Duration) -> Result<bool, WaitError> {
-        let Some(listener) = &self.listener else {
+        if self.listener.is_none() {
             return self.wait(timeout);
-        };
+        }
         let start = std::time::Instant::now();
         while start.elapsed() < spin.min(timeout) {
-            match listener.try_wait(|_| {}) {
-                Ok(n) if n > 0 => {
-                    if self.linked {
-                        self.await_relayed_sample();
-                    }
-                    return Ok(true);
-                }
-                Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {}
-                Err(cause) => {
-                    return Err(WaitError {
-                        service: self.name,
-                        cause,
-                    })
-                }
+            // The samples themselves, in shared memory: no syscall per
+            // look. Their notifications stay queued; the next `wait`
+            // takes them in one go.
+            if self.subscriber.has_samples().unwrap_or(true) {
+                return Ok(true);
             }
             std::thread::yield_now();
         }

@@ -77,17 +77,21 @@ pub enum Sub {
         #[arg(long)]
         fleet: String,
     },
-    /// A peer of the bench's empty-fleet floor measurement.
+    /// A peer of the bench's empty-fleet floor measurement, or with
+    /// `--role world` the whole floor for `--ticks` ticks (its ticks/s on
+    /// stdout; for profiling the floor by itself).
     #[command(hide = true)]
     BenchSkeleton {
-        #[arg(long)]
+        #[arg(long, default_value = "")]
         fleet: String,
         #[arg(long)]
         role: String,
-        #[arg(long)]
+        #[arg(long, default_value_t = 0)]
         id: usize,
         #[arg(long)]
         n: usize,
+        #[arg(long, default_value_t = 4000)]
+        ticks: u64,
     },
 }
 

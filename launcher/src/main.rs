@@ -50,9 +50,21 @@ fn main() {
             quick, check, &spec, &net, &link,
         )),
         Some(Sub::BenchEcho { fleet }) => std::process::exit(fleet_launcher::bench::echo(&fleet)),
-        Some(Sub::BenchSkeleton { fleet, role, id, n }) => {
-            std::process::exit(fleet_launcher::skeleton::peer(&fleet, &role, id, n))
+        Some(Sub::BenchSkeleton { role, n, ticks, .. }) if role == "world" => {
+            match fleet_launcher::skeleton::run(n, ticks) {
+                Ok(t) => {
+                    println!("{t:.0} ticks/s");
+                    std::process::exit(0);
+                }
+                Err(e) => {
+                    eprintln!("bench-skeleton: {e}");
+                    std::process::exit(1);
+                }
+            }
         }
+        Some(Sub::BenchSkeleton {
+            fleet, role, id, n, ..
+        }) => std::process::exit(fleet_launcher::skeleton::peer(&fleet, &role, id, n)),
         Some(Sub::Compare(c)) => match fleet_launcher::compare::run(&c) {
             Ok(_) => std::process::exit(0),
             Err(e) => {
