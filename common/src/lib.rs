@@ -4,6 +4,7 @@
 
 pub mod comms;
 pub mod control;
+pub mod decimal;
 pub mod gate;
 pub mod geom;
 pub mod ipc;

@@ -15,6 +15,7 @@
 //! formatting, so they hold exactly the f64 values of the simulation, and
 //! the same ticks give byte-identical files whichever process writes them.
 
+use crate::decimal::{push_f64, push_opt, push_u64};
 use crate::scenario::Scenario;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -213,6 +214,7 @@ impl RunDir {
             formation: open(FORMATION, 1 << 18, FORMATION_HEADER)?,
             dir: self.clone(),
             ticks: 0,
+            line: Vec::new(),
         })
     }
 
@@ -513,10 +515,8 @@ pub struct CsvWriters {
     /// leaves the ticks before it on disk.
     ticks: u64,
     lat_lon: Option<LatLon>,
-}
-
-fn opt(x: Option<f64>) -> String {
-    x.map(|v| v.to_string()).unwrap_or_default()
+    /// The rows of one call, built before they are written.
+    line: Vec<u8>,
 }
 
 impl CsvWriters {
@@ -529,52 +529,66 @@ impl CsvWriters {
 
     /// One row per vehicle at time `t`.
     pub fn vehicles(&mut self, t: f64, rows: &[VehicleRow]) -> Result<(), RunDirError> {
+        let line = &mut self.line;
+        line.clear();
         for r in rows {
-            write!(
-                self.vehicles,
-                "{},{},{},{},{},{},{},{},{},{}",
-                t,
-                r.id,
-                r.x,
-                r.y,
-                r.theta,
-                r.v,
-                r.omega,
-                opt(r.measured),
-                opt(r.true_value),
-                r.alive as u8
-            )
-            .map_err(self.err(VEHICLES))?;
-            match self.lat_lon.as_ref().map(|f| f(r.x, r.y)) {
-                None => writeln!(self.vehicles),
-                Some(Some((lat, lon))) => writeln!(self.vehicles, ",{lat},{lon}"),
-                Some(None) => writeln!(self.vehicles, ",,"),
+            push_f64(line, t);
+            line.push(b',');
+            push_u64(line, r.id as u64);
+            line.push(b',');
+            for x in [r.x, r.y, r.theta, r.v, r.omega] {
+                push_f64(line, x);
+                line.push(b',');
             }
-            .map_err(self.err(VEHICLES))?;
+            push_opt(line, r.measured);
+            line.push(b',');
+            push_opt(line, r.true_value);
+            line.push(b',');
+            push_u64(line, u64::from(r.alive));
+            match self.lat_lon.as_ref().map(|f| f(r.x, r.y)) {
+                None => {}
+                Some(Some((lat, lon))) => {
+                    line.push(b',');
+                    push_f64(line, lat);
+                    line.push(b',');
+                    push_f64(line, lon);
+                }
+                Some(None) => line.extend_from_slice(b",,"),
+            }
+            line.push(b'\n');
         }
-        Ok(())
+        self.vehicles
+            .write_all(&self.line)
+            .map_err(self.err(VEHICLES))
     }
 
     /// The formation's row at time `t`.
     pub fn formation(&mut self, r: &FormationRecord) -> Result<(), RunDirError> {
-        writeln!(
-            self.formation,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        let line = &mut self.line;
+        line.clear();
+        for x in [
             r.t,
             r.centroid.0,
             r.centroid.1,
             r.desired_centre.0,
             r.desired_centre.1,
-            r.phase,
-            r.active,
-            r.isocline_found as u8,
-            r.distance,
-            r.level_error,
-            r.radius_error,
-            r.angle_error,
-            r.joining
-        )
-        .map_err(self.err(FORMATION))?;
+        ] {
+            push_f64(line, x);
+            line.push(b',');
+        }
+        for k in [r.phase.into(), r.active as u64, r.isocline_found.into()] {
+            push_u64(line, k);
+            line.push(b',');
+        }
+        for x in [r.distance, r.level_error, r.radius_error, r.angle_error] {
+            push_f64(line, x);
+            line.push(b',');
+        }
+        push_u64(line, r.joining as u64);
+        line.push(b'\n');
+        self.formation
+            .write_all(&self.line)
+            .map_err(self.err(FORMATION))?;
         self.ticks += 1;
         if self.ticks.is_multiple_of(Self::FLUSH_TICKS) {
             self.flush()?;

@@ -105,21 +105,36 @@ fn floor_at(n: usize, s: &Summary, ticks: u64) -> Result<f64, BenchError> {
     with_cpus(pin.as_deref(), || crate::skeleton::run(n, ticks)).map_err(BenchError::Spawn)?
 }
 
+/// Runs per placement in [`lockstep_placements`], each with its floor.
+const PLACEMENT_PAIRS: usize = 3;
+
 /// Lockstep at each placement for N = 5 and 32: ticks/s, the floor at the
-/// same placement, their ratio, and wake-ups per tick (every process
+/// same placement, their ratio (the median of [`PLACEMENT_PAIRS`] pairs,
+/// with the least and greatest), and wake-ups per tick (every process
 /// together, and the world's and coordinator's own).
 fn lockstep_placements(dir: &Path, duration: f64, quick: bool) -> Result<(), BenchError> {
     let mut n5 = std::collections::BTreeMap::new();
     for n in [5usize, 32] {
         let sc = scenario(n, duration);
         for (name, cpus) in placements() {
-            let tag = format!("place-{name}-{n}");
-            let s = run_one(dir, &tag, &sc, "lockstep", |a| a.cpus = cpus.as_str())?;
-            let lt = s.ticks_per_s.unwrap_or(0.0);
-            let floor = floor_at(n, &s, if quick { 1000 } else { 4000 })?;
+            // Each run followed by its floor, three times: the pair with
+            // the median ratio (one pair's ratio swings by a fifth here).
+            let mut pairs = Vec::new();
+            for round in 0..PLACEMENT_PAIRS {
+                let tag = format!("place-{name}-{n}-{round}");
+                let s = run_one(dir, &tag, &sc, "lockstep", |a| a.cpus = cpus.as_str())?;
+                let floor = floor_at(n, &s, if quick { 1000 } else { 4000 })?;
+                pairs.push((rate(&s) / floor, floor, s));
+            }
+            pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let (least, most) = (pairs[0].0, pairs[pairs.len() - 1].0);
+            let (_, floor, s) = pairs.swap_remove(pairs.len() / 2);
+            let lt = rate(&s);
             line_at("lockstep_ticks_per_s", n, name, lt, "ticks/s");
             line_at("lockstep_floor_ticks_per_s", n, name, floor, "ticks/s");
             line_at("lockstep_over_floor", n, name, lt / floor, "ratio");
+            line_at("lockstep_over_floor_min", n, name, least, "ratio");
+            line_at("lockstep_over_floor_max", n, name, most, "ratio");
             if let Some(p) = s.placement.as_ref().and_then(|p| p.probe) {
                 // What `auto` measured before it chose, and the choice.
                 let (one, unpinned) = (p.one_core_floor_ticks_per_s, p.unpinned_floor_ticks_per_s);
