@@ -177,6 +177,11 @@ pub fn peer(fleet_name: &str, role: &str, id: usize, n: usize) -> i32 {
 /// returns ticks per second over ticks 1.. (tick 0 waits for everyone to
 /// connect).
 pub fn run(n: usize, ticks: u64) -> Result<f64, BenchError> {
+    if !(1..=fleet_common::scenario::MAX_VEHICLES).contains(&n) || ticks < 2 {
+        return Err(BenchError::Peer(
+            "the floor needs 1 to 64 vehicles and at least 2 ticks",
+        ));
+    }
     let fleet_name = format!("bench-skel-{}", std::process::id());
     let fleet = Fleet::new(&fleet_name).map_err(err)?;
     let node = fleet.node("world").map_err(err)?;
