@@ -10,11 +10,13 @@
 //! the same round trips were 2.5 and 8.8 µs, and one core ran N = 5 at
 //! 0.79× unpinned. So `auto` measures before it chooses: for a lockstep
 //! fleet of up to [`ONE_CORE_UP_TO`] vehicles it runs the empty-fleet
-//! floor (the same hops with no work, [`crate::skeleton`]) unpinned and
-//! on one core, a few hundred ticks each, and pins the fleet to one core
-//! only when that floor is at least [`ONE_CORE_MARGIN`] times faster (the
-//! fleet's own work, which one core serialises, takes back part of the
-//! floor's gain: on the first VM the fleet's gain was 0.92 of it). Larger
+//! floor (the same hops with no work, [`crate::skeleton`]) on one core
+//! and unpinned, one empty fleet moved between the two, a few hundred
+//! ticks at a time, three times each in turn, and pins the fleet to one
+//! core only when the median one-core floor is at least
+//! [`ONE_CORE_MARGIN`] times faster (the fleet's own work, which one core
+//! serialises, takes back part of the floor's gain: on the first VM the
+//! fleet's gain was 0.92 of it). Larger
 //! fleets, whose vehicles' work done side by side outweighs the wake-ups (one core ran N = 16 at 0.95× and N = 32
 //! at 0.71× even on the first VM), a realtime fleet (woken by the clock,
 //! where pinning did not lower the latency) and the one-process reference
@@ -24,7 +26,6 @@
 //! launcher applies the choice to itself while the fleet runs; every
 //! process it starts inherits it.
 
-use crate::bench::BenchError;
 use crate::cli::UsageError;
 use fleet_common::process::TimeMode;
 use fleet_common::rundir::PlacementProbe;
@@ -38,6 +39,10 @@ pub const ONE_CORE_MARGIN: f64 = 1.1;
 /// Ticks of each floor measurement `auto` makes (after the first, which
 /// waits for the peers to connect).
 const PROBE_TICKS: u64 = 300;
+
+/// How many times `auto` measures each placement's floor (odd: the
+/// median is one of the measurements).
+const PROBE_PAIRS: usize = 3;
 
 /// What `--cpus` asked for.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -149,33 +154,40 @@ pub fn prefers_one_core(probe: &PlacementProbe) -> bool {
 }
 
 /// `auto` for a lockstep fleet of `vehicles`: measures the empty-fleet
-/// floor unpinned and on the first allowed CPU (twice each, alternated,
-/// keeping the better of each pair, so one noisy moment does not decide)
-/// and returns the placement to use with what was measured. A floor that
+/// floor on the first allowed CPU and unpinned, [`PROBE_PAIRS`] times
+/// each, alternated, on one empty fleet moved between the two, and keeps
+/// the median of each, so that neither one noisy moment nor one lucky
+/// one decides (with the best of two fresh floors each, a busy 2-core
+/// host once pinned a fleet that then ran at half the unpinned rate).
+/// Returns the placement to use with what was measured. A floor that
 /// cannot be measured leaves the fleet unpinned.
 pub fn measure_auto(vehicles: usize) -> (Option<Vec<usize>>, Option<PlacementProbe>) {
     let Some(&first) = allowed_cpus().first() else {
         return (None, None);
     };
     let one = [first];
-    let mut probe = PlacementProbe::default();
-    for _ in 0..2 {
-        let pinned = with_cpus(Some(&one), || crate::skeleton::run(vehicles, PROBE_TICKS))
-            .map_err(BenchError::Spawn)
-            .and_then(|r| r);
-        match (pinned, crate::skeleton::run(vehicles, PROBE_TICKS)) {
-            (Ok(p), Ok(u)) => {
-                probe.one_core_floor_ticks_per_s = probe.one_core_floor_ticks_per_s.max(p);
-                probe.unpinned_floor_ticks_per_s = probe.unpinned_floor_ticks_per_s.max(u);
-            }
-            (Err(e), _) | (_, Err(e)) => {
-                tracing::warn!(
-                    "--cpus auto: cannot measure the floor ({e}); leaving the fleet unpinned"
-                );
-                return (None, None);
-            }
+    // One empty fleet, moved between the placements: starting its
+    // processes costs several times the ticks measured.
+    let placements: Vec<Option<&[usize]>> = (0..PROBE_PAIRS)
+        .flat_map(|_| [Some(&one[..]), None])
+        .collect();
+    let floors = match crate::skeleton::run_phases(vehicles, PROBE_TICKS, &placements) {
+        Ok(f) => f,
+        Err(e) => {
+            tracing::warn!(
+                "--cpus auto: cannot measure the floor ({e}); leaving the fleet unpinned"
+            );
+            return (None, None);
         }
-    }
+    };
+    let (mut pinned_floors, mut unpinned_floors): (Vec<f64>, Vec<f64>) = (
+        floors.iter().step_by(2).copied().collect(),
+        floors.iter().skip(1).step_by(2).copied().collect(),
+    );
+    let probe = PlacementProbe {
+        one_core_floor_ticks_per_s: median(&mut pinned_floors),
+        unpinned_floor_ticks_per_s: median(&mut unpinned_floors),
+    };
     let cpus = prefers_one_core(&probe).then(|| one.to_vec());
     tracing::info!(
         "--cpus auto: empty-fleet floor {:.0} ticks/s on cpu {first}, {:.0} unpinned: {}",
@@ -184,6 +196,12 @@ pub fn measure_auto(vehicles: usize) -> (Option<Vec<usize>>, Option<PlacementPro
         describe(cpus.as_deref())
     );
     (cpus, Some(probe))
+}
+
+/// The median of `v` (not empty; NaN-free: floors are finite rates).
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
 }
 
 /// The CPUs this thread may run on.
@@ -203,13 +221,21 @@ pub fn allowed_cpus() -> Vec<usize> {
 }
 
 fn set_affinity(cpus: &[usize]) -> std::io::Result<()> {
+    set_affinity_of(0, cpus)
+}
+
+/// Puts the thread `tid` (0: this one; a child's pid: its main thread) on
+/// `cpus`.
+pub fn set_affinity_of(tid: u32, cpus: &[usize]) -> std::io::Result<()> {
     // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET writes within it.
     let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
     for &c in cpus {
         unsafe { libc::CPU_SET(c, &mut set) };
     }
+    let tid =
+        libc::pid_t::try_from(tid).map_err(|_| std::io::Error::from_raw_os_error(libc::ESRCH))?;
     // SAFETY: sched_setaffinity reads the set of the size we give.
-    let rc = unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) };
+    let rc = unsafe { libc::sched_setaffinity(tid, std::mem::size_of::<libc::cpu_set_t>(), &set) };
     if rc == 0 {
         Ok(())
     } else {
@@ -298,6 +324,10 @@ mod tests {
         // Within the margin the system's own placement is kept.
         assert!(!prefers_one_core(&p(10_500.0, 10_000.0)));
         assert!(prefers_one_core(&p(11_000.0, 10_000.0)));
+        // The probe keeps the median of its three measurements: one noisy
+        // measurement, high or low, does not move it.
+        assert_eq!(median(&mut [4_100.0, 9_900.0, 4_000.0]), 4_100.0);
+        assert_eq!(median(&mut [2_600.0, 5_100.0, 5_000.0]), 5_000.0);
     }
 
     #[test]

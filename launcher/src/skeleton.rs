@@ -177,6 +177,22 @@ pub fn peer(fleet_name: &str, role: &str, id: usize, n: usize) -> i32 {
 /// returns ticks per second over ticks 1.. (tick 0 waits for everyone to
 /// connect).
 pub fn run(n: usize, ticks: u64) -> Result<f64, BenchError> {
+    Ok(run_phases(n, ticks, &[None])?[0])
+}
+
+/// Ticks an empty fleet runs after it moves to another placement before
+/// its rate is measured (the moved processes settle on their new CPUs).
+const SETTLE_TICKS: u64 = 30;
+
+/// [`run`] with one fleet moved between placements: for each entry of
+/// `placements` it puts this thread and every peer on those CPUs (`None`:
+/// the CPUs this thread had when called), lets [`SETTLE_TICKS`] pass and
+/// measures `ticks` ticks. Returns the rate of each phase, in order.
+pub fn run_phases(
+    n: usize,
+    ticks: u64,
+    placements: &[Option<&[usize]>],
+) -> Result<Vec<f64>, BenchError> {
     if !(1..=fleet_common::scenario::MAX_VEHICLES).contains(&n) || ticks < 2 {
         return Err(BenchError::Peer(
             "the floor needs 1 to 64 vehicles and at least 2 ticks",
@@ -200,44 +216,68 @@ pub fn run(n: usize, ticks: u64) -> Result<f64, BenchError> {
     for i in 0..n {
         peers.push(spawn("vehicle", i)?);
     }
-    let result = (|| -> Result<f64, BenchError> {
-        let mut start = Instant::now();
-        for t in 0..ticks {
-            if t == 1 {
-                start = Instant::now();
-            }
-            truth.send(&t).map_err(err)?;
-            let mut mask = 0u64;
-            let begun = Instant::now();
-            while mask.count_ones() as usize != n {
-                command
-                    .drain(|v, _| {
-                        if v >> 8 == t {
-                            mask |= 1 << (v & 0xFF);
-                        }
-                    })
-                    .map_err(err)?;
-                if mask.count_ones() as usize == n {
-                    break;
-                }
-                if !command.wait(Duration::from_millis(20)).map_err(err)? {
-                    // A peer that is gone will never answer.
-                    if peers
-                        .iter_mut()
-                        .any(|p| p.try_wait().ok().flatten().is_some())
-                    {
-                        return Err(BenchError::Peer("a peer exited"));
+    let home = crate::placement::allowed_cpus();
+    // One tick: the truth out, every vehicle's command back.
+    let mut tick = |t: u64, peers: &mut Vec<std::process::Child>| -> Result<(), BenchError> {
+        truth.send(&t).map_err(err)?;
+        let mut mask = 0u64;
+        let begun = Instant::now();
+        while mask.count_ones() as usize != n {
+            command
+                .drain(|v, _| {
+                    if v >> 8 == t {
+                        mask |= 1 << (v & 0xFF);
                     }
-                    // Peers still connecting (tick 0): say it again.
-                    truth.send(&t).map_err(err)?;
+                })
+                .map_err(err)?;
+            if mask.count_ones() as usize == n {
+                break;
+            }
+            if !command.wait(Duration::from_millis(20)).map_err(err)? {
+                // A peer that is gone will never answer.
+                if peers
+                    .iter_mut()
+                    .any(|p| p.try_wait().ok().flatten().is_some())
+                {
+                    return Err(BenchError::Peer("a peer exited"));
                 }
-                if begun.elapsed() > SILENCE {
-                    return Err(BenchError::Stalled(t));
-                }
+                // Peers still connecting (tick 0): say it again.
+                truth.send(&t).map_err(err)?;
+            }
+            if begun.elapsed() > SILENCE {
+                return Err(BenchError::Stalled(t));
             }
         }
-        Ok((ticks - 1) as f64 / start.elapsed().as_secs_f64())
+        Ok(())
+    };
+    let result = (|| -> Result<Vec<f64>, BenchError> {
+        let mut rates = Vec::with_capacity(placements.len());
+        // Each phase's clock starts after tick 0 (everyone connecting) or
+        // after the settling ticks that follow a move.
+        let mut start = Instant::now();
+        let mut t = 0u64;
+        for (p, cpus) in placements.iter().enumerate() {
+            if p > 0 || cpus.is_some() {
+                let cpus = cpus.unwrap_or(&home);
+                crate::placement::set_affinity_of(0, cpus).map_err(BenchError::Spawn)?;
+                for peer in &peers {
+                    crate::placement::set_affinity_of(peer.id(), cpus)
+                        .map_err(BenchError::Spawn)?;
+                }
+            }
+            let settle = if p == 0 { 1 } else { SETTLE_TICKS };
+            for k in 0..settle + ticks {
+                if k == settle {
+                    start = Instant::now();
+                }
+                tick(t, &mut peers)?;
+                t += 1;
+            }
+            rates.push(ticks as f64 / start.elapsed().as_secs_f64());
+        }
+        Ok(rates)
     })();
+    let _ = crate::placement::set_affinity_of(0, &home);
     let _ = truth.send(&STOP);
     for mut p in peers {
         let deadline = Instant::now() + Duration::from_secs(5);
