@@ -16,11 +16,11 @@
 //! core only when the median one-core floor is at least
 //! [`ONE_CORE_MARGIN`] times faster (the fleet's own work, which one core
 //! serialises, takes back part of the floor's gain: on the first VM the
-//! fleet's gain was 0.92 of it). Larger
-//! fleets, whose vehicles' work done side by side outweighs the wake-ups (one core ran N = 16 at 0.95× and N = 32
-//! at 0.71× even on the first VM), a realtime fleet (woken by the clock,
-//! where pinning did not lower the latency) and the one-process reference
-//! loop run where the system puts them. The summary's `placement` records
+//! fleet's gain was 0.92 of it). Larger fleets, whose vehicles' work
+//! done side by side outweighs the wake-ups (one core ran N = 16 at 0.95×
+//! and N = 32 at 0.71× even on the first VM), a realtime fleet (woken by
+//! the clock, where pinning did not lower the latency) and the
+//! one-process reference loop run where the system puts them. The summary's `placement` records
 //! the choice and what was measured; `./launch.sh bench` measures every
 //! placement side by side, and `--cpus` overrides the choice. The
 //! launcher applies the choice to itself while the fleet runs; every
@@ -198,10 +198,10 @@ pub fn measure_auto(vehicles: usize) -> (Option<Vec<usize>>, Option<PlacementPro
     (cpus, Some(probe))
 }
 
-/// The median of `v` (not empty; NaN-free: floors are finite rates).
+/// The median of `v` (not empty).
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    crate::sweep::stats::quantile(v, 0.5)
 }
 
 /// The CPUs this thread may run on.
