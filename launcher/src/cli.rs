@@ -1,6 +1,7 @@
 //! The launcher's command line (docs/architecture.md, "Command line contract")
 //! and how it resolves into one validated scenario.
 
+use clap::builder::NonEmptyStringValueParser;
 use clap::{Args, Parser, Subcommand};
 use fleet_common::scenario::{Scenario, ScenarioError, Strategy, TerrainKind, BUILTIN_NAMES};
 use std::path::{Path, PathBuf};
@@ -184,16 +185,16 @@ pub struct RunArgs {
     /// The hosts' network with --hosts: `netns` (a network namespace per
     /// host, veth links to the world's host), `loopback` (one network,
     /// separate iceoryx2 domains) or `auto` (netns where it can be set up).
-    #[arg(long, default_value = "auto", value_name = "auto|netns|loopback")]
+    #[arg(long, default_value = "auto", value_name = "auto|netns|loopback", value_parser = NonEmptyStringValueParser::new())]
     pub net: String,
     /// The link tunnel with --hosts: `isofl` (tools/link-tunnel, upstream's
     /// engine discovering on a timer) or `upstream` (iox2-link-tunnel-zenoh).
-    #[arg(long, default_value = "isofl", value_name = "isofl|upstream")]
+    #[arg(long, default_value = "isofl", value_name = "isofl|upstream", value_parser = NonEmptyStringValueParser::new())]
     pub link: String,
     /// Where the fleet's processes run: `auto` (one core for a lockstep
     /// fleet, whose ticks are a serial chain of hand-offs; unpinned
     /// otherwise), `all` (unpinned) or a list of CPUs such as `0` or `0,2-3`.
-    #[arg(long, default_value = "auto", value_name = "auto|all|LIST")]
+    #[arg(long, default_value = "auto", value_name = "auto|all|LIST", value_parser = NonEmptyStringValueParser::new())]
     pub cpus: String,
     /// Cut the host of P (vehicle id or `coordinator`) off the others at
     /// simulated time T (its link goes down; needs --hosts).
@@ -532,4 +533,29 @@ pub fn resolve_scenario(a: &RunArgs) -> Result<(Scenario, PathBuf), UsageError> 
     }
     sc.validate()?;
     Ok((sc, PathBuf::from(".")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Cli;
+    use clap::Parser;
+
+    /// An empty `--cpus` (of a run or a sweep), `--net` or `--link` is a
+    /// usage error naming the option, not a silent default.
+    #[test]
+    fn empty_placement_and_network_options_are_refused() {
+        for argv in [
+            &["fleet", "--cpus", ""][..],
+            &["fleet", "--net", ""],
+            &["fleet", "--link", ""],
+            &["fleet", "sweep", "--cpus", ""],
+        ] {
+            let opt = argv[argv.len() - 2];
+            let e = Cli::try_parse_from(argv).unwrap_err();
+            assert_eq!(e.kind(), clap::error::ErrorKind::InvalidValue, "{opt}");
+            assert!(e.to_string().contains(opt), "{opt}: {e}");
+        }
+        let ok = Cli::try_parse_from(["fleet", "--cpus", "all"]).unwrap();
+        assert_eq!(ok.run.cpus, "all");
+    }
 }

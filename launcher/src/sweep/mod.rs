@@ -65,7 +65,12 @@ pub struct SweepArgs {
     /// whole sweep (as a run's `--cpus auto` does) and, if one core is the
     /// faster, gives each job a core of its own; `all` leaves every fleet
     /// unpinned; a list gives job j the j-th CPU of it (round robin).
-    #[arg(long, default_value = "auto", value_name = "auto|all|LIST")]
+    #[arg(
+        long,
+        default_value = "auto",
+        value_name = "auto|all|LIST",
+        value_parser = clap::builder::NonEmptyStringValueParser::new()
+    )]
     pub cpus: String,
     /// No progress line.
     #[arg(long)]
