@@ -956,11 +956,16 @@ pub struct Placement {
 }
 
 /// The empty-fleet floor (the lockstep fleet's hops with no work) measured
-/// unpinned and on one core, in ticks per second.
+/// unpinned and on one core, in ticks per second, and whether that
+/// measurement was an earlier run's.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct PlacementProbe {
     pub unpinned_floor_ticks_per_s: f64,
     pub one_core_floor_ticks_per_s: f64,
+    /// Set when an earlier run's measurement was reused: how old it was,
+    /// in seconds. Absent when it was measured for this run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reused_after_s: Option<f64>,
 }
 
 #[cfg(test)]

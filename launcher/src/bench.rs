@@ -231,7 +231,9 @@ fn run_one(
         ..Default::default()
     };
     extra(&mut a);
-    let p = plan(&a)?;
+    let mut p = plan(&a)?;
+    // `auto` measures for each run here: what it chooses is measured.
+    p.probe_reuse_s = 0.0;
     match execute(&a, p) {
         Outcome::Completed(d) => Ok(RunDir::new(d).read_summary()?),
         Outcome::Failed(e) => Err(e.into()),

@@ -210,8 +210,12 @@ pub fn print_table(s: &Summary, dir: &Path) {
         println!("  status                      holding since {since:.2} s: fewer than three vehicles left");
     }
     if let Some(p) = &s.placement {
+        let reused = match p.probe.and_then(|x| x.reused_after_s) {
+            Some(age) => format!(", its measurement of {age:.0} s ago"),
+            None => String::new(),
+        };
         println!(
-            "  placement                   {:>8} (--cpus {})",
+            "  placement                   {:>8} (--cpus {}{reused})",
             p.label, p.requested
         );
     }

@@ -108,6 +108,9 @@ pub struct Plan {
     /// `--cpus` as asked, and the CPUs it resolved to (`None`: unpinned).
     pub cpus_requested: Cpus,
     pub cpus: Option<Vec<usize>>,
+    /// The oldest measurement (seconds) `auto` reuses instead of measuring
+    /// (`FLEET_PROBE_REUSE_S`, 300 by default; 0 always measures).
+    pub probe_reuse_s: f64,
     /// What `auto` measured to choose `cpus`, once [`execute`] has.
     pub probe: Option<fleet_common::rundir::PlacementProbe>,
     /// `--hang-timeout` and `--restart-policy`.
@@ -263,6 +266,7 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
         tunnel,
         cpus_requested,
         cpus,
+        probe_reuse_s: placement::reuse_age_s(),
         probe: None,
         hang_timeout: Duration::from_secs_f64(hang_s),
         restart_policy,
@@ -289,7 +293,7 @@ pub fn execute(a: &RunArgs, mut plan: Plan) -> Outcome {
         .cpus_requested
         .measures(plan.time_mode, plan.sc.vehicles)
     {
-        (plan.cpus, plan.probe) = placement::measure_auto(plan.sc.vehicles);
+        (plan.cpus, plan.probe) = placement::measure_auto(plan.sc.vehicles, plan.probe_reuse_s);
     }
     let show = !a.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
     let run = || match plan.time_mode {

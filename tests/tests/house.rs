@@ -1,7 +1,9 @@
 //! The run directory as a contract: the same `vehicles.csv` as the release
 //! these checksums were recorded from, and one writer for every file.
 
-use fleet_tests::harness::{args, assert_nothing_left, fleet_exe, fleet_name, run_launcher};
+use fleet_tests::harness::{
+    args, assert_nothing_left, fleet_exe, fleet_name, run_launcher, run_launcher_with,
+};
 use fleet_tests::scratch::Scratch;
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
@@ -158,6 +160,54 @@ fn lockstep_is_the_same_under_every_placement() {
         }
         assert_nothing_left(&fleet);
     }
+}
+
+/// `--cpus auto` keeps what it measured: a lockstep run right after one
+/// that measured reuses the measurement and says how old it was, and
+/// `FLEET_PROBE_REUSE_S=0` measures every time.
+#[test]
+fn auto_reuses_a_young_measurement_unless_told_not_to() {
+    if fleet_launcher::placement::allowed_cpus().len() < 2 {
+        eprintln!("one CPU: auto has nothing to measure");
+        return;
+    }
+    let dir = Scratch::new("reuse");
+    let probe_of = |tag: &str, reuse_s: &str| {
+        let out = dir.join(tag);
+        let fleet = fleet_name(&format!("reuse-{tag}"));
+        let mut a = args(&["--scenario", "paper-fig5a", "--set", "duration=0.3"]);
+        a.extend(args(&[
+            "--fleet",
+            &fleet,
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ]));
+        let env = [(fleet_launcher::placement::REUSE_ENV, reuse_s)];
+        let f = run_launcher_with(fleet_exe(), &a, &env, Duration::from_secs(120));
+        // Too short to reach the isocline: the outcome is no-contact.
+        assert_eq!(
+            f.status.code(),
+            Some(3),
+            "{a:?}: {}\n{}",
+            f.status,
+            f.stderr
+        );
+        assert_nothing_left(&fleet);
+        let placement = fleet_tests::harness::summary(&out).placement;
+        placement
+            .and_then(|p| p.probe)
+            .expect("auto measured or reused")
+    };
+    let fresh = probe_of("fresh", "0");
+    assert_eq!(fresh.reused_after_s, None, "{fresh:?}");
+    let again = probe_of("again", "600");
+    let age = again
+        .reused_after_s
+        .expect("the measurement just made is reused");
+    assert!((0.0..=600.0).contains(&age), "{again:?}");
+    let forced = probe_of("forced", "0");
+    assert_eq!(forced.reused_after_s, None, "{forced:?}");
 }
 
 /// The files each process says it writes ("run directory: writes FILE"

@@ -359,7 +359,7 @@ impl JobCpus {
                 if n == 0 || !cpus.measures(lockstep, n) {
                     JobCpus::Unpinned
                 } else {
-                    match crate::placement::measure_auto(n) {
+                    match crate::placement::measure_auto(n, crate::placement::reuse_age_s()) {
                         (Some(_), _) => JobCpus::OneEach(crate::placement::allowed_cpus()),
                         (None, _) => JobCpus::Unpinned,
                     }

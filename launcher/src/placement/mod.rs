@@ -20,11 +20,16 @@
 //! done side by side outweighs the wake-ups (one core ran N = 16 at 0.95×
 //! and N = 32 at 0.71× even on the first VM), a realtime fleet (woken by
 //! the clock, where pinning did not lower the latency) and the
-//! one-process reference loop run where the system puts them. The summary's `placement` records
-//! the choice and what was measured; `./launch.sh bench` measures every
+//! one-process reference loop run where the system puts them. Runs that
+//! follow within a few minutes reuse the measurement ([`reuse`]). The
+//! summary's `placement` records the choice and what was measured; `./launch.sh bench` measures every
 //! placement side by side, and `--cpus` overrides the choice. The
 //! launcher applies the choice to itself while the fleet runs; every
 //! process it starts inherits it.
+
+mod reuse;
+
+pub use reuse::{reuse_age_s, DEFAULT_REUSE_S, REUSE_ENV};
 
 use crate::cli::UsageError;
 use fleet_common::process::TimeMode;
@@ -160,12 +165,30 @@ pub fn prefers_one_core(probe: &PlacementProbe) -> bool {
 /// one decides (with the best of two fresh floors each, a busy 2-core
 /// host once pinned a fleet that then ran at half the unpinned rate).
 /// Returns the placement to use with what was measured. A floor that
-/// cannot be measured leaves the fleet unpinned.
-pub fn measure_auto(vehicles: usize) -> (Option<Vec<usize>>, Option<PlacementProbe>) {
-    let Some(&first) = allowed_cpus().first() else {
+/// cannot be measured leaves the fleet unpinned. A measurement an earlier
+/// run made for the same fleet size on the same CPUs in this boot, at most
+/// `max_age_s` seconds ago, is used instead of measuring (see
+/// [`reuse_age_s`]).
+pub fn measure_auto(
+    vehicles: usize,
+    max_age_s: f64,
+) -> (Option<Vec<usize>>, Option<PlacementProbe>) {
+    let allowed = allowed_cpus();
+    let Some(&first) = allowed.first() else {
         return (None, None);
     };
     let one = [first];
+    if let Some(probe) = reuse::load(vehicles, &allowed, max_age_s) {
+        let cpus = prefers_one_core(&probe).then(|| one.to_vec());
+        tracing::info!(
+            "--cpus auto: empty-fleet floor {:.0} ticks/s on cpu {first}, {:.0} unpinned, measured {:.0} s ago: {}",
+            probe.one_core_floor_ticks_per_s,
+            probe.unpinned_floor_ticks_per_s,
+            probe.reused_after_s.unwrap_or(0.0),
+            describe(cpus.as_deref())
+        );
+        return (cpus, Some(probe));
+    }
     // One empty fleet, moved between the placements: starting its
     // processes costs several times the ticks measured.
     let placements: Vec<Option<&[usize]>> = (0..PROBE_PAIRS)
@@ -187,7 +210,9 @@ pub fn measure_auto(vehicles: usize) -> (Option<Vec<usize>>, Option<PlacementPro
     let probe = PlacementProbe {
         one_core_floor_ticks_per_s: median(&mut pinned_floors),
         unpinned_floor_ticks_per_s: median(&mut unpinned_floors),
+        reused_after_s: None,
     };
+    reuse::store(vehicles, &allowed, &probe);
     let cpus = prefers_one_core(&probe).then(|| one.to_vec());
     tracing::info!(
         "--cpus auto: empty-fleet floor {:.0} ticks/s on cpu {first}, {:.0} unpinned: {}",
@@ -317,6 +342,7 @@ mod tests {
         let p = |one, unpinned| PlacementProbe {
             unpinned_floor_ticks_per_s: unpinned,
             one_core_floor_ticks_per_s: one,
+            reused_after_s: None,
         };
         // The two hosts of the module docs.
         assert!(prefers_one_core(&p(9_916.0, 5_907.0)));
