@@ -35,6 +35,15 @@ pub fn watch(addr: &str, secs: f64) -> Result<u64, String> {
                 let Ok(v) = serde_json::from_str::<serde_json::Value>(t.as_str()) else {
                     continue;
                 };
+                if let Some(retry) = refused_subscription(&v, &subscribed) {
+                    // The server sends an advertisement before it records
+                    // the channel as advertised to this client; a
+                    // subscription that came in between is refused, and
+                    // asked again (the channel is known by now).
+                    ws.send(tungstenite::Message::Text(retry.to_string().into()))
+                        .map_err(|e| e.to_string())?;
+                    continue;
+                }
                 if v["op"] != "advertise" {
                     continue;
                 }
@@ -65,4 +74,47 @@ pub fn watch(addr: &str, secs: f64) -> Result<u64, String> {
         }
     }
     Ok(n)
+}
+
+/// The subscribe message to send again if `v` is the server's refusal of
+/// a subscription this viewer made (`Unknown channel ID: N`, for a
+/// channel N it subscribed to).
+fn refused_subscription(
+    v: &serde_json::Value,
+    subscribed: &HashMap<u64, u32>,
+) -> Option<serde_json::Value> {
+    if v["op"] != "status" {
+        return None;
+    }
+    let id: u64 = v["message"]
+        .as_str()?
+        .strip_prefix("Unknown channel ID: ")?
+        .trim()
+        .parse()
+        .ok()?;
+    let sub = subscribed.get(&id)?;
+    Some(serde_json::json!({"op": "subscribe", "subscriptions": [{"id": sub, "channelId": id}]}))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_refused_subscription_is_asked_again_once_known() {
+        let subscribed = HashMap::from([(1u64, 7u32)]);
+        let refusal =
+            serde_json::json!({"op": "status", "level": 2, "message": "Unknown channel ID: 1"});
+        let again = refused_subscription(&refusal, &subscribed).expect("asked again");
+        assert_eq!(again["subscriptions"][0]["channelId"], 1);
+        assert_eq!(again["subscriptions"][0]["id"], 7);
+        // Not ours, not a refusal, or not a status: nothing to send.
+        let other =
+            serde_json::json!({"op": "status", "level": 2, "message": "Unknown channel ID: 9"});
+        assert!(refused_subscription(&other, &subscribed).is_none());
+        let info = serde_json::json!({"op": "status", "level": 0, "message": "hello"});
+        assert!(refused_subscription(&info, &subscribed).is_none());
+        let adv = serde_json::json!({"op": "advertise", "channels": []});
+        assert!(refused_subscription(&adv, &subscribed).is_none());
+    }
 }

@@ -705,13 +705,42 @@ pub fn run_hosts(quick: bool, check: bool, spec: &str, net: &str, link: &str) ->
     }
 }
 
+/// One line on stderr as each part of the bench begins: which, of how
+/// many, and the time so far (the whole takes minutes).
+struct Stages {
+    done: usize,
+    started: Instant,
+}
+
+impl Stages {
+    const TOTAL: usize = 8;
+
+    fn begin(&mut self, what: &str) {
+        self.done += 1;
+        let s = self.started.elapsed().as_secs();
+        eprintln!(
+            "bench: [{}/{}] {what} ({}:{:02} so far)",
+            self.done,
+            Self::TOTAL,
+            s / 60,
+            s % 60
+        );
+    }
+}
+
 fn run_in(dir: &Path, quick: bool) -> Result<(), BenchError> {
     let duration = if quick { 10.0 } else { 60.0 };
     eprintln!(
-        "bench: machine has {} cores; {} s of simulated time per run",
+        "bench: machine has {} cores; {} s of simulated time per run; about {} minutes in all",
         num_cpus(),
-        duration
+        duration,
+        if quick { "3.5" } else { "14" }
     );
+    let mut stage = Stages {
+        done: 0,
+        started: Instant::now(),
+    };
+    stage.begin("reference and lockstep for N = 3, 5, 8, 16, 32, each with its floor");
     let mut ref5 = None;
     for n in [3usize, 5, 8, 16, 32] {
         let sc = scenario(n, duration);
@@ -747,20 +776,27 @@ fn run_in(dir: &Path, quick: bool) -> Result<(), BenchError> {
             }
         }
     }
+    stage.begin("lockstep at each placement (unpinned, one core, auto), N = 5 and 32");
     lockstep_placements(dir, duration, quick)?;
+    stage.begin("the cost of recording");
     recording_cost(dir, duration)?;
+    stage.begin("the cost of the acoustic link model");
     acoustic_cost(dir, if quick { 1000 } else { 6000 })?;
+    stage.begin("the cost of the live bridge and a viewer");
     live_cost(
         dir,
         duration,
         if quick { 10.0 } else { 20.0 },
         if quick { 2 } else { VIEWER_PAIRS },
     )?;
+    stage.begin("a campaign of runs");
     campaign_speed(dir, quick)?;
+    stage.begin("an event round trip between two processes");
     let (p50, p99) = event_round_trip(if quick { 2000 } else { 20000 })?;
     line("event_round_trip_us", None, p50, "us");
     line("event_round_trip_p99_us", None, p99, "us");
     let rt_secs = if quick { 10.0 } else { 60.0 };
+    stage.begin("realtime at each placement, then the host's timer oversleep");
     let s = realtime_placements(dir, rt_secs)?;
     let (p99, max) = timer_oversleep(if quick { 5.0 } else { 60.0 });
     line("timer_oversleep_p99_us", None, p99, "us");
