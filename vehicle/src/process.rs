@@ -10,7 +10,7 @@ use fleet_common::ipc::{
     self, Fleet, FleetNameError, FleetNode, NodeCreateError, PortCreateError, Pub, ReceiveError,
     SendError, Sub, WaitError,
 };
-use fleet_common::msg::{Bounds, Command, Report, SetpointFrame, TruthFrame};
+use fleet_common::msg::{Bounds, Command, Report, SetpointFrame, TruthFrame, VehicleTruth};
 use fleet_common::process::{
     self, IpcStats, LoadScenarioError, PortStats, ProcessArgs, TimeMode, TimeModeError,
     EXIT_INTERRUPTED, EXIT_WORLD_LOST,
@@ -114,15 +114,24 @@ struct Ports {
 }
 
 /// What the truth queue held.
-// A frame lives on the stack for one tick; boxing it would allocate per tick.
-#[allow(clippy::large_enum_variant)]
 enum Truth {
     /// The world says the run is over.
     Stop,
     /// No frame newer than the last one acted on.
     Nothing,
-    /// The newest frame, newer than the last one acted on.
-    Frame(TruthFrame),
+    /// The newest frame, newer than the last one acted on (what this
+    /// vehicle takes of it).
+    Frame(Seen),
+}
+
+/// What a vehicle takes of the world's truth frame of a tick.
+#[derive(Debug, Clone, Copy)]
+struct Seen {
+    tick: u64,
+    /// The world held before this tick for a scheduled fault.
+    held: bool,
+    /// This vehicle's own entry.
+    me: VehicleTruth,
 }
 
 /// Everything one vehicle's loop works with.
@@ -217,9 +226,9 @@ impl<'a> VehicleProcess<'a> {
         if let Some(t) = self.early_truth.take() {
             return Ok(t);
         }
-        let mut frame: Option<TruthFrame> = None;
+        let mut frame: Option<Seen> = None;
         let mut stop = false;
-        let gate = &mut self.gate;
+        let (gate, id) = (&mut self.gate, self.id);
         let rule = Rule::new(ipc::TRUTH.name, process::WORLD_NODE).sender_first();
         self.p.truth.drain(|f, sender| {
             if !gate.admit(f, sender, &rule) {
@@ -229,7 +238,13 @@ impl<'a> VehicleProcess<'a> {
                 stop = true;
             }
             if frame.is_none_or(|g| f.tick > g.tick) {
-                frame = Some(*f);
+                // Its own entry only: the frame has room for every vehicle
+                // (3.6 KB), copied twice a tick it showed in the profile.
+                frame = Some(Seen {
+                    tick: f.tick,
+                    held: f.held(),
+                    me: f.vehicles[id],
+                });
             }
         })?;
         if stop {
@@ -276,13 +291,13 @@ impl<'a> VehicleProcess<'a> {
     }
 
     /// Senses at the pose of truth `f`: the report to send.
-    fn sense(&mut self, f: &TruthFrame) -> Report {
+    fn sense(&mut self, f: &Seen) -> Report {
         self.last_sign_of_world = Instant::now();
         self.last_tick = Some(f.tick);
-        self.held = f.held();
+        self.held = f.held;
         self.cpu.tick(f.tick);
         self.pulse.at_tick(f.tick);
-        let me = f.vehicles[self.id];
+        let me = f.me;
         let m = self.onboard.sense(me.value());
         let pos = self.onboard.locate(f.tick, Vec2::new(me.x, me.y));
         Report {
@@ -320,8 +335,8 @@ impl<'a> VehicleProcess<'a> {
     }
 
     /// Steers toward `sp` from truth `f`'s pose and sends the command.
-    fn send_command(&mut self, f: &TruthFrame, sp: Option<&Setpoint>) -> Result<(), VehicleError> {
-        let me = f.vehicles[self.id];
+    fn send_command(&mut self, f: &Seen, sp: Option<&Setpoint>) -> Result<(), VehicleError> {
+        let me = f.me;
         let pos = self.onboard.locate(f.tick, Vec2::new(me.x, me.y));
         let (v, omega) = self.onboard.command(f.tick, pos, me.theta, sp);
         self.p.command.send(&Command {
