@@ -239,7 +239,7 @@ impl<'a> VehicleProcess<'a> {
             }
             if frame.is_none_or(|g| f.tick > g.tick) {
                 // Its own entry only: the frame has room for every vehicle
-                // (3.6 KB), copied twice a tick it showed in the profile.
+                // (3.6 KB), and copying it twice a tick showed in profiles.
                 frame = Some(Seen {
                     tick: f.tick,
                     held: f.held(),

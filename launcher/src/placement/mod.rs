@@ -22,8 +22,9 @@
 //! the clock, where pinning did not lower the latency) and the
 //! one-process reference loop run where the system puts them. Runs that
 //! follow within a few minutes reuse the measurement ([`reuse`]). The
-//! summary's `placement` records the choice and what was measured; `./launch.sh bench` measures every
-//! placement side by side, and `--cpus` overrides the choice. The
+//! summary's `placement` records the choice and what was measured;
+//! `./launch.sh bench` measures every placement side by side, and
+//! `--cpus` overrides the choice. The
 //! launcher applies the choice to itself while the fleet runs; every
 //! process it starts inherits it.
 
@@ -178,49 +179,54 @@ pub fn measure_auto(
         return (None, None);
     };
     let one = [first];
-    if let Some(probe) = reuse::load(vehicles, &allowed, max_age_s) {
-        let cpus = prefers_one_core(&probe).then(|| one.to_vec());
-        tracing::info!(
-            "--cpus auto: empty-fleet floor {:.0} ticks/s on cpu {first}, {:.0} unpinned, measured {:.0} s ago: {}",
-            probe.one_core_floor_ticks_per_s,
-            probe.unpinned_floor_ticks_per_s,
-            probe.reused_after_s.unwrap_or(0.0),
-            describe(cpus.as_deref())
-        );
-        return (cpus, Some(probe));
-    }
+    let probe = match reuse::load(vehicles, &allowed, max_age_s) {
+        Some(kept) => kept,
+        None => {
+            let Some(fresh) = measure_floors(vehicles, &one) else {
+                return (None, None);
+            };
+            reuse::store(vehicles, &allowed, &fresh);
+            fresh
+        }
+    };
+    let cpus = prefers_one_core(&probe).then(|| one.to_vec());
+    let when = probe
+        .reused_after_s
+        .map_or(String::new(), |age| format!(", measured {age:.0} s ago"));
+    tracing::info!(
+        "--cpus auto: empty-fleet floor {:.0} ticks/s on cpu {first}, {:.0} unpinned{when}: {}",
+        probe.one_core_floor_ticks_per_s,
+        probe.unpinned_floor_ticks_per_s,
+        describe(cpus.as_deref())
+    );
+    (cpus, Some(probe))
+}
+
+/// The empty fleet's floor on `one` core and unpinned (see
+/// [`measure_auto`]); `None`, with a warning, if it cannot be measured.
+fn measure_floors(vehicles: usize, one: &[usize]) -> Option<PlacementProbe> {
     // One empty fleet, moved between the placements: starting its
     // processes costs several times the ticks measured.
-    let placements: Vec<Option<&[usize]>> = (0..PROBE_PAIRS)
-        .flat_map(|_| [Some(&one[..]), None])
-        .collect();
+    let placements: Vec<Option<&[usize]>> =
+        (0..PROBE_PAIRS).flat_map(|_| [Some(one), None]).collect();
     let floors = match crate::skeleton::run_phases(vehicles, PROBE_TICKS, &placements) {
         Ok(f) => f,
         Err(e) => {
             tracing::warn!(
                 "--cpus auto: cannot measure the floor ({e}); leaving the fleet unpinned"
             );
-            return (None, None);
+            return None;
         }
     };
     let (mut pinned_floors, mut unpinned_floors): (Vec<f64>, Vec<f64>) = (
         floors.iter().step_by(2).copied().collect(),
         floors.iter().skip(1).step_by(2).copied().collect(),
     );
-    let probe = PlacementProbe {
+    Some(PlacementProbe {
         one_core_floor_ticks_per_s: median(&mut pinned_floors),
         unpinned_floor_ticks_per_s: median(&mut unpinned_floors),
         reused_after_s: None,
-    };
-    reuse::store(vehicles, &allowed, &probe);
-    let cpus = prefers_one_core(&probe).then(|| one.to_vec());
-    tracing::info!(
-        "--cpus auto: empty-fleet floor {:.0} ticks/s on cpu {first}, {:.0} unpinned: {}",
-        probe.one_core_floor_ticks_per_s,
-        probe.unpinned_floor_ticks_per_s,
-        describe(cpus.as_deref())
-    );
-    (cpus, Some(probe))
+    })
 }
 
 /// The median of `v` (not empty).
