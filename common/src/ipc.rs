@@ -24,7 +24,7 @@ pub use iceoryx2::prelude::ZeroCopySend;
 mod error;
 pub use error::{
     ConfigTomlError, FleetNameError, NodeCreateError, PortCreateError, ReceiveError, SendError,
-    ServiceOpenError, WaitError,
+    ServiceOpenError, WaitCause, WaitError,
 };
 
 /// Quality of service of one fleet service (both its pub-sub and event
@@ -645,6 +645,35 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Pub<T> {
     }
 }
 
+/// Sleeps in `ppoll(2)` until `listener`'s socket is readable or `timeout`
+/// passes: true if readable. A signal ends the sleep early and counts as
+/// readable (a wake-up: the caller looks at its samples and its stop flag).
+fn poll_readable(listener: &Listener<ipc::Service>, timeout: Duration) -> std::io::Result<bool> {
+    // SAFETY: the descriptor belongs to the listener, which outlives the
+    // call; ppoll only reads it.
+    let fd = unsafe { listener.file_descriptor().native_handle() };
+    let mut pfd = libc::pollfd {
+        fd,
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    let ts = libc::timespec {
+        tv_sec: timeout.as_secs().min(i32::MAX as u64) as libc::time_t,
+        tv_nsec: libc::c_long::from(timeout.subsec_nanos() as i32),
+    };
+    // SAFETY: one valid pollfd, a valid timespec, no signal mask change.
+    let rc = unsafe { libc::ppoll(&mut pfd, 1, &ts, std::ptr::null()) };
+    if rc >= 0 {
+        return Ok(rc > 0);
+    }
+    let e = std::io::Error::last_os_error();
+    if e.kind() == std::io::ErrorKind::Interrupted {
+        Ok(true)
+    } else {
+        Err(e)
+    }
+}
+
 /// How long a linked reader woken without a sample waits for it.
 pub const RELAY_GRACE: Duration = Duration::from_millis(2);
 
@@ -666,31 +695,38 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
     /// consumed. A quiet subscriber sleeps for the whole timeout. A wait
     /// interrupted by a signal returns as a wake-up, never as an error.
     ///
-    /// iceoryx2's `timed_wait` sometimes returns at once with no event
-    /// counted (at N = 32, after one lockstep tick in eight); that is a
-    /// wake-up, not a quiet slice: taking it for silence made the callers
-    /// list the nodes (milliseconds each) in the middle of a tick.
+    /// The sleep is a `ppoll(2)` on the listener's socket, then iceoryx2's
+    /// non-blocking `try_wait` takes the notifications: three syscalls a
+    /// wake-up. iceoryx2's own `timed_wait` makes seven (it switches the
+    /// socket to blocking and back with two `fcntl` each way and sets its
+    /// receive timeout with `setsockopt` before every wait), and a wake-up
+    /// is what a lockstep tick is made of (12 a tick at N = 5).
+    ///
+    /// A wake-up with nothing to take (a notification another wait took
+    /// already, or one iceoryx2 did not count) is a wake-up, not a quiet
+    /// slice: taking it for silence made the callers list the nodes
+    /// (milliseconds each) in the middle of a tick.
     pub fn wait(&self, timeout: Duration) -> Result<bool, WaitError> {
         let Some(listener) = &self.listener else {
             std::thread::sleep(timeout);
             return Ok(false);
         };
         let start = std::time::Instant::now();
-        let n = match listener.timed_wait(|_| {}, timeout) {
+        let ready = poll_readable(listener, timeout).map_err(|e| WaitError {
+            service: self.name,
+            cause: WaitCause::Poll(e),
+        })?;
+        let n = match listener.try_wait(|_| {}) {
             Ok(n) => n,
-            // A signal interrupted the wait (SIGCONT after a stop, SIGCHLD,
-            // SIGWINCH, a debugger): a wake-up like any other. The caller
-            // checks `termination_requested()` for the signals that stop
-            // the fleet.
             Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => 0,
             Err(cause) => {
                 return Err(WaitError {
                     service: self.name,
-                    cause,
+                    cause: WaitCause::Listener(cause),
                 })
             }
         };
-        let woken = n > 0 || start.elapsed() < timeout;
+        let woken = ready || n > 0 || start.elapsed() < timeout;
         if woken && self.linked {
             self.await_relayed_sample();
         }
@@ -705,7 +741,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
     /// runs the senders at once; on another core it saves the sleep and
     /// the wake-up, which on some hosts cost tens of microseconds each. It
     /// looks at the subscriber's queue in shared memory rather than at
-    /// the listener: a listener's `try_wait` is two syscalls per look.
+    /// the listener: a listener's `try_wait` is a syscall or two per look.
     pub fn wait_spinning(&self, spin: Duration, timeout: Duration) -> Result<bool, WaitError> {
         if self.listener.is_none() {
             return self.wait(timeout);

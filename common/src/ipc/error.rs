@@ -192,13 +192,25 @@ pub enum SendError {
 
 /// Waiting on a listener failed ([`super::Sub::wait`]).
 #[derive(Debug, thiserror::Error)]
-#[error("wait on `{service}`: {cause:?}")]
+#[error("wait on `{service}`: {cause}")]
 pub struct WaitError {
     /// The service.
     pub service: &'static str,
-    /// iceoryx2's reason.
+    /// What failed.
     #[source]
-    pub cause: ListenerWaitError,
+    pub cause: WaitCause,
+}
+
+/// Why a wait failed: the poll of the listener's socket, or iceoryx2's
+/// collection of the notifications.
+#[derive(Debug, thiserror::Error)]
+pub enum WaitCause {
+    /// `ppoll(2)` on the listener's file descriptor.
+    #[error("poll: {0}")]
+    Poll(std::io::Error),
+    /// iceoryx2's `try_wait`.
+    #[error("{0:?}")]
+    Listener(ListenerWaitError),
 }
 
 /// Receiving failed ([`super::Sub::drain`]).
