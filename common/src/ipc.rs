@@ -464,6 +464,10 @@ impl FleetNode {
         self.node
             .service_builder(&Self::service_name(spec)?)
             .event()
+            // The fleet notifies with the default event id only. Every
+            // drain of a listener swaps each id's counter (256 by
+            // default): about a microsecond a wake-up, a dozen a tick.
+            .event_id_max_value(0)
             .max_notifiers(spec.max_publishers)
             .max_listeners(spec.max_subscribers)
             .max_nodes(PEERS + 8)
