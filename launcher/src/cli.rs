@@ -191,9 +191,10 @@ pub struct RunArgs {
     /// engine discovering on a timer) or `upstream` (iox2-link-tunnel-zenoh).
     #[arg(long, default_value = "isofl", value_name = "isofl|upstream", value_parser = NonEmptyStringValueParser::new())]
     pub link: String,
-    /// Where the fleet's processes run: `auto` (one core for a lockstep
-    /// fleet, whose ticks are a serial chain of hand-offs; unpinned
-    /// otherwise), `all` (unpinned) or a list of CPUs such as `0` or `0,2-3`.
+    /// Where the fleet's processes run: `auto` (a lockstep fleet of up to
+    /// 12 vehicles first times an empty fleet on one core and unpinned, and
+    /// takes one core if it is at least 1.1x faster; otherwise unpinned),
+    /// `all` (unpinned) or a list of CPUs such as `0` or `0,2-3`.
     #[arg(long, default_value = "auto", value_name = "auto|all|LIST", value_parser = NonEmptyStringValueParser::new())]
     pub cpus: String,
     /// Cut the host of P (vehicle id or `coordinator`) off the others at
