@@ -663,7 +663,7 @@ fn poll_readable(listener: &Listener<ipc::Service>, timeout: Duration) -> std::i
     };
     let ts = libc::timespec {
         tv_sec: timeout.as_secs().min(i32::MAX as u64) as libc::time_t,
-        tv_nsec: libc::c_long::from(timeout.subsec_nanos() as i32),
+        tv_nsec: timeout.subsec_nanos() as libc::c_long,
     };
     // SAFETY: one valid pollfd, a valid timespec, no signal mask change.
     let rc = unsafe { libc::ppoll(&mut pfd, 1, &ts, std::ptr::null()) };
@@ -700,8 +700,8 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
     /// interrupted by a signal returns as a wake-up, never as an error.
     ///
     /// The sleep is a `ppoll(2)` on the listener's socket, then iceoryx2's
-    /// non-blocking `try_wait` takes the notifications: three syscalls a
-    /// wake-up. iceoryx2's own `timed_wait` makes seven (it switches the
+    /// non-blocking `try_wait` takes the notifications: two or three
+    /// syscalls a wake-up. iceoryx2's own `timed_wait` makes seven (it switches the
     /// socket to blocking and back with two `fcntl` each way and sets its
     /// receive timeout with `setsockopt` before every wait), and a wake-up
     /// is what a lockstep tick is made of (12 a tick at N = 5).
@@ -715,7 +715,6 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
             std::thread::sleep(timeout);
             return Ok(false);
         };
-        let start = std::time::Instant::now();
         let ready = poll_readable(listener, timeout).map_err(|e| WaitError {
             service: self.name,
             cause: WaitCause::Poll(e),
@@ -730,7 +729,8 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
                 })
             }
         };
-        let woken = ready || n > 0 || start.elapsed() < timeout;
+        // `ppoll` says not ready only once the whole timeout has passed.
+        let woken = ready || n > 0;
         if woken && self.linked {
             self.await_relayed_sample();
         }
@@ -965,7 +965,7 @@ mod tests {
         let fleet = fleet("wait");
         let node = fleet.node("waiter").expect("node");
         let mut tx = node.publisher::<u64>(&SPEC).expect("publisher");
-        let rx = node.subscriber::<u64>(&SPEC).expect("subscriber");
+        let mut rx = node.subscriber::<u64>(&SPEC).expect("subscriber");
         let quiet = Duration::from_millis(30);
         let t = Instant::now();
         assert!(!rx.wait(quiet).expect("wait"), "woken with nothing sent");
@@ -981,7 +981,6 @@ mod tests {
         );
         assert!(!rx.wait(quiet).expect("wait"), "a notification was left");
         let mut got = Vec::new();
-        let mut rx = rx;
         rx.drain(|v, _| got.push(*v)).expect("drain");
         assert_eq!(got, [1, 2, 3]);
         drop((tx, rx, node));
