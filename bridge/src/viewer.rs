@@ -79,7 +79,7 @@ pub fn watch(addr: &str, secs: f64) -> Result<u64, String> {
 /// The subscribe message to send again if `v` is the server's refusal of
 /// a subscription this viewer made (`Unknown channel ID: N`, for a
 /// channel N it subscribed to).
-fn refused_subscription(
+pub fn refused_subscription(
     v: &serde_json::Value,
     subscribed: &HashMap<u64, u32>,
 ) -> Option<serde_json::Value> {

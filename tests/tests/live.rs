@@ -373,6 +373,20 @@ impl Viewer {
         match self.ws.read() {
             Ok(tungstenite::Message::Text(t)) => {
                 let v: serde_json::Value = serde_json::from_str(t.as_str()).unwrap();
+                // A subscription the server refused because it came
+                // between a channel's advertisement and the server's note
+                // of it (the SDK's order): asked again, as `fleet-bridge
+                // view` does.
+                let subscribed: HashMap<u64, u32> = self
+                    .subs
+                    .iter()
+                    .filter_map(|(sub, t)| self.channels.get(t).map(|c| (*c, *sub)))
+                    .collect();
+                if let Some(again) = fleet_bridge::viewer::refused_subscription(&v, &subscribed) {
+                    self.ws
+                        .send(tungstenite::Message::Text(again.to_string().into()))
+                        .unwrap();
+                }
                 if v["op"] == "advertise" {
                     for c in v["channels"].as_array().unwrap() {
                         self.channels.insert(
