@@ -704,7 +704,8 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
     /// syscalls a wake-up. iceoryx2's own `timed_wait` makes seven (it switches the
     /// socket to blocking and back with two `fcntl` each way and sets its
     /// receive timeout with `setsockopt` before every wait), and a wake-up
-    /// is what a lockstep tick is made of (12 a tick at N = 5).
+    /// is what a tick of sleeping readers is made of (12 a tick at N = 5;
+    /// a lockstep reader looks first, [`Self::wait_spinning`]).
     ///
     /// A wake-up with nothing to take (a notification another wait took
     /// already, or one iceoryx2 did not count) is a wake-up, not a quiet
@@ -737,15 +738,17 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
         Ok(woken)
     }
 
-    /// [`Self::wait`] for a reader that expects the rest of a batch right
-    /// behind what it has (lockstep: the other vehicles' reports, sent
-    /// microseconds after the first): for up to `spin` it gives its core
-    /// away (`sched_yield`) and looks for a sample without sleeping, and
-    /// only then sleeps as [`Self::wait`] does. On a shared core the yield
-    /// runs the senders at once; on another core it saves the sleep and
-    /// the wake-up, which on some hosts cost tens of microseconds each. It
-    /// looks at the subscriber's queue in shared memory rather than at
-    /// the listener: a listener's `try_wait` is a syscall or two per look.
+    /// [`Self::wait`] for a reader whose sample is due right away (a
+    /// lockstep hop: the sender is at work on it, or the rest of a batch is
+    /// right behind the first): for up to `spin` it gives its CPU away
+    /// (`sched_yield`) and looks for a sample without sleeping, and only
+    /// then sleeps as [`Self::wait`] does. A yield runs whoever has work
+    /// on this CPU, the sender among them; a reader found looking needs no
+    /// wake-up, which on some hosts costs tens of microseconds. It looks
+    /// at the subscriber's queue in shared memory rather than at the
+    /// listener (a `try_wait` is a syscall or two per look); the sample's
+    /// notification stays pending, so the sender's next ones make no
+    /// syscall, and the next sleep takes them all at once.
     pub fn wait_spinning(&self, spin: Duration, timeout: Duration) -> Result<bool, WaitError> {
         if self.listener.is_none() {
             return self.wait(timeout);

@@ -90,6 +90,17 @@ impl TimeMode {
         }
     }
 
+    /// How long a reader looks for its next input before it sleeps
+    /// ([`crate::ipc::Sub::wait_spinning`]): [`LOCKSTEP_SPIN`] in lockstep,
+    /// where a tick's inputs come right behind each other; none in
+    /// realtime, where they come at a tick's time.
+    pub fn input_spin(&self) -> Duration {
+        match self {
+            TimeMode::Lockstep => LOCKSTEP_SPIN,
+            TimeMode::Realtime { .. } => Duration::ZERO,
+        }
+    }
+
     /// How long the coordinator waits for the rest of a tick's reports once
     /// the first arrived.
     pub fn report_wait(&self, dt: f64) -> Duration {
@@ -104,12 +115,25 @@ impl TimeMode {
 /// liveness (dead-node detection) and termination requests.
 pub const LIVENESS_SLICE: Duration = Duration::from_millis(20);
 
-/// How long the lockstep world and coordinator look for the rest of a
-/// tick's batch (commands, reports) without sleeping, once part of it has
-/// come ([`crate::ipc::Sub::wait_spinning`]). With it each of them wakes
-/// once per tick, as the empty-fleet floor does (N = 5: 2.1-3.2 wake-ups
-/// per tick each without it).
-pub const BATCH_SPIN: Duration = Duration::from_micros(50);
+/// How long a lockstep process looks for its next input (the world for
+/// the commands, the coordinator for the reports, a vehicle for its truth
+/// and its setpoint) without sleeping, giving its CPU away between looks
+/// ([`crate::ipc::Sub::wait_spinning`]), before it sleeps on the listener.
+///
+/// A lockstep tick is four hops in a row, and each hop's data is in shared
+/// memory microseconds after it is sent; what costs is the sleep and the
+/// wake-up around it (the notification's `sendto` that wakes a sleeper,
+/// the sleeper's scheduling, on a VM an IPI to a halted vCPU; a sleeper
+/// also waits behind any busy process for its turn). A reader still
+/// looking when the sample lands needs none of it, and the sender's
+/// notification then finds one pending and makes no syscall. 1 ms spans
+/// a hop's gap up to N = 32, where the coordinator's step alone takes
+/// about 180 µs (at N = 32, 400 µs left some readers asleep every tick and
+/// ran 10-25 % slower; 2 ms ran as 1 ms). A peer that is slower than that,
+/// or stopped, costs each reader at most 1 ms of looking before each sleep
+/// of [`LIVENESS_SLICE`]. Realtime never spins: its inputs come at a
+/// tick's time, not right behind each other.
+pub const LOCKSTEP_SPIN: Duration = Duration::from_millis(1);
 
 /// How long without any sign of the world a vehicle or the coordinator
 /// waits before concluding the world is gone.

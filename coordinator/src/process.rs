@@ -358,7 +358,8 @@ impl<'a> CoordinatorProcess<'a> {
     /// Nothing pending: sleeps for a slice on the reports. Some exit
     /// status once the world is gone.
     fn wait_for_reports(&mut self) -> Result<Option<i32>, CoordinatorError> {
-        if !self.p.report.wait(process::LIVENESS_SLICE)? {
+        let spin = self.mode.input_spin();
+        if !self.p.report.wait_spinning(spin, process::LIVENESS_SLICE)? {
             if self.last_sign_of_world.elapsed() > process::WORLD_SILENCE
                 && !self.fleet.is_alive(process::WORLD_NODE)
             {
@@ -418,11 +419,7 @@ impl<'a> CoordinatorProcess<'a> {
         }
         let left = report_wait.saturating_sub(first.elapsed());
         let slice = left.min(process::LIVENESS_SLICE);
-        let woken = if realtime {
-            self.p.report.wait(slice)?
-        } else {
-            self.p.report.wait_spinning(process::BATCH_SPIN, slice)?
-        };
+        let woken = self.p.report.wait_spinning(self.mode.input_spin(), slice)?;
         if !woken
             // Lockstep: a quiet slice means someone may be dead; ask the
             // node list (about 3 ms). Realtime never lists nodes here: a

@@ -3,11 +3,14 @@
 //! the launcher binary's hidden `bench-skeleton` command) exchange one
 //! 8-byte message per hop exactly as the fleet does: truth → vehicles →
 //! reports → coordinator → setpoint → vehicles → commands → world, every
-//! hop a send + notify and a listener wait + drain. Its tick rate is the
-//! ceiling of any lockstep fleet built on these four hops on the same host.
+//! hop a send + notify and the fleet's own lockstep wait (looking for the
+//! sample for up to [`LOCKSTEP_SPIN`], then asleep on the listener) + drain.
+//! Its tick rate is the ceiling of any lockstep fleet built on these four
+//! hops on the same host.
 
 use crate::bench::BenchError;
 use fleet_common::ipc::{self, Fleet, Pub, ServiceSpec, Sub};
+use fleet_common::process::LOCKSTEP_SPIN;
 use std::time::{Duration, Instant};
 
 const fn spec(name: &'static str) -> ServiceSpec {
@@ -59,7 +62,11 @@ fn wait_until(
         if last.elapsed() > SILENCE || ipc::termination_requested() {
             return Ok(false);
         }
-        if !sub.wait(Duration::from_millis(20)).map_err(err)? && stop()? {
+        if !sub
+            .wait_spinning(LOCKSTEP_SPIN, Duration::from_millis(20))
+            .map_err(err)?
+            && stop()?
+        {
             return Ok(false);
         }
     }
@@ -102,7 +109,11 @@ pub fn peer(fleet_name: &str, role: &str, id: usize, n: usize) -> i32 {
                     let mut got = false;
                     while !got {
                         setpoint.drain(|v, _| got |= *v == t).map_err(err)?;
-                        if !got && !setpoint.wait(Duration::from_millis(50)).map_err(err)? {
+                        if !got
+                            && !setpoint
+                                .wait_spinning(LOCKSTEP_SPIN, Duration::from_millis(50))
+                                .map_err(err)?
+                        {
                             if resend.elapsed() > Duration::from_millis(50) {
                                 // The coordinator may have connected late.
                                 report.send(&pack(t, id)).map_err(err)?;
@@ -233,7 +244,10 @@ pub fn run_phases(
             if mask.count_ones() as usize == n {
                 break;
             }
-            if !command.wait(Duration::from_millis(20)).map_err(err)? {
+            if !command
+                .wait_spinning(LOCKSTEP_SPIN, Duration::from_millis(20))
+                .map_err(err)?
+            {
                 // A peer that is gone will never answer.
                 if peers
                     .iter_mut()

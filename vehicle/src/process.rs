@@ -262,7 +262,8 @@ impl<'a> VehicleProcess<'a> {
     /// exit status once the world is gone.
     fn wait_for_truth(&mut self) -> Result<Option<i32>, VehicleError> {
         let id = self.id;
-        if !self.p.truth.wait(process::LIVENESS_SLICE)? {
+        let spin = self.mode.input_spin();
+        if !self.p.truth.wait_spinning(spin, process::LIVENESS_SLICE)? {
             let silent = self.last_sign_of_world.elapsed() > process::WORLD_SILENCE;
             if silent && !self.fleet.is_alive(process::WORLD_NODE) {
                 warn!(vehicle = id, "the world is gone; stopping");
@@ -431,7 +432,8 @@ impl<'a> VehicleProcess<'a> {
                 return Ok(None);
             }
             let slice = process::LIVENESS_SLICE.min(deadline - now);
-            if !self.p.setpoint.wait(slice)? {
+            let spin = TimeMode::Lockstep.input_spin();
+            if !self.p.setpoint.wait_spinning(spin, slice)? {
                 if !self.fleet.is_alive(process::COORDINATOR_NODE) {
                     warn!(
                         vehicle = id,

@@ -370,15 +370,11 @@ impl<'a> WorldProcess<'a> {
                     if missing.is_empty() {
                         return Ok(true);
                     }
-                    // Part of the batch is in: the rest is right behind it.
-                    let partial = missing.len() < self.world.alive.iter().filter(|a| **a).count();
-                    let woken = if partial {
-                        self.p
-                            .command
-                            .wait_spinning(process::BATCH_SPIN, process::LIVENESS_SLICE)?
-                    } else {
-                        self.p.command.wait(process::LIVENESS_SLICE)?
-                    };
+                    let spin = TimeMode::Lockstep.input_spin();
+                    let woken = self
+                        .p
+                        .command
+                        .wait_spinning(spin, process::LIVENESS_SLICE)?;
                     if !woken {
                         // Quiet for a slice: is anyone we wait for dead?
                         let before = self.world.alive.clone();
