@@ -990,6 +990,49 @@ mod tests {
         assert_clean(&fleet);
     }
 
+    /// A lockstep look: a sample already there ends it at once, without a
+    /// sleep; its notification stays pending (so a sender's next ones make
+    /// no syscall) and the next sleep takes it as a wake-up with nothing
+    /// new; silence is the whole look and then the whole quiet sleep.
+    #[test]
+    fn a_look_finds_a_sample_without_sleeping_and_leaves_its_notification() {
+        let fleet = fleet("look");
+        let node = fleet.node("looker").expect("node");
+        let mut tx = node.publisher::<u64>(&SPEC).expect("publisher");
+        let mut rx = node.subscriber::<u64>(&SPEC).expect("subscriber");
+        let (spin, quiet) = (Duration::from_millis(20), Duration::from_millis(30));
+        let t = Instant::now();
+        assert!(
+            !rx.wait_spinning(spin, quiet).expect("look"),
+            "woken by nothing"
+        );
+        assert!(t.elapsed() >= quiet, "a quiet look ended early");
+        tx.send(&7).expect("send");
+        tx.send(&8).expect("send");
+        assert!(rx
+            .wait_spinning(spin, Duration::from_secs(20))
+            .expect("look"));
+        let mut got = Vec::new();
+        rx.drain(|v, _| got.push(*v)).expect("drain");
+        assert_eq!(got, [7, 8]);
+        // The notifications of 7 and 8, untouched by the look.
+        let t = Instant::now();
+        assert!(
+            rx.wait(Duration::from_secs(20)).expect("wait"),
+            "no notification left"
+        );
+        assert!(
+            t.elapsed() < Duration::from_secs(10),
+            "woken at the timeout"
+        );
+        assert!(
+            !rx.wait(quiet).expect("wait"),
+            "a notification was left twice"
+        );
+        drop((tx, rx, node));
+        assert_clean(&fleet);
+    }
+
     extern "C" fn ignore(_: libc::c_int) {}
 
     /// A signal ends a wait early, as a wake-up, never as an error.
