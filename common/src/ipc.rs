@@ -750,7 +750,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
     /// notification stays pending, so the sender's next ones make no
     /// syscall, and the next sleep takes them all at once.
     pub fn wait_spinning(&self, spin: Duration, timeout: Duration) -> Result<bool, WaitError> {
-        if self.listener.is_none() {
+        if self.listener.is_none() || spin.is_zero() {
             return self.wait(timeout);
         }
         let start = std::time::Instant::now();

@@ -432,7 +432,7 @@ impl<'a> VehicleProcess<'a> {
                 return Ok(None);
             }
             let slice = process::LIVENESS_SLICE.min(deadline - now);
-            let spin = TimeMode::Lockstep.input_spin();
+            let spin = self.mode.input_spin();
             if !self.p.setpoint.wait_spinning(spin, slice)? {
                 if !self.fleet.is_alive(process::COORDINATOR_NODE) {
                     warn!(

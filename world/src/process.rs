@@ -370,7 +370,7 @@ impl<'a> WorldProcess<'a> {
                     if missing.is_empty() {
                         return Ok(true);
                     }
-                    let spin = TimeMode::Lockstep.input_spin();
+                    let spin = self.mode.input_spin();
                     let woken = self
                         .p
                         .command
