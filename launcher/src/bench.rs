@@ -105,17 +105,41 @@ fn floor_at(n: usize, s: &Summary, ticks: u64) -> Result<f64, BenchError> {
     with_cpus(pin.as_deref(), || crate::skeleton::run(n, ticks)).map_err(BenchError::Spawn)?
 }
 
+/// [`floor_at`] with the skeleton's coordinator busy for `step` per tick:
+/// the ceiling of a fleet whose only work is its coordinator's step.
+fn floor_with_step_at(
+    n: usize,
+    s: &Summary,
+    ticks: u64,
+    step: Duration,
+) -> Result<f64, BenchError> {
+    let pin = s.placement.as_ref().and_then(|p| p.cpus.clone());
+    with_cpus(pin.as_deref(), || {
+        crate::skeleton::run_with_step(None, n, ticks, step)
+    })
+    .map_err(BenchError::Spawn)?
+}
+
 /// Runs per placement in [`lockstep_placements`], each with its floor.
 const PLACEMENT_PAIRS: usize = 3;
 
 /// Lockstep at each placement for N = 5 and 32: ticks/s, the floor at the
 /// same placement, their ratio (the median of [`PLACEMENT_PAIRS`] pairs,
-/// with the least and greatest), and wake-ups per tick (every process
-/// together, and the world's and coordinator's own).
+/// with the least and greatest), wake-ups per tick (every process
+/// together, and the world's and coordinator's own), and the floor with
+/// the coordinator's step in it.
 fn lockstep_placements(dir: &Path, duration: f64, quick: bool) -> Result<(), BenchError> {
     let mut n5 = std::collections::BTreeMap::new();
     for n in [5usize, 32] {
         let sc = scenario(n, duration);
+        let step = coordinator_step(&sc)?;
+        line(
+            "coordinator_step_us",
+            Some(n),
+            step.as_secs_f64() * 1e6,
+            "us",
+        );
+        let floor_ticks = if quick { 1000 } else { 4000 };
         for (name, cpus) in placements() {
             // Each run followed by its floor, three times: the pair with
             // the median ratio (one pair's ratio swings by a fifth here).
@@ -123,7 +147,7 @@ fn lockstep_placements(dir: &Path, duration: f64, quick: bool) -> Result<(), Ben
             for round in 0..PLACEMENT_PAIRS {
                 let tag = format!("place-{name}-{n}-{round}");
                 let s = run_one(dir, &tag, &sc, "lockstep", |a| a.cpus = cpus.as_str())?;
-                let floor = floor_at(n, &s, if quick { 1000 } else { 4000 })?;
+                let floor = floor_at(n, &s, floor_ticks)?;
                 pairs.push((rate(&s) / floor, floor, s));
             }
             pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -135,6 +159,29 @@ fn lockstep_placements(dir: &Path, duration: f64, quick: bool) -> Result<(), Ben
             line_at("lockstep_over_floor", n, name, lt / floor, "ratio");
             line_at("lockstep_over_floor_min", n, name, least, "ratio");
             line_at("lockstep_over_floor_max", n, name, most, "ratio");
+            // The same floor with the coordinator's step in it, each
+            // right before a floor alone, three times: how far the step
+            // by itself lets the fleet come (no change to the hops or the
+            // other processes' work passes this; only a cheaper step
+            // does). The pair with the median ratio.
+            let ceiling_ticks =
+                (80_000 / n as u64).clamp(2_000, 20_000) / if quick { 4 } else { 1 };
+            let mut ceilings = Vec::new();
+            for _ in 0..PLACEMENT_PAIRS {
+                let with_step = floor_with_step_at(n, &s, ceiling_ticks, step)?;
+                let alone = floor_at(n, &s, ceiling_ticks)?;
+                ceilings.push((with_step / alone, with_step));
+            }
+            ceilings.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let (ceiling, with_step) = ceilings[ceilings.len() / 2];
+            line_at(
+                "lockstep_floor_with_step_ticks_per_s",
+                n,
+                name,
+                with_step,
+                "ticks/s",
+            );
+            line_at("floor_with_step_over_floor", n, name, ceiling, "ratio");
             if let Some(p) = s.placement.as_ref().and_then(|p| p.probe) {
                 // What `auto` measured before it chose, and the choice.
                 let (one, unpinned) = (p.one_core_floor_ticks_per_s, p.unpinned_floor_ticks_per_s);
@@ -174,6 +221,14 @@ fn lockstep_placements(dir: &Path, duration: f64, quick: bool) -> Result<(), Ben
                 n5.insert(name, lt);
             } else if let Some(l5) = n5.get(name) {
                 line_at("lockstep_n32_over_n5", 32, name, lt / l5, "ratio");
+                // N = 32 at its step's ceiling over N = 5 as it ran.
+                line_at(
+                    "lockstep_n32_ceiling_over_n5",
+                    32,
+                    name,
+                    with_step / l5,
+                    "ratio",
+                );
             }
         }
     }
@@ -554,11 +609,12 @@ fn campaign_speed(dir: &Path, quick: bool) -> Result<(), BenchError> {
     Ok(())
 }
 
-/// Where a tick of the measuring-only reference loop goes: the
-/// coordinator's step (the method: reconstruction, trace, strategy) against
-/// everything else (world, vehicles, metrics). The loop can never be faster
-/// than the coordinator's step alone allows.
-fn reference_split(sc: &Scenario, terrain: &fleet_world::Terrain) -> Result<(), BenchError> {
+/// The measuring-only reference loop of `sc` (the coordinator's step
+/// timed): the loop's wall time and the part of it spent in the step.
+fn timed_reference_loop(
+    sc: &Scenario,
+    terrain: &fleet_world::Terrain,
+) -> Result<(Duration, Duration), BenchError> {
     use crate::reference::{formation_row, RefSim};
     use fleet_world::rundir::RunRecorder;
     let truth = std::sync::Arc::new(fleet_world::metrics::TrueIsocline::extract(
@@ -574,8 +630,26 @@ fn reference_split(sc: &Scenario, terrain: &fleet_world::Terrain) -> Result<(), 
             .map_err(|e| UsageError(format!("reference loop: {e}")))?;
         sim.advance();
     }
-    let all = t0.elapsed().as_secs_f64();
-    let coordinator = sim.coordinator_time.unwrap_or_default().as_secs_f64();
+    Ok((t0.elapsed(), sim.coordinator_time.unwrap_or_default()))
+}
+
+/// The coordinator's step per tick in `sc`, averaged over the run: the
+/// reference loop runs the very step the lockstep coordinator runs (the two
+/// are byte-identical), with nothing of IPC in it.
+fn coordinator_step(sc: &Scenario) -> Result<Duration, BenchError> {
+    let terrain = fleet_world::sim::load_terrain(&sc.terrain, Path::new("."))
+        .map_err(|e| UsageError(format!("terrain: {e}")))?;
+    let (_, step) = timed_reference_loop(sc, &terrain)?;
+    Ok(step / u32::try_from(sc.ticks().max(1)).unwrap_or(u32::MAX))
+}
+
+/// Where a tick of the measuring-only reference loop goes: the
+/// coordinator's step (the method: reconstruction, trace, strategy) against
+/// everything else (world, vehicles, metrics). The loop can never be faster
+/// than the coordinator's step alone allows.
+fn reference_split(sc: &Scenario, terrain: &fleet_world::Terrain) -> Result<(), BenchError> {
+    let (all, coordinator) = timed_reference_loop(sc, terrain)?;
+    let (all, coordinator) = (all.as_secs_f64(), coordinator.as_secs_f64());
     let ticks = sc.ticks() as f64;
     line(
         "reference_coordinator_share",

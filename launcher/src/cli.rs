@@ -93,6 +93,10 @@ pub enum Sub {
         n: usize,
         #[arg(long, default_value_t = 4000)]
         ticks: u64,
+        /// The coordinator's busy time per tick, ns (a stand-in for its
+        /// step; at most 1 s)
+        #[arg(long, default_value_t = 0)]
+        step_ns: u64,
     },
 }
 

@@ -4,6 +4,7 @@ use clap::Parser;
 use fleet_common::rundir::RunStatus;
 use fleet_launcher::cli::{Cli, Sub};
 use fleet_launcher::run::{execute, plan, Outcome};
+use std::time::Duration;
 
 /// Starts the `--live` bridge for a planned run.
 fn live_bridge(
@@ -50,8 +51,17 @@ fn main() {
             quick, check, &spec, &net, &link,
         )),
         Some(Sub::BenchEcho { fleet }) => std::process::exit(fleet_launcher::bench::echo(&fleet)),
-        Some(Sub::BenchSkeleton { role, n, ticks, .. }) if role == "world" => {
-            match fleet_launcher::skeleton::run(n, ticks) {
+        Some(Sub::BenchSkeleton {
+            fleet,
+            role,
+            n,
+            ticks,
+            step_ns,
+            ..
+        }) if role == "world" => {
+            let name = Some(fleet.as_str()).filter(|f| !f.is_empty());
+            let step = Duration::from_nanos(step_ns);
+            match fleet_launcher::skeleton::run_with_step(name, n, ticks, step) {
                 Ok(t) => {
                     println!("{t:.0} ticks/s");
                     std::process::exit(0);
@@ -63,8 +73,19 @@ fn main() {
             }
         }
         Some(Sub::BenchSkeleton {
-            fleet, role, id, n, ..
-        }) => std::process::exit(fleet_launcher::skeleton::peer(&fleet, &role, id, n)),
+            fleet,
+            role,
+            id,
+            n,
+            step_ns,
+            ..
+        }) => std::process::exit(fleet_launcher::skeleton::peer(
+            &fleet,
+            &role,
+            id,
+            n,
+            Duration::from_nanos(step_ns).min(fleet_launcher::skeleton::MAX_STEP),
+        )),
         Some(Sub::Compare(c)) => match fleet_launcher::compare::run(&c) {
             Ok(_) => std::process::exit(0),
             Err(e) => {

@@ -7,6 +7,12 @@
 //! sample for up to [`LOCKSTEP_SPIN`], then asleep on the listener) + drain.
 //! Its tick rate is the ceiling of any lockstep fleet built on these four
 //! hops on the same host.
+//!
+//! With a `step` the coordinator peer also keeps its CPU busy for that long
+//! per tick before it sends the setpoint, where the fleet's coordinator
+//! runs its step (reconstruction, trace, strategy): given the step's
+//! measured cost, that rate is the ceiling of a fleet whose only work is
+//! the step, which no change outside the step can pass.
 
 use crate::bench::BenchError;
 use fleet_common::ipc::{self, Fleet, Pub, ServiceSpec, Sub};
@@ -72,8 +78,18 @@ fn wait_until(
     }
 }
 
-/// One peer process: `vehicle` (with `id`) or `coordinator` (of `n`).
-pub fn peer(fleet_name: &str, role: &str, id: usize, n: usize) -> i32 {
+/// Keeps this CPU busy for `d` (the coordinator peer's stand-in for the
+/// coordinator's step).
+fn busy_for(d: Duration) {
+    let start = Instant::now();
+    while start.elapsed() < d {
+        std::hint::spin_loop();
+    }
+}
+
+/// One peer process: `vehicle` (with `id`) or `coordinator` (of `n`, busy
+/// for `step` per tick before its setpoint).
+pub fn peer(fleet_name: &str, role: &str, id: usize, n: usize, step: Duration) -> i32 {
     let run = || -> Result<(), BenchError> {
         let fleet = Fleet::new(fleet_name).map_err(err)?;
         let node = fleet.node(&format!("{role}-{id}")).map_err(err)?;
@@ -159,6 +175,7 @@ pub fn peer(fleet_name: &str, role: &str, id: usize, n: usize) -> i32 {
                         },
                     )?;
                     for t in ready {
+                        busy_for(step);
                         setpoint.send(&t).map_err(err)?;
                         seen = seen.split_off(&(t + 1));
                     }
@@ -188,7 +205,18 @@ pub fn peer(fleet_name: &str, role: &str, id: usize, n: usize) -> i32 {
 /// returns ticks per second over ticks 1.. (tick 0 waits for everyone to
 /// connect).
 pub fn run(n: usize, ticks: u64) -> Result<f64, BenchError> {
-    Ok(run_phases(n, ticks, &[None])?[0])
+    run_with_step(None, n, ticks, Duration::ZERO)
+}
+
+/// [`run`] with the coordinator peer busy for `step` per tick, on the
+/// fleet `name` (default: one of this process's own).
+pub fn run_with_step(
+    name: Option<&str>,
+    n: usize,
+    ticks: u64,
+    step: Duration,
+) -> Result<f64, BenchError> {
+    Ok(run_fleet(name, n, ticks, &[None], step)?[0])
 }
 
 /// Ticks an empty fleet runs after it moves to another placement before
@@ -204,12 +232,33 @@ pub fn run_phases(
     ticks: u64,
     placements: &[Option<&[usize]>],
 ) -> Result<Vec<f64>, BenchError> {
+    run_fleet(None, n, ticks, placements, Duration::ZERO)
+}
+
+/// The longest step the coordinator peer takes (a longer one is a mistake,
+/// and would trip the peers' silence).
+pub const MAX_STEP: Duration = Duration::from_secs(1);
+
+/// [`run_phases`] with the coordinator peer busy for `step` per tick.
+fn run_fleet(
+    name: Option<&str>,
+    n: usize,
+    ticks: u64,
+    placements: &[Option<&[usize]>],
+    step: Duration,
+) -> Result<Vec<f64>, BenchError> {
     if !(1..=fleet_common::scenario::MAX_VEHICLES).contains(&n) || ticks < 2 {
         return Err(BenchError::Peer(
             "the floor needs 1 to 64 vehicles and at least 2 ticks",
         ));
     }
-    let fleet_name = format!("bench-skel-{}", std::process::id());
+    if step > MAX_STEP {
+        return Err(BenchError::Peer("the floor's step is at most 1 s"));
+    }
+    let fleet_name = name.map_or_else(
+        || format!("bench-skel-{}", std::process::id()),
+        str::to_string,
+    );
     let fleet = Fleet::new(&fleet_name).map_err(err)?;
     let node = fleet.node("world").map_err(err)?;
     let mut truth: Pub<u64> = node.publisher(&TRUTH).map_err(err)?;
@@ -220,6 +269,7 @@ pub fn run_phases(
         std::process::Command::new(&exe)
             .args(["bench-skeleton", "--fleet", &fleet_name, "--role", role])
             .args(["--id", &id.to_string(), "--n", &n.to_string()])
+            .args(["--step-ns", &step.as_nanos().to_string()])
             .spawn()
             .map_err(BenchError::Spawn)
     };

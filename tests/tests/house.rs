@@ -329,3 +329,60 @@ fn each_crate_holds_what_it_is_named_for() {
         "tests/src holds only the test helpers"
     );
 }
+
+/// The empty-fleet floor with a coordinator step in it (the bench's
+/// ceiling of a fleet whose only work is that step) spends the step on
+/// every tick: a 200 µs step allows at most 5,000 ticks/s whatever the
+/// host, as the ticks are serial. It stops every peer and leaves nothing
+/// behind, and a step past its limit is refused with a reason.
+#[test]
+fn the_floor_spends_its_step_on_every_tick() {
+    let fleet = fleet_name("floor-step");
+    let f = run_launcher(
+        fleet_exe(),
+        &args(&[
+            "bench-skeleton",
+            "--role",
+            "world",
+            "--n",
+            "3",
+            "--ticks",
+            "300",
+            "--step-ns",
+            "200000",
+            "--fleet",
+            &fleet,
+        ]),
+        Duration::from_secs(60),
+    );
+    assert!(f.status.success(), "{}\n{}", f.status, f.stderr);
+    let rate: f64 = f
+        .stdout
+        .split_whitespace()
+        .next()
+        .and_then(|r| r.parse().ok())
+        .unwrap_or_else(|| panic!("no rate in {:?}", f.stdout));
+    assert!(
+        rate > 0.0 && rate <= 5_000.0,
+        "{rate} ticks/s with a 200 µs step in every tick"
+    );
+    assert_nothing_left(&fleet);
+    let f = run_launcher(
+        fleet_exe(),
+        &args(&[
+            "bench-skeleton",
+            "--role",
+            "world",
+            "--n",
+            "3",
+            "--step-ns",
+            "2000000000",
+            "--fleet",
+            &fleet,
+        ]),
+        Duration::from_secs(60),
+    );
+    assert_eq!(f.status.code(), Some(1), "{}", f.stderr);
+    assert!(f.stderr.contains("at most 1 s"), "{}", f.stderr);
+    assert_nothing_left(&fleet);
+}
