@@ -239,6 +239,27 @@ pub fn run_phases(
 /// and would trip the peers' silence).
 pub const MAX_STEP: Duration = Duration::from_secs(1);
 
+/// Puts this thread and every peer on `cpus`. Onto more than one CPU they
+/// are first dealt out one CPU each in turn, then let free on all of
+/// them: the scheduler keeps a process where it is, and a fleet widened
+/// from one core would otherwise stay stacked there until the load
+/// balancer spreads it, tens of milliseconds on a busy 2-core VM (a
+/// 300-tick measurement "unpinned" then measured one core again). A fleet
+/// the launcher starts is spread as its processes start, so this measures
+/// what the fleet will get.
+fn move_fleet(peers: &[std::process::Child], cpus: &[usize]) -> std::io::Result<()> {
+    let ids = std::iter::once(0).chain(peers.iter().map(std::process::Child::id));
+    if cpus.len() > 1 {
+        for (k, id) in ids.clone().enumerate() {
+            crate::placement::set_affinity_of(id, &cpus[k % cpus.len()..][..1])?;
+        }
+    }
+    for id in ids {
+        crate::placement::set_affinity_of(id, cpus)?;
+    }
+    Ok(())
+}
+
 /// [`run_phases`] with the coordinator peer busy for `step` per tick.
 fn run_fleet(
     name: Option<&str>,
@@ -322,12 +343,7 @@ fn run_fleet(
         let mut t = 0u64;
         for (p, cpus) in placements.iter().enumerate() {
             if p > 0 || cpus.is_some() {
-                let cpus = cpus.unwrap_or(&home);
-                crate::placement::set_affinity_of(0, cpus).map_err(BenchError::Spawn)?;
-                for peer in &peers {
-                    crate::placement::set_affinity_of(peer.id(), cpus)
-                        .map_err(BenchError::Spawn)?;
-                }
+                move_fleet(&peers, cpus.unwrap_or(&home)).map_err(BenchError::Spawn)?;
             }
             let settle = if p == 0 { 1 } else { SETTLE_TICKS };
             for k in 0..settle + ticks {
