@@ -131,7 +131,7 @@ const PLACEMENT_PAIRS: usize = 3;
 fn lockstep_placements(dir: &Path, duration: f64, quick: bool) -> Result<(), BenchError> {
     let mut n5 = std::collections::BTreeMap::new();
     for n in [5usize, 32] {
-        let sc = scenario(n, duration);
+        let sc = lockstep_scenario(n, duration);
         let step = coordinator_step(&sc)?;
         line(
             "coordinator_step_us",
@@ -139,7 +139,7 @@ fn lockstep_placements(dir: &Path, duration: f64, quick: bool) -> Result<(), Ben
             step.as_secs_f64() * 1e6,
             "us",
         );
-        let floor_ticks = if quick { 1000 } else { 4000 };
+        let floor_ticks = floor_ticks(&sc);
         for (name, cpus) in placements() {
             // Each run followed by its floor, three times: the pair with
             // the median ratio (one pair's ratio swings by a fifth here).
@@ -301,6 +301,19 @@ fn latency(s: &Summary) -> Option<&Latency> {
     s.ipc.as_ref()?.sensor_to_command_latency.as_ref()
 }
 
+/// [`scenario`] for the throughput runs: `duration` at N = 32, and
+/// longer by 32 / N below it, so that every run's tick loop lasts long
+/// enough to measure on a fast host too (at 35 000 ticks/s, 60 s of N = 5
+/// were over in 0.17 s, and the ratios of such pairs moved by a fifth).
+fn lockstep_scenario(n: usize, duration: f64) -> Scenario {
+    scenario(n, duration * (32.0 / n as f64).max(1.0))
+}
+
+/// The floor's ticks for a fleet run of `sc`: as many as the run's own.
+fn floor_ticks(sc: &Scenario) -> u64 {
+    sc.ticks().max(1000)
+}
+
 fn scenario(n: usize, duration: f64) -> Scenario {
     let mut sc = Scenario::builtin("paper-fig5a").expect("built-in");
     sc.name = format!("bench-n{n}");
@@ -372,7 +385,7 @@ const VIEWER_PAIRS: usize = 6;
 /// [`VIEWER_PAIRS`] alternated pairs (p99 sensor-to-command latency: the
 /// median of the pairs' ratios, and their least and greatest).
 fn live_cost(dir: &Path, duration: f64, rt_secs: f64, pairs: usize) -> Result<(), BenchError> {
-    let sc = scenario(5, duration);
+    let sc = lockstep_scenario(5, duration);
     let (plain, live) = median_pair(|round| {
         let p = run_one(dir, &format!("nolive-{round}"), &sc, "lockstep", |_| {})?;
         let l = run_watched(dir, &format!("live-{round}"), &sc, "lockstep", false)?;
@@ -449,7 +462,7 @@ fn rate(s: &Summary) -> f64 {
 /// Lockstep N = 5 with and without `--record` (the median of three
 /// alternated pairs), and the recording's size.
 fn recording_cost(dir: &Path, duration: f64) -> Result<(), BenchError> {
-    let sc = scenario(5, duration);
+    let sc = lockstep_scenario(5, duration);
     let mut bytes = 0u64;
     let (plain, rec) = median_pair(|round| {
         let p = run_one(dir, &format!("plain-{round}"), &sc, "lockstep", |_| {})?;
@@ -805,9 +818,11 @@ impl Stages {
 fn run_in(dir: &Path, quick: bool) -> Result<(), BenchError> {
     let duration = if quick { 10.0 } else { 60.0 };
     eprintln!(
-        "bench: machine has {} cores; {} s of simulated time per run; about {} minutes in all",
+        "bench: machine has {} cores; {} s of simulated time per lockstep run at N = 32, \
+         {} s at N = 5 (32/N times as long below 32); about {} minutes in all",
         num_cpus(),
         duration,
+        lockstep_scenario(5, duration).duration,
         if quick { "3.5" } else { "14" }
     );
     let mut stage = Stages {
@@ -817,7 +832,7 @@ fn run_in(dir: &Path, quick: bool) -> Result<(), BenchError> {
     stage.begin("reference and lockstep for N = 3, 5, 8, 16, 32, each with its floor");
     let mut ref5 = None;
     for n in [3usize, 5, 8, 16, 32] {
-        let sc = scenario(n, duration);
+        let sc = lockstep_scenario(n, duration);
         let r = run_one(dir, &format!("ref-{n}"), &sc, "reference", |_| {})?;
         let l = run_one(dir, &format!("lock-{n}"), &sc, "lockstep", |_| {})?;
         let (rt, lt) = (r.ticks_per_s.unwrap_or(0.0), l.ticks_per_s.unwrap_or(0.0));
@@ -838,7 +853,7 @@ fn run_in(dir: &Path, quick: bool) -> Result<(), BenchError> {
         );
         // The same four hops with no work at the fleet's own placement:
         // the ceiling of lockstep here.
-        let floor = floor_at(n, &l, if quick { 1000 } else { 4000 })?;
+        let floor = floor_at(n, &l, floor_ticks(&sc))?;
         line("lockstep_floor_ticks_per_s", Some(n), floor, "ticks/s");
         line("lockstep_over_floor", Some(n), lt / floor, "ratio");
         if n == 5 {
