@@ -338,9 +338,8 @@ fn each_crate_holds_what_it_is_named_for() {
 #[test]
 fn the_floor_spends_its_step_on_every_tick() {
     let fleet = fleet_name("floor-step");
-    let f = run_launcher(
-        fleet_exe(),
-        &args(&[
+    let floor = |step_ns: &str| {
+        let a = [
             "bench-skeleton",
             "--role",
             "world",
@@ -349,12 +348,13 @@ fn the_floor_spends_its_step_on_every_tick() {
             "--ticks",
             "300",
             "--step-ns",
-            "200000",
+            step_ns,
             "--fleet",
             &fleet,
-        ]),
-        Duration::from_secs(60),
-    );
+        ];
+        run_launcher(fleet_exe(), &args(&a), Duration::from_secs(60))
+    };
+    let f = floor("200000");
     assert!(f.status.success(), "{}\n{}", f.status, f.stderr);
     let rate: f64 = f
         .stdout
@@ -367,21 +367,7 @@ fn the_floor_spends_its_step_on_every_tick() {
         "{rate} ticks/s with a 200 µs step in every tick"
     );
     assert_nothing_left(&fleet);
-    let f = run_launcher(
-        fleet_exe(),
-        &args(&[
-            "bench-skeleton",
-            "--role",
-            "world",
-            "--n",
-            "3",
-            "--step-ns",
-            "2000000000",
-            "--fleet",
-            &fleet,
-        ]),
-        Duration::from_secs(60),
-    );
+    let f = floor("2000000000");
     assert_eq!(f.status.code(), Some(1), "{}", f.stderr);
     assert!(f.stderr.contains("at most 1 s"), "{}", f.stderr);
     assert_nothing_left(&fleet);
