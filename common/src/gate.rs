@@ -152,6 +152,11 @@ impl Gate {
         Ok(())
     }
 
+    /// Whether node `sender` is the one `rule` expects (whatever it sent).
+    pub fn sent_by(&mut self, sender: u128, rule: &Rule<'_>) -> bool {
+        self.senders.is(sender, rule.from)
+    }
+
     /// True if `m` from node `sender` passes `rule`; a refusal is counted
     /// under the rule's service with its reason.
     pub fn admit<M: Validate>(&mut self, m: &M, sender: u128, rule: &Rule<'_>) -> bool {

@@ -403,8 +403,18 @@ impl<'a> VehicleProcess<'a> {
             let mut answered = false;
             let gate = &mut self.gate;
             self.p.setpoint.drain(|f, sender| {
-                if gate.admit(f, sender, &rule) && f.tick == tick {
+                let admitted = gate.admit(f, sender, &rule);
+                if f.tick != tick {
+                    return;
+                }
+                if admitted {
                     got = f.entries[id].to_setpoint();
+                    answered = true;
+                } else if !answered && gate.sent_by(sender, &rule) {
+                    // The coordinator's own frame of this tick, refused
+                    // (and counted): it is the answer, without a setpoint.
+                    // Waiting out the deadline instead would hold the
+                    // whole lockstep fleet for it, tick after tick.
                     answered = true;
                 }
             })?;
