@@ -15,8 +15,8 @@
 use fleet_common::rng::Rng;
 use fleet_common::rundir::{RunStatus, Summary};
 use fleet_tests::harness::{
-    args, assert_nothing_left, fleet_exe, fleet_name, fleet_pids, pids_of, run_launcher,
-    sibling_exe, signal, start_until_tick, summary, wait_exit, wait_for_tick,
+    args, assert_nothing_left, fleet_exe, fleet_name, fleet_pids, gone_within, pids_of,
+    run_launcher, sibling_exe, signal, start_until_tick, summary, wait_exit, wait_for_tick,
 };
 use fleet_tests::scratch::Scratch;
 use std::time::{Duration, Instant};
@@ -81,20 +81,73 @@ enum Mode {
 struct Schedule {
     seed: u64,
     mode: Mode,
+    /// The run's length.
+    ticks: u64,
     on_failure: bool,
     ops: Vec<Op>,
 }
 
+/// Wall time a lockstep run's tick loop should last: its second half
+/// must outlast what the launcher does on the wall clock after a fault
+/// (the hang timeout, restart backoffs of up to 800 ms, a vehicle's
+/// start-up), as the ops fall in its first half.
+const LOCKSTEP_WALL_S: f64 = 2.3;
+
 impl Mode {
+    /// The run's length on this host: realtime 16 s at 6× (under 3 s of
+    /// wall time); lockstep at least 60 s of fig5a (first contact at
+    /// 12.8 s), and as many ticks as this host runs in
+    /// [`LOCKSTEP_WALL_S`]: on a fast host 6 000 lockstep ticks are over
+    /// in a fraction of a second, before a restarted vehicle is back or
+    /// a hang is detected. `CHAOS_TICKS` sets it (to replay a run seen
+    /// elsewhere).
     fn ticks(&self) -> u64 {
+        static LOCKSTEP: std::sync::OnceLock<u64> = std::sync::OnceLock::new();
         match self {
-            // 60 s of fig5a (first contact at 12.8 s): about 2.3 s of the
-            // debug profile's recorded tick loop.
-            Mode::Lockstep => 6_000,
-            // 16 s at 6×: under 3 s of wall time.
+            Mode::Lockstep => *LOCKSTEP.get_or_init(|| {
+                if let Some(t) = std::env::var("CHAOS_TICKS")
+                    .ok()
+                    .and_then(|s| s.parse().ok())
+                {
+                    return t;
+                }
+                let rate = lockstep_rate();
+                let t =
+                    ((rate * LOCKSTEP_WALL_S / 100.0).ceil() as u64 * 100).clamp(6_000, 200_000);
+                println!("chaos: lockstep runs {rate:.0} ticks/s here: {t} ticks a run");
+                t
+            }),
             Mode::Realtime => 1_600,
         }
     }
+}
+
+/// This host's lockstep tick rate for the campaign's fleet (a 2 000-tick
+/// run without faults).
+fn lockstep_rate() -> f64 {
+    let dir = Scratch::new("chaos-rate");
+    let fleet = fleet_name("chaos-rate");
+    let out = dir.join("run");
+    let f = run_launcher(
+        fleet_exe(),
+        &args(&[
+            "--scenario",
+            "paper-fig5a",
+            "--duration",
+            "20",
+            "--mode",
+            "lockstep",
+            "--quiet",
+            "--fleet",
+            &fleet,
+            "--out",
+            out.to_str().unwrap(),
+        ]),
+        Duration::from_secs(120),
+    );
+    assert!(f.status.success(), "{}\n{}", f.status, f.stderr);
+    assert_nothing_left(&fleet);
+    summary(&out).ticks_per_s.expect("a lockstep run's rate")
 }
 
 fn draw(seed: u64, mode: Mode) -> Schedule {
@@ -131,6 +184,7 @@ fn draw(seed: u64, mode: Mode) -> Schedule {
     Schedule {
         seed,
         mode,
+        ticks,
         on_failure,
         ops,
     }
@@ -149,6 +203,9 @@ struct Done {
     lost_planned: Vec<String>,
     /// Targets whose restart the run's end may have overtaken.
     unsure: Vec<String>,
+    /// Targets killed as the run ended (the world gone by the time the
+    /// victim was): the launcher may or may not have seen the death.
+    overtaken: Vec<String>,
 }
 
 /// Waits until the fleet has reached `tick` (by the coordinator's status);
@@ -184,7 +241,7 @@ fn run(s: &Schedule, k: usize) -> Summary {
     let dir = Scratch::new(&tag);
     let fleet = fleet_name(&tag);
     let out = dir.join("run");
-    let dur = (s.mode.ticks() as f64 * 0.01).to_string();
+    let dur = (s.ticks as f64 * 0.01).to_string();
     let hang = HANG_TIMEOUT_S.to_string();
     let mut a = args(&[
         "--scenario",
@@ -240,7 +297,7 @@ fn run(s: &Schedule, k: usize) -> Summary {
             // hang needs the timeout). The run's tick now, from the wall
             // clock since tick 1.
             let now = 1.0 + first_tick.elapsed().as_secs_f64() * SPEED / 0.01;
-            let left_s = (s.mode.ticks() as f64 - now) * 0.01 / SPEED;
+            let left_s = (s.ticks as f64 - now) * 0.01 / SPEED;
             if left_s < HANG_TIMEOUT_S + 1.2 {
                 break;
             }
@@ -256,8 +313,18 @@ fn run(s: &Schedule, k: usize) -> Summary {
         match op.act {
             Act::Kill => {
                 signal(pid, libc::SIGKILL);
-                done.expected_faults.push((name.clone(), "died"));
-                dead.push(name);
+                // A lockstep run's last thousand ticks can take a few
+                // milliseconds: a kill that lands as the world ends is no
+                // fault of the run, and the launcher may stop supervising
+                // before it sees it. Sure only if the world outlived the
+                // victim (reaped by the launcher).
+                let _ = gone_within(pid, Duration::from_secs(5));
+                if pids_of(&fleet, "world", None).is_empty() {
+                    done.overtaken.push(name);
+                } else {
+                    done.expected_faults.push((name.clone(), "died"));
+                    dead.push(name);
+                }
             }
             Act::PlannedKill => unreachable!("done by the launcher, above"),
             Act::Stop(d) => {
@@ -333,14 +400,15 @@ fn run(s: &Schedule, k: usize) -> Summary {
         "run {k} {s:?}: the launcher exited {st} for status {}",
         sum.status
     );
-    if done.unsure.is_empty() {
+    if done.unsure.is_empty() && done.overtaken.is_empty() {
         assert_eq!(sum.status, status.as_str(), "{}", ctx());
     }
-    assert_eq!(sum.ticks, s.mode.ticks(), "{}", ctx());
+    assert_eq!(sum.ticks, s.ticks, "{}", ctx());
     // A restart the run's end overtook may or may not have happened.
     let unsure_vehicles = done
         .unsure
         .iter()
+        .chain(&done.overtaken)
         .filter(|n| n.starts_with("vehicle-"))
         .count();
     // A restarted vehicle rejoins a lockstep fleet at the first tick it
@@ -378,6 +446,19 @@ fn run(s: &Schedule, k: usize) -> Summary {
                 .rposition(|(t, k)| t == n && *k == "restart")
             {
                 recorded.remove(k);
+            }
+        }
+    }
+    for n in &done.overtaken {
+        // Its death may be there, and after it at most a restart, beyond
+        // what the campaign expects of that target.
+        for kind in ["died", "restart"] {
+            let count =
+                |v: &[(String, &str)]| v.iter().filter(|(t, k)| t == n && *k == kind).count();
+            if count(&recorded) > count(&done.expected_faults) {
+                if let Some(k) = recorded.iter().rposition(|(t, k)| t == n && *k == kind) {
+                    recorded.remove(k);
+                }
             }
         }
     }
