@@ -528,7 +528,10 @@ fn viewers_of_a_realtime_fleet() {
 fn a_killed_bridge_and_an_ending_fleet_leave_the_run_alone() {
     let s = Scratch::new("live-kill");
     let plain = s.join("plain");
-    lockstep("lvkplain", &plain, "150", &[]);
+    // 40 000 ticks: long enough, on a host that runs 30 000 lockstep ticks
+    // a second, for the monitor (which looks every 250 ms) to attach and
+    // see the fleet before it ends.
+    lockstep("lvkplain", &plain, "400", &[]);
     let fleet = fleet_name("lvkill");
     let out = s.join("killed");
     let mut a = args(&[
@@ -536,7 +539,7 @@ fn a_killed_bridge_and_an_ending_fleet_leave_the_run_alone() {
         "lockstep",
         "--quiet",
         "--duration",
-        "150",
+        "400",
         "--seed",
         "7",
         "--fleet",
