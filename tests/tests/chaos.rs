@@ -15,10 +15,11 @@
 use fleet_common::rng::Rng;
 use fleet_common::rundir::{RunStatus, Summary};
 use fleet_tests::harness::{
-    args, assert_nothing_left, fleet_exe, fleet_name, fleet_pids, gone_within, pids_of,
+    args, assert_nothing_left, fleet_exe, fleet_name, fleet_pids, gone_within, pids_of, run_args,
     run_launcher, sibling_exe, signal, start_until_tick, summary, wait_exit, wait_for_tick,
 };
 use fleet_tests::scratch::Scratch;
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 const DEFAULT_SEED: u64 = 0x00c4_a05e;
@@ -128,23 +129,9 @@ fn lockstep_rate() -> f64 {
     let dir = Scratch::new("chaos-rate");
     let fleet = fleet_name("chaos-rate");
     let out = dir.join("run");
-    let f = run_launcher(
-        fleet_exe(),
-        &args(&[
-            "--scenario",
-            "paper-fig5a",
-            "--duration",
-            "20",
-            "--mode",
-            "lockstep",
-            "--quiet",
-            "--fleet",
-            &fleet,
-            "--out",
-            out.to_str().unwrap(),
-        ]),
-        Duration::from_secs(120),
-    );
+    let mut a = run_args(Path::new("paper-fig5a"), "lockstep", &fleet, &out);
+    a.extend(args(&["--duration", "20"]));
+    let f = run_launcher(fleet_exe(), &a, Duration::from_secs(120));
     assert!(f.status.success(), "{}\n{}", f.status, f.stderr);
     assert_nothing_left(&fleet);
     summary(&out).ticks_per_s.expect("a lockstep run's rate")
