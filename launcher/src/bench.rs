@@ -101,8 +101,7 @@ fn placements() -> Vec<(&'static str, Cpus)> {
 /// The empty-fleet floor of `n` vehicles at the placement the lockstep
 /// run `s` used (the bench process plays the world, so it moves too).
 fn floor_at(n: usize, s: &Summary, ticks: u64) -> Result<f64, BenchError> {
-    let pin = s.placement.as_ref().and_then(|p| p.cpus.clone());
-    with_cpus(pin.as_deref(), || crate::skeleton::run(n, ticks)).map_err(BenchError::Spawn)?
+    floor_with_step_at(n, s, ticks, Duration::ZERO)
 }
 
 /// [`floor_at`] with the skeleton's coordinator busy for `step` per tick:
@@ -115,7 +114,7 @@ fn floor_with_step_at(
 ) -> Result<f64, BenchError> {
     let pin = s.placement.as_ref().and_then(|p| p.cpus.clone());
     with_cpus(pin.as_deref(), || {
-        crate::skeleton::run_with_step(None, n, ticks, step)
+        crate::skeleton::run(None, n, ticks, step)
     })
     .map_err(BenchError::Spawn)?
 }

@@ -61,7 +61,7 @@ fn main() {
         }) if role == "world" => {
             let name = Some(fleet.as_str()).filter(|f| !f.is_empty());
             let step = Duration::from_nanos(step_ns);
-            match fleet_launcher::skeleton::run_with_step(name, n, ticks, step) {
+            match fleet_launcher::skeleton::run(name, n, ticks, step) {
                 Ok(t) => {
                     println!("{t:.0} ticks/s");
                     std::process::exit(0);
@@ -84,7 +84,7 @@ fn main() {
             &role,
             id,
             n,
-            Duration::from_nanos(step_ns).min(fleet_launcher::skeleton::MAX_STEP),
+            Duration::from_nanos(step_ns),
         )),
         Some(Sub::Compare(c)) => match fleet_launcher::compare::run(&c) {
             Ok(_) => std::process::exit(0),

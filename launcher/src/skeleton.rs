@@ -81,6 +81,9 @@ fn wait_until(
 /// Keeps this CPU busy for `d` (the coordinator peer's stand-in for the
 /// coordinator's step).
 fn busy_for(d: Duration) {
+    if d.is_zero() {
+        return; // the plain floor: no clock read in its tick
+    }
     let start = Instant::now();
     while start.elapsed() < d {
         std::hint::spin_loop();
@@ -201,21 +204,11 @@ pub fn peer(fleet_name: &str, role: &str, id: usize, n: usize, step: Duration) -
     }
 }
 
-/// Runs `ticks` lockstep ticks of the empty fleet with `n` vehicles;
-/// returns ticks per second over ticks 1.. (tick 0 waits for everyone to
-/// connect).
-pub fn run(n: usize, ticks: u64) -> Result<f64, BenchError> {
-    run_with_step(None, n, ticks, Duration::ZERO)
-}
-
-/// [`run`] with the coordinator peer busy for `step` per tick, on the
-/// fleet `name` (default: one of this process's own).
-pub fn run_with_step(
-    name: Option<&str>,
-    n: usize,
-    ticks: u64,
-    step: Duration,
-) -> Result<f64, BenchError> {
+/// Runs `ticks` lockstep ticks of the empty fleet with `n` vehicles, its
+/// coordinator peer busy for `step` per tick (zero: the plain floor), on
+/// the fleet `name` (default: one of this process's own); returns ticks
+/// per second over ticks 1.. (tick 0 waits for everyone to connect).
+pub fn run(name: Option<&str>, n: usize, ticks: u64, step: Duration) -> Result<f64, BenchError> {
     Ok(run_fleet(name, n, ticks, &[None], step)?[0])
 }
 
@@ -236,8 +229,9 @@ pub fn run_phases(
 }
 
 /// The longest step the coordinator peer takes (a longer one is a mistake,
-/// and would trip the peers' silence).
-pub const MAX_STEP: Duration = Duration::from_secs(1);
+/// and would trip the peers' silence); the world refuses one, and only
+/// the world starts the peers.
+const MAX_STEP: Duration = Duration::from_secs(1);
 
 /// Puts this thread and every peer on `cpus`. Onto more than one CPU they
 /// are first dealt out one CPU each in turn, then let free on all of

@@ -422,32 +422,26 @@ fn run(s: &Schedule, k: usize) -> Summary {
         .iter()
         .map(|f| (f.target.clone(), f.kind.as_str()))
         .collect();
-    for n in &done.unsure {
-        // At most one restart per overtaken one may be there, beyond the
-        // restarts the campaign saw come back.
-        let count =
-            |v: &[(String, &str)]| v.iter().filter(|(t, k)| t == n && *k == "restart").count();
-        if count(&recorded) > count(&done.expected_faults) {
-            if let Some(k) = recorded
-                .iter()
-                .rposition(|(t, k)| t == n && *k == "restart")
-            {
+    // A fault of `n` of this kind beyond those the campaign expects of it
+    // is dropped once: one the run's end may or may not have let happen.
+    let drop_one_extra = |recorded: &mut Vec<(String, &str)>, n: &str, kind: &str| {
+        let count = |v: &[(String, &str)]| v.iter().filter(|(t, k)| t == n && *k == kind).count();
+        if count(recorded) > count(&done.expected_faults) {
+            if let Some(k) = recorded.iter().rposition(|(t, k)| t == n && *k == kind) {
                 recorded.remove(k);
             }
         }
+    };
+    // At most one restart per overtaken one may be there, beyond the
+    // restarts the campaign saw come back.
+    for n in &done.unsure {
+        drop_one_extra(&mut recorded, n, "restart");
     }
+    // A kill as the run ended: its death may be there, and after it at
+    // most a restart.
     for n in &done.overtaken {
-        // Its death may be there, and after it at most a restart, beyond
-        // what the campaign expects of that target.
-        for kind in ["died", "restart"] {
-            let count =
-                |v: &[(String, &str)]| v.iter().filter(|(t, k)| t == n && *k == kind).count();
-            if count(&recorded) > count(&done.expected_faults) {
-                if let Some(k) = recorded.iter().rposition(|(t, k)| t == n && *k == kind) {
-                    recorded.remove(k);
-                }
-            }
-        }
+        drop_one_extra(&mut recorded, n, "died");
+        drop_one_extra(&mut recorded, n, "restart");
     }
     let mut expected = done.expected_faults.clone();
     recorded.sort();
