@@ -164,7 +164,7 @@ fn lockstep_placements(dir: &Path, duration: f64, quick: bool) -> Result<(), Ben
             // other processes' work passes this; only a cheaper step
             // does). The pair with the median ratio.
             let ceiling_ticks =
-                (80_000 / n as u64).clamp(2_000, 20_000) / if quick { 4 } else { 1 };
+                (80_000 / n as u64 / if quick { 4 } else { 1 }).clamp(2_000, 20_000);
             let mut ceilings = Vec::new();
             for _ in 0..PLACEMENT_PAIRS {
                 let with_step = floor_with_step_at(n, &s, ceiling_ticks, step)?;
