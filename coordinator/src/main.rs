@@ -56,13 +56,14 @@ fn replay(path: &std::path::Path) -> i32 {
             println!(
                 "replay matched on every tick: {} ticks ({}..={}) of {} recorded frames, \
                  {} coordinator restart(s), {} tick(s) cut short by a coordinator's death, \
-                 {:.2} s",
+                 {} decision(s) the world refused as late, {:.2} s",
                 s.ticks,
                 s.first_tick.unwrap_or(0),
                 s.last_tick.unwrap_or(0),
                 s.frames,
                 s.restarts,
                 s.cut_short,
+                s.refused,
                 started.elapsed().as_secs_f64()
             );
             0

@@ -15,7 +15,13 @@
 //! vehicles stopped waiting for it and the world went on: its status then
 //! comes during a later tick (and its setpoints can come after the next
 //! truth), and the replay decides it with that tick's reports, in the
-//! order the coordinator did.
+//! order the coordinator did. A coordinator stopped (SIGSTOP, shorter than
+//! the hang timeout) between deciding a tick and sending it sends it when
+//! it goes on, by then too old for the world, which refuses it; it still
+//! stepped the coordinator's state, so the replay decides it too: every
+//! status and setpoint frame from a node that also sent accepted statuses
+//! is a decision of a coordinator, accepted or not (a node id is the
+//! sample's, which no message can forge).
 
 use crate::links::Links;
 use crate::process::{report_of, setpoint_frame, status_msg};
@@ -23,7 +29,7 @@ use crate::Coordinator;
 use fleet_common::msg::{SetpointFrame, StatusMsg, TruthFrame};
 use fleet_common::record::{Payload, Reader, RecordError};
 use fleet_common::scenario::Scenario;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet, HashSet};
 use std::fmt;
 use std::path::Path;
 
@@ -42,6 +48,9 @@ pub struct Summary {
     /// setpoints (a kill lands at any instruction): their status is
     /// compared, they have no setpoint frame to compare.
     pub cut_short: u32,
+    /// Decisions the world refused as too old (a coordinator stopped
+    /// between deciding and sending): decided and compared all the same.
+    pub refused: u32,
 }
 
 /// Why a replay did not match or could not run.
@@ -224,16 +233,69 @@ const UNDECIDED_KEPT: usize = 256;
 /// that died between its two sends (or an incomplete recording).
 const LATE_GRACE_TICKS: u64 = 64;
 
+/// The ticks the world left without a decision, kept for a late one: the
+/// newest [`UNDECIDED_KEPT`], and every tick a coordinator decided too late
+/// for the world (found by [`refused_decisions`]) until its decision comes.
+struct Undecided {
+    recent: BTreeMap<u64, Bucket>,
+    refused_ticks: BTreeSet<u64>,
+    refused: BTreeMap<u64, Bucket>,
+}
+
+impl Undecided {
+    fn insert(&mut self, tick: u64, b: Bucket) {
+        self.recent.insert(tick, b);
+        while self.recent.len() > UNDECIDED_KEPT {
+            if let Some((t, b)) = self.recent.pop_first() {
+                if self.refused_ticks.contains(&t) {
+                    self.refused.insert(t, b);
+                }
+            }
+        }
+    }
+
+    fn take(&mut self, tick: u64) -> Option<Bucket> {
+        self.recent
+            .remove(&tick)
+            .or_else(|| self.refused.remove(&tick))
+    }
+}
+
 /// The open bucket of `tick`, reopened from `undecided` when the world
 /// left that tick without a decision.
 fn bucket<'a>(
     buckets: &'a mut BTreeMap<u64, Bucket>,
-    undecided: &mut BTreeMap<u64, Bucket>,
+    undecided: &mut Undecided,
     tick: u64,
 ) -> &'a mut Bucket {
     buckets
         .entry(tick)
-        .or_insert_with(|| undecided.remove(&tick).unwrap_or_default())
+        .or_insert_with(|| undecided.take(tick).unwrap_or_default())
+}
+
+/// A first pass over the recording: the nodes that sent accepted statuses
+/// (the coordinators), and the ticks of their statuses the world refused.
+/// A read error ends the pass; the second pass reports it.
+fn refused_decisions(path: &Path) -> (HashSet<u128>, BTreeSet<u64>) {
+    let mut coordinators = HashSet::new();
+    let mut refused: Vec<(u128, u64)> = Vec::new();
+    if let Ok((mut reader, _)) = Reader::open(path) {
+        while let Ok(Some(f)) = reader.next_frame() {
+            if let Payload::Status(s) = &f.payload {
+                if f.accepted {
+                    coordinators.insert(f.sender);
+                } else {
+                    refused.push((f.sender, s.tick));
+                }
+            }
+        }
+    }
+    let ticks = refused
+        .into_iter()
+        .filter(|(sender, _)| coordinators.contains(sender))
+        .map(|(_, tick)| tick)
+        .collect();
+    (coordinators, ticks)
 }
 
 /// Replays `path`; `Ok` when every decided tick matched.
@@ -268,7 +330,12 @@ pub fn replay(path: &Path) -> Result<Summary, ReplayError> {
     // coordinator restarted mid-tick can decide such a tick late, after the
     // vehicles gave up waiting and the world went on; its status and
     // setpoints then come during a later tick and join the tick's reports.
-    let mut undecided: BTreeMap<u64, Bucket> = BTreeMap::new();
+    let (coordinators, refused_ticks) = refused_decisions(path);
+    let mut undecided = Undecided {
+        recent: BTreeMap::new(),
+        refused_ticks,
+        refused: BTreeMap::new(),
+    };
     loop {
         let frame = match reader.next_frame() {
             Ok(Some(f)) => f,
@@ -282,7 +349,11 @@ pub fn replay(path: &Path) -> Result<Summary, ReplayError> {
             }
         };
         r.summary.frames += 1;
-        if !frame.accepted {
+        // A coordinator's decision counts refused or not; anything else
+        // only if the world accepted it.
+        let decision = matches!(frame.payload, Payload::Status(_) | Payload::Setpoint(_))
+            && coordinators.contains(&frame.sender);
+        if !(frame.accepted || decision) {
             continue;
         }
         match frame.payload {
@@ -309,9 +380,6 @@ pub fn replay(path: &Path) -> Result<Summary, ReplayError> {
                         r.decide(tick, b)?;
                     }
                 }
-                while undecided.len() > UNDECIDED_KEPT {
-                    undecided.pop_first();
-                }
                 if !t.stop() {
                     buckets.entry(t.tick).or_default().truth.get_or_insert(t);
                 }
@@ -323,6 +391,9 @@ pub fn replay(path: &Path) -> Result<Summary, ReplayError> {
                     .or_insert(rep);
             }
             Payload::Status(s) => {
+                if !frame.accepted {
+                    r.summary.refused += 1;
+                }
                 let b = bucket(&mut buckets, &mut undecided, s.tick);
                 b.status.get_or_insert((frame.sender, s));
             }
@@ -421,6 +492,39 @@ fn diff_setpoints(a: &SetpointFrame, b: &SetpointFrame) -> Diff {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_refused_tick_is_kept_past_the_recent_window_until_its_decision() {
+        let mut u = Undecided {
+            recent: BTreeMap::new(),
+            refused_ticks: BTreeSet::from([5]),
+            refused: BTreeMap::new(),
+        };
+        let total = UNDECIDED_KEPT as u64 + 100;
+        for t in 0..total {
+            let mut b = Bucket::default();
+            let report = fleet_common::msg::Report {
+                tick: t,
+                vehicle: 0,
+                flags: 0,
+                x: 0.0,
+                y: 0.0,
+                theta: 0.0,
+                measurement: 0.0,
+            };
+            b.reports.insert(0, report);
+            u.insert(t, b);
+        }
+        assert_eq!(u.recent.len(), UNDECIDED_KEPT);
+        assert!(
+            u.take(6).is_none(),
+            "an old tick without a refused decision is gone"
+        );
+        let kept = u.take(5).expect("the refused decision's tick is kept");
+        assert_eq!(kept.reports.len(), 1, "with its reports");
+        assert!(u.take(5).is_none(), "taken once");
+        assert!(u.take(total - 1).is_some(), "a recent tick is kept");
+    }
 
     #[test]
     fn the_first_differing_field_is_named() {

@@ -358,6 +358,68 @@ fn a_fault_run_replays_exactly_through_a_kill_and_a_coordinator_restart() {
     let r = replay(&path);
     assert!(r.status.success(), "{}\n{}", r.stdout, r.stderr);
     assert_eq!(matched_ticks(&r.stdout), n, "{}", r.stdout);
+    assert!(
+        r.stdout.contains("0 decision(s) the world refused as late"),
+        "{}",
+        r.stdout
+    );
+    // A decision the world refused as too old (a coordinator stopped
+    // between deciding and sending): it stepped the coordinator all the
+    // same, so the replay decides it too. In place, tick 1600's frames
+    // marked refused: without it the replay's next decision is one step
+    // behind. And the first coordinator's last decision sent just before
+    // the restarted one's first, refused: decided on its own tick's reports,
+    // before the restart.
+    let refused = |f: &Frame| Frame {
+        accepted: false,
+        ..f.clone()
+    };
+    let path = dir.join("refused-decision.rec");
+    let mut w = Writer::create(&path, &h).unwrap();
+    for f in &v {
+        w.write(&if decision(f) { refused(f) } else { f.clone() })
+            .unwrap();
+    }
+    w.flush().unwrap();
+    let r = replay(&path);
+    assert!(r.status.success(), "{}\n{}", r.stdout, r.stderr);
+    assert_eq!(matched_ticks(&r.stdout), n, "{}", r.stdout);
+    assert!(
+        r.stdout.contains("1 decision(s) the world refused as late"),
+        "{}",
+        r.stdout
+    );
+    let of_first = |f: &Frame| {
+        f.sender == first
+            && (matches!(&f.payload, Payload::Status(s) if s.tick == last)
+                || matches!(&f.payload, Payload::Setpoint(s) if s.tick == last))
+    };
+    let second = v
+        .iter()
+        .position(|f| f.payload.service() == Service::Status && f.sender != first)
+        .unwrap();
+    let path = dir.join("refused-before-restart.rec");
+    let mut w = Writer::create(&path, &h).unwrap();
+    for (k, f) in v.iter().enumerate() {
+        if k == second {
+            for m in v.iter().filter(|f| of_first(f)) {
+                w.write(&refused(m)).unwrap();
+            }
+        }
+        if !of_first(f) {
+            w.write(f).unwrap();
+        }
+    }
+    w.flush().unwrap();
+    let r = replay(&path);
+    assert!(r.status.success(), "{}\n{}", r.stdout, r.stderr);
+    assert_eq!(matched_ticks(&r.stdout), n, "{}", r.stdout);
+    assert!(
+        r.stdout
+            .contains("1 coordinator restart(s), 0 tick(s) cut short by a coordinator's death, 1 decision(s) the world refused as late"),
+        "{}",
+        r.stdout
+    );
     // A report it did decide on, missing from the recording: incomplete.
     let path = dir.join("missing-report.rec");
     let mut w = Writer::create(&path, &h).unwrap();
