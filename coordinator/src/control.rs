@@ -178,20 +178,39 @@ impl Coordinator {
         self.phase
     }
 
+    /// The vehicles flying to their slot before they join the polygon.
+    pub fn joining(&self) -> &[usize] {
+        &self.joining
+    }
+
     /// Starts directly in phase 2 around the vehicles as they are (a
     /// restarted coordinator rebuilding its state from the reports).
+    ///
+    /// A vehicle far from the others (one restarted far behind the fleet
+    /// and still flying to its slot when the coordinator died, say) is not
+    /// made a vertex: it joins as a newcomer that far away would (see
+    /// [`stragglers`]). Taken into the polygon, its distance to the
+    /// centroid (thousands of field units) made every leader's radial term
+    /// so large that the vehicles refused the setpoints as out of range.
     pub fn resume_keeping(&mut self, reports: &[Report]) {
-        self.set_order_from(reports);
-        self.enter_keeping(reports);
-        let h: Vec2 = reports
+        let far = stragglers(reports, JOIN_DISTANCE * self.radius);
+        let core: Vec<Report> = reports
+            .iter()
+            .filter(|r| !far.contains(&r.id))
+            .copied()
+            .collect();
+        self.set_order_from(&core);
+        self.enter_keeping(&core);
+        self.joining = far;
+        let h: Vec2 = core
             .iter()
             .map(|r| Vec2::new(r.theta.cos(), r.theta.sin()))
             .sum();
         self.orientation = None;
-        self.resume_heading = (h.norm() > 0.5 * reports.len() as f64).then_some(h);
+        self.resume_heading = (h.norm() > 0.5 * core.len() as f64).then_some(h);
         // An adaptive formation is taken over at its current size.
         if let Some(rc) = &mut self.radius_ctl {
-            let pts: Vec<Vec2> = reports.iter().map(|r| r.pos).collect();
+            let pts: Vec<Vec2> = core.iter().map(|r| r.pos).collect();
             let mean = formation_error(&pts, self.radius).mean_radius;
             self.radius = rc.reset(if mean > 0.0 { mean } else { self.radius });
         }
@@ -741,6 +760,32 @@ impl Coordinator {
     }
 }
 
+/// The ids of the vehicles in `reports` that are not part of the group the
+/// others form: the farthest from the centroid of those left goes while it
+/// is more than `reach` from it and at least three would stay.
+fn stragglers(reports: &[Report], reach: f64) -> Vec<usize> {
+    let mut core: Vec<Report> = reports.to_vec();
+    let mut far = Vec::new();
+    while core.len() > 3 {
+        let pts: Vec<Vec2> = core.iter().map(|r| r.pos).collect();
+        let Some(c) = centroid(&pts) else { break };
+        let Some((k, d)) = pts
+            .iter()
+            .map(|p| (p - c).norm())
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+        else {
+            break;
+        };
+        if d.is_nan() || d <= reach {
+            break;
+        }
+        far.push(core.remove(k).id);
+    }
+    far.sort_unstable();
+    far
+}
+
 /// The isocline's velocity at the centroid from the fit of a moving field,
 /// `-∂f/∂t ∇f / ‖∇f‖²` (docs/method.md §14), capped at `cap`; zero without
 /// a fit or where its gradient vanishes.
@@ -857,6 +902,46 @@ pub fn virtual_pursuit_velocity(
 mod tests {
     use super::*;
     use fleet_common::geom::v2;
+
+    #[test]
+    fn a_resumed_coordinator_makes_a_far_vehicle_a_joiner_not_a_vertex() {
+        let sc = Scenario::builtin("paper-fig5a").unwrap();
+        let r = sc.formation.radius;
+        let report = |id: usize, x: f64, y: f64| Report {
+            id,
+            pos: v2(x, y),
+            theta: 0.0,
+            measurement: Some(1500.0 + x),
+        };
+        // Four round the centre, one 100 radii away (restarted far behind).
+        let reports = [
+            report(0, r, 0.0),
+            report(1, 0.0, r),
+            report(2, -r, 0.0),
+            report(3, 0.0, -r),
+            report(4, 100.0 * r, 0.0),
+        ];
+        let mut c = Coordinator::new(&sc);
+        c.resume_keeping(&reports);
+        let (setpoints, status) = c.step(1, &reports);
+        let mut active = status.active.clone();
+        active.sort_unstable();
+        assert_eq!(active, vec![0, 1, 2, 3], "{status:?}");
+        assert_eq!(status.joining, vec![4]);
+        for (id, sp) in &setpoints {
+            let Setpoint::Leader { point, velocity } = sp else {
+                panic!("vehicle {id}: {sp:?}");
+            };
+            assert!(velocity.norm() <= sc.vehicle.v_max, "vehicle {id}: {sp:?}");
+            if *id == 4 {
+                assert!((point - v2(0.0, 0.0)).norm() < 1.5 * r, "a slot: {point:?}");
+            }
+        }
+        // Together, all five are one group: none is left out.
+        assert!(stragglers(&reports[..4], 1.5 * r).is_empty());
+        assert_eq!(stragglers(&reports, 1.5 * r), vec![4]);
+        assert!(stragglers(&reports[2..], 1.5 * r).is_empty(), "three stay");
+    }
 
     fn model(scale: f64, gradient: Vec2) -> Quadratic {
         Quadratic {

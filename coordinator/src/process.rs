@@ -472,6 +472,7 @@ impl<'a> CoordinatorProcess<'a> {
             info!(
                 tick = target,
                 vehicles = reports.len(),
+                joining = ?self.coord.joining(),
                 "state rebuilt from reports; keeping formation"
             );
         }

@@ -191,6 +191,53 @@ fn a_restarted_coordinator_resumes_tracking_without_restarting_vehicles() {
     assert!(s.tracking.coverage.unwrap() >= 0.98);
 }
 
+/// Vehicle 2 restarted at 100 s where it died at 5 s, thousands of field
+/// units behind the fleet, and the coordinator killed and restarted while
+/// it flies back: the resumed coordinator leaves it out of the polygon and
+/// lets it join through its slot. As a vertex it made every leader's speed
+/// so large that the vehicles refused the setpoints.
+#[test]
+fn a_coordinator_restarted_while_a_vehicle_flies_back_lets_it_join() {
+    let dir = Scratch::new("coordjoin");
+    let (s, _) = run(
+        "coordjoin",
+        &[
+            "--duration",
+            "112",
+            "--kill",
+            "2@5",
+            "--restart",
+            "2@100",
+            "--kill",
+            "coordinator@100.02",
+            "--restart",
+            "coordinator@100.05",
+        ],
+        dir.path(),
+    );
+    let coord = std::fs::read_to_string(dir.join("coordinator.log")).unwrap();
+    let rebuilt = coord
+        .lines()
+        .find(|l| l.contains("state rebuilt from reports"))
+        .unwrap_or_else(|| panic!("{coord}"));
+    assert!(rebuilt.contains("joining=[2]"), "{rebuilt}");
+    for st in RunDir::new(dir.path()).read_ipc_stats().unwrap() {
+        let refused: Vec<_> = st
+            .reject_reasons
+            .iter()
+            .filter(|r| r.starts_with("setpoint"))
+            .collect();
+        assert!(refused.is_empty(), "{}: {refused:?}", st.node);
+    }
+    let (at, _, reformed) = fault(&s, 3);
+    let reformed = reformed.expect("the pentagon back");
+    println!(
+        "coordinator restarted at {at} s with vehicle 2 on its way: five again after {:.2} s",
+        reformed - at
+    );
+    assert_eq!(s.vehicles.final_active, 5);
+}
+
 #[test]
 fn killing_the_world_stops_everything_quickly() {
     let dir = Scratch::new("world");
