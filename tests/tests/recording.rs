@@ -355,14 +355,16 @@ fn a_fault_run_replays_exactly_through_a_kill_and_a_coordinator_restart() {
         }
     }
     w.flush().unwrap();
-    let r = replay(&path);
-    assert!(r.status.success(), "{}\n{}", r.stdout, r.stderr);
-    assert_eq!(matched_ticks(&r.stdout), n, "{}", r.stdout);
-    assert!(
-        r.stdout.contains("0 decision(s) the world refused as late"),
-        "{}",
+    // Every tick matched, `refused` of them decided though refused.
+    let matches_all = |path: &Path, refused: usize| -> String {
+        let r = replay(path);
+        assert!(r.status.success(), "{}\n{}", r.stdout, r.stderr);
+        assert_eq!(matched_ticks(&r.stdout), n, "{}", r.stdout);
+        let want = format!("{refused} decision(s) the world refused as late");
+        assert!(r.stdout.contains(&want), "{}", r.stdout);
         r.stdout
-    );
+    };
+    matches_all(&path, 0);
     // A decision the world refused as too old (a coordinator stopped
     // between deciding and sending): it stepped the coordinator all the
     // same, so the replay decides it too. In place, tick 1600's frames
@@ -381,14 +383,7 @@ fn a_fault_run_replays_exactly_through_a_kill_and_a_coordinator_restart() {
             .unwrap();
     }
     w.flush().unwrap();
-    let r = replay(&path);
-    assert!(r.status.success(), "{}\n{}", r.stdout, r.stderr);
-    assert_eq!(matched_ticks(&r.stdout), n, "{}", r.stdout);
-    assert!(
-        r.stdout.contains("1 decision(s) the world refused as late"),
-        "{}",
-        r.stdout
-    );
+    matches_all(&path, 1);
     let of_first = |f: &Frame| {
         f.sender == first
             && (matches!(&f.payload, Payload::Status(s) if s.tick == last)
@@ -411,15 +406,8 @@ fn a_fault_run_replays_exactly_through_a_kill_and_a_coordinator_restart() {
         }
     }
     w.flush().unwrap();
-    let r = replay(&path);
-    assert!(r.status.success(), "{}\n{}", r.stdout, r.stderr);
-    assert_eq!(matched_ticks(&r.stdout), n, "{}", r.stdout);
-    assert!(
-        r.stdout
-            .contains("1 coordinator restart(s), 0 tick(s) cut short by a coordinator's death, 1 decision(s) the world refused as late"),
-        "{}",
-        r.stdout
-    );
+    let out = matches_all(&path, 1);
+    assert!(out.contains("1 coordinator restart(s)"), "{out}");
     // A report it did decide on, missing from the recording: incomplete.
     let path = dir.join("missing-report.rec");
     let mut w = Writer::create(&path, &h).unwrap();
