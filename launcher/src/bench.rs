@@ -234,6 +234,44 @@ fn lockstep_placements(dir: &Path, duration: f64, quick: bool) -> Result<(), Ben
     Ok(())
 }
 
+/// How much of the gap between the fleet and its floor is the trace: N = 5
+/// at `auto`, the fleet as it is and with its trace cut to one step
+/// (`tracking.trace_max_steps = 1`: no isocline is found, the rest of the
+/// coordinator's step and every other process's work stay), each right
+/// before a floor at its placement; the median ratio of three rounds each.
+fn trace_share(dir: &Path, duration: f64) -> Result<(), BenchError> {
+    let sc = lockstep_scenario(5, duration);
+    let mut cut = sc.clone();
+    cut.tracking.trace_max_steps = 1;
+    let ticks = floor_ticks(&sc);
+    let over_floor = |tag: &str, sc: &Scenario| -> Result<f64, BenchError> {
+        let s = run_one(dir, tag, sc, "lockstep", |_| {})?;
+        Ok(rate(&s) / floor_at(5, &s, ticks)?)
+    };
+    let (mut full, mut short) = (Vec::new(), Vec::new());
+    for round in 0..3 {
+        full.push(over_floor(&format!("trace-full-{round}"), &sc)?);
+        short.push(over_floor(&format!("trace-cut-{round}"), &cut)?);
+    }
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    line(
+        "lockstep_over_floor_with_trace",
+        Some(5),
+        median(full),
+        "ratio",
+    );
+    line(
+        "lockstep_over_floor_trace_cut",
+        Some(5),
+        median(short),
+        "ratio",
+    );
+    Ok(())
+}
+
 /// Realtime ×1, N = 5 at each placement: sensor-to-command latency and
 /// the fleet's CPU.
 fn realtime_placements(dir: &Path, secs: f64) -> Result<Summary, BenchError> {
@@ -799,7 +837,7 @@ struct Stages {
 }
 
 impl Stages {
-    const TOTAL: usize = 8;
+    const TOTAL: usize = 9;
 
     fn begin(&mut self, what: &str) {
         self.done += 1;
@@ -866,6 +904,8 @@ fn run_in(dir: &Path, quick: bool) -> Result<(), BenchError> {
     }
     stage.begin("lockstep at each placement (unpinned, one core, auto), N = 5 and 32");
     lockstep_placements(dir, duration, quick)?;
+    stage.begin("lockstep N = 5 with its trace and with the trace cut to one step");
+    trace_share(dir, duration)?;
     stage.begin("the cost of recording");
     recording_cost(dir, duration)?;
     stage.begin("the cost of the acoustic link model");
