@@ -125,6 +125,50 @@ fn on_failure_a_killed_coordinator_is_back_within_2_s_and_tracking_resumes() {
     assert_nothing_left(&fleet);
 }
 
+/// The ticks in the lines of `log` that contain `what` (`tick=N`).
+fn ticks_logged(log: &str, what: &str) -> Vec<u64> {
+    log.lines()
+        .filter(|l| l.contains(what))
+        .filter_map(|l| l.split("tick=").nth(1))
+        .filter_map(|t| t.split(|c: char| !c.is_ascii_digit()).next()?.parse().ok())
+        .collect()
+}
+
+/// Lockstep, `on-failure`: the coordinator SIGKILLed from outside is
+/// restarted by the policy at a wall-clock moment, and its first frames
+/// tell the vehicles (holding station meanwhile) that it is back, within
+/// a few ticks of its first decision. Looking for its node instead, every
+/// 100 ms of wall time, left them holding station 1 177-2 124 ticks more.
+#[test]
+fn on_failure_in_lockstep_the_vehicles_follow_a_restarted_coordinator_at_once() {
+    let tag = "policylock";
+    let dir = Scratch::new(tag);
+    let fleet = fleet_name(tag);
+    let out = dir.join("run");
+    let a = fleet_args(
+        &fleet,
+        &out,
+        &["--duration", "600", "--restart-policy", "on-failure"],
+    );
+    let child = start_until_tick(fleet_exe(), &a, &fleet, 2000, Duration::from_secs(90));
+    signal(pid_of(&fleet, "coordinator", None), libc::SIGKILL);
+    let st = wait_exit(child, Duration::from_secs(180));
+    assert!(st.success(), "{st}");
+    let coord = std::fs::read_to_string(out.join("coordinator.log")).unwrap();
+    let rebuilt = ticks_logged(&coord, "state rebuilt from reports");
+    assert_eq!(rebuilt.len(), 1, "{coord}");
+    for i in 0..5 {
+        let log = std::fs::read_to_string(out.join(format!("vehicle-{i}.log"))).unwrap();
+        let back = ticks_logged(&log, "the coordinator is back");
+        assert_eq!(back.len(), 1, "vehicle {i}:\n{log}");
+        let late = back[0] - rebuilt[0].min(back[0]);
+        println!("vehicle {i}: following the coordinator {late} ticks after its first decision");
+        assert!(late <= 100, "vehicle {i}: {late} ticks\n{log}");
+    }
+    assert_eq!(summary(&out).status, "completed");
+    assert_nothing_left(&fleet);
+}
+
 /// A folder of the fleet's binaries in which `vehicle --id 2` fails at
 /// once each time it starts (the others are the real ones).
 fn bins_with_a_crashing_vehicle(dir: &Path) -> std::path::PathBuf {

@@ -156,6 +156,9 @@ struct VehicleProcess<'a> {
     /// next pass of the loop.
     early_truth: Option<Truth>,
     coordinator_seen_dead: bool,
+    /// The tick at which the coordinator was found dead: a frame of it or
+    /// later from the coordinator's node is a restarted one's.
+    coordinator_dead_at: u64,
     /// When the dead coordinator's node was last looked for.
     coordinator_checked: Option<Instant>,
     /// The truth acted on is of a tick the world held before.
@@ -214,6 +217,7 @@ impl<'a> VehicleProcess<'a> {
             newest_sp: None,
             early_truth: None,
             coordinator_seen_dead: false,
+            coordinator_dead_at: 0,
             coordinator_checked: None,
             held: false,
             link_silence_noted: false,
@@ -365,6 +369,44 @@ impl<'a> VehicleProcess<'a> {
         Ok(got)
     }
 
+    /// Lockstep: takes the setpoint frames waiting (every one goes
+    /// through the gate): this vehicle's setpoint of `tick`, whether a
+    /// frame of `tick` answered (a refused one of the coordinator's own
+    /// does, without a setpoint), and whether the coordinator's node sent
+    /// any frame of tick `since` or later.
+    fn drain_setpoints(
+        &mut self,
+        tick: u64,
+        since: u64,
+    ) -> Result<(Option<Setpoint>, bool, bool), VehicleError> {
+        let id = self.id;
+        let rule = Rule::new(ipc::SETPOINT.name, process::COORDINATOR_NODE);
+        let (mut got, mut answered, mut recent) = (None, false, false);
+        let gate = &mut self.gate;
+        self.p.setpoint.drain(|f, sender| {
+            let admitted = gate.admit(f, sender, &rule);
+            // Who sent a refused frame is looked up only where it matters.
+            let own = |gate: &mut Gate| admitted || gate.sent_by(sender, &rule);
+            if !recent && f.tick >= since {
+                recent = own(gate);
+            }
+            if f.tick != tick {
+                return;
+            }
+            if admitted {
+                got = f.entries[id].to_setpoint();
+                answered = true;
+            } else if !answered && own(gate) {
+                // The coordinator's own frame of this tick, refused (and
+                // counted): it is the answer, without a setpoint. Waiting
+                // out the deadline instead would hold the whole lockstep
+                // fleet for it, tick after tick.
+                answered = true;
+            }
+        })?;
+        Ok((got, answered, recent))
+    }
+
     /// Lockstep: waits for the setpoint answering `report`, re-sending the
     /// report every [`RESEND`] (a coordinator that has just started may
     /// not have been listening yet; the coordinator ignores repeats).
@@ -374,50 +416,38 @@ impl<'a> VehicleProcess<'a> {
     fn wait_setpoint(&mut self, report: &Report) -> Result<Option<Setpoint>, VehicleError> {
         let (tick, id) = (report.tick, self.id);
         if self.coordinator_seen_dead {
-            // Listing the nodes costs milliseconds: look again at a tick
-            // the world held for a scheduled fault (a scheduled restart
-            // lands there, and is seen at that very tick) and otherwise at
-            // most every COORDINATOR_RECHECK (a restart by the launcher's
-            // policy comes at a wall-clock moment anyway).
-            let due = self.held
-                || self
-                    .coordinator_checked
-                    .is_none_or(|t| t.elapsed() >= COORDINATOR_RECHECK);
-            if !due {
-                return Ok(None);
-            }
-            self.coordinator_checked = Some(Instant::now());
-            if !self.fleet.is_alive(process::COORDINATOR_NODE) {
-                return Ok(None);
+            // A restarted coordinator decides on the reports the vehicles
+            // send meanwhile: a frame of it is the first sign it is back.
+            let (got, answered, back) = self.drain_setpoints(tick, self.coordinator_dead_at)?;
+            if !back {
+                // Listing the nodes costs milliseconds: look again at a
+                // tick the world held for a scheduled fault (a scheduled
+                // restart lands there, and is seen at that very tick) and
+                // otherwise at most every COORDINATOR_RECHECK.
+                let due = self.held
+                    || self
+                        .coordinator_checked
+                        .is_none_or(|t| t.elapsed() >= COORDINATOR_RECHECK);
+                if !due {
+                    return Ok(None);
+                }
+                self.coordinator_checked = Some(Instant::now());
+                if !self.fleet.is_alive(process::COORDINATOR_NODE) {
+                    return Ok(None);
+                }
             }
             info!(vehicle = id, tick, "the coordinator is back");
             self.coordinator_seen_dead = false;
+            if answered {
+                return Ok(got);
+            }
         }
         let start = Instant::now();
         let deadline = start + TimeMode::Lockstep.setpoint_wait(0.0);
         let mut last_send = start;
-        let rule = Rule::new(ipc::SETPOINT.name, process::COORDINATOR_NODE);
         loop {
             self.pulse.beat();
-            let mut got = None;
-            let mut answered = false;
-            let gate = &mut self.gate;
-            self.p.setpoint.drain(|f, sender| {
-                let admitted = gate.admit(f, sender, &rule);
-                if f.tick != tick {
-                    return;
-                }
-                if admitted {
-                    got = f.entries[id].to_setpoint();
-                    answered = true;
-                } else if !answered && gate.sent_by(sender, &rule) {
-                    // The coordinator's own frame of this tick, refused
-                    // (and counted): it is the answer, without a setpoint.
-                    // Waiting out the deadline instead would hold the
-                    // whole lockstep fleet for it, tick after tick.
-                    answered = true;
-                }
-            })?;
+            let (got, answered, _) = self.drain_setpoints(tick, u64::MAX)?;
             // The frame of this tick is the answer, with or without an
             // entry for this vehicle (a vehicle the coordinator does not
             // count yet, e.g. restarted, gets none): no use waiting on.
@@ -450,6 +480,7 @@ impl<'a> VehicleProcess<'a> {
                         tick, "coordinator is not alive: holding station"
                     );
                     self.coordinator_seen_dead = true;
+                    self.coordinator_dead_at = tick;
                     self.coordinator_checked = Some(Instant::now());
                     return Ok(None);
                 }
