@@ -62,29 +62,37 @@ fn lockstep_a_vehicle_stopped_for_good_is_declared_hung_and_the_fleet_goes_on() 
     assert_nothing_left(&fleet);
 }
 
+/// A fleet (`extra`, `--restart-policy on-failure`) started until tick
+/// 2000, then its coordinator SIGKILLed from outside: the scratch folder,
+/// the fleet's name, its run directory, the launcher and the killed pid.
+fn coordinator_killed_at_tick_2000(
+    tag: &str,
+    extra: &[&str],
+) -> (
+    Scratch,
+    String,
+    std::path::PathBuf,
+    std::process::Child,
+    i32,
+) {
+    let dir = Scratch::new(tag);
+    let fleet = fleet_name(tag);
+    let out = dir.join("run");
+    let mut a = extra.to_vec();
+    a.extend(["--restart-policy", "on-failure"]);
+    let a = fleet_args(&fleet, &out, &a);
+    let child = start_until_tick(fleet_exe(), &a, &fleet, 2000, Duration::from_secs(90));
+    let old = pid_of(&fleet, "coordinator", None);
+    signal(old, libc::SIGKILL);
+    (dir, fleet, out, child, old)
+}
+
 /// `--restart-policy on-failure`: the coordinator SIGKILLed from outside
 /// at 20 s is back within 2 s, and the fleet tracks again.
 #[test]
 fn on_failure_a_killed_coordinator_is_back_within_2_s_and_tracking_resumes() {
-    let tag = "policy";
-    let dir = Scratch::new(tag);
-    let fleet = fleet_name(tag);
-    let out = dir.join("run");
-    let a = fleet_args(
-        &fleet,
-        &out,
-        &[
-            "--mode",
-            "realtime",
-            "--duration",
-            "30",
-            "--restart-policy",
-            "on-failure",
-        ],
-    );
-    let child = start_until_tick(fleet_exe(), &a, &fleet, 2000, Duration::from_secs(90));
-    let old = pid_of(&fleet, "coordinator", None);
-    signal(old, libc::SIGKILL);
+    let (_dir, fleet, out, child, old) =
+        coordinator_killed_at_tick_2000("policy", &["--mode", "realtime", "--duration", "30"]);
     let killed = Instant::now();
     let f = fleet_common::ipc::Fleet::new(&fleet).unwrap();
     let mut back = None;
@@ -141,17 +149,8 @@ fn ticks_logged(log: &str, what: &str) -> Vec<u64> {
 /// 100 ms of wall time, left them holding station 1 177-2 124 ticks more.
 #[test]
 fn on_failure_in_lockstep_the_vehicles_follow_a_restarted_coordinator_at_once() {
-    let tag = "policylock";
-    let dir = Scratch::new(tag);
-    let fleet = fleet_name(tag);
-    let out = dir.join("run");
-    let a = fleet_args(
-        &fleet,
-        &out,
-        &["--duration", "600", "--restart-policy", "on-failure"],
-    );
-    let child = start_until_tick(fleet_exe(), &a, &fleet, 2000, Duration::from_secs(90));
-    signal(pid_of(&fleet, "coordinator", None), libc::SIGKILL);
+    let (_dir, fleet, out, child, _) =
+        coordinator_killed_at_tick_2000("policylock", &["--duration", "600"]);
     let st = wait_exit(child, Duration::from_secs(180));
     assert!(st.success(), "{st}");
     let coord = std::fs::read_to_string(out.join("coordinator.log")).unwrap();
