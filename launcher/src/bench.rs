@@ -253,20 +253,17 @@ fn trace_share(dir: &Path, duration: f64) -> Result<(), BenchError> {
         full.push(over_floor(&format!("trace-full-{round}"), &sc)?);
         short.push(over_floor(&format!("trace-cut-{round}"), &cut)?);
     }
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
+    let median = crate::placement::median;
     line(
         "lockstep_over_floor_with_trace",
         Some(5),
-        median(full),
+        median(&mut full),
         "ratio",
     );
     line(
         "lockstep_over_floor_trace_cut",
         Some(5),
-        median(short),
+        median(&mut short),
         "ratio",
     );
     Ok(())

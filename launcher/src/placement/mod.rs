@@ -230,7 +230,7 @@ fn measure_floors(vehicles: usize, one: &[usize]) -> Option<PlacementProbe> {
 }
 
 /// The median of `v` (not empty).
-fn median(v: &mut [f64]) -> f64 {
+pub(crate) fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     crate::sweep::stats::quantile(v, 0.5)
 }
