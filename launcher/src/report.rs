@@ -219,11 +219,15 @@ pub fn print_table(s: &Summary, dir: &Path) {
             p.label, p.requested
         );
     }
+    // A slow-motion realtime run makes less than a tick a second.
+    let rate = match s.ticks_per_s {
+        None => "—".to_string(),
+        Some(r) if r < 10.0 => format!("{r:.2}"),
+        Some(r) => format!("{r:.0}"),
+    };
     println!(
-        "  {} ticks in {:.2} s wall (tick loop {:.0} ticks/s)",
-        s.ticks,
-        s.wall_time_s,
-        s.ticks_per_s.unwrap_or(0.0)
+        "  {} ticks in {:.2} s wall (tick loop {rate} ticks/s)",
+        s.ticks, s.wall_time_s,
     );
     println!();
     println!("Results: {}", dir.display());

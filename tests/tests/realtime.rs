@@ -111,3 +111,44 @@ fn realtime_fleet_completes_and_every_process_reports() {
         "expected the world, the coordinator and five vehicles"
     );
 }
+
+/// Slow motion: at ×0.004 a tick lasts 2.5 s of wall time, five times the
+/// hang timeout of 0.5 s. The world sleeping to its next tick is not a
+/// hang: all three ticks run, nothing is killed, and nothing is left over.
+#[test]
+fn slow_motion_ticks_longer_than_the_hang_timeout_are_not_a_hang() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = Scratch::new("rtslow");
+    let fleet = fleet_name("rtslow");
+    let f = run_launcher(
+        fleet_tests::harness::fleet_exe(),
+        &args(&[
+            "--scenario",
+            "paper-fig5a",
+            "--mode",
+            "realtime",
+            "--speed",
+            "0.004",
+            "--duration",
+            "0.03",
+            "--hang-timeout",
+            "0.5",
+            "--fleet",
+            &fleet,
+            "--out",
+            dir.path().to_str().unwrap(),
+            "--quiet",
+        ]),
+        Duration::from_secs(120),
+    );
+    // Three ticks are far too short to reach the isocline: the run ends
+    // as `no-contact` (exit 3), not as `failed` (exit 1, the world hung).
+    assert_eq!(f.status.code(), Some(3), "{}", f.stderr);
+    assert!(!f.stderr.contains("hung"), "{}", f.stderr);
+    assert_nothing_left(&fleet);
+    let s = summary(dir.path());
+    assert_eq!(s.status, "no-contact");
+    assert_eq!(s.ticks, 3);
+    assert!(s.faults.is_empty(), "{:?}", s.faults);
+    assert!(f.wall >= Duration::from_secs(5), "{:?}", f.wall);
+}

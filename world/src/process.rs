@@ -420,8 +420,11 @@ impl<'a> WorldProcess<'a> {
                     // Sleep on the clock to the next tick (a listener's timeout
                     // is rounded up to the kernel's jiffies, up to several ms
                     // late); the commands wait in their queue meanwhile and
-                    // carry their own send times for the latency.
-                    std::thread::sleep(due - now);
+                    // carry their own send times for the latency. A slow
+                    // motion's long tick is slept in slices, each followed by
+                    // a heartbeat and a look at the stop flag: a tick longer
+                    // than the hang timeout is not a hang.
+                    std::thread::sleep((due - now).min(process::LIVENESS_SLICE));
                 }
             }
         }
