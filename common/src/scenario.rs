@@ -802,7 +802,7 @@ impl Scenario {
         if ticks > 1e9 {
             return Err(invalid(
                 "duration",
-                format!("duration/dt = {ticks:.0} ticks is more than 10^9"),
+                format!("duration/dt = {ticks:.3e} ticks is more than 10^9"),
             ));
         }
         if self.terrain.kind == TerrainKind::Grid && self.terrain.file.is_none() {

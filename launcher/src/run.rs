@@ -879,7 +879,14 @@ fn inject(
                 .iter()
                 .any(|p| p.target == f.target && p.exit.is_none())
             {
-                return Ok(()); // still running: nothing to restart
+                // Scheduled for a process that was to die first (killed
+                // from outside, say) but did not: nothing to restart.
+                tracing::warn!(
+                    target = f.target.label(),
+                    at = f.at_s,
+                    "restart: the process is still running; nothing to restart"
+                );
+                return Ok(());
             }
             let name = match f.target {
                 Target::Vehicle(i) => process::vehicle_node(i),

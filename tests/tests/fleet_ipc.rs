@@ -184,6 +184,9 @@ fn bad_input_gets_one_clear_line_and_leaves_nothing() {
         (args(&["--kill", "9@3"]), "vehicle 9"),
         (args(&["--kill", "2"]), "P@T"),
         (args(&["--start", "1e9,0"]), "start.centre"),
+        // Huge numbers are named in scientific notation, not in 300 digits.
+        (args(&["--start", "1e308,0"]), "(1.000e308,"),
+        (args(&["--duration", "1e300"]), "1.000e302 ticks"),
         (args(&["--strategy", "zigzag"]), "zigzag"),
         (args(&["--mode", "warp"]), "warp"),
         (args(&["--duration", "-1"]), "duration"),

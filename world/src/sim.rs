@@ -144,6 +144,16 @@ pub fn initial_poses(sc: &Scenario) -> Vec<Pose> {
         .collect()
 }
 
+/// `x` to one decimal, or in scientific notation when it is so large
+/// that its digits would fill the line (a start at 1e308 is a typo).
+fn short(x: f64) -> String {
+    if x.abs() < 1e9 {
+        format!("{x:.1}")
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
 /// Checks that every start position has a reading (inside the terrain and
 /// not on land); the error names `start.centre`.
 pub fn check_start(sc: &Scenario, terrain: &Terrain) -> Result<(), ScenarioError> {
@@ -153,10 +163,10 @@ pub fn check_start(sc: &Scenario, terrain: &Terrain) -> Result<(), ScenarioError
             return Err(ScenarioError::Invalid {
                 key: "start.centre".into(),
                 reason: format!(
-                    "vehicle {i} would start at ({:.1}, {:.1}), outside the terrain or on land \
+                    "vehicle {i} would start at ({}, {}), outside the terrain or on land \
                      (terrain `{}` spans x {:.1}..{:.1}, y {:.1}..{:.1})",
-                    p.x,
-                    p.y,
+                    short(p.x),
+                    short(p.y),
                     terrain.name(),
                     b.min.x,
                     b.max.x,
