@@ -190,6 +190,10 @@ struct CoordinatorProcess<'a> {
     first_seen: Option<Instant>,
     need_resume: bool,
     world_tick: u64,
+    /// A restarted coordinator learns the world's tick from its first
+    /// truth frame; until then its reports wait in their queue
+    /// ([`Self::gate_reports`]).
+    awaiting_truth: bool,
     /// Which vehicles the world counts as alive at each tick (lockstep:
     /// the reports to wait for, so that a joining vehicle joins at the
     /// same tick in every run).
@@ -255,6 +259,7 @@ impl<'a> CoordinatorProcess<'a> {
             first_seen: None,
             need_resume: resume,
             world_tick: 0,
+            awaiting_truth: resume,
             alive_at: BTreeMap::new(),
             cpu: process::CpuMeter::default(),
             last_sign_of_world: Instant::now(),
@@ -275,6 +280,7 @@ impl<'a> CoordinatorProcess<'a> {
             p,
             gate,
             world_tick,
+            awaiting_truth,
             alive_at,
             acoustic,
             truths,
@@ -284,6 +290,7 @@ impl<'a> CoordinatorProcess<'a> {
         let rule = Rule::new(ipc::TRUTH.name, process::WORLD_NODE);
         p.truth.drain(|f, sender| {
             if gate.admit(f, sender, &rule) {
+                *awaiting_truth = false;
                 stop |= f.stop();
                 *world_tick = (*world_tick).max(f.tick);
                 let alive: Vec<bool> = f.vehicles[..n].iter().map(|v| v.alive()).collect();
@@ -301,7 +308,16 @@ impl<'a> CoordinatorProcess<'a> {
 
     /// Drains the vehicles' reports through the gate into the pending
     /// ticks (a report of a tick already decided is dropped).
+    ///
+    /// A restarted coordinator leaves them in their queue until its first
+    /// truth frame: the world's publisher connects to a new subscriber at
+    /// its next send, and the vehicles' may do so a tick sooner, so their
+    /// reports of the world's current tick could otherwise come first and
+    /// be refused (and counted) as implausibly ahead of tick 0.
     fn gate_reports(&mut self) -> Result<(), CoordinatorError> {
+        if self.awaiting_truth {
+            return Ok(());
+        }
         let n = self.sc.vehicles;
         let horizon = self
             .last_done
@@ -358,7 +374,13 @@ impl<'a> CoordinatorProcess<'a> {
     /// Nothing pending: sleeps for a slice on the reports. Some exit
     /// status once the world is gone.
     fn wait_for_reports(&mut self) -> Result<Option<i32>, CoordinatorError> {
-        let spin = self.mode.input_spin();
+        // Reports left queued for the first truth frame: looking for
+        // samples would find them at once, again and again; sleep on
+        // their notifications instead.
+        let spin = match self.awaiting_truth {
+            true => Duration::ZERO,
+            false => self.mode.input_spin(),
+        };
         if !self.p.report.wait_spinning(spin, process::LIVENESS_SLICE)? {
             if self.last_sign_of_world.elapsed() > process::WORLD_SILENCE
                 && !self.fleet.is_alive(process::WORLD_NODE)

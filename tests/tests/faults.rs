@@ -189,6 +189,16 @@ fn a_restarted_coordinator_resumes_tracking_without_restarting_vehicles() {
     let coord = std::fs::read_to_string(dir.join("coordinator.log")).unwrap();
     assert!(coord.contains("state rebuilt from reports"), "{coord}");
     assert!(s.tracking.coverage.unwrap() >= 0.98);
+    // The restarted coordinator's first reports are no attack: it waits
+    // for the world's tick before it judges them (it refused one to five
+    // as "implausibly ahead of 0" when it judged them against tick 0).
+    assert_eq!(
+        s.messages.rejected,
+        0,
+        "{:?}: {:?}",
+        s.messages.rejected_by_service,
+        std::fs::read_to_string(dir.join("ipc-coordinator.json"))
+    );
 }
 
 /// Vehicle 2 restarted at 100 s where it died at 5 s, thousands of field
