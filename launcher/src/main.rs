@@ -162,6 +162,12 @@ fn main() {
                 println!("Results: {}", dir.display());
             }
         },
+        Outcome::Failed(why) if why.is_refusal() => {
+            // Nothing ran: no summary of this run to point at (a directory
+            // that was not empty holds another run's).
+            eprintln!("error: {why}");
+            std::process::exit(2);
+        }
         Outcome::Failed(why) => {
             eprintln!("error: {why}");
             if summary().is_some() {

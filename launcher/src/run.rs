@@ -90,6 +90,18 @@ pub enum RunError {
     },
 }
 
+impl RunError {
+    /// A run refused before any of its processes started, for a reason
+    /// the user can fix on the command line (another `--out`, another
+    /// `--fleet`): exit status 2, like any other bad input.
+    pub fn is_refusal(&self) -> bool {
+        matches!(
+            self,
+            RunError::OutNotEmpty(_) | RunError::CreateOut { .. } | RunError::FleetRunning { .. }
+        )
+    }
+}
+
 fn ipc_err(e: impl std::error::Error + Send + Sync + 'static) -> RunError {
     RunError::Ipc(Box::new(e))
 }
@@ -301,6 +313,13 @@ pub fn execute(a: &RunArgs, mut plan: Plan) -> Outcome {
         Some(tm) => run_fleet(a, &plan, tm, &scenario_file, show),
     };
     match with_cpus(plan.cpus.as_deref(), run) {
+        Ok(Outcome::Failed(e @ RunError::FleetRunning { .. })) => {
+            // Refused before anything started: take back the run
+            // directory made for it (it holds only scenario.toml).
+            let _ = std::fs::remove_file(&scenario_file);
+            let _ = std::fs::remove_dir(&plan.out);
+            Outcome::Failed(e)
+        }
         Ok(o) => o,
         Err(source) => Outcome::Failed(RunError::Cpus {
             cpus: plan.cpus_requested.as_str(),

@@ -299,3 +299,72 @@ fn interrupt_stops_the_fleet_cleanly() {
     );
     assert_nothing_left(&fleet);
 }
+
+/// A run directory that is not empty and a fleet name in use are bad
+/// input like any other: exit status 2 and one line naming the option,
+/// the other run's files untouched, and nothing made for the refused run
+/// (no directory, no process, no shared memory of its own).
+#[test]
+fn a_used_out_directory_or_fleet_name_is_refused_with_status_2() {
+    use fleet_tests::harness::{interrupt, start_until_tick};
+    let dir = Scratch::new("refuse");
+    let used = dir.join("used");
+    std::fs::create_dir_all(&used).unwrap();
+    std::fs::write(used.join("summary.json"), "another run's").unwrap();
+    let fleet = fleet_name("refuse");
+    let a = args(&["--fleet", &fleet, "--out", used.to_str().unwrap()]);
+    let f = run_launcher(
+        fleet_tests::harness::fleet_exe(),
+        &a,
+        Duration::from_secs(60),
+    );
+    assert_eq!(f.status.code(), Some(2), "{}", f.stderr);
+    let lines: Vec<&str> = f.stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "{}", f.stderr);
+    assert!(lines[0].contains("--out"), "{}", f.stderr);
+    assert_eq!(
+        std::fs::read_to_string(used.join("summary.json")).unwrap(),
+        "another run's"
+    );
+    assert_nothing_left(&fleet);
+
+    // The same fleet name while a fleet runs under it.
+    let first = args(&[
+        "--fleet",
+        &fleet,
+        "--out",
+        dir.join("first").to_str().unwrap(),
+        "--quiet",
+        "--mode",
+        "realtime",
+        "--duration",
+        "60",
+    ]);
+    let running = start_until_tick(
+        fleet_tests::harness::fleet_exe(),
+        &first,
+        &fleet,
+        10,
+        Duration::from_secs(60),
+    );
+    let second = dir.join("second");
+    let f = run_launcher(
+        fleet_tests::harness::fleet_exe(),
+        &args(&["--fleet", &fleet, "--out", second.to_str().unwrap()]),
+        Duration::from_secs(60),
+    );
+    let status = interrupt(running, Duration::from_secs(20));
+    assert_eq!(f.status.code(), Some(2), "{}", f.stderr);
+    assert!(
+        f.stderr.contains("already running") && f.stderr.contains("--fleet"),
+        "{}",
+        f.stderr
+    );
+    assert!(
+        !second.exists(),
+        "the refused run left {}",
+        second.display()
+    );
+    assert_eq!(status.code(), Some(130), "{status}");
+    assert_nothing_left(&fleet);
+}
