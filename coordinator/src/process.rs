@@ -237,7 +237,11 @@ impl<'a> CoordinatorProcess<'a> {
             })
             .collect();
         let gate = Gate::new(&fleet, Bounds::for_scenario(&sc));
-        let pulse = Pulse::open(&node)?;
+        let mut pulse = Pulse::open(&node)?;
+        // The first heartbeat before the "up" line: a process whose log
+        // says it is up is watched by the launcher's hang timeout (before
+        // its first heartbeat it is in its start-up grace).
+        pulse.beat();
         info!(mode = mode.name(), resume, "coordinator up");
         Ok(CoordinatorProcess {
             args,

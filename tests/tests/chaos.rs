@@ -222,6 +222,16 @@ fn reach(
     false
 }
 
+/// How many times `who`'s log in the run directory `out` says it is up
+/// (once per process started under its name).
+fn ups(out: &Path, who: &Who) -> usize {
+    let (log, line) = match who {
+        Who::Coordinator => ("coordinator.log".to_string(), "coordinator up"),
+        Who::Vehicle(i) => (format!("vehicle-{i}.log"), "vehicle up"),
+    };
+    std::fs::read_to_string(out.join(log)).map_or(0, |t| t.matches(line).count())
+}
+
 /// Runs `s`, applying its schedule; checks everything; returns the summary.
 fn run(s: &Schedule, k: usize) -> Summary {
     let tag = format!("chaos-{:?}{k}", s.mode).to_lowercase();
@@ -297,6 +307,7 @@ fn run(s: &Schedule, k: usize) -> Summary {
         let [pid] = pids[..] else {
             continue; // gone and not back (yet): nothing to do to it
         };
+        let ups_before = ups(&out, &op.who);
         match op.act {
             Act::Kill => {
                 signal(pid, libc::SIGKILL);
@@ -333,8 +344,13 @@ fn run(s: &Schedule, k: usize) -> Summary {
                 let mut seen = false;
                 while back.elapsed() < Duration::from_secs(10) {
                     // A successor, not the victim still being torn down
-                    // (a SIGKILLed process is listed for a moment after).
-                    if matches!(op.who.pids(&fleet)[..], [p] if p != pid) {
+                    // (a SIGKILLed process is listed for a moment after),
+                    // and past its start-up: its log says it is up, after
+                    // its first heartbeat. A long stop before that fell in
+                    // the launcher's start-up grace and was no hang.
+                    if matches!(op.who.pids(&fleet)[..], [p] if p != pid)
+                        && ups(&out, &op.who) > ups_before
+                    {
                         seen = true;
                         break;
                     }

@@ -195,7 +195,11 @@ impl<'a> VehicleProcess<'a> {
         };
         let gate = Gate::new(&fleet, Bounds::for_scenario(&sc));
         let onboard = Onboard::new(&sc, id);
-        let pulse = Pulse::open(&node)?;
+        let mut pulse = Pulse::open(&node)?;
+        // The first heartbeat before the "up" line: a process whose log
+        // says it is up is watched by the launcher's hang timeout (before
+        // its first heartbeat it is in its start-up grace).
+        pulse.beat();
         info!(vehicle = id, mode = mode.name(), "vehicle up");
         Ok(VehicleProcess {
             args,
