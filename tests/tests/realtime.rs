@@ -23,29 +23,43 @@ fn children_cpu_s() -> f64 {
     tv(ru.ru_utime) + tv(ru.ru_stime)
 }
 
-fn realtime_run(speed: &str, duration: &str, tag: &str) -> (Summary, f64, f64) {
+/// Runs `paper-fig5a` in realtime at `speed` for `duration` s (and any
+/// `extra` options) under a fleet name of its own.
+fn launch_realtime(
+    tag: &str,
+    speed: &str,
+    duration: &str,
+    extra: &[&str],
+) -> (Scratch, String, fleet_tests::harness::Finished) {
     let dir = Scratch::new(tag);
     let fleet = fleet_name(tag);
-    let cpu0 = children_cpu_s();
+    let mut a = args(&[
+        "--scenario",
+        "paper-fig5a",
+        "--mode",
+        "realtime",
+        "--speed",
+        speed,
+        "--duration",
+        duration,
+        "--fleet",
+        &fleet,
+        "--out",
+        dir.path().to_str().unwrap(),
+        "--quiet",
+    ]);
+    a.extend(args(extra));
     let f = run_launcher(
         fleet_tests::harness::fleet_exe(),
-        &args(&[
-            "--scenario",
-            "paper-fig5a",
-            "--mode",
-            "realtime",
-            "--speed",
-            speed,
-            "--duration",
-            duration,
-            "--fleet",
-            &fleet,
-            "--out",
-            dir.path().to_str().unwrap(),
-            "--quiet",
-        ]),
+        &a,
         Duration::from_secs(300),
     );
+    (dir, fleet, f)
+}
+
+fn realtime_run(speed: &str, duration: &str, tag: &str) -> (Summary, f64, f64) {
+    let cpu0 = children_cpu_s();
+    let (dir, fleet, f) = launch_realtime(tag, speed, duration, &[]);
     assert!(f.status.success(), "{}", f.stderr);
     let cpu = children_cpu_s() - cpu0;
     assert_nothing_left(&fleet);
@@ -118,29 +132,7 @@ fn realtime_fleet_completes_and_every_process_reports() {
 #[test]
 fn slow_motion_ticks_longer_than_the_hang_timeout_are_not_a_hang() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = Scratch::new("rtslow");
-    let fleet = fleet_name("rtslow");
-    let f = run_launcher(
-        fleet_tests::harness::fleet_exe(),
-        &args(&[
-            "--scenario",
-            "paper-fig5a",
-            "--mode",
-            "realtime",
-            "--speed",
-            "0.004",
-            "--duration",
-            "0.03",
-            "--hang-timeout",
-            "0.5",
-            "--fleet",
-            &fleet,
-            "--out",
-            dir.path().to_str().unwrap(),
-            "--quiet",
-        ]),
-        Duration::from_secs(120),
-    );
+    let (dir, fleet, f) = launch_realtime("rtslow", "0.004", "0.03", &["--hang-timeout", "0.5"]);
     // Three ticks are far too short to reach the isocline: the run ends
     // as `no-contact` (exit 3), not as `failed` (exit 1, the world hung).
     assert_eq!(f.status.code(), Some(3), "{}", f.stderr);
