@@ -109,10 +109,20 @@ impl RunDir {
         self.path.join(name)
     }
 
+    /// Writes `name` whole or not at all: the text goes to a hidden
+    /// `.NAME.part` first and is renamed over `name` once written, so a
+    /// full disk or a process killed mid-write never leaves a half JSON
+    /// file for a reader to choke on.
     fn write_text(&self, name: &str, text: &str) -> Result<(), RunDirError> {
         let path = self.file(name);
+        let part = self.file(&format!(".{name}.part"));
         log_write(&path);
-        std::fs::write(&path, text).map_err(|source| RunDirError::Write { path, source })
+        std::fs::write(&part, text)
+            .and_then(|()| std::fs::rename(&part, &path))
+            .map_err(|source| {
+                let _ = std::fs::remove_file(&part);
+                RunDirError::Write { path, source }
+            })
     }
 
     fn read_text(&self, name: &str) -> Result<String, RunDirError> {

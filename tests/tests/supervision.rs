@@ -302,6 +302,19 @@ fn a_full_disk_names_the_file_and_leaves_nothing_behind() {
                 .any(|e| line.contains(e)),
         "the file is not named in: {line}"
     );
+    // Every JSON file there is whole (written under another name and
+    // renamed), and no part of one is left.
+    for e in std::fs::read_dir(&out).unwrap().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        assert!(!name.ends_with(".part"), "left behind: {name}");
+        if name.ends_with(".json") {
+            let text = std::fs::read_to_string(e.path()).unwrap();
+            assert!(
+                serde_json::from_str::<serde_json::Value>(&text).is_ok(),
+                "{name} is not whole: {text:?}"
+            );
+        }
+    }
     assert!(fleet_pids(&fleet).is_empty());
     assert_nothing_left(&fleet);
 }
