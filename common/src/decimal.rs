@@ -103,6 +103,33 @@ fn parse_exponent(s: &[u8]) -> i32 {
         .fold(0i32, |e, &c| e * 10 + i32::from(c - b'0'))
 }
 
+/// `x` as a message to a user shows it: as `{}` writes it (with `{:.N}`
+/// for a precision N), but in scientific notation (`1.000e302`) when its
+/// digits would fill lines: beyond 10^9 or, not zero, under 10^-6 (a
+/// typo's 1e300 is otherwise 301 digits long).
+pub fn readable(x: f64) -> Readable {
+    Readable(x)
+}
+
+/// [`readable`]'s value: formats as it says.
+#[derive(Debug, Clone, Copy)]
+pub struct Readable(pub f64);
+
+impl std::fmt::Display for Readable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let x = self.0;
+        let a = x.abs();
+        if x.is_finite() && (a >= 1e9 || (a < 1e-6 && a > 0.0)) {
+            write!(f, "{x:.3e}")
+        } else {
+            match f.precision() {
+                Some(p) => write!(f, "{x:.p$}"),
+                None => write!(f, "{x}"),
+            }
+        }
+    }
+}
+
 /// Appends `x` in decimal.
 pub fn push_u64(out: &mut Vec<u8>, mut x: u64) {
     let mut buf = [0u8; 20];
@@ -130,6 +157,20 @@ pub fn push_opt(out: &mut Vec<u8>, x: Option<f64>) {
 mod tests {
     use super::*;
     use crate::rng::Rng;
+
+    #[test]
+    fn readable_numbers_stay_short_and_keep_ordinary_ones() {
+        assert_eq!(readable(1e300).to_string(), "1.000e300");
+        assert_eq!(readable(-1e300).to_string(), "-1.000e300");
+        assert_eq!(readable(1e-300).to_string(), "1.000e-300");
+        assert_eq!(format!("{:.1}", readable(1e308)), "1.000e308");
+        assert_eq!(readable(-1.0).to_string(), "-1");
+        assert_eq!(readable(0.0).to_string(), "0");
+        assert_eq!(readable(0.25).to_string(), "0.25");
+        assert_eq!(readable(f64::NAN).to_string(), "NaN");
+        assert_eq!(readable(f64::INFINITY).to_string(), "inf");
+        assert_eq!(format!("{:.1}", readable(123.456)), "123.5");
+    }
 
     fn same(x: f64) {
         let mut out = Vec::new();

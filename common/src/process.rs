@@ -18,7 +18,7 @@ pub enum TimeMode {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TimeModeError {
     /// The realtime speed-up is out of range.
-    #[error("--speed must be in (0, 1000], got {0}")]
+    #[error("--speed must be in (0, 1000], got {}", crate::decimal::readable(*.0))]
     Speed(f64),
     /// The mode is none of the known ones.
     #[error("unknown mode `{0}` (expected lockstep, realtime or reference)")]

@@ -5,6 +5,7 @@
 //! Units: lengths in field units (metres on real bathymetry), times in s,
 //! angles in rad, speeds in units/s, turn rates in rad/s.
 
+use crate::decimal::readable;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -701,7 +702,10 @@ impl Scenario {
         ];
         for (key, v) in finite.iter().chain(more.iter()) {
             if !v.is_finite() {
-                return Err(invalid(key, format!("must be a finite number, got {v}")));
+                return Err(invalid(
+                    key,
+                    format!("must be a finite number, got {}", readable(*v)),
+                ));
             }
         }
         let positive: [(&str, f64); 13] = [
@@ -724,7 +728,7 @@ impl Scenario {
         ];
         for (key, v) in positive {
             if v <= 0.0 {
-                return Err(invalid(key, format!("must be > 0, got {v}")));
+                return Err(invalid(key, format!("must be > 0, got {}", readable(v))));
             }
         }
         let non_negative: [(&str, f64); 18] = [
@@ -752,7 +756,7 @@ impl Scenario {
         ];
         for (key, v) in non_negative {
             if v < 0.0 {
-                return Err(invalid(key, format!("must be ≥ 0, got {v}")));
+                return Err(invalid(key, format!("must be ≥ 0, got {}", readable(v))));
             }
         }
         if self.vehicles < 3 || self.vehicles > MAX_VEHICLES {
@@ -778,7 +782,10 @@ impl Scenario {
         if self.vehicle.k_v * self.dt >= 1.0 {
             return Err(invalid(
                 "vehicle.k_v",
-                format!("k_v·dt must be < 1, got {}", self.vehicle.k_v * self.dt),
+                format!(
+                    "k_v·dt must be < 1, got {}",
+                    readable(self.vehicle.k_v * self.dt)
+                ),
             ));
         }
         if self.terrain.scale == 0.0 {
@@ -802,7 +809,7 @@ impl Scenario {
         if ticks > 1e9 {
             return Err(invalid(
                 "duration",
-                format!("duration/dt = {ticks:.3e} ticks is more than 10^9"),
+                format!("duration/dt = {} ticks is more than 10^9", readable(ticks)),
             ));
         }
         if self.terrain.kind == TerrainKind::Grid && self.terrain.file.is_none() {
@@ -844,7 +851,10 @@ impl Scenario {
         if !(f.adaptive_noise.is_finite() && f.adaptive_noise >= 0.0) {
             return Err(invalid(
                 "formation.adaptive_noise",
-                format!("must be a finite number ≥ 0, got {}", f.adaptive_noise),
+                format!(
+                    "must be a finite number ≥ 0, got {}",
+                    readable(f.adaptive_noise)
+                ),
             ));
         }
         let positive: [(&str, f64); 8] = [
@@ -861,14 +871,14 @@ impl Scenario {
             if !(v.is_finite() && v > 0.0) {
                 return Err(invalid(
                     key,
-                    format!("must be a finite number > 0, got {v}"),
+                    format!("must be a finite number > 0, got {}", readable(v)),
                 ));
             }
         }
         if !(t.turn_stall > 0.0 && t.turn_stall < 1.0) {
             return Err(invalid(
                 "tracking.turn_stall",
-                format!("must be in (0, 1), got {}", t.turn_stall),
+                format!("must be in (0, 1), got {}", readable(t.turn_stall)),
             ));
         }
         if !(t.fit_memory.is_finite() && t.fit_memory >= 0.0) {
@@ -876,14 +886,17 @@ impl Scenario {
                 "tracking.fit_memory",
                 format!(
                     "must be a finite number of seconds ≥ 0 (0: no forgetting), got {}",
-                    t.fit_memory
+                    readable(t.fit_memory)
                 ),
             ));
         }
         if !(t.isocline_speed_max.is_finite() && t.isocline_speed_max > 0.0) {
             return Err(invalid(
                 "tracking.isocline_speed_max",
-                format!("must be a finite speed > 0, got {}", t.isocline_speed_max),
+                format!(
+                    "must be a finite speed > 0, got {}",
+                    readable(t.isocline_speed_max)
+                ),
             ));
         }
         if t.isocline_feed_forward && !t.field_rate {
@@ -895,7 +908,7 @@ impl Scenario {
         if !(0.0..=1.0).contains(&t.fit_smoothing) {
             return Err(invalid(
                 "tracking.fit_smoothing",
-                format!("must be in [0, 1], got {}", t.fit_smoothing),
+                format!("must be in [0, 1], got {}", readable(t.fit_smoothing)),
             ));
         }
         if !(1..=6).contains(&t.fit_levels) {
@@ -1140,7 +1153,10 @@ impl Scenario {
         if !(o.current_tau.is_finite() && o.current_tau > 0.0) {
             return Err(invalid(
                 "onboard.current_tau",
-                format!("must be a finite number > 0, got {}", o.current_tau),
+                format!(
+                    "must be a finite number > 0, got {}",
+                    readable(o.current_tau)
+                ),
             ));
         }
         let Some(c) = &self.current else {
@@ -1185,7 +1201,10 @@ impl Scenario {
         }
         for (key, v) in finite {
             if !v.is_finite() {
-                return Err(invalid(key, format!("must be a finite number, got {v}")));
+                return Err(invalid(
+                    key,
+                    format!("must be a finite number, got {}", readable(v)),
+                ));
             }
         }
         let mut positive: Vec<(&str, f64)> = Vec::new();
@@ -1200,7 +1219,7 @@ impl Scenario {
         }
         for (key, v) in positive {
             if v <= 0.0 {
-                return Err(invalid(key, format!("must be > 0, got {v}")));
+                return Err(invalid(key, format!("must be > 0, got {}", readable(v))));
             }
         }
         if let Some(t) = &c.tidal {
@@ -1209,7 +1228,7 @@ impl Scenario {
                     "current.tidal.amplitude",
                     format!(
                         "must be ≥ 0 (reverse the stream with `phase` or `direction`), got {}",
-                        t.amplitude
+                        readable(t.amplitude)
                     ),
                 ));
             }
@@ -1301,7 +1320,7 @@ impl Scenario {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(invalid(
                     key,
-                    format!("must be a finite number ≥ 0, got {v}"),
+                    format!("must be a finite number ≥ 0, got {}", readable(v)),
                 ));
             }
         }
@@ -1310,7 +1329,7 @@ impl Scenario {
                 "navigation.fix_interval",
                 format!(
                     "must be a finite number of seconds > 0, got {}",
-                    n.fix_interval
+                    readable(n.fix_interval)
                 ),
             ));
         }
@@ -1369,7 +1388,10 @@ impl Scenario {
         ];
         for (key, v) in keys {
             if !v.is_finite() {
-                return Err(invalid(key, format!("must be a finite number, got {v}")));
+                return Err(invalid(
+                    key,
+                    format!("must be a finite number, got {}", readable(v)),
+                ));
             }
         }
         let speed = m.velocity[0].hypot(m.velocity[1]);
@@ -1595,27 +1617,33 @@ impl Scenario {
             if !(v.is_finite() && v > 0.0) {
                 return Err(invalid(
                     key,
-                    format!("must be a finite number > 0, got {v}"),
+                    format!("must be a finite number > 0, got {}", readable(v)),
                 ));
             }
         }
         if !(c.packet_overhead.is_finite() && c.packet_overhead >= 0.0) {
             return Err(invalid(
                 "comms.packet_overhead",
-                format!("must be a finite number ≥ 0, got {}", c.packet_overhead),
+                format!(
+                    "must be a finite number ≥ 0, got {}",
+                    readable(c.packet_overhead)
+                ),
             ));
         }
         if let Some(d) = c.packet_duration {
             if !(d.is_finite() && d > 0.0) {
                 return Err(invalid(
                     "comms.packet_duration",
-                    format!("must be a finite number > 0, got {d}"),
+                    format!("must be a finite number > 0, got {}", readable(d)),
                 ));
             }
         }
         for (key, p) in [("comms.loss_p0", c.loss_p0), ("comms.loss_max", c.loss_max)] {
             if !(0.0..=1.0).contains(&p) {
-                return Err(invalid(key, format!("must be in [0, 1], got {p}")));
+                return Err(invalid(
+                    key,
+                    format!("must be in [0, 1], got {}", readable(p)),
+                ));
             }
         }
         if c.loss_max < c.loss_p0 {
@@ -1623,7 +1651,8 @@ impl Scenario {
                 "comms.loss_max",
                 format!(
                     "must be ≥ comms.loss_p0 = {} (loss rises with range), got {}",
-                    c.loss_p0, c.loss_max
+                    readable(c.loss_p0),
+                    readable(c.loss_max)
                 ),
             ));
         }
@@ -1632,7 +1661,7 @@ impl Scenario {
                 "comms.loss_midpoint",
                 format!(
                     "must be in (0, 1) (a fraction of max_range), got {}",
-                    c.loss_midpoint
+                    readable(c.loss_midpoint)
                 ),
             ));
         }

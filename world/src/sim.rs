@@ -7,6 +7,7 @@ use crate::dynamics::{step_exact, Limits, Pose};
 use crate::geotiff;
 use crate::motion::FieldMotion;
 use crate::terrain::{Rugged, Terrain};
+use fleet_common::decimal::readable;
 use fleet_common::geom::{v2, Vec2};
 use fleet_common::rng::Rng;
 use fleet_common::scenario::{Scenario, ScenarioError, TerrainConfig, TerrainKind};
@@ -144,16 +145,6 @@ pub fn initial_poses(sc: &Scenario) -> Vec<Pose> {
         .collect()
 }
 
-/// `x` to one decimal, or in scientific notation when it is so large
-/// that its digits would fill the line (a start at 1e308 is a typo).
-fn short(x: f64) -> String {
-    if x.abs() < 1e9 {
-        format!("{x:.1}")
-    } else {
-        format!("{x:.3e}")
-    }
-}
-
 /// Checks that every start position has a reading (inside the terrain and
 /// not on land); the error names `start.centre`.
 pub fn check_start(sc: &Scenario, terrain: &Terrain) -> Result<(), ScenarioError> {
@@ -163,10 +154,10 @@ pub fn check_start(sc: &Scenario, terrain: &Terrain) -> Result<(), ScenarioError
             return Err(ScenarioError::Invalid {
                 key: "start.centre".into(),
                 reason: format!(
-                    "vehicle {i} would start at ({}, {}), outside the terrain or on land \
+                    "vehicle {i} would start at ({:.1}, {:.1}), outside the terrain or on land \
                      (terrain `{}` spans x {:.1}..{:.1}, y {:.1}..{:.1})",
-                    short(p.x),
-                    short(p.y),
+                    readable(p.x),
+                    readable(p.y),
                     terrain.name(),
                     b.min.x,
                     b.max.x,
@@ -217,7 +208,7 @@ pub fn check_level(sc: &Scenario, terrain: &Terrain) -> Result<(), ScenarioError
             key: "level".into(),
             reason: format!(
                 "{} is outside the range of terrain `{}` in water, {lo} to {hi}: it has no isocline there",
-                sc.level,
+                readable(sc.level),
                 terrain.name()
             ),
         });
