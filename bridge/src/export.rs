@@ -133,8 +133,8 @@ fn log_end(ch: &Channels, rd: &RunDir, t: Option<f64>) {
 /// newest status of the coordinator up to that tick, as the live bridge
 /// shows them. The recording's header holds the scenario.
 fn export_bus(dir: &Path, bus: &Path, out: &Path) -> Result<Exported, ExportError> {
-    use fleet_common::msg::{StatusMsg, TruthFrame};
-    use fleet_common::record::{Payload, Reader};
+    use fleet_bus::msg::{StatusMsg, TruthFrame};
+    use fleet_bus::record::{Payload, Reader};
     let (mut reader, header) = Reader::open(bus).map_err(|e| ExportError(e.to_string()))?;
     let sc = Scenario::from_toml(&header.scenario_toml).map_err(|e| {
         ExportError(format!(
@@ -142,7 +142,7 @@ fn export_bus(dir: &Path, bus: &Path, out: &Path) -> Result<Exported, ExportErro
             bus.display()
         ))
     })?;
-    let terrain = fleet_world::sim::load_terrain(&sc.terrain, dir)
+    let terrain = fleet_world::terrain::load_terrain(&sc.terrain, dir)
         .map_err(|e| ExportError(format!("terrain: {e}")))?;
     let truth = fleet_world::metrics::TrueIsocline::extract(&terrain, sc.level);
     let ctx = foxglove::Context::new();
@@ -212,7 +212,7 @@ fn export_bus(dir: &Path, bus: &Path, out: &Path) -> Result<Exported, ExportErro
 /// From the CSVs.
 fn export_csv(dir: &Path, out: &Path) -> Result<Exported, ExportError> {
     let sc = read_scenario(dir)?;
-    let terrain = fleet_world::sim::load_terrain(&sc.terrain, dir)
+    let terrain = fleet_world::terrain::load_terrain(&sc.terrain, dir)
         .map_err(|e| ExportError(format!("terrain: {e}")))?;
     let rd = RunDir::new(dir);
     let formation = rd

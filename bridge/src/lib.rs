@@ -190,7 +190,7 @@ impl Emitter {
 }
 
 /// The vehicles of a truth frame, as the scene shows them.
-pub fn vehicles_of(f: &fleet_common::msg::TruthFrame) -> Vec<VehicleState> {
+pub fn vehicles_of(f: &fleet_bus::msg::TruthFrame) -> Vec<VehicleState> {
     let n = (f.n as usize).min(f.vehicles.len());
     f.vehicles[..n]
         .iter()
@@ -209,7 +209,7 @@ pub fn vehicles_of(f: &fleet_common::msg::TruthFrame) -> Vec<VehicleState> {
 /// The coordinator's status message as the scene shows it, with the
 /// centre's true distance to the isocline.
 pub fn status_of(
-    s: &fleet_common::msg::StatusMsg,
+    s: &fleet_bus::msg::StatusMsg,
     dt: f64,
     truth: &fleet_world::metrics::TrueIsocline,
 ) -> Status {
@@ -226,7 +226,7 @@ pub fn status_of(
         distance: Some(truth.index.distance(fleet_common::geom::v2(c[0], c[1])))
             .filter(|d| d.is_finite()),
         radius: Some(s.radius).filter(|r| r.is_finite() && *r > 0.0),
-        field_at_centre: (s.flags & fleet_common::msg::StatusMsg::HAS_FIELD != 0)
+        field_at_centre: (s.flags & fleet_bus::msg::StatusMsg::HAS_FIELD != 0)
             .then_some(s.field_at_centre),
         isocline_found: s.isocline_found(),
         curve: s.curve[..curve_len].to_vec(),

@@ -10,8 +10,8 @@
 
 use crate::scene;
 use crate::{Channels, Emitter, StaticScene};
-use fleet_common::ipc::{self, Fleet};
-use fleet_common::msg::{StatusMsg, TruthFrame};
+use fleet_bus::ipc::{self, Fleet};
+use fleet_bus::msg::{StatusMsg, TruthFrame};
 use foxglove::messages::log;
 use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::SinkId;
@@ -210,7 +210,7 @@ fn serve(
     let Some(sc) = wait_scenario(o) else {
         return Ok(());
     };
-    let terrain = fleet_world::sim::load_terrain(&sc.terrain, &o.run_dir)
+    let terrain = fleet_world::terrain::load_terrain(&sc.terrain, &o.run_dir)
         .map_err(|e| format!("terrain: {e}"))?;
     let truth = fleet_world::metrics::TrueIsocline::extract(&terrain, sc.level);
     let stat = StaticScene::new(&terrain, sc.level);

@@ -61,8 +61,8 @@ enum Cmd {
 }
 
 fn main() {
-    fleet_common::process::init_logging_with("warn");
-    fleet_common::ipc::init_iceoryx_logging();
+    fleet_bus::process::init_logging_with("warn");
+    fleet_bus::ipc::init_iceoryx_logging();
     let cli = Cli::parse();
     let code = match cli.command {
         Cmd::Live {

@@ -4,8 +4,8 @@
 //! vehicle's state, distance to the isocline and last message age, and the
 //! rejected messages; it exits when the fleet ends.
 
-use fleet_common::ipc::{self, Fleet, FleetNode, Sub};
-use fleet_common::msg::{Report, StatusMsg, TruthFrame};
+use fleet_bus::ipc::{self, Fleet, FleetNode, Sub};
+use fleet_bus::msg::{Report, StatusMsg, TruthFrame};
 use ratatui::backend::TestBackend;
 use ratatui::layout::{Constraint, Layout};
 use ratatui::style::{Modifier, Style};
@@ -168,7 +168,8 @@ impl Monitor {
             return;
         };
         self.dt = sc.dt;
-        if let Ok(terrain) = fleet_world::sim::load_terrain(&sc.terrain, std::path::Path::new("."))
+        if let Ok(terrain) =
+            fleet_world::terrain::load_terrain(&sc.terrain, std::path::Path::new("."))
         {
             self.truth_line = Some(fleet_world::metrics::TrueIsocline::extract(
                 &terrain, sc.level,
@@ -182,7 +183,7 @@ impl Monitor {
         let nodes = self.fleet.nodes();
         let world = nodes
             .iter()
-            .find(|n| n.name == fleet_common::process::WORLD_NODE);
+            .find(|n| n.name == fleet_bus::process::WORLD_NODE);
         let world_alive = world.is_some_and(|w| w.alive);
         if world_alive {
             self.seen_world = true;

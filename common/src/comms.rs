@@ -20,25 +20,9 @@ use crate::rng::Rng;
 use crate::scenario::{Access, CommsConfig, LinkModelKind, LossCurve, Scenario};
 use crate::Vec2;
 
-pub use crate::scenario::Node;
-
-/// Size of a vehicle's report as the modem carries it, bits (the field
-/// table is in docs/comms.md): id 6, flags 2, time stamp 16, x 20, y 20,
-/// heading 10, speed 8, turn rate 8, reading 24, CRC 16.
-pub const REPORT_BITS: u32 = 6 + 2 + 16 + 20 + 20 + 10 + 8 + 8 + 24 + 16;
-
-/// Header of the coordinator's broadcast: time stamp 16, phase 2, count 6.
-pub const SETPOINT_HEADER_BITS: u32 = 16 + 2 + 6;
-/// One vehicle's entry of the broadcast: kind 2, point x/y 2 × 20,
-/// velocity 2 × 12, turn rate 8.
-pub const SETPOINT_ENTRY_BITS: u32 = 2 + 20 + 20 + 12 + 12 + 8;
-/// The broadcast's CRC.
-pub const CRC_BITS: u32 = 16;
-
-/// Size of the coordinator's setpoint broadcast to `vehicles` vehicles, bits.
-pub const fn setpoint_bits(vehicles: usize) -> u32 {
-    SETPOINT_HEADER_BITS + SETPOINT_ENTRY_BITS * vehicles as u32 + CRC_BITS
-}
+pub use crate::scenario::{
+    setpoint_bits, Node, CRC_BITS, REPORT_BITS, SETPOINT_ENTRY_BITS, SETPOINT_HEADER_BITS,
+};
 
 /// What a packet carries (it sets the packet's size).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -1,19 +1,17 @@
-//! Shared pieces of isocline-fleet: geometry, the seeded RNG, scenario and
-//! configuration types, the message structs exchanged over iceoryx2 and the
-//! IPC plumbing (the only place that touches iceoryx2).
+//! The fleet's vocabulary, with no transport in it: geometry, the seeded
+//! RNG, the scenario and its validation, the acoustic link model, the
+//! control phases, the node names, number formatting, statistics, and the
+//! run directory (every file a run leaves, written and read by one module).
+//! The bus that carries the fleet's messages is the `fleet-bus` crate.
 
 pub mod comms;
 pub mod control;
 pub mod decimal;
-pub mod gate;
 pub mod geom;
-pub mod ipc;
-pub mod msg;
-pub mod process;
-pub mod record;
+pub mod node;
 pub mod rng;
 pub mod rundir;
-pub mod watchdog;
+pub mod scenario;
+pub mod stats;
 
 pub use geom::Vec2;
-pub mod scenario;

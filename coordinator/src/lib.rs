@@ -1,6 +1,9 @@
 //! The coordinator's mathematics: formation geometry, Wachspress
 //! interpolation on the polygon, isocline reconstruction, formation control
-//! and the tracking strategies. No IPC here; `main.rs` is the adapter.
+//! and the tracking strategies, the links' model as the coordinator sees
+//! it. No IPC in the mathematics; the coordinator process's adapter and the
+//! replay of a recording are [`process`], behind the default cargo feature
+//! `process` (without it the crate builds without the bus).
 
 pub mod adaptive;
 pub mod control;
@@ -10,9 +13,9 @@ pub mod interp;
 pub mod isocline;
 pub mod kf;
 pub mod links;
+#[cfg(feature = "process")]
 pub mod process;
 pub mod quadfit;
-pub mod replay;
 pub mod strategy;
 
 pub use control::{Coordinator, Report, Status};

@@ -17,7 +17,7 @@ struct Args {
     #[arg(long)]
     resume: bool,
     #[command(flatten)]
-    common: fleet_common::process::ProcessArgs,
+    common: fleet_bus::process::ProcessArgs,
 }
 
 /// `coordinator --replay FILE`.
@@ -38,7 +38,7 @@ fn main() {
         std::process::exit(replay(&r.replay));
     }
     let args = Args::parse();
-    fleet_common::process::init_logging();
+    fleet_bus::process::init_logging();
     match fleet_coordinator::process::run(&args.common, args.resume) {
         Ok(code) => std::process::exit(code),
         Err(e) => {
@@ -49,7 +49,7 @@ fn main() {
 }
 
 fn replay(path: &std::path::Path) -> i32 {
-    use fleet_coordinator::replay::{self, ReplayError};
+    use fleet_coordinator::process::replay::{self, ReplayError};
     let started = std::time::Instant::now();
     match replay::replay(path) {
         Ok(s) => {

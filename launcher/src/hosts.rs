@@ -12,9 +12,10 @@
 //! says so. Everything made here is removed when [`HostRun`] is dropped:
 //! tunnels stopped, namespaces (and their veths) deleted.
 
-use super::cli::{Target, UsageError};
-use fleet_common::ipc::{self, Fleet, FleetNode, HeldService};
-use fleet_common::process;
+use crate::fault::Target;
+use crate::options::UsageError;
+use fleet_bus::ipc::{self, Fleet, FleetNode, HeldService};
+use fleet_bus::process;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -338,7 +339,7 @@ pub fn project_root() -> PathBuf {
     if let Ok(p) = std::env::var("ISOFL_ROOT") {
         return PathBuf::from(p);
     }
-    let bin = super::fleet::bin_dir();
+    let bin = super::procs::bin_dir();
     bin.parent()
         .and_then(Path::parent)
         .map(Path::to_path_buf)
@@ -379,7 +380,7 @@ fn run_ip(args: &[&str]) -> Result<(), HostError> {
 fn tag(fleet: &str) -> String {
     format!(
         "{:08x}",
-        fleet_common::msg::layout::fnv1a(fleet.as_bytes()) as u32
+        fleet_bus::msg::layout::fnv1a(fleet.as_bytes()) as u32
     )
 }
 
@@ -826,7 +827,7 @@ impl Tunnel {
             return;
         };
         self.cpu_s += process_cpu_s(c.id());
-        super::fleet::stop_child(&mut c, Duration::from_secs(3));
+        super::procs::stop_child(&mut c, Duration::from_secs(3));
     }
 }
 

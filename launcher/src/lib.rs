@@ -1,22 +1,27 @@
-//! The launcher behind `launch.sh` (binary `fleet`): resolves the command
-//! line into one validated scenario, starts the fleet's processes (or runs
-//! the in-process reference loop), shows progress, injects faults, stops
-//! everything cleanly, writes the summary and the plots, and hosts the
-//! `compare`, `sweep` and `bench` commands.
+//! One run of the fleet, the library behind `launch.sh`: the options and
+//! how they resolve into one validated scenario ([`options`], [`fault`],
+//! [`resolve`]), the [`plan`] checked before anything starts, its
+//! execution ([`execute`]): the processes under their supervisor or the
+//! in-process reference loop, and its end ([`finish`]: the summary and the
+//! plots); placement on the CPUs, runs across hosts, the live bridge and
+//! the report.
 
-pub mod bench;
-pub mod cli;
-pub mod compare;
-pub mod fleet;
+pub mod error;
+pub mod execute;
+pub mod fault;
+mod finish;
 pub mod hosts;
 pub mod live;
+pub mod options;
 pub mod placement;
-pub mod plot;
-pub mod progress;
-pub mod reference;
+pub mod plan;
+pub mod procs;
+mod progress;
 pub mod report;
-pub mod run;
-pub mod skeleton;
-pub mod supervise;
-pub mod sweep;
-pub mod targets;
+pub mod resolve;
+pub mod supervisor;
+
+pub use error::{Outcome, RunError};
+pub use execute::execute;
+pub use finish::no_contact_reason;
+pub use plan::{plan, Plan};

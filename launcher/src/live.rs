@@ -3,7 +3,7 @@
 //! own process: the fleet never waits for it, and a bridge that dies
 //! takes nothing with it); this starts and stops it.
 
-use super::fleet::{bin_dir, stop_child};
+use super::procs::{bin_dir, stop_child};
 use std::io::{BufRead, BufReader, Read};
 use std::net::SocketAddr;
 use std::path::Path;

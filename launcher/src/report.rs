@@ -1,7 +1,7 @@
 //! After a run: fault timings from `formation.csv`, the processes' IPC
 //! counters, the result table.
 
-use super::cli::{Fault, Target};
+use crate::fault::{Fault, Target};
 use fleet_common::rundir::{FaultRecord, Summary, VehicleRecord};
 use std::path::Path;
 

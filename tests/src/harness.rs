@@ -2,7 +2,7 @@
 //! from tests: a watchdog on every run, a fleet name per test, and checks
 //! that nothing is left behind.
 
-use fleet_common::ipc::Fleet;
+use fleet_bus::ipc::Fleet;
 use fleet_common::rundir::{RunDir, Summary};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
@@ -187,8 +187,7 @@ fn observe_tick(f: &Fleet, tick: u64, deadline: Duration) -> bool {
             return false;
         }
     };
-    let Ok(mut status) =
-        node.subscriber::<fleet_common::msg::StatusMsg>(&fleet_common::ipc::STATUS)
+    let Ok(mut status) = node.subscriber::<fleet_bus::msg::StatusMsg>(&fleet_bus::ipc::STATUS)
     else {
         return false;
     };
@@ -382,4 +381,204 @@ pub fn assert_always_in_water(dir: &Path, tag: &str) -> u64 {
         })
         .unwrap_or_else(|e| panic!("{tag}: {}: {e}", dir.display()));
     rows
+}
+
+/// A launcher run to start from a test: its own fleet name (the tag and
+/// this test process's pid, so that tests never see each other's services),
+/// its own run directory in a scratch folder, `--quiet`, and a deadline
+/// past which the watchdog stops it and the test fails. `run` checks that
+/// the fleet left no node and no shared-memory file behind.
+///
+/// ```ignore
+/// let r = Launch::new("kill").scenario("paper-fig5a").args(&["--kill", "2@30"]).run();
+/// assert!(r.status.success(), "{}", r.stderr);
+/// let s = r.summary();
+/// ```
+#[derive(Debug)]
+pub struct Launch {
+    fleet: String,
+    out: PathBuf,
+    scratch: Option<crate::scratch::Scratch>,
+    args: Vec<String>,
+    env: Vec<(String, String)>,
+    deadline: Duration,
+    quiet: bool,
+    fleet_arg: bool,
+}
+
+/// A finished [`Launch`]: how it ended, what it printed, where its run
+/// directory is (kept as long as this value lives).
+#[derive(Debug)]
+pub struct Ran {
+    pub status: ExitStatus,
+    pub stdout: String,
+    pub stderr: String,
+    pub wall: Duration,
+    /// The run directory (`--out`).
+    pub out: PathBuf,
+    /// The fleet name it ran under.
+    pub fleet: String,
+    _scratch: Option<crate::scratch::Scratch>,
+}
+
+impl Launch {
+    /// The default deadline of a run.
+    pub const DEADLINE: Duration = Duration::from_secs(300);
+
+    /// A quiet run named `tag`, into `<scratch>/run`.
+    pub fn new(tag: &str) -> Launch {
+        let scratch = crate::scratch::Scratch::new(tag);
+        Launch {
+            fleet: fleet_name(tag),
+            out: scratch.join("run"),
+            scratch: Some(scratch),
+            args: Vec::new(),
+            env: Vec::new(),
+            deadline: Self::DEADLINE,
+            quiet: true,
+            fleet_arg: true,
+        }
+    }
+
+    /// `--scenario NAME|FILE`.
+    pub fn scenario(self, s: impl AsRef<std::ffi::OsStr>) -> Launch {
+        let s = s.as_ref().to_string_lossy().into_owned();
+        self.args(&["--scenario", &s])
+    }
+
+    /// `--mode MODE`.
+    pub fn mode(self, m: &str) -> Launch {
+        self.args(&["--mode", m])
+    }
+
+    /// More arguments, in order, after those given so far.
+    pub fn args(mut self, a: &[&str]) -> Launch {
+        self.args.extend(a.iter().map(|s| s.to_string()));
+        self
+    }
+
+    /// More arguments built at run time.
+    pub fn args_owned(mut self, a: impl IntoIterator<Item = String>) -> Launch {
+        self.args.extend(a);
+        self
+    }
+
+    /// The run directory, instead of the scratch folder's `run`.
+    pub fn out(mut self, dir: &Path) -> Launch {
+        self.out = dir.to_path_buf();
+        self
+    }
+
+    /// The fleet name, instead of the tag's.
+    pub fn fleet(mut self, name: &str) -> Launch {
+        self.fleet = name.to_string();
+        self
+    }
+
+    /// No `--fleet` on the command line (the launcher's default name):
+    /// for a subcommand that takes none.
+    pub fn no_fleet_arg(mut self) -> Launch {
+        self.fleet_arg = false;
+        self
+    }
+
+    /// The watchdog's deadline.
+    pub fn deadline(mut self, d: Duration) -> Launch {
+        self.deadline = d;
+        self
+    }
+
+    /// An environment variable of the launcher.
+    pub fn env(mut self, key: &str, value: &str) -> Launch {
+        self.env.push((key.to_string(), value.to_string()));
+        self
+    }
+
+    /// Without `--quiet` (the progress line and the table on stderr).
+    pub fn loud(mut self) -> Launch {
+        self.quiet = false;
+        self
+    }
+
+    /// The fleet name this run uses.
+    pub fn fleet_name(&self) -> &str {
+        &self.fleet
+    }
+
+    /// The run directory this run writes.
+    pub fn out_dir(&self) -> &Path {
+        &self.out
+    }
+
+    /// The whole command line after the executable.
+    pub fn command_line(&self) -> Vec<String> {
+        let mut a = self.args.clone();
+        if self.quiet {
+            a.push("--quiet".into());
+        }
+        if self.fleet_arg {
+            a.extend(["--fleet".to_string(), self.fleet.clone()]);
+        }
+        a.extend(["--out".to_string(), self.out.to_string_lossy().into_owned()]);
+        a
+    }
+
+    /// Runs it to the end (or the deadline) and checks that nothing of the
+    /// fleet is left behind.
+    pub fn run(self) -> Ran {
+        let a = self.command_line();
+        let env: Vec<(&str, &str)> = self
+            .env
+            .iter()
+            .map(|(k, v)| (k.as_str(), v.as_str()))
+            .collect();
+        let f = run_launcher_with(fleet_exe(), &a, &env, self.deadline);
+        if self.fleet_arg {
+            assert_nothing_left(&self.fleet);
+        }
+        Ran {
+            status: f.status,
+            stdout: f.stdout,
+            stderr: f.stderr,
+            wall: f.wall,
+            out: self.out,
+            fleet: self.fleet,
+            _scratch: self.scratch,
+        }
+    }
+
+    /// Starts it in the background (output discarded) and returns once the
+    /// fleet has reached `tick`, for a test that then signals or kills it.
+    pub fn start_until_tick(self, tick: u64) -> (std::process::Child, Ran) {
+        let a = self.command_line();
+        let child = start_until_tick(fleet_exe(), &a, &self.fleet, tick, self.deadline);
+        let ran = Ran {
+            status: ExitStatus::default(),
+            stdout: String::new(),
+            stderr: String::new(),
+            wall: Duration::ZERO,
+            out: self.out,
+            fleet: self.fleet,
+            _scratch: self.scratch,
+        };
+        (child, ran)
+    }
+}
+
+impl Ran {
+    /// Its `summary.json`.
+    pub fn summary(&self) -> Summary {
+        summary(&self.out)
+    }
+
+    /// `out/name`.
+    pub fn file(&self, name: &str) -> PathBuf {
+        self.out.join(name)
+    }
+
+    /// Asserts the exit code, showing stderr when it differs.
+    pub fn expect_code(&self, code: i32) -> &Ran {
+        assert_eq!(self.status.code(), Some(code), "{}", self.stderr);
+        self
+    }
 }

@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 /// A unique directory, removed when dropped.
+#[derive(Debug)]
 pub struct Scratch {
     dir: Option<tempfile::TempDir>,
     path: PathBuf,

@@ -4,15 +4,16 @@
 //! fleet run of `gradient-kf` checks that too), and `launch.sh compare`
 //! writes its table. Each test prints its measured numbers.
 
+use fleet_campaign::compare::{self, CompareArgs};
 use fleet_common::rundir::{Metrics, Summary};
 use fleet_common::scenario::{Scenario, Strategy};
 use fleet_coordinator::Status;
-use fleet_launcher::cli::{resolve_scenario, RunArgs};
-use fleet_launcher::compare::{self, CompareArgs};
-use fleet_launcher::reference::run_reference;
+use fleet_launcher::options::RunArgs;
+use fleet_launcher::resolve::resolve_scenario;
+use fleet_sim::run_reference;
 use fleet_tests::harness::{args, fleet_name, run_launcher, summary};
 use fleet_tests::scratch::Scratch;
-use fleet_world::sim::load_terrain;
+use fleet_world::terrain::load_terrain;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 

@@ -8,29 +8,22 @@
 //! (the numbers are printed).
 
 use fleet_common::scenario::{LinkModelKind, Scenario};
-use fleet_launcher::reference::{run_reference, RefKill, RefSim};
+use fleet_sim::{run_reference, RefKill, RefSim};
 use fleet_tests::scratch::Scratch;
-use fleet_world::sim::load_terrain;
-use sha2::{Digest, Sha256};
+use fleet_world::terrain::load_terrain;
 use std::path::Path;
 
-/// The recorded `vehicles.csv` of paper-fig5a and paper-fig5b
-/// (tests/tests/house.rs).
-const PAPER_FIG5A: &str = "0e6d1c305ad8d8ea214a05ffdd6faf99e377fba540a560c88a5b437f283d8a2a";
-const PAPER_FIG5B: &str = "6616d07313fa605b75e3246f2503fcb99225de5da9a8db2eb6e83b1d2c82b851";
-
-fn run(sc: &Scenario, tag: &str, kills: &[RefKill]) -> (Vec<u8>, fleet_common::rundir::Metrics) {
+/// The run's `vehicles.csv`, its sha256, and its metrics.
+fn run(
+    sc: &Scenario,
+    tag: &str,
+    kills: &[RefKill],
+) -> (Vec<u8>, String, fleet_common::rundir::Metrics) {
     let terrain = load_terrain(&sc.terrain, Path::new(env!("CARGO_MANIFEST_DIR"))).unwrap();
     let dir = Scratch::new(tag);
     let m = run_reference(sc, terrain, dir.path(), kills, |_, _, _| {}).unwrap();
-    (std::fs::read(dir.path().join("vehicles.csv")).unwrap(), m)
-}
-
-fn hex(bytes: &[u8]) -> String {
-    Sha256::digest(bytes)
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
+    let csv = dir.path().join("vehicles.csv");
+    (std::fs::read(&csv).unwrap(), crate::golden::sha256(&csv), m)
 }
 
 fn auv_hills() -> Scenario {
@@ -40,7 +33,8 @@ fn auv_hills() -> Scenario {
 
 #[test]
 fn explicit_ideal_links_change_nothing() {
-    for (name, want) in [("paper-fig5a", PAPER_FIG5A), ("paper-fig5b", PAPER_FIG5B)] {
+    for name in ["paper-fig5a", "paper-fig5b"] {
+        let want = crate::golden::pin(&format!("--scenario {name}")).sha256;
         let base = Scenario::builtin(name).unwrap();
         // Every acoustic key set, but the model ideal: none of them counts.
         let text = format!(
@@ -49,8 +43,8 @@ fn explicit_ideal_links_change_nothing() {
         );
         let sc = Scenario::from_toml(&text).unwrap();
         assert_eq!(sc.comms.model, LinkModelKind::Ideal);
-        let (csv, _) = run(&sc, name, &[]);
-        assert_eq!(hex(&csv), want, "{name}");
+        let (_, sha, _) = run(&sc, name, &[]);
+        assert_eq!(sha, want, "{name}");
     }
 }
 
@@ -81,9 +75,9 @@ fn acoustic_reference_runs_are_deterministic_with_and_without_a_kill() {
         tick: 20_000,
     }];
     for kills in [&[][..], &kill[..]] {
-        let (a, _) = run(&short(acoustic_auv(1)), "ac-a", kills);
-        let (b, _) = run(&short(acoustic_auv(1)), "ac-b", kills);
-        let (c, _) = run(&short(acoustic_auv(2)), "ac-c", kills);
+        let (a, _, _) = run(&short(acoustic_auv(1)), "ac-a", kills);
+        let (b, _, _) = run(&short(acoustic_auv(1)), "ac-b", kills);
+        let (c, _, _) = run(&short(acoustic_auv(2)), "ac-c", kills);
         assert_eq!(a, b, "same seed, kills {kills:?}");
         assert_ne!(a, c, "another link seed, kills {kills:?}");
         assert_ne!(a, ideal);
@@ -93,7 +87,7 @@ fn acoustic_reference_runs_are_deterministic_with_and_without_a_kill() {
 #[test]
 fn auv_hills_on_a_six_second_tdma_cycle_with_ten_percent_loss() {
     let sc = acoustic_auv(1);
-    let (_, m) = run(&sc, "auv-acoustic", &[]);
+    let (_, _, m) = run(&sc, "auv-acoustic", &[]);
     let t = &m.tracking;
     println!(
         "auv-hills, 6 s TDMA, 10 % loss: rms {:.4} r_P, p95 {:.4} r_P, max {:.2} m, coverage {:.4}, \
@@ -127,7 +121,7 @@ fn delay_aware_coordination_beats_the_naive_one() {
             let mut sc = acoustic_auv(1);
             sc.comms.slot = slot;
             sc.comms.coordination = coordination;
-            let m = run(&sc, "aware-naive", &[]).1;
+            let m = run(&sc, "aware-naive", &[]).2;
             (
                 m.tracking.rms_distance_rel.unwrap_or(f64::INFINITY),
                 m.formation.rms_radius_error_rel.unwrap_or(f64::INFINITY),

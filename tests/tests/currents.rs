@@ -28,12 +28,12 @@ use fleet_common::rundir::Metrics;
 use fleet_common::scenario::{
     CurrentConfig, NavigationConfig, Scenario, TidalCurrent, VortexCurrent,
 };
-use fleet_launcher::reference::run_reference;
+use fleet_sim::run_reference;
 use fleet_tests::harness::{
     args, assert_nothing_left, fleet_exe, fleet_name, run_args, run_launcher,
 };
 use fleet_tests::scratch::Scratch;
-use fleet_world::sim::load_terrain;
+use fleet_world::terrain::load_terrain;
 use std::f64::consts::PI;
 use std::path::Path;
 use std::time::Duration;
@@ -160,7 +160,7 @@ fn lockstep_equals_the_reference_loop_in_a_current() {
     let asc = |name: &str, f: fn(f64, f64) -> f64| {
         std::fs::write(
             dir.join(name),
-            fleet_world::asc::asc_text((30, 26), area, f),
+            fleet_world::terrain::asc::asc_text((30, 26), area, f),
         )
         .unwrap()
     };
@@ -225,12 +225,12 @@ fn current_grids_of_different_shapes_are_refused_with_one_line() {
     let area = (-7500.0, -6500.0, 500.0);
     std::fs::write(
         dir.join("u.asc"),
-        fleet_world::asc::asc_text((30, 26), area, |_, _| 1.0),
+        fleet_world::terrain::asc::asc_text((30, 26), area, |_, _| 1.0),
     )
     .unwrap();
     std::fs::write(
         dir.join("v.asc"),
-        fleet_world::asc::asc_text((30, 27), area, |_, _| 1.0),
+        fleet_world::terrain::asc::asc_text((30, 27), area, |_, _| 1.0),
     )
     .unwrap();
     let mut sc = in_current(tide(0.3 * CRUISE, 0.5), false);
@@ -267,7 +267,7 @@ fn current_grids_of_different_shapes_are_refused_with_one_line() {
 #[test]
 fn figures_against_current_speed_and_the_estimate_finds_the_current() {
     use fleet_common::scenario::ShearCurrent;
-    use fleet_launcher::reference::RefSim;
+    use fleet_sim::RefSim;
     let mut rows = String::new();
     for pct in [0, 10, 20, 30, 40, 50] {
         let c = steady(pct as f64 / 100.0 * CRUISE, PI / 4.0);

@@ -379,9 +379,7 @@ fn run_with_rogue(dir: &Scratch, fleet: &str, extra: &[&str], rogue_args: &[&str
         "the fleet never got going"
     );
     // The fleet's shared-memory and socket files are the owner's only.
-    let files = fleet_common::ipc::Fleet::new(fleet)
-        .unwrap()
-        .leftover_files();
+    let files = fleet_bus::ipc::Fleet::new(fleet).unwrap().leftover_files();
     assert!(!files.is_empty());
     for f in &files {
         use std::os::unix::fs::PermissionsExt;

@@ -10,8 +10,8 @@ use fleet_common::geom::v2;
 use fleet_common::scenario::{TerrainConfig, TerrainKind};
 use fleet_tests::harness::{args, fleet_exe, run_launcher, summary};
 use fleet_tests::scratch::Scratch;
-use fleet_world::sim::load_terrain;
 use fleet_world::terrain::hills;
+use fleet_world::terrain::load_terrain;
 use std::path::Path;
 use std::time::Duration;
 

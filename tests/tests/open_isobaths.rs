@@ -15,10 +15,11 @@
 use fleet_common::geom::Vec2;
 use fleet_common::rundir::Metrics;
 use fleet_common::scenario::{Scenario, TerrainKind};
-use fleet_launcher::reference::run_reference;
+use fleet_sim::run_reference;
 use fleet_tests::harness::{args, assert_nothing_left, fleet_name, run_launcher, summary};
 use fleet_tests::scratch::Scratch;
-use fleet_world::sim::{auto_start, load_terrain};
+use fleet_world::sim::auto_start;
+use fleet_world::terrain::load_terrain;
 use std::path::Path;
 use std::time::Duration;
 

@@ -4,9 +4,9 @@
 //! difference with its tick and field, and a cut or damaged file is a
 //! clear error, never a panic.
 
-use fleet_common::msg::Report;
-use fleet_common::process::WORLD_NODE;
-use fleet_common::record::{Frame, Payload, Reader, Service, Writer};
+use fleet_bus::msg::Report;
+use fleet_bus::process::WORLD_NODE;
+use fleet_bus::record::{Frame, Payload, Reader, Service, Writer};
 use fleet_common::rundir::RunDir;
 use fleet_tests::harness::{args, assert_nothing_left, fleet_name, run_launcher, Finished};
 use fleet_tests::scratch::Scratch;
@@ -51,7 +51,7 @@ fn replay(path: &Path) -> Finished {
     )
 }
 
-fn frames(path: &Path) -> (fleet_common::record::Header, Vec<Frame>) {
+fn frames(path: &Path) -> (fleet_bus::record::Header, Vec<Frame>) {
     let (mut r, h) = Reader::open(path).unwrap();
     let mut v = Vec::new();
     while let Some(f) = r.next_frame().unwrap() {

@@ -94,7 +94,7 @@ fn on_failure_a_killed_coordinator_is_back_within_2_s_and_tracking_resumes() {
     let (_dir, fleet, out, child, old) =
         coordinator_killed_at_tick_2000("policy", &["--mode", "realtime", "--duration", "30"]);
     let killed = Instant::now();
-    let f = fleet_common::ipc::Fleet::new(&fleet).unwrap();
+    let f = fleet_bus::ipc::Fleet::new(&fleet).unwrap();
     let mut back = None;
     while killed.elapsed() < Duration::from_secs(2) {
         let nodes = f.nodes();

@@ -3,8 +3,9 @@
 //! merge into the same outputs as one run, an interrupted sweep resumes
 //! with only its missing runs, and bad specs exit 2 naming the key.
 
+use fleet_campaign::sweep::metric_columns;
 use fleet_common::rundir::{RunDir, Summary};
-use fleet_launcher::sweep::{metric_columns, stats};
+use fleet_common::stats;
 use fleet_tests::harness::{args, fleet_exe, run_launcher, Finished};
 use fleet_tests::scratch::Scratch;
 use std::io::BufRead;

@@ -9,11 +9,11 @@ struct Args {
     #[arg(long)]
     id: usize,
     #[command(flatten)]
-    common: fleet_common::process::ProcessArgs,
+    common: fleet_bus::process::ProcessArgs,
 }
 
 fn main() {
-    fleet_common::process::init_logging();
+    fleet_bus::process::init_logging();
     let args = Args::parse();
     match fleet_vehicle::process::run(&args.common, args.id) {
         Ok(code) => std::process::exit(code),

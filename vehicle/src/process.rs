@@ -4,19 +4,20 @@
 //! command. Sleeps on iceoryx2 events throughout.
 
 use crate::Onboard;
-use fleet_common::control::Setpoint;
-use fleet_common::gate::{Gate, Rule};
-use fleet_common::ipc::{
+use fleet_bus::gate::{Gate, Rule};
+use fleet_bus::ipc::{
     self, Fleet, FleetNameError, FleetNode, NodeCreateError, PortCreateError, Pub, ReceiveError,
     SendError, Sub, WaitError,
 };
-use fleet_common::msg::{Bounds, Command, Report, SetpointFrame, TruthFrame, VehicleTruth};
-use fleet_common::process::{
-    self, IpcStats, LoadScenarioError, PortStats, ProcessArgs, TimeMode, TimeModeError,
-    EXIT_INTERRUPTED, EXIT_WORLD_LOST,
+use fleet_bus::msg::{Bounds, Command, Report, SetpointFrame, TruthFrame, VehicleTruth};
+use fleet_bus::process::{
+    self, LoadScenarioError, ProcessArgs, TimeMode, TimeModeError, EXIT_INTERRUPTED,
+    EXIT_WORLD_LOST,
 };
+use fleet_bus::watchdog::Pulse;
+use fleet_common::control::Setpoint;
+use fleet_common::rundir::{IpcStats, PortStats};
 use fleet_common::scenario::Scenario;
-use fleet_common::watchdog::Pulse;
 use fleet_common::Vec2;
 use std::time::{Duration, Instant};
 use tracing::{debug, info, warn};

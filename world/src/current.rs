@@ -11,9 +11,9 @@
 //! one classical Runge–Kutta step (RK4) integrates it, a local error of
 //! O(dt⁵ · ‖∇c‖⁴ ‖c‖), global O(dt⁴).
 
-use crate::asc::{AscGrid, GridError};
 use crate::dynamics::{step_exact, Pose};
 use crate::terrain::Terrain;
+use crate::terrain::{AscGrid, GridError};
 use fleet_common::geom::{v2, Vec2};
 use fleet_common::scenario::{CurrentConfig, GridCurrent, TerrainConfig, TerrainKind};
 use std::f64::consts::TAU;
@@ -118,7 +118,7 @@ pub fn load_grids(
             origin,
             ..TerrainConfig::default()
         };
-        match crate::sim::load_terrain(&tc, base) {
+        match crate::terrain::load_terrain(&tc, base) {
             Ok(Terrain::Grid(grid)) if grid.plane.is_some() && origin.is_none() => {
                 Err(CurrentGridError::Load {
                     component,

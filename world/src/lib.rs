@@ -1,17 +1,15 @@
 //! The world: terrain fields, unicycle dynamics and the truth (true
-//! isoclines and tracking metrics), and the run directory. No IPC here;
-//! `main.rs` is the adapter.
+//! isoclines and tracking metrics), and the run directory's rows. The
+//! mathematics has no IPC in it; the world process's adapter is
+//! [`process`], behind the default cargo feature `process` (without it the
+//! crate builds without the bus).
 
-pub mod asc;
-pub mod bus;
 pub mod contour;
 pub mod current;
 pub mod dynamics;
-pub mod error;
-pub mod geotiff;
-mod inputs;
 pub mod metrics;
 pub mod motion;
+#[cfg(feature = "process")]
 pub mod process;
 pub mod rundir;
 pub mod sim;

@@ -13,11 +13,11 @@ struct Args {
     #[arg(long)]
     record: bool,
     #[command(flatten)]
-    common: fleet_common::process::ProcessArgs,
+    common: fleet_bus::process::ProcessArgs,
 }
 
 fn main() {
-    fleet_common::process::init_logging();
+    fleet_bus::process::init_logging();
     let args = Args::parse();
     let opts = fleet_world::process::WorldOptions {
         hold_ticks: args.hold_ticks,

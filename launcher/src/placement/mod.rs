@@ -28,12 +28,13 @@
 //! launcher applies the choice to itself while the fleet runs; every
 //! process it starts inherits it.
 
+pub mod floor;
 mod reuse;
 
 pub use reuse::{reuse_age_s, DEFAULT_REUSE_S, REUSE_ENV};
 
-use crate::cli::UsageError;
-use fleet_common::process::TimeMode;
+use crate::options::UsageError;
+use fleet_bus::process::TimeMode;
 use fleet_common::rundir::PlacementProbe;
 
 /// The largest lockstep fleet `auto` puts on one core.
@@ -209,7 +210,7 @@ fn measure_floors(vehicles: usize, one: &[usize]) -> Option<PlacementProbe> {
     // processes costs several times the ticks measured.
     let placements: Vec<Option<&[usize]>> =
         (0..PROBE_PAIRS).flat_map(|_| [Some(one), None]).collect();
-    let floors = match crate::skeleton::run_phases(vehicles, PROBE_TICKS, &placements) {
+    let floors = match crate::placement::floor::run_phases(vehicles, PROBE_TICKS, &placements) {
         Ok(f) => f,
         Err(e) => {
             tracing::warn!(
@@ -223,16 +224,10 @@ fn measure_floors(vehicles: usize, one: &[usize]) -> Option<PlacementProbe> {
         floors.iter().skip(1).step_by(2).copied().collect(),
     );
     Some(PlacementProbe {
-        one_core_floor_ticks_per_s: median(&mut pinned_floors),
-        unpinned_floor_ticks_per_s: median(&mut unpinned_floors),
+        one_core_floor_ticks_per_s: fleet_common::stats::median(&mut pinned_floors),
+        unpinned_floor_ticks_per_s: fleet_common::stats::median(&mut unpinned_floors),
         reused_after_s: None,
     })
-}
-
-/// The median of `v` (not empty).
-pub(crate) fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    crate::sweep::stats::quantile(v, 0.5)
 }
 
 /// The CPUs this thread may run on.
@@ -358,8 +353,14 @@ mod tests {
         assert!(prefers_one_core(&p(11_000.0, 10_000.0)));
         // The probe keeps the median of its three measurements: one noisy
         // measurement, high or low, does not move it.
-        assert_eq!(median(&mut [4_100.0, 9_900.0, 4_000.0]), 4_100.0);
-        assert_eq!(median(&mut [2_600.0, 5_100.0, 5_000.0]), 5_000.0);
+        assert_eq!(
+            fleet_common::stats::median(&mut [4_100.0, 9_900.0, 4_000.0]),
+            4_100.0
+        );
+        assert_eq!(
+            fleet_common::stats::median(&mut [2_600.0, 5_100.0, 5_000.0]),
+            5_000.0
+        );
     }
 
     #[test]

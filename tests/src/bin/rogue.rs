@@ -7,8 +7,8 @@
 //! `rogue --fleet NAME --vehicles N [--rate HZ] [--seconds S]`
 
 use clap::Parser;
-use fleet_common::ipc::{self, Fleet};
-use fleet_common::msg::{
+use fleet_bus::ipc::{self, Fleet};
+use fleet_bus::msg::{
     Command, FaultSignal, Report, SetpointEntry, SetpointFrame, StatusMsg, TruthFrame, VehicleTruth,
 };
 use std::time::{Duration, Instant};
@@ -45,7 +45,7 @@ fn snd<T: std::fmt::Debug + ipc::ZeroCopySend + Copy + 'static>(
 
 fn main() {
     let a = Args::parse();
-    fleet_common::process::init_logging();
+    fleet_bus::process::init_logging();
     let fleet = Fleet::new(&a.fleet).expect("fleet name");
     let node = fleet.node("rogue").expect("node");
     let mut truth = node.publisher::<TruthFrame>(&ipc::TRUTH).expect("truth");
@@ -60,14 +60,14 @@ fn main() {
     let n = a.vehicles;
     let lay = a
         .foreign_layout
-        .then(|| fleet_common::msg::layout::fingerprint() ^ 0xa5a5_a5a5);
+        .then(|| fleet_bus::msg::layout::fingerprint() ^ 0xa5a5_a5a5);
     let start = Instant::now();
     let period = Duration::from_secs_f64(1.0 / a.rate);
     let mut sent = 0u64;
     let mut k = 0u64;
     while start.elapsed().as_secs_f64() < a.seconds && !ipc::termination_requested() {
         k += 1;
-        if k.is_multiple_of(100) && !fleet.is_alive(fleet_common::process::WORLD_NODE) {
+        if k.is_multiple_of(100) && !fleet.is_alive(fleet_bus::process::WORLD_NODE) {
             break;
         }
         let bad = [f64::NAN, f64::INFINITY, -f64::INFINITY, 1e300];

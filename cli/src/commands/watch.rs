@@ -1,0 +1,47 @@
+//! Watching a fleet, done by the bridge's binary (`fleet-bridge`): an MCAP
+//! file of a run, and the terminal monitor.
+
+use std::path::PathBuf;
+
+/// `export-mcap`'s options.
+#[derive(clap::Args, Debug)]
+pub(crate) struct ExportMcapArgs {
+    #[arg(value_name = "RUN_DIR")]
+    run_dir: PathBuf,
+    /// The files to read: auto (the CSVs, else bus.rec), csv, or bus
+    /// (the recording of `--record`, which also has the reconstructed
+    /// curve).
+    #[arg(long, default_value = "auto", value_parser = ["auto", "csv", "bus"])]
+    from: String,
+}
+
+/// `top`'s options.
+#[derive(clap::Args, Debug)]
+pub(crate) struct TopArgs {
+    /// The fleet's name (its --fleet).
+    #[arg(long, default_value = "fleet")]
+    fleet: String,
+    /// How long to wait for the fleet to appear, s.
+    #[arg(long, default_value_t = 10.0)]
+    wait: f64,
+}
+
+pub(crate) fn export_mcap(a: &ExportMcapArgs) -> i32 {
+    fleet_launcher::live::run_bridge(&[
+        "export-mcap".as_ref(),
+        a.run_dir.as_os_str(),
+        "--from".as_ref(),
+        a.from.as_ref(),
+    ])
+}
+
+pub(crate) fn top(a: &TopArgs) -> i32 {
+    let wait = a.wait.to_string();
+    fleet_launcher::live::run_bridge(&[
+        "top".as_ref(),
+        "--fleet".as_ref(),
+        a.fleet.as_ref(),
+        "--wait".as_ref(),
+        wait.as_ref(),
+    ])
+}

@@ -1,0 +1,296 @@
+//! The end of a run: `summary.json` from the world's metrics, the faults and
+//! every process's counters, the run's status and its reason, and the plots.
+
+use crate::error::{Outcome, RunError};
+use crate::fault::{Fault, FaultKind, Target};
+use crate::placement;
+use crate::plan::Plan;
+use crate::report;
+use fleet_common::control::Phase;
+use fleet_common::rundir::{
+    HostsSummary, IpcSummary, Metrics, Placement, RunDir, RunStatus, Summary,
+};
+use fleet_common::scenario::Scenario;
+use fleet_world::metrics::TrueIsocline;
+
+/// How the fleet's part of a run ended, for `summary.json`.
+pub(crate) enum Ended {
+    /// The world ran to the end of the scenario.
+    Ran,
+    /// SIGINT or SIGTERM.
+    Interrupted,
+    /// A process the fleet cannot do without failed: why.
+    Failed(String),
+}
+
+impl Ended {
+    pub(crate) fn of(o: &Outcome) -> Ended {
+        match o {
+            Outcome::Completed(_) => Ended::Ran,
+            Outcome::Interrupted => Ended::Interrupted,
+            Outcome::Failed(e) => Ended::Failed(e.to_string()),
+        }
+    }
+}
+
+/// Writes `summary.json`, once: the world's metrics, the faults (with
+/// detection and re-forming times from `formation.csv`), the IPC counters
+/// of every process, the launcher's wall time and (across hosts) the hosts
+/// and their tunnels, how the run ended and why; then the plots. A run
+/// that was stopped or failed gets the summary of the ticks it ran.
+pub(crate) fn finish_summary(
+    plan: &Plan,
+    m: Metrics,
+    faults: &[Fault],
+    wall: Option<f64>,
+    hosts: Option<HostsSummary>,
+    ended: &Ended,
+) -> Result<Summary, RunError> {
+    let dir = RunDir::new(&plan.out);
+    let rows = match ended {
+        Ended::Ran => dir.read_formation()?,
+        _ => dir.read_formation_prefix()?,
+    };
+    let faults = &died_when_the_world_saw_it(&dir, faults, plan.sc.dt);
+    let ipc = match plan.time_mode {
+        Some(_) => match dir.read_ipc_stats() {
+            Ok(stats) => Some(IpcSummary::merge(&stats)),
+            Err(e) if matches!(ended, Ended::Ran) => return Err(e.into()),
+            // A killed process leaves no counters.
+            Err(_) => None,
+        },
+        None => None,
+    };
+    let mut s = Summary {
+        scenario: plan.sc.name.clone(),
+        seed: plan.sc.seed,
+        mode: m.mode,
+        status: m.status,
+        terrain: m.terrain,
+        strategy: plan.sc.tracking.strategy.as_str().to_string(),
+        level: plan.sc.level,
+        formation_radius: plan.sc.formation.radius,
+        ticks: m.ticks,
+        sim_time_s: m.sim_time_s,
+        wall_time_s: wall.unwrap_or(m.wall_time_s),
+        tick_loop_s: m.tick_loop_s,
+        ticks_per_s: None,
+        guard_stops: m.guard_stops,
+        reason: None,
+        provenance: Some(plan.provenance.clone()),
+        tracking: m.tracking,
+        formation: m.formation,
+        smoothness: m.smoothness,
+        vehicles: m.vehicles,
+        messages: ipc.as_ref().map(IpcSummary::messages).unwrap_or_default(),
+        faults: faults
+            .iter()
+            .map(|f| report::fault_record(f, &rows, plan.sc.formation.radius))
+            .collect(),
+        final_phase: None,
+        holding_since_s: None,
+        ipc,
+        hosts,
+        placement: Some(Placement {
+            requested: plan.cpus_requested.as_str(),
+            cpus: plan.cpus.clone(),
+            label: placement::describe(plan.cpus.as_deref()),
+            probe: plan.probe,
+        }),
+    };
+    // How the formation ended: a fleet that fell below three vehicles holds
+    // its centre; say so, and since when.
+    if let Some(last) = rows.last() {
+        let phase = Phase::from_u32(last.phase)
+            .map(|p| p.as_str())
+            .unwrap_or("unknown");
+        s.final_phase = Some(phase.to_string());
+        if last.phase == Phase::Holding as u32 {
+            s.holding_since_s = rows
+                .iter()
+                .rev()
+                .take_while(|r| r.phase == Phase::Holding as u32)
+                .last()
+                .map(|r| r.t);
+            s.status = RunStatus::Holding.as_str().into();
+        }
+    }
+    match ended {
+        Ended::Failed(why) => {
+            s.status = RunStatus::Failed.as_str().into();
+            s.reason = Some(why.clone());
+        }
+        Ended::Interrupted => {
+            s.status = RunStatus::Interrupted.as_str().into();
+            s.reason = Some(format!(
+                "stopped by a signal (Ctrl-C or SIGTERM) at t = {:.2} s of {:.2} s",
+                s.sim_time_s, plan.sc.duration
+            ));
+        }
+        Ended::Ran if s.tracking.first_contact_s.is_none() && s.holding_since_s.is_none() => {
+            s.status = RunStatus::NoContact.as_str().into();
+            s.reason = Some(no_contact_reason(&plan.sc, &s, &rows));
+        }
+        Ended::Ran => {}
+    }
+    // Throughput of the steady tick loop (ticks 1..; start-up, tick 0's
+    // wait for every process to connect and the plots are in wall_time_s).
+    let ticks = s.ticks as f64;
+    s.ticks_per_s = match s.tick_loop_s {
+        Some(l) if l > 0.0 && ticks > 1.0 => Some((ticks - 1.0) / l),
+        _ if s.wall_time_s > 0.0 => Some(ticks / s.wall_time_s),
+        _ => None,
+    };
+    dir.write_summary(&s)?;
+    match (write_plots(plan, faults, &s), ended) {
+        (Err(e), Ended::Ran) => return Err(e),
+        (Err(e), _) => tracing::warn!(error = %e, "no plots of the stopped run"),
+        (Ok(()), _) => {}
+    }
+    Ok(s)
+}
+
+/// A vehicle that died unasked is found by the launcher when it next looks
+/// (every 100 ms of wall time: in lockstep that can be seconds of simulated
+/// time later). The world marked it dead at the tick it stopped answering:
+/// `vehicles.csv`'s `alive` column. Each `died` fault of a vehicle moves to
+/// the tick nearest the launcher's notice at which the world's view of that
+/// vehicle went from alive to dead (usually before it; a tick after when the
+/// launcher saw the process gone first).
+fn died_when_the_world_saw_it(dir: &RunDir, faults: &[Fault], dt: f64) -> Vec<Fault> {
+    let mut out = faults.to_vec();
+    let wanted: Vec<usize> = faults
+        .iter()
+        .filter_map(|f| match (f.target, f.kind) {
+            (Target::Vehicle(i), FaultKind::Died) => Some(i),
+            _ => None,
+        })
+        .collect();
+    if wanted.is_empty() {
+        return out;
+    }
+    // Per vehicle: the times it went from alive to dead.
+    let mut last_alive: std::collections::HashMap<usize, bool> = Default::default();
+    let mut deaths: std::collections::HashMap<usize, Vec<f64>> = Default::default();
+    let read = dir.for_each_vehicle(|r| {
+        let id = r.row.id;
+        if !wanted.contains(&id) {
+            return;
+        }
+        let was = last_alive.insert(id, r.row.alive).unwrap_or(true);
+        if was && !r.row.alive {
+            deaths.entry(id).or_default().push(r.t);
+        }
+    });
+    if let Err(e) = read {
+        tracing::warn!(error = %e, "died faults keep the launcher's time");
+        return out;
+    }
+    for f in out.iter_mut() {
+        if let (Target::Vehicle(i), FaultKind::Died) = (f.target, f.kind) {
+            // The world's record nearest the launcher's: the launcher may
+            // see the process gone a tick before the world marks it dead,
+            // or many ticks after.
+            if let Some(t) = deaths.get(&i).and_then(|d| {
+                d.iter()
+                    .min_by(|a, b| (*a - f.at_s).abs().total_cmp(&(*b - f.at_s).abs()))
+            }) {
+                f.tick = (t / dt).round() as u64;
+                f.at_s = *t;
+            }
+        }
+    }
+    out.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+    out
+}
+
+/// Why a run that ran to its end never came within the contact distance,
+/// as far as its figures tell: how close it came, and where it stopped.
+pub fn no_contact_reason(
+    sc: &Scenario,
+    s: &Summary,
+    rows: &[fleet_common::rundir::FormationRecord],
+) -> String {
+    let r = sc.formation.radius;
+    let closest = match (s.tracking.closest_distance, s.tracking.closest_at_s) {
+        (Some(d), Some(t)) => format!(
+            "the formation's centre came within {d:.4} ({:.1} % of r_P) of the isocline at best, at t = {t:.2} s",
+            100.0 * d / r
+        ),
+        _ => "the formation's centre never had a distance to the isocline (is the level in the field's range?)".into(),
+    };
+    let contact = format!(
+        "contact is {:.4} (5 % of r_P) while keeping the polygon",
+        0.05 * r
+    );
+    // Still closing in over the last tenth of the run?
+    let n = rows.len();
+    if rows.is_empty() {
+        return format!("{closest}; {contact}");
+    }
+    let why = match (rows.last(), n.checked_sub(n / 10 + 1).and_then(|k| rows.get(k))) {
+        (Some(last), _) if last.phase != Phase::Keeping as u32 => format!(
+            "the polygon was not formed at the end (phase {})",
+            Phase::from_u32(last.phase).map(|p| p.as_str()).unwrap_or("unknown")
+        ),
+        (Some(last), Some(earlier))
+            if last.distance.is_finite()
+                && earlier.distance.is_finite()
+                && last.distance < earlier.distance - 0.01 * r =>
+        {
+            format!(
+                "it was still closing in at the end ({:.4} → {:.4} over the last {:.1} s): a longer --duration may reach it",
+                earlier.distance,
+                last.distance,
+                last.t - earlier.t
+            )
+        }
+        _ => match sc.tracking.control {
+            fleet_common::scenario::ControlForm::Paper => "it stopped closing in: with tracking.control = \"paper\" the level climb's speed depends on the field's units (β3); try tracking.control = \"unit-free\"".into(),
+            fleet_common::scenario::ControlForm::UnitFree => "it stopped closing in: check that the level is in the field's range near the start, and the climb gains (tracking.climb_gain, tracking.climb_speed_max)".into(),
+        },
+    };
+    format!("{closest}; {contact}; {why}")
+}
+
+/// `plot.svg`, `plot.png` and `tracking.svg` in the run directory.
+fn write_plots(plan: &Plan, faults: &[Fault], s: &Summary) -> Result<(), RunError> {
+    let vehicles = match faults
+        .iter()
+        .any(|f| matches!(f.target, Target::Vehicle(_)))
+    {
+        true => RunDir::new(&plan.out).read_vehicles()?,
+        false => Vec::new(),
+    };
+    let truth = TrueIsocline::extract(&plan.terrain, plan.sc.level);
+    let marks: Vec<fleet_plot::FaultMark> = faults
+        .iter()
+        .map(|f| fleet_plot::FaultMark {
+            label: format!(
+                "{} {}",
+                f.target.label(),
+                match f.kind {
+                    FaultKind::Kill => "killed",
+                    FaultKind::Restart => "restarted",
+                    FaultKind::Cut => "cut off",
+                    FaultKind::Reconnect => "reconnected",
+                    FaultKind::Hung => "hung",
+                    FaultKind::Died => "died",
+                }
+            ),
+            t: f.at_s,
+            at: match f.target {
+                Target::Vehicle(id) => report::vehicle_position(&vehicles, id, f.at_s),
+                _ => None,
+            },
+        })
+        .collect();
+    let title = format!(
+        "{} — strategy {}, {} mode",
+        plan.sc.name,
+        plan.sc.tracking.strategy.as_str(),
+        s.mode
+    );
+    fleet_plot::write_plots(&plan.out, &plan.terrain, &truth, &title, &marks)
+        .map_err(RunError::from)
+}

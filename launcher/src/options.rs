@@ -1,0 +1,151 @@
+//! The options of one run, each also a scenario key where it makes sense
+//! (docs/architecture.md, "Command line contract"), and the error a user
+//! can fix on the command line.
+
+use clap::builder::NonEmptyStringValueParser;
+use clap::Args;
+use fleet_common::scenario::ScenarioError;
+use std::path::PathBuf;
+
+/// Options of a run; each also settable in a scenario file.
+#[derive(Args, Debug, Clone, Default)]
+pub struct RunArgs {
+    /// A scenario TOML file, or a built-in name (paper-fig5a ... paper-fig6b).
+    #[arg(long, value_name = "FILE|NAME")]
+    pub scenario: Option<String>,
+    /// Run directory (default runs/<scenario>-<time>).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Number of vehicles N.
+    #[arg(long, value_name = "N")]
+    pub vehicles: Option<usize>,
+    /// Level c_d of the isocline to track.
+    #[arg(long, value_name = "C")]
+    pub level: Option<f64>,
+    /// An ESRI ASCII grid (.asc) or a GeoTIFF (.tif, .tiff) to use as the terrain.
+    #[arg(long, value_name = "FILE.asc")]
+    pub terrain: Option<PathBuf>,
+    /// Start centre of the fleet: `X,Y` in the terrain's units; on a grid
+    /// in longitude and latitude `LAT,LON` in degrees marked with
+    /// hemispheres or degree signs (`49.25N,123.6W`, `49.25°,-123.6°`); or
+    /// `auto`: in water, a few formation radii off the isocline.
+    #[arg(long, value_name = "X,Y|LAT,LON|auto", allow_hyphen_values = true)]
+    pub start: Option<String>,
+    /// Origin of the tangent plane a grid in longitude and latitude is
+    /// projected onto, `LAT,LON` in degrees (default: the grid's centre).
+    #[arg(long, value_name = "LAT,LON", allow_hyphen_values = true)]
+    pub origin: Option<String>,
+    /// Sets any scenario key (a dotted path: `tracking.beta1=0.5`,
+    /// `formation.radius=80`), checked as in a scenario file; repeatable,
+    /// applied in order after the scenario file and before the other options.
+    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
+    /// Simulated duration, s.
+    #[arg(long, value_name = "S")]
+    pub duration: Option<f64>,
+    /// normal-tangent | sigmoid | lookahead | gradient-kf.
+    #[arg(long)]
+    pub strategy: Option<String>,
+    /// on | off: trace the isocline of the interpolant minus its bias
+    /// predicted by a local quadratic fit (any strategy).
+    #[arg(long, value_name = "on|off")]
+    pub bias_correction: Option<String>,
+    /// Adaptive formation radius between MIN and MAX (field units).
+    #[arg(long, value_name = "MIN,MAX")]
+    pub adaptive_radius: Option<String>,
+    /// lockstep | realtime | reference.
+    #[arg(long, default_value = "lockstep")]
+    pub mode: String,
+    /// Realtime speed-up factor.
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// Seed of every random draw.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Fleet name: the iceoryx2 namespace (two fleets never mix).
+    #[arg(long, default_value = "fleet")]
+    pub fleet: String,
+    /// SIGKILL process P (vehicle id, `coordinator` or `world`) at simulated time T.
+    #[arg(long, value_name = "P@T")]
+    pub kill: Vec<String>,
+    /// Start a fresh process for P (vehicle id or `coordinator`) at simulated time T.
+    #[arg(long, value_name = "P@T")]
+    pub restart: Vec<String>,
+    /// No progress line.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Record every message on the fleet's services to RUN_DIR/bus.rec
+    /// (replay it with `coordinator --replay RUN_DIR/bus.rec`).
+    #[arg(long)]
+    pub record: bool,
+    /// Serve the fleet live to Foxglove over WebSocket at ADDR (HOST:PORT
+    /// or PORT; default 127.0.0.1:8765): a bridge process that only reads
+    /// the fleet (docs/live.md).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8765")]
+    pub live: Option<String>,
+    /// Also write RUN_DIR/run.mcap (for Foxglove) at the end of the run.
+    #[arg(long)]
+    pub mcap: bool,
+    /// Split the fleet across hosts bridged by the iceoryx2 link over Zenoh:
+    /// `split` (world and coordinator on one host, each vehicle on its own)
+    /// or groups like `world+coordinator/0+1/2/each` (`/` between hosts,
+    /// `+` within one; `each`: every vehicle not named, one host each).
+    /// Realtime mode only.
+    #[arg(long, value_name = "SPEC")]
+    pub hosts: Option<String>,
+    /// The hosts' network with --hosts: `netns` (a network namespace per
+    /// host, veth links to the world's host), `loopback` (one network,
+    /// separate iceoryx2 domains) or `auto` (netns where it can be set up).
+    #[arg(long, default_value = "auto", value_name = "auto|netns|loopback", value_parser = NonEmptyStringValueParser::new())]
+    pub net: String,
+    /// The link tunnel with --hosts: `isofl` (tools/link-tunnel, upstream's
+    /// engine discovering on a timer) or `upstream` (iox2-link-tunnel-zenoh).
+    #[arg(long, default_value = "isofl", value_name = "isofl|upstream", value_parser = NonEmptyStringValueParser::new())]
+    pub link: String,
+    /// Where the fleet's processes run: `auto` (a lockstep fleet of up to
+    /// 12 vehicles first times an empty fleet on one core and unpinned, and
+    /// takes one core if it is at least 1.1x faster; otherwise unpinned),
+    /// `all` (unpinned) or a list of CPUs such as `0` or `0,2-3`.
+    #[arg(long, default_value = "auto", value_name = "auto|all|LIST", value_parser = NonEmptyStringValueParser::new())]
+    pub cpus: String,
+    /// Cut the host of P (vehicle id or `coordinator`) off the others at
+    /// simulated time T (its link goes down; needs --hosts).
+    #[arg(long, value_name = "P@T")]
+    pub cut: Vec<String>,
+    /// Reconnect the host of P at simulated time T (after a --cut).
+    #[arg(long, value_name = "P@T")]
+    pub reconnect: Vec<String>,
+    /// Declare a process hung when it has neither sent a heartbeat nor
+    /// died for this long (wall-clock seconds, at least 0.5); it is then
+    /// killed and the fleet goes on as for a kill.
+    #[arg(long, value_name = "S", default_value_t = crate::supervisor::policy::DEFAULT_HANG_TIMEOUT_S)]
+    pub hang_timeout: f64,
+    /// What happens to a vehicle or the coordinator that dies or hangs
+    /// unasked: `never` (the fleet goes on without it; an exit with an
+    /// error fails the run) or `on-failure[:MAX[/WINDOW]]` (restarted with
+    /// backoff, at most MAX times within WINDOW s; default 5 in 60 s).
+    #[arg(
+        long,
+        default_value = "never",
+        value_name = "never|on-failure[:MAX[/WINDOW]]"
+    )]
+    pub restart_policy: String,
+}
+
+/// What a user got wrong, in one line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UsageError(pub String);
+
+impl std::fmt::Display for UsageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for UsageError {}
+
+impl From<ScenarioError> for UsageError {
+    fn from(e: ScenarioError) -> Self {
+        UsageError(format!("scenario: {e}"))
+    }
+}

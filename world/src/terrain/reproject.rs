@@ -1,0 +1,161 @@
+//! A grid in longitude and latitude put onto square cells in metres on the
+//! tangent plane at its centre (or a given origin).
+
+use super::grid::{AscGrid, MAX_CELLS};
+use super::plane::{wrap_deg, Enu, TangentPlane, MAX_GEOGRAPHIC_SPAN_DEG, WGS84_A, WGS84_E2};
+use fleet_common::geom::v2;
+
+/// Projects a geographic grid onto the tangent plane at its centre and
+/// resamples it onto square cells as fine as its finer metric spacing.
+///
+/// `src` holds the values south-first with cellsize 1 at (0, 0), so that
+/// sampling it at (u, v) interpolates at fractional column u and row v;
+/// `origin` is the (lon, lat) of its south-west centre and `step` the
+/// (dlon, dlat) spacing in degrees.
+pub(crate) fn project_geographic(
+    src: &AscGrid,
+    (lon_w, lat_s): (f64, f64),
+    (dlon, dlat): (f64, f64),
+    name: &str,
+    origin: Option<[f64; 2]>,
+) -> Result<(AscGrid, TangentPlane), String> {
+    let span_lon = dlon * (src.ncols - 1) as f64;
+    let span_lat = dlat * (src.nrows - 1) as f64;
+    let lat_n = lat_s + span_lat;
+    if lat_s < -90.0 || lat_n > 90.0 {
+        return Err(format!(
+            "geographic grid reaches latitude {:.6} to {:.6}, outside -90 to 90: \
+             are the coordinates really degrees?",
+            lat_s, lat_n
+        ));
+    }
+    if span_lon > MAX_GEOGRAPHIC_SPAN_DEG || span_lat > MAX_GEOGRAPHIC_SPAN_DEG {
+        return Err(format!(
+            "geographic grid spans {span_lon:.3}° of longitude × {span_lat:.3}° of latitude; \
+             one tangent plane covers at most {MAX_GEOGRAPHIC_SPAN_DEG}°: crop it, e.g. \
+             `gdal_translate -projwin ulx uly lrx lry in.tif out.tif`, or reproject it \
+             to metres with `gdalwarp -t_srs`"
+        ));
+    }
+    let (lat0, lon0) = match origin {
+        None => (lat_s + 0.5 * span_lat, wrap_deg(lon_w + 0.5 * span_lon)),
+        Some([lat, lon]) => {
+            // Near the grid: the plane's error grows with the square of the
+            // distance from the origin.
+            let inside_lat = (lat_s - span_lat..=lat_n + span_lat).contains(&lat);
+            let dl = wrap_deg(lon - (lon_w + 0.5 * span_lon)).abs();
+            if !(lat.is_finite() && lon.is_finite() && inside_lat && dl <= span_lon.max(1e-9) * 1.5)
+            {
+                return Err(format!(
+                    "origin ({lat}, {lon}) is not on or next to the grid (latitude {lat_s:.6} to \
+                     {lat_n:.6}, longitude {lon_w:.6} to {:.6})",
+                    lon_w + span_lon
+                ));
+            }
+            (lat, wrap_deg(lon))
+        }
+    };
+    let enu = Enu::new(lat0, lon0);
+    let lon_e = lon_w + span_lon;
+
+    // The source's metric spacing at the origin: the output's cell is the finer.
+    let s0 = lat0.to_radians().sin();
+    let w = (1.0 - WGS84_E2 * s0 * s0).sqrt();
+    let n0 = WGS84_A / w;
+    let m0 = WGS84_A * (1.0 - WGS84_E2) / (w * w * w);
+    let sx = n0 * lat0.to_radians().cos() * dlon.to_radians();
+    let sy = m0 * dlat.to_radians();
+    let cs = sx.min(sy);
+    if !(cs.is_finite() && cs > 0.0) {
+        return Err(format!(
+            "geographic grid at latitude {lat0:.6} has a degenerate cell \
+             ({sx} m × {sy} m)"
+        ));
+    }
+
+    // The largest axis-aligned rectangle inside the projected centres:
+    // each bound is the innermost point of its edge, sampled densely.
+    const K: usize = 256;
+    let (mut x_w, mut x_e) = (f64::NEG_INFINITY, f64::INFINITY);
+    let (mut y_s, mut y_n) = (f64::NEG_INFINITY, f64::INFINITY);
+    for k in 0..=K {
+        let t = k as f64 / K as f64;
+        let lat = lat_s + t * span_lat;
+        let lon = lon_w + t * span_lon;
+        x_w = x_w.max(enu.forward(lat, lon_w).0);
+        x_e = x_e.min(enu.forward(lat, lon_e).0);
+        y_s = y_s.max(enu.forward(lat_s, lon).1);
+        y_n = y_n.min(enu.forward(lat_n, lon).1);
+    }
+    let count = |lo: f64, hi: f64| -> usize {
+        let n = ((hi - lo).max(0.0) / cs + 1e-9).floor();
+        if n.is_finite() && n < 1e12 {
+            n as usize + 1
+        } else {
+            usize::MAX
+        }
+    };
+    let (ncols, nrows) = (count(x_w, x_e), count(y_s, y_n));
+    let cells = ncols as u128 * nrows as u128;
+    if cells > MAX_CELLS as u128 {
+        return Err(format!(
+            "resampled onto {cs:.3} m cells the grid would have {ncols} × {nrows} = {cells} \
+             cells, beyond the limit of {MAX_CELLS} cells"
+        ));
+    }
+    // Centre the nodes in the available range.
+    let x0 = 0.5 * (x_w + x_e) - 0.5 * (ncols - 1) as f64 * cs;
+    let y0 = 0.5 * (y_s + y_n) - 0.5 * (nrows - 1) as f64 * cs;
+
+    let (umax, vmax) = ((src.ncols - 1) as f64, (src.nrows - 1) as f64);
+    let marker = src.nodata;
+    let mut values = Vec::with_capacity(ncols * nrows);
+    for j in 0..nrows {
+        let y = y0 + j as f64 * cs;
+        for i in 0..ncols {
+            let x = x0 + i as f64 * cs;
+            let (lat, lon) = enu
+                .inverse(x, y)
+                .ok_or_else(|| format!("point ({x:.1}, {y:.1}) m is off the ellipsoid"))?;
+            let u = ((lon0 + wrap_deg(lon - lon0) - lon_w) / dlon).clamp(0.0, umax);
+            let v = ((lat - lat_s) / dlat).clamp(0.0, vmax);
+            let value = match (src.sample(v2(u, v)), marker) {
+                (Some(z), _) => z,
+                (None, Some(m)) => m,
+                (None, None) => {
+                    return Err(format!(
+                        "internal error: no value at ({x:.1}, {y:.1}) m in a grid without NODATA"
+                    ))
+                }
+            };
+            values.push(value);
+        }
+    }
+    let mut grid = AscGrid::from_parts(ncols, nrows, cs, (x0, y0), marker, values, name);
+
+    // Worst position error against the azimuthal equidistant projection,
+    // over a lattice that includes the corners and edges.
+    const L: usize = 24;
+    let mut worst = 0.0_f64;
+    for a in 0..=L {
+        for b in 0..=L {
+            let x = x0 + (ncols - 1) as f64 * cs * a as f64 / L as f64;
+            let y = y0 + (nrows - 1) as f64 * cs * b as f64 / L as f64;
+            let Some((lat, lon)) = enu.inverse(x, y) else {
+                continue;
+            };
+            let (ex, ey) = enu
+                .azimuthal_equidistant(lat, lon)
+                .ok_or_else(|| format!("geodesic to ({lat:.6}, {lon:.6}) did not converge"))?;
+            worst = worst.max((x - ex).hypot(y - ey));
+        }
+    }
+    let plane = TangentPlane {
+        origin_lat_deg: lat0,
+        origin_lon_deg: lon0,
+        source_cell_m: (sx, sy),
+        projection_error_m: worst,
+    };
+    grid.plane = Some(plane);
+    Ok((grid, plane))
+}
