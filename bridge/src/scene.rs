@@ -199,40 +199,61 @@ pub fn tick_scene(
     scale: f64,
 ) -> SceneUpdate {
     let ts = Some(stamp(t));
-    let entity = |id: String| SceneEntity {
+    let mut out: Vec<SceneEntity> = vehicles
+        .iter()
+        .map(|v| vehicle_entity(ts, v, scale))
+        .collect();
+    out.push(polygon_entity(ts, vehicles));
+    out.push(centre_entity(ts, status, path, scale));
+    out.push(curve_entity(ts, status));
+    SceneUpdate {
+        deletions: Vec::new(),
+        entities: out,
+    }
+}
+
+/// An empty entity `id` of the scene at time stamp `ts`, in [`FRAME`].
+fn entity(ts: Option<Timestamp>, id: String) -> SceneEntity {
+    SceneEntity {
         timestamp: ts,
         frame_id: FRAME.into(),
         id,
         ..Default::default()
-    };
-    let mut out = Vec::new();
-    for v in vehicles {
-        let mut e = entity(format!("vehicle-{}", v.id));
-        let (c, label) = if v.alive {
-            (color(1.0, 0.6, 0.0, 1.0), format!("{}", v.id))
-        } else {
-            (color(0.5, 0.5, 0.5, 0.8), format!("{} ✕ killed", v.id))
-        };
-        e.arrows.push(ArrowPrimitive {
-            pose: pose_at(v.x, v.y, 3.0, v.theta),
-            shaft_length: 0.3 * scale,
-            shaft_diameter: 0.06 * scale,
-            head_length: 0.15 * scale,
-            head_diameter: 0.15 * scale,
-            color: c,
-        });
-        e.texts.push(TextPrimitive {
-            pose: pose_at(v.x, v.y, 4.0, 0.0),
-            billboard: true,
-            font_size: 14.0,
-            scale_invariant: true,
-            color: c,
-            text: label,
-        });
-        out.push(e);
     }
+}
+
+/// Vehicle `v` as an arrow of its heading with its id above it: orange,
+/// or grey and marked ✕ once killed; `scale` sets the arrow's size.
+fn vehicle_entity(ts: Option<Timestamp>, v: &VehicleState, scale: f64) -> SceneEntity {
+    let mut e = entity(ts, format!("vehicle-{}", v.id));
+    let (c, label) = if v.alive {
+        (color(1.0, 0.6, 0.0, 1.0), format!("{}", v.id))
+    } else {
+        (color(0.5, 0.5, 0.5, 0.8), format!("{} ✕ killed", v.id))
+    };
+    e.arrows.push(ArrowPrimitive {
+        pose: pose_at(v.x, v.y, 3.0, v.theta),
+        shaft_length: 0.3 * scale,
+        shaft_diameter: 0.06 * scale,
+        head_length: 0.15 * scale,
+        head_diameter: 0.15 * scale,
+        color: c,
+    });
+    e.texts.push(TextPrimitive {
+        pose: pose_at(v.x, v.y, 4.0, 0.0),
+        billboard: true,
+        font_size: 14.0,
+        scale_invariant: true,
+        color: c,
+        text: label,
+    });
+    e
+}
+
+/// The polygon of the live vehicles (empty with fewer than two).
+fn polygon_entity(ts: Option<Timestamp>, vehicles: &[VehicleState]) -> SceneEntity {
     let live: Vec<&VehicleState> = vehicles.iter().filter(|v| v.alive).collect();
-    let mut poly = entity("polygon".into());
+    let mut poly = entity(ts, "polygon".into());
     if live.len() >= 2 {
         poly.lines.push(LinePrimitive {
             r#type: line_primitive::Type::LineLoop as i32,
@@ -244,8 +265,18 @@ pub fn tick_scene(
             ..Default::default()
         });
     }
-    out.push(poly);
-    let mut centre = entity("centre".into());
+    poly
+}
+
+/// The formation centre of `status` as a green sphere (`scale` sets its
+/// size) and the centre's `path` as a line.
+fn centre_entity(
+    ts: Option<Timestamp>,
+    status: Option<&Status>,
+    path: &[[f64; 2]],
+    scale: f64,
+) -> SceneEntity {
+    let mut centre = entity(ts, "centre".into());
     if let Some([x, y]) = status.and_then(|s| s.centre) {
         centre.spheres.push(SpherePrimitive {
             pose: pose_at(x, y, 3.0, 0.0),
@@ -268,8 +299,13 @@ pub fn tick_scene(
             ..Default::default()
         });
     }
-    out.push(centre);
-    let mut curve = entity("reconstructed".into());
+    centre
+}
+
+/// The isocline the coordinator reconstructed, as a blue line (empty
+/// without one).
+fn curve_entity(ts: Option<Timestamp>, status: Option<&Status>) -> SceneEntity {
+    let mut curve = entity(ts, "reconstructed".into());
     if let Some(s) = status.filter(|s| s.curve.len() >= 2) {
         curve.lines.push(LinePrimitive {
             r#type: line_primitive::Type::LineStrip as i32,
@@ -281,11 +317,7 @@ pub fn tick_scene(
             ..Default::default()
         });
     }
-    out.push(curve);
-    SceneUpdate {
-        deletions: Vec::new(),
-        entities: out,
-    }
+    curve
 }
 
 /// A vehicle's pose (heading as a rotation about z).

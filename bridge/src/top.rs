@@ -7,7 +7,7 @@
 use fleet_bus::ipc::{self, Fleet, FleetNode, Sub};
 use fleet_bus::msg::{Report, StatusMsg, TruthFrame};
 use ratatui::backend::TestBackend;
-use ratatui::layout::{Constraint, Layout};
+use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Modifier, Style};
 use ratatui::widgets::{Block, Paragraph, Row, Table};
 use ratatui::{Frame, Terminal};
@@ -192,6 +192,35 @@ impl Monitor {
                 self.load_truth(pid);
             }
         }
+        self.drain(now);
+        let ticks_per_s = self.tick_rate(now);
+        let processes = self.processes(&nodes, now);
+        let vehicles = self.vehicles(now);
+        let rejected = self.rejected();
+        let ended = self.seen_world && (!world_alive || self.stopped);
+        let status = self.last_status;
+        Snapshot {
+            fleet: self.fleet.name().to_string(),
+            tick: self.newest.map(|f| f.tick),
+            t: self.newest.map(|f| f.tick as f64 * self.dt),
+            ticks_per_s,
+            phase: status
+                .and_then(|s| fleet_common::control::Phase::from_u32(s.phase).map(|p| p.as_str())),
+            centre_distance: status.and_then(|s| self.distance(s.centroid[0], s.centroid[1])),
+            radius: status
+                .map(|s| s.radius)
+                .filter(|r| r.is_finite() && *r > 0.0),
+            processes,
+            vehicles,
+            rejected,
+            ended,
+        }
+    }
+
+    /// Takes every sample that arrived: the newest truth frame (and
+    /// whether the world said stop), the newest status, and when (`now`)
+    /// each vehicle's last report came.
+    fn drain(&mut self, now: Instant) {
         if let Some(s) = self.truth.as_mut() {
             let newest = &mut self.newest;
             let stopped = &mut self.stopped;
@@ -218,6 +247,11 @@ impl Monitor {
                 seen.insert(r.vehicle as usize, now);
             });
         }
+    }
+
+    /// Ticks per second over the last 2 s of wall-clock time (`now`), from
+    /// the ticks of the truth frames seen; `None` until two were.
+    fn tick_rate(&mut self, now: Instant) -> Option<f64> {
         if let Some(f) = &self.newest {
             if self.ticks.back().is_none_or(|(_, t)| *t != f.tick) {
                 self.ticks.push_back((now, f.tick));
@@ -231,12 +265,18 @@ impl Monitor {
         {
             self.ticks.pop_front();
         }
-        let ticks_per_s = match (self.ticks.front(), self.ticks.back()) {
+        match (self.ticks.front(), self.ticks.back()) {
             (Some((t0, k0)), Some((t1, k1))) if t1 > t0 => {
                 Some((k1 - k0) as f64 / t1.duration_since(*t0).as_secs_f64())
             }
             _ => None,
-        };
+        }
+    }
+
+    /// The fleet's processes (other monitors left out) by name, each live
+    /// one with its CPU use since the previous snapshot (% of one core)
+    /// and its resident memory.
+    fn processes(&mut self, nodes: &[ipc::NodeInfo], now: Instant) -> Vec<ProcRow> {
         let mut processes = Vec::new();
         for n in nodes
             .iter()
@@ -263,8 +303,15 @@ impl Monitor {
             });
         }
         processes.sort_by(|a, b| a.name.cmp(&b.name));
-        let status = self.last_status;
-        let active: Vec<u32> = status
+        processes
+    }
+
+    /// Every vehicle of the newest truth frame: lost, active (in the
+    /// status's polygon) or joining, its distance to the true isocline and
+    /// the age of its last report at `now`.
+    fn vehicles(&self, now: Instant) -> Vec<VehicleRow> {
+        let active: Vec<u32> = self
+            .last_status
             .map(|s| s.active[..(s.n_active as usize).min(s.active.len())].to_vec())
             .unwrap_or_default();
         let mut vehicles = Vec::new();
@@ -281,15 +328,27 @@ impl Monitor {
                 vehicles.push(VehicleRow {
                     id,
                     state,
-                    distance: self
-                        .truth_line
-                        .as_ref()
-                        .map(|tl| tl.index.distance(fleet_common::geom::v2(v.x, v.y)))
-                        .filter(|d| d.is_finite()),
+                    distance: self.distance(v.x, v.y),
                     last_message: self.last_report.get(&id).map(|t| now.duration_since(*t)),
                 });
             }
         }
+        vehicles
+    }
+
+    /// The distance of (x, y) to the true isocline, if it is known (and
+    /// finite).
+    fn distance(&self, x: f64, y: f64) -> Option<f64> {
+        self.truth_line
+            .as_ref()
+            .map(|tl| tl.index.distance(fleet_common::geom::v2(x, y)))
+            .filter(|d| d.is_finite())
+    }
+
+    /// Rejected messages per service: this monitor's own (samples of a
+    /// foreign layout), plus the processes' counts from the run
+    /// directory's IPC statistics once they wrote them.
+    fn rejected(&self) -> Vec<(String, u64)> {
         let mut rejected: Vec<(String, u64)> = Vec::new();
         let mut add = |k: &str, n: u64| match rejected.iter_mut().find(|(s, _)| s == k) {
             Some((_, m)) => *m += n,
@@ -311,31 +370,7 @@ impl Monitor {
                 }
             }
         }
-        let ended = self.seen_world && (!world_alive || self.stopped);
-        Snapshot {
-            fleet: self.fleet.name().to_string(),
-            tick: self.newest.map(|f| f.tick),
-            t: self.newest.map(|f| f.tick as f64 * self.dt),
-            ticks_per_s,
-            phase: status
-                .and_then(|s| fleet_common::control::Phase::from_u32(s.phase).map(|p| p.as_str())),
-            centre_distance: status.and_then(|s| {
-                self.truth_line
-                    .as_ref()
-                    .map(|tl| {
-                        tl.index
-                            .distance(fleet_common::geom::v2(s.centroid[0], s.centroid[1]))
-                    })
-                    .filter(|d| d.is_finite())
-            }),
-            radius: status
-                .map(|s| s.radius)
-                .filter(|r| r.is_finite() && *r > 0.0),
-            processes,
-            vehicles,
-            rejected,
-            ended,
-        }
+        rejected
     }
 
     /// Lets go of the fleet: the node is dropped, and the fleet's domain
@@ -364,6 +399,24 @@ pub fn draw(f: &mut Frame, s: &Snapshot) {
         Constraint::Length(3),
     ])
     .areas(area);
+    draw_header(f, s, head);
+    draw_processes(f, s, procs);
+    draw_vehicles(f, s, vehs);
+    let rejected = s
+        .rejected
+        .iter()
+        .map(|(k, n)| format!("{k} {n}"))
+        .collect::<Vec<_>>()
+        .join("  ");
+    f.render_widget(
+        Paragraph::new(rejected).block(Block::bordered().title(" rejected messages ")),
+        rej,
+    );
+}
+
+/// The header line: tick, time, tick rate, phase, the centre's distance
+/// to the isocline and the radius.
+fn draw_header(f: &mut Frame, s: &Snapshot, area: Rect) {
     let state = if s.ended { "  (ended)" } else { "" };
     let header = format!(
         "tick {}  t = {} s  {} ticks/s  phase {}  centre to isocline {}  radius {}{state}",
@@ -376,8 +429,12 @@ pub fn draw(f: &mut Frame, s: &Snapshot) {
     );
     f.render_widget(
         Paragraph::new(header).block(Block::bordered().title(format!(" fleet {} ", s.fleet))),
-        head,
+        area,
     );
+}
+
+/// The table of processes: name, pid, CPU %, memory (MiB) and state.
+fn draw_processes(f: &mut Frame, s: &Snapshot, area: Rect) {
     let bold = Style::default().add_modifier(Modifier::BOLD);
     let prow = s.processes.iter().map(|p| {
         Row::new(vec![
@@ -403,8 +460,14 @@ pub fn draw(f: &mut Frame, s: &Snapshot) {
         )
         .header(Row::new(vec!["process", "pid", "cpu %", "mem MiB", "state"]).style(bold))
         .block(Block::bordered().title(" processes ")),
-        procs,
+        area,
     );
+}
+
+/// The table of vehicles: id, state, distance to the isocline and the
+/// age of the last message (ms).
+fn draw_vehicles(f: &mut Frame, s: &Snapshot, area: Rect) {
+    let bold = Style::default().add_modifier(Modifier::BOLD);
     let vrow = s.vehicles.iter().map(|v| {
         Row::new(vec![
             format!("vehicle-{}", v.id),
@@ -427,17 +490,7 @@ pub fn draw(f: &mut Frame, s: &Snapshot) {
         )
         .header(Row::new(vec!["vehicle", "state", "to isocline", "last msg"]).style(bold))
         .block(Block::bordered().title(" vehicles ")),
-        vehs,
-    );
-    let rejected = s
-        .rejected
-        .iter()
-        .map(|(k, n)| format!("{k} {n}"))
-        .collect::<Vec<_>>()
-        .join("  ");
-    f.render_widget(
-        Paragraph::new(rejected).block(Block::bordered().title(" rejected messages ")),
-        rej,
+        area,
     );
 }
 

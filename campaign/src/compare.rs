@@ -28,9 +28,9 @@ pub struct CompareArgs {
     /// Output directory (default runs/compare-<time>).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// reference (in-process, identical to lockstep) | lockstep.
-    #[arg(long, default_value = "reference")]
-    pub mode: String,
+    /// reference (in-process, identical to lockstep) or lockstep.
+    #[arg(long, value_enum, default_value_t = crate::RunMode::Reference)]
+    pub mode: crate::RunMode,
     /// Seed of every run (default: each scenario's own).
     #[arg(long)]
     pub seed: Option<u64>,
@@ -133,17 +133,11 @@ pub fn with_method(base: &Scenario, m: Method, bounds: Option<[f64; 2]>) -> Scen
 
 /// Runs the comparison; prints the table and writes comparison.md/.svg.
 pub fn run(a: &CompareArgs) -> Result<PathBuf, UsageError> {
-    if !matches!(a.mode.as_str(), "reference" | "lockstep") {
-        return Err(UsageError(format!(
-            "--mode {}: compare runs in reference or lockstep mode",
-            a.mode
-        )));
-    }
     if let Some(n) = a.seeds {
-        if a.mode != "reference" {
+        if a.mode != crate::RunMode::Reference {
             return Err(UsageError(format!(
                 "--seeds {n} --mode {}: compare with seeds runs in reference mode",
-                a.mode
+                a.mode.as_str()
             )));
         }
         if !(2..=100_000).contains(&n) {
@@ -152,27 +146,10 @@ pub fn run(a: &CompareArgs) -> Result<PathBuf, UsageError> {
             )));
         }
     }
-    let methods: Vec<Method> = match &a.only {
-        None => Method::ALL.to_vec(),
-        Some(list) => list
-            .split(',')
-            .map(|l| {
-                Method::ALL
-                    .into_iter()
-                    .find(|m| m.label() == l.trim())
-                    .ok_or_else(|| {
-                        UsageError(format!(
-                            "--only {list}: `{l}` is not one of {}",
-                            Method::ALL.map(|m| m.label()).join(", ")
-                        ))
-                    })
-            })
-            .collect::<Result<_, _>>()?,
-    };
-    let scenarios = if a.scenario.is_empty() {
-        default_scenarios()
-    } else {
-        a.scenario.clone()
+    let methods = methods(a.only.as_deref())?;
+    let scenarios = match a.scenario.is_empty() {
+        true => default_scenarios(),
+        false => a.scenario.clone(),
     };
     let bounds = a
         .adaptive_radius
@@ -196,8 +173,7 @@ pub fn run(a: &CompareArgs) -> Result<PathBuf, UsageError> {
             seed: a.seed,
             ..Default::default()
         };
-        let (sc, _) = resolve_scenario(&args)?;
-        resolved.push(sc);
+        resolved.push(resolve_scenario(&args)?);
     }
     std::fs::create_dir_all(&out)
         .map_err(|e| UsageError(format!("--out {}: {e}", out.display())))?;
@@ -205,54 +181,85 @@ pub fn run(a: &CompareArgs) -> Result<PathBuf, UsageError> {
         return crate::seeded::run_seeded(a, &methods, &resolved, bounds, &out, n).map(|_| out);
     }
     let mut rows = Vec::new();
-    let mut k = 0;
     for base in &resolved {
         for &m in &methods {
-            k += 1;
-            let sc = with_method(base, m, bounds);
-            let sdir = out.join(&sc.name);
-            let _ = std::fs::create_dir_all(&sdir);
-            let file = sdir.join(format!("{}.toml", m.label()));
-            std::fs::write(&file, sc.to_toml())
-                .map_err(|e| UsageError(format!("{}: {e}", file.display())))?;
-            let dir = sdir.join(m.label());
-            let args = RunArgs {
-                scenario: Some(file.to_string_lossy().into_owned()),
-                out: Some(dir.clone()),
-                mode: a.mode.clone(),
-                speed: 1.0,
-                fleet: format!("{}-{}-{k}", a.fleet, std::process::id()),
-                quiet: true,
-                ..Default::default()
-            };
-            eprintln!("compare: {} / {} ...", sc.name, m.label());
-            let (summary, error) = match plan(&args) {
-                Err(e) => (None, Some(e.to_string())),
-                Ok(p) => match execute(&args, p) {
-                    Outcome::Completed(d) => (read_summary(&d), None),
-                    Outcome::Failed(why) => (read_summary(&dir), Some(why.to_string())),
-                    Outcome::Interrupted => {
-                        return Err(UsageError("interrupted".into()));
-                    }
-                },
-            };
-            rows.push(Row {
-                scenario: sc.name.clone(),
-                method: m,
-                dir,
-                summary,
-                error,
-            });
+            let k = rows.len() + 1;
+            rows.push(run_method(a, base, m, bounds, &out, k)?);
         }
     }
-    let md = table(&rows, &a.mode);
+    let md = table(&rows, a.mode.as_str());
     std::fs::write(out.join("comparison.md"), &md)
         .map_err(|e| UsageError(format!("comparison.md: {e}")))?;
-    std::fs::write(out.join("comparison.svg"), svg(&rows))
+    let chart = svg(&rows).map_err(|e| UsageError(format!("comparison.svg: {e}")))?;
+    std::fs::write(out.join("comparison.svg"), chart)
         .map_err(|e| UsageError(format!("comparison.svg: {e}")))?;
     println!("{md}");
     println!("Results: {}", out.display());
     Ok(out)
+}
+
+/// The methods `--only` names (all by default).
+fn methods(only: Option<&str>) -> Result<Vec<Method>, UsageError> {
+    let Some(list) = only else {
+        return Ok(Method::ALL.to_vec());
+    };
+    list.split(',')
+        .map(|l| {
+            Method::ALL
+                .into_iter()
+                .find(|m| m.label() == l.trim())
+                .ok_or_else(|| {
+                    UsageError(format!(
+                        "--only {list}: `{l}` is not one of {}",
+                        Method::ALL.map(|m| m.label()).join(", ")
+                    ))
+                })
+        })
+        .collect()
+}
+
+/// Runs method `m` on `base` (the `k`-th run of the comparison) into
+/// `out/<scenario>/<method>`.
+fn run_method(
+    a: &CompareArgs,
+    base: &Scenario,
+    m: Method,
+    bounds: Option<[f64; 2]>,
+    out: &Path,
+    k: usize,
+) -> Result<Row, UsageError> {
+    let sc = with_method(base, m, bounds);
+    let sdir = out.join(&sc.name);
+    let _ = std::fs::create_dir_all(&sdir);
+    let file = sdir.join(format!("{}.toml", m.label()));
+    std::fs::write(&file, sc.to_toml())
+        .map_err(|e| UsageError(format!("{}: {e}", file.display())))?;
+    let dir = sdir.join(m.label());
+    let args = RunArgs {
+        scenario: Some(file.to_string_lossy().into_owned()),
+        out: Some(dir.clone()),
+        mode: a.mode.into(),
+        speed: 1.0,
+        fleet: format!("{}-{}-{k}", a.fleet, std::process::id()),
+        quiet: true,
+        ..Default::default()
+    };
+    eprintln!("compare: {} / {} ...", sc.name, m.label());
+    let (summary, error) = match plan(&args) {
+        Err(e) => (None, Some(e.to_string())),
+        Ok(p) => match execute(&args, p) {
+            Outcome::Completed(d) => (read_summary(&d), None),
+            Outcome::Failed(why) => (read_summary(&dir), Some(why.to_string())),
+            Outcome::Interrupted => return Err(UsageError("interrupted".into())),
+        },
+    };
+    Ok(Row {
+        scenario: sc.name.clone(),
+        method: m,
+        dir,
+        summary,
+        error,
+    })
 }
 
 fn read_summary(dir: &Path) -> Option<Summary> {
@@ -329,8 +336,9 @@ pub fn table(rows: &[Row], mode: &str) -> String {
     o
 }
 
-/// A grouped bar chart of the RMS distance (% of r_P), one group per scenario.
-pub fn svg(rows: &[Row]) -> String {
+/// The bar chart of `comparison.svg`: the RMS distance (% of r_P) of every
+/// method, grouped by scenario.
+pub fn svg(rows: &[Row]) -> Result<String, fleet_plot::PlotError> {
     let mut scen: Vec<&str> = Vec::new();
     let mut meth: Vec<Method> = Vec::new();
     for r in rows {
@@ -341,80 +349,25 @@ pub fn svg(rows: &[Row]) -> String {
             meth.push(r.method);
         }
     }
-    let colours = [
-        "#4e79a7", "#f28e2b", "#e15759", "#76b7b2", "#59a14f", "#b07aa1",
-    ];
-    let vmax = rows
+    let series: Vec<(String, Vec<Option<f64>>)> = meth
         .iter()
-        .filter_map(|r| r.summary.as_ref().and_then(rms_pct))
-        .fold(1.0f64, f64::max)
-        * 1.1;
-    let (w, h, left, top, bottom) = (900.0, 420.0, 60.0, 40.0, 60.0);
-    let plot_h = h - top - bottom;
-    let group_w = (w - left - 20.0) / scen.len().max(1) as f64;
-    let bar_w = group_w * 0.8 / meth.len().max(1) as f64;
-    let mut o = String::new();
-    let _ = writeln!(
-        o,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12">"#
-    );
-    let _ = writeln!(
-        o,
-        r#"<rect width="100%" height="100%" fill="white"/><text x="{left}" y="20" font-size="14">RMS distance of the centre to the true isocline, % of r_P</text>"#
-    );
-    for k in 0..=4 {
-        let v = vmax * k as f64 / 4.0;
-        let y = top + plot_h * (1.0 - v / vmax);
-        let _ = writeln!(
-            o,
-            r##"<line x1="{left}" x2="{}" y1="{y:.1}" y2="{y:.1}" stroke="#ddd"/><text x="{}" y="{:.1}" text-anchor="end">{v:.1}</text>"##,
-            w - 20.0,
-            left - 5.0,
-            y + 4.0
-        );
-    }
-    for (i, s) in scen.iter().enumerate() {
-        let x0 = left + group_w * i as f64 + group_w * 0.1;
-        for (j, m) in meth.iter().enumerate() {
-            let v = rows
+        .map(|m| {
+            let values = scen
                 .iter()
-                .find(|r| r.scenario == *s && r.method == *m)
-                .and_then(|r| r.summary.as_ref().and_then(rms_pct));
-            let x = x0 + bar_w * j as f64;
-            if let Some(v) = v {
-                let bh = plot_h * v / vmax;
-                let _ = writeln!(
-                    o,
-                    r#"<rect x="{x:.1}" y="{:.1}" width="{:.1}" height="{bh:.1}" fill="{}"><title>{} {}: {v:.2} %</title></rect><text x="{:.1}" y="{:.1}" text-anchor="middle" font-size="9">{v:.2}</text>"#,
-                    top + plot_h - bh,
-                    bar_w * 0.9,
-                    colours[j % colours.len()],
-                    s,
-                    m.label(),
-                    x + bar_w * 0.45,
-                    top + plot_h - bh - 3.0
-                );
-            }
-        }
-        let _ = writeln!(
-            o,
-            r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{s}</text>"#,
-            x0 + group_w * 0.4,
-            top + plot_h + 18.0
-        );
-    }
-    for (j, m) in meth.iter().enumerate() {
-        let x = left + 140.0 * j as f64;
-        let y = h - 15.0;
-        let _ = writeln!(
-            o,
-            r#"<rect x="{x}" y="{}" width="10" height="10" fill="{}"/><text x="{}" y="{y}">{}</text>"#,
-            y - 9.0,
-            colours[j % colours.len()],
-            x + 14.0,
-            m.label()
-        );
-    }
-    o.push_str("</svg>\n");
-    o
+                .map(|s| {
+                    rows.iter()
+                        .find(|r| r.scenario == *s && r.method == *m)
+                        .and_then(|r| r.summary.as_ref().and_then(rms_pct))
+                })
+                .collect();
+            (m.label().to_string(), values)
+        })
+        .collect();
+    let groups: Vec<String> = scen.iter().map(|s| s.to_string()).collect();
+    fleet_plot::charts::bars_svg(
+        "RMS distance of the centre to the true isocline, % of r_P",
+        &groups,
+        &series,
+        "% of r_P",
+    )
 }

@@ -7,3 +7,33 @@
 pub mod compare;
 mod seeded;
 pub mod sweep;
+
+/// The mode a campaign's runs take: the in-process reference loop, or each
+/// a real fleet in lockstep (the same figures, byte for byte).
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RunMode {
+    /// In one process, on every core (the default).
+    #[default]
+    Reference,
+    /// Every case a fleet of processes over IPC, with its own fleet name.
+    Lockstep,
+}
+
+impl RunMode {
+    /// As on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RunMode::Reference => "reference",
+            RunMode::Lockstep => "lockstep",
+        }
+    }
+}
+
+impl From<RunMode> for fleet_launcher::options::Mode {
+    fn from(m: RunMode) -> Self {
+        match m {
+            RunMode::Reference => fleet_launcher::options::Mode::Reference,
+            RunMode::Lockstep => fleet_launcher::options::Mode::Lockstep,
+        }
+    }
+}

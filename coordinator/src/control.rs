@@ -1,19 +1,22 @@
 //! The coordinator's tick: membership, the phase switch, cyclic pursuit
 //! setpoints (phase 1), virtual-leader formation keeping (phase 2, eqs
-//! 12-30) and the tracking strategy. Pure: `(state, reports, dt) ->
-//! (setpoints, status)`.
+//! 12-30, in `control/keeping.rs`) and the tracking strategy. Pure: `(state,
+//! reports, dt) -> (setpoints, status)`.
 
 use crate::adaptive::RadiusControl;
 use crate::ends::EndWatch;
 use crate::formation::{ccw_angle, ccw_order, formation_error, FormationError};
-use crate::interp::{PolygonError, Wachspress};
-use crate::isocline::{reconstruct, trace_field, TraceParams};
-use crate::kf::{Kf, KfGains, KfTracker};
-use crate::quadfit::{CorrectedField, FieldRate, QuadFit, Quadratic};
-use crate::strategy::{orientation, StrategyState, TrackInput};
+use crate::interp::PolygonError;
+use crate::kf::Kf;
+use crate::mission::{Mission, Progress};
+use crate::quadfit::{FieldRate, QuadFit, Quadratic};
+use crate::strategy::{orientation, StrategyState};
 use fleet_common::control::{Phase, Setpoint};
 use fleet_common::geom::{centroid, unit, Vec2};
-use fleet_common::scenario::{ControlForm, Forming, Scenario, Strategy, MAX_VEHICLES};
+use fleet_common::scenario::{ControlForm, Forming, Pattern, Scenario, Strategy, MAX_VEHICLES};
+
+mod keeping;
+mod survey;
 
 /// What one vehicle reported this tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,6 +57,10 @@ pub struct Status {
     /// Interpolation bias subtracted at the centroid (bias correction), or
     /// the filter's estimated distance to the level (`gradient-kf`).
     pub correction: Option<f64>,
+    /// The level tracked this tick (a survey moves it along its ladder).
+    pub level: f64,
+    /// Where a survey stands; `None` without one.
+    pub survey: Option<Progress>,
 }
 
 /// Coordinator state.
@@ -101,6 +108,11 @@ pub struct Coordinator {
     /// the strategy nothing to work on.
     tracked: bool,
     intent: Vec2,
+    /// The level tracked now: the scenario's, or the survey's current rung.
+    level: f64,
+    /// The survey, if the scenario has one (a lawnmower's lanes are planned
+    /// at its first tick, from where the vehicles are).
+    mission: Option<Mission>,
 }
 
 /// A newcomer farther than this (× r_P) from the centroid first flies to
@@ -158,6 +170,14 @@ impl Coordinator {
             ends: EndWatch::default(),
             tracked: false,
             intent: Vec2::zeros(),
+            level: sc.level,
+            mission: match sc.survey.as_ref().map(|s| s.pattern) {
+                Some(Pattern::Isoclines) => Mission::of(sc, &[]).unwrap_or_else(|e| {
+                    tracing::error!("survey: {e}; tracking the scenario's level only");
+                    None
+                }),
+                _ => None,
+            },
         }
     }
 
@@ -371,72 +391,28 @@ impl Coordinator {
 
     /// One tick. `reports` holds one entry per live vehicle (any order).
     pub fn step(&mut self, tick: u64, reports: &[Report]) -> (Vec<(usize, Setpoint)>, Status) {
-        let mut rep: Vec<Report> = reports.to_vec();
-        rep.sort_by_key(|r| r.id);
-        rep.dedup_by_key(|r| r.id);
-        for r in &rep {
-            if let Some(m) = r.measurement {
-                self.values[r.id] = Some(m);
-            }
+        if self.is_lawnmower() {
+            return self.lawnmower(tick, reports);
         }
-        if self.update_membership(&rep) || !self.joining.is_empty() {
-            self.ends.restart();
-        }
+        let (sp, mut status) = self.track_tick(tick, reports);
+        self.follow_ladder(reports, &mut status);
+        (sp, status)
+    }
+
+    /// One tick of forming, keeping and tracking the level.
+    fn track_tick(&mut self, tick: u64, reports: &[Report]) -> (Vec<(usize, Setpoint)>, Status) {
+        let rep = self.take_reports(reports);
         let by_id = |id: usize| rep.iter().find(|r| r.id == id).copied();
         let ordered: Vec<Report> = self.order.iter().filter_map(|&id| by_id(id)).collect();
         let pts: Vec<Vec2> = ordered.iter().map(|r| r.pos).collect();
         let c = centroid(&pts).unwrap_or_else(Vec2::zeros);
         let r_p = self.radius;
         let error = formation_error(&pts, r_p);
-        let readings: Vec<(Vec2, f64)> = ordered
-            .iter()
-            .filter_map(|r| r.measurement.map(|m| (r.pos, m)))
-            .collect();
-        if let Some(fit) = &mut self.fit {
-            fit.push(readings.iter().copied());
-        }
-        if ordered.len() >= 3 {
-            if let Some(kf) = &mut self.kf {
-                let lambda = (-self.sc.dt / self.sc.tracking.kf_memory).exp();
-                kf.step(c, lambda, &readings);
-            }
-        }
-        let mut status = Status {
-            tick,
-            phase: self.phase,
-            centroid: c,
-            desired_centre: self.centre_d,
-            active: self.order.clone(),
-            curve: Vec::new(),
-            isocline_found: false,
-            pieces: 0,
-            error,
-            field_at_centre: None,
-            polygon_error: None,
-            joining: self.joining.clone(),
-            radius: self.radius,
-            correction: None,
-        };
+        self.observe(&ordered, c);
+        let mut status = self.status(tick, c, error);
         if ordered.len() < 3 {
-            if self.phase != Phase::Holding {
-                self.resume = self.phase;
-                self.phase = Phase::Holding;
-            }
+            let sp = self.hold(&ordered, &rep);
             status.phase = self.phase;
-            let mut sp: Vec<(usize, Setpoint)> = ordered
-                .iter()
-                .map(|r| {
-                    let p = self.leaders[r.id].unwrap_or(r.pos);
-                    (
-                        r.id,
-                        Setpoint::Leader {
-                            point: p,
-                            velocity: Vec2::zeros(),
-                        },
-                    )
-                })
-                .collect();
-            self.joiner_setpoints(&rep, &mut sp);
             return (sp, status);
         }
         if self.phase == Phase::Holding {
@@ -460,6 +436,94 @@ impl Coordinator {
         status.phase = self.phase;
         status.desired_centre = self.centre_d;
         (sp, status)
+    }
+
+    /// This tick's reports, one per vehicle in order of id (the first of
+    /// each id kept): their readings are remembered, and membership follows
+    /// who reports (the watch of the isocline's ends starts again when it
+    /// changes, or while vehicles are joining).
+    fn take_reports(&mut self, reports: &[Report]) -> Vec<Report> {
+        let mut rep: Vec<Report> = reports.to_vec();
+        rep.sort_by_key(|r| r.id);
+        rep.dedup_by_key(|r| r.id);
+        for r in &rep {
+            if let Some(m) = r.measurement {
+                self.values[r.id] = Some(m);
+            }
+        }
+        if self.update_membership(&rep) || !self.joining.is_empty() {
+            self.ends.restart();
+        }
+        rep
+    }
+
+    /// Feeds the polygon's readings of this tick to the estimators: the
+    /// window of the quadratic fit, and (with three vehicles or more) the
+    /// cooperative Kalman filter about the centroid `c`, with the memory
+    /// `λ = exp(-dt / kf_memory)`.
+    fn observe(&mut self, ordered: &[Report], c: Vec2) {
+        let readings: Vec<(Vec2, f64)> = ordered
+            .iter()
+            .filter_map(|r| r.measurement.map(|m| (r.pos, m)))
+            .collect();
+        if let Some(fit) = &mut self.fit {
+            fit.push(readings.iter().copied());
+        }
+        if ordered.len() >= 3 {
+            if let Some(kf) = &mut self.kf {
+                let lambda = (-self.sc.dt / self.sc.tracking.kf_memory).exp();
+                kf.step(c, lambda, &readings);
+            }
+        }
+    }
+
+    /// The status of tick `tick` as the tick starts: centroid `c`, the
+    /// formation `error`, the phase, the polygon and the joiners; the
+    /// phases fill in the rest.
+    fn status(&self, tick: u64, c: Vec2, error: FormationError) -> Status {
+        Status {
+            tick,
+            phase: self.phase,
+            centroid: c,
+            desired_centre: self.centre_d,
+            active: self.order.clone(),
+            curve: Vec::new(),
+            isocline_found: false,
+            pieces: 0,
+            error,
+            field_at_centre: None,
+            polygon_error: None,
+            joining: self.joining.clone(),
+            radius: self.radius,
+            correction: None,
+            level: self.level,
+            survey: None,
+        }
+    }
+
+    /// Fewer than three vehicles in the polygon: the fleet holds (the phase
+    /// to resume is remembered), every vehicle at its leader point (or
+    /// where it is) and at rest; the joiners fly to their slot.
+    fn hold(&mut self, ordered: &[Report], rep: &[Report]) -> Vec<(usize, Setpoint)> {
+        if self.phase != Phase::Holding {
+            self.resume = self.phase;
+            self.phase = Phase::Holding;
+        }
+        let mut sp: Vec<(usize, Setpoint)> = ordered
+            .iter()
+            .map(|r| {
+                let p = self.leaders[r.id].unwrap_or(r.pos);
+                (
+                    r.id,
+                    Setpoint::Leader {
+                        point: p,
+                        velocity: Vec2::zeros(),
+                    },
+                )
+            })
+            .collect();
+        self.joiner_setpoints(rep, &mut sp);
+        sp
     }
 
     /// Phase 1: forms the polygon's shape (see [`virtual_pursuit_velocity`]
@@ -529,234 +593,6 @@ impl Coordinator {
                     .collect()
             }
         }
-    }
-
-    /// Phase 2: strategy velocity of the virtual centre, then every leader
-    /// by eq 15 with the speed of eq 29 (plus the feed-forward).
-    fn keeping(
-        &mut self,
-        ordered: &[Report],
-        c: Vec2,
-        all: &[Report],
-        status: &mut Status,
-    ) -> Vec<(usize, Setpoint)> {
-        let sc = &self.sc;
-        let f = &sc.formation;
-        let dt = sc.dt;
-        let n = ordered.len();
-        let pts: Vec<Vec2> = ordered.iter().map(|r| r.pos).collect();
-        let values: Option<Vec<f64>> = ordered.iter().map(|r| self.values[r.id]).collect();
-        // The local quadratic model (bias correction, adaptive radius).
-        let (model, rate): (Option<Quadratic>, Option<FieldRate>) = self
-            .fit
-            .as_mut()
-            .and_then(|fit| fit.fit_with_rate(c, sc.formation.radius))
-            .map_or((None, None), |(q, r)| (Some(q), r));
-        // Tracking: velocity of the virtual centre.
-        let mut v_c = Vec2::zeros();
-        let mut orient = match sc.tracking.control {
-            ControlForm::Paper => 1.0,
-            ControlForm::UnitFree => self.orientation.unwrap_or(1.0),
-        };
-        match (Wachspress::new(&pts, sc.tracking.edge_eps, 1e-3), values) {
-            (Ok(w), Some(vals)) => {
-                status.field_at_centre = w.value(&vals, c);
-                orient = orientation_now(
-                    sc,
-                    &mut self.orientation,
-                    self.resume_heading,
-                    w.value_gradient(&vals, c),
-                );
-                let params = TraceParams {
-                    level: sc.level,
-                    step: sc.tracking.trace_step,
-                    newton_iters: sc.tracking.trace_newton_iters,
-                    max_steps: sc.tracking.trace_max_steps,
-                    safety_margin: sc.tracking.safety_margin,
-                };
-                // Bias correction: trace f̂ = f̃ - bias instead of f̃; the
-                // strategies, which evaluate the interpolant at the
-                // centroid, get the modified values g_i (quadfit docs).
-                let corrected = match (sc.tracking.bias_correction, model) {
-                    (true, Some(q)) => {
-                        let s = sc.tracking.fit_smoothing;
-                        let smoothed: Vec<f64> = pts
-                            .iter()
-                            .zip(&vals)
-                            .map(|(p, f)| (1.0 - s) * f + s * q.eval(*p))
-                            .collect();
-                        Some(CorrectedField::new(&w, &smoothed, q))
-                    }
-                    _ => None,
-                };
-                let (iso, track_vals) = match &corrected {
-                    Some(cf) => {
-                        status.correction = status
-                            .field_at_centre
-                            .and_then(|f| w.value(&cf.g, c).map(|g| f - g));
-                        (trace_field(cf, &w, &params), cf.g.as_slice())
-                    }
-                    None => (reconstruct(&w, &vals, &params), vals.as_slice()),
-                };
-                if let Some(iso) = &iso {
-                    status.isocline_found = true;
-                    status.pieces = iso.pieces;
-                }
-                let inp = TrackInput {
-                    centroid: c,
-                    desired_centre: self.centre_d,
-                    interp: &w,
-                    values: track_vals,
-                    curve: iso.as_ref().map(|i| i.points.as_slice()),
-                    level: sc.level,
-                    dt,
-                    orientation: orient,
-                };
-                v_c = self.strategy.velocity(&sc.tracking, &inp);
-                if let Some(iso) = iso {
-                    status.curve = iso.points;
-                }
-            }
-            (Err(e), _) => status.polygon_error = Some(e),
-            (Ok(_), None) => {}
-        }
-        // gradient-kf: the filter's estimate replaces the interpolant
-        // (which it only falls back on before the estimate exists).
-        if let Some(est) = self.kf.as_ref().and_then(|kf| kf.estimate()) {
-            let gains = KfGains {
-                speed: sc.tracking.kf_speed,
-                normal_gain: sc.tracking.kf_normal_gain,
-                normal_speed_max: sc.tracking.kf_normal_speed_max,
-                radius: self.radius,
-                orientation: orient,
-            };
-            if let Some((v, e)) = KfTracker::velocity(&est, sc.level, &gains, dt) {
-                v_c = v;
-                status.correction = Some(e);
-                status.field_at_centre = Some(est.value);
-                status.isocline_found = e.abs() <= self.radius;
-                status.pieces = usize::from(status.isocline_found);
-                // The estimated level line through the centre's projection
-                // on it (for plots): a straight piece across the polygon.
-                let n = est.gradient / est.gradient.norm();
-                let t = Vec2::new(n.y, -n.x) * orient;
-                let foot = c + n * e;
-                status.curve = if status.isocline_found {
-                    (-10..=10)
-                        .map(|k| foot + t * (0.08 * self.radius * k as f64))
-                        .collect()
-                } else {
-                    Vec::new()
-                };
-            }
-        }
-        // Adaptive radius: step the commanded radius (rate-limited) and
-        // feed its rate forward to every leader along its radial direction.
-        let mut r_dot = 0.0;
-        if let Some(rc) = &mut self.radius_ctl {
-            self.radius = rc.step(model.as_ref(), dt);
-            r_dot = rc.rate_now();
-            status.radius = self.radius;
-            // Reported against the radius reported with it.
-            status.error = formation_error(&pts, self.radius);
-        }
-        let r_p = self.radius;
-        if !v_c.iter().all(|x| x.is_finite()) {
-            v_c = Vec2::zeros();
-        }
-        self.tracked |= status.isocline_found;
-        if v_c.norm() > 0.0 {
-            self.intent = v_c;
-        }
-        if blocked_at_an_end(&mut self.ends, sc, r_p, c, self.intent, self.tracked) {
-            // Reverse the direction of travel, and restart the shape keeping
-            // about a centre one radius back from the end, where the polygon
-            // has room to form again: every leader point (they ran ahead,
-            // onto land, while the guard held the vehicles) goes to the
-            // circle round that centre, in its vehicle's direction.
-            tracing::info!(
-                centre_x = c.x,
-                centre_y = c.y,
-                turns = self.ends.turns(),
-                "the fleet is blocked at an end of the isocline: turning round"
-            );
-            self.orientation = Some(-orient);
-            self.strategy = StrategyState::default();
-            self.centre_d = c - unit(self.intent, 1e-12).unwrap_or_else(Vec2::zeros) * r_p;
-            for r in ordered {
-                let out = unit(r.pos - c, 1e-9).unwrap_or_else(|| Vec2::new(1.0, 0.0));
-                self.leaders[r.id] = Some(self.centre_d + out * r_p);
-            }
-            self.intent = Vec2::zeros();
-            v_c = Vec2::zeros();
-        }
-        // Eq 30: slow down while out of shape (a joiner's distance to its
-        // slot counts too: the formation waits for it).
-        let mut lag: f64 = ordered
-            .iter()
-            .map(|r| (self.leaders[r.id].unwrap_or(r.pos) - r.pos).norm())
-            .sum();
-        if !self.joining.is_empty() {
-            let slot = self.slot(all);
-            for r in all.iter().filter(|r| self.joining.contains(&r.id)) {
-                lag += (slot - r.pos).norm();
-            }
-        }
-        v_c *= (-f.centre_wait * lag).exp();
-        // A moving field: the centre also moves with the isocline
-        // (docs/method.md §14), after the wait of eq 30, which is for the
-        // formation's shape and must not hold the fleet behind the field.
-        if sc.tracking.isocline_feed_forward {
-            v_c += isocline_feed_forward(
-                model.as_ref(),
-                rate.as_ref(),
-                sc.tracking.isocline_speed_max,
-            );
-        }
-        self.last_vc = v_c;
-        self.centre_d += v_c * dt;
-        let eta = |u: f64| {
-            if f.eta_saturation > 0.0 {
-                f.eta_saturation * (u / f.eta_saturation).tanh()
-            } else {
-                u
-            }
-        };
-        let to_centre = self.centre_d - c;
-        let centre_term = unit(to_centre, 1e-12)
-            .map(|u| u * (f.beta_centre * eta(to_centre.norm())))
-            .unwrap_or_else(Vec2::zeros);
-        let side = |a: usize, b: usize| (pts[a % n] - pts[b % n]).norm();
-        let mut out = Vec::with_capacity(n);
-        for k in 0..n {
-            let id = ordered[k].id;
-            let q = pts[k];
-            let x = q - c;
-            let radial = unit(x, 1e-9)
-                .map(|u| u * (f.beta_radial * eta(r_p - x.norm()) + r_dot))
-                .unwrap_or_else(Vec2::zeros);
-            let z_i = side(k, k + 1);
-            let z_prev = side(k + n - 1, k);
-            let tangential = unit(pts[(k + 1) % n] - pts[(k + n - 1) % n], 1e-9)
-                .map(|u| u * (f.beta_side * eta(z_i - z_prev)))
-                .unwrap_or_else(Vec2::zeros);
-            let leader = self.leaders[id].unwrap_or(q);
-            let s_dot = f.leader_speed * (-f.leader_wait * (leader - q).norm()).exp();
-            let mut vel = (radial + tangential + centre_term) * s_dot;
-            if f.feed_forward {
-                vel += v_c;
-            }
-            let next = leader + vel * dt;
-            self.leaders[id] = Some(next);
-            out.push((
-                id,
-                Setpoint::Leader {
-                    point: next,
-                    velocity: vel,
-                },
-            ));
-        }
-        out
     }
 }
 
@@ -828,6 +664,7 @@ fn blocked_at_an_end(
 /// coordinator, from the way the vehicles are heading; +1 in the paper's.
 fn orientation_now(
     sc: &Scenario,
+    level: f64,
     latched: &mut Option<f64>,
     resume_heading: Option<Vec2>,
     value_gradient: Option<(f64, Vec2)>,
@@ -843,7 +680,7 @@ fn orientation_now(
                 Some(h) if h.dot(&t_plus).abs() > 1e-3 * h.norm() * t_plus.norm() => {
                     Some(h.dot(&t_plus).signum())
                 }
-                _ => orientation(f, sc.level),
+                _ => orientation(f, level),
             };
         }
     }

@@ -13,6 +13,7 @@ pub mod interp;
 pub mod isocline;
 pub mod kf;
 pub mod links;
+pub mod mission;
 #[cfg(feature = "process")]
 pub mod process;
 pub mod quadfit;

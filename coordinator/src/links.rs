@@ -269,7 +269,17 @@ impl Links {
         let t = tick as f64 * self.dt;
         let coord = self.coordinator_at(truth);
         let eps = 1e-9 * self.dt;
-        // What the vehicles overheard of each other by now.
+        self.overhear(t, eps);
+        let txs = self.report_transmissions(tick, t, truth, coord);
+        self.deliver_reports(txs);
+        self.receive_reports(t, eps);
+        self.newest_reports(t)
+    }
+
+    /// What the vehicles overheard of each other by time `t` (within
+    /// `eps`): every report that reached a listener without colliding
+    /// dates its sender in the listener's `overheard`.
+    fn overhear(&mut self, t: f64, eps: f64) {
         let mut pending = std::mem::take(&mut self.to_listeners);
         pending.retain(|&(arrival, k, j, time, check)| {
             if arrival > t + eps {
@@ -282,6 +292,19 @@ impl Links {
             false
         });
         self.to_listeners = pending;
+    }
+
+    /// The reports the live vehicles send at tick `tick` (time `t`), each
+    /// with what it says, its heard bits and its packet (to the coordinator
+    /// at `coord` and every vehicle away from it); a vehicle that carries
+    /// the coordinator hands its report over at once instead.
+    fn report_transmissions(
+        &mut self,
+        tick: u64,
+        t: f64,
+        truth: &[Truth],
+        coord: Vec2,
+    ) -> Vec<(usize, Heard, Vouch, Transmission)> {
         let mut txs = Vec::new();
         for (i, s) in truth.iter().enumerate() {
             if !s.alive {
@@ -303,37 +326,9 @@ impl Links {
                 continue;
             }
             self.stats.reports_sent += 1;
-            // Heard bits: the vehicles whose report this one received since
-            // its own previous report. Under TDMA the coordinator knows the
-            // one slot of vehicle j in between, so the bit dates j's report
-            // exactly; under ALOHA only to within a period.
-            let since = self.last_send[i];
-            let tdma = self.link.access == Access::Tdma;
-            let vouch: Vouch = (0..self.n)
-                .filter(|&j| j != i && self.overheard[i][j] > since)
-                .map(|j| {
-                    (
-                        j,
-                        if tdma {
-                            self.overheard[i][j]
-                        } else {
-                            t - self.period
-                        },
-                    )
-                })
-                .collect();
+            let vouch = self.heard_bits(i, t);
             self.last_send[i] = t;
-            // Every other vehicle away from the coordinator overhears it.
-            let mut receivers = vec![(Node::Coordinator, coord)];
-            receivers.extend(
-                (0..self.n)
-                    .filter(|&k| {
-                        k != i
-                            && truth[k].alive
-                            && !self.link.colocated(Node::Vehicle(k), Node::Coordinator)
-                    })
-                    .map(|k| (Node::Vehicle(k), truth[k].pos)),
-            );
+            let receivers = self.report_receivers(i, truth, coord);
             txs.push((
                 i,
                 heard,
@@ -348,8 +343,54 @@ impl Links {
                 },
             ));
         }
-        self.deliver_reports(txs);
-        // Everything that has arrived by now.
+        txs
+    }
+
+    /// Heard bits of vehicle `i`'s report at time `t`: the vehicles whose
+    /// report it received since its own previous report. Under TDMA the
+    /// coordinator knows the one slot of vehicle j in between, so the bit
+    /// dates j's report exactly; under ALOHA only to within a period.
+    fn heard_bits(&self, i: usize, t: f64) -> Vouch {
+        let since = self.last_send[i];
+        let tdma = self.link.access == Access::Tdma;
+        (0..self.n)
+            .filter(|&j| j != i && self.overheard[i][j] > since)
+            .map(|j| {
+                (
+                    j,
+                    if tdma {
+                        self.overheard[i][j]
+                    } else {
+                        t - self.period
+                    },
+                )
+            })
+            .collect()
+    }
+
+    /// The receivers of vehicle `i`'s report: the coordinator at `coord`,
+    /// then every other live vehicle away from the coordinator (they
+    /// overhear it), each where it truly is.
+    fn report_receivers(&self, i: usize, truth: &[Truth], coord: Vec2) -> Vec<(Node, Vec2)> {
+        let mut receivers = vec![(Node::Coordinator, coord)];
+        receivers.extend(
+            (0..self.n)
+                .filter(|&k| {
+                    k != i
+                        && truth[k].alive
+                        && !self.link.colocated(Node::Vehicle(k), Node::Coordinator)
+                })
+                .map(|k| (Node::Vehicle(k), truth[k].pos)),
+        );
+        receivers
+    }
+
+    /// Everything that has reached the coordinator by time `t` (within
+    /// `eps`): a report that collided is taken back from the count; one
+    /// that arrived moves its vehicle's heard bits forward and, if newer
+    /// than what the coordinator has, becomes its vehicle's newest (fresh
+    /// this tick).
+    fn receive_reports(&mut self, t: f64, eps: f64) {
         self.fresh.iter_mut().for_each(|f| *f = false);
         let mut pending = std::mem::take(&mut self.to_coordinator);
         pending.retain(|(arrival, i, h, vouch, check)| {
@@ -371,6 +412,12 @@ impl Links {
             false
         });
         self.to_coordinator = pending;
+    }
+
+    /// The coordinator's report of each vehicle it has not lost at time
+    /// `t`: its newest, propagated as a unicycle to `t` (as it stands with
+    /// naive coordination), with the reading only when fresh this tick.
+    fn newest_reports(&self, t: f64) -> Vec<Report> {
         let mut out = Vec::with_capacity(self.n);
         for i in 0..self.n {
             let Some(h) = self.heard[i] else { continue };
@@ -391,6 +438,8 @@ impl Links {
         out
     }
 
+    /// Sends the reports `txs`: each that reaches the coordinator is put
+    /// in flight to it, and to every vehicle that overhears it.
     fn deliver_reports(&mut self, txs: Vec<(usize, Heard, Vouch, Transmission)>) {
         for (i, h, vouch, tx) in txs {
             let id = self.remember(&tx);
@@ -446,14 +495,29 @@ impl Links {
     ) -> Vec<Option<Setpoint>> {
         let t = tick as f64 * self.dt;
         let coord = self.coordinator_at(truth);
-        let entry = |i: usize| setpoints.iter().find(|s| s.0 == i).map(|s| s.1);
         let turns: Vec<f64> = (0..self.n)
-            .map(|i| self.leader_turn(i, t, entry(i)))
+            .map(|i| self.leader_turn(i, t, entry(setpoints, i)))
             .collect();
-        // The coordinator's own vehicle gets its setpoint every tick.
+        self.hand_over(t, setpoints, truth, &turns);
+        if self.sends_at(Node::Coordinator, tick) {
+            self.broadcast(tick, t, coord, setpoints, truth, &turns);
+        }
+        let eps = 1e-9 * self.dt;
+        (0..self.n).map(|i| self.followed(i, t, eps)).collect()
+    }
+
+    /// The coordinator's own vehicle gets its setpoint every tick (at time
+    /// `t`, with its leader's turn rate from `turns`).
+    fn hand_over(
+        &mut self,
+        t: f64,
+        setpoints: &[(usize, Setpoint)],
+        truth: &[Truth],
+        turns: &[f64],
+    ) {
         for (i, s) in truth.iter().enumerate() {
             if s.alive && self.link.colocated(Node::Vehicle(i), Node::Coordinator) {
-                if let Some(sp) = entry(i) {
+                if let Some(sp) = entry(setpoints, i) {
                     self.to_vehicle[i].push((
                         t,
                         Held {
@@ -466,78 +530,98 @@ impl Links {
                 }
             }
         }
-        if self.sends_at(Node::Coordinator, tick) {
-            self.stats.broadcasts += 1;
-            let receivers: Vec<(Node, Vec2)> = (0..self.n)
-                .filter(|&i| {
-                    truth[i].alive && !self.link.colocated(Node::Vehicle(i), Node::Coordinator)
-                })
-                .map(|i| (Node::Vehicle(i), truth[i].pos))
-                .collect();
-            let tx = Transmission {
-                sender: Node::Coordinator,
-                from: coord,
-                time: t,
-                seq: tick,
-                message: Message::Setpoints { vehicles: self.n },
-                receivers: receivers.clone(),
-            };
-            let id = self.remember(&tx);
-            let fates = self.link.send(&tx);
-            for (ri, ((node, _), d)) in receivers.into_iter().zip(fates).enumerate() {
-                self.count(d);
-                let Node::Vehicle(i) = node else { continue };
-                if let (Delivery::Arrives(a), Some(sp)) = (d, entry(i)) {
-                    self.stats.setpoints_received += 1;
-                    self.to_vehicle[i].push((
-                        a,
-                        Held {
-                            time: t,
-                            setpoint: sp,
-                            turn: turns[i],
-                        },
-                        id.map(|id| (id, ri)),
-                    ));
-                }
+    }
+
+    /// The coordinator's broadcast of tick `tick` (time `t`, from
+    /// `coord`) to every live vehicle away from it: each entry that
+    /// arrives is put in flight to its vehicle, with the leader's turn rate
+    /// from `turns`.
+    fn broadcast(
+        &mut self,
+        tick: u64,
+        t: f64,
+        coord: Vec2,
+        setpoints: &[(usize, Setpoint)],
+        truth: &[Truth],
+        turns: &[f64],
+    ) {
+        self.stats.broadcasts += 1;
+        let receivers: Vec<(Node, Vec2)> = (0..self.n)
+            .filter(|&i| {
+                truth[i].alive && !self.link.colocated(Node::Vehicle(i), Node::Coordinator)
+            })
+            .map(|i| (Node::Vehicle(i), truth[i].pos))
+            .collect();
+        let tx = Transmission {
+            sender: Node::Coordinator,
+            from: coord,
+            time: t,
+            seq: tick,
+            message: Message::Setpoints { vehicles: self.n },
+            receivers: receivers.clone(),
+        };
+        let id = self.remember(&tx);
+        let fates = self.link.send(&tx);
+        for (ri, ((node, _), d)) in receivers.into_iter().zip(fates).enumerate() {
+            self.count(d);
+            let Node::Vehicle(i) = node else { continue };
+            if let (Delivery::Arrives(a), Some(sp)) = (d, entry(setpoints, i)) {
+                self.stats.setpoints_received += 1;
+                self.to_vehicle[i].push((
+                    a,
+                    Held {
+                        time: t,
+                        setpoint: sp,
+                        turn: turns[i],
+                    },
+                    id.map(|id| (id, ri)),
+                ));
             }
         }
-        let eps = 1e-9 * self.dt;
-        (0..self.n)
-            .map(|i| {
-                let mut pending = std::mem::take(&mut self.to_vehicle[i]);
-                pending.retain(|&(arrival, h, check)| {
-                    if arrival > t + eps {
-                        return true;
-                    }
-                    if check.is_some_and(|(id, ri)| self.collided(id, ri)) {
-                        self.stats.collisions += 1;
-                        self.stats.setpoints_received -= 1;
-                        return false;
-                    }
-                    if self.held[i].is_none_or(|old| old.time <= h.time) {
-                        self.held[i] = Some(h);
-                    }
-                    false
-                });
-                self.to_vehicle[i] = pending;
-                let naive = self.naive;
-                // The leader point goes on from the broadcast's time at
-                // the leader's velocity, turning at its turn rate.
-                self.held[i].map(|h| match h.setpoint {
-                    Setpoint::Leader { point, velocity } if !naive => {
-                        let speed = velocity.norm();
-                        let heading = velocity.y.atan2(velocity.x);
-                        let (point, heading) = propagate(point, heading, speed, h.turn, t - h.time);
-                        Setpoint::Leader {
-                            point,
-                            velocity: Vec2::new(heading.cos(), heading.sin()) * speed,
-                        }
-                    }
-                    other => other,
-                })
-            })
-            .collect()
     }
+
+    /// What vehicle `i` follows at time `t`: the newest setpoint that has
+    /// reached it by then (within `eps`; a collided one is taken back from
+    /// the count), its leader point propagated from the broadcast's time
+    /// (unless coordination is naive).
+    fn followed(&mut self, i: usize, t: f64, eps: f64) -> Option<Setpoint> {
+        let mut pending = std::mem::take(&mut self.to_vehicle[i]);
+        pending.retain(|&(arrival, h, check)| {
+            if arrival > t + eps {
+                return true;
+            }
+            if check.is_some_and(|(id, ri)| self.collided(id, ri)) {
+                self.stats.collisions += 1;
+                self.stats.setpoints_received -= 1;
+                return false;
+            }
+            if self.held[i].is_none_or(|old| old.time <= h.time) {
+                self.held[i] = Some(h);
+            }
+            false
+        });
+        self.to_vehicle[i] = pending;
+        let naive = self.naive;
+        // The leader point goes on from the broadcast's time at
+        // the leader's velocity, turning at its turn rate.
+        self.held[i].map(|h| match h.setpoint {
+            Setpoint::Leader { point, velocity } if !naive => {
+                let speed = velocity.norm();
+                let heading = velocity.y.atan2(velocity.x);
+                let (point, heading) = propagate(point, heading, speed, h.turn, t - h.time);
+                Setpoint::Leader {
+                    point,
+                    velocity: Vec2::new(heading.cos(), heading.sin()) * speed,
+                }
+            }
+            other => other,
+        })
+    }
+}
+
+/// The coordinator's setpoint of vehicle `i` this tick, if it has one.
+fn entry(setpoints: &[(usize, Setpoint)], i: usize) -> Option<Setpoint> {
+    setpoints.iter().find(|s| s.0 == i).map(|s| s.1)
 }
 
 impl Links {

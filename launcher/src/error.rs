@@ -61,6 +61,8 @@ pub enum RunError {
     CutWithoutHosts,
     #[error("the world ended without its figures: {0}")]
     NoMetrics(RunDirError),
+    #[error("survey: {0}")]
+    Survey(String),
     #[error("plots: {0}")]
     Plots(#[from] fleet_plot::PlotError),
     #[error("--cpus {cpus}: cannot run there: {source}")]

@@ -8,7 +8,7 @@ use crate::plan::Plan;
 use crate::report;
 use fleet_common::control::Phase;
 use fleet_common::rundir::{
-    HostsSummary, IpcSummary, Metrics, Placement, RunDir, RunStatus, Summary,
+    FormationRecord, HostsSummary, IpcSummary, Metrics, Placement, RunDir, RunStatus, Summary,
 };
 use fleet_common::scenario::Scenario;
 use fleet_world::metrics::TrueIsocline;
@@ -61,34 +61,50 @@ pub(crate) fn finish_summary(
         },
         None => None,
     };
-    let mut s = Summary {
-        scenario: plan.sc.name.clone(),
-        seed: plan.sc.seed,
-        mode: m.mode,
-        status: m.status,
-        terrain: m.terrain,
-        strategy: plan.sc.tracking.strategy.as_str().to_string(),
-        level: plan.sc.level,
-        formation_radius: plan.sc.formation.radius,
-        ticks: m.ticks,
-        sim_time_s: m.sim_time_s,
-        wall_time_s: wall.unwrap_or(m.wall_time_s),
-        tick_loop_s: m.tick_loop_s,
-        ticks_per_s: None,
-        guard_stops: m.guard_stops,
-        reason: None,
+    let mut s = summary_of(plan, m, wall, ipc, hosts);
+    s.faults = faults
+        .iter()
+        .map(|f| report::fault_record(f, &rows, plan.sc.formation.radius))
+        .collect();
+    judge(&mut s, plan, &rows, ended);
+    if let Err(e) = crate::survey::finish(&plan.sc, &plan.terrain, &plan.out, &rows, &mut s) {
+        match ended {
+            Ended::Ran => return Err(RunError::Survey(e)),
+            _ => tracing::warn!(error = %e, "no survey products of the stopped run"),
+        }
+    }
+    judge_survey(&mut s, ended);
+    // Throughput of the steady tick loop (ticks 1..; start-up, tick 0's
+    // wait for every process to connect and the plots are in wall_time_s).
+    let ticks = s.ticks as f64;
+    s.ticks_per_s = match s.tick_loop_s {
+        Some(l) if l > 0.0 && ticks > 1.0 => Some((ticks - 1.0) / l),
+        _ if s.wall_time_s > 0.0 => Some(ticks / s.wall_time_s),
+        _ => None,
+    };
+    dir.write_summary(&s)?;
+    match (write_plots(plan, faults, &s), ended) {
+        (Err(e), Ended::Ran) => return Err(e),
+        (Err(e), _) => tracing::warn!(error = %e, "no plots of the stopped run"),
+        (Ok(()), _) => {}
+    }
+    Ok(s)
+}
+
+/// The summary of the world's metrics, the plan and the counters, before
+/// the faults and the status are judged.
+fn summary_of(
+    plan: &Plan,
+    m: Metrics,
+    wall: Option<f64>,
+    ipc: Option<IpcSummary>,
+    hosts: Option<HostsSummary>,
+) -> Summary {
+    let wall_time_s = wall.unwrap_or(m.wall_time_s);
+    Summary {
+        wall_time_s,
         provenance: Some(plan.provenance.clone()),
-        tracking: m.tracking,
-        formation: m.formation,
-        smoothness: m.smoothness,
-        vehicles: m.vehicles,
         messages: ipc.as_ref().map(IpcSummary::messages).unwrap_or_default(),
-        faults: faults
-            .iter()
-            .map(|f| report::fault_record(f, &rows, plan.sc.formation.radius))
-            .collect(),
-        final_phase: None,
-        holding_since_s: None,
         ipc,
         hosts,
         placement: Some(Placement {
@@ -97,9 +113,14 @@ pub(crate) fn finish_summary(
             label: placement::describe(plan.cpus.as_deref()),
             probe: plan.probe,
         }),
-    };
-    // How the formation ended: a fleet that fell below three vehicles holds
-    // its centre; say so, and since when.
+        ..Summary::of_metrics(&plan.sc, m)
+    }
+}
+
+/// The run's status and its reason: how the formation ended (a fleet that
+/// fell below three vehicles holds its centre: since when), and how the
+/// fleet's part of the run ended.
+fn judge(s: &mut Summary, plan: &Plan, rows: &[FormationRecord], ended: &Ended) {
     if let Some(last) = rows.last() {
         let phase = Phase::from_u32(last.phase)
             .map(|p| p.as_str())
@@ -127,27 +148,36 @@ pub(crate) fn finish_summary(
                 s.sim_time_s, plan.sc.duration
             ));
         }
-        Ended::Ran if s.tracking.first_contact_s.is_none() && s.holding_since_s.is_none() => {
+        Ended::Ran
+            if plan.sc.survey.is_none()
+                && s.tracking.first_contact_s.is_none()
+                && s.holding_since_s.is_none() =>
+        {
             s.status = RunStatus::NoContact.as_str().into();
-            s.reason = Some(no_contact_reason(&plan.sc, &s, &rows));
+            s.reason = Some(no_contact_reason(&plan.sc, s, rows));
         }
         Ended::Ran => {}
     }
-    // Throughput of the steady tick loop (ticks 1..; start-up, tick 0's
-    // wait for every process to connect and the plots are in wall_time_s).
-    let ticks = s.ticks as f64;
-    s.ticks_per_s = match s.tick_loop_s {
-        Some(l) if l > 0.0 && ticks > 1.0 => Some((ticks - 1.0) / l),
-        _ if s.wall_time_s > 0.0 => Some(ticks / s.wall_time_s),
-        _ => None,
+}
+
+/// A survey that ran to its end is `completed` when it charted its last
+/// level or spent its budget (`survey.ended` says which), and `degraded`
+/// when the run's duration ended it first, the reason saying how far the
+/// ladder got.
+fn judge_survey(s: &mut Summary, ended: &Ended) {
+    let Some(v) = &s.survey else {
+        return;
     };
-    dir.write_summary(&s)?;
-    match (write_plots(plan, faults, &s), ended) {
-        (Err(e), Ended::Ran) => return Err(e),
-        (Err(e), _) => tracing::warn!(error = %e, "no plots of the stopped run"),
-        (Ok(()), _) => {}
+    let how = format!(
+        "the survey charted {} of {} levels over {:.1} km",
+        v.levels_done, v.levels_total, v.path_km
+    );
+    if matches!(ended, Ended::Ran) && v.ended == "duration" {
+        s.status = RunStatus::Degraded.as_str().into();
+        s.reason = Some(format!(
+            "{how}: the run's duration ended it first (a longer --duration may finish it)"
+        ));
     }
-    Ok(s)
 }
 
 /// A vehicle that died unasked is found by the launcher when it next looks
@@ -206,11 +236,7 @@ fn died_when_the_world_saw_it(dir: &RunDir, faults: &[Fault], dt: f64) -> Vec<Fa
 
 /// Why a run that ran to its end never came within the contact distance,
 /// as far as its figures tell: how close it came, and where it stopped.
-pub fn no_contact_reason(
-    sc: &Scenario,
-    s: &Summary,
-    rows: &[fleet_common::rundir::FormationRecord],
-) -> String {
+pub fn no_contact_reason(sc: &Scenario, s: &Summary, rows: &[FormationRecord]) -> String {
     let r = sc.formation.radius;
     let closest = match (s.tracking.closest_distance, s.tracking.closest_at_s) {
         (Some(d), Some(t)) => format!(

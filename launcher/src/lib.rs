@@ -20,6 +20,7 @@ mod progress;
 pub mod report;
 pub mod resolve;
 pub mod supervisor;
+mod survey;
 
 pub use error::{Outcome, RunError};
 pub use execute::execute;

@@ -4,7 +4,7 @@
 
 use clap::builder::NonEmptyStringValueParser;
 use clap::Args;
-use fleet_common::scenario::ScenarioError;
+use fleet_common::scenario::{ScenarioError, Strategy};
 use std::path::PathBuf;
 
 /// Options of a run; each also settable in a scenario file.
@@ -43,19 +43,20 @@ pub struct RunArgs {
     /// Simulated duration, s.
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
-    /// normal-tangent | sigmoid | lookahead | gradient-kf.
-    #[arg(long)]
-    pub strategy: Option<String>,
-    /// on | off: trace the isocline of the interpolant minus its bias
-    /// predicted by a local quadratic fit (any strategy).
-    #[arg(long, value_name = "on|off")]
-    pub bias_correction: Option<String>,
+    /// The tracking strategy.
+    #[arg(long, value_parser = parse_strategy, value_name = "normal-tangent|sigmoid|lookahead|gradient-kf")]
+    pub strategy: Option<Strategy>,
+    /// Trace the isocline of the interpolant minus its bias predicted by a
+    /// local quadratic fit (any strategy).
+    #[arg(long, value_enum)]
+    pub bias_correction: Option<OnOff>,
     /// Adaptive formation radius between MIN and MAX (field units).
     #[arg(long, value_name = "MIN,MAX")]
     pub adaptive_radius: Option<String>,
-    /// lockstep | realtime | reference.
-    #[arg(long, default_value = "lockstep")]
-    pub mode: String,
+    /// The time mode: lockstep (deterministic), realtime (on the wall
+    /// clock) or reference (the in-process loop, no IPC).
+    #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
+    pub mode: Mode,
     /// Realtime speed-up factor.
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
@@ -96,12 +97,12 @@ pub struct RunArgs {
     /// The hosts' network with --hosts: `netns` (a network namespace per
     /// host, veth links to the world's host), `loopback` (one network,
     /// separate iceoryx2 domains) or `auto` (netns where it can be set up).
-    #[arg(long, default_value = "auto", value_name = "auto|netns|loopback", value_parser = NonEmptyStringValueParser::new())]
-    pub net: String,
+    #[arg(long, value_enum, default_value_t = Network::Auto)]
+    pub net: Network,
     /// The link tunnel with --hosts: `isofl` (tools/link-tunnel, upstream's
     /// engine discovering on a timer) or `upstream` (iox2-link-tunnel-zenoh).
-    #[arg(long, default_value = "isofl", value_name = "isofl|upstream", value_parser = NonEmptyStringValueParser::new())]
-    pub link: String,
+    #[arg(long, value_enum, default_value_t = Link::Isofl)]
+    pub link: Link,
     /// Where the fleet's processes run: `auto` (a lockstep fleet of up to
     /// 12 vehicles first times an empty fleet on one core and unpinned, and
     /// takes one core if it is at least 1.1x faster; otherwise unpinned),
@@ -130,6 +131,92 @@ pub struct RunArgs {
         value_name = "never|on-failure[:MAX[/WINDOW]]"
     )]
     pub restart_policy: String,
+}
+
+/// `--mode`.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Mode {
+    /// Deterministic: the world advances when every live vehicle answered.
+    #[default]
+    Lockstep,
+    /// On the wall clock, `--speed` × real time.
+    Realtime,
+    /// The same run in one process, no IPC.
+    Reference,
+}
+
+impl Mode {
+    /// As on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Mode::Lockstep => "lockstep",
+            Mode::Realtime => "realtime",
+            Mode::Reference => "reference",
+        }
+    }
+}
+
+/// `--net`: the hosts' network with `--hosts`.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Network {
+    /// A network namespace per host where it can be set up, else loopback.
+    #[default]
+    Auto,
+    /// A network namespace per host, veth links to the world's host.
+    Netns,
+    /// One network, separate iceoryx2 domains.
+    Loopback,
+}
+
+impl Network {
+    /// As on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Network::Auto => "auto",
+            Network::Netns => "netns",
+            Network::Loopback => "loopback",
+        }
+    }
+}
+
+/// `--link`: which build of the iceoryx2 link over Zenoh each host runs.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Link {
+    /// The fleet's build (tools/link-tunnel): upstream's engine,
+    /// discovering on a timer.
+    #[default]
+    Isofl,
+    /// Upstream's `iox2-link-tunnel-zenoh`, discovering on every wake-up.
+    Upstream,
+}
+
+impl Link {
+    /// As on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Link::Isofl => "isofl",
+            Link::Upstream => "upstream",
+        }
+    }
+}
+
+/// `on` or `off`.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OnOff {
+    On,
+    Off,
+}
+
+impl OnOff {
+    pub fn is_on(self) -> bool {
+        self == OnOff::On
+    }
+}
+
+/// `--strategy`'s value, with the choices in its error.
+fn parse_strategy(s: &str) -> Result<Strategy, String> {
+    Strategy::parse(s)
+        .ok_or_else(|| "expected normal-tangent, sigmoid, lookahead or gradient-kf".to_string())
 }
 
 /// What a user got wrong, in one line.

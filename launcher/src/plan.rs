@@ -3,7 +3,7 @@
 
 use crate::fault::{parse_fault, Fault, FaultKind, Target};
 use crate::hosts::{self, Layout};
-use crate::options::{RunArgs, UsageError};
+use crate::options::{Link, Mode, RunArgs, UsageError};
 use crate::placement::{self, Cpus};
 use crate::report;
 use crate::resolve::{parse_lat_lon, resolve_scenario};
@@ -23,7 +23,7 @@ pub struct Plan {
     pub terrain: Terrain,
     pub faults: Vec<Fault>,
     pub out: PathBuf,
-    pub mode: String,
+    pub mode: Mode,
     pub time_mode: Option<TimeMode>,
     /// `--hosts`: which process runs on which host, and the link tunnel.
     pub layout: Option<Layout>,
@@ -45,12 +45,61 @@ pub struct Plan {
 
 /// Resolves and validates everything; any error is one line for the user.
 pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
-    let (mut sc, _) = resolve_scenario(a)?;
+    let (sc, terrain) = place(a)?;
+    let time_mode = match a.mode {
+        Mode::Reference => None,
+        m => Some(TimeMode::parse(m.as_str(), a.speed).map_err(|e| UsageError(e.to_string()))?),
+    };
+    Fleet::new(&a.fleet).map_err(|e| UsageError(e.to_string()))?;
+    let mut faults = faults(a, &sc)?;
+    faults.sort_by_key(|f| f.tick);
+    // An empty --cpus from a struct literal means the default.
+    let cpus_requested = match a.cpus.as_str() {
+        "" => Cpus::Auto,
+        s => Cpus::parse(s)?,
+    };
+    let cpus = cpus_requested.resolve();
+    let (hang_timeout, restart_policy) = supervision(a)?;
+    let layout = hosts_layout(a, &sc, time_mode, &faults)?;
+    let tunnel = layout.as_ref().map(|_| match a.link {
+        Link::Isofl => hosts::TunnelKind::Fleet,
+        Link::Upstream => hosts::TunnelKind::Upstream,
+    });
+    if time_mode.is_none() {
+        check_reference(a, &faults)?;
+    }
+    let out = match &a.out {
+        Some(o) => o.clone(),
+        None => PathBuf::from("runs").join(format!("{}-{}", sc.name, report::timestamp())),
+    };
+    Ok(Plan {
+        sc,
+        terrain,
+        faults,
+        out,
+        mode: a.mode,
+        time_mode,
+        layout,
+        tunnel,
+        cpus_requested,
+        cpus,
+        probe_reuse_s: placement::reuse_age_s(),
+        probe: None,
+        hang_timeout,
+        restart_policy,
+        provenance: report::provenance(),
+    })
+}
+
+/// The scenario on its terrain: the terrain and the current grids loaded, a
+/// start in degrees put on the terrain's tangent plane (or `auto` found in
+/// water), the level and the start checked against the field.
+fn place(a: &RunArgs) -> Result<(Scenario, Terrain), UsageError> {
+    let mut sc = resolve_scenario(a)?;
     let terrain = load_terrain(&sc.terrain, Path::new("."))
         .map_err(|e| UsageError(format!("terrain: {e}")))?;
     fleet_world::current::load_scenario_grids(&sc, Path::new("."))
         .map_err(|e| UsageError(e.to_string()))?;
-    // A start in degrees is put on the terrain's tangent plane.
     if let Some((s, [lat, lon])) = a
         .start
         .as_deref()
@@ -66,36 +115,35 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
         let (x, y) = plane.to_xy(lat, lon);
         sc.start.centre = [x, y];
     }
+    crate::survey::plan::plan(&mut sc, &terrain)?;
     check_level(&sc, &terrain)?;
     if a.start.as_deref() == Some("auto") {
         sc.start.centre = fleet_world::sim::auto_start(&sc, &terrain)?;
         tracing::info!(centre = ?sc.start.centre, "--start auto");
     }
     check_start(&sc, &terrain)?;
-    let time_mode = match a.mode.as_str() {
-        "reference" => None,
-        m => Some(TimeMode::parse(m, a.speed).map_err(|e| UsageError(e.to_string()))?),
-    };
-    Fleet::new(&a.fleet).map_err(|e| UsageError(e.to_string()))?;
+    Ok((sc, terrain))
+}
+
+/// `--kill`, `--restart`, `--cut` and `--reconnect`, in that order.
+fn faults(a: &RunArgs, sc: &Scenario) -> Result<Vec<Fault>, UsageError> {
+    let kinds = [
+        (&a.kill, FaultKind::Kill),
+        (&a.restart, FaultKind::Restart),
+        (&a.cut, FaultKind::Cut),
+        (&a.reconnect, FaultKind::Reconnect),
+    ];
     let mut faults = Vec::new();
-    for k in &a.kill {
-        faults.push(parse_fault(k, FaultKind::Kill, &sc)?);
+    for (specs, kind) in kinds {
+        for s in specs {
+            faults.push(parse_fault(s, kind, sc)?);
+        }
     }
-    for r in &a.restart {
-        faults.push(parse_fault(r, FaultKind::Restart, &sc)?);
-    }
-    for c in &a.cut {
-        faults.push(parse_fault(c, FaultKind::Cut, &sc)?);
-    }
-    for c in &a.reconnect {
-        faults.push(parse_fault(c, FaultKind::Reconnect, &sc)?);
-    }
-    // An empty --cpus from a struct literal means the default.
-    let cpus_requested = match a.cpus.as_str() {
-        "" => Cpus::Auto,
-        s => Cpus::parse(s)?,
-    };
-    let cpus = cpus_requested.resolve();
+    Ok(faults)
+}
+
+/// `--hang-timeout` and `--restart-policy`.
+fn supervision(a: &RunArgs) -> Result<(Duration, RestartPolicy), UsageError> {
     // Zero (a struct literal's default) means the default.
     let hang_s = match a.hang_timeout {
         0.0 => crate::supervisor::policy::DEFAULT_HANG_TIMEOUT_S,
@@ -113,86 +161,68 @@ pub fn plan(a: &RunArgs) -> Result<Plan, UsageError> {
         "" => RestartPolicy::Never,
         p => RestartPolicy::parse(p)?,
     };
-    let layout = match &a.hosts {
-        None => None,
-        Some(spec) => Some(Layout::parse(spec, sc.vehicles)?),
-    };
-    let tunnel = match &layout {
-        Some(_) => Some(hosts::TunnelKind::parse(&a.link)?),
-        None => None,
-    };
-    if let Some(l) = &layout {
-        if !matches!(a.net.as_str(), "auto" | "netns" | "loopback") {
-            return Err(UsageError(format!(
-                "--net {}: expected auto, netns or loopback",
-                a.net
-            )));
-        }
-        if time_mode.is_some_and(|t| matches!(t, TimeMode::Lockstep)) || time_mode.is_none() {
-            return Err(UsageError(
-                "--hosts runs the fleet in realtime mode only (add --mode realtime): across hosts a lockstep tick would wait out every link hiccup".into(),
-            ));
-        }
-        if a.record {
-            return Err(UsageError(
-                "--record with --hosts is not supported: the recording and its replay assume one host's arrival order".into(),
-            ));
-        }
-        for f in faults
+    Ok((Duration::from_secs_f64(hang_s), restart_policy))
+}
+
+/// `--hosts`: which process runs on which host, in realtime only, without
+/// `--record`; a cut or a reconnect needs it and must not aim at the
+/// world's host.
+fn hosts_layout(
+    a: &RunArgs,
+    sc: &Scenario,
+    time_mode: Option<TimeMode>,
+    faults: &[Fault],
+) -> Result<Option<Layout>, UsageError> {
+    let cuts = || {
+        faults
             .iter()
             .filter(|f| matches!(f.kind, FaultKind::Cut | FaultKind::Reconnect))
-        {
-            if l.host_of(f.target) == 0 {
-                return Err(UsageError(format!(
-                    "--{} {}: it runs on the world's host, the hub of the link; cut another host",
-                    f.kind.as_str(),
-                    f.target.label()
-                )));
-            }
+    };
+    let Some(spec) = &a.hosts else {
+        if cuts().next().is_some() {
+            return Err(UsageError(
+                "--cut and --reconnect cut a host's link: they need --hosts".into(),
+            ));
         }
-    } else if faults
-        .iter()
-        .any(|f| matches!(f.kind, FaultKind::Cut | FaultKind::Reconnect))
-    {
+        return Ok(None);
+    };
+    let l = Layout::parse(spec, sc.vehicles)?;
+    if !matches!(time_mode, Some(TimeMode::Realtime { .. })) {
         return Err(UsageError(
-            "--cut and --reconnect cut a host's link: they need --hosts".into(),
+            "--hosts runs the fleet in realtime mode only (add --mode realtime): across hosts a lockstep tick would wait out every link hiccup".into(),
         ));
     }
-    faults.sort_by_key(|f| f.tick);
-    if time_mode.is_none()
-        && faults
-            .iter()
-            .any(|f| f.kind == FaultKind::Restart || !matches!(f.target, Target::Vehicle(_)))
+    if a.record {
+        return Err(UsageError(
+            "--record with --hosts is not supported: the recording and its replay assume one host's arrival order".into(),
+        ));
+    }
+    if let Some(f) = cuts().find(|f| l.host_of(f.target) == 0) {
+        return Err(UsageError(format!(
+            "--{} {}: it runs on the world's host, the hub of the link; cut another host",
+            f.kind.as_str(),
+            f.target.label()
+        )));
+    }
+    Ok(Some(l))
+}
+
+/// The reference loop simulates vehicle kills only, and has no bus to
+/// record.
+fn check_reference(a: &RunArgs, faults: &[Fault]) -> Result<(), UsageError> {
+    if faults
+        .iter()
+        .any(|f| f.kind == FaultKind::Restart || !matches!(f.target, Target::Vehicle(_)))
     {
         return Err(UsageError(
             "--mode reference simulates vehicle kills only (no processes to restart or kill)"
                 .into(),
         ));
     }
-    if time_mode.is_none() && a.record {
+    if a.record {
         return Err(UsageError(
             "--record records the fleet's bus: use --mode lockstep or realtime".into(),
         ));
     }
-    let out = match &a.out {
-        Some(o) => o.clone(),
-        None => PathBuf::from("runs").join(format!("{}-{}", sc.name, report::timestamp())),
-    };
-    Ok(Plan {
-        sc,
-        terrain,
-        faults,
-        out,
-        mode: a.mode.clone(),
-        time_mode,
-        layout,
-        tunnel,
-        cpus_requested,
-        cpus,
-        probe_reuse_s: placement::reuse_age_s(),
-        probe: None,
-        hang_timeout: Duration::from_secs_f64(hang_s),
-        restart_policy,
-        provenance: report::provenance(),
-    })
+    Ok(())
 }

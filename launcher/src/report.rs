@@ -110,34 +110,42 @@ pub fn fault_record(f: &Fault, rows: &[Row], r_p: f64) -> FaultRecord {
 
 /// The short result table printed after a run.
 pub fn print_table(s: &Summary, dir: &Path) {
-    let r = s.formation_radius;
-    let t = &s.tracking;
-    let f = |v: Option<f64>| v.map(|x| format!("{x:.2}")).unwrap_or_else(|| "—".into());
-    let pct = |v: Option<f64>| {
-        v.map(|x| format!("{:.2} %", 100.0 * x / r))
-            .unwrap_or_else(|| "—".into())
-    };
     println!();
     println!(
         "  {} ({}, {} mode, strategy {})",
         s.scenario, s.terrain, s.mode, s.strategy
     );
     println!("  ───────────────────────────────────────────────");
-    println!(
-        "  distance to isocline   RMS {:>8}  ({})",
-        f(t.rms_distance),
-        pct(t.rms_distance)
-    );
-    println!(
-        "                         p95 {:>8}  ({})",
-        f(t.p95_distance),
-        pct(t.p95_distance)
-    );
-    println!(
-        "                         max {:>8}  ({})",
-        f(t.max_distance),
-        pct(t.max_distance)
-    );
+    print_tracking(s);
+    print_fleet(s);
+    print_status(s);
+    print_run(s);
+    println!();
+    println!("Results: {}", dir.display());
+}
+
+/// A figure with two decimals, `—` where it does not exist.
+fn two(v: Option<f64>) -> String {
+    v.map(|x| format!("{x:.2}")).unwrap_or_else(|| "—".into())
+}
+
+/// A distance as a percentage of the formation radius `r`.
+fn of_radius(v: Option<f64>, r: f64) -> String {
+    v.map(|x| format!("{:.2} %", 100.0 * x / r))
+        .unwrap_or_else(|| "—".into())
+}
+
+/// How close the centre stayed to the isocline, and how much of it the
+/// fleet covered.
+fn print_tracking(s: &Summary) {
+    let (r, t) = (s.formation_radius, &s.tracking);
+    for (label, v) in [
+        ("  distance to isocline   RMS", t.rms_distance),
+        ("                         p95", t.p95_distance),
+        ("                         max", t.max_distance),
+    ] {
+        println!("{label} {:>8}  ({})", two(v), of_radius(v, r));
+    }
     let coverage = t
         .coverage
         .map(|c| format!("{:.1} %", 100.0 * c))
@@ -156,9 +164,13 @@ pub fn print_table(s: &Summary, dir: &Path) {
     }
     println!(
         "  first contact / loop        {:>8} s / {} s",
-        f(t.first_contact_s),
-        f(t.loop_time_s)
+        two(t.first_contact_s),
+        two(t.loop_time_s)
     );
+}
+
+/// The formation, the vehicles, the bus and the faults.
+fn print_fleet(s: &Summary) {
     println!(
         "  formation radius error RMS  {:>8}",
         s.formation
@@ -187,28 +199,37 @@ pub fn print_table(s: &Summary, dir: &Path) {
             "  fault {} {} at {} s: detected {} s, re-formed {} s",
             fault.kind,
             fault.target,
-            f(Some(fault.at_s)),
-            f(fault.detected_s),
-            f(fault.reformed_s)
+            two(Some(fault.at_s)),
+            two(fault.detected_s),
+            two(fault.reformed_s)
         );
     }
+}
+
+/// The status where it is not plain success, with the closest approach.
+fn print_status(s: &Summary) {
+    use fleet_common::rundir::RunStatus;
     if !matches!(
-        fleet_common::rundir::RunStatus::parse(&s.status),
-        Some(fleet_common::rundir::RunStatus::Completed | fleet_common::rundir::RunStatus::Holding)
+        RunStatus::parse(&s.status),
+        Some(RunStatus::Completed | RunStatus::Holding)
     ) {
         println!("  status                      {}", s.status);
         if let Some(d) = s.tracking.closest_distance {
             println!(
                 "  closest approach            {:>8}  ({}) at {} s",
-                f(Some(d)),
-                pct(Some(d)),
-                f(s.tracking.closest_at_s)
+                two(Some(d)),
+                of_radius(Some(d), s.formation_radius),
+                two(s.tracking.closest_at_s)
             );
         }
     }
     if let Some(since) = s.holding_since_s {
         println!("  status                      holding since {since:.2} s: fewer than three vehicles left");
     }
+}
+
+/// Where the processes ran, and how fast.
+fn print_run(s: &Summary) {
     if let Some(p) = &s.placement {
         let reused = match p.probe.and_then(|x| x.reused_after_s) {
             Some(age) => format!(", its measurement of {age:.0} s ago"),
@@ -229,8 +250,6 @@ pub fn print_table(s: &Summary, dir: &Path) {
         "  {} ticks in {:.2} s wall (tick loop {rate} ticks/s)",
         s.ticks, s.wall_time_s,
     );
-    println!();
-    println!("Results: {}", dir.display());
 }
 
 /// Position of vehicle `id` at time `t` from `vehicles.csv` (the last row

@@ -2,7 +2,7 @@
 //! scenario file or built-in name, `--set`, then the other options.
 
 use crate::options::{RunArgs, UsageError};
-use fleet_common::scenario::{Scenario, Strategy, TerrainKind, BUILTIN_NAMES};
+use fleet_common::scenario::{Scenario, ScenarioError, TerrainKind, BUILTIN_NAMES};
 use std::path::{Path, PathBuf};
 
 /// Parses `--adaptive-radius MIN,MAX` (0 < MIN ≤ MAX, finite); the
@@ -19,8 +19,6 @@ pub fn parse_adaptive_radius(r: &str) -> Result<[f64; 2], UsageError> {
     }
 }
 
-/// Loads `--scenario` (a file if it exists or ends in `.toml`, else a
-/// built-in name) and applies the command-line overrides; validates.
 /// `LAT,LON` in degrees: each part a number with a hemisphere letter
 /// (`49.25N`, `123.6W`) or a degree sign (`-123.6°`); with `plain`, bare
 /// numbers too. `None` if `s` is not that.
@@ -50,8 +48,38 @@ pub fn parse_lat_lon(s: &str, plain: bool) -> Option<[f64; 2]> {
     ((-90.0..=90.0).contains(&lat) && (-180.0..=360.0).contains(&lon)).then_some([lat, lon])
 }
 
-pub fn resolve_scenario(a: &RunArgs) -> Result<(Scenario, PathBuf), UsageError> {
-    let (mut sc, base) = match a.scenario.as_deref() {
+/// The run's scenario: `--scenario` (a file if it exists or ends in
+/// `.toml`, else a built-in name; your own `--terrain` without one gets the
+/// method's defaults), then every `--set`, then the other options;
+/// validated.
+pub fn resolve_scenario(a: &RunArgs) -> Result<Scenario, UsageError> {
+    let (mut sc, base) = base_scenario(a)?;
+    apply_set(&mut sc, &a.set)?;
+    apply_options(&mut sc, a)?;
+    if let Some(t) = &a.terrain {
+        sc.terrain.kind = TerrainKind::Grid;
+        sc.terrain.file = Some(t.to_string_lossy().to_string());
+    }
+    // Terrain paths become absolute so every process finds the file: a
+    // scenario file's relative to its folder, `--terrain`'s to the
+    // working directory.
+    sc.resolve_current_files(&base);
+    let base_for_file = match a.terrain.is_some() {
+        true => PathBuf::from("."),
+        false => base,
+    };
+    if let Some(f) = &sc.terrain.file {
+        sc.terrain.file = Some(fleet_common::scenario::resolve_file(f, &base_for_file));
+    }
+    sc.validate()?;
+    Ok(sc)
+}
+
+/// The scenario `--scenario` names, and the folder its relative paths are
+/// relative to.
+fn base_scenario(a: &RunArgs) -> Result<(Scenario, PathBuf), UsageError> {
+    let here = PathBuf::from(".");
+    match a.scenario.as_deref() {
         // Your own terrain: the method's defaults (unit-free control, bias
         // correction), not the paper's reproduction of its figure 5(a).
         None if a.terrain.is_some() => {
@@ -61,18 +89,13 @@ pub fn resolve_scenario(a: &RunArgs) -> Result<(Scenario, PathBuf), UsageError> 
                 .and_then(Path::file_stem)
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "terrain".into());
-            (
-                Scenario {
-                    name,
-                    ..Scenario::default()
-                },
-                PathBuf::from("."),
-            )
+            let sc = Scenario {
+                name,
+                ..Scenario::default()
+            };
+            Ok((sc, here))
         }
-        None => (
-            Scenario::builtin("paper-fig5a").expect("built-in"),
-            PathBuf::from("."),
-        ),
+        None => Ok((Scenario::builtin("paper-fig5a").expect("built-in"), here)),
         Some(s) if s.ends_with(".toml") || Path::new(s).is_file() => {
             let text = std::fs::read_to_string(s)
                 .map_err(|e| UsageError(format!("scenario file {s}: {e}")))?;
@@ -82,22 +105,26 @@ pub fn resolve_scenario(a: &RunArgs) -> Result<(Scenario, PathBuf), UsageError> 
                 .parent()
                 .map(Path::to_path_buf)
                 .unwrap_or_default();
-            (sc, base)
+            Ok((sc, base))
         }
-        Some(name) => (
-            Scenario::builtin(name).ok_or_else(|| {
+        Some(name) => {
+            let sc = Scenario::builtin(name).ok_or_else(|| {
                 UsageError(format!(
                     "--scenario {name}: no such file, and not a built-in scenario ({})",
                     BUILTIN_NAMES.join(", ")
                 ))
-            })?,
-            PathBuf::from("."),
-        ),
-    };
-    // Every pair is set, then the scenario validated once: pairs that are
-    // only valid together pass in any order.
-    let mut pairs = Vec::with_capacity(a.set.len());
-    for kv in &a.set {
+            })?;
+            Ok((sc, here))
+        }
+    }
+}
+
+/// Every `--set KEY=VALUE`, set and then validated once: pairs that are
+/// only valid together pass in any order. The error names the pair as the
+/// user wrote it.
+fn apply_set(sc: &mut Scenario, set: &[String]) -> Result<(), UsageError> {
+    let mut pairs = Vec::with_capacity(set.len());
+    for kv in set {
         let Some((key, value)) = kv.split_once('=') else {
             return Err(UsageError(format!(
                 "--set {kv}: expected KEY=VALUE, e.g. --set tracking.beta1=0.5"
@@ -108,22 +135,27 @@ pub fn resolve_scenario(a: &RunArgs) -> Result<(Scenario, PathBuf), UsageError> 
             .map_err(|e| UsageError(format!("--set {kv}: {e}")))?;
         pairs.push((key.to_string(), value));
     }
-    if !pairs.is_empty() {
-        sc = sc.with_values(&pairs).map_err(|e| {
-            // The pair the error names, as the user wrote it.
-            let named = match &e {
-                fleet_common::scenario::ScenarioError::Invalid { key, .. } => a
-                    .set
-                    .iter()
-                    .find(|kv| kv.split('=').next().map(str::trim) == Some(key)),
-                _ => None,
-            };
-            match named {
-                Some(kv) => UsageError(format!("--set {kv}: {e}")),
-                None => UsageError(format!("--set: {e}")),
-            }
-        })?;
+    if pairs.is_empty() {
+        return Ok(());
     }
+    *sc = sc.with_values(&pairs).map_err(|e| {
+        let named = match &e {
+            ScenarioError::Invalid { key, .. } => set
+                .iter()
+                .find(|kv| kv.split('=').next().map(str::trim) == Some(key)),
+            _ => None,
+        };
+        match named {
+            Some(kv) => UsageError(format!("--set {kv}: {e}")),
+            None => UsageError(format!("--set: {e}")),
+        }
+    })?;
+    Ok(())
+}
+
+/// The options that set scenario keys directly (`--vehicles`, `--level`,
+/// ..., `--start X,Y`).
+fn apply_options(sc: &mut Scenario, a: &RunArgs) -> Result<(), UsageError> {
     if let Some(n) = a.vehicles {
         sc.vehicles = n;
     }
@@ -136,23 +168,11 @@ pub fn resolve_scenario(a: &RunArgs) -> Result<(Scenario, PathBuf), UsageError> 
     if let Some(s) = a.seed {
         sc.seed = s;
     }
-    if let Some(s) = &a.strategy {
-        sc.tracking.strategy = Strategy::parse(s).ok_or_else(|| {
-            UsageError(format!(
-                "--strategy {s}: expected normal-tangent, sigmoid, lookahead or gradient-kf"
-            ))
-        })?;
+    if let Some(s) = a.strategy {
+        sc.tracking.strategy = s;
     }
-    if let Some(b) = &a.bias_correction {
-        sc.tracking.bias_correction = match b.as_str() {
-            "on" => true,
-            "off" => false,
-            _ => {
-                return Err(UsageError(format!(
-                    "--bias-correction {b}: expected on or off"
-                )))
-            }
-        };
+    if let Some(b) = a.bias_correction {
+        sc.tracking.bias_correction = b.is_on();
     }
     if let Some(r) = &a.adaptive_radius {
         sc.formation.adaptive_radius = Some(parse_adaptive_radius(r)?);
@@ -165,13 +185,13 @@ pub fn resolve_scenario(a: &RunArgs) -> Result<(Scenario, PathBuf), UsageError> 
         })?;
         sc.terrain.origin = Some(ll);
     }
+    // `auto` and `LAT,LON` are placed on the terrain by the plan.
     if let Some(s) = a
         .start
         .as_ref()
         .filter(|s| *s != "auto" && parse_lat_lon(s, false).is_none())
     {
-        let xy: Vec<&str> = s.split(',').collect();
-        let parsed: Vec<Option<f64>> = xy.iter().map(|v| v.trim().parse::<f64>().ok()).collect();
+        let parsed: Vec<Option<f64>> = s.split(',').map(|v| v.trim().parse::<f64>().ok()).collect();
         match parsed.as_slice() {
             [Some(x), Some(y)] if x.is_finite() && y.is_finite() => sc.start.centre = [*x, *y],
             _ => {
@@ -181,20 +201,5 @@ pub fn resolve_scenario(a: &RunArgs) -> Result<(Scenario, PathBuf), UsageError> 
             }
         }
     }
-    if let Some(t) = &a.terrain {
-        sc.terrain.kind = TerrainKind::Grid;
-        sc.terrain.file = Some(t.to_string_lossy().to_string());
-    }
-    // Terrain paths become absolute so every process finds the file.
-    sc.resolve_current_files(&base);
-    let base_for_file = if a.terrain.is_some() {
-        PathBuf::from(".")
-    } else {
-        base
-    };
-    if let Some(f) = &sc.terrain.file {
-        sc.terrain.file = Some(fleet_common::scenario::resolve_file(f, &base_for_file));
-    }
-    sc.validate()?;
-    Ok((sc, PathBuf::from(".")))
+    Ok(())
 }

@@ -12,9 +12,11 @@
 //! with the embedded DejaVu Sans (`plot/assets/`), so it needs no system
 //! font or library.
 
+pub mod charts;
 mod data;
 mod map;
 mod raster;
+pub mod survey;
 mod tracking;
 
 use fleet_common::rundir::log_write;

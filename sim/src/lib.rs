@@ -13,9 +13,10 @@
 
 use fleet_common::control::Setpoint;
 use fleet_common::geom::v2;
-use fleet_common::rundir::{Metrics, RunDirError};
+use fleet_common::rundir::{Metrics, RunDirError, SurveyColumns};
 use fleet_common::scenario::Scenario;
 use fleet_coordinator::links::{Links, Truth};
+use fleet_coordinator::mission::Ended;
 use fleet_coordinator::{Coordinator, Report, Status};
 use fleet_vehicle::Onboard;
 use fleet_world::dynamics::Limits;
@@ -185,7 +186,18 @@ impl RefSim {
 
 /// The formation row of the run directory from a coordinator status and
 /// this tick's true `rows`.
-pub fn formation_row(status: &Status, rows: &[VehicleRow]) -> FormationRow {
+pub fn formation_row(sc: &Scenario, status: &Status, rows: &[VehicleRow]) -> FormationRow {
+    let survey = sc.survey.is_some().then(|| SurveyColumns {
+        level: status.level,
+        state: match status.survey.map(|p| p.ended) {
+            None => 0,
+            Some(None) => 1,
+            Some(Some(Ended::AllLevels)) => 2,
+            Some(Some(Ended::Budget)) => 3,
+        },
+        levels_done: status.survey.map_or(0, |p| p.levels_done as u32),
+        path: status.survey.map_or(0.0, |p| p.path),
+    });
     FormationRow {
         centroid: status.centroid,
         desired_centre: status.desired_centre,
@@ -195,6 +207,7 @@ pub fn formation_row(status: &Status, rows: &[VehicleRow]) -> FormationRow {
         radius_error: status.error.radius_rms_rel,
         angle_error: status.error.angle_rms,
         joining: status.joining.len(),
+        survey,
     }
     .on_truth(rows, status.active.iter().copied(), status.radius)
 }
@@ -275,10 +288,14 @@ pub fn run_reference_to(
             }
         }
         let status = sim.control();
-        let d = rec.tick(tick, &sim.rows, &formation_row(&status, &sim.rows))?;
+        let d = rec.tick(tick, &sim.rows, &formation_row(sc, &status, &sim.rows))?;
         sim.advance();
         if !watch(tick, &status, d) {
             return Ok(None);
+        }
+        // A survey that ended stops the run at its tick, as the world does.
+        if status.survey.is_some_and(|p| p.ended.is_some()) {
+            break;
         }
     }
     let info = RunInfo {

@@ -115,22 +115,6 @@ pub fn args(list: &[&str]) -> Vec<String> {
     list.iter().map(|s| s.to_string()).collect()
 }
 
-/// The launcher's arguments for a quiet run of scenario file `file` in
-/// `mode`, as fleet `fleet`, into run directory `out`.
-pub fn run_args(file: &Path, mode: &str, fleet: &str, out: &Path) -> Vec<String> {
-    args(&[
-        "--scenario",
-        &file.to_string_lossy(),
-        "--mode",
-        mode,
-        "--quiet",
-        "--fleet",
-        fleet,
-        "--out",
-        &out.to_string_lossy(),
-    ])
-}
-
 /// Asserts the fleet left no node and no shared-memory file.
 pub fn assert_nothing_left(fleet: &str) {
     let f = Fleet::new(fleet).expect("fleet name");
@@ -202,37 +186,23 @@ fn observe_tick(f: &Fleet, tick: u64, deadline: Duration) -> bool {
     false
 }
 
-/// Starts `exe args...` (a launcher of the fleet `fleet`) in the
-/// background, its output discarded, and waits until the fleet has
-/// reached `tick`, for tests that then signal or kill it themselves. Past
-/// `deadline` the launcher gets SIGTERM (it stops its fleet) and the test
-/// fails.
-pub fn start_until_tick(
-    exe: &str,
-    args: &[String],
-    fleet: &str,
-    tick: u64,
-    deadline: Duration,
-) -> std::process::Child {
-    start_until_tick_on(exe, args, fleet, None, tick, deadline)
-}
-
-/// [`start_until_tick`] watching the domain of host `host`.
-pub fn start_until_tick_on(
-    exe: &str,
-    args: &[String],
+/// Starts `cmd` (a launcher of the fleet `fleet`) in the background, its
+/// output discarded, and waits until the fleet, seen from the domain of
+/// `host` (None: the fleet's own), has reached `tick`. Past `deadline` the
+/// launcher gets SIGTERM (it stops its fleet) and the test fails.
+fn start_cmd_until_tick(
+    mut cmd: Command,
     fleet: &str,
     host: Option<&str>,
     tick: u64,
     deadline: Duration,
 ) -> std::process::Child {
-    let mut child = Command::new(exe)
-        .args(args)
+    let mut child = cmd
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
-        .unwrap_or_else(|e| panic!("cannot start {exe}: {e}"));
+        .unwrap_or_else(|e| panic!("cannot start {:?}: {e}", cmd.get_program()));
     if !wait_for_tick_on(fleet, host, tick, deadline) {
         // SAFETY: signalling a child we started.
         unsafe {
@@ -389,10 +359,15 @@ pub fn assert_always_in_water(dir: &Path, tag: &str) -> u64 {
 /// past which the watchdog stops it and the test fails. `run` checks that
 /// the fleet left no node and no shared-memory file behind.
 ///
-/// ```ignore
+/// The command line is the arguments given, in order, then `--quiet`,
+/// `--fleet NAME` and `--out DIR` (each when it applies).
+///
+/// ```text
 /// let r = Launch::new("kill").scenario("paper-fig5a").args(&["--kill", "2@30"]).run();
 /// assert!(r.status.success(), "{}", r.stderr);
 /// let s = r.summary();
+/// // A subcommand: exactly these words, and what is asked for.
+/// let r = Launch::bare(&["sweep", spec]).out(&dir).quiet().run();
 /// ```
 #[derive(Debug)]
 pub struct Launch {
@@ -404,6 +379,8 @@ pub struct Launch {
     deadline: Duration,
     quiet: bool,
     fleet_arg: bool,
+    out_arg: bool,
+    check_left: bool,
 }
 
 /// A finished [`Launch`]: how it ended, what it printed, where its run
@@ -414,9 +391,10 @@ pub struct Ran {
     pub stdout: String,
     pub stderr: String,
     pub wall: Duration,
-    /// The run directory (`--out`).
+    /// The run directory (`--out`); empty for a [`Launch::bare`] run
+    /// without one.
     pub out: PathBuf,
-    /// The fleet name it ran under.
+    /// The fleet name it ran under (empty for a bare run without one).
     pub fleet: String,
     _scratch: Option<crate::scratch::Scratch>,
 }
@@ -437,7 +415,31 @@ impl Launch {
             deadline: Self::DEADLINE,
             quiet: true,
             fleet_arg: true,
+            out_arg: true,
+            check_left: true,
         }
+    }
+
+    /// The launcher with exactly `args` and nothing added (no `--quiet`,
+    /// `--fleet` or `--out` unless [`quiet`](Self::quiet),
+    /// [`fleet`](Self::fleet) or [`out`](Self::out) ask for them), no
+    /// scratch folder: for subcommands (`sweep`, `compare`,
+    /// `export-mcap`, `bench-skeleton`) and command lines without a run
+    /// directory.
+    pub fn bare(args: &[&str]) -> Launch {
+        Launch {
+            fleet: String::new(),
+            out: PathBuf::new(),
+            scratch: None,
+            args: Vec::new(),
+            env: Vec::new(),
+            deadline: Self::DEADLINE,
+            quiet: false,
+            fleet_arg: false,
+            out_arg: false,
+            check_left: true,
+        }
+        .args(args)
     }
 
     /// `--scenario NAME|FILE`.
@@ -463,15 +465,19 @@ impl Launch {
         self
     }
 
-    /// The run directory, instead of the scratch folder's `run`.
+    /// The run directory, instead of the scratch folder's `run`, as
+    /// `--out DIR` (a bare command line gets it too).
     pub fn out(mut self, dir: &Path) -> Launch {
         self.out = dir.to_path_buf();
+        self.out_arg = true;
         self
     }
 
-    /// The fleet name, instead of the tag's.
+    /// The fleet name, instead of the tag's, as `--fleet NAME` (a bare
+    /// command line gets it too; `no_fleet_arg` after this leaves it off).
     pub fn fleet(mut self, name: &str) -> Launch {
         self.fleet = name.to_string();
+        self.fleet_arg = true;
         self
     }
 
@@ -500,6 +506,22 @@ impl Launch {
         self
     }
 
+    /// With `--quiet` (for a [`bare`](Self::bare) command line; a
+    /// [`new`](Self::new) one has it already).
+    pub fn quiet(mut self) -> Launch {
+        self.quiet = true;
+        self
+    }
+
+    /// `run` does not check that nothing of the fleet is left: for a run
+    /// while another process of its fleet name lives on (a fleet already
+    /// running under it, a rogue publisher), which the test checks itself
+    /// once that is gone.
+    pub fn no_leftover_check(mut self) -> Launch {
+        self.check_left = false;
+        self
+    }
+
     /// The fleet name this run uses.
     pub fn fleet_name(&self) -> &str {
         &self.fleet
@@ -519,8 +541,20 @@ impl Launch {
         if self.fleet_arg {
             a.extend(["--fleet".to_string(), self.fleet.clone()]);
         }
-        a.extend(["--out".to_string(), self.out.to_string_lossy().into_owned()]);
+        if self.out_arg {
+            a.extend(["--out".to_string(), self.out.to_string_lossy().into_owned()]);
+        }
         a
+    }
+
+    /// The launcher with this command line and environment, for a test
+    /// that starts it its own way (its stdio, its process group). Keep
+    /// the `Launch` alive while it runs: its scratch folder goes with it.
+    pub fn command(&self) -> Command {
+        let mut cmd = Command::new(fleet_exe());
+        cmd.args(self.command_line())
+            .envs(self.env.iter().map(|(k, v)| (k, v)));
+        cmd
     }
 
     /// Runs it to the end (or the deadline) and checks that nothing of the
@@ -533,7 +567,7 @@ impl Launch {
             .map(|(k, v)| (k.as_str(), v.as_str()))
             .collect();
         let f = run_launcher_with(fleet_exe(), &a, &env, self.deadline);
-        if self.fleet_arg {
+        if self.fleet_arg && self.check_left {
             assert_nothing_left(&self.fleet);
         }
         Ran {
@@ -549,9 +583,16 @@ impl Launch {
 
     /// Starts it in the background (output discarded) and returns once the
     /// fleet has reached `tick`, for a test that then signals or kills it.
+    /// Past the deadline the launcher gets SIGTERM and the test fails.
     pub fn start_until_tick(self, tick: u64) -> (std::process::Child, Ran) {
-        let a = self.command_line();
-        let child = start_until_tick(fleet_exe(), &a, &self.fleet, tick, self.deadline);
+        self.start_until_tick_on(None, tick)
+    }
+
+    /// [`start_until_tick`](Self::start_until_tick) watching the domain of
+    /// host `host` of a fleet across hosts (the coordinator's status
+    /// reaches the world's host, `h0`).
+    pub fn start_until_tick_on(self, host: Option<&str>, tick: u64) -> (std::process::Child, Ran) {
+        let child = start_cmd_until_tick(self.command(), &self.fleet, host, tick, self.deadline);
         let ran = Ran {
             status: ExitStatus::default(),
             stdout: String::new(),

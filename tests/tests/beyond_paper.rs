@@ -8,10 +8,10 @@ use fleet_campaign::compare::{self, CompareArgs};
 use fleet_common::rundir::{Metrics, Summary};
 use fleet_common::scenario::{Scenario, Strategy};
 use fleet_coordinator::Status;
-use fleet_launcher::options::RunArgs;
+use fleet_launcher::options::{OnOff, RunArgs};
 use fleet_launcher::resolve::resolve_scenario;
 use fleet_sim::run_reference;
-use fleet_tests::harness::{args, fleet_name, run_launcher, summary};
+use fleet_tests::harness::Launch;
 use fleet_tests::scratch::Scratch;
 use fleet_world::terrain::load_terrain;
 use std::path::{Path, PathBuf};
@@ -228,27 +228,22 @@ fn gradient_kf_completes_every_scenario() {
 /// in the reference loop: the same vehicles.csv; returns the lockstep
 /// run's summary and its scenario.toml.
 fn fleet_equals_reference(tag: &str, extra: &[&str]) -> (Summary, String) {
-    let exe = fleet_tests::harness::fleet_exe();
-    let dir = Scratch::new(tag);
-    let ipc = dir.join("lockstep");
-    let reference = dir.join("reference");
-    let mut common = args(&["--scenario", "paper-fig5a", "--duration", "25", "--quiet"]);
-    common.extend(args(extra));
-    let fleet = fleet_name(tag);
-    let mut a = common.clone();
-    a.extend(args(&["--fleet", &fleet, "--out", ipc.to_str().unwrap()]));
-    let f = run_launcher(exe, &a, Duration::from_secs(300));
+    let common = |launch: Launch| {
+        launch
+            .scenario("paper-fig5a")
+            .args(&["--duration", "25"])
+            .args(extra)
+    };
+    let f = common(Launch::new(tag)).run();
     assert!(f.status.success(), "{}\n{}", f.status, f.stderr);
-    let mut b = common;
-    b.extend(args(&[
-        "--mode",
-        "reference",
-        "--out",
-        reference.to_str().unwrap(),
-    ]));
-    let g = run_launcher(exe, &b, Duration::from_secs(120));
+    let g = common(Launch::new(&format!("{tag}-reference")))
+        .mode("reference")
+        .no_fleet_arg()
+        .deadline(Duration::from_secs(120))
+        .run();
     assert!(g.status.success(), "{}\n{}", g.status, g.stderr);
-    let s = summary(&ipc);
+    let (ipc, reference) = (&f.out, &g.out);
+    let s = f.summary();
     assert_eq!(s.mode, "lockstep");
     assert!(s.tracking.first_contact_s.is_some());
     assert!(
@@ -290,28 +285,21 @@ fn bias_correction_and_adaptive_radius_run_in_the_fleet() {
 #[test]
 fn options_parse_and_bad_values_name_the_option() {
     let a = RunArgs {
-        strategy: Some("gradient-kf".into()),
-        bias_correction: Some("off".into()),
+        strategy: Some(Strategy::GradientKf),
+        bias_correction: Some(OnOff::Off),
         adaptive_radius: Some("40,150".into()),
         ..Default::default()
     };
-    let (sc, _) = resolve_scenario(&a).unwrap();
+    let sc = resolve_scenario(&a).unwrap();
     assert_eq!(sc.tracking.strategy, Strategy::GradientKf);
     assert!(!sc.tracking.bias_correction);
     assert_eq!(sc.formation.adaptive_radius, Some([40.0, 150.0]));
     let on = RunArgs {
-        bias_correction: Some("on".into()),
+        bias_correction: Some(OnOff::On),
         ..Default::default()
     };
-    assert!(resolve_scenario(&on).unwrap().0.tracking.bias_correction);
+    assert!(resolve_scenario(&on).unwrap().tracking.bias_correction);
     for (a, opt) in [
-        (
-            RunArgs {
-                bias_correction: Some("yes".into()),
-                ..Default::default()
-            },
-            "--bias-correction",
-        ),
         (
             RunArgs {
                 adaptive_radius: Some("150".into()),
@@ -340,16 +328,20 @@ fn options_parse_and_bad_values_name_the_option() {
             },
             "formation.adaptive_radius",
         ),
-        (
-            RunArgs {
-                strategy: Some("gradient".into()),
-                ..Default::default()
-            },
-            "--strategy",
-        ),
     ] {
         let e = resolve_scenario(&a).unwrap_err().to_string();
         assert!(e.contains(opt), "{e}");
+    }
+    // Values outside a fixed set are refused by the command line itself:
+    // one line naming the option and the value, exit 2, nothing started.
+    for (opt, value) in [("--bias-correction", "yes"), ("--strategy", "gradient")] {
+        let r = fleet_tests::harness::Launch::new("bad-value")
+            .args(&[opt, value])
+            .run();
+        r.expect_code(2);
+        let lines: Vec<&str> = r.stderr.lines().collect();
+        assert_eq!(lines.len(), 1, "{}", r.stderr);
+        assert!(lines[0].contains(&format!("{opt} {value}")), "{}", r.stderr);
     }
     // A scenario file without the new keys still loads, with correction on.
     let sc = Scenario::from_toml("vehicles = 5\n").unwrap();
@@ -370,7 +362,7 @@ fn compare_writes_the_table_and_the_chart() {
     let a = CompareArgs {
         scenario: vec![file.to_string_lossy().into_owned()],
         out: Some(out.clone()),
-        mode: "reference".into(),
+        mode: fleet_campaign::RunMode::Reference,
         fleet: "cmp".into(),
         ..Default::default()
     };

@@ -15,10 +15,9 @@
 use fleet_common::rng::Rng;
 use fleet_common::rundir::{RunStatus, Summary};
 use fleet_tests::harness::{
-    args, assert_nothing_left, fleet_exe, fleet_name, fleet_pids, gone_within, pids_of, run_args,
-    run_launcher, sibling_exe, signal, start_until_tick, summary, wait_exit, wait_for_tick,
+    args, assert_nothing_left, fleet_pids, gone_within, pids_of, run_launcher, sibling_exe, signal,
+    wait_exit, wait_for_tick, Launch,
 };
-use fleet_tests::scratch::Scratch;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -126,15 +125,14 @@ impl Mode {
 /// This host's lockstep tick rate for the campaign's fleet (a 2 000-tick
 /// run without faults).
 fn lockstep_rate() -> f64 {
-    let dir = Scratch::new("chaos-rate");
-    let fleet = fleet_name("chaos-rate");
-    let out = dir.join("run");
-    let mut a = run_args(Path::new("paper-fig5a"), "lockstep", &fleet, &out);
-    a.extend(args(&["--duration", "20"]));
-    let f = run_launcher(fleet_exe(), &a, Duration::from_secs(120));
+    let f = Launch::new("chaos-rate")
+        .scenario("paper-fig5a")
+        .mode("lockstep")
+        .args(&["--duration", "20"])
+        .deadline(Duration::from_secs(120))
+        .run();
     assert!(f.status.success(), "{}\n{}", f.status, f.stderr);
-    assert_nothing_left(&fleet);
-    summary(&out).ticks_per_s.expect("a lockstep run's rate")
+    f.summary().ticks_per_s.expect("a lockstep run's rate")
 }
 
 fn draw(seed: u64, mode: Mode) -> Schedule {
@@ -235,14 +233,9 @@ fn ups(out: &Path, who: &Who) -> usize {
 /// Runs `s`, applying its schedule; checks everything; returns the summary.
 fn run(s: &Schedule, k: usize) -> Summary {
     let tag = format!("chaos-{:?}{k}", s.mode).to_lowercase();
-    let dir = Scratch::new(&tag);
-    let fleet = fleet_name(&tag);
-    let out = dir.join("run");
     let dur = (s.ticks as f64 * 0.01).to_string();
     let hang = HANG_TIMEOUT_S.to_string();
-    let mut a = args(&[
-        "--scenario",
-        "paper-fig5a",
+    let mut launch = Launch::new(&tag).scenario("paper-fig5a").args(&[
         "--duration",
         &dur,
         "--hang-timeout",
@@ -253,25 +246,23 @@ fn run(s: &Schedule, k: usize) -> Summary {
         } else {
             "never"
         },
-        "--quiet",
-        "--fleet",
-        &fleet,
-        "--out",
-        out.to_str().unwrap(),
     ]);
-    match s.mode {
-        Mode::Lockstep => a.extend(args(&["--mode", "lockstep", "--record"])),
-        Mode::Realtime => a.extend(args(&["--mode", "realtime", "--speed", &SPEED.to_string()])),
-    }
+    launch = match s.mode {
+        Mode::Lockstep => launch.mode("lockstep").args(&["--record"]),
+        Mode::Realtime => launch
+            .mode("realtime")
+            .args(&["--speed", &SPEED.to_string()]),
+    };
     for op in s.ops.iter().filter(|o| o.act == Act::PlannedKill) {
         let Who::Vehicle(i) = op.who else {
             unreachable!("planned kills are drawn for vehicles")
         };
-        a.extend(args(&["--kill", &format!("{i}@{}", op.tick as f64 * 0.01)]));
+        launch = launch.args(&["--kill", &format!("{i}@{}", op.tick as f64 * 0.01)]);
     }
     let started = Instant::now();
     let deadline = Duration::from_secs(90);
-    let mut child = start_until_tick(fleet_exe(), &a, &fleet, 1, Duration::from_secs(60));
+    let (mut child, ran) = launch.deadline(Duration::from_secs(60)).start_until_tick(1);
+    let (fleet, out) = (&ran.fleet, &ran.out);
     let first_tick = Instant::now();
     let until = started + deadline;
     let mut done = Done::default();
@@ -284,7 +275,7 @@ fn run(s: &Schedule, k: usize) -> Summary {
     }
     let mut dead: Vec<String> = Vec::new();
     for op in &s.ops {
-        if !reach(&mut child, &fleet, op.tick, until, s.on_failure) {
+        if !reach(&mut child, fleet, op.tick, until, s.on_failure) {
             break; // the run is over (or stuck: the deadline below says which)
         }
         if s.mode == Mode::Realtime {
@@ -303,11 +294,11 @@ fn run(s: &Schedule, k: usize) -> Summary {
             continue; // the launcher's
         }
         let name = op.who.label();
-        let pids = op.who.pids(&fleet);
+        let pids = op.who.pids(fleet);
         let [pid] = pids[..] else {
             continue; // gone and not back (yet): nothing to do to it
         };
-        let ups_before = ups(&out, &op.who);
+        let ups_before = ups(out, &op.who);
         match op.act {
             Act::Kill => {
                 signal(pid, libc::SIGKILL);
@@ -317,7 +308,7 @@ fn run(s: &Schedule, k: usize) -> Summary {
                 // before it sees it. Sure only if the world outlived the
                 // victim (reaped by the launcher).
                 let _ = gone_within(pid, Duration::from_secs(5));
-                if pids_of(&fleet, "world", None).is_empty() {
+                if pids_of(fleet, "world", None).is_empty() {
                     done.overtaken.push(name);
                 } else {
                     done.expected_faults.push((name.clone(), "died"));
@@ -348,8 +339,8 @@ fn run(s: &Schedule, k: usize) -> Summary {
                     // and past its start-up: its log says it is up, after
                     // its first heartbeat. A long stop before that fell in
                     // the launcher's start-up grace and was no hang.
-                    if matches!(op.who.pids(&fleet)[..], [p] if p != pid)
-                        && ups(&out, &op.who) > ups_before
+                    if matches!(op.who.pids(fleet)[..], [p] if p != pid)
+                        && ups(out, &op.who) > ups_before
                     {
                         seen = true;
                         break;
@@ -376,7 +367,7 @@ fn run(s: &Schedule, k: usize) -> Summary {
     }
     done.lost.sort();
     done.lost.dedup();
-    let sum = summary(&out);
+    let sum = ran.summary();
     let ctx = || format!("run {k} {s:?}: done {done:?}, faults {:?}", sum.faults);
     // Fewer than three vehicles cannot keep a polygon: the run says so.
     let left = VEHICLES - done.lost.len();
@@ -463,8 +454,8 @@ fn run(s: &Schedule, k: usize) -> Summary {
     recorded.sort();
     expected.sort();
     assert_eq!(recorded, expected, "{}", ctx());
-    assert!(fleet_pids(&fleet).is_empty(), "{}", ctx());
-    assert_nothing_left(&fleet);
+    assert!(fleet_pids(fleet).is_empty(), "{}", ctx());
+    assert_nothing_left(fleet);
     // A lockstep run without hangs equals its replay, outside kills, short
     // stops and the policy's restarts included. (A vehicle restarted at a
     // wall-clock moment can report at a tick the coordinator has decided

@@ -255,19 +255,19 @@ fn aloha_packets_collide_and_runs_stay_deterministic() {
     assert_eq!(run(&aloha(1), "al-a", &[]).0, run(&aloha(1), "al-b", &[]).0);
 }
 
-/// Runs the launcher with `a` as fleet `fleet`, a run too short to reach
-/// the isobath (it exits 3, no contact; anything else but 0 is a failure),
-/// and checks that it left nothing behind.
-fn run_short(a: &[String], fleet: &str) {
-    use fleet_tests::harness::{assert_nothing_left, fleet_exe, run_launcher};
-    let f = run_launcher(fleet_exe(), a, std::time::Duration::from_secs(300));
+/// Runs `launch`, a run too short to reach the isobath (it exits 3, no
+/// contact; anything else but 0 is a failure); `run` checks that it left
+/// nothing behind.
+fn run_short(launch: fleet_tests::harness::Launch) -> fleet_tests::harness::Ran {
+    let a = launch.command_line();
+    let f = launch.run();
     assert!(
         matches!(f.status.code(), Some(0) | Some(3)),
         "{a:?}: {}\n{}",
         f.status,
         f.stderr
     );
-    assert_nothing_left(fleet);
+    f
 }
 
 /// The coordinator's active count in the last row of `formation.csv`.
@@ -287,7 +287,7 @@ fn final_active(dir: &Path) -> usize {
 /// exactly.
 #[test]
 fn lockstep_over_ipc_equals_the_reference_loop_with_acoustic_links() {
-    use fleet_tests::harness::{args, fleet_name, run_args, run_launcher};
+    use fleet_tests::harness::{args, run_launcher, Launch};
     use std::time::Duration;
     let dir = Scratch::new("ac-lock");
     // Formed by about 1100 s, climbing toward the isobath after.
@@ -310,20 +310,19 @@ fn lockstep_over_ipc_equals_the_reference_loop_with_acoustic_links() {
         let mut csv = Vec::new();
         for mode in ["reference", "lockstep"] {
             let tag = format!("ac-{name}-{mode}");
-            let out = dir.join(&tag);
-            let fleet = fleet_name(&tag);
-            let mut a = run_args(&file, mode, &fleet, &out);
+            let mut launch = Launch::new(&tag).scenario(&file).mode(mode);
             if mode == "lockstep" {
-                a.push("--record".into());
+                launch = launch.args(&["--record"]);
             }
             if let Some(k) = kill {
-                a.extend(args(&["--kill", k]));
+                launch = launch.args(&["--kill", k]);
             }
-            run_short(&a, &fleet);
+            let ran = run_short(launch);
+            let out = &ran.out;
             csv.push(std::fs::read(out.join("vehicles.csv")).unwrap());
             if kill.is_some() {
                 assert_eq!(
-                    final_active(&out),
+                    final_active(out),
                     4,
                     "{tag}: the killed vehicle is left out"
                 );
@@ -361,20 +360,22 @@ fn lockstep_over_ipc_equals_the_reference_loop_with_acoustic_links() {
 /// it forms at about 1100 s); nothing rejected, nothing left behind.
 #[test]
 fn a_realtime_fleet_forms_over_acoustic_links() {
-    use fleet_tests::harness::{fleet_name, run_args};
+    use fleet_tests::harness::Launch;
     let dir = Scratch::new("ac-rt");
     let mut sc = acoustic_auv(3);
     sc.duration = 1500.0;
     let file = dir.join("rt.toml");
     std::fs::write(&file, sc.to_toml()).unwrap();
-    let out = dir.join("rt");
-    let fleet = fleet_name("ac-rt");
-    let mut a = run_args(&file, "realtime", &fleet, &out);
-    a.extend(["--speed".to_string(), "100".to_string()]);
-    run_short(&a, &fleet);
-    let s = fleet_tests::harness::summary(&out);
+    let r = run_short(
+        Launch::new("ac-rt")
+            .scenario(&file)
+            .mode("realtime")
+            .args(&["--speed", "100"]),
+    );
+    let out = &r.out;
+    let s = r.summary();
     assert_eq!(s.messages.rejected, 0);
     assert_eq!(s.vehicles.final_active, 5);
     assert_eq!(s.final_phase.as_deref(), Some("keeping"), "{s:?}");
-    assert_eq!(final_active(&out), 5, "no live vehicle left out at the end");
+    assert_eq!(final_active(out), 5, "no live vehicle left out at the end");
 }

@@ -29,9 +29,7 @@ use fleet_common::scenario::{
     CurrentConfig, NavigationConfig, Scenario, TidalCurrent, VortexCurrent,
 };
 use fleet_sim::run_reference;
-use fleet_tests::harness::{
-    args, assert_nothing_left, fleet_exe, fleet_name, run_args, run_launcher,
-};
+use fleet_tests::harness::Launch;
 use fleet_tests::scratch::Scratch;
 use fleet_world::terrain::load_terrain;
 use std::f64::consts::PI;
@@ -180,16 +178,14 @@ fn lockstep_equals_the_reference_loop_in_a_current() {
         let mut csv = Vec::new();
         for mode in ["reference", "lockstep"] {
             let tag = format!("cur-{mode}-{}", kill.is_some());
-            let out = dir.join(&tag);
-            let fleet = fleet_name(&tag);
-            let mut a = run_args(&file, mode, &fleet, &out);
+            let mut launch = Launch::new(&tag).scenario(&file).mode(mode);
             if let Some(k) = kill {
-                a.extend(args(&["--kill", k]));
+                launch = launch.args(&["--kill", k]);
             }
-            let f = run_launcher(fleet_exe(), &a, Duration::from_secs(300));
+            let a = launch.command_line();
+            let f = launch.run();
             assert!(f.status.success(), "{a:?}: {}\n{}", f.status, f.stderr);
-            assert_nothing_left(&fleet);
-            csv.push(sha_free_read(&out.join("vehicles.csv")));
+            csv.push(sha_free_read(&f.file("vehicles.csv")));
         }
         assert!(
             csv[0] == csv[1],
@@ -241,13 +237,11 @@ fn current_grids_of_different_shapes_are_refused_with_one_line() {
     });
     let file = dir.join("bad.toml");
     std::fs::write(&file, sc.to_toml()).unwrap();
-    let fleet = fleet_name("cur-bad-grid");
-    let out = dir.join("out");
-    let f = run_launcher(
-        fleet_exe(),
-        &run_args(&file, "lockstep", &fleet, &out),
-        Duration::from_secs(60),
-    );
+    let f = Launch::new("cur-bad-grid")
+        .scenario(&file)
+        .mode("lockstep")
+        .deadline(Duration::from_secs(60))
+        .run();
     assert_eq!(f.status.code(), Some(2), "{}", f.stderr);
     let lines: Vec<&str> = f.stderr.lines().filter(|l| !l.trim().is_empty()).collect();
     assert_eq!(lines.len(), 1, "{}", f.stderr);
@@ -256,7 +250,6 @@ fn current_grids_of_different_shapes_are_refused_with_one_line() {
         "{}",
         lines[0]
     );
-    assert_nothing_left(&fleet);
 }
 
 /// Figures for the docs: RMS and coverage against the current's speed

@@ -4,29 +4,19 @@
 //! fleet name; every test checks that nothing is left behind.
 
 use fleet_common::rundir::{FormationRecord, RunDir, Summary};
-use fleet_tests::harness::{
-    args, assert_nothing_left, fleet_name, fleet_pids, run_launcher, start_until_tick, summary,
-    wait_for_tick,
-};
-use fleet_tests::scratch::Scratch;
+use fleet_tests::harness::{assert_nothing_left, fleet_pids, wait_for_tick, Launch, Ran};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
 const ROGUE: &str = env!("CARGO_BIN_EXE_rogue");
 const R_P: f64 = 100.0;
 
-fn run(tag: &str, extra: &[&str], dir: &Path) -> (Summary, fleet_tests::harness::Finished) {
-    let fleet = fleet_name(tag);
-    let mut a = args(&["--fleet", &fleet, "--out", dir.to_str().unwrap(), "--quiet"]);
-    a.extend(args(extra));
-    let f = run_launcher(
-        fleet_tests::harness::fleet_exe(),
-        &a,
-        Duration::from_secs(300),
-    );
+/// A run with `extra` that must succeed (and leave nothing behind): its
+/// summary, and the run.
+fn run(tag: &str, extra: &[&str]) -> (Summary, Ran) {
+    let f = Launch::new(tag).args(extra).run();
     assert!(f.status.success(), "{tag}: {}\n{}", f.status, f.stderr);
-    assert_nothing_left(&fleet);
-    (summary(dir), f)
+    (f.summary(), f)
 }
 
 fn fault(s: &Summary, i: usize) -> (f64, f64, Option<f64>) {
@@ -73,11 +63,10 @@ fn rms_after(rows: &[FormationRecord], t0: f64) -> f64 {
 
 #[test]
 fn killing_one_vehicle_mid_loop_reforms_a_square_and_keeps_tracking() {
-    let dir = Scratch::new("kill1");
-    let (s, _) = run("kill1", &["--kill", "2@25"], dir.path());
+    let (s, r) = run("kill1", &["--kill", "2@25"]);
     let (at, detected, reformed) = fault(&s, 0);
     let reformed = reformed.expect("re-formed");
-    let rows = read_formation(dir.path());
+    let rows = read_formation(&r.out);
     let after = rms_after(&rows, reformed);
     println!(
         "kill vehicle 2 at {at} s: detected after {:.2} s, 4-gon re-formed after {:.2} s, RMS after {:.4} r_P, coverage {:?}",
@@ -101,11 +90,10 @@ fn killing_one_vehicle_mid_loop_reforms_a_square_and_keeps_tracking() {
 
 #[test]
 fn two_kills_still_track_and_a_third_holds() {
-    let dir = Scratch::new("kill2");
-    let (s, _) = run("kill2", &["--kill", "1@20", "--kill", "3@30"], dir.path());
+    let (s, r) = run("kill2", &["--kill", "1@20", "--kill", "3@30"]);
     let (at, detected, reformed) = fault(&s, 1);
     let reformed = reformed.expect("re-formed as a triangle");
-    let rows = read_formation(dir.path());
+    let rows = read_formation(&r.out);
     let after = rms_after(&rows, reformed);
     println!(
         "5 → 3: second kill detected after {:.2} s, re-formed after {:.2} s, RMS after {:.4} r_P",
@@ -118,11 +106,9 @@ fn two_kills_still_track_and_a_third_holds() {
     assert!(s.tracking.coverage.unwrap() >= 0.98);
     assert_eq!(s.final_phase.as_deref(), Some("keeping"));
 
-    let dir3 = Scratch::new("kill3");
     let (s3, f3) = run(
         "kill3",
         &["--kill", "1@20", "--kill", "3@30", "--kill", "4@40"],
-        dir3.path(),
     );
     println!(
         "5 → 2: status `{}`, since {:?} s",
@@ -136,12 +122,7 @@ fn two_kills_still_track_and_a_third_holds() {
 
 #[test]
 fn a_restarted_vehicle_rejoins_and_the_pentagon_comes_back() {
-    let dir = Scratch::new("rejoin");
-    let (s, _) = run(
-        "rejoin",
-        &["--kill", "2@20", "--restart", "2@28"],
-        dir.path(),
-    );
+    let (s, r) = run("rejoin", &["--kill", "2@20", "--restart", "2@28"]);
     let (at, detected, reformed) = fault(&s, 1);
     let reformed = reformed.expect("pentagon re-formed");
     println!(
@@ -151,7 +132,7 @@ fn a_restarted_vehicle_rejoins_and_the_pentagon_comes_back() {
     );
     assert!(reformed - at <= 30.0);
     assert_eq!(s.vehicles.final_active, 5);
-    let last = read_formation(dir.path()).pop().unwrap();
+    let last = read_formation(&r.out).pop().unwrap();
     assert_eq!(last.active, 5);
     assert!(
         last.radius_error < 0.02 && last.angle_error < 0.05,
@@ -161,11 +142,9 @@ fn a_restarted_vehicle_rejoins_and_the_pentagon_comes_back() {
 
 #[test]
 fn a_restarted_coordinator_resumes_tracking_without_restarting_vehicles() {
-    let dir = Scratch::new("coord");
-    let (s, _) = run(
+    let (s, r) = run(
         "coord",
         &["--kill", "coordinator@20", "--restart", "coordinator@25"],
-        dir.path(),
     );
     let (at, _, reformed) = fault(&s, 1);
     let reformed = reformed.expect("tracking again");
@@ -175,7 +154,7 @@ fn a_restarted_coordinator_resumes_tracking_without_restarting_vehicles() {
     );
     assert!(reformed - at <= 10.0);
     for i in 0..5 {
-        let log = std::fs::read_to_string(dir.join(&format!("vehicle-{i}.log"))).unwrap();
+        let log = std::fs::read_to_string(r.file(&format!("vehicle-{i}.log"))).unwrap();
         assert_eq!(
             log.matches("vehicle up").count(),
             1,
@@ -186,7 +165,7 @@ fn a_restarted_coordinator_resumes_tracking_without_restarting_vehicles() {
             "vehicle {i} never held station:\n{log}"
         );
     }
-    let coord = std::fs::read_to_string(dir.join("coordinator.log")).unwrap();
+    let coord = std::fs::read_to_string(r.file("coordinator.log")).unwrap();
     assert!(coord.contains("state rebuilt from reports"), "{coord}");
     assert!(s.tracking.coverage.unwrap() >= 0.98);
     // The restarted coordinator's first reports are no attack: it waits
@@ -197,7 +176,7 @@ fn a_restarted_coordinator_resumes_tracking_without_restarting_vehicles() {
         0,
         "{:?}: {:?}",
         s.messages.rejected_by_service,
-        std::fs::read_to_string(dir.join("ipc-coordinator.json"))
+        std::fs::read_to_string(r.file("ipc-coordinator.json"))
     );
 }
 
@@ -208,8 +187,7 @@ fn a_restarted_coordinator_resumes_tracking_without_restarting_vehicles() {
 /// so large that the vehicles refused the setpoints.
 #[test]
 fn a_coordinator_restarted_while_a_vehicle_flies_back_lets_it_join() {
-    let dir = Scratch::new("coordjoin");
-    let (s, _) = run(
+    let (s, r) = run(
         "coordjoin",
         &[
             "--duration",
@@ -223,15 +201,14 @@ fn a_coordinator_restarted_while_a_vehicle_flies_back_lets_it_join() {
             "--restart",
             "coordinator@100.05",
         ],
-        dir.path(),
     );
-    let coord = std::fs::read_to_string(dir.join("coordinator.log")).unwrap();
+    let coord = std::fs::read_to_string(r.file("coordinator.log")).unwrap();
     let rebuilt = coord
         .lines()
         .find(|l| l.contains("state rebuilt from reports"))
         .unwrap_or_else(|| panic!("{coord}"));
     assert!(rebuilt.contains("joining=[2]"), "{rebuilt}");
-    for st in RunDir::new(dir.path()).read_ipc_stats().unwrap() {
+    for st in RunDir::new(&r.out).read_ipc_stats().unwrap() {
         let refused: Vec<_> = st
             .reject_reasons
             .iter()
@@ -250,22 +227,11 @@ fn a_coordinator_restarted_while_a_vehicle_flies_back_lets_it_join() {
 
 #[test]
 fn killing_the_world_stops_everything_quickly() {
-    let dir = Scratch::new("world");
-    let fleet = fleet_name("world");
     let start = Instant::now();
-    let f = run_launcher(
-        fleet_tests::harness::fleet_exe(),
-        &args(&[
-            "--kill",
-            "world@5",
-            "--fleet",
-            &fleet,
-            "--out",
-            dir.path().to_str().unwrap(),
-            "--quiet",
-        ]),
-        Duration::from_secs(120),
-    );
+    let f = Launch::new("world")
+        .args(&["--kill", "world@5"])
+        .deadline(Duration::from_secs(120))
+        .run();
     let wall = start.elapsed();
     println!(
         "world killed at t = 5 s: launcher exited {} after {:.2} s in all",
@@ -275,39 +241,23 @@ fn killing_the_world_stops_everything_quickly() {
     assert!(!f.status.success());
     assert!(f.stderr.contains("world"), "{}", f.stderr);
     for i in 0..5 {
-        let log = std::fs::read_to_string(dir.join(&format!("vehicle-{i}.log"))).unwrap();
+        let log = std::fs::read_to_string(f.file(&format!("vehicle-{i}.log"))).unwrap();
         assert!(
             log.contains("the world is gone"),
             "vehicle {i} did not notice:\n{log}"
         );
     }
-    assert_nothing_left(&fleet);
 }
 
 #[test]
 fn after_sigkill_of_every_process_the_next_launch_works() {
-    let dir = Scratch::new("sigkill");
-    let fleet = fleet_name("sigkill");
-    let out1 = dir.join("first");
-    let a = args(&[
-        "--fleet",
-        &fleet,
-        "--out",
-        out1.to_str().unwrap(),
-        "--quiet",
-        "--mode",
-        "realtime",
-        "--speed",
-        "4",
-    ]);
-    let mut launcher = start_until_tick(
-        fleet_tests::harness::fleet_exe(),
-        &a,
-        &fleet,
-        300,
-        Duration::from_secs(60),
-    );
-    let pids = fleet_pids(&fleet);
+    let (mut launcher, first) = Launch::new("sigkill")
+        .mode("realtime")
+        .args(&["--speed", "4"])
+        .deadline(Duration::from_secs(60))
+        .start_until_tick(300);
+    let fleet = &first.fleet;
+    let pids = fleet_pids(fleet);
     assert_eq!(
         pids.len(),
         8,
@@ -323,57 +273,37 @@ fn after_sigkill_of_every_process_the_next_launch_works() {
     let _ = launcher.wait();
     // The orphans are reaped by init; wait (with a deadline) until gone.
     let end = Instant::now() + Duration::from_secs(10);
-    while !fleet_pids(&fleet).is_empty() {
+    while !fleet_pids(fleet).is_empty() {
         assert!(Instant::now() < end, "killed processes linger");
         std::thread::yield_now();
     }
-    let out2 = dir.join("second");
-    let f = run_launcher(
-        fleet_tests::harness::fleet_exe(),
-        &args(&[
-            "--fleet",
-            &fleet,
-            "--out",
-            out2.to_str().unwrap(),
-            "--quiet",
-            "--duration",
-            "20",
-        ]),
-        Duration::from_secs(120),
-    );
+    let f = Launch::new("sigkill")
+        .fleet(fleet)
+        .args(&["--duration", "20"])
+        .deadline(Duration::from_secs(120))
+        .run();
     assert!(f.status.success(), "{}", f.stderr);
-    let s = summary(&out2);
+    let s = f.summary();
     assert_eq!(s.ticks, 2000);
     assert!(s.tracking.rms_distance_rel.unwrap() <= 0.025);
-    assert_nothing_left(&fleet);
 }
 
-/// A lockstep fleet (`extra` options) with a `rogue` (`rogue_args`)
-/// started once it reaches tick 100; returns the run directory's summary.
-/// Before the rogue starts, checks that the fleet's files are the owner's
-/// only. The hang watchdog, lockstep's only wall-clock path, gets 30 s: a
-/// flood on a machine busy with the other tests' fleets can stall a
-/// process for longer than the default 2 s, and this is about messages,
-/// not hangs.
-fn run_with_rogue(dir: &Scratch, fleet: &str, extra: &[&str], rogue_args: &[&str]) -> Summary {
-    let out = dir.join("run");
-    let mut a = args(&[
-        "--fleet",
-        fleet,
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-        "--hang-timeout",
-        "30",
-    ]);
-    a.extend(extra.iter().map(|s| s.to_string()));
-    let launcher = std::thread::spawn(move || {
-        run_launcher(
-            fleet_tests::harness::fleet_exe(),
-            &a,
-            Duration::from_secs(300),
-        )
-    });
+/// A lockstep fleet named `tag` (`extra` options) with a `rogue`
+/// (`rogue_args`) started once it reaches tick 100; returns the run
+/// directory's summary and the run (the test checks that nothing is left
+/// once the rogue is gone too). Before the rogue starts, checks that the
+/// fleet's files are the owner's only. The hang watchdog, lockstep's only
+/// wall-clock path, gets 30 s: a flood on a machine busy with the other
+/// tests' fleets can stall a process for longer than the default 2 s, and
+/// this is about messages, not hangs.
+fn run_with_rogue(tag: &str, extra: &[&str], rogue_args: &[&str]) -> (Summary, Ran) {
+    let launch = Launch::new(tag)
+        .args(&["--hang-timeout", "30"])
+        .args(extra)
+        .no_leftover_check();
+    let name = launch.fleet_name().to_string();
+    let fleet = name.as_str();
+    let launcher = std::thread::spawn(move || launch.run());
     assert!(
         wait_for_tick(fleet, 100, Duration::from_secs(60)),
         "the fleet never got going"
@@ -402,7 +332,7 @@ fn run_with_rogue(dir: &Scratch, fleet: &str, extra: &[&str], rogue_args: &[&str
     let rogue_out = rogue.wait_with_output().unwrap();
     assert!(f.status.success(), "{}", f.stderr);
     println!("{}", String::from_utf8_lossy(&rogue_out.stdout).trim());
-    let s = summary(&out);
+    let s = f.summary();
     println!(
         "rejected: total {}, by service {:?}",
         s.messages.rejected, s.messages.rejected_by_service
@@ -412,38 +342,28 @@ fn run_with_rogue(dir: &Scratch, fleet: &str, extra: &[&str], rogue_args: &[&str
         "faults under the rogue: {:?}",
         s.faults
     );
-    s
+    (s, f)
 }
 
 /// The control law never saw the rogue's messages: the run's vehicles are
 /// the reference run's (`extra`: the same scenario options).
-fn assert_is_the_reference_run(dir: &Scratch, extra: &[&str]) {
-    let reference = dir.join("reference");
-    let mut a = args(&[
-        "--mode",
-        "reference",
-        "--out",
-        reference.to_str().unwrap(),
-        "--quiet",
-    ]);
-    a.extend(extra.iter().map(|s| s.to_string()));
-    let r = run_launcher(
-        fleet_tests::harness::fleet_exe(),
-        &a,
-        Duration::from_secs(60),
-    );
+fn assert_is_the_reference_run(run: &Ran, extra: &[&str]) {
+    let r = Launch::new("reference")
+        .no_fleet_arg()
+        .mode("reference")
+        .args(extra)
+        .deadline(Duration::from_secs(60))
+        .run();
     assert!(r.status.success());
     assert!(
-        std::fs::read(dir.join("run").join("vehicles.csv")).unwrap()
-            == std::fs::read(reference.join("vehicles.csv")).unwrap()
+        std::fs::read(run.file("vehicles.csv")).unwrap()
+            == std::fs::read(r.file("vehicles.csv")).unwrap()
     );
 }
 
 #[test]
 fn a_rogue_publisher_is_rejected_counted_and_changes_nothing() {
-    let dir = Scratch::new("rogue");
-    let fleet = fleet_name("rogue");
-    let s = run_with_rogue(&dir, &fleet, &[], &["--rate", "2000"]);
+    let (s, run) = run_with_rogue("rogue", &[], &["--rate", "2000"]);
     let rej = &s.messages.rejected_by_service;
     for service in ["truth", "report", "setpoint", "command", "status"] {
         assert!(
@@ -455,8 +375,8 @@ fn a_rogue_publisher_is_rejected_counted_and_changes_nothing() {
     let t = &s.tracking;
     assert!(t.rms_distance_rel.unwrap() <= 0.025);
     assert!(t.p95_distance_rel.unwrap() <= 0.04);
-    assert_is_the_reference_run(&dir, &[]);
-    assert_nothing_left(&fleet);
+    assert_is_the_reference_run(&run, &[]);
+    assert_nothing_left(&run.fleet);
 }
 
 /// A peer whose messages carry another layout fingerprint (a build for
@@ -465,10 +385,8 @@ fn a_rogue_publisher_is_rejected_counted_and_changes_nothing() {
 /// reasons, and the run is the reference run.
 #[test]
 fn a_peer_with_another_message_layout_is_refused_and_counted() {
-    let dir = Scratch::new("foreign");
-    let fleet = fleet_name("foreign");
     let short = ["--duration", "20"];
-    let s = run_with_rogue(&dir, &fleet, &short, &["--rate", "500", "--foreign-layout"]);
+    let (s, run) = run_with_rogue("foreign", &short, &["--rate", "500", "--foreign-layout"]);
     // Each receiver counted them on each service it reads, and says why.
     let ipc = s.ipc.as_ref().expect("summary.json has the IPC figures");
     for (process, services) in [
@@ -489,8 +407,8 @@ fn a_peer_with_another_message_layout_is_refused_and_counted() {
         }
     }
     assert!(s.messages.rejected > 100);
-    assert_is_the_reference_run(&dir, &short);
-    assert_nothing_left(&fleet);
+    assert_is_the_reference_run(&run, &short);
+    assert_nothing_left(&run.fleet);
 }
 
 #[test]
@@ -505,13 +423,11 @@ fn a_fault_run_in_lockstep_is_reproducible() {
         "--restart",
         "coordinator@38",
     ];
-    let a = Scratch::new("repro-a");
-    let b = Scratch::new("repro-b");
-    run("reproA", &extra, a.path());
-    run("reproB", &extra, b.path());
-    let va = std::fs::read(a.join("vehicles.csv")).unwrap();
+    let (_, a) = run("reproA", &extra);
+    let (_, b) = run("reproB", &extra);
+    let va = std::fs::read(a.file("vehicles.csv")).unwrap();
     assert!(
-        va == std::fs::read(b.join("vehicles.csv")).unwrap(),
+        va == std::fs::read(b.file("vehicles.csv")).unwrap(),
         "two runs of the same faults differ"
     );
 }
@@ -520,29 +436,12 @@ fn a_fault_run_in_lockstep_is_reproducible() {
 /// fault like any other: the fleet goes on with four and completes.
 #[test]
 fn a_vehicle_killed_by_hand_is_survived() {
-    let dir = Scratch::new("byhand");
-    let fleet = fleet_name("byhand");
-    let out = dir.join("run");
-    let a = args(&[
-        "--fleet",
-        &fleet,
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-        "--mode",
-        "realtime",
-        "--speed",
-        "4",
-        "--duration",
-        "40",
-    ]);
-    let launcher = std::thread::spawn(move || {
-        run_launcher(
-            fleet_tests::harness::fleet_exe(),
-            &a,
-            Duration::from_secs(120),
-        )
-    });
+    let launch = Launch::new("byhand")
+        .mode("realtime")
+        .args(&["--speed", "4", "--duration", "40"])
+        .deadline(Duration::from_secs(120));
+    let fleet = launch.fleet_name().to_string();
+    let launcher = std::thread::spawn(move || launch.run());
     assert!(
         wait_for_tick(&fleet, 1500, Duration::from_secs(60)),
         "the fleet never got going"
@@ -561,11 +460,11 @@ fn a_vehicle_killed_by_hand_is_survived() {
         libc::kill(victim, libc::SIGKILL);
     }
     let f = launcher.join().unwrap();
-    let story = formation_story(&out);
+    let story = formation_story(&f.out);
     assert!(f.status.success(), "{}\n{story}", f.stderr);
-    let s = summary(&out);
+    let s = f.summary();
     assert_eq!(s.vehicles.final_active, 4, "{story}");
-    let last = read_formation(&out).pop().unwrap();
+    let last = read_formation(&f.out).pop().unwrap();
     assert_eq!(last.active, 4);
     assert!(last.radius_error < 0.02, "{last:?}");
     assert_nothing_left(&fleet);

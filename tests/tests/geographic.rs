@@ -8,7 +8,7 @@
 
 use fleet_common::geom::v2;
 use fleet_common::scenario::{TerrainConfig, TerrainKind};
-use fleet_tests::harness::{args, fleet_exe, run_launcher, summary};
+use fleet_tests::harness::Launch;
 use fleet_tests::scratch::Scratch;
 use fleet_world::terrain::hills;
 use fleet_world::terrain::load_terrain;
@@ -143,25 +143,16 @@ fn a_geographic_geotiff_is_tracked_in_metres_with_lat_lon_columns() {
         LAT0 + (-1100.0 / R).to_degrees(),
         LON0 + (-3300.0 / (R * LAT0.to_radians().cos())).to_degrees(),
     );
-    let out = dir.join("run");
     let start = format!("{slat:.7}N,{slon:.7}E");
-    let r = run_launcher(
-        fleet_exe(),
-        &args(&[
-            "--mode",
-            "reference",
-            "--quiet",
-            "--terrain",
-            tif.to_str().unwrap(),
-            "--start",
-            &start,
-            "--out",
-            out.to_str().unwrap(),
-        ]),
-        Duration::from_secs(120),
-    );
+    let r = Launch::new("geographic")
+        .no_fleet_arg()
+        .mode("reference")
+        .args(&["--terrain", tif.to_str().unwrap(), "--start", &start])
+        .deadline(Duration::from_secs(120))
+        .run();
     assert_eq!(r.status.code(), Some(0), "{}", r.stderr);
-    let s = summary(&out);
+    let out = &r.out;
+    let s = r.summary();
     let rms = s.tracking.rms_distance_rel.expect("contact");
     let cov = s.tracking.coverage.unwrap();
     println!(
@@ -263,19 +254,13 @@ fn an_asc_in_degrees_needs_a_prj_and_is_projected_with_one() {
     // Without a .prj: taken as is (metres), with a warning on the run.
     let t = load_terrain(&cfg, Path::new(".")).unwrap();
     assert!(t.tangent_plane().is_none());
-    let out = dir.join("run");
-    let r = run_launcher(
-        fleet_exe(),
-        &args(&[
-            "--mode",
-            "reference",
-            "--terrain",
-            asc.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ]),
-        Duration::from_secs(60),
-    );
+    let r = Launch::new("asc-degrees")
+        .no_fleet_arg()
+        .loud()
+        .mode("reference")
+        .args(&["--terrain", asc.to_str().unwrap()])
+        .deadline(Duration::from_secs(60))
+        .run();
     assert!(
         r.stderr.contains("look like degrees"),
         "no hint: {}",

@@ -15,8 +15,7 @@
 //! two cores.
 
 use fleet_common::rundir::{RunDir, Summary};
-use fleet_tests::harness::{args, assert_nothing_left, fleet_name, run_launcher, summary};
-use fleet_tests::scratch::Scratch;
+use fleet_tests::harness::{assert_nothing_left, Launch, Ran};
 use std::path::Path;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
@@ -89,53 +88,35 @@ fn assert_all_gone(fleet: &str, run: &Path) {
     assert!(procs.is_empty(), "processes left behind: {procs:?}");
 }
 
-/// The command line of a realtime `paper-fig5a` run split as `spec` over
-/// `net`, with `extra` options.
-fn hosts_args(spec: &str, net: &str, fleet: &str, out: &Path, extra: &[&str]) -> Vec<String> {
-    let mut a = args(&[
-        "--scenario",
-        "paper-fig5a",
-        "--mode",
-        "realtime",
-        "--hosts",
-        spec,
-        "--net",
-        net,
-        "--fleet",
-        fleet,
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
-    a.extend(extra.iter().map(|s| s.to_string()));
-    a
+/// A realtime `paper-fig5a` run named `tag` split as `spec` over `net`,
+/// with `extra` options.
+fn hosts_run(tag: &str, spec: &str, net: &str, extra: &[&str]) -> Launch {
+    Launch::new(tag)
+        .scenario("paper-fig5a")
+        .mode("realtime")
+        .args(&["--hosts", spec, "--net", net])
+        .args(extra)
 }
 
-/// Runs [`hosts_args`]; checks it completed and left nothing, returns its
-/// summary.
+/// Runs [`hosts_run`]; checks it completed and left nothing, returns its
+/// summary and the run.
 fn run_hosts(
     tag: &str,
     spec: &str,
     net: &str,
     extra: &[&str],
     deadline: Duration,
-) -> (Summary, Scratch, String) {
-    let dir = Scratch::new(tag);
-    let fleet = fleet_name(tag);
-    let f = run_launcher(
-        fleet_tests::harness::fleet_exe(),
-        &hosts_args(spec, net, &fleet, dir.path(), extra),
-        deadline,
-    );
+) -> (Summary, Ran) {
+    let f = hosts_run(tag, spec, net, extra).deadline(deadline).run();
     assert!(f.status.success(), "{}", f.stderr);
-    assert_all_gone(&fleet, dir.path());
-    let s = summary(dir.path());
+    assert_all_gone(&f.fleet, &f.out);
+    let s = f.summary();
     assert_eq!(
         s.hosts.as_ref().map(|h| h.net.as_str()),
         Some(net),
         "summary.json has the hosts"
     );
-    (s, dir, f.stderr)
+    (s, f)
 }
 
 /// The realtime single-host bounds (1.5× the lockstep ones) on a run's
@@ -195,7 +176,7 @@ fn fig5a_across_six_hosts_tracks_within_the_realtime_bounds() {
     needs_namespaces!();
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     tunnel_installed();
-    let (s, _dir, _) = run_hosts(
+    let (s, _run) = run_hosts(
         "hosts",
         "split",
         "netns",
@@ -215,7 +196,7 @@ fn a_cut_host_is_lost_within_a_second_and_rejoins_after_reconnecting() {
     needs_namespaces!();
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     tunnel_installed();
-    let (s, dir, _) = run_hosts(
+    let (s, run) = run_hosts(
         "cut",
         "split",
         "netns",
@@ -234,7 +215,7 @@ fn a_cut_host_is_lost_within_a_second_and_rejoins_after_reconnecting() {
     let rejoin = back.detected_s.expect("the vehicle rejoined") - 14.0;
     assert!(rejoin <= 30.0, "rejoined after {rejoin:.1} s");
     // The 4-gon tracked between the re-forming and the reconnection.
-    let rows = RunDir::new(dir.path())
+    let rows = RunDir::new(&run.out)
         .read_formation()
         .unwrap_or_else(|e| panic!("{e}"));
     let four_keeping = rows
@@ -257,20 +238,12 @@ fn ctrl_c_across_hosts_leaves_nothing_behind() {
     needs_namespaces!();
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     tunnel_installed();
-    let dir = Scratch::new("hostsint");
-    let fleet = fleet_name("hostsint");
-    let a = hosts_args("split", "netns", &fleet, dir.path(), &[]);
-    let child = fleet_tests::harness::start_until_tick_on(
-        fleet_tests::harness::fleet_exe(),
-        &a,
-        &fleet,
-        Some("h0"),
-        300,
-        Duration::from_secs(120),
-    );
+    let (child, run) = hosts_run("hostsint", "split", "netns", &[])
+        .deadline(Duration::from_secs(120))
+        .start_until_tick_on(Some("h0"), 300);
     let status = fleet_tests::harness::interrupt(child, Duration::from_secs(30));
     assert_eq!(status.code(), Some(130), "{status}");
-    assert_all_gone(&fleet, dir.path());
+    assert_all_gone(&run.fleet, &run.out);
 }
 
 /// The fallback where namespaces cannot be made: separate iceoryx2 domains
@@ -282,7 +255,7 @@ fn ctrl_c_across_hosts_leaves_nothing_behind() {
 fn on_loopback_with_the_coordinator_on_its_own_host_the_fleet_tracks() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     tunnel_installed();
-    let (s, _dir, _) = run_hosts(
+    let (s, _run) = run_hosts(
         "hostslo",
         "world/coordinator/each",
         "loopback",
@@ -302,16 +275,12 @@ fn a_failed_run_across_hosts_leaves_nothing_behind() {
     needs_namespaces!();
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     tunnel_installed();
-    let dir = Scratch::new("hostsfail");
-    let fleet = fleet_name("hostsfail");
-    let f = run_launcher(
-        fleet_tests::harness::fleet_exe(),
-        &hosts_args("split", "netns", &fleet, dir.path(), &["--kill", "world@3"]),
-        Duration::from_secs(120),
-    );
+    let f = hosts_run("hostsfail", "split", "netns", &["--kill", "world@3"])
+        .deadline(Duration::from_secs(120))
+        .run();
     assert_eq!(f.status.code(), Some(1), "{}", f.stderr);
     assert!(f.stderr.contains("the world was killed"), "{}", f.stderr);
-    assert_all_gone(&fleet, dir.path());
+    assert_all_gone(&f.fleet, &f.out);
 }
 
 /// A host still cut off when the run ends cannot hear the world's stop:
@@ -324,13 +293,14 @@ fn a_host_still_cut_at_the_end_does_not_hold_up_the_finish() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     tunnel_installed();
     let t0 = Instant::now();
-    let (s, _dir, stderr) = run_hosts(
+    let (s, run) = run_hosts(
         "cutend",
         "split",
         "netns",
         &["--duration", "20", "--cut", "2@8"],
         Duration::from_secs(120),
     );
+    let stderr = &run.stderr;
     let wall = t0.elapsed().as_secs_f64();
     println!("20 s run with vehicle 2's host cut from 8 s: {wall:.1} s wall");
     // The launcher stops the cut-off vehicle at once instead of waiting

@@ -4,13 +4,13 @@
 //! accuracy bounds), two fleets side by side, and bad input that leaves
 //! nothing behind. Realtime runs are in `realtime.rs`.
 
-use fleet_tests::harness::{args, assert_nothing_left, fleet_name, run_launcher, summary};
+use fleet_tests::harness::{args, assert_nothing_left, fleet_name, Launch, Ran};
 use fleet_tests::scratch::Scratch;
 use std::time::Duration;
 
-fn run_ok(mut a: Vec<String>, deadline: Duration) -> fleet_tests::harness::Finished {
-    a.push("--quiet".into());
-    let f = run_launcher(fleet_tests::harness::fleet_exe(), &a, deadline);
+/// Runs `launch`, which must succeed.
+fn run_ok(launch: Launch) -> Ran {
+    let f = launch.run();
     assert!(
         f.status.success(),
         "launcher failed: {}\n{}",
@@ -21,37 +21,21 @@ fn run_ok(mut a: Vec<String>, deadline: Duration) -> fleet_tests::harness::Finis
 }
 
 fn lockstep_equals_reference(scenario: &str) {
-    let dir = Scratch::new(scenario);
-    let fleet = fleet_name(&format!("eq{}", &scenario[scenario.len() - 2..]));
-    let ipc = dir.join("lockstep");
-    let reference = dir.join("reference");
-    let f = run_ok(
-        args(&[
-            "--scenario",
-            scenario,
-            "--mode",
-            "lockstep",
-            "--fleet",
-            &fleet,
-            "--out",
-            ipc.to_str().unwrap(),
-        ]),
-        Duration::from_secs(300),
+    let ipc = run_ok(
+        Launch::new(&format!("eq{}", &scenario[scenario.len() - 2..]))
+            .scenario(scenario)
+            .mode("lockstep"),
     );
-    assert!(f.stdout.contains("Results:"), "{}", f.stdout);
-    run_ok(
-        args(&[
-            "--scenario",
-            scenario,
-            "--mode",
-            "reference",
-            "--out",
-            reference.to_str().unwrap(),
-        ]),
-        Duration::from_secs(120),
+    assert!(ipc.stdout.contains("Results:"), "{}", ipc.stdout);
+    let reference = run_ok(
+        Launch::new(scenario)
+            .no_fleet_arg()
+            .scenario(scenario)
+            .mode("reference")
+            .deadline(Duration::from_secs(120)),
     );
-    let a = std::fs::read(ipc.join("vehicles.csv")).unwrap();
-    let b = std::fs::read(reference.join("vehicles.csv")).unwrap();
+    let a = std::fs::read(ipc.file("vehicles.csv")).unwrap();
+    let b = std::fs::read(reference.file("vehicles.csv")).unwrap();
     assert!(
         a.len() > 1_000_000,
         "vehicles.csv is only {} bytes",
@@ -61,7 +45,7 @@ fn lockstep_equals_reference(scenario: &str) {
         a == b,
         "{scenario}: lockstep vehicles.csv differs from the reference run"
     );
-    let s = summary(&ipc);
+    let s = ipc.summary();
     assert_eq!(s.mode, "lockstep");
     assert_eq!(s.messages.rejected, 0);
     // 6000 ticks: every vehicle sent a report and a command per tick.
@@ -84,7 +68,7 @@ fn lockstep_equals_reference(scenario: &str) {
         a.len(),
         s.tracking.rms_distance_rel.unwrap()
     );
-    assert_nothing_left(&fleet);
+    assert_nothing_left(&ipc.fleet);
 }
 
 #[test]
@@ -101,57 +85,38 @@ fn lockstep_equals_reference_paper_fig5b() {
 /// each writes exactly the reference run's vehicles.csv (nothing mixed).
 #[test]
 fn two_fleets_side_by_side() {
-    let dir = Scratch::new("two");
-    let names = [fleet_name("sideA"), fleet_name("sideB")];
-    let outs = [dir.join("a"), dir.join("b")];
-    let handles: Vec<_> = names
-        .iter()
-        .zip(outs.iter())
-        .map(|(n, o)| {
-            let a = args(&[
-                "--duration",
-                "14",
-                "--fleet",
-                n,
-                "--out",
-                o.to_str().unwrap(),
-                "--quiet",
-            ]);
-            std::thread::spawn(move || {
-                run_launcher(
-                    fleet_tests::harness::fleet_exe(),
-                    &a,
-                    Duration::from_secs(200),
-                )
-            })
+    let handles: Vec<_> = ["sideA", "sideB"]
+        .into_iter()
+        .map(|tag| {
+            let launch = Launch::new(tag)
+                .args(&["--duration", "14"])
+                .deadline(Duration::from_secs(200));
+            std::thread::spawn(move || launch.run())
         })
         .collect();
+    let mut runs: Vec<Ran> = Vec::new();
     for h in handles {
         let f = h.join().unwrap();
         assert!(f.status.success(), "{}", f.stderr);
+        runs.push(f);
     }
-    let reference = dir.join("ref");
-    run_ok(
-        args(&[
-            "--duration",
-            "14",
-            "--mode",
-            "reference",
-            "--out",
-            reference.to_str().unwrap(),
-        ]),
-        Duration::from_secs(60),
+    let reference = run_ok(
+        Launch::new("two")
+            .no_fleet_arg()
+            .args(&["--duration", "14"])
+            .mode("reference")
+            .deadline(Duration::from_secs(60)),
     );
-    let r = std::fs::read(reference.join("vehicles.csv")).unwrap();
-    for o in &outs {
+    let r = std::fs::read(reference.file("vehicles.csv")).unwrap();
+    for f in &runs {
         assert!(
-            std::fs::read(o.join("vehicles.csv")).unwrap() == r,
+            std::fs::read(f.file("vehicles.csv")).unwrap() == r,
             "{} differs from the reference",
-            o.display()
+            f.out.display()
         );
     }
-    for n in &names {
-        assert_nothing_left(n);
+    for f in &runs {
+        assert_nothing_left(&f.fleet);
     }
 }
 
@@ -235,16 +200,21 @@ fn bad_input_gets_one_clear_line_and_leaves_nothing() {
             "--record with --hosts",
         ),
     ];
-    for (mut a, key) in cases {
-        if !a.contains(&"--fleet".to_string()) {
-            a.extend(args(&["--fleet", &fleet]));
+    for (a, key) in cases {
+        // The case's own options, then `--fleet` (unless the case names
+        // one) and `--out`; no `--quiet`.
+        let names_a_fleet = a.contains(&"--fleet".to_string());
+        let mut launch = Launch::new("bad")
+            .fleet(&fleet)
+            .loud()
+            .args_owned(a)
+            .out(&dir.join("run"))
+            .deadline(Duration::from_secs(60));
+        if names_a_fleet {
+            launch = launch.no_fleet_arg();
         }
-        a.extend(args(&["--out", dir.join("run").to_str().unwrap()]));
-        let f = run_launcher(
-            fleet_tests::harness::fleet_exe(),
-            &a,
-            Duration::from_secs(60),
-        );
+        let a = launch.command_line();
+        let f = launch.run();
         assert!(!f.status.success(), "{a:?} succeeded");
         let lines: Vec<&str> = f.stderr.lines().filter(|l| !l.trim().is_empty()).collect();
         assert!(
@@ -268,36 +238,21 @@ fn bad_input_gets_one_clear_line_and_leaves_nothing() {
 /// status 130, no process and no shared-memory resource left.
 #[test]
 fn interrupt_stops_the_fleet_cleanly() {
-    use fleet_tests::harness::{fleet_pids, interrupt, start_until_tick};
-    let dir = Scratch::new("sigint");
-    let fleet = fleet_name("sigint");
-    let out = dir.join("run");
-    let a = args(&[
-        "--fleet",
-        &fleet,
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-        "--mode",
-        "realtime",
-        "--duration",
-        "60",
-    ]);
-    let launcher = start_until_tick(
-        fleet_tests::harness::fleet_exe(),
-        &a,
-        &fleet,
-        100,
-        Duration::from_secs(60),
-    );
+    use fleet_tests::harness::{fleet_pids, interrupt};
+    let (launcher, run) = Launch::new("sigint")
+        .mode("realtime")
+        .args(&["--duration", "60"])
+        .deadline(Duration::from_secs(60))
+        .start_until_tick(100);
+    let fleet = &run.fleet;
     let status = interrupt(launcher, Duration::from_secs(20));
     assert_eq!(status.code(), Some(130), "{status}");
     assert!(
-        fleet_pids(&fleet).is_empty(),
+        fleet_pids(fleet).is_empty(),
         "processes left: {:?}",
-        fleet_pids(&fleet)
+        fleet_pids(fleet)
     );
-    assert_nothing_left(&fleet);
+    assert_nothing_left(fleet);
 }
 
 /// A run directory that is not empty and a fleet name in use are bad
@@ -306,18 +261,17 @@ fn interrupt_stops_the_fleet_cleanly() {
 /// (no directory, no process, no shared memory of its own).
 #[test]
 fn a_used_out_directory_or_fleet_name_is_refused_with_status_2() {
-    use fleet_tests::harness::{interrupt, start_until_tick};
+    use fleet_tests::harness::interrupt;
     let dir = Scratch::new("refuse");
     let used = dir.join("used");
     std::fs::create_dir_all(&used).unwrap();
     std::fs::write(used.join("summary.json"), "another run's").unwrap();
     let fleet = fleet_name("refuse");
-    let a = args(&["--fleet", &fleet, "--out", used.to_str().unwrap()]);
-    let f = run_launcher(
-        fleet_tests::harness::fleet_exe(),
-        &a,
-        Duration::from_secs(60),
-    );
+    let f = Launch::new("refuse")
+        .loud()
+        .out(&used)
+        .deadline(Duration::from_secs(60))
+        .run();
     assert_eq!(f.status.code(), Some(2), "{}", f.stderr);
     let lines: Vec<&str> = f.stderr.lines().filter(|l| !l.trim().is_empty()).collect();
     assert_eq!(lines.len(), 1, "{}", f.stderr);
@@ -329,30 +283,22 @@ fn a_used_out_directory_or_fleet_name_is_refused_with_status_2() {
     assert_nothing_left(&fleet);
 
     // The same fleet name while a fleet runs under it.
-    let first = args(&[
-        "--fleet",
-        &fleet,
-        "--out",
-        dir.join("first").to_str().unwrap(),
-        "--quiet",
-        "--mode",
-        "realtime",
-        "--duration",
-        "60",
-    ]);
-    let running = start_until_tick(
-        fleet_tests::harness::fleet_exe(),
-        &first,
-        &fleet,
-        10,
-        Duration::from_secs(60),
-    );
+    let (running, _first) = Launch::new("refuse")
+        .fleet(&fleet)
+        .out(&dir.join("first"))
+        .mode("realtime")
+        .args(&["--duration", "60"])
+        .deadline(Duration::from_secs(60))
+        .start_until_tick(10);
     let second = dir.join("second");
-    let f = run_launcher(
-        fleet_tests::harness::fleet_exe(),
-        &args(&["--fleet", &fleet, "--out", second.to_str().unwrap()]),
-        Duration::from_secs(60),
-    );
+    // Nothing left is checked below, once the running fleet is stopped.
+    let f = Launch::new("refuse")
+        .fleet(&fleet)
+        .loud()
+        .out(&second)
+        .deadline(Duration::from_secs(60))
+        .no_leftover_check()
+        .run();
     let status = interrupt(running, Duration::from_secs(20));
     assert_eq!(f.status.code(), Some(2), "{}", f.stderr);
     assert!(

@@ -10,8 +10,9 @@ use std::process::Command;
 /// layers only (its dev-dependencies too, but for the tests crate, which
 /// tests everything, and the reference loop's tests, which use its
 /// scratch folders).
-const LAYERS: [(&str, u32); 13] = [
+const LAYERS: [(&str, u32); 14] = [
     ("fleet-common", 0),
+    ("fleet-survey", 0),
     ("fleet-bus", 1),
     ("fleet-world", 2),
     ("fleet-vehicle", 2),
@@ -83,6 +84,7 @@ fn every_crate_depends_only_on_lower_layers() {
 #[test]
 fn the_mathematics_builds_without_the_bus() {
     for krate in [
+        "fleet-survey",
         "fleet-world",
         "fleet-vehicle",
         "fleet-coordinator",

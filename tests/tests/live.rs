@@ -11,46 +11,46 @@ use fleet_bridge::foxglove::Decode;
 use fleet_bridge::scene;
 use fleet_common::rundir;
 use fleet_tests::harness::{
-    args, assert_nothing_left, fleet_exe, fleet_name, interrupt, pids_of, run_launcher, signal,
-    wait_exit, wait_for_tick, Finished,
+    assert_nothing_left, interrupt, pids_of, signal, wait_exit, wait_for_tick, Launch, Ran,
 };
-use fleet_tests::scratch::Scratch;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::io::{BufRead, BufReader};
 use std::net::TcpStream;
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 const DEADLINE: Duration = Duration::from_secs(300);
 
-/// A lockstep run that must succeed (`--quiet`, its own fleet and dir).
-fn lockstep(tag: &str, out: &Path, duration: &str, extra: &[&str]) -> Finished {
-    let fleet = fleet_name(tag);
-    let mut a = args(&[
-        "--mode",
-        "lockstep",
-        "--quiet",
-        "--duration",
-        duration,
-        "--seed",
-        "7",
-        "--fleet",
-    ]);
-    a.push(fleet.clone());
-    a.push("--out".into());
-    a.push(out.to_string_lossy().into_owned());
-    a.extend(extra.iter().map(|s| s.to_string()));
-    let f = run_launcher(fleet_exe(), &a, DEADLINE);
+/// The lockstep run of these tests, `duration` s with `extra` (`--quiet`,
+/// its own fleet and dir).
+fn lockstep_run(tag: &str, duration: &str, extra: &[&str]) -> Launch {
+    Launch::new(tag)
+        .mode("lockstep")
+        .args(&["--duration", duration, "--seed", "7"])
+        .args(extra)
+        .deadline(DEADLINE)
+}
+
+/// [`lockstep_run`], which must succeed (and leave nothing behind).
+fn lockstep(tag: &str, duration: &str, extra: &[&str]) -> Ran {
+    let f = lockstep_run(tag, duration, extra).run();
     assert!(
         f.status.code().is_some_and(|c| c == 0 || c == 3),
         "{}\n{}",
         f.status,
         f.stderr
     );
-    assert_nothing_left(&fleet);
     f
+}
+
+/// `fleet export-mcap DIR` with `extra`.
+fn export_mcap(dir: &Path, extra: &[&str]) -> Ran {
+    Launch::bare(&["export-mcap", dir.to_str().unwrap()])
+        .args(extra)
+        .deadline(DEADLINE)
+        .run()
 }
 
 /// The distinct times of vehicles.csv: the run's ticks on file.
@@ -137,16 +137,9 @@ fn read_mcap(path: &Path) -> McapContents {
 /// terrain; `export-mcap` of the plain run writes the same messages.
 #[test]
 fn mcap_of_a_lockstep_run_and_the_run_unchanged() {
-    let s = Scratch::new("live-mcap");
-    let plain = s.join("plain");
-    let watched = s.join("watched");
-    lockstep("lvplain", &plain, "12", &[]);
-    lockstep(
-        "lvwatch",
-        &watched,
-        "12",
-        &["--live", "127.0.0.1:0", "--mcap"],
-    );
+    let plain_run = lockstep("lvplain", "12", &[]);
+    let watched_run = lockstep("lvwatch", "12", &["--live", "127.0.0.1:0", "--mcap"]);
+    let (plain, watched) = (&plain_run.out, &watched_run.out);
     for f in [rundir::VEHICLES, rundir::FORMATION] {
         let a = std::fs::read(plain.join(f)).unwrap();
         let b = std::fs::read(watched.join(f)).unwrap();
@@ -154,7 +147,7 @@ fn mcap_of_a_lockstep_run_and_the_run_unchanged() {
     }
     assert!(!plain.join("run.mcap").exists());
     let c = read_mcap(&watched.join("run.mcap"));
-    let ticks = ticks_on_file(&watched);
+    let ticks = ticks_on_file(watched);
     let n = 5;
     let want: Vec<(String, &str)> = [
         (scene::TERRAIN.to_string(), "foxglove.Grid"),
@@ -203,7 +196,7 @@ fn mcap_of_a_lockstep_run_and_the_run_unchanged() {
         );
     }
     assert_eq!(c.counts[scene::STATUS], ticks.len());
-    let dt = fleet_bridge::export::read_scenario(&watched).unwrap().dt;
+    let dt = fleet_bridge::export::read_scenario(watched).unwrap().dt;
     let scene_ticks = ticks
         .iter()
         .enumerate()
@@ -226,11 +219,7 @@ fn mcap_of_a_lockstep_run_and_the_run_unchanged() {
     assert!(g.column_count > 0 && !g.data.is_empty());
 
     // export-mcap of the run without --mcap: the same messages.
-    let out = run_launcher(
-        fleet_exe(),
-        &args(&["export-mcap", plain.to_str().unwrap()]),
-        DEADLINE,
-    );
+    let out = export_mcap(plain, &[]);
     assert!(out.status.success(), "{}", out.stderr);
     let e = read_mcap(&plain.join("run.mcap"));
     assert_eq!(e.counts, c.counts);
@@ -243,15 +232,10 @@ fn mcap_of_a_lockstep_run_and_the_run_unchanged() {
 /// do not hold. Asking for a recording a run does not have is an error.
 #[test]
 fn mcap_from_the_bus_recording_has_the_reconstructed_curve() {
-    let s = Scratch::new("live-bus");
-    let dir = s.join("recorded");
-    lockstep("lvbus", &dir, "20", &["--record"]);
+    let recorded = lockstep("lvbus", "20", &["--record"]);
+    let dir = &recorded.out;
     let export = |from: &str| {
-        let out = run_launcher(
-            fleet_exe(),
-            &args(&["export-mcap", dir.to_str().unwrap(), "--from", from]),
-            DEADLINE,
-        );
+        let out = export_mcap(dir, &["--from", from]);
         assert!(out.status.success(), "--from {from}: {}", out.stderr);
         read_mcap(&dir.join("run.mcap"))
     };
@@ -269,13 +253,9 @@ fn mcap_from_the_bus_recording_has_the_reconstructed_curve() {
         bus.counts[scene::SCENE]
     );
 
-    let plain = s.join("plain");
-    lockstep("lvnobus", &plain, "2", &[]);
-    let out = run_launcher(
-        fleet_exe(),
-        &args(&["export-mcap", plain.to_str().unwrap(), "--from", "bus"]),
-        DEADLINE,
-    );
+    let nobus = lockstep("lvnobus", "2", &[]);
+    let plain = &nobus.out;
+    let out = export_mcap(plain, &["--from", "bus"]);
     assert_eq!(out.status.code(), Some(2), "{}", out.stderr);
     assert!(out.stderr.contains("bus.rec"), "{}", out.stderr);
     assert!(!plain.join("run.mcap").exists());
@@ -287,9 +267,11 @@ struct Background {
     lines: mpsc::Receiver<String>,
 }
 
-fn start(a: &[String]) -> Background {
-    let mut child = Command::new(fleet_exe())
-        .args(a)
+/// Starts `launch`, which the caller keeps while it runs (its scratch
+/// folder holds the run directory).
+fn start(launch: &Launch) -> Background {
+    let mut child = launch
+        .command()
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -451,26 +433,19 @@ impl Viewer {
 /// late, receives the terrain.
 #[test]
 fn viewers_of_a_realtime_fleet() {
-    let s = Scratch::new("live-ws");
-    let fleet = fleet_name("lvws");
-    let out = s.join("run");
     // Longer than the test needs (it interrupts the fleet when done): a
     // fleet that ended first would close the viewers' connections while a
     // loaded machine still delivered the first scenes.
-    let b = start(&args(&[
-        "--mode",
-        "realtime",
+    let launch = Launch::new("lvws").loud().mode("realtime").args(&[
         "--duration",
         "300",
         "--speed",
         "2",
-        "--fleet",
-        &fleet,
-        "--out",
-        out.to_str().unwrap(),
         "--live",
         "127.0.0.1:0",
-    ]));
+    ]);
+    let fleet = launch.fleet_name().to_string();
+    let b = start(&launch);
     let addr = live_addr(&b);
     let deadline = Instant::now() + Duration::from_secs(120);
     let mut v1 = Viewer::new(&addr);
@@ -526,41 +501,25 @@ fn viewers_of_a_realtime_fleet() {
 /// left; a monitor attached to a fleet that ends exits 0.
 #[test]
 fn a_killed_bridge_and_an_ending_fleet_leave_the_run_alone() {
-    let s = Scratch::new("live-kill");
-    let plain = s.join("plain");
     // 40 000 ticks: long enough, on a host that runs 30 000 lockstep ticks
     // a second, for the monitor (which looks every 250 ms) to attach and
     // see the fleet before it ends.
-    lockstep("lvkplain", &plain, "400", &[]);
-    let fleet = fleet_name("lvkill");
-    let out = s.join("killed");
-    let mut a = args(&[
-        "--mode",
-        "lockstep",
-        "--quiet",
-        "--duration",
-        "400",
-        "--seed",
-        "7",
-        "--fleet",
-    ]);
-    a.extend(args(&[
-        &fleet,
-        "--out",
-        out.to_str().unwrap(),
-        "--live",
-        "127.0.0.1:0",
-    ]));
+    let plain_run = lockstep("lvkplain", "400", &[]);
+    let plain = &plain_run.out;
+    let launch = lockstep_run("lvkill", "400", &["--live", "127.0.0.1:0"]);
+    let fleet = launch.fleet_name().to_string();
     // The monitor attaches before the fleet exists and waits for it.
-    let top = Command::new(fleet_exe())
-        .args(["top", "--fleet", &fleet, "--wait", "120"])
+    let top = Launch::bare(&["top"])
+        .fleet(&fleet)
+        .args(&["--wait", "120"])
+        .command()
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let launcher = Command::new(fleet_exe())
-        .args(&a)
+    let launcher = launch
+        .command()
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -583,7 +542,7 @@ fn a_killed_bridge_and_an_ending_fleet_leave_the_run_alone() {
     assert!(st.code().is_some_and(|c| c == 0 || c == 3), "{st}");
     for f in [rundir::VEHICLES, rundir::FORMATION] {
         let x = std::fs::read(plain.join(f)).unwrap();
-        let y = std::fs::read(out.join(f)).unwrap();
+        let y = std::fs::read(launch.out_dir().join(f)).unwrap();
         assert!(x == y, "{f} differs after the bridge was killed");
     }
     let top_out = top.wait_with_output().unwrap();
@@ -601,20 +560,11 @@ fn a_killed_bridge_and_an_ending_fleet_leave_the_run_alone() {
 /// vehicles, their states, the phase and the tick rate.
 #[test]
 fn top_draws_a_live_fleet() {
-    let s = Scratch::new("live-top");
-    let fleet = fleet_name("lvtop");
-    let out = s.join("run");
-    let b = start(&args(&[
-        "--mode",
-        "realtime",
-        "--duration",
-        "40",
-        "--quiet",
-        "--fleet",
-        &fleet,
-        "--out",
-        out.to_str().unwrap(),
-    ]));
+    let launch = Launch::new("lvtop")
+        .mode("realtime")
+        .args(&["--duration", "40"]);
+    let fleet = launch.fleet_name().to_string();
+    let b = start(&launch);
     assert!(wait_for_tick(&fleet, 50, Duration::from_secs(120)));
     let mut m = fleet_bridge::top::Monitor::new(&fleet).unwrap();
     let deadline = Instant::now() + Duration::from_secs(60);
@@ -654,7 +604,6 @@ fn top_draws_a_live_fleet() {
 /// one line, exit 2, no run directory, nothing left.
 #[test]
 fn bad_live_addresses_are_one_line_and_exit_2() {
-    let s = Scratch::new("live-bad");
     let busy = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let port = busy.local_addr().unwrap().port();
     let in_use = format!("127.0.0.1:{port}");
@@ -662,28 +611,18 @@ fn bad_live_addresses_are_one_line_and_exit_2() {
         .iter()
         .enumerate()
     {
-        let fleet = fleet_name(&format!("lvbad{k}"));
-        let out = s.join(&format!("run{k}"));
-        let f = run_launcher(
-            fleet_exe(),
-            &args(&[
-                "--quiet",
-                "--fleet",
-                &fleet,
-                "--out",
-                out.to_str().unwrap(),
-                "--live",
-                addr,
-            ]),
-            DEADLINE,
-        );
+        let f = Launch::new(&format!("lvbad{k}"))
+            .args(&["--live", addr])
+            .deadline(DEADLINE)
+            .run();
+        let (fleet, out) = (&f.fleet, &f.out);
         assert_eq!(f.status.code(), Some(2), "{addr}: {}", f.stderr);
         let lines: Vec<&str> = f.stderr.lines().filter(|l| !l.trim().is_empty()).collect();
         assert_eq!(lines.len(), 1, "{addr}: {}", f.stderr);
         assert!(lines[0].starts_with("error: --live"), "{}", lines[0]);
         assert!(!out.exists(), "{addr}: the run directory was created");
-        assert!(pids_of(&fleet, "fleet-bridge", None).is_empty());
-        assert_nothing_left(&fleet);
+        assert!(pids_of(fleet, "fleet-bridge", None).is_empty());
+        assert_nothing_left(fleet);
     }
     drop(busy);
 }

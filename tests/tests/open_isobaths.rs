@@ -16,7 +16,7 @@ use fleet_common::geom::Vec2;
 use fleet_common::rundir::Metrics;
 use fleet_common::scenario::{Scenario, TerrainKind};
 use fleet_sim::run_reference;
-use fleet_tests::harness::{args, assert_nothing_left, fleet_name, run_launcher, summary};
+use fleet_tests::harness::{assert_nothing_left, Launch};
 use fleet_tests::scratch::Scratch;
 use fleet_world::sim::auto_start;
 use fleet_world::terrain::load_terrain;
@@ -198,51 +198,39 @@ fn lockstep_equals_reference_on_a_geotiff_coast() {
     let scratch = Scratch::new("coast-tif");
     let tif = scratch.join("coast.tif");
     Grid::new(160, 100, 50.0, coast).write_geotiff(&tif);
-    let fleet = fleet_name("coasttif");
-    let common = [
-        "--terrain",
-        tif.to_str().unwrap(),
-        "--level",
-        "-150",
-        "--start",
-        "auto",
-        "--duration",
-        "30",
-        "--quiet",
-    ];
-    let lockstep = scratch.join("lockstep");
-    let reference = scratch.join("reference");
-    let mut a = args(&common);
-    a.extend(args(&[
-        "--mode",
-        "lockstep",
-        "--fleet",
-        &fleet,
-        "--out",
-        lockstep.to_str().unwrap(),
-    ]));
-    let f = run_launcher(
-        fleet_tests::harness::fleet_exe(),
-        &a,
-        Duration::from_secs(300),
+    let common = |tag: &str| {
+        Launch::new(tag).args(&[
+            "--terrain",
+            tif.to_str().unwrap(),
+            "--level",
+            "-150",
+            "--start",
+            "auto",
+            "--duration",
+            "30",
+        ])
+    };
+    let lockstep = common("coasttif").mode("lockstep").run();
+    assert!(
+        lockstep.status.success(),
+        "lockstep: {}\n{}",
+        lockstep.status,
+        lockstep.stderr
     );
-    assert!(f.status.success(), "lockstep: {}\n{}", f.status, f.stderr);
-    let mut b = args(&common);
-    b.extend(args(&[
-        "--mode",
-        "reference",
-        "--out",
-        reference.to_str().unwrap(),
-    ]));
-    let f = run_launcher(
-        fleet_tests::harness::fleet_exe(),
-        &b,
-        Duration::from_secs(120),
+    let reference = common("coasttif-reference")
+        .mode("reference")
+        .no_fleet_arg()
+        .deadline(Duration::from_secs(120))
+        .run();
+    assert!(
+        reference.status.success(),
+        "reference: {}\n{}",
+        reference.status,
+        reference.stderr
     );
-    assert!(f.status.success(), "reference: {}\n{}", f.status, f.stderr);
-    let va = std::fs::read(lockstep.join("vehicles.csv")).unwrap();
-    let vb = std::fs::read(reference.join("vehicles.csv")).unwrap();
-    let s = summary(&lockstep);
+    let va = std::fs::read(lockstep.file("vehicles.csv")).unwrap();
+    let vb = std::fs::read(reference.file("vehicles.csv")).unwrap();
+    let s = lockstep.summary();
     println!(
         "GeoTIFF coast, lockstep: {} bytes of vehicles.csv, turns {:?}, guard stops {}, coverage {:?}",
         va.len(),
@@ -260,5 +248,5 @@ fn lockstep_equals_reference_on_a_geotiff_coast() {
         "lockstep vehicles.csv differs from the reference run"
     );
     assert_eq!(s.messages.rejected, 0);
-    assert_nothing_left(&fleet);
+    assert_nothing_left(&lockstep.fleet);
 }

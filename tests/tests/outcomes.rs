@@ -5,10 +5,7 @@
 //! anything starts (exit 2).
 
 use fleet_common::rundir::RunStatus;
-use fleet_tests::harness::{
-    args, assert_nothing_left, fleet_exe, fleet_name, fleet_pids, interrupt, run_launcher,
-    start_until_tick, summary,
-};
+use fleet_tests::harness::{assert_nothing_left, fleet_pids, interrupt, Launch};
 use fleet_tests::scratch::Scratch;
 use std::time::Duration;
 
@@ -16,20 +13,16 @@ const DEADLINE: Duration = Duration::from_secs(120);
 
 #[test]
 fn a_completed_run_says_so_and_records_its_provenance() {
-    let dir = Scratch::new("completed");
-    let out = dir.join("run");
-    let a = args(&[
-        "--mode",
-        "reference",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-        "--set",
-        "formation.radius=90",
-    ]);
-    let r = run_launcher(fleet_exe(), &a, DEADLINE);
+    let launch = Launch::new("completed")
+        .no_fleet_arg()
+        .mode("reference")
+        .args(&["--set", "formation.radius=90"])
+        .deadline(DEADLINE);
+    let a = launch.command_line();
+    let r = launch.run();
     assert_eq!(r.status.code(), Some(0), "{}", r.stderr);
-    let s = summary(&out);
+    let out = &r.out;
+    let s = r.summary();
     assert_eq!(s.status, "completed");
     assert_eq!(s.reason, None);
     assert_eq!(s.formation_radius, 90.0, "--set reached the run");
@@ -61,25 +54,19 @@ fn a_completed_run_says_so_and_records_its_provenance() {
 /// exit code is 3 and the line says how close it came.
 #[test]
 fn a_run_that_never_reaches_the_isocline_is_no_contact() {
-    let dir = Scratch::new("nocontact");
-    let out = dir.join("run");
-    let a = args(&[
-        "--mode",
-        "reference",
-        "--quiet",
-        "--duration",
-        "5",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let r = run_launcher(fleet_exe(), &a, DEADLINE);
+    let r = Launch::new("nocontact")
+        .no_fleet_arg()
+        .mode("reference")
+        .args(&["--duration", "5"])
+        .deadline(DEADLINE)
+        .run();
     assert_eq!(
         r.status.code(),
         Some(RunStatus::NoContact.exit_code()),
         "{}",
         r.stderr
     );
-    let s = summary(&out);
+    let s = r.summary();
     assert_eq!(s.status, "no-contact");
     let t = &s.tracking;
     for (name, v) in [
@@ -104,24 +91,15 @@ fn a_run_that_never_reaches_the_isocline_is_no_contact() {
 /// CSVs and the plots of what ran are there.
 #[test]
 fn an_interrupted_run_keeps_its_files() {
-    let dir = Scratch::new("interrupted");
-    let out = dir.join("run");
-    let fleet = fleet_name("outcome-int");
-    let a = args(&[
-        "--fleet",
-        &fleet,
-        "--mode",
-        "lockstep",
-        "--quiet",
-        "--duration",
-        "100000",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let child = start_until_tick(fleet_exe(), &a, &fleet, 500, DEADLINE);
+    let (child, run) = Launch::new("outcome-int")
+        .mode("lockstep")
+        .args(&["--duration", "100000"])
+        .deadline(DEADLINE)
+        .start_until_tick(500);
+    let (fleet, out) = (&run.fleet, &run.out);
     let st = interrupt(child, Duration::from_secs(30));
     assert_eq!(st.code(), Some(130), "{st}");
-    let s = summary(&out);
+    let s = run.summary();
     assert_eq!(s.status, "interrupted");
     assert!(s.reason.as_deref().unwrap_or("").contains("signal"));
     assert!(s.ticks >= 500, "{} ticks", s.ticks);
@@ -135,33 +113,21 @@ fn an_interrupted_run_keeps_its_files() {
     ] {
         assert!(out.join(f).is_file(), "{f} missing");
     }
-    assert!(fleet_pids(&fleet).is_empty());
-    assert_nothing_left(&fleet);
+    assert!(fleet_pids(fleet).is_empty());
+    assert_nothing_left(fleet);
 }
 
 /// The world killed: the run fails (exit 1) and still leaves a summary of
 /// the ticks it ran, with the reason.
 #[test]
 fn a_failed_run_writes_its_summary_with_the_reason() {
-    let dir = Scratch::new("failed");
-    let out = dir.join("run");
-    let fleet = fleet_name("outcome-fail");
-    let a = args(&[
-        "--fleet",
-        &fleet,
-        "--mode",
-        "lockstep",
-        "--quiet",
-        "--duration",
-        "10",
-        "--kill",
-        "world@3",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let r = run_launcher(fleet_exe(), &a, DEADLINE);
+    let r = Launch::new("outcome-fail")
+        .mode("lockstep")
+        .args(&["--duration", "10", "--kill", "world@3"])
+        .deadline(DEADLINE)
+        .run();
     assert_eq!(r.status.code(), Some(1), "{}", r.stderr);
-    let s = summary(&out);
+    let s = r.summary();
     assert_eq!(s.status, "failed");
     let reason = s.reason.expect("a reason");
     assert!(reason.contains("world was killed"), "{reason}");
@@ -173,8 +139,8 @@ fn a_failed_run_writes_its_summary_with_the_reason() {
     );
     assert!(s.provenance.is_some());
     assert!(r.stderr.contains("summary.json"), "{}", r.stderr);
-    assert!(fleet_pids(&fleet).is_empty());
-    assert_nothing_left(&fleet);
+    assert!(fleet_pids(&r.fleet).is_empty());
+    assert_nothing_left(&r.fleet);
 }
 
 /// A level the field never takes and a start on land are refused before
@@ -183,23 +149,25 @@ fn a_failed_run_writes_its_summary_with_the_reason() {
 fn impossible_levels_and_starts_are_refused() {
     let dir = Scratch::new("refused");
     let out = dir.join("run");
-    let o = out.to_str().unwrap();
-    let r = run_launcher(
-        fleet_exe(),
-        &args(&["--mode", "reference", "--level", "1e9", "--out", o]),
-        DEADLINE,
-    );
+    // No `--quiet`, no `--fleet`, and the same run directory each time.
+    let refused = |extra: &[&str]| {
+        Launch::new("refused")
+            .no_fleet_arg()
+            .loud()
+            .mode("reference")
+            .args(extra)
+            .out(&out)
+            .deadline(DEADLINE)
+            .run()
+    };
+    let r = refused(&["--level", "1e9"]);
     assert_eq!(r.status.code(), Some(2), "{}", r.stderr);
     assert!(
         r.stderr.contains("`level`") && r.stderr.contains("outside the range"),
         "{}",
         r.stderr
     );
-    let r = run_launcher(
-        fleet_exe(),
-        &args(&["--mode", "reference", "--start", "1e6,0", "--out", o]),
-        DEADLINE,
-    );
+    let r = refused(&["--start", "1e6,0"]);
     assert_eq!(r.status.code(), Some(2), "{}", r.stderr);
     assert!(r.stderr.contains("`start.centre`"), "{}", r.stderr);
     for (set, needle) in [
@@ -207,11 +175,7 @@ fn impossible_levels_and_starts_are_refused() {
         ("tracking.beta1=fast", "invalid type"),
         ("noequals", "expected KEY=VALUE"),
     ] {
-        let r = run_launcher(
-            fleet_exe(),
-            &args(&["--mode", "reference", "--set", set, "--out", o]),
-            DEADLINE,
-        );
+        let r = refused(&["--set", set]);
         assert_eq!(r.status.code(), Some(2), "{set}: {}", r.stderr);
         assert!(r.stderr.contains(needle), "{set}: {}", r.stderr);
     }
@@ -222,35 +186,26 @@ fn impossible_levels_and_starts_are_refused() {
 /// field and on real bathymetry, and the fleet reaches and follows it.
 #[test]
 fn start_auto_reaches_the_isocline() {
-    let dir = Scratch::new("start-auto");
     let strait = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../scenarios/strait-of-georgia.toml"
     );
     for (tag, scenario) in [("hills", "paper-fig5a"), ("strait", strait)] {
-        let out = dir.join(tag);
-        let r = run_launcher(
-            fleet_exe(),
-            &args(&[
-                "--mode",
-                "reference",
-                "--quiet",
-                "--scenario",
-                scenario,
-                "--start",
-                "auto",
-                "--out",
-                out.to_str().unwrap(),
-            ]),
-            DEADLINE,
-        );
+        let r = Launch::new(tag)
+            .no_fleet_arg()
+            .mode("reference")
+            .scenario(scenario)
+            .args(&["--start", "auto"])
+            .deadline(DEADLINE)
+            .run();
         assert_eq!(r.status.code(), Some(0), "{tag}: {}", r.stderr);
-        let s = summary(&out);
+        let out = &r.out;
+        let s = r.summary();
         let sc = fleet_common::scenario::Scenario::from_toml(
             &std::fs::read_to_string(out.join("scenario.toml")).unwrap(),
         )
         .unwrap();
-        let rows = fleet_common::rundir::RunDir::new(&out)
+        let rows = fleet_common::rundir::RunDir::new(out)
             .read_formation()
             .unwrap();
         println!(

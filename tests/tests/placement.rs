@@ -3,21 +3,8 @@
 //! keeps what it measured, and the floor spends its coordinator step on
 //! every tick.
 
-use fleet_tests::harness::{
-    args, assert_nothing_left, fleet_exe, fleet_name, run_launcher, run_launcher_with,
-};
-use fleet_tests::scratch::Scratch;
-use std::path::Path;
+use fleet_tests::harness::{assert_nothing_left, fleet_name, Launch};
 use std::time::Duration;
-
-/// Runs the launcher with `extra`, expects exit 0, returns its stderr.
-fn run_ok(out: &Path, extra: &[&str]) -> String {
-    let mut a = args(extra);
-    a.extend(args(&["--quiet", "--out", out.to_str().unwrap()]));
-    let f = run_launcher(fleet_exe(), &a, Duration::from_secs(300));
-    assert!(f.status.success(), "{a:?}: {}\n{}", f.status, f.stderr);
-    f.stderr
-}
 
 /// Lockstep writes the same bytes wherever its processes run: `auto`
 /// (which measures the floor and chooses), one core named explicitly, and
@@ -25,7 +12,6 @@ fn run_ok(out: &Path, extra: &[&str]) -> String {
 /// measured, and the choice follows that measurement.
 #[test]
 fn lockstep_is_the_same_under_every_placement() {
-    let dir = Scratch::new("placement");
     let first = fleet_launcher::placement::allowed_cpus()[0].to_string();
     let one_core = format!("cpu {first}");
     let cases: [(&str, &str, Option<&str>); 3] = [
@@ -34,29 +20,19 @@ fn lockstep_is_the_same_under_every_placement() {
         ("all", "all", Some("unpinned")),
     ];
     for (tag, cpus, label) in cases {
-        let out = dir.join(tag);
-        let fleet = fleet_name(&format!("place-{tag}"));
-        run_ok(
-            &out,
-            &[
-                "--scenario",
-                "paper-fig5b",
-                "--mode",
-                "lockstep",
-                "--cpus",
-                cpus,
-                "--fleet",
-                &fleet,
-            ],
-        );
+        let launch = Launch::new(&format!("place-{tag}"))
+            .scenario("paper-fig5b")
+            .mode("lockstep")
+            .args(&["--cpus", cpus]);
+        let a = launch.command_line();
+        let f = launch.run();
+        assert!(f.status.success(), "{a:?}: {}\n{}", f.status, f.stderr);
         assert_eq!(
-            crate::golden::sha256(&out.join("vehicles.csv")),
+            crate::golden::sha256(&f.file("vehicles.csv")),
             crate::golden::pin("--scenario paper-fig5b").sha256,
             "--cpus {cpus}"
         );
-        let p = fleet_tests::harness::summary(&out)
-            .placement
-            .expect("placement");
+        let p = f.summary().placement.expect("placement");
         assert_eq!(p.requested, cpus);
         match label {
             Some(label) => {
@@ -79,7 +55,7 @@ fn lockstep_is_the_same_under_every_placement() {
             }
             None => assert_eq!(p.label, "unpinned"),
         }
-        assert_nothing_left(&fleet);
+        assert_nothing_left(&f.fleet);
     }
 }
 
@@ -92,20 +68,14 @@ fn auto_reuses_a_young_measurement_unless_told_not_to() {
         eprintln!("one CPU: auto has nothing to measure");
         return;
     }
-    let dir = Scratch::new("reuse");
     let probe_of = |tag: &str, reuse_s: &str| {
-        let out = dir.join(tag);
-        let fleet = fleet_name(&format!("reuse-{tag}"));
-        let mut a = args(&["--scenario", "paper-fig5a", "--set", "duration=0.3"]);
-        a.extend(args(&[
-            "--fleet",
-            &fleet,
-            "--quiet",
-            "--out",
-            out.to_str().unwrap(),
-        ]));
-        let env = [(fleet_launcher::placement::REUSE_ENV, reuse_s)];
-        let f = run_launcher_with(fleet_exe(), &a, &env, Duration::from_secs(120));
+        let launch = Launch::new(&format!("reuse-{tag}"))
+            .scenario("paper-fig5a")
+            .args(&["--set", "duration=0.3"])
+            .env(fleet_launcher::placement::REUSE_ENV, reuse_s)
+            .deadline(Duration::from_secs(120));
+        let a = launch.command_line();
+        let f = launch.run();
         // Too short to reach the isocline: the outcome is no-contact.
         assert_eq!(
             f.status.code(),
@@ -114,8 +84,7 @@ fn auto_reuses_a_young_measurement_unless_told_not_to() {
             f.status,
             f.stderr
         );
-        assert_nothing_left(&fleet);
-        let placement = fleet_tests::harness::summary(&out).placement;
+        let placement = f.summary().placement;
         placement
             .and_then(|p| p.probe)
             .expect("auto measured or reused")
@@ -139,8 +108,9 @@ fn auto_reuses_a_young_measurement_unless_told_not_to() {
 #[test]
 fn the_floor_spends_its_step_on_every_tick() {
     let fleet = fleet_name("floor-step");
+    // `bench-skeleton ... --fleet NAME`, which `run` checks left nothing.
     let floor = |step_ns: &str| {
-        let a = [
+        Launch::bare(&[
             "bench-skeleton",
             "--role",
             "world",
@@ -150,10 +120,10 @@ fn the_floor_spends_its_step_on_every_tick() {
             "300",
             "--step-ns",
             step_ns,
-            "--fleet",
-            &fleet,
-        ];
-        run_launcher(fleet_exe(), &args(&a), Duration::from_secs(60))
+        ])
+        .fleet(&fleet)
+        .deadline(Duration::from_secs(60))
+        .run()
     };
     let f = floor("200000");
     assert!(f.status.success(), "{}\n{}", f.status, f.stderr);

@@ -5,8 +5,7 @@
 //! time: each is a wall-clock run that concurrent fleets would disturb.
 
 use fleet_common::rundir::Summary;
-use fleet_tests::harness::{args, assert_nothing_left, fleet_name, run_launcher, summary};
-use fleet_tests::scratch::Scratch;
+use fleet_tests::harness::{Launch, Ran};
 use std::sync::Mutex;
 use std::time::Duration;
 
@@ -24,46 +23,23 @@ fn children_cpu_s() -> f64 {
 }
 
 /// Runs `paper-fig5a` in realtime at `speed` for `duration` s (and any
-/// `extra` options) under a fleet name of its own.
-fn launch_realtime(
-    tag: &str,
-    speed: &str,
-    duration: &str,
-    extra: &[&str],
-) -> (Scratch, String, fleet_tests::harness::Finished) {
-    let dir = Scratch::new(tag);
-    let fleet = fleet_name(tag);
-    let mut a = args(&[
-        "--scenario",
-        "paper-fig5a",
-        "--mode",
-        "realtime",
-        "--speed",
-        speed,
-        "--duration",
-        duration,
-        "--fleet",
-        &fleet,
-        "--out",
-        dir.path().to_str().unwrap(),
-        "--quiet",
-    ]);
-    a.extend(args(extra));
-    let f = run_launcher(
-        fleet_tests::harness::fleet_exe(),
-        &a,
-        Duration::from_secs(300),
-    );
-    (dir, fleet, f)
+/// `extra` options) under a fleet name of its own; checks that it left
+/// nothing behind.
+fn launch_realtime(tag: &str, speed: &str, duration: &str, extra: &[&str]) -> Ran {
+    Launch::new(tag)
+        .scenario("paper-fig5a")
+        .mode("realtime")
+        .args(&["--speed", speed, "--duration", duration])
+        .args(extra)
+        .run()
 }
 
 fn realtime_run(speed: &str, duration: &str, tag: &str) -> (Summary, f64, f64) {
     let cpu0 = children_cpu_s();
-    let (dir, fleet, f) = launch_realtime(tag, speed, duration, &[]);
+    let f = launch_realtime(tag, speed, duration, &[]);
     assert!(f.status.success(), "{}", f.stderr);
     let cpu = children_cpu_s() - cpu0;
-    assert_nothing_left(&fleet);
-    (summary(dir.path()), cpu, f.wall.as_secs_f64())
+    (f.summary(), cpu, f.wall.as_secs_f64())
 }
 
 fn check_bounds(speed: &str) {
@@ -132,13 +108,12 @@ fn realtime_fleet_completes_and_every_process_reports() {
 #[test]
 fn slow_motion_ticks_longer_than_the_hang_timeout_are_not_a_hang() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let (dir, fleet, f) = launch_realtime("rtslow", "0.004", "0.03", &["--hang-timeout", "0.5"]);
+    let f = launch_realtime("rtslow", "0.004", "0.03", &["--hang-timeout", "0.5"]);
     // Three ticks are far too short to reach the isocline: the run ends
     // as `no-contact` (exit 3), not as `failed` (exit 1, the world hung).
     assert_eq!(f.status.code(), Some(3), "{}", f.stderr);
     assert!(!f.stderr.contains("hung"), "{}", f.stderr);
-    assert_nothing_left(&fleet);
-    let s = summary(dir.path());
+    let s = f.summary();
     assert_eq!(s.status, "no-contact");
     assert_eq!(s.ticks, 3);
     assert!(s.faults.is_empty(), "{:?}", s.faults);

@@ -8,7 +8,7 @@ use fleet_bus::msg::Report;
 use fleet_bus::process::WORLD_NODE;
 use fleet_bus::record::{Frame, Payload, Reader, Service, Writer};
 use fleet_common::rundir::RunDir;
-use fleet_tests::harness::{args, assert_nothing_left, fleet_name, run_launcher, Finished};
+use fleet_tests::harness::{args, run_launcher, Finished, Launch, Ran};
 use fleet_tests::scratch::Scratch;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -18,27 +18,17 @@ fn coordinator() -> String {
     fleet_tests::harness::sibling_exe("coordinator")
 }
 
-/// A recorded run of the launcher (`extra` after `--record --quiet`, its
-/// own fleet and run directory); checks that nothing is left behind.
-fn launch_recording(tag: &str, out: &Path, extra: &[&str]) -> Finished {
-    let fleet = fleet_name(tag);
-    let mut a = args(&["--record", "--quiet", "--fleet", &fleet, "--out"]);
-    a.push(out.to_string_lossy().into_owned());
-    a.extend(extra.iter().map(|s| s.to_string()));
-    let f = run_launcher(
-        fleet_tests::harness::fleet_exe(),
-        &a,
-        Duration::from_secs(300),
-    );
-    assert_nothing_left(&fleet);
-    f
+/// A recorded run of the launcher (`--record`, then `extra`; quiet, its
+/// own fleet and run directory); `run` checks that nothing is left behind.
+fn launch_recording(tag: &str, extra: &[&str]) -> Ran {
+    Launch::new(tag).args(&["--record"]).args(extra).run()
 }
 
 /// A lockstep recorded run that must succeed.
-fn record(tag: &str, out: &Path, extra: &[&str]) -> Finished {
+fn record(tag: &str, extra: &[&str]) -> Ran {
     let mut a = vec!["--mode", "lockstep"];
     a.extend_from_slice(extra);
-    let f = launch_recording(tag, out, &a);
+    let f = launch_recording(tag, &a);
     assert!(f.status.success(), "{}\n{}", f.status, f.stderr);
     f
 }
@@ -95,8 +85,8 @@ fn matched_ticks(stdout: &str) -> u64 {
 #[test]
 fn fig5b_replays_exactly_and_a_changed_report_is_the_first_difference() {
     let dir = Scratch::new("rec5b");
-    let out = dir.join("run");
-    record("rec5b", &out, &["--scenario", "paper-fig5b"]);
+    let recorded = record("rec5b", &["--scenario", "paper-fig5b"]);
+    let out = &recorded.out;
     let rec = out.join("bus.rec");
     let (header, all) = frames(&rec);
     assert_eq!(header.mode, "lockstep");
@@ -110,31 +100,19 @@ fn fig5b_replays_exactly_and_a_changed_report_is_the_first_difference() {
     // Recording does not disturb the run (same vehicles.csv as a plain
     // lockstep run) and its memory is bounded: the world's peak RSS grows
     // by far less than the file it wrote.
-    let plain = dir.join("plain");
-    let fleet = fleet_name("rec5b-plain");
-    let f = run_launcher(
-        fleet_tests::harness::fleet_exe(),
-        &args(&[
-            "--scenario",
-            "paper-fig5b",
-            "--mode",
-            "lockstep",
-            "--quiet",
-            "--fleet",
-            &fleet,
-            "--out",
-            plain.to_str().unwrap(),
-        ]),
-        Duration::from_secs(300),
-    );
+    let f = Launch::new("rec5b-plain")
+        .scenario("paper-fig5b")
+        .mode("lockstep")
+        .run();
     assert!(f.status.success(), "{}", f.stderr);
+    let plain = &f.out;
     assert!(
         std::fs::read(out.join("vehicles.csv")).unwrap()
             == std::fs::read(plain.join("vehicles.csv")).unwrap(),
         "a recorded run differs from a plain one"
     );
     let file_kb = rec.metadata().unwrap().len() as f64 / 1024.0;
-    let grew = world_rss_kb(&out) - world_rss_kb(&plain);
+    let grew = world_rss_kb(out) - world_rss_kb(plain);
     assert!(
         grew < 0.2 * file_kb,
         "the recording world grew by {grew} kB for a {file_kb} kB file"
@@ -211,10 +189,8 @@ fn fig5b_replays_exactly_and_a_changed_report_is_the_first_difference() {
 #[test]
 fn a_fault_run_replays_exactly_through_a_kill_and_a_coordinator_restart() {
     let dir = Scratch::new("recfault");
-    let out = dir.join("run");
-    record(
+    let recorded = record(
         "recfault",
-        &out,
         &[
             "--scenario",
             "paper-fig5a",
@@ -228,6 +204,7 @@ fn a_fault_run_replays_exactly_through_a_kill_and_a_coordinator_restart() {
             "coordinator@19",
         ],
     );
+    let out = &recorded.out;
     let r = replay(&out.join("bus.rec"));
     assert!(r.status.success(), "{}\n{}", r.stdout, r.stderr);
     assert!(
@@ -431,13 +408,11 @@ fn a_fault_run_replays_exactly_through_a_kill_and_a_coordinator_restart() {
 
 #[test]
 fn a_realtime_recording_reads_back_and_replay_says_it_needs_lockstep() {
-    let dir = Scratch::new("recrt");
-    let out = dir.join("run");
     let f = launch_recording(
         "recrt",
-        &out,
         &["--mode", "realtime", "--speed", "4", "--duration", "14"],
     );
+    let out = &f.out;
     // First contact comes at about 12.8 s: a realtime run on a loaded host
     // may end before it (no-contact, exit 3). The recording is what this
     // test is about, and it is whole either way.
@@ -467,27 +442,21 @@ fn a_realtime_recording_reads_back_and_replay_says_it_needs_lockstep() {
 
 #[test]
 fn a_recording_whose_world_was_killed_replays_up_to_its_last_tick() {
-    let dir = Scratch::new("reckill");
-    let out = dir.join("run");
-    let f = launch_recording(
-        "reckill",
-        &out,
-        &["--mode", "lockstep", "--kill", "world@10"],
-    );
+    let f = launch_recording("reckill", &["--mode", "lockstep", "--kill", "world@10"]);
     assert_eq!(f.status.code(), Some(1), "{}", f.stderr);
     // SIGKILLed before tick 1000: the file holds ticks 0..=999, whole.
-    let r = replay(&out.join("bus.rec"));
+    let r = replay(&f.file("bus.rec"));
     assert!(r.status.success(), "{}\n{}", r.stdout, r.stderr);
     assert!(r.stdout.contains("1000 ticks (0..=999)"), "{}", r.stdout);
 }
 
 #[test]
 fn record_needs_a_bus() {
-    let f = run_launcher(
-        fleet_tests::harness::fleet_exe(),
-        &args(&["--mode", "reference", "--record", "--quiet"]),
-        Duration::from_secs(60),
-    );
+    // No `--fleet`, no `--out`: refused before a run directory is named.
+    let f = Launch::bare(&["--mode", "reference", "--record"])
+        .quiet()
+        .deadline(Duration::from_secs(60))
+        .run();
     assert_eq!(f.status.code(), Some(2), "{}", f.stderr);
     assert!(f.stderr.contains("--record"), "{}", f.stderr);
 }

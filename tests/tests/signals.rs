@@ -3,9 +3,7 @@
 //! and must take that for a wake-up and go on. Only SIGINT and SIGTERM
 //! stop the fleet.
 
-use fleet_tests::harness::{args, assert_nothing_left, fleet_exe, fleet_name, pid_of, signal};
-use fleet_tests::harness::{start_until_tick, summary, wait_exit};
-use fleet_tests::scratch::Scratch;
+use fleet_tests::harness::{assert_nothing_left, pid_of, signal, wait_exit, Launch};
 use std::time::Duration;
 
 /// Runs one stall at a time: each is a wall-clock run whose tracking is
@@ -23,25 +21,15 @@ const STOP_TICK: u64 = 1500;
 /// tracks within 1.5× the realtime bounds. `extra` adds options.
 fn stall_and_go_on(tag: &str, bin: &str, id: Option<usize>, stall: Duration, extra: &[&str]) {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = Scratch::new(tag);
-    let fleet = fleet_name(tag);
-    let out = dir.join("run");
-    let mut a = args(&[
-        "--scenario",
-        "paper-fig5a",
-        "--mode",
-        "realtime",
-        "--duration",
-        "35",
-        "--quiet",
-        "--fleet",
-        &fleet,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    a.extend(args(extra));
-    let child = start_until_tick(fleet_exe(), &a, &fleet, STOP_TICK, Duration::from_secs(90));
-    let pid = pid_of(&fleet, bin, id);
+    let (child, run) = Launch::new(tag)
+        .scenario("paper-fig5a")
+        .mode("realtime")
+        .args(&["--duration", "35"])
+        .args(extra)
+        .deadline(Duration::from_secs(90))
+        .start_until_tick(STOP_TICK);
+    let (fleet, out) = (&run.fleet, &run.out);
+    let pid = pid_of(fleet, bin, id);
     signal(pid, libc::SIGSTOP);
     // The stall itself: how long the process stays stopped.
     std::thread::sleep(stall); // sync-ok: the length of the stop is the stimulus
@@ -51,7 +39,7 @@ fn stall_and_go_on(tag: &str, bin: &str, id: Option<usize>, stall: Duration, ext
         st.success(),
         "{bin} stopped for {stall:?}: the launcher exited {st}"
     );
-    let s = summary(&out);
+    let s = run.summary();
     assert_eq!(s.status, "completed", "{s:?}");
     assert_eq!(s.vehicles.final_active, 5, "{:?}", s.vehicles);
     assert!(
@@ -67,7 +55,7 @@ fn stall_and_go_on(tag: &str, bin: &str, id: Option<usize>, stall: Duration, ext
     // had to be seen first); the run's clock is the wall clock.
     let stop_from = STOP_TICK as f64 * 0.01;
     let stop_to = stop_from + stall.as_secs_f64();
-    let rundir = fleet_common::rundir::RunDir::new(&out);
+    let rundir = fleet_common::rundir::RunDir::new(out);
     if bin == "coordinator" && stall >= Duration::from_secs(2) {
         // Without setpoints for over a second the vehicles hold station:
         // none moves by more than 1 % of r_P.
@@ -106,7 +94,7 @@ fn stall_and_go_on(tag: &str, bin: &str, id: Option<usize>, stall: Duration, ext
     );
     // 1.5× the realtime bound on RMS, which is 1.5× the lockstep 0.025 r_P.
     assert!(rms <= 1.5 * 1.5 * 0.025, "RMS after the stall {rms}");
-    assert_nothing_left(&fleet);
+    assert_nothing_left(fleet);
 }
 
 #[test]

@@ -4,40 +4,27 @@
 //! the process said last, even when its log cannot be written.
 
 use fleet_tests::harness::{
-    args, assert_nothing_left, fleet_exe, fleet_name, fleet_pids, gone_within, pid_of,
-    run_launcher_with, signal, start_until_tick, summary, wait_exit,
+    assert_nothing_left, fleet_exe, fleet_pids, gone_within, pid_of, signal, wait_exit, Launch, Ran,
 };
 use fleet_tests::scratch::Scratch;
 use std::path::Path;
-
-/// A `paper-fig5a` run of fleet `fleet` into `out`, quiet, with `extra`.
-fn fleet_args(fleet: &str, out: &Path, extra: &[&str]) -> Vec<String> {
-    let mut a = args(&[
-        "--scenario",
-        "paper-fig5a",
-        "--quiet",
-        "--fleet",
-        fleet,
-        "--out",
-    ]);
-    a.push(out.to_string_lossy().into_owned());
-    a.extend(args(extra));
-    a
-}
 use std::time::{Duration, Instant};
+
+/// A `paper-fig5a` run named `tag`, quiet, with `extra`.
+fn fig5a(tag: &str, extra: &[&str]) -> Launch {
+    Launch::new(tag).scenario("paper-fig5a").args(extra)
+}
 
 /// Lockstep, one vehicle stopped for good: declared hung within
 /// `--hang-timeout` + 1 s; the run completes with four vehicles keeping
 /// formation on the isocline, the fault recorded as `hung`.
 #[test]
 fn lockstep_a_vehicle_stopped_for_good_is_declared_hung_and_the_fleet_goes_on() {
-    let tag = "hung";
-    let dir = Scratch::new(tag);
-    let fleet = fleet_name(tag);
-    let out = dir.join("run");
-    let a = fleet_args(&fleet, &out, &["--duration", "100"]);
-    let child = start_until_tick(fleet_exe(), &a, &fleet, 2000, Duration::from_secs(120));
-    let pid = pid_of(&fleet, "vehicle", Some(2));
+    let (child, run) = fig5a("hung", &["--duration", "100"])
+        .deadline(Duration::from_secs(120))
+        .start_until_tick(2000);
+    let fleet = &run.fleet;
+    let pid = pid_of(fleet, "vehicle", Some(2));
     signal(pid, libc::SIGSTOP);
     let timeout = Duration::from_secs(2); // the default --hang-timeout
     let gone = gone_within(pid, timeout + Duration::from_secs(1));
@@ -49,7 +36,7 @@ fn lockstep_a_vehicle_stopped_for_good_is_declared_hung_and_the_fleet_goes_on() 
     println!("a stopped vehicle declared hung and gone after {gone:?}");
     let st = wait_exit(child, Duration::from_secs(120));
     assert!(st.success(), "{st}");
-    let s = summary(&out);
+    let s = run.summary();
     assert_eq!(s.status, "completed");
     assert_eq!(s.vehicles.final_active, 4, "{:?}", s.vehicles);
     assert_eq!(s.final_phase.as_deref(), Some("keeping"));
@@ -58,43 +45,32 @@ fn lockstep_a_vehicle_stopped_for_good_is_declared_hung_and_the_fleet_goes_on() 
     assert_eq!(hung[0].target, "vehicle-2");
     assert!(hung[0].at_s >= 20.0, "{:?}", hung[0]);
     assert!(hung[0].reformed_s.is_some(), "{:?}", hung[0]);
-    assert!(fleet_pids(&fleet).is_empty());
-    assert_nothing_left(&fleet);
+    assert!(fleet_pids(fleet).is_empty());
+    assert_nothing_left(fleet);
 }
 
 /// A fleet (`extra`, `--restart-policy on-failure`) started until tick
-/// 2000, then its coordinator SIGKILLed from outside: the scratch folder,
-/// the fleet's name, its run directory, the launcher and the killed pid.
-fn coordinator_killed_at_tick_2000(
-    tag: &str,
-    extra: &[&str],
-) -> (
-    Scratch,
-    String,
-    std::path::PathBuf,
-    std::process::Child,
-    i32,
-) {
-    let dir = Scratch::new(tag);
-    let fleet = fleet_name(tag);
-    let out = dir.join("run");
+/// 2000, then its coordinator SIGKILLed from outside: the run (its fleet
+/// name and run directory), the launcher and the killed pid.
+fn coordinator_killed_at_tick_2000(tag: &str, extra: &[&str]) -> (Ran, std::process::Child, i32) {
     let mut a = extra.to_vec();
     a.extend(["--restart-policy", "on-failure"]);
-    let a = fleet_args(&fleet, &out, &a);
-    let child = start_until_tick(fleet_exe(), &a, &fleet, 2000, Duration::from_secs(90));
-    let old = pid_of(&fleet, "coordinator", None);
+    let (child, run) = fig5a(tag, &a)
+        .deadline(Duration::from_secs(90))
+        .start_until_tick(2000);
+    let old = pid_of(&run.fleet, "coordinator", None);
     signal(old, libc::SIGKILL);
-    (dir, fleet, out, child, old)
+    (run, child, old)
 }
 
 /// `--restart-policy on-failure`: the coordinator SIGKILLed from outside
 /// at 20 s is back within 2 s, and the fleet tracks again.
 #[test]
 fn on_failure_a_killed_coordinator_is_back_within_2_s_and_tracking_resumes() {
-    let (_dir, fleet, out, child, old) =
+    let (run, child, old) =
         coordinator_killed_at_tick_2000("policy", &["--mode", "realtime", "--duration", "30"]);
     let killed = Instant::now();
-    let f = fleet_bus::ipc::Fleet::new(&fleet).unwrap();
+    let f = fleet_bus::ipc::Fleet::new(&run.fleet).unwrap();
     let mut back = None;
     while killed.elapsed() < Duration::from_secs(2) {
         let nodes = f.nodes();
@@ -111,7 +87,7 @@ fn on_failure_a_killed_coordinator_is_back_within_2_s_and_tracking_resumes() {
     println!("the killed coordinator was back after {back:?}");
     let st = wait_exit(child, Duration::from_secs(90));
     assert!(st.success(), "{st}");
-    let s = summary(&out);
+    let s = run.summary();
     assert_eq!(s.status, "completed");
     let kinds: Vec<(&str, &str)> = s
         .faults
@@ -130,7 +106,7 @@ fn on_failure_a_killed_coordinator_is_back_within_2_s_and_tracking_resumes() {
         "tracking did not resume: {restart:?}"
     );
     assert_eq!(s.final_phase.as_deref(), Some("keeping"));
-    assert_nothing_left(&fleet);
+    assert_nothing_left(&run.fleet);
 }
 
 /// The ticks in the lines of `log` that contain `what` (`tick=N`).
@@ -149,23 +125,22 @@ fn ticks_logged(log: &str, what: &str) -> Vec<u64> {
 /// 100 ms of wall time, left them holding station 1 177-2 124 ticks more.
 #[test]
 fn on_failure_in_lockstep_the_vehicles_follow_a_restarted_coordinator_at_once() {
-    let (_dir, fleet, out, child, _) =
-        coordinator_killed_at_tick_2000("policylock", &["--duration", "600"]);
+    let (run, child, _) = coordinator_killed_at_tick_2000("policylock", &["--duration", "600"]);
     let st = wait_exit(child, Duration::from_secs(180));
     assert!(st.success(), "{st}");
-    let coord = std::fs::read_to_string(out.join("coordinator.log")).unwrap();
+    let coord = std::fs::read_to_string(run.file("coordinator.log")).unwrap();
     let rebuilt = ticks_logged(&coord, "state rebuilt from reports");
     assert_eq!(rebuilt.len(), 1, "{coord}");
     for i in 0..5 {
-        let log = std::fs::read_to_string(out.join(format!("vehicle-{i}.log"))).unwrap();
+        let log = std::fs::read_to_string(run.file(&format!("vehicle-{i}.log"))).unwrap();
         let back = ticks_logged(&log, "the coordinator is back");
         assert_eq!(back.len(), 1, "vehicle {i}:\n{log}");
         let late = back[0] - rebuilt[0].min(back[0]);
         println!("vehicle {i}: following the coordinator {late} ticks after its first decision");
         assert!(late <= 100, "vehicle {i}: {late} ticks\n{log}");
     }
-    assert_eq!(summary(&out).status, "completed");
-    assert_nothing_left(&fleet);
+    assert_eq!(run.summary().status, "completed");
+    assert_nothing_left(&run.fleet);
 }
 
 /// A folder of the fleet's binaries in which `vehicle --id 2` fails at
@@ -195,26 +170,21 @@ fn bins_with_a_crashing_vehicle(dir: &Path) -> std::path::PathBuf {
 fn a_vehicle_crashing_at_every_start_is_given_up_after_max_restarts() {
     let tag = "giveup";
     let dir = Scratch::new(tag);
-    let fleet = fleet_name(tag);
-    let out = dir.join("run");
     let bins = bins_with_a_crashing_vehicle(dir.path());
-    let f = run_launcher_with(
-        fleet_exe(),
-        &fleet_args(
-            &fleet,
-            &out,
-            &[
-                "--mode",
-                "realtime",
-                "--duration",
-                "20",
-                "--restart-policy",
-                "on-failure:3/60",
-            ],
-        ),
-        &[("FLEET_BIN_DIR", bins.to_str().unwrap())],
-        Duration::from_secs(60),
-    );
+    let f = fig5a(
+        tag,
+        &[
+            "--mode",
+            "realtime",
+            "--duration",
+            "20",
+            "--restart-policy",
+            "on-failure:3/60",
+        ],
+    )
+    .env("FLEET_BIN_DIR", bins.to_str().unwrap())
+    .deadline(Duration::from_secs(60))
+    .run();
     assert_eq!(f.status.code(), Some(1), "{}", f.stderr);
     let line = f
         .stderr
@@ -228,7 +198,7 @@ fn a_vehicle_crashing_at_every_start_is_given_up_after_max_restarts() {
     ] {
         assert!(line.contains(part), "`{part}` missing from: {line}");
     }
-    let log = std::fs::read_to_string(out.join("vehicle-2.log")).unwrap();
+    let log = std::fs::read_to_string(f.file("vehicle-2.log")).unwrap();
     assert_eq!(
         log.matches("cannot open the sonar driver").count(),
         4,
@@ -239,8 +209,8 @@ fn a_vehicle_crashing_at_every_start_is_given_up_after_max_restarts() {
         "gave up only after {:?}",
         f.wall
     );
-    assert!(fleet_pids(&fleet).is_empty());
-    assert_nothing_left(&fleet);
+    assert!(fleet_pids(&f.fleet).is_empty());
+    assert_nothing_left(&f.fleet);
 }
 
 /// A full disk under `--out` (a 1 MB tmpfs): the run exits non-zero with a
@@ -276,14 +246,12 @@ fn a_full_disk_names_the_file_and_leaves_nothing_behind() {
         }
     }
     let _unmount = Unmount(&mnt);
-    let fleet = fleet_name(tag);
     let out = mnt.join("run");
-    let f = run_launcher_with(
-        fleet_exe(),
-        &fleet_args(&fleet, &out, &[]),
-        &[],
-        Duration::from_secs(120),
-    );
+    let f = fig5a(tag, &[])
+        .out(&out)
+        .deadline(Duration::from_secs(120))
+        .run();
+    let fleet = &f.fleet;
     assert_eq!(f.status.code(), Some(1), "{}", f.stderr);
     let line = f
         .stderr
@@ -315,8 +283,8 @@ fn a_full_disk_names_the_file_and_leaves_nothing_behind() {
             );
         }
     }
-    assert!(fleet_pids(&fleet).is_empty());
-    assert_nothing_left(&fleet);
+    assert!(fleet_pids(fleet).is_empty());
+    assert_nothing_left(fleet);
 }
 
 /// Lockstep, a vehicle killed from outside: the launcher notices within
@@ -325,23 +293,20 @@ fn a_full_disk_names_the_file_and_leaves_nothing_behind() {
 /// fleet's detection follows it closely and the re-forming is measured.
 #[test]
 fn lockstep_a_vehicle_killed_from_outside_is_dated_by_the_world() {
-    let tag = "died-at";
-    let dir = Scratch::new(tag);
-    let fleet = fleet_name(tag);
-    let out = dir.join("run");
-    let a = fleet_args(&fleet, &out, &["--mode", "lockstep", "--duration", "90"]);
-    let child = start_until_tick(fleet_exe(), &a, &fleet, 1500, Duration::from_secs(120));
-    signal(pid_of(&fleet, "vehicle", Some(2)), libc::SIGKILL);
+    let (child, run) = fig5a("died-at", &["--mode", "lockstep", "--duration", "90"])
+        .deadline(Duration::from_secs(120))
+        .start_until_tick(1500);
+    signal(pid_of(&run.fleet, "vehicle", Some(2)), libc::SIGKILL);
     let st = wait_exit(child, Duration::from_secs(120));
     assert!(st.success(), "{st}");
-    let s = summary(&out);
+    let s = run.summary();
     let died = s
         .faults
         .iter()
         .find(|f| f.target == "vehicle-2" && f.kind == "died")
         .unwrap_or_else(|| panic!("no died fault: {:?}", s.faults));
     // The world's last tick with the vehicle alive, then dead.
-    let rows = fleet_common::rundir::RunDir::new(&out)
+    let rows = fleet_common::rundir::RunDir::new(&run.out)
         .read_vehicles()
         .unwrap();
     let first_dead = rows
@@ -358,5 +323,5 @@ fn lockstep_a_vehicle_killed_from_outside_is_dated_by_the_world() {
         died.at_s
     );
     assert!(died.reformed_s.is_some(), "{died:?}");
-    assert_nothing_left(&fleet);
+    assert_nothing_left(&run.fleet);
 }

@@ -6,12 +6,12 @@
 use fleet_campaign::sweep::metric_columns;
 use fleet_common::rundir::{RunDir, Summary};
 use fleet_common::stats;
-use fleet_tests::harness::{args, fleet_exe, run_launcher, Finished};
+use fleet_tests::harness::{Launch, Ran};
 use fleet_tests::scratch::Scratch;
 use std::io::BufRead;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::Duration;
 
 const DEADLINE: Duration = Duration::from_secs(300);
@@ -33,13 +33,16 @@ fn write_spec(dir: &Scratch, name: &str, text: &str) -> String {
     p.to_string_lossy().into_owned()
 }
 
-fn sweep(list: &[&str]) -> Finished {
-    let mut a = args(&["sweep"]);
-    a.extend(args(list));
-    run_launcher(fleet_exe(), &a, DEADLINE)
+/// `fleet sweep` with `words` (a spec, or `merge` and its folders), into
+/// `out`; nothing else on the command line unless asked for (`.quiet()`).
+fn sweep(words: &[&str], out: &Path) -> Launch {
+    Launch::bare(&["sweep"])
+        .args(words)
+        .out(out)
+        .deadline(DEADLINE)
 }
 
-fn ok(f: &Finished) {
+fn ok(f: &Ran) {
     assert!(
         f.status.success(),
         "{:?}\nstdout {}\nstderr {}",
@@ -141,7 +144,7 @@ fn a_3x3_sweep_of_20_seeds_gives_180_rows_equal_to_runs_alone_and_statistics_of_
     let dir = Scratch::new("sweep-180");
     let spec = write_spec(&dir, "sweep.toml", &spec(20, 16.0));
     let out = dir.join("out");
-    let f = sweep(&[&spec, "--out", out.to_str().unwrap(), "--quiet"]);
+    let f = sweep(&[&spec], &out).quiet().run();
     ok(&f);
     let rows = read_csv(&out.join("runs.csv"));
     let header = &rows[0];
@@ -164,19 +167,13 @@ fn a_3x3_sweep_of_20_seeds_gives_180_rows_equal_to_runs_alone_and_statistics_of_
         let r = &rows[k];
         let case = out.join("cases").join(&r[c_case]);
         let alone = dir.join(&format!("alone-{k}"));
-        let f = run_launcher(
-            fleet_exe(),
-            &args(&[
-                "--mode",
-                "reference",
-                "--scenario",
-                case.join("scenario.toml").to_str().unwrap(),
-                "--out",
-                alone.to_str().unwrap(),
-                "--quiet",
-            ]),
-            DEADLINE,
-        );
+        let f = Launch::new(&format!("alone-{k}"))
+            .no_fleet_arg()
+            .mode("reference")
+            .scenario(case.join("scenario.toml"))
+            .out(&alone)
+            .deadline(DEADLINE)
+            .run();
         ok(&f);
         let s_alone = RunDir::new(&alone).read_summary().unwrap();
         let s_case = RunDir::new(&case).read_summary().unwrap();
@@ -260,14 +257,7 @@ fn three_shards_run_apart_and_merged_equal_one_sweep() {
     let dir = Scratch::new("sweep-shards");
     let spec = write_spec(&dir, "sweep.toml", &spec(2, 16.0));
     let whole = dir.join("whole");
-    ok(&sweep(&[
-        &spec,
-        "--out",
-        whole.to_str().unwrap(),
-        "--quiet",
-        "--jobs",
-        "2",
-    ]));
+    ok(&sweep(&[&spec], &whole).quiet().args(&["--jobs", "2"]).run());
     // Three processes side by side, one shard each.
     let shards: Vec<PathBuf> = (1..=3).map(|k| dir.join(&format!("shard-{k}"))).collect();
     let handles: Vec<_> = shards
@@ -277,16 +267,10 @@ fn three_shards_run_apart_and_merged_equal_one_sweep() {
             let (spec, d) = (spec.clone(), d.clone());
             std::thread::spawn(move || {
                 let shard = format!("{}/3", k + 1);
-                sweep(&[
-                    &spec,
-                    "--out",
-                    d.to_str().unwrap(),
-                    "--quiet",
-                    "--jobs",
-                    "1",
-                    "--shard",
-                    &shard,
-                ])
+                sweep(&[&spec], &d)
+                    .quiet()
+                    .args(&["--jobs", "1", "--shard", &shard])
+                    .run()
             })
         })
         .collect();
@@ -303,8 +287,7 @@ fn three_shards_run_apart_and_merged_equal_one_sweep() {
     let merged = dir.join("merged");
     let mut a = vec!["merge"];
     a.extend(shards.iter().map(|d| d.to_str().unwrap()));
-    a.extend(["--out", merged.to_str().unwrap()]);
-    ok(&sweep(&a));
+    ok(&sweep(&a, &merged).run());
     assert_eq!(
         runs_without_wall_time(&merged),
         runs_without_wall_time(&whole)
@@ -343,15 +326,9 @@ fn an_interrupted_sweep_resumes_with_only_the_missing_runs() {
     let spec = write_spec(&dir, "sweep.toml", &spec(3, 40.0));
     let out = dir.join("out");
     // Started in the background; the first progress line says a run ended.
-    let mut child = Command::new(fleet_exe())
-        .args([
-            "sweep",
-            &spec,
-            "--out",
-            out.to_str().unwrap(),
-            "--jobs",
-            "1",
-        ])
+    let mut child = sweep(&[&spec], &out)
+        .args(&["--jobs", "1"])
+        .command()
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -392,7 +369,7 @@ fn an_interrupted_sweep_resumes_with_only_the_missing_runs() {
         "no outputs from an unfinished sweep"
     );
     // Resumed: only the missing runs run, the finished ones stay untouched.
-    let f = sweep(&[&spec, "--out", out.to_str().unwrap(), "--quiet"]);
+    let f = sweep(&[&spec], &out).quiet().run();
     ok(&f);
     let n = before.len();
     assert!(
@@ -413,19 +390,14 @@ fn an_interrupted_sweep_resumes_with_only_the_missing_runs() {
     }
     // Equal to an uninterrupted sweep.
     let whole = dir.join("whole");
-    ok(&sweep(&[
-        &spec,
-        "--out",
-        whole.to_str().unwrap(),
-        "--quiet",
-    ]));
+    ok(&sweep(&[&spec], &whole).quiet().run());
     assert_eq!(runs_without_wall_time(&out), runs_without_wall_time(&whole));
     assert_eq!(
         std::fs::read(out.join("summary.csv")).unwrap(),
         std::fs::read(whole.join("summary.csv")).unwrap()
     );
     // A third start has nothing left to do.
-    let f = sweep(&[&spec, "--out", out.to_str().unwrap(), "--quiet"]);
+    let f = sweep(&[&spec], &out).quiet().run();
     ok(&f);
     assert!(f.stdout.contains("ran 0 runs"), "{}", f.stdout);
 }
@@ -499,9 +471,7 @@ fn bad_specs_and_options_exit_2_naming_what_is_wrong() {
     for (what, text, extra, needle) in cases {
         let spec = write_spec(&dir, "bad.toml", &text);
         let out = dir.join("bad-out");
-        let mut a = vec![spec.as_str(), "--out", out.to_str().unwrap(), "--quiet"];
-        a.extend(extra);
-        let f = sweep(&a);
+        let f = sweep(&[&spec], &out).quiet().args(&extra).run();
         assert_eq!(f.status.code(), Some(2), "{what}: {}", f.stderr);
         let lines: Vec<&str> = f.stderr.lines().collect();
         assert_eq!(lines.len(), 1, "{what}: one line: {}", f.stderr);
@@ -524,35 +494,25 @@ fn bad_specs_and_options_exit_2_naming_what_is_wrong() {
         &format!("{base}[[axis]]\nkey = \"tracking.beta1\"\nvalues = [50.0]\n"),
     );
     let (a_out, b_out) = (dir.join("a"), dir.join("b"));
-    ok(&sweep(&[
-        &a_spec,
-        "--out",
-        a_out.to_str().unwrap(),
-        "--quiet",
-        "--shard",
-        "1/2",
-    ]));
-    ok(&sweep(&[
-        &b_spec,
-        "--out",
-        b_out.to_str().unwrap(),
-        "--quiet",
-        "--shard",
-        "2/2",
-    ]));
+    ok(&sweep(&[&a_spec], &a_out)
+        .quiet()
+        .args(&["--shard", "1/2"])
+        .run());
+    ok(&sweep(&[&b_spec], &b_out)
+        .quiet()
+        .args(&["--shard", "2/2"])
+        .run());
     let merged = dir.join("m");
-    let f = sweep(&[
-        "merge",
-        a_out.to_str().unwrap(),
-        b_out.to_str().unwrap(),
-        "--out",
-        merged.to_str().unwrap(),
-    ]);
+    let f = sweep(
+        &["merge", a_out.to_str().unwrap(), b_out.to_str().unwrap()],
+        &merged,
+    )
+    .run();
     assert_eq!(f.status.code(), Some(2), "{}", f.stderr);
     assert!(f.stderr.contains("another sweep"), "{}", f.stderr);
     assert!(!merged.exists());
     // Nor does another sweep resume in a sweep's directory.
-    let f = sweep(&[&b_spec, "--out", a_out.to_str().unwrap(), "--quiet"]);
+    let f = sweep(&[&b_spec], &a_out).quiet().run();
     assert_eq!(f.status.code(), Some(2), "{}", f.stderr);
     assert!(f.stderr.contains("another sweep"), "{}", f.stderr);
 }
@@ -566,21 +526,18 @@ fn compare_with_seeds_gives_each_methods_mean_and_interval_and_a_verdict() {
     sc.duration = 16.0;
     std::fs::write(&file, sc.to_toml()).unwrap();
     let out = dir.join("out");
-    let f = run_launcher(
-        fleet_exe(),
-        &args(&[
-            "compare",
-            "--scenario",
-            file.to_str().unwrap(),
-            "--seeds",
-            "3",
-            "--only",
-            "normal-tangent,bias-corrected",
-            "--out",
-            out.to_str().unwrap(),
-        ]),
-        DEADLINE,
-    );
+    let f = Launch::bare(&[
+        "compare",
+        "--scenario",
+        file.to_str().unwrap(),
+        "--seeds",
+        "3",
+        "--only",
+        "normal-tangent,bias-corrected",
+    ])
+    .out(&out)
+    .deadline(DEADLINE)
+    .run();
     ok(&f);
     let md = std::fs::read_to_string(out.join("comparison.md")).unwrap();
     for m in ["normal-tangent", "bias-corrected"] {
@@ -608,10 +565,11 @@ fn compare_with_seeds_gives_each_methods_mean_and_interval_and_a_verdict() {
         vec!["--seeds", "1"],
         vec!["--seeds", "3", "--mode", "lockstep"],
     ] {
-        let mut a = args(&["compare", "--scenario", file.to_str().unwrap(), "--out"]);
-        a.push(dir.join("bad").to_string_lossy().into_owned());
-        a.extend(args(&bad));
-        let f = run_launcher(fleet_exe(), &a, DEADLINE);
+        let f = Launch::bare(&["compare", "--scenario", file.to_str().unwrap()])
+            .out(&dir.join("bad"))
+            .args(&bad)
+            .deadline(DEADLINE)
+            .run();
         assert_eq!(f.status.code(), Some(2), "{bad:?}: {}", f.stderr);
         assert!(f.stderr.contains("--seeds"), "{}", f.stderr);
     }
@@ -625,18 +583,12 @@ fn a_lockstep_sweep_runs_real_fleets_and_leaves_nothing_behind() {
     let spec = write_spec(&dir, "sweep.toml", text);
     let prefix = fleet_tests::harness::fleet_name("sweep-lock");
     let out = dir.join("lockstep");
-    ok(&sweep(&[
-        &spec,
-        "--mode",
-        "lockstep",
-        "--jobs",
-        "2",
-        "--fleet",
-        &prefix,
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]));
+    // Its fleets are PREFIX-0 to PREFIX-9, each checked below.
+    ok(&sweep(&[&spec, "--mode", "lockstep", "--jobs", "2"], &out)
+        .fleet(&prefix)
+        .quiet()
+        .no_leftover_check()
+        .run());
     let rows = read_csv(&out.join("runs.csv"));
     assert_eq!(rows.len() - 1, 10);
     let st = col(&rows[0], "status");
@@ -664,12 +616,7 @@ fn a_lockstep_sweep_runs_real_fleets_and_leaves_nothing_behind() {
     }
     // The fleets measured what the reference loop measures.
     let reference = dir.join("reference");
-    ok(&sweep(&[
-        &spec,
-        "--out",
-        reference.to_str().unwrap(),
-        "--quiet",
-    ]));
+    ok(&sweep(&[&spec], &reference).quiet().run());
     assert_eq!(
         runs_without_wall_time(&out),
         runs_without_wall_time(&reference)

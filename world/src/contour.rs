@@ -73,27 +73,79 @@ pub fn marching_squares(
     }
     let xs = axis_nodes(bounds.min.x, bounds.max.x, spacing);
     let ys = axis_nodes(bounds.min.y, bounds.max.y, spacing);
-    let (nx, ny) = (xs.len(), ys.len());
-    if nx < 2 || ny < 2 {
+    if xs.len() < 2 || ys.len() < 2 {
         return Vec::new();
     }
-    // NaN marks a node without data.
-    let mut vals = Vec::with_capacity(nx * ny);
-    for &y in &ys {
-        for &x in &xs {
-            vals.push(
-                field(v2(x, y))
-                    .filter(|v| v.is_finite())
-                    .unwrap_or(f64::NAN),
-            );
+    let nodes = NodeGrid::sample(field, xs, ys);
+    // Oriented segments (start edge, end edge), in scan order.
+    let mut segs: Vec<(usize, usize)> = Vec::new();
+    for j in 0..nodes.ny - 1 {
+        for i in 0..nodes.nx - 1 {
+            nodes.cell_segments(i, j, level, &mut segs);
         }
     }
-    let at = |i: usize, j: usize| vals[j * nx + i];
-    // Edge ids: horizontal (i,j)-(i+1,j) first, then vertical (i,j)-(i,j+1).
-    let n_h = (nx - 1) * ny;
-    let h_edge = |i: usize, j: usize| j * (nx - 1) + i;
-    let v_edge = |i: usize, j: usize| n_h + j * nx + i;
-    let crossing = |id: usize| -> Vec2 {
+    stitch(&segs, |id| nodes.crossing(id, level))
+}
+
+/// The field sampled on the nodes of marching squares, and the ids of the
+/// cell edges between them: horizontal (i,j)-(i+1,j) first, then vertical
+/// (i,j)-(i,j+1).
+struct NodeGrid {
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    nx: usize,
+    ny: usize,
+    /// Row-major (row j = `ys[j]`); NaN marks a node without data.
+    vals: Vec<f64>,
+    /// Number of horizontal edges, `(nx - 1)·ny`: the first vertical id.
+    n_h: usize,
+}
+
+impl NodeGrid {
+    /// `field` at every node (`xs` × `ys`, at least two of each); a
+    /// missing or non-finite value becomes NaN.
+    fn sample(field: &dyn Fn(Vec2) -> Option<f64>, xs: Vec<f64>, ys: Vec<f64>) -> NodeGrid {
+        let (nx, ny) = (xs.len(), ys.len());
+        let mut vals = Vec::with_capacity(nx * ny);
+        for &y in &ys {
+            for &x in &xs {
+                vals.push(
+                    field(v2(x, y))
+                        .filter(|v| v.is_finite())
+                        .unwrap_or(f64::NAN),
+                );
+            }
+        }
+        NodeGrid {
+            xs,
+            ys,
+            nx,
+            ny,
+            vals,
+            n_h: (nx - 1) * ny,
+        }
+    }
+
+    /// The value at node (i, j).
+    fn at(&self, i: usize, j: usize) -> f64 {
+        self.vals[j * self.nx + i]
+    }
+
+    /// The id of the horizontal edge (i,j)-(i+1,j).
+    fn h_edge(&self, i: usize, j: usize) -> usize {
+        j * (self.nx - 1) + i
+    }
+
+    /// The id of the vertical edge (i,j)-(i,j+1).
+    fn v_edge(&self, i: usize, j: usize) -> usize {
+        self.n_h + j * self.nx + i
+    }
+
+    /// Where edge `id` crosses `level`: linear interpolation between its
+    /// nodes a and b, `p_a + (p_b - p_a)·t` with `t = (level - f_a) /
+    /// (f_b - f_a)` clamped to [0, 1] (its middle when `f_a = f_b`).
+    fn crossing(&self, id: usize, level: f64) -> Vec2 {
+        let (nx, n_h) = (self.nx, self.n_h);
         let ((ia, ja), (ib, jb)) = if id < n_h {
             let (i, j) = (id % (nx - 1), id / (nx - 1));
             ((i, j), (i + 1, j))
@@ -101,68 +153,72 @@ pub fn marching_squares(
             let (i, j) = ((id - n_h) % nx, (id - n_h) / nx);
             ((i, j), (i, j + 1))
         };
-        let (va, vb) = (at(ia, ja), at(ib, jb));
+        let (va, vb) = (self.at(ia, ja), self.at(ib, jb));
         let t = if vb != va {
             ((level - va) / (vb - va)).clamp(0.0, 1.0)
         } else {
             0.5
         };
-        let (pa, pb) = (v2(xs[ia], ys[ja]), v2(xs[ib], ys[jb]));
+        let (pa, pb) = (v2(self.xs[ia], self.ys[ja]), v2(self.xs[ib], self.ys[jb]));
         pa + (pb - pa) * t
-    };
+    }
 
-    // Oriented segments (start edge, end edge), in scan order.
-    let mut segs: Vec<(usize, usize)> = Vec::new();
-    for j in 0..ny - 1 {
-        for i in 0..nx - 1 {
-            // Corners counter-clockwise from south-west; edge k joins corner k to k+1.
-            let v = [at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)];
-            if v.iter().any(|x| x.is_nan()) {
-                continue;
-            }
-            let above = v.map(|x| x >= level);
-            if above.iter().all(|&a| a == above[0]) {
-                continue;
-            }
-            let edges = [
-                h_edge(i, j),
-                v_edge(i + 1, j),
-                h_edge(i, j + 1),
-                v_edge(i, j),
-            ];
-            // Walking the cell boundary counter-clockwise, a segment starts on an
-            // edge leaving the above region and ends on one entering it, which
-            // keeps the above side on its left.
-            let (mut leaving, mut nl) = ([0usize; 2], 0);
-            let mut entering = 0;
-            for k in 0..4 {
-                match (above[k], above[(k + 1) % 4]) {
-                    (true, false) => {
-                        leaving[nl] = k;
-                        nl += 1;
-                    }
-                    (false, true) => entering = k,
-                    _ => {}
+    /// Appends the oriented segments (start edge, end edge) of cell (i, j)
+    /// at `level` to `segs`: none for a cell touching a node without data
+    /// or wholly on one side; one, or two for a saddle, resolved by the
+    /// mean of its four corners.
+    fn cell_segments(&self, i: usize, j: usize, level: f64, segs: &mut Vec<(usize, usize)>) {
+        // Corners counter-clockwise from south-west; edge k joins corner k to k+1.
+        let v = [
+            self.at(i, j),
+            self.at(i + 1, j),
+            self.at(i + 1, j + 1),
+            self.at(i, j + 1),
+        ];
+        if v.iter().any(|x| x.is_nan()) {
+            return;
+        }
+        let above = v.map(|x| x >= level);
+        if above.iter().all(|&a| a == above[0]) {
+            return;
+        }
+        let edges = [
+            self.h_edge(i, j),
+            self.v_edge(i + 1, j),
+            self.h_edge(i, j + 1),
+            self.v_edge(i, j),
+        ];
+        // Walking the cell boundary counter-clockwise, a segment starts on an
+        // edge leaving the above region and ends on one entering it, which
+        // keeps the above side on its left.
+        let (mut leaving, mut nl) = ([0usize; 2], 0);
+        let mut entering = 0;
+        for k in 0..4 {
+            match (above[k], above[(k + 1) % 4]) {
+                (true, false) => {
+                    leaving[nl] = k;
+                    nl += 1;
                 }
+                (false, true) => entering = k,
+                _ => {}
             }
-            if nl == 1 {
-                segs.push((edges[leaving[0]], edges[entering]));
-            } else {
-                // Saddle: diagonal corners above. Centre above: the above corners
-                // join through the centre, so each segment cuts off a below corner.
-                let centre_above = v.iter().sum::<f64>() * 0.25 >= level;
-                for &s in &leaving {
-                    let e = if centre_above {
-                        (s + 1) % 4
-                    } else {
-                        (s + 3) % 4
-                    };
-                    segs.push((edges[s], edges[e]));
-                }
+        }
+        if nl == 1 {
+            segs.push((edges[leaving[0]], edges[entering]));
+        } else {
+            // Saddle: diagonal corners above. Centre above: the above corners
+            // join through the centre, so each segment cuts off a below corner.
+            let centre_above = v.iter().sum::<f64>() * 0.25 >= level;
+            for &s in &leaving {
+                let e = if centre_above {
+                    (s + 1) % 4
+                } else {
+                    (s + 3) % 4
+                };
+                segs.push((edges[s], edges[e]));
             }
         }
     }
-    stitch(&segs, crossing)
 }
 
 /// Node coordinates `lo, lo + h, …`, the last moved onto `hi`.

@@ -10,7 +10,7 @@ use crate::terrain::Terrain;
 use fleet_common::geom::{centroid, formation_error, Vec2};
 use fleet_common::rundir::{
     finite, CsvWriters, FormationFigures, FormationRecord, Metrics, RunDir, RunDirError,
-    Smoothness, Tracking, VehicleCounts,
+    Smoothness, SurveyColumns, Tracking, VehicleCounts,
 };
 use fleet_common::scenario::Scenario;
 use std::path::Path;
@@ -31,6 +31,8 @@ pub struct FormationRow {
     pub angle_error: f64,
     /// Vehicles flying to their slot before joining (an extra column).
     pub joining: usize,
+    /// A survey's columns: the level tracked, the survey's state.
+    pub survey: Option<SurveyColumns>,
 }
 
 impl FormationRow {
@@ -113,7 +115,7 @@ impl RunRecorder {
         let lat_lon = terrain.tangent_plane().map(|p| {
             Box::new(move |x: f64, y: f64| p.to_lat_lon(x, y)) as fleet_common::rundir::LatLon
         });
-        let csv = dir.create_csvs_with(lat_lon)?;
+        let csv = dir.create_csvs_with(lat_lon, sc.survey.is_some())?;
         let mut rec = Self::metrics_only(sc, terrain);
         rec.files = Some((dir, csv));
         Ok(rec)
@@ -189,6 +191,7 @@ impl RunRecorder {
                 radius_error: f.radius_error,
                 angle_error: f.angle_error,
                 joining: f.joining,
+                survey: f.survey,
             })?;
         }
         self.ticks = tick + 1;

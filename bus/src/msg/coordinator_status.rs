@@ -8,11 +8,13 @@ use iceoryx2::prelude::ZeroCopySend;
 /// Most curve points a status carries (the curve is subsampled to fit).
 pub const MAX_CURVE: usize = 256;
 
-/// Field order: tick, phase, n_active, flags, pieces, curve_len, n_joining, inputs,
-/// active, centroid, desired, radius_error, angle_error, field_at_centre, radius, curve.
+/// Field order: tick, phase, n_active, flags, pieces, curve_len, n_joining,
+/// survey_levels_done, survey_state, inputs, active, centroid, desired,
+/// radius_error, angle_error, field_at_centre, radius, level, survey_path,
+/// curve.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("isocline_fleet::Status::v4")]
+#[type_name("isocline_fleet::Status::v5")]
 pub struct StatusMsg {
     pub tick: u64,
     pub phase: u32,
@@ -22,6 +24,11 @@ pub struct StatusMsg {
     pub curve_len: u32,
     /// Vehicles flying to their slot before joining the polygon.
     pub n_joining: u32,
+    /// A survey's levels done so far.
+    pub survey_levels_done: u32,
+    /// A survey's state: [`StatusMsg::SURVEY_NONE`] (no survey), running,
+    /// or ended by its last level or by its budget.
+    pub survey_state: u32,
     /// The vehicles whose report the coordinator decided on (bit i: vehicle
     /// i; in lockstep, their reports of this tick). A replay decides on
     /// exactly these: a report that came in after the decision (a
@@ -37,6 +44,10 @@ pub struct StatusMsg {
     pub field_at_centre: f64,
     /// The formation radius the coordinator commands (adaptive size changes it).
     pub radius: f64,
+    /// The level tracked this tick (a survey's current rung).
+    pub level: f64,
+    /// A survey's path so far, summed over the vehicles (field units).
+    pub survey_path: f64,
     pub curve: [[f64; 2]; MAX_CURVE],
 }
 
@@ -44,6 +55,11 @@ impl StatusMsg {
     pub const ISOCLINE_FOUND: u32 = 1;
     pub const POLYGON_ERROR: u32 = 2;
     pub const HAS_FIELD: u32 = 4;
+    /// `survey_state`: no survey, running, ended (every level; the budget).
+    pub const SURVEY_NONE: u32 = 0;
+    pub const SURVEY_RUNNING: u32 = 1;
+    pub const SURVEY_ALL_LEVELS: u32 = 2;
+    pub const SURVEY_BUDGET: u32 = 3;
 
     pub fn empty() -> Self {
         StatusMsg {
@@ -54,6 +70,8 @@ impl StatusMsg {
             pieces: 0,
             curve_len: 0,
             n_joining: 0,
+            survey_levels_done: 0,
+            survey_state: Self::SURVEY_NONE,
             inputs: 0,
             active: [0; MAX_VEHICLES],
             centroid: [0.0; 2],
@@ -62,12 +80,19 @@ impl StatusMsg {
             angle_error: 0.0,
             field_at_centre: 0.0,
             radius: 0.0,
+            level: 0.0,
+            survey_path: 0.0,
             curve: [[0.0; 2]; MAX_CURVE],
         }
     }
 
     pub fn isocline_found(&self) -> bool {
         self.flags & Self::ISOCLINE_FOUND != 0
+    }
+
+    /// Whether a survey ended at this tick or before.
+    pub fn survey_ended(&self) -> bool {
+        self.survey_state >= Self::SURVEY_ALL_LEVELS
     }
 }
 
@@ -103,6 +128,14 @@ impl Validate for StatusMsg {
         }
         if self.flags & Self::HAS_FIELD != 0 {
             check("field_at_centre", self.field_at_centre, b.max_value)?;
+        }
+        check("level", self.level, b.max_value)?;
+        if self.survey_state > Self::SURVEY_BUDGET {
+            return Err(Reject::OutOfRange("survey_state"));
+        }
+        check("survey_path", self.survey_path, 1e15)?;
+        if self.survey_path < 0.0 {
+            return Err(Reject::OutOfRange("survey_path"));
         }
         for p in &self.curve[..self.curve_len as usize] {
             check("curve", p[0], b.max_coord)?;

@@ -162,26 +162,48 @@ pub fn parse(text: &str, dir: &Path) -> Result<Sweep, SpecError> {
             None => e.message().to_string(),
         })
     })?;
-    let Some(base_name) = f.base else {
+    let base = parse_base(&f, dir)?;
+    let seeds = parse_seeds(f.seeds.clone())?;
+    let axes = parse_axes(&f)?;
+    let total: usize = axes
+        .iter()
+        .map(|a| a.values.len())
+        .try_fold(seeds.len(), |acc, n| acc.checked_mul(n))
+        .filter(|n| *n <= 10_000_000)
+        .ok_or_else(|| SpecError("the sweep has more than 10^7 runs".into()))?;
+    let mut shared = Shared::default();
+    let cases = expand(&base, &axes, &seeds, total, dir, &mut shared)?;
+    let id = sweep_id(&axes, &cases);
+    Ok(Sweep {
+        name: f.name.unwrap_or_else(|| base.name.clone()),
+        base,
+        axes,
+        seeds,
+        cases,
+        terrains: shared.terrains,
+        truths: shared.truths,
+        id,
+    })
+}
+
+/// The base scenario (`base`, a file relative to `dir` or a built-in name)
+/// with the fixed overrides of `[set]`.
+fn parse_base(f: &SpecFile, dir: &Path) -> Result<Scenario, SpecError> {
+    let Some(base_name) = &f.base else {
         return err(
             "`base`: missing (a scenario file or a built-in name, e.g. base = \"paper-fig5a\")",
         );
     };
-    let base_arg = {
-        let p = dir.join(&base_name);
-        if base_name.ends_with(".toml") || p.is_file() {
-            p.to_string_lossy().into_owned()
-        } else {
-            base_name.clone()
-        }
+    let p = dir.join(base_name);
+    let base_arg = match base_name.ends_with(".toml") || p.is_file() {
+        true => p.to_string_lossy().into_owned(),
+        false => base_name.clone(),
     };
-    let (base, _) = resolve_scenario(&RunArgs {
+    let base = resolve_scenario(&RunArgs {
         scenario: Some(base_arg),
         ..Default::default()
     })
     .map_err(|e| SpecError(format!("`base` = {base_name:?}: {e}")))?;
-    let seeds = parse_seeds(f.seeds)?;
-    // The fixed overrides.
     let mut fixed = Vec::new();
     flatten_set(&f.set, "", &mut fixed);
     for (key, _) in fixed.iter_mut() {
@@ -190,8 +212,12 @@ pub fn parse(text: &str, dir: &Path) -> Result<Sweep, SpecError> {
             return err("`set.seed`: the seeds are set by `seeds`");
         }
     }
-    let base = scenario_with(&base, &fixed, dir).map_err(|m| SpecError(format!("`set`: {m}")))?;
-    // The axes.
+    scenario_with(&base, &fixed, dir).map_err(|m| SpecError(format!("`set`: {m}")))
+}
+
+/// The axes: each a key swept once, over its `values` or its `range`,
+/// neither empty nor repeating a value.
+fn parse_axes(f: &SpecFile) -> Result<Vec<Axis>, SpecError> {
     let mut axes = Vec::new();
     for (i, a) in f.axis.iter().enumerate() {
         let key = canonical_key(&a.key).to_string();
@@ -229,22 +255,60 @@ pub fn parse(text: &str, dir: &Path) -> Result<Sweep, SpecError> {
         }
         axes.push(Axis { key, values });
     }
-    let total: usize = axes
-        .iter()
-        .map(|a| a.values.len())
-        .try_fold(seeds.len(), |acc, n| acc.checked_mul(n))
-        .filter(|n| *n <= 10_000_000)
-        .ok_or_else(|| SpecError("the sweep has more than 10^7 runs".into()))?;
-    // Every case, validated, before any run.
+    Ok(axes)
+}
+
+/// The terrains and true isoclines the cases share, each loaded once.
+#[derive(Default)]
+struct Shared {
+    terrains: Vec<Terrain>,
+    terrain_keys: Vec<String>,
+    truths: Vec<Arc<TrueIsocline>>,
+    truth_keys: Vec<(usize, u64)>,
+}
+
+impl Shared {
+    /// The index of `sc`'s terrain, loaded if new.
+    fn terrain(&mut self, sc: &Scenario) -> Result<usize, String> {
+        let key = toml::to_string(&sc.terrain).expect("terrain serialises");
+        if let Some(i) = self.terrain_keys.iter().position(|k| *k == key) {
+            return Ok(i);
+        }
+        let t = load_terrain(&sc.terrain, Path::new(".")).map_err(|e| format!("terrain: {e}"))?;
+        self.terrains.push(t);
+        self.terrain_keys.push(key);
+        Ok(self.terrains.len() - 1)
+    }
+
+    /// The index of the true isocline of `level` on terrain `terrain`.
+    fn truth(&mut self, terrain: usize, level: f64) -> usize {
+        let key = (terrain, level.to_bits());
+        if let Some(i) = self.truth_keys.iter().position(|k| *k == key) {
+            return i;
+        }
+        self.truths.push(Arc::new(TrueIsocline::extract(
+            &self.terrains[terrain],
+            level,
+        )));
+        self.truth_keys.push(key);
+        self.truths.len() - 1
+    }
+}
+
+/// Every case, validated, before any run: each setting (mixed-radix digits
+/// of the axes, the first outermost) × every seed.
+fn expand(
+    base: &Scenario,
+    axes: &[Axis],
+    seeds: &[u64],
+    total: usize,
+    dir: &Path,
+    shared: &mut Shared,
+) -> Result<Vec<Case>, SpecError> {
     let mut cases = Vec::with_capacity(total);
-    let mut terrains: Vec<Terrain> = Vec::new();
-    let mut terrain_keys: Vec<String> = Vec::new();
     let mut seen: BTreeMap<String, usize> = BTreeMap::new();
-    let mut truths: Vec<Arc<TrueIsocline>> = Vec::new();
-    let mut truth_keys: Vec<(usize, u64)> = Vec::new();
     let mut combo = vec![0usize; axes.len()];
     for setting in 0..total / seeds.len() {
-        // Mixed-radix digits, the first axis outermost.
         let mut rest = setting;
         for (k, a) in axes.iter().enumerate().rev() {
             combo[k] = rest % a.values.len();
@@ -262,35 +326,14 @@ pub fn parse(text: &str, dir: &Path) -> Result<Sweep, SpecError> {
                 .collect::<Vec<_>>()
                 .join(", ")
         };
-        let sc = scenario_with(&base, &pairs, dir)
-            .map_err(|m| SpecError(format!("at {}: {m}", at())))?;
-        let tkey = toml::to_string(&sc.terrain).expect("terrain serialises");
-        let terrain = match terrain_keys.iter().position(|k| *k == tkey) {
-            Some(i) => i,
-            None => {
-                let t = load_terrain(&sc.terrain, Path::new("."))
-                    .map_err(|e| SpecError(format!("at {}: terrain: {e}", at())))?;
-                terrains.push(t);
-                terrain_keys.push(tkey);
-                terrains.len() - 1
-            }
-        };
-        check_start(&sc, &terrains[terrain]).map_err(|e| SpecError(format!("at {}: {e}", at())))?;
+        let at_err = |m: String| SpecError(format!("at {}: {m}", at()));
+        let sc = scenario_with(base, &pairs, dir).map_err(at_err)?;
+        let terrain = shared.terrain(&sc).map_err(at_err)?;
+        check_start(&sc, &shared.terrains[terrain]).map_err(|e| at_err(e.to_string()))?;
         fleet_world::current::load_scenario_grids(&sc, Path::new("."))
-            .map_err(|e| SpecError(format!("at {}: {e}", at())))?;
-        let tk = (terrain, sc.level.to_bits());
-        let truth = match truth_keys.iter().position(|k| *k == tk) {
-            Some(i) => i,
-            None => {
-                truths.push(Arc::new(TrueIsocline::extract(
-                    &terrains[terrain],
-                    sc.level,
-                )));
-                truth_keys.push(tk);
-                truths.len() - 1
-            }
-        };
-        for &seed in &seeds {
+            .map_err(|e| at_err(e.to_string()))?;
+        let truth = shared.truth(terrain, sc.level);
+        for &seed in seeds {
             let mut sc = sc.clone();
             sc.seed = seed;
             let hash = case_hash(&sc);
@@ -313,25 +356,21 @@ pub fn parse(text: &str, dir: &Path) -> Result<Sweep, SpecError> {
             });
         }
     }
+    Ok(cases)
+}
+
+/// The sweep's identity: its axes' keys and its cases' hashes.
+fn sweep_id(axes: &[Axis], cases: &[Case]) -> String {
     let mut id_text = String::new();
-    for a in &axes {
+    for a in axes {
         id_text += &a.key;
         id_text.push('\n');
     }
-    for c in &cases {
+    for c in cases {
         id_text += &c.hash;
         id_text.push('\n');
     }
-    Ok(Sweep {
-        name: f.name.unwrap_or_else(|| base.name.clone()),
-        base,
-        axes,
-        seeds,
-        cases,
-        terrains,
-        truths,
-        id: format!("{:016x}", fnv1a(id_text.as_bytes())),
-    })
+    format!("{:016x}", fnv1a(id_text.as_bytes()))
 }
 
 /// FNV-1a of the scenario's TOML.

@@ -1,5 +1,6 @@
 //! `bench`: throughput and latency, and the hidden peers it starts.
 
+use fleet_launcher::options::{Link, Network};
 use std::time::Duration;
 
 /// `bench`'s options.
@@ -16,12 +17,20 @@ pub(crate) struct BenchArgs {
     /// and split as SPEC (see the run's --hosts).
     #[arg(long, value_name = "SPEC")]
     hosts: Option<String>,
-    /// The hosts' network (auto | netns | loopback).
-    #[arg(long, default_value = "auto")]
-    net: String,
-    /// The link tunnels to measure: isofl, upstream or both.
-    #[arg(long, default_value = "isofl", value_name = "isofl|upstream|both")]
-    link: String,
+    /// The hosts' network.
+    #[arg(long, value_enum, default_value_t = Network::Auto)]
+    net: Network,
+    /// The link tunnels to measure.
+    #[arg(long, value_enum, default_value_t = Links::Isofl)]
+    link: Links,
+}
+
+/// `bench --link`: one tunnel or both.
+#[derive(clap::ValueEnum, Debug, Clone, Copy)]
+enum Links {
+    Isofl,
+    Upstream,
+    Both,
 }
 
 /// A peer of the empty-fleet floor (`--role world`: the whole floor).
@@ -47,7 +56,14 @@ pub(crate) struct SkeletonArgs {
 pub(crate) fn run(a: &BenchArgs) -> i32 {
     match &a.hosts {
         None => fleet_bench::run(a.quick, a.check),
-        Some(spec) => fleet_bench::run_hosts(a.quick, a.check, spec, &a.net, &a.link),
+        Some(spec) => {
+            let links: &[Link] = match a.link {
+                Links::Isofl => &[Link::Isofl],
+                Links::Upstream => &[Link::Upstream],
+                Links::Both => &[Link::Isofl, Link::Upstream],
+            };
+            fleet_bench::run_hosts(a.quick, a.check, spec, a.net, links)
+        }
     }
 }
 

@@ -72,8 +72,10 @@ fn report(outcome: Outcome, out: &std::path::Path) -> i32 {
             Ok(s) => {
                 fleet_launcher::report::print_table(&s, &dir);
                 let status = RunStatus::parse(&s.status).unwrap_or(RunStatus::Completed);
-                if let (RunStatus::NoContact, Some(why)) = (status, &s.reason) {
-                    eprintln!("no contact: {why}");
+                match (status, &s.reason) {
+                    (RunStatus::NoContact, Some(why)) => eprintln!("no contact: {why}"),
+                    (RunStatus::Degraded, Some(why)) => eprintln!("degraded: {why}"),
+                    _ => {}
                 }
                 status.exit_code()
             }

@@ -11,8 +11,26 @@ pub(crate) struct ExportMcapArgs {
     /// The files to read: auto (the CSVs, else bus.rec), csv, or bus
     /// (the recording of `--record`, which also has the reconstructed
     /// curve).
-    #[arg(long, default_value = "auto", value_parser = ["auto", "csv", "bus"])]
-    from: String,
+    #[arg(long, value_enum, default_value_t = From::Auto)]
+    from: From,
+}
+
+/// The files `export-mcap` reads.
+#[derive(clap::ValueEnum, Debug, Clone, Copy)]
+enum From {
+    Auto,
+    Csv,
+    Bus,
+}
+
+impl From {
+    fn as_str(self) -> &'static str {
+        match self {
+            From::Auto => "auto",
+            From::Csv => "csv",
+            From::Bus => "bus",
+        }
+    }
 }
 
 /// `top`'s options.
@@ -31,7 +49,7 @@ pub(crate) fn export_mcap(a: &ExportMcapArgs) -> i32 {
         "export-mcap".as_ref(),
         a.run_dir.as_os_str(),
         "--from".as_ref(),
-        a.from.as_ref(),
+        a.from.as_str().as_ref(),
     ])
 }
 

@@ -185,7 +185,24 @@ pub struct FormationRecord {
     pub angle_error: f64,
     /// Vehicles flying to their slot before joining.
     pub joining: usize,
+    /// A survey's columns; `None` for a run that tracks one isocline.
+    pub survey: Option<SurveyColumns>,
 }
+
+/// What a survey's row of `formation.csv` adds: the level tracked, the
+/// survey's state (0 none, 1 running, 2 ended with its last level, 3 ended
+/// by its budget), the levels done and the path so far (field units,
+/// summed over the vehicles, as the coordinator counts it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurveyColumns {
+    pub level: f64,
+    pub state: u32,
+    pub levels_done: u32,
+    pub path: f64,
+}
+
+/// The extra columns of `formation.csv` in a survey's run.
+pub const SURVEY_COLUMNS: &str = ",level,survey_state,levels_done,survey_path";
 
 /// The writers of the two per-tick CSVs.
 pub struct CsvWriters {
@@ -267,6 +284,16 @@ impl CsvWriters {
             line.push(b',');
         }
         push_u64(line, r.joining as u64);
+        if let Some(s) = &r.survey {
+            line.push(b',');
+            push_f64(line, s.level);
+            for k in [s.state, s.levels_done] {
+                line.push(b',');
+                push_u64(line, k.into());
+            }
+            line.push(b',');
+            push_f64(line, s.path);
+        }
         line.push(b'\n');
         self.formation
             .write_all(&self.line)

@@ -21,13 +21,16 @@ mod summary;
 #[cfg(test)]
 mod tests;
 
-pub use csv::{CsvWriters, FormationRecord, VehicleRecord, VehicleRow};
+pub use csv::{
+    CsvWriters, FormationRecord, SurveyColumns, VehicleRecord, VehicleRow, SURVEY_COLUMNS,
+};
 pub use ipc::{
     IpcStats, IpcSummary, Latency, LatencyStats, Messages, PortStats, ProcessIpc, ServiceTotals,
 };
 pub use summary::{
-    finite, FaultRecord, FormationFigures, HostsSummary, Metrics, Placement, PlacementProbe,
-    Provenance, RunStatus, Smoothness, Summary, Tracking, VehicleCounts,
+    finite, FaultRecord, FormationFigures, HostsSummary, LevelChart, MapFigures, Metrics,
+    Placement, PlacementProbe, Provenance, RunStatus, Smoothness, Summary, SurveySummary, Tracking,
+    VehicleCounts,
 };
 
 use crate::scenario::Scenario;
@@ -206,12 +209,17 @@ impl RunDir {
 
     /// Creates `vehicles.csv` and `formation.csv` with their headers.
     pub fn create_csvs(&self) -> Result<CsvWriters, RunDirError> {
-        self.create_csvs_with(None)
+        self.create_csvs_with(None, false)
     }
 
     /// [`RunDir::create_csvs`]; with `lat_lon`, `vehicles.csv` has the
-    /// columns `lat,lon` too.
-    pub fn create_csvs_with(&self, lat_lon: Option<LatLon>) -> Result<CsvWriters, RunDirError> {
+    /// columns `lat,lon` too; with `survey`, `formation.csv` has the
+    /// survey's columns ([`SURVEY_COLUMNS`]).
+    pub fn create_csvs_with(
+        &self,
+        lat_lon: Option<LatLon>,
+        survey: bool,
+    ) -> Result<CsvWriters, RunDirError> {
         let open = |name: &str, cap: usize, header: &str| -> Result<_, RunDirError> {
             let path = self.file(name);
             log_write(&path);
@@ -235,7 +243,14 @@ impl RunDir {
                 },
             )?,
             lat_lon,
-            formation: open(FORMATION, 1 << 18, FORMATION_HEADER)?,
+            formation: open(
+                FORMATION,
+                1 << 18,
+                &match survey {
+                    true => format!("{FORMATION_HEADER}{SURVEY_COLUMNS}"),
+                    false => FORMATION_HEADER.to_string(),
+                },
+            )?,
             dir: self.clone(),
             ticks: 0,
             line: Vec::new(),
@@ -270,6 +285,9 @@ impl RunDir {
             "angle_error",
         ])?;
         let joining = csv.column("joining").ok();
+        let survey = csv
+            .columns(&["level", "survey_state", "levels_done", "survey_path"])
+            .ok();
         let mut rows = Vec::new();
         loop {
             match csv.next_row() {
@@ -293,6 +311,15 @@ impl RunDir {
                     joining: match joining {
                         Some(j) => csv.uint(j)? as usize,
                         None => 0,
+                    },
+                    survey: match &survey {
+                        Some(s) => Some(SurveyColumns {
+                            level: csv.f64_or_nan(s[0])?,
+                            state: csv.uint(s[1])? as u32,
+                            levels_done: csv.uint(s[2])? as u32,
+                            path: csv.f64_or_nan(s[3])?,
+                        }),
+                        None => None,
                     },
                 })
             })();

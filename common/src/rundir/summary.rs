@@ -164,6 +164,130 @@ pub struct Summary {
     /// Where the fleet's processes ran (`--cpus`).
     #[serde(default)]
     pub placement: Option<Placement>,
+    /// A survey's chart, map and path (docs/survey.md); absent for a run
+    /// that tracked one isocline.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub survey: Option<SurveySummary>,
+}
+
+impl Summary {
+    /// The summary of a run of `sc` from the world's figures `m`, before
+    /// its faults, counters, placement and status are judged.
+    pub fn of_metrics(sc: &crate::scenario::Scenario, m: Metrics) -> Summary {
+        Summary {
+            scenario: sc.name.clone(),
+            seed: sc.seed,
+            mode: m.mode,
+            status: m.status,
+            terrain: m.terrain,
+            strategy: sc.tracking.strategy.as_str().to_string(),
+            level: sc.level,
+            formation_radius: sc.formation.radius,
+            ticks: m.ticks,
+            sim_time_s: m.sim_time_s,
+            wall_time_s: m.wall_time_s,
+            tick_loop_s: m.tick_loop_s,
+            ticks_per_s: None,
+            guard_stops: m.guard_stops,
+            reason: None,
+            provenance: None,
+            tracking: m.tracking,
+            formation: m.formation,
+            smoothness: m.smoothness,
+            vehicles: m.vehicles,
+            messages: Messages::default(),
+            faults: Vec::new(),
+            final_phase: None,
+            holding_since_s: None,
+            ipc: None,
+            hosts: None,
+            placement: None,
+            survey: None,
+        }
+    }
+}
+
+/// How a survey went: how far its ladder got, how far the vehicles went,
+/// how good its map and its chart are. Map figures are over the survey's
+/// region, in field units (`_rel`: of the field's range there); chart
+/// figures per level, in field units and as fractions of r_P (`_rel`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SurveySummary {
+    /// `isoclines` or `lawnmower`.
+    pub pattern: String,
+    /// The levels charted to the end (isoclines: each tracked until its
+    /// loop closed or both ends of its stretch were reached; lawnmower:
+    /// every lane flown, all levels), and how many there were.
+    pub levels_done: usize,
+    pub levels_total: usize,
+    /// What ended the survey: `all-levels`, `budget` or `duration`.
+    pub ended: String,
+    /// Distance travelled, summed over the vehicles, km.
+    pub path_km: f64,
+    /// Lawnmower: the lane spacing flown, field units.
+    #[serde(default)]
+    pub lane_spacing: Option<f64>,
+    /// The region `[x0, y0, x1, y1]` the map and the chart are judged over.
+    pub region: [f64; 4],
+    /// Cells of the region (in water), and the fraction the map covers
+    /// (inside the convex hull of the readings).
+    pub region_cells: usize,
+    pub covered_fraction: f64,
+    /// The map's error against the truth: RMSE, its share of the field's
+    /// range over the region, the 95th percentile of |error|, the RMSE on
+    /// the steepest half of the region's cells, and (depths only) the
+    /// fraction of cells within IHO S-44 Order 1a's vertical uncertainty.
+    pub map_rmse: Option<f64>,
+    pub map_rmse_rel: Option<f64>,
+    pub map_p95: Option<f64>,
+    pub steep_rmse: Option<f64>,
+    pub iho_1a_fraction: Option<f64>,
+    /// The same for the gradient-aware map (Sibson's C¹ interpolant with
+    /// the formation's gradient estimates).
+    #[serde(default)]
+    pub gradient_map: Option<MapFigures>,
+    /// Readings the map was built from.
+    pub readings: usize,
+    /// Each level's chart.
+    pub levels: Vec<LevelChart>,
+}
+
+/// A map's error figures (as in [`SurveySummary`]).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct MapFigures {
+    pub map_rmse: Option<f64>,
+    pub map_rmse_rel: Option<f64>,
+    pub map_p95: Option<f64>,
+    pub steep_rmse: Option<f64>,
+    pub iho_1a_fraction: Option<f64>,
+    pub covered_fraction: f64,
+}
+
+/// One level's charted isoline against the true one, over the region.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct LevelChart {
+    pub level: f64,
+    /// Mean distance of the charted isoline to the true one, field units,
+    /// and as a fraction of r_P.
+    pub mean_error: Option<f64>,
+    pub mean_error_rel: Option<f64>,
+    /// Hausdorff distance between the two, field units and of r_P.
+    pub hausdorff: Option<f64>,
+    pub hausdorff_rel: Option<f64>,
+    /// The fraction of the true isoline's length (in the region) that lies
+    /// within r_P / 10 of the charted one.
+    pub charted_fraction: Option<f64>,
+    /// Length of the true isoline in the region, field units.
+    pub true_length: f64,
+    /// Isoclines: the fraction of the true isoline within r_P of the
+    /// centre's path while the fleet tracked this level, and when it
+    /// started and stopped tracking it, s.
+    #[serde(default)]
+    pub coverage: Option<f64>,
+    #[serde(default)]
+    pub tracked_from_s: Option<f64>,
+    #[serde(default)]
+    pub tracked_to_s: Option<f64>,
 }
 
 /// How a run ended: the `status` of `summary.json` and the launcher's
@@ -182,6 +306,9 @@ pub enum RunStatus {
     Interrupted,
     /// A process the fleet cannot do without failed (exit 1).
     Failed,
+    /// Ran to its end without doing what it was for (a survey that did not
+    /// chart its last level, say); `reason` says what was missing (exit 4).
+    Degraded,
 }
 
 impl RunStatus {
@@ -194,6 +321,7 @@ impl RunStatus {
             RunStatus::NoContact => "no-contact",
             RunStatus::Interrupted => "interrupted",
             RunStatus::Failed => "failed",
+            RunStatus::Degraded => "degraded",
         }
     }
 
@@ -204,6 +332,7 @@ impl RunStatus {
             RunStatus::NoContact,
             RunStatus::Interrupted,
             RunStatus::Failed,
+            RunStatus::Degraded,
         ]
         .into_iter()
         .find(|r| r.as_str() == s || (*r == RunStatus::Holding && s.starts_with("holding")))
@@ -215,6 +344,7 @@ impl RunStatus {
             RunStatus::Completed | RunStatus::Holding => 0,
             RunStatus::Failed => 1,
             RunStatus::NoContact => 3,
+            RunStatus::Degraded => 4,
             RunStatus::Interrupted => 130,
         }
     }

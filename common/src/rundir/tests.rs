@@ -35,6 +35,7 @@ fn csv_rows_round_trip_exactly() {
         radius_error: 1e-13,
         angle_error: 2e-13,
         joining: 1,
+        survey: None,
     };
     w.formation(&f).unwrap();
     w.flush().unwrap();

@@ -7,7 +7,7 @@ use super::Scenario;
 
 /// The top-level sections a scenario holds only when its file gives them:
 /// setting one of their keys creates them.
-const OPTIONAL_SECTIONS: [&str; 3] = ["current", "navigation", "field_motion"];
+const OPTIONAL_SECTIONS: [&str; 4] = ["current", "navigation", "field_motion", "survey"];
 
 /// A command-line value as TOML: `0.5`, `true`, `"sigmoid"`, `[1, 2]`; a
 /// bare word is a string. An empty value is an error naming `key`.

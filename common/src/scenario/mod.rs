@@ -18,6 +18,7 @@ mod navigation;
 mod onboard;
 mod sensor;
 mod start;
+mod survey;
 mod terrain;
 #[cfg(test)]
 mod tests;
@@ -38,6 +39,7 @@ pub use navigation::NavigationConfig;
 pub use onboard::OnboardConfig;
 pub use sensor::{NoiseKind, SensorConfig};
 pub use start::StartConfig;
+pub use survey::{LaneLayout, LevelsConfig, Pattern, SurveyConfig};
 pub use terrain::{TerrainConfig, TerrainKind};
 pub use tracking::{ControlForm, Strategy, TrackingConfig};
 pub use vehicle::VehicleConfig;
@@ -88,6 +90,10 @@ pub struct Scenario {
     /// `ideal`, today's immediate lossless links.
     #[serde(skip_serializing_if = "CommsConfig::is_default")]
     pub comms: CommsConfig,
+    /// A survey mission (docs/survey.md); absent = track the one isocline
+    /// of `level`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub survey: Option<SurveyConfig>,
 }
 
 impl Default for Scenario {
@@ -110,6 +116,7 @@ impl Default for Scenario {
             navigation: None,
             field_motion: None,
             comms: CommsConfig::default(),
+            survey: None,
         }
     }
 }
@@ -219,7 +226,11 @@ impl Scenario {
         if let Some(m) = &self.field_motion {
             m.validate(self.vehicle.v_max)?;
         }
-        self.comms.validate(self.vehicles)
+        self.comms.validate(self.vehicles)?;
+        if let Some(s) = &self.survey {
+            s.validate()?;
+        }
+        Ok(())
     }
 }
 

@@ -460,3 +460,59 @@ fn with_values_in_any_order_give_the_same_scenario() {
         "{e}"
     );
 }
+
+/// `[survey]` takes its levels as a list, a range or a resolution, round
+/// trips through TOML, and names the key of a bad value.
+#[test]
+fn survey_levels_in_three_forms_and_bad_ones_named() {
+    let base = "vehicles = 5\n[survey]\n";
+    for (levels, want) in [
+        ("[550.0, 600.0]", LevelsConfig::List(vec![550.0, 600.0])),
+        (
+            "{ from = 500.0, to = 700.0, step = 100.0 }",
+            LevelsConfig::Range {
+                from: 500.0,
+                to: 700.0,
+                step: 100.0,
+            },
+        ),
+        (
+            "{ resolution = 50.0 }",
+            LevelsConfig::Resolution { resolution: 50.0 },
+        ),
+    ] {
+        let sc = Scenario::from_toml(&format!("{base}levels = {levels}\n")).unwrap();
+        let s = sc.survey.as_ref().unwrap();
+        assert_eq!(s.levels, want);
+        assert_eq!(s.pattern, Pattern::Isoclines);
+        assert_eq!(Scenario::from_toml(&sc.to_toml()).unwrap(), sc);
+    }
+    let rejected = |extra: &str| {
+        let e = Scenario::from_toml(&format!("{base}{extra}\n"))
+            .unwrap_err()
+            .to_string();
+        e
+    };
+    let e = rejected("levels = { from = 500.0, to = 700.0, step = 0.0 }");
+    assert!(
+        e.contains("survey.levels.step") && e.contains("not be 0"),
+        "{e}"
+    );
+    let e = rejected("levels = [600.0]\nbudget_km = 0.0");
+    assert!(e.contains("survey.budget_km"), "{e}");
+    let e = rejected("levels = []");
+    assert!(e.contains("survey.levels"), "{e}");
+    let e = rejected("levels = { form = 500.0, to = 700.0, step = 10.0 }");
+    assert!(e.contains("from = A, to = B, step = S"), "{e}");
+    let e = rejected("levels = [600.0]\npattern = \"spiral\"");
+    assert!(e.contains("spiral"), "{e}");
+    // --set reaches the section, which the base scenario leaves out.
+    let sc = Scenario::builtin("paper-fig5a")
+        .unwrap()
+        .with_value("survey.levels", "[3000.0, 4000.0]")
+        .unwrap();
+    assert_eq!(
+        sc.survey.unwrap().levels,
+        LevelsConfig::List(vec![3000.0, 4000.0])
+    );
+}

@@ -99,6 +99,16 @@ pub fn status_msg(s: &Status) -> StatusMsg {
     }
     m.pieces = s.pieces as u32;
     m.n_joining = s.joining.len() as u32;
+    m.level = s.level;
+    if let Some(p) = &s.survey {
+        m.survey_levels_done = p.levels_done as u32;
+        m.survey_path = p.path;
+        m.survey_state = match p.ended {
+            None => StatusMsg::SURVEY_RUNNING,
+            Some(crate::mission::Ended::AllLevels) => StatusMsg::SURVEY_ALL_LEVELS,
+            Some(crate::mission::Ended::Budget) => StatusMsg::SURVEY_BUDGET,
+        };
+    }
     let n = s.curve.len();
     let cap = msg::coordinator_status::MAX_CURVE;
     let stride = n.div_ceil(cap).max(1);

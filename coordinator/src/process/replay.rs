@@ -25,9 +25,10 @@
 
 use super::{report_of, setpoint_frame, status_msg, step_on_frame};
 use crate::links::Links;
-use crate::Coordinator;
+use crate::{Coordinator, Status};
 use fleet_bus::msg::{SetpointFrame, StatusMsg, TruthFrame};
-use fleet_bus::record::{Payload, Reader, RecordError};
+use fleet_bus::record::{Frame, Payload, Reader, RecordError};
+use fleet_common::control::Setpoint;
 use fleet_common::scenario::Scenario;
 use std::collections::{BTreeMap, BTreeSet, HashSet};
 use std::fmt;
@@ -126,9 +127,31 @@ struct Replayer {
 }
 
 impl Replayer {
+    /// A fresh replay of scenario `sc`: no coordinator decided yet.
+    fn new(sc: Scenario) -> Replayer {
+        Replayer {
+            coord: Coordinator::new(&sc),
+            acoustic: sc.comms.model == fleet_common::scenario::LinkModelKind::Acoustic,
+            links: None,
+            sc,
+            need_resume: false,
+            coordinator_id: None,
+            cut_short: None,
+            summary: Summary::default(),
+        }
+    }
+
+    /// Decides tick `tick` from what the recording holds for it, `b`, and
+    /// compares the status and the setpoint frame with the recorded ones.
     fn decide(&mut self, tick: u64, b: Bucket) -> Result<(), ReplayError> {
-        let Some((sender, recorded_status)) = b.status else {
-            return match b.setpoint {
+        let Bucket {
+            truth,
+            mut reports,
+            status,
+            setpoint,
+        } = b;
+        let Some((sender, recorded_status)) = status else {
+            return match setpoint {
                 Some(_) => Err(ReplayError::Unusable(format!(
                     "tick {tick}: a setpoint frame but no status was recorded \
                      (the recording is incomplete)"
@@ -136,58 +159,9 @@ impl Replayer {
                 None => Ok(()), // no coordinator decided this tick
             };
         };
-        if let Some((t, _)) = self.cut_short.filter(|&(_, s)| s == sender) {
-            return Err(ReplayError::Unusable(format!(
-                "tick {t}: a status but no setpoint frame was recorded, and the same \
-                 coordinator decided again at tick {tick} (the recording is incomplete)"
-            )));
-        }
-        if self.coordinator_id.is_some_and(|c| c != sender) {
-            self.coord = Coordinator::new(&self.sc);
-            self.links = None;
-            self.need_resume = true;
-            self.summary.restarts += 1;
-        }
-        self.coordinator_id = Some(sender);
-        // Exactly the reports the coordinator decided on: one recorded after
-        // its decision (a restarted vehicle's first, say) was not among them.
-        let used = |i: usize| i < 64 && recorded_status.inputs & (1 << i) != 0;
-        if let Some(i) =
-            (0..self.sc.vehicles.min(64)).find(|&i| used(i) && !b.reports.contains_key(&i))
-        {
-            return Err(ReplayError::Unusable(format!(
-                "tick {tick}: the coordinator decided on vehicle {i}'s report, which was \
-                 not recorded (the recording is incomplete)"
-            )));
-        }
-        let mut b = b;
-        b.reports.retain(|&i, _| used(i));
-        let reports: Vec<_> = b.reports.values().map(report_of).collect();
-        if self.need_resume && reports.len() >= 3 {
-            self.coord.resume_keeping(&reports);
-            self.need_resume = false;
-        }
-        let (setpoints, status) = if self.acoustic {
-            let Some(frame) = b.truth else {
-                return Err(ReplayError::Unusable(format!(
-                    "tick {tick}: no truth frame was recorded, and the acoustic links \
-                     need it (the recording is incomplete)"
-                )));
-            };
-            let seen: Vec<_> = (0..self.sc.vehicles)
-                .map(|i| b.reports.get(&i).map(report_of))
-                .collect();
-            step_on_frame(
-                &mut self.links,
-                &self.sc,
-                &mut self.coord,
-                tick,
-                &frame,
-                &seen,
-            )
-        } else {
-            self.coord.step(tick, &reports)
-        };
+        self.take_sender(tick, sender)?;
+        self.keep_inputs(tick, recorded_status.inputs, &mut reports)?;
+        let (setpoints, status) = self.step(tick, truth, &reports)?;
         if let Some((field, recorded, replayed)) =
             diff_status(&recorded_status, &status_msg(&status))
         {
@@ -198,7 +172,7 @@ impl Replayer {
                 replayed,
             });
         }
-        let Some(recorded_frame) = b.setpoint else {
+        let Some(recorded_frame) = setpoint else {
             // Died between its two sends, unless it decides again later.
             self.cut_short = Some((tick, sender));
             self.summary.cut_short += 1;
@@ -216,6 +190,86 @@ impl Replayer {
         }
         self.count(tick);
         Ok(())
+    }
+
+    /// The coordinator `sender` decides tick `tick`: a new sender is a
+    /// restarted coordinator (a fresh one replays it, resuming from the
+    /// reports); the sender of a status left without its setpoint frame
+    /// must not decide again.
+    fn take_sender(&mut self, tick: u64, sender: u128) -> Result<(), ReplayError> {
+        if let Some((t, _)) = self.cut_short.filter(|&(_, s)| s == sender) {
+            return Err(ReplayError::Unusable(format!(
+                "tick {t}: a status but no setpoint frame was recorded, and the same \
+                 coordinator decided again at tick {tick} (the recording is incomplete)"
+            )));
+        }
+        if self.coordinator_id.is_some_and(|c| c != sender) {
+            self.coord = Coordinator::new(&self.sc);
+            self.links = None;
+            self.need_resume = true;
+            self.summary.restarts += 1;
+        }
+        self.coordinator_id = Some(sender);
+        Ok(())
+    }
+
+    /// Keeps of `reports` exactly those the coordinator decided on (bit i
+    /// of the status's `inputs` for vehicle i): one recorded after its
+    /// decision (a restarted vehicle's first, say) was not among them. One
+    /// it decided on but the recording lacks is an incomplete recording.
+    fn keep_inputs(
+        &self,
+        tick: u64,
+        inputs: u64,
+        reports: &mut BTreeMap<usize, fleet_bus::msg::Report>,
+    ) -> Result<(), ReplayError> {
+        let used = |i: usize| i < 64 && inputs & (1 << i) != 0;
+        if let Some(i) =
+            (0..self.sc.vehicles.min(64)).find(|&i| used(i) && !reports.contains_key(&i))
+        {
+            return Err(ReplayError::Unusable(format!(
+                "tick {tick}: the coordinator decided on vehicle {i}'s report, which was \
+                 not recorded (the recording is incomplete)"
+            )));
+        }
+        reports.retain(|&i, _| used(i));
+        Ok(())
+    }
+
+    /// Steps the coordinator on tick `tick`'s `reports` (a restarted one
+    /// first resumes from them, once it has three), behind the acoustic
+    /// links when the run had them (which need the tick's `truth`).
+    fn step(
+        &mut self,
+        tick: u64,
+        truth: Option<TruthFrame>,
+        recorded: &BTreeMap<usize, fleet_bus::msg::Report>,
+    ) -> Result<(Vec<(usize, Setpoint)>, Status), ReplayError> {
+        let reports: Vec<_> = recorded.values().map(report_of).collect();
+        if self.need_resume && reports.len() >= 3 {
+            self.coord.resume_keeping(&reports);
+            self.need_resume = false;
+        }
+        if !self.acoustic {
+            return Ok(self.coord.step(tick, &reports));
+        }
+        let Some(frame) = truth else {
+            return Err(ReplayError::Unusable(format!(
+                "tick {tick}: no truth frame was recorded, and the acoustic links \
+                 need it (the recording is incomplete)"
+            )));
+        };
+        let seen: Vec<_> = (0..self.sc.vehicles)
+            .map(|i| recorded.get(&i).map(report_of))
+            .collect();
+        Ok(step_on_frame(
+            &mut self.links,
+            &self.sc,
+            &mut self.coord,
+            tick,
+            &frame,
+            &seen,
+        ))
     }
 
     fn count(&mut self, tick: u64) {
@@ -261,16 +315,87 @@ impl Undecided {
     }
 }
 
-/// The open bucket of `tick`, reopened from `undecided` when the world
-/// left that tick without a decision.
-fn bucket<'a>(
-    buckets: &'a mut BTreeMap<u64, Bucket>,
-    undecided: &mut Undecided,
-    tick: u64,
-) -> &'a mut Bucket {
-    buckets
-        .entry(tick)
-        .or_insert_with(|| undecided.take(tick).unwrap_or_default())
+/// The ticks of the recording not decided yet: the open buckets, in order
+/// of tick, and the ticks the world left without a decision.
+struct Ticks {
+    buckets: BTreeMap<u64, Bucket>,
+    undecided: Undecided,
+}
+
+impl Ticks {
+    /// The open bucket of `tick`, reopened from `undecided` when the world
+    /// left that tick without a decision.
+    fn bucket(&mut self, tick: u64) -> &mut Bucket {
+        let undecided = &mut self.undecided;
+        self.buckets
+            .entry(tick)
+            .or_insert_with(|| undecided.take(tick).unwrap_or_default())
+    }
+
+    /// Files an accepted frame (or a coordinator's decision) in the bucket
+    /// of its tick; the world's truth of a tick closes every earlier one.
+    /// Reports of vehicles beyond the scenario's `n` are left out.
+    fn file(&mut self, frame: Frame, n: usize, r: &mut Replayer) -> Result<(), ReplayError> {
+        match frame.payload {
+            // The world starts tick k only when tick k-1 is over: every
+            // earlier tick is complete.
+            Payload::Truth(t) => {
+                self.close_before(t.tick, r)?;
+                if !t.stop() {
+                    self.buckets
+                        .entry(t.tick)
+                        .or_default()
+                        .truth
+                        .get_or_insert(t);
+                }
+            }
+            Payload::Report(rep) if (rep.vehicle as usize) < n => {
+                self.bucket(rep.tick)
+                    .reports
+                    .entry(rep.vehicle as usize)
+                    .or_insert(rep);
+            }
+            Payload::Status(s) => {
+                if !frame.accepted {
+                    r.summary.refused += 1;
+                }
+                let b = self.bucket(s.tick);
+                b.status.get_or_insert((frame.sender, s));
+            }
+            Payload::Setpoint(sp) => {
+                self.bucket(sp.tick).setpoint.get_or_insert(sp);
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// Decides every tick before `tick` in order, but for half a decision
+    /// still within [`LATE_GRACE_TICKS`]; a tick nothing decided is kept
+    /// for a late decision.
+    fn close_before(&mut self, tick: u64, r: &mut Replayer) -> Result<(), ReplayError> {
+        while let Some(entry) = self.buckets.first_entry() {
+            // Half a decision: a late decision's status and setpoints
+            // can each follow a later truth (and the world can
+            // record the setpoints first: it drains the status
+            // before them). Later ticks wait behind it, so
+            // decisions keep their order.
+            let b = entry.get();
+            let awaiting = b.status.is_some() != b.setpoint.is_some()
+                && tick - *entry.key() <= LATE_GRACE_TICKS;
+            if *entry.key() >= tick || awaiting {
+                break;
+            }
+            let (k, b) = entry.remove_entry();
+            if b.status.is_none() && b.setpoint.is_none() {
+                // Nothing decided (yet): kept for a late decision.
+                self.undecided.insert(k, b);
+            } else {
+                r.decide(k, b)?;
+            }
+        }
+        Ok(())
+    }
 }
 
 /// A first pass over the recording: the nodes that sent accepted statuses
@@ -300,41 +425,21 @@ fn refused_decisions(path: &Path) -> (HashSet<u128>, BTreeSet<u64>) {
 
 /// Replays `path`; `Ok` when every decided tick matched.
 pub fn replay(path: &Path) -> Result<Summary, ReplayError> {
-    let (mut reader, header) = Reader::open(path).map_err(|err| ReplayError::Record {
-        err,
-        matched: Summary::default(),
-    })?;
-    if header.mode != "lockstep" {
-        return Err(ReplayError::Unusable(format!(
-            "{}: a {} recording; replay checks lockstep recordings only (in realtime the \
-             coordinator's decisions depend on when each report arrived)",
-            path.display(),
-            header.mode
-        )));
-    }
-    let sc = Scenario::from_toml(&header.scenario_toml)
-        .map_err(|e| ReplayError::Unusable(format!("the recorded scenario does not load: {e}")))?;
+    let (mut reader, sc) = open(path)?;
     let n = sc.vehicles;
-    let mut r = Replayer {
-        coord: Coordinator::new(&sc),
-        acoustic: sc.comms.model == fleet_common::scenario::LinkModelKind::Acoustic,
-        links: None,
-        sc,
-        need_resume: false,
-        coordinator_id: None,
-        cut_short: None,
-        summary: Summary::default(),
-    };
-    let mut buckets: BTreeMap<u64, Bucket> = BTreeMap::new();
+    let mut r = Replayer::new(sc);
     // Recent ticks the world left without a coordinator's decision: a
     // coordinator restarted mid-tick can decide such a tick late, after the
     // vehicles gave up waiting and the world went on; its status and
     // setpoints then come during a later tick and join the tick's reports.
     let (coordinators, refused_ticks) = refused_decisions(path);
-    let mut undecided = Undecided {
-        recent: BTreeMap::new(),
-        refused_ticks,
-        refused: BTreeMap::new(),
+    let mut ticks = Ticks {
+        buckets: BTreeMap::new(),
+        undecided: Undecided {
+            recent: BTreeMap::new(),
+            refused_ticks,
+            refused: BTreeMap::new(),
+        },
     };
     loop {
         let frame = match reader.next_frame() {
@@ -356,56 +461,9 @@ pub fn replay(path: &Path) -> Result<Summary, ReplayError> {
         if !(frame.accepted || decision) {
             continue;
         }
-        match frame.payload {
-            // The world starts tick k only when tick k-1 is over: every
-            // earlier tick is complete.
-            Payload::Truth(t) => {
-                while let Some(entry) = buckets.first_entry() {
-                    // Half a decision: a late decision's status and setpoints
-                    // can each follow a later truth (and the world can
-                    // record the setpoints first: it drains the status
-                    // before them). Later ticks wait behind it, so
-                    // decisions keep their order.
-                    let b = entry.get();
-                    let awaiting = b.status.is_some() != b.setpoint.is_some()
-                        && t.tick - *entry.key() <= LATE_GRACE_TICKS;
-                    if *entry.key() >= t.tick || awaiting {
-                        break;
-                    }
-                    let (tick, b) = entry.remove_entry();
-                    if b.status.is_none() && b.setpoint.is_none() {
-                        // Nothing decided (yet): kept for a late decision.
-                        undecided.insert(tick, b);
-                    } else {
-                        r.decide(tick, b)?;
-                    }
-                }
-                if !t.stop() {
-                    buckets.entry(t.tick).or_default().truth.get_or_insert(t);
-                }
-            }
-            Payload::Report(rep) if (rep.vehicle as usize) < n => {
-                bucket(&mut buckets, &mut undecided, rep.tick)
-                    .reports
-                    .entry(rep.vehicle as usize)
-                    .or_insert(rep);
-            }
-            Payload::Status(s) => {
-                if !frame.accepted {
-                    r.summary.refused += 1;
-                }
-                let b = bucket(&mut buckets, &mut undecided, s.tick);
-                b.status.get_or_insert((frame.sender, s));
-            }
-            Payload::Setpoint(sp) => {
-                bucket(&mut buckets, &mut undecided, sp.tick)
-                    .setpoint
-                    .get_or_insert(sp);
-            }
-            _ => {}
-        }
+        ticks.file(frame, n, &mut r)?;
     }
-    while let Some((tick, b)) = buckets.pop_first() {
+    while let Some((tick, b)) = ticks.buckets.pop_first() {
         r.decide(tick, b)?;
     }
     if r.summary.ticks == 0 {
@@ -415,6 +473,26 @@ pub fn replay(path: &Path) -> Result<Summary, ReplayError> {
         )));
     }
     Ok(r.summary)
+}
+
+/// Opens the recording at `path` and loads its scenario: only a lockstep
+/// recording can be replayed.
+fn open(path: &Path) -> Result<(Reader, Scenario), ReplayError> {
+    let (reader, header) = Reader::open(path).map_err(|err| ReplayError::Record {
+        err,
+        matched: Summary::default(),
+    })?;
+    if header.mode != "lockstep" {
+        return Err(ReplayError::Unusable(format!(
+            "{}: a {} recording; replay checks lockstep recordings only (in realtime the \
+             coordinator's decisions depend on when each report arrived)",
+            path.display(),
+            header.mode
+        )));
+    }
+    let sc = Scenario::from_toml(&header.scenario_toml)
+        .map_err(|e| ReplayError::Unusable(format!("the recorded scenario does not load: {e}")))?;
+    Ok((reader, sc))
 }
 
 /// Equality that sees every bit (NaN equals itself, -0 differs from 0).

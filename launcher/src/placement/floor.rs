@@ -14,7 +14,7 @@
 //! measured cost, that rate is the ceiling of a fleet whose only work is
 //! the step, which no change outside the step can pass.
 
-use fleet_bus::ipc::{self, Fleet, Pub, ServiceSpec, Sub};
+use fleet_bus::ipc::{self, Fleet, FleetNode, Pub, ServiceSpec, Sub};
 use fleet_bus::process::LOCKSTEP_SPIN;
 use std::time::{Duration, Instant};
 
@@ -111,101 +111,8 @@ pub fn peer(fleet_name: &str, role: &str, id: usize, n: usize, step: Duration) -
         let fleet = Fleet::new(fleet_name).map_err(err)?;
         let node = fleet.node(&format!("{role}-{id}")).map_err(err)?;
         match role {
-            "vehicle" => {
-                let mut truth: Sub<u64> = node.subscriber(&TRUTH).map_err(err)?;
-                let mut setpoint: Sub<u64> = node.subscriber(&SETPOINT).map_err(err)?;
-                let mut report: Pub<u64> = node.publisher(&REPORT).map_err(err)?;
-                let mut command: Pub<u64> = node.publisher(&COMMAND).map_err(err)?;
-                let mut done: Option<u64> = None;
-                loop {
-                    let mut tick = None;
-                    if !wait_until(
-                        &mut truth,
-                        |v| {
-                            if v == STOP || done.is_none_or(|d| v > d) {
-                                tick = Some(v);
-                                true
-                            } else {
-                                false
-                            }
-                        },
-                        || Ok(false),
-                    )? {
-                        return Err(FloorError::Peer("no truth"));
-                    }
-                    let t = tick.expect("set when done");
-                    if t == STOP {
-                        return Ok(());
-                    }
-                    report.send(&pack(t, id)).map_err(err)?;
-                    let mut resend = Instant::now();
-                    let mut got = false;
-                    while !got {
-                        setpoint.drain(|v, _| got |= *v == t).map_err(err)?;
-                        if !got
-                            && !setpoint
-                                .wait_spinning(LOCKSTEP_SPIN, Duration::from_millis(50))
-                                .map_err(err)?
-                        {
-                            if resend.elapsed() > Duration::from_millis(50) {
-                                // The coordinator may have connected late.
-                                report.send(&pack(t, id)).map_err(err)?;
-                                resend = Instant::now();
-                            }
-                            if ipc::termination_requested() {
-                                return Ok(());
-                            }
-                        }
-                    }
-                    command.send(&pack(t, id)).map_err(err)?;
-                    done = Some(t);
-                }
-            }
-            "coordinator" => {
-                let mut report: Sub<u64> = node.subscriber(&REPORT).map_err(err)?;
-                let mut truth: Sub<u64> = node.quiet_subscriber(&TRUTH).map_err(err)?;
-                let mut setpoint: Pub<u64> = node.publisher(&SETPOINT).map_err(err)?;
-                let mut seen: std::collections::BTreeMap<u64, u64> = Default::default();
-                loop {
-                    let mut stop = false;
-                    truth.drain(|v, _| stop |= *v == STOP).map_err(err)?;
-                    if stop {
-                        return Ok(());
-                    }
-                    let mut ready = Vec::new();
-                    let ok = wait_until(
-                        &mut report,
-                        |v| {
-                            let (t, i) = (v >> 8, (v & 0xFF) as usize);
-                            let mask = seen.entry(t).or_default();
-                            let before = *mask;
-                            *mask |= 1 << i;
-                            if before != *mask && mask.count_ones() as usize == n {
-                                ready.push(t);
-                            }
-                            !ready.is_empty()
-                        },
-                        || {
-                            // The world's stop, while every vehicle is idle.
-                            truth.drain(|v, _| stop |= *v == STOP).map_err(err)?;
-                            Ok(stop)
-                        },
-                    )?;
-                    for t in ready {
-                        busy_for(step);
-                        setpoint.send(&t).map_err(err)?;
-                        seen = seen.split_off(&(t + 1));
-                    }
-                    if !ok {
-                        truth.drain(|v, _| stop |= *v == STOP).map_err(err)?;
-                        return if stop {
-                            Ok(())
-                        } else {
-                            Err(FloorError::Peer("no reports"))
-                        };
-                    }
-                }
-            }
+            "vehicle" => vehicle(&node, id),
+            "coordinator" => coordinator(&node, n, step),
             _ => Err(FloorError::UnknownRole(role.to_string())),
         }
     };
@@ -214,6 +121,109 @@ pub fn peer(fleet_name: &str, role: &str, id: usize, n: usize, step: Duration) -
         Err(e) => {
             eprintln!("bench-skeleton {role} {id}: {e}");
             1
+        }
+    }
+}
+
+/// A vehicle of the empty fleet: its truth, then its report, then waits for
+/// its setpoint (resending the report if the coordinator connected late),
+/// then its command; until the world's stop.
+fn vehicle(node: &FleetNode, id: usize) -> Result<(), FloorError> {
+    let mut truth: Sub<u64> = node.subscriber(&TRUTH).map_err(err)?;
+    let mut setpoint: Sub<u64> = node.subscriber(&SETPOINT).map_err(err)?;
+    let mut report: Pub<u64> = node.publisher(&REPORT).map_err(err)?;
+    let mut command: Pub<u64> = node.publisher(&COMMAND).map_err(err)?;
+    let mut done: Option<u64> = None;
+    loop {
+        let mut tick = None;
+        if !wait_until(
+            &mut truth,
+            |v| {
+                if v == STOP || done.is_none_or(|d| v > d) {
+                    tick = Some(v);
+                    true
+                } else {
+                    false
+                }
+            },
+            || Ok(false),
+        )? {
+            return Err(FloorError::Peer("no truth"));
+        }
+        let t = tick.expect("set when done");
+        if t == STOP {
+            return Ok(());
+        }
+        report.send(&pack(t, id)).map_err(err)?;
+        let mut resend = Instant::now();
+        let mut got = false;
+        while !got {
+            setpoint.drain(|v, _| got |= *v == t).map_err(err)?;
+            if !got
+                && !setpoint
+                    .wait_spinning(LOCKSTEP_SPIN, Duration::from_millis(50))
+                    .map_err(err)?
+            {
+                if resend.elapsed() > Duration::from_millis(50) {
+                    // The coordinator may have connected late.
+                    report.send(&pack(t, id)).map_err(err)?;
+                    resend = Instant::now();
+                }
+                if ipc::termination_requested() {
+                    return Ok(());
+                }
+            }
+        }
+        command.send(&pack(t, id)).map_err(err)?;
+        done = Some(t);
+    }
+}
+
+/// The coordinator of the empty fleet: once every one of the `n` vehicles
+/// reported a tick, busy for `step`, then the tick's setpoint; until the
+/// world's stop.
+fn coordinator(node: &FleetNode, n: usize, step: Duration) -> Result<(), FloorError> {
+    let mut report: Sub<u64> = node.subscriber(&REPORT).map_err(err)?;
+    let mut truth: Sub<u64> = node.quiet_subscriber(&TRUTH).map_err(err)?;
+    let mut setpoint: Pub<u64> = node.publisher(&SETPOINT).map_err(err)?;
+    let mut seen: std::collections::BTreeMap<u64, u64> = Default::default();
+    loop {
+        let mut stop = false;
+        truth.drain(|v, _| stop |= *v == STOP).map_err(err)?;
+        if stop {
+            return Ok(());
+        }
+        let mut ready = Vec::new();
+        let ok = wait_until(
+            &mut report,
+            |v| {
+                let (t, i) = (v >> 8, (v & 0xFF) as usize);
+                let mask = seen.entry(t).or_default();
+                let before = *mask;
+                *mask |= 1 << i;
+                if before != *mask && mask.count_ones() as usize == n {
+                    ready.push(t);
+                }
+                !ready.is_empty()
+            },
+            || {
+                // The world's stop, while every vehicle is idle.
+                truth.drain(|v, _| stop |= *v == STOP).map_err(err)?;
+                Ok(stop)
+            },
+        )?;
+        for t in ready {
+            busy_for(step);
+            setpoint.send(&t).map_err(err)?;
+            seen = seen.split_off(&(t + 1));
+        }
+        if !ok {
+            truth.drain(|v, _| stop |= *v == STOP).map_err(err)?;
+            return if stop {
+                Ok(())
+            } else {
+                Err(FloorError::Peer("no reports"))
+            };
         }
     }
 }
@@ -289,31 +299,98 @@ fn run_fleet(
         str::to_string,
     );
     let fleet = Fleet::new(&fleet_name).map_err(err)?;
-    let node = fleet.node("world").map_err(err)?;
-    let mut truth: Pub<u64> = node.publisher(&TRUTH).map_err(err)?;
-    let mut command: Sub<u64> = node.subscriber(&COMMAND).map_err(err)?;
-    let exe = std::env::current_exe().map_err(FloorError::Spawn)?;
-    let mut peers = Vec::new();
-    let spawn = |role: &str, id: usize| {
-        std::process::Command::new(&exe)
-            .args(["bench-skeleton", "--fleet", &fleet_name, "--role", role])
-            .args(["--id", &id.to_string(), "--n", &n.to_string()])
-            .args(["--step-ns", &step.as_nanos().to_string()])
-            .spawn()
-            .map_err(FloorError::Spawn)
-    };
-    peers.push(spawn("coordinator", 0)?);
-    for i in 0..n {
-        peers.push(spawn("vehicle", i)?);
+    let mut floor = Floor::start(&fleet, &fleet_name, n, step)?;
+    let result = floor.phases(ticks, placements);
+    floor.stop();
+    fleet.cleanup_dead_nodes();
+    fleet.remove_domain_if_unused();
+    result
+}
+
+/// The world's side of an empty fleet: its truth out, every vehicle's
+/// command back, and the peer processes.
+struct Floor {
+    n: usize,
+    truth: Pub<u64>,
+    command: Sub<u64>,
+    peers: Vec<std::process::Child>,
+    /// The CPUs this thread had when called.
+    home: Vec<usize>,
+    // Dropped last: the ports before their node.
+    _node: FleetNode,
+}
+
+impl Floor {
+    /// The world's node and ports, and the coordinator and `n` vehicle
+    /// peers (this executable's `bench-skeleton`).
+    fn start(
+        fleet: &Fleet,
+        fleet_name: &str,
+        n: usize,
+        step: Duration,
+    ) -> Result<Floor, FloorError> {
+        let node = fleet.node("world").map_err(err)?;
+        let truth: Pub<u64> = node.publisher(&TRUTH).map_err(err)?;
+        let command: Sub<u64> = node.subscriber(&COMMAND).map_err(err)?;
+        let exe = std::env::current_exe().map_err(FloorError::Spawn)?;
+        let spawn = |role: &str, id: usize| {
+            std::process::Command::new(&exe)
+                .args(["bench-skeleton", "--fleet", fleet_name, "--role", role])
+                .args(["--id", &id.to_string(), "--n", &n.to_string()])
+                .args(["--step-ns", &step.as_nanos().to_string()])
+                .spawn()
+                .map_err(FloorError::Spawn)
+        };
+        let mut peers = vec![spawn("coordinator", 0)?];
+        for i in 0..n {
+            peers.push(spawn("vehicle", i)?);
+        }
+        Ok(Floor {
+            n,
+            truth,
+            command,
+            peers,
+            home: crate::placement::allowed_cpus(),
+            _node: node,
+        })
     }
-    let home = crate::placement::allowed_cpus();
-    // One tick: the truth out, every vehicle's command back.
-    let mut tick = |t: u64, peers: &mut Vec<std::process::Child>| -> Result<(), FloorError> {
-        truth.send(&t).map_err(err)?;
+
+    /// Each placement in turn: the fleet moved there, settled, and `ticks`
+    /// ticks timed. Each phase's clock starts after tick 0 (everyone
+    /// connecting) or after the settling ticks that follow a move.
+    fn phases(
+        &mut self,
+        ticks: u64,
+        placements: &[Option<&[usize]>],
+    ) -> Result<Vec<f64>, FloorError> {
+        let mut rates = Vec::with_capacity(placements.len());
+        let mut start = Instant::now();
+        let mut t = 0u64;
+        for (p, cpus) in placements.iter().enumerate() {
+            if p > 0 || cpus.is_some() {
+                move_fleet(&self.peers, cpus.unwrap_or(&self.home)).map_err(FloorError::Spawn)?;
+            }
+            let settle = if p == 0 { 1 } else { SETTLE_TICKS };
+            for k in 0..settle + ticks {
+                if k == settle {
+                    start = Instant::now();
+                }
+                self.tick(t)?;
+                t += 1;
+            }
+            rates.push(ticks as f64 / start.elapsed().as_secs_f64());
+        }
+        Ok(rates)
+    }
+
+    /// One tick: the truth out, every vehicle's command back.
+    fn tick(&mut self, t: u64) -> Result<(), FloorError> {
+        let n = self.n;
+        self.truth.send(&t).map_err(err)?;
         let mut mask = 0u64;
         let begun = Instant::now();
         while mask.count_ones() as usize != n {
-            command
+            self.command
                 .drain(|v, _| {
                     if v >> 8 == t {
                         mask |= 1 << (v & 0xFF);
@@ -323,69 +400,50 @@ fn run_fleet(
             if mask.count_ones() as usize == n {
                 break;
             }
-            if !command
+            if !self
+                .command
                 .wait_spinning(LOCKSTEP_SPIN, Duration::from_millis(20))
                 .map_err(err)?
             {
                 // A peer that is gone will never answer.
-                if peers
+                if self
+                    .peers
                     .iter_mut()
                     .any(|p| p.try_wait().ok().flatten().is_some())
                 {
                     return Err(FloorError::Peer("a peer exited"));
                 }
                 // Peers still connecting (tick 0): say it again.
-                truth.send(&t).map_err(err)?;
+                self.truth.send(&t).map_err(err)?;
             }
             if begun.elapsed() > SILENCE {
                 return Err(FloorError::Stalled(t));
             }
         }
         Ok(())
-    };
-    let result = (|| -> Result<Vec<f64>, FloorError> {
-        let mut rates = Vec::with_capacity(placements.len());
-        // Each phase's clock starts after tick 0 (everyone connecting) or
-        // after the settling ticks that follow a move.
-        let mut start = Instant::now();
-        let mut t = 0u64;
-        for (p, cpus) in placements.iter().enumerate() {
-            if p > 0 || cpus.is_some() {
-                move_fleet(&peers, cpus.unwrap_or(&home)).map_err(FloorError::Spawn)?;
-            }
-            let settle = if p == 0 { 1 } else { SETTLE_TICKS };
-            for k in 0..settle + ticks {
-                if k == settle {
-                    start = Instant::now();
-                }
-                tick(t, &mut peers)?;
-                t += 1;
-            }
-            rates.push(ticks as f64 / start.elapsed().as_secs_f64());
-        }
-        Ok(rates)
-    })();
-    let _ = crate::placement::set_affinity_of(0, &home);
-    let _ = truth.send(&STOP);
-    for mut p in peers {
-        let deadline = Instant::now() + Duration::from_secs(5);
-        loop {
-            match p.try_wait() {
-                Ok(Some(_)) => break,
-                _ if Instant::now() > deadline => {
-                    let _ = p.kill();
-                    let _ = p.wait();
-                    break;
-                }
-                _ => {
-                    let _ = truth.send(&STOP);
-                    std::thread::sleep(Duration::from_millis(10));
+    }
+
+    /// This thread back home, every peer stopped (killed after 5 s), and
+    /// the world's ports and node dropped (before the fleet's clean-up).
+    fn stop(mut self) {
+        let _ = crate::placement::set_affinity_of(0, &self.home);
+        let _ = self.truth.send(&STOP);
+        for mut p in std::mem::take(&mut self.peers) {
+            let deadline = Instant::now() + Duration::from_secs(5);
+            loop {
+                match p.try_wait() {
+                    Ok(Some(_)) => break,
+                    _ if Instant::now() > deadline => {
+                        let _ = p.kill();
+                        let _ = p.wait();
+                        break;
+                    }
+                    _ => {
+                        let _ = self.truth.send(&STOP);
+                        std::thread::sleep(Duration::from_millis(10));
+                    }
                 }
             }
         }
     }
-    drop((truth, command, node));
-    fleet.cleanup_dead_nodes();
-    fleet.remove_domain_if_unused();
-    result
 }

@@ -68,42 +68,11 @@ fn main() -> anyhow::Result<()> {
     set_log_level_from_env_or(LogLevel::Info);
     let cli = Cli::parse();
     info!(from ORIGIN, "Starting isofl-link-tunnel (iceoryx2 link 0.10.0 over zenoh)");
-    let config = iceoryx2::config::Config::global_config();
-    let zenoh_config = zenoh::Config::from_file(&cli.zenoh_config)
-        .map_err(|e| anyhow::anyhow!("cannot read the zenoh config {}: {e}", cli.zenoh_config))?;
-    let node = NodeBuilder::new()
-        .config(config)
-        .create::<ipc::Service>()
-        .map_err(|e| anyhow::anyhow!("cannot create the tunnel's node: {e:?}"))?;
-    let carrier = ZenohCarrier::create(zenoh_config)
-        .map_err(|e| anyhow::anyhow!("cannot create the zenoh carrier: {e:?}"))?;
-    let mut link: ZenohLink = Link::new(node, Tunnel::new(carrier, config));
-    if !cli.allow.is_empty() {
-        info!(from ORIGIN, "Allowing {:?}", cli.allow);
-        let allow = AllowList::new(&cli.allow);
-        link = link.with_filter(move |name: &ServiceName| allow.admits(name.as_str()));
-    }
+    let mut link = open_link(&cli)?;
     let wake = link
         .listener()
         .map_err(|e| anyhow::anyhow!("cannot create the tunnel's wake listener: {e:?}"))?;
-    let mut user: Vec<Listener<ipc::Service>> = Vec::new();
-    for name in &cli.listener {
-        let sn = ServiceName::new(name)
-            .map_err(|e| anyhow::anyhow!("invalid --listener {name}: {e:?}"))?;
-        let service = link
-            .node()
-            .service_builder(&sn)
-            .event()
-            .open_or_create()
-            .map_err(|e| anyhow::anyhow!("cannot open the event service {name}: {e:?}"))?;
-        user.push(
-            service
-                .listener_builder()
-                .create()
-                .map_err(|e| anyhow::anyhow!("cannot listen on {name}: {e:?}"))?,
-        );
-        info!(from ORIGIN, "Listener: {:?}", name);
-    }
+    let user = user_listeners(&link, &cli.listener)?;
     let period = Duration::from_millis(cli.discover_ms.max(1));
     let settled = Duration::from_millis(cli.settled_discover_ms.max(cli.discover_ms).max(1));
     let waitset = WaitSetBuilder::new()
@@ -132,34 +101,14 @@ fn main() -> anyhow::Result<()> {
         );
     }
     info!(from ORIGIN, "Tunnel started; discovery every {} ms", period.as_millis());
-    // A discovery pass lists and parses every service of the domain (a few
-    // milliseconds on a loaded machine) and delays the samples waiting
-    // behind it: fast while the fleet starts, then every 5 s (services of a
-    // running fleet do not change; a host that comes back is found within
-    // that time).
-    let mut last_discovery: Option<Instant> = None;
-    let started = Instant::now();
+    let mut discovery = Discovery::new(period, settled);
     waitset
         .wait_and_process(|_| {
             if let Err(e) = wake.try_wait(|_| {}) {
                 warn!(from ORIGIN, "Draining the wake listener failed: {:?}", e);
             }
-            for l in &user {
-                if let Err(e) = l.try_wait(|_| {}) {
-                    warn!(from ORIGIN, "Draining a listener failed: {:?}", e);
-                }
-            }
-            let due = if started.elapsed() < Duration::from_secs(5) {
-                period
-            } else {
-                settled
-            };
-            if last_discovery.is_none_or(|t| t.elapsed() >= due) {
-                if let Err(e) = link.discover() {
-                    warn!(from ORIGIN, "Discovery failed: {}", e);
-                }
-                last_discovery = Some(Instant::now());
-            }
+            drain(&user);
+            discovery.run_if_due(&mut link);
             if let Err(e) = link.propagate() {
                 warn!(from ORIGIN, "Propagation failed: {}", e);
             }
@@ -168,4 +117,102 @@ fn main() -> anyhow::Result<()> {
         .map_err(|e| anyhow::anyhow!("the wait set failed: {e:?}"))?;
     info!(from ORIGIN, "Tunnel stopped");
     Ok(())
+}
+
+/// The link of this host's iceoryx2 domain (from the global config) over
+/// the Zenoh carrier of `cli.zenoh_config`, bridging only the services
+/// `cli.allow` admits when it names any.
+fn open_link(cli: &Cli) -> anyhow::Result<ZenohLink> {
+    let config = iceoryx2::config::Config::global_config();
+    let zenoh_config = zenoh::Config::from_file(&cli.zenoh_config)
+        .map_err(|e| anyhow::anyhow!("cannot read the zenoh config {}: {e}", cli.zenoh_config))?;
+    let node = NodeBuilder::new()
+        .config(config)
+        .create::<ipc::Service>()
+        .map_err(|e| anyhow::anyhow!("cannot create the tunnel's node: {e:?}"))?;
+    let carrier = ZenohCarrier::create(zenoh_config)
+        .map_err(|e| anyhow::anyhow!("cannot create the zenoh carrier: {e:?}"))?;
+    let mut link: ZenohLink = Link::new(node, Tunnel::new(carrier, config));
+    if !cli.allow.is_empty() {
+        info!(from ORIGIN, "Allowing {:?}", cli.allow);
+        let allow = AllowList::new(&cli.allow);
+        link = link.with_filter(move |name: &ServiceName| allow.admits(name.as_str()));
+    }
+    Ok(link)
+}
+
+/// A listener on each event service of `names` (`--listener`), opened or
+/// created on the link's node: their notifications wake the tunnel too.
+fn user_listeners(
+    link: &ZenohLink,
+    names: &[String],
+) -> anyhow::Result<Vec<Listener<ipc::Service>>> {
+    let mut user: Vec<Listener<ipc::Service>> = Vec::new();
+    for name in names {
+        let sn = ServiceName::new(name)
+            .map_err(|e| anyhow::anyhow!("invalid --listener {name}: {e:?}"))?;
+        let service = link
+            .node()
+            .service_builder(&sn)
+            .event()
+            .open_or_create()
+            .map_err(|e| anyhow::anyhow!("cannot open the event service {name}: {e:?}"))?;
+        user.push(
+            service
+                .listener_builder()
+                .create()
+                .map_err(|e| anyhow::anyhow!("cannot listen on {name}: {e:?}"))?,
+        );
+        info!(from ORIGIN, "Listener: {:?}", name);
+    }
+    Ok(user)
+}
+
+/// Takes the pending notifications of the `--listener` listeners (they
+/// only wake the tunnel).
+fn drain(user: &[Listener<ipc::Service>]) {
+    for l in user {
+        if let Err(e) = l.try_wait(|_| {}) {
+            warn!(from ORIGIN, "Draining a listener failed: {:?}", e);
+        }
+    }
+}
+
+/// When discovery runs. A discovery pass lists and parses every service of
+/// the domain (a few milliseconds on a loaded machine) and delays the
+/// samples waiting behind it: fast while the fleet starts (every `period`
+/// for the first 5 s), then every `settled` (services of a running fleet
+/// do not change; a host that comes back is found within that time).
+struct Discovery {
+    period: Duration,
+    settled: Duration,
+    started: Instant,
+    last: Option<Instant>,
+}
+
+impl Discovery {
+    /// Discovery from now on: the first wake-up runs it.
+    fn new(period: Duration, settled: Duration) -> Discovery {
+        Discovery {
+            period,
+            settled,
+            started: Instant::now(),
+            last: None,
+        }
+    }
+
+    /// Runs a discovery pass of `link` if one is due.
+    fn run_if_due(&mut self, link: &mut ZenohLink) {
+        let due = if self.started.elapsed() < Duration::from_secs(5) {
+            self.period
+        } else {
+            self.settled
+        };
+        if self.last.is_none_or(|t| t.elapsed() >= due) {
+            if let Err(e) = link.discover() {
+                warn!(from ORIGIN, "Discovery failed: {}", e);
+            }
+            self.last = Some(Instant::now());
+        }
+    }
 }

@@ -7,6 +7,7 @@ use fleet_bus::msg::{Command, StatusMsg};
 use fleet_bus::process::{self, TimeMode};
 use fleet_bus::record::Service;
 use fleet_common::geom::{centroid, v2, Vec2};
+use fleet_common::rundir::SurveyColumns;
 
 /// Realtime: a command older than this many ticks is no longer applied.
 pub(crate) const STALE_TICKS: u64 = 50;
@@ -60,8 +61,41 @@ pub(crate) fn note_command(
 /// The formation row of tick `tick`: from the coordinator's status of that
 /// tick (lockstep) or its newest (realtime); without one, the world's own
 /// centroid of the live vehicles, phase 0. `rows` are the tick's true
-/// vehicle rows.
+/// vehicle rows. With `survey`, the survey's columns from the newest
+/// status (stale or not: the level tracked does not change while the
+/// coordinator is silent).
 pub(crate) fn formation_row(
+    status: &Option<StatusMsg>,
+    tick: u64,
+    mode: TimeMode,
+    rows: &[VehicleRow],
+    survey: bool,
+) -> FormationRow {
+    let mut row = tick_row(status, tick, mode, rows);
+    row.survey = survey.then(|| survey_columns(status.as_ref()));
+    row
+}
+
+/// A survey's columns of the newest status (NaN and zero before any).
+pub(crate) fn survey_columns(status: Option<&StatusMsg>) -> SurveyColumns {
+    match status {
+        Some(s) => SurveyColumns {
+            level: s.level,
+            state: s.survey_state,
+            levels_done: s.survey_levels_done,
+            path: s.survey_path,
+        },
+        None => SurveyColumns {
+            level: f64::NAN,
+            state: 0,
+            levels_done: 0,
+            path: f64::NAN,
+        },
+    }
+}
+
+/// [`formation_row`] without the survey's columns.
+fn tick_row(
     status: &Option<StatusMsg>,
     tick: u64,
     mode: TimeMode,
@@ -81,6 +115,7 @@ pub(crate) fn formation_row(
             radius_error: s.radius_error,
             angle_error: s.angle_error,
             joining: s.n_joining as usize,
+            survey: None,
         }
         .on_truth(
             rows,
@@ -105,6 +140,7 @@ pub(crate) fn formation_row(
                 radius_error: f64::NAN,
                 angle_error: f64::NAN,
                 joining: 0,
+                survey: None,
             }
         }
     }

@@ -76,6 +76,10 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, WorldError> {
         }
         w.world.step(&apply);
         w.readmit_reporting(tick);
+        if w.survey_ended(tick)? {
+            info!(tick, "the survey ended: the run stops here");
+            break;
+        }
     }
     w.write_rows_due()?;
     w.cpu.stop();
@@ -567,7 +571,13 @@ impl<'a> WorldProcess<'a> {
         let Some((tick, rows)) = self.rows_due.take() else {
             return Ok(());
         };
-        let frow = formation_row(&self.status_of, tick, self.mode, &rows);
+        let frow = formation_row(
+            &self.status_of,
+            tick,
+            self.mode,
+            &rows,
+            self.sc.survey.is_some(),
+        );
         self.rec
             .tick(tick, &rows, &frow)
             .map_err(WorldError::RunDir)?;
@@ -575,6 +585,24 @@ impl<'a> WorldProcess<'a> {
             b.flush()?;
         }
         Ok(())
+    }
+
+    /// Whether the coordinator said the survey ended at tick `tick` (lockstep)
+    /// or by its newest status (realtime). In lockstep the status of the
+    /// tick is published before its setpoints, so it is there once every
+    /// vehicle's command is: one more look at the inputs finds it, and the
+    /// run stops at the same tick as the reference loop's.
+    fn survey_ended(&mut self, tick: u64) -> Result<bool, WorldError> {
+        if self.sc.survey.is_none() {
+            return Ok(false);
+        }
+        let lockstep = matches!(self.mode, TimeMode::Lockstep);
+        if lockstep && self.status_of.is_none_or(|s| s.tick < tick) {
+            self.drain_inputs(tick)?;
+        }
+        Ok(self
+            .status_of
+            .is_some_and(|s| s.survey_ended() && (!lockstep || s.tick == tick)))
     }
 
     /// Tells everyone the run is over; closes the recording.

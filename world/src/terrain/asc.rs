@@ -202,6 +202,46 @@ struct Header {
 const KEYS: &str =
     "ncols, nrows, xllcorner, xllcenter, yllcorner, yllcenter, cellsize, NODATA_value";
 
+/// A header key being read (lower case) and the line it is on: the
+/// parsing of its value and the errors that name it.
+struct Key {
+    name: String,
+    line: usize,
+}
+
+impl Key {
+    /// The key's value is wrong for `reason`.
+    fn bad(&self, reason: String) -> GridError {
+        GridError::BadHeader {
+            key: self.name.clone(),
+            line: self.line,
+            reason,
+        }
+    }
+
+    /// The key was already given on line `first`.
+    fn twice(&self, first: usize) -> GridError {
+        self.bad(format!("given twice (first on line {first})"))
+    }
+
+    /// The value `text` as a finite number.
+    fn number(&self, text: &str) -> Result<f64, GridError> {
+        match text.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            _ => Err(self.bad(format!("{} is not a finite number", show(text)))),
+        }
+    }
+
+    /// The value `text` as a count of at least 1.
+    fn count(&self, text: &str) -> Result<usize, GridError> {
+        match text.parse::<usize>() {
+            Ok(0) => Err(self.bad("must be at least 1".into())),
+            Ok(n) => Ok(n),
+            Err(_) => Err(self.bad(format!("{} is not a positive integer", show(text)))),
+        }
+    }
+}
+
 impl Header {
     /// Records the header line `key value` found on `line`.
     fn set<'a>(
@@ -211,11 +251,6 @@ impl Header {
         line: usize,
     ) -> Result<(), GridError> {
         let lower = key.to_ascii_lowercase();
-        let bad = |reason: String| GridError::BadHeader {
-            key: lower.clone(),
-            line,
-            reason,
-        };
         let known = matches!(
             lower.as_str(),
             "ncols"
@@ -235,68 +270,75 @@ impl Header {
             };
             return Err(GridError::Parse { line, reason });
         }
+        let k = Key { name: lower, line };
         let Some(text) = rest.next() else {
-            return Err(bad("no value after the key".into()));
+            return Err(k.bad("no value after the key".into()));
         };
         if let Some(extra) = rest.next() {
-            return Err(bad(format!("unexpected {} after the value", show(extra))));
+            return Err(k.bad(format!("unexpected {} after the value", show(extra))));
         }
-        let number = || -> Result<f64, GridError> {
-            match text.parse::<f64>() {
-                Ok(v) if v.is_finite() => Ok(v),
-                _ => Err(bad(format!("{} is not a finite number", show(text)))),
-            }
-        };
-        let count = || -> Result<usize, GridError> {
-            match text.parse::<usize>() {
-                Ok(0) => Err(bad("must be at least 1".into())),
-                Ok(n) => Ok(n),
-                Err(_) => Err(bad(format!("{} is not a positive integer", show(text)))),
-            }
-        };
-        let twice = |first: usize| bad(format!("given twice (first on line {first})"));
-        match lower.as_str() {
-            "ncols" | "nrows" => {
-                let slot = if lower == "ncols" {
-                    &mut self.ncols
-                } else {
-                    &mut self.nrows
-                };
-                if let Some((_, first)) = slot {
-                    return Err(twice(*first));
-                }
-                *slot = Some((count()?, line));
-            }
-            "xllcorner" | "xllcenter" | "yllcorner" | "yllcenter" => {
-                let slot = if lower.starts_with('x') {
-                    &mut self.xll
-                } else {
-                    &mut self.yll
-                };
-                if let Some((_, _, k, first)) = slot {
-                    return Err(bad(format!(
-                        "origin already given by `{k}` on line {first}"
-                    )));
-                }
-                *slot = Some((number()?, lower.ends_with("corner"), lower.clone(), line));
-            }
-            "cellsize" => {
-                if let Some((_, first)) = self.cellsize {
-                    return Err(twice(first));
-                }
-                let v = number()?;
-                if v <= 0.0 {
-                    return Err(bad(format!("must be positive, got {}", show(text))));
-                }
-                self.cellsize = Some((v, line));
-            }
-            _ => {
-                if let Some((_, first)) = self.nodata {
-                    return Err(twice(first));
-                }
-                self.nodata = Some((number()?, line));
-            }
+        match k.name.as_str() {
+            "ncols" | "nrows" => self.set_size(&k, text),
+            "xllcorner" | "xllcenter" | "yllcorner" | "yllcenter" => self.set_origin(&k, text),
+            "cellsize" => self.set_cellsize(&k, text),
+            _ => self.set_nodata(&k, text),
         }
+    }
+
+    /// `ncols` or `nrows`: a positive count, given once.
+    fn set_size(&mut self, k: &Key, text: &str) -> Result<(), GridError> {
+        let slot = if k.name == "ncols" {
+            &mut self.ncols
+        } else {
+            &mut self.nrows
+        };
+        if let Some((_, first)) = slot {
+            return Err(k.twice(*first));
+        }
+        *slot = Some((k.count(text)?, k.line));
+        Ok(())
+    }
+
+    /// `xllcorner`, `xllcenter`, `yllcorner` or `yllcenter`: a finite
+    /// number, one key per axis.
+    fn set_origin(&mut self, k: &Key, text: &str) -> Result<(), GridError> {
+        let lower = &k.name;
+        let slot = if lower.starts_with('x') {
+            &mut self.xll
+        } else {
+            &mut self.yll
+        };
+        if let Some((_, _, key, first)) = slot {
+            return Err(k.bad(format!("origin already given by `{key}` on line {first}")));
+        }
+        *slot = Some((
+            k.number(text)?,
+            lower.ends_with("corner"),
+            lower.clone(),
+            k.line,
+        ));
+        Ok(())
+    }
+
+    /// `cellsize`: a positive finite number, given once.
+    fn set_cellsize(&mut self, k: &Key, text: &str) -> Result<(), GridError> {
+        if let Some((_, first)) = self.cellsize {
+            return Err(k.twice(first));
+        }
+        let v = k.number(text)?;
+        if v <= 0.0 {
+            return Err(k.bad(format!("must be positive, got {}", show(text))));
+        }
+        self.cellsize = Some((v, k.line));
+        Ok(())
+    }
+
+    /// `NODATA_value`: a finite number, given once.
+    fn set_nodata(&mut self, k: &Key, text: &str) -> Result<(), GridError> {
+        if let Some((_, first)) = self.nodata {
+            return Err(k.twice(first));
+        }
+        self.nodata = Some((k.number(text)?, k.line));
         Ok(())
     }
 

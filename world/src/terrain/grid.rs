@@ -2,6 +2,7 @@
 //! south, NODATA for land, sampled bilinearly between cell centres.
 
 use super::bounds::Bounds;
+use super::georef::GridGeoref;
 use super::plane::TangentPlane;
 use fleet_common::geom::{v2, Vec2};
 
@@ -70,6 +71,10 @@ pub struct AscGrid {
     /// For a grid that came in longitude and latitude: the tangent plane
     /// it was projected onto (docs/terrain.md, "Geographic grids").
     pub plane: Option<TangentPlane>,
+    /// Where the file put its cells (its shape, corner, cell sizes and
+    /// CRS, in the file's own units), for writing products on the same
+    /// cells; `None` for a grid made in memory.
+    pub source: Option<GridGeoref>,
 }
 /// Tolerance (in cells) within which a position snaps onto a cell centre.
 const SNAP: f64 = 1e-9;
@@ -99,6 +104,7 @@ impl AscGrid {
             values,
             name: name.to_string(),
             plane: None,
+            source: None,
         }
     }
 

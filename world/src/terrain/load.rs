@@ -1,6 +1,7 @@
 //! The terrain a scenario names: an analytic field, or a grid file read by
 //! the reader its extension picks.
 
+use super::georef::{Crs, GridGeoref};
 use super::geotiff;
 use super::grid::{AscGrid, GridError};
 use super::reproject::project_geographic;
@@ -56,7 +57,8 @@ pub fn load_terrain(cfg: &TerrainConfig, base_dir: &Path) -> Result<Terrain, Gri
 /// GeoTIFF is. Without a `.prj`, a header that looks like degrees is
 /// warned about: it runs in the file's units as they are.
 fn load_asc(p: &Path, origin: Option<[f64; 2]>) -> Result<AscGrid, GridError> {
-    let grid = AscGrid::load(p)?;
+    let mut grid = AscGrid::load(p)?;
+    grid.source = Some(header_georef(&grid, Crs::Projected { epsg: None }));
     let prj = p.with_extension("prj");
     let shown = || p.display().to_string();
     let Ok(wkt) = std::fs::read_to_string(&prj) else {
@@ -96,7 +98,7 @@ fn load_asc(p: &Path, origin: Option<[f64; 2]>) -> Result<AscGrid, GridError> {
         grid.values().to_vec(),
         &grid.name,
     );
-    let (projected, plane) = project_geographic(
+    let (mut projected, plane) = project_geographic(
         &src,
         (grid.x0, grid.y0),
         (grid.cellsize, grid.cellsize),
@@ -115,5 +117,20 @@ fn load_asc(p: &Path, origin: Option<[f64; 2]>) -> Result<AscGrid, GridError> {
         projection_error_m = plane.projection_error_m,
         "geographic grid (.prj) projected onto the local tangent plane"
     );
+    projected.source = Some(header_georef(&grid, Crs::Geographic { epsg: 4326 }));
     Ok(projected)
+}
+
+/// Where an ESRI ASCII grid's header puts its cells, in the file's units.
+fn header_georef(grid: &AscGrid, crs: Crs) -> GridGeoref {
+    let cs = grid.cellsize;
+    GridGeoref {
+        ncols: grid.ncols,
+        nrows: grid.nrows,
+        west: grid.x0 - 0.5 * cs,
+        north: grid.y0 + (grid.nrows as f64 - 0.5) * cs,
+        dx: cs,
+        dy: cs,
+        crs,
+    }
 }

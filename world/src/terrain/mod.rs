@@ -12,6 +12,7 @@
 
 pub mod asc;
 mod bounds;
+pub mod georef;
 pub mod geotiff;
 mod grid;
 mod load;
@@ -19,6 +20,7 @@ mod plane;
 mod reproject;
 
 pub use bounds::Bounds;
+pub use georef::{Crs, GridGeoref};
 pub use grid::{AscGrid, GridError, MAX_CELLS};
 pub use load::load_terrain;
 pub use plane::{TangentPlane, MAX_GEOGRAPHIC_SPAN_DEG};
@@ -275,6 +277,25 @@ impl Terrain {
             Terrain::Hills | Terrain::Rugged(_) => None,
             Terrain::Grid(g) => g.plane,
             Terrain::Affine { inner, .. } => inner.tangent_plane(),
+        }
+    }
+
+    /// For a grid read from a file, where the file put its cells (its
+    /// shape, corner, cell sizes and CRS).
+    pub fn source(&self) -> Option<GridGeoref> {
+        match self {
+            Terrain::Hills | Terrain::Rugged(_) => None,
+            Terrain::Grid(g) => g.source,
+            Terrain::Affine { inner, .. } => inner.source(),
+        }
+    }
+
+    /// The cell size of a grid (field units); `None` for an analytic field.
+    pub fn cellsize(&self) -> Option<f64> {
+        match self {
+            Terrain::Hills | Terrain::Rugged(_) => None,
+            Terrain::Grid(g) => Some(g.cellsize),
+            Terrain::Affine { inner, .. } => inner.cellsize(),
         }
     }
 

@@ -34,11 +34,13 @@ use tiff::decoder::{Decoder, DecodingResult, Limits};
 use tiff::tags::Tag;
 use tiff::{TiffError, TiffFormatError};
 
+use super::georef::{Crs, GridGeoref};
 use super::grid::{AscGrid, GridError, MAX_CELLS};
 use super::plane::TangentPlane;
 use super::reproject::project_geographic;
 
 mod georef;
+pub mod write;
 use georef::{GeoKeys, Georef, NODATA_TAG};
 
 /// What the grid's coordinates were in the file.
@@ -112,6 +114,72 @@ pub fn decode_with_origin(
     name: &str,
     origin_lat_lon: Option<[f64; 2]>,
 ) -> Result<GeoTiffGrid, String> {
+    let (mut dec, ncols, nrows) = open(bytes)?;
+    let layout = Layout::read(&mut dec)?;
+    let geo = Georef::read(&mut dec, ncols, nrows)?;
+    let keys = GeoKeys::read(&mut dec)?;
+    let nodata = read_nodata(&mut dec)?;
+    let (values, nodata) = read_samples(&mut dec, layout, (ncols, nrows), nodata)?;
+    let (values, origin, step) = orient(values, ncols, nrows, &geo, keys.point);
+    let source = GridGeoref {
+        ncols,
+        nrows,
+        west: origin.0 - 0.5 * step.0,
+        north: origin.1 + (nrows as f64 - 0.5) * step.1,
+        dx: step.0,
+        dy: step.1,
+        crs: match keys.kind {
+            CrsKind::Projected => Crs::Projected { epsg: keys.epsg },
+            CrsKind::Geographic => Crs::Geographic {
+                epsg: keys.epsg.unwrap_or(4326),
+            },
+        },
+    };
+    let (mut grid, tangent_plane) = match keys.kind {
+        CrsKind::Projected => {
+            let (dx, dy) = step;
+            if (dx - dy).abs() > 1e-9 * dx.max(dy) {
+                return Err(format!(
+                    "non-square cells ({dx} × {dy} in x and y): the grid needs square \
+                     cells; resample first, e.g. `gdal_warp -tr {s} {s} in.tif out.tif`",
+                    s = dx.min(dy)
+                ));
+            }
+            let grid = AscGrid::from_parts(ncols, nrows, dx, origin, nodata, values, name);
+            (grid, None)
+        }
+        CrsKind::Geographic => {
+            let src = AscGrid::from_parts(ncols, nrows, 1.0, (0.0, 0.0), nodata, values, name);
+            let (grid, plane) = project_geographic(&src, origin, step, name, origin_lat_lon)?;
+            tracing::info!(
+                grid = name,
+                origin_lat_deg = plane.origin_lat_deg,
+                origin_lon_deg = plane.origin_lon_deg,
+                cellsize_m = grid.cellsize,
+                ncols = grid.ncols,
+                nrows = grid.nrows,
+                projection_error_m = plane.projection_error_m,
+                "geographic GeoTIFF projected onto the local tangent plane"
+            );
+            (grid, Some(plane))
+        }
+    };
+    grid.source = Some(source);
+    Ok(GeoTiffGrid {
+        grid,
+        crs: keys.kind,
+        epsg: keys.epsg,
+        tangent_plane,
+    })
+}
+
+/// A TIFF decoder of bytes in memory.
+type MemDecoder<'a> = Decoder<Cursor<&'a [u8]>>;
+
+/// A decoder of `bytes` within the grid's limits, and the image's size
+/// (columns, rows): an error for an empty image or one beyond
+/// [`MAX_CELLS`] cells.
+fn open(bytes: &[u8]) -> Result<(MemDecoder<'_>, usize, usize), String> {
     let limits = {
         let mut l = Limits::default();
         l.decoding_buffer_size = MAX_CELLS * 8;
@@ -132,11 +200,18 @@ pub fn decode_with_origin(
             "{ncols} × {nrows} = {cells} cells exceeds the limit of {MAX_CELLS} cells"
         ));
     }
-    let layout = Layout::read(&mut dec)?;
-    let geo = Georef::read(&mut dec, ncols, nrows)?;
-    let keys = GeoKeys::read(&mut dec)?;
-    let nodata = read_nodata(&mut dec)?;
+    Ok((dec, ncols, nrows))
+}
 
+/// The image's `ncols × nrows` samples as `f64`, in the file's row
+/// order, and the NODATA marker as they store it (an `f32` band holds the
+/// marker rounded to `f32`), with non-finite samples made NODATA.
+fn read_samples(
+    dec: &mut Decoder<Cursor<&[u8]>>,
+    layout: Layout,
+    (ncols, nrows): (usize, usize),
+    nodata: Option<f64>,
+) -> Result<(Vec<f64>, Option<f64>), String> {
     let raw = dec.read_image().map_err(tiff_reason)?;
     let (values, is_f32) = to_f64(raw, layout)?;
     if values.len() != ncols * nrows {
@@ -148,48 +223,7 @@ pub fn decode_with_origin(
     }
     // NODATA as the samples store it: an f32 band holds the marker rounded to f32.
     let nodata = nodata.map(|v| if is_f32 { v as f32 as f64 } else { v });
-    let (values, nodata) = finite_nodata(values, nodata);
-    let (values, origin, step) = orient(values, ncols, nrows, &geo, keys.point);
-
-    match keys.kind {
-        CrsKind::Projected => {
-            let (dx, dy) = step;
-            if (dx - dy).abs() > 1e-9 * dx.max(dy) {
-                return Err(format!(
-                    "non-square cells ({dx} × {dy} in x and y): the grid needs square \
-                     cells; resample first, e.g. `gdal_warp -tr {s} {s} in.tif out.tif`",
-                    s = dx.min(dy)
-                ));
-            }
-            let grid = AscGrid::from_parts(ncols, nrows, dx, origin, nodata, values, name);
-            Ok(GeoTiffGrid {
-                grid,
-                crs: CrsKind::Projected,
-                epsg: keys.epsg,
-                tangent_plane: None,
-            })
-        }
-        CrsKind::Geographic => {
-            let src = AscGrid::from_parts(ncols, nrows, 1.0, (0.0, 0.0), nodata, values, name);
-            let (grid, plane) = project_geographic(&src, origin, step, name, origin_lat_lon)?;
-            tracing::info!(
-                grid = name,
-                origin_lat_deg = plane.origin_lat_deg,
-                origin_lon_deg = plane.origin_lon_deg,
-                cellsize_m = grid.cellsize,
-                ncols = grid.ncols,
-                nrows = grid.nrows,
-                projection_error_m = plane.projection_error_m,
-                "geographic GeoTIFF projected onto the local tangent plane"
-            );
-            Ok(GeoTiffGrid {
-                grid,
-                crs: CrsKind::Geographic,
-                epsg: keys.epsg,
-                tangent_plane: Some(plane),
-            })
-        }
-    }
+    Ok(finite_nodata(values, nodata))
 }
 
 /// A `tiff` crate error as a reason for the user.

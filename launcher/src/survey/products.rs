@@ -1,0 +1,349 @@
+//! A survey's products from its run directory: every reading mapped onto
+//! the output grid (the terrain's own cells, or the region's), the map's
+//! error against the truth, each level's charted isoline against the true
+//! one, and the summary of it all.
+
+use fleet_common::geom::Vec2;
+use fleet_common::rundir::{FormationRecord, LevelChart, MapFigures, RunDir, RunDirError};
+use fleet_common::scenario::{Pattern, Scenario, TerrainKind};
+use fleet_survey::chart::{self, ChartAccuracy};
+use fleet_survey::contour::contour;
+use fleet_survey::grid::{Grid, GridSpec};
+use fleet_survey::map::{self, MapOptions, Method, Reading};
+use fleet_survey::metrics::{self, MapErrors};
+use fleet_world::metrics::TrueIsocline;
+use fleet_world::terrain::{Crs, GridGeoref, TangentPlane};
+use fleet_world::Terrain;
+
+/// The cells the map is made on: their georeference (as the terrain's file
+/// had it, or the region's own grid), where each cell's centre is in the
+/// fleet's metres, and the truth there.
+#[derive(Debug)]
+pub(crate) struct OutputGrid {
+    pub(crate) georef: GridGeoref,
+    /// Rows from the north: each cell's centre in metres (the fleet's
+    /// frame), its true value (`None` on land or off the terrain), and
+    /// whether it is in the region.
+    pub(crate) centres: Vec<[f64; 2]>,
+    pub(crate) truth: Vec<Option<f64>>,
+    pub(crate) inside: Vec<bool>,
+    /// The tangent plane of a grid in degrees (its chart is written in
+    /// degrees).
+    pub(crate) plane: Option<TangentPlane>,
+    /// The cell size in metres, about.
+    pub(crate) cell_m: f64,
+}
+
+impl OutputGrid {
+    /// The terrain's own cells where it came from a file (its shape,
+    /// transform and CRS), else the region on cells of `survey.map_cell`
+    /// (default r_P / 5) in the fleet's frame.
+    pub(crate) fn of(sc: &Scenario, terrain: &Terrain, region: [f64; 4]) -> OutputGrid {
+        let cell = sc
+            .survey
+            .as_ref()
+            .and_then(|s| s.map_cell)
+            .unwrap_or(sc.formation.radius / 5.0);
+        let georef = terrain.source().unwrap_or_else(|| {
+            let [x0, y0, x1, y1] = region;
+            GridGeoref {
+                ncols: ((x1 - x0) / cell).ceil().max(1.0) as usize,
+                nrows: ((y1 - y0) / cell).ceil().max(1.0) as usize,
+                west: x0,
+                north: y1,
+                dx: cell,
+                dy: cell,
+                crs: Crs::Projected { epsg: None },
+            }
+        });
+        let plane = match georef.crs {
+            Crs::Geographic { .. } => terrain.tangent_plane(),
+            Crs::Projected { .. } => None,
+        };
+        let cell_m = match plane {
+            Some(p) => p.source_cell_m.0.min(p.source_cell_m.1),
+            None => georef.dx.min(georef.dy),
+        };
+        let n = georef.ncols * georef.nrows;
+        let (mut centres, mut truth, mut inside) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        let [x0, y0, x1, y1] = region;
+        for row in 0..georef.nrows {
+            for col in 0..georef.ncols {
+                let (u, v) = georef.centre(col, row);
+                let [x, y] = match plane {
+                    Some(p) => {
+                        let (x, y) = p.to_xy(v, u);
+                        [x, y]
+                    }
+                    None => [u, v],
+                };
+                let t = terrain.truth_value(Vec2::new(x, y));
+                centres.push([x, y]);
+                inside.push(t.is_some() && x >= x0 && x <= x1 && y >= y0 && y <= y1);
+                truth.push(t);
+            }
+        }
+        OutputGrid {
+            georef,
+            centres,
+            truth,
+            inside,
+            plane,
+            cell_m,
+        }
+    }
+
+    /// A survey-crate grid of `values` (rows from the north here, from the
+    /// south there), on cells of `cell_m` metres from (0, 0): for the
+    /// metrics, whose gradients must be per metre.
+    pub(crate) fn metric_grid(&self, values: &[Option<f64>]) -> Grid {
+        let g = &self.georef;
+        let spec = GridSpec {
+            ncols: g.ncols,
+            nrows: g.nrows,
+            x0: 0.0,
+            y0: 0.0,
+            dx: self.cell_m,
+            dy: self.cell_m,
+        };
+        Grid::new(spec, self.south_first(values)).expect("the values fill the grid")
+    }
+
+    /// The same in the file's own units (degrees for a grid in degrees),
+    /// for contouring.
+    fn file_grid(&self, values: &[Option<f64>]) -> Grid {
+        let g = &self.georef;
+        let spec = GridSpec {
+            ncols: g.ncols,
+            nrows: g.nrows,
+            x0: g.west,
+            y0: g.north - g.nrows as f64 * g.dy,
+            dx: g.dx,
+            dy: g.dy,
+        };
+        Grid::new(spec, self.south_first(values)).expect("the values fill the grid")
+    }
+
+    /// Rows from the north turned into rows from the south.
+    fn south_first(&self, values: &[Option<f64>]) -> Vec<Option<f64>> {
+        let n = self.georef.ncols;
+        let mut out = Vec::with_capacity(values.len());
+        for row in (0..self.georef.nrows).rev() {
+            out.extend_from_slice(&values[row * n..(row + 1) * n]);
+        }
+        out
+    }
+
+    /// A point of the file's units in the fleet's metres.
+    fn to_metres(&self, p: [f64; 2]) -> [f64; 2] {
+        match self.plane {
+            Some(pl) => {
+                let (x, y) = pl.to_xy(p[1], p[0]);
+                [x, y]
+            }
+            None => p,
+        }
+    }
+}
+
+/// Every reading of `vehicles.csv` (live vehicles that read), with, for an
+/// isocline survey, the gradient of the plane fitted to the tick's readings
+/// of the polygon (the formation's own gradient estimate).
+pub(crate) fn readings(dir: &RunDir, pattern: Pattern) -> Result<Vec<(f64, Reading)>, RunDirError> {
+    let mut out: Vec<(f64, Reading)> = Vec::new();
+    let mut tick: Vec<(f64, Reading)> = Vec::new();
+    let flush = |tick: &mut Vec<(f64, Reading)>, out: &mut Vec<(f64, Reading)>| {
+        if pattern == Pattern::Isoclines {
+            if let Some(g) = plane_gradient(tick.iter().map(|(_, r)| r)) {
+                for (_, r) in tick.iter_mut() {
+                    r.gradient = Some(g);
+                }
+            }
+        }
+        out.append(tick);
+    };
+    dir.for_each_vehicle(|r| {
+        if tick.first().is_some_and(|(t, _)| *t != r.t) {
+            flush(&mut tick, &mut out);
+        }
+        if let (true, Some(m)) = (r.row.alive, r.row.measured) {
+            tick.push((r.t, Reading::new(r.row.x, r.row.y, m)));
+        }
+    })?;
+    flush(&mut tick, &mut out);
+    Ok(out)
+}
+
+/// The gradient of the least-squares plane through three or more readings
+/// (`None` for fewer, or collinear ones).
+fn plane_gradient<'a>(rs: impl Iterator<Item = &'a Reading>) -> Option<[f64; 2]> {
+    let pts: Vec<&Reading> = rs.collect();
+    if pts.len() < 3 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let (mx, my, mv) = pts.iter().fold((0.0, 0.0, 0.0), |(a, b, c), r| {
+        (a + r.x / n, b + r.y / n, c + r.value / n)
+    });
+    let (mut sxx, mut sxy, mut syy, mut sxv, mut syv) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for r in &pts {
+        let (x, y, v) = (r.x - mx, r.y - my, r.value - mv);
+        sxx += x * x;
+        sxy += x * y;
+        syy += y * y;
+        sxv += x * v;
+        syv += y * v;
+    }
+    let det = sxx * syy - sxy * sxy;
+    if det.abs() <= 1e-12 * (sxx * syy).max(f64::MIN_POSITIVE) || det.is_nan() {
+        return None;
+    }
+    let g = [(syy * sxv - sxy * syv) / det, (sxx * syv - sxy * sxv) / det];
+    g.iter().all(|v| v.is_finite()).then_some(g)
+}
+
+/// A map of the readings at the output grid's cells (`None` outside their
+/// convex hull), readings merged within a quarter of a cell.
+pub(crate) fn map_values(
+    out: &OutputGrid,
+    readings: &[Reading],
+    method: Method,
+) -> Result<Vec<Option<f64>>, String> {
+    let opts = MapOptions {
+        merge_radius: (out.cell_m / 4.0).max(map::MERGE_RADIUS),
+    };
+    map::reconstruct_points(readings, &out.centres, method, &opts)
+        .map(|(v, _)| v)
+        .map_err(|e| e.to_string())
+}
+
+/// The map's error figures over the region.
+pub(crate) fn errors(out: &OutputGrid, values: &[Option<f64>], depth: bool) -> MapErrors {
+    let (map, truth) = (out.metric_grid(values), out.metric_grid(&out.truth));
+    let nrows = out.georef.nrows;
+    let ncols = out.georef.ncols;
+    let inside = |col: usize, row: usize| out.inside[(nrows - 1 - row) * ncols + col];
+    metrics::map_errors(&map, &truth, inside, depth).expect("the same cells")
+}
+
+/// The map's figures as the summary has them.
+pub(crate) fn figures(e: &MapErrors) -> MapFigures {
+    MapFigures {
+        map_rmse: e.rmse,
+        map_rmse_rel: e.rmse_rel,
+        map_p95: e.p95,
+        steep_rmse: e.steep_rmse,
+        iho_1a_fraction: e.iho_1a_fraction,
+        covered_fraction: e.covered_fraction.unwrap_or(0.0),
+    }
+}
+
+/// Whether the field is in metres of height or depth, for IHO S-44: a grid
+/// file (bathymetry), or an analytic field given units by `terrain.scale`
+/// and `terrain.offset` (as `auv-hills` makes its seamount's depths).
+pub(crate) fn is_depth(sc: &Scenario) -> bool {
+    sc.terrain.kind == TerrainKind::Grid || sc.terrain.scale != 1.0 || sc.terrain.offset != 0.0
+}
+
+/// Level `level`'s charted isoline (the contour of the map, in the file's
+/// units and in metres) and its accuracy against the true isoline over the
+/// region; the fraction charted is of the true isoline within r_P / 10.
+pub(crate) fn chart_level(
+    out: &OutputGrid,
+    values: &[Option<f64>],
+    terrain: &Terrain,
+    level: f64,
+    region: [f64; 4],
+    r_p: f64,
+) -> (Vec<Vec<[f64; 2]>>, ChartAccuracy, f64) {
+    let file_lines = contour(&out.file_grid(values), level);
+    let charted: Vec<Vec<[f64; 2]>> = file_lines
+        .iter()
+        .map(|l| l.iter().map(|&p| out.to_metres(p)).collect())
+        .collect();
+    let truth = true_lines(terrain, level);
+    let [x0, y0, x1, y1] = region;
+    let inside = |x: f64, y: f64| x >= x0 && x <= x1 && y >= y0 && y <= y1;
+    let step = (out.cell_m / 2.0).max(r_p / 50.0);
+    let acc =
+        chart::accuracy(&charted, &truth, step, r_p / 10.0, inside).unwrap_or(ChartAccuracy {
+            mean_error: None,
+            hausdorff: None,
+            charted_fraction: None,
+            charted_length: 0.0,
+            true_length: 0.0,
+        });
+    let true_length = acc.true_length;
+    (file_lines, acc, true_length)
+}
+
+/// The true isoline of `level`, closed polylines repeating their first
+/// point.
+pub(crate) fn true_lines(terrain: &Terrain, level: f64) -> Vec<Vec<[f64; 2]>> {
+    let truth = TrueIsocline::extract(terrain, level);
+    truth
+        .index
+        .lines()
+        .iter()
+        .map(|l| {
+            let mut v: Vec<[f64; 2]> = l.points.iter().map(|p| [p.x, p.y]).collect();
+            if l.closed {
+                if let Some(&first) = v.first() {
+                    v.push(first);
+                }
+            }
+            v
+        })
+        .collect()
+}
+
+/// One level's row of the summary: its chart, and (isoclines) the share of
+/// its true isoline within r_P of the centre's path while the fleet tracked
+/// it, and when that was.
+pub(crate) fn level_chart(
+    level: f64,
+    acc: &ChartAccuracy,
+    rows: &[FormationRecord],
+    terrain: &Terrain,
+    r_p: f64,
+    tracked: bool,
+) -> LevelChart {
+    let own: Vec<&FormationRecord> = rows
+        .iter()
+        .filter(|r| r.survey.is_some_and(|s| s.level == level) && r.phase == 2)
+        .collect();
+    let coverage = (tracked && !own.is_empty()).then(|| {
+        let path: Vec<Vec2> = own
+            .iter()
+            .map(|r| Vec2::new(r.centroid.0, r.centroid.1))
+            .collect();
+        let truth = TrueIsocline::extract(terrain, level);
+        let (mut covered, mut total) = (0.0, 0.0);
+        for line in truth.index.lines() {
+            let len = line.length();
+            covered += len * fleet_world::contour::coverage(line, &path, r_p);
+            total += len;
+        }
+        if total > 0.0 {
+            covered / total
+        } else {
+            0.0
+        }
+    });
+    LevelChart {
+        level,
+        mean_error: acc.mean_error,
+        mean_error_rel: acc.mean_error.map(|e| e / r_p),
+        hausdorff: acc.hausdorff,
+        hausdorff_rel: acc.hausdorff.map(|e| e / r_p),
+        charted_fraction: acc.charted_fraction,
+        true_length: acc.true_length,
+        coverage,
+        tracked_from_s: tracked.then(|| own.first().map(|r| r.t)).flatten(),
+        tracked_to_s: tracked.then(|| own.last().map(|r| r.t)).flatten(),
+    }
+}
