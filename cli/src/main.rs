@@ -25,6 +25,10 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Sub {
+    /// A survey mission: chart a ladder of isobaths (or mow lanes) and map
+    /// the seabed; writes chart.geojson, map.tif, map.png, survey.csv
+    /// (docs/survey.md).
+    Survey(Box<commands::survey::SurveyArgs>),
     /// Measure throughput and latency (one JSON object per line).
     Bench(commands::bench::BenchArgs),
     /// Run every strategy (the paper's three, bias-corrected, adaptive
@@ -59,6 +63,7 @@ fn main() {
     let cli = commands::parse::<Cli>();
     let code = match cli.command {
         None => commands::run::run(&cli.run),
+        Some(Sub::Survey(a)) => commands::survey::run(&a),
         Some(Sub::Bench(a)) => commands::bench::run(&a),
         Some(Sub::BenchEcho { fleet }) => fleet_bench::echo(&fleet),
         Some(Sub::BenchSkeleton(a)) => commands::bench::skeleton(&a),

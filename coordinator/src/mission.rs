@@ -198,6 +198,10 @@ pub struct Lanes {
     odometer: Odometer,
     ended: Option<Ended>,
     spacing: f64,
+    /// A path is flown once the vehicle's projection is this close to its
+    /// end: the chased point stops there, and a point tracker only
+    /// approaches a point that stands still.
+    arrival: f64,
 }
 
 /// One vehicle's polyline, and its progress along it (arc length).
@@ -320,6 +324,7 @@ impl Lanes {
             odometer: Odometer::new(starts.len(), survey.budget_km),
             ended: None,
             spacing,
+            arrival: lookahead_floor,
         })
     }
 
@@ -357,7 +362,7 @@ impl Lanes {
                 continue;
             };
             path.advance(q, 4.0 * self.lookahead);
-            let done = path.s >= path.length() - 1e-9 || self.ended.is_some();
+            let done = path.s >= path.length() - self.arrival || self.ended.is_some();
             all_done &= done;
             if done {
                 out.push((id, None));
@@ -469,5 +474,46 @@ mod tests {
         assert!((p.s - 60.0).abs() < 1e-9);
         p.advance(Vec2::new(101.0, 49.0), 200.0);
         assert!((p.s - 149.0).abs() < 1e-9, "{}", p.s);
+    }
+
+    /// Vehicles that follow their chased points (a point tracker of gain
+    /// k_v with the chased velocity fed forward) fly their lanes and the
+    /// lawnmower ends: the last chased point stands still at the path's
+    /// end, and arriving within the tolerance is arriving.
+    #[test]
+    fn a_lawnmower_of_point_trackers_ends_when_every_path_is_flown() {
+        let survey = SurveyConfig {
+            pattern: Pattern::Lawnmower,
+            region: Some([0.0, 0.0, 1000.0, 600.0]),
+            lane_spacing: Some(100.0),
+            ..SurveyConfig::default()
+        };
+        let mut q = vec![Vec2::new(-50.0, -50.0), Vec2::new(1050.0, 650.0)];
+        let (speed, k_v, dt) = (1.5, 0.02, 0.5);
+        let mut lanes = Lanes::new(&survey, &q, speed, k_v, 10.0).unwrap();
+        let mut ticks = 0;
+        while lanes.progress(1).ended.is_none() && ticks < 100_000 {
+            let at: Vec<(usize, Vec2)> = q.iter().copied().enumerate().collect();
+            for (id, lead) in lanes.step(&at) {
+                if let Some((p, v)) = lead {
+                    let step = dt * (v + k_v * (p - q[id]));
+                    q[id] += step;
+                }
+            }
+            ticks += 1;
+        }
+        assert_eq!(
+            lanes.progress(1).ended,
+            Some(Ended::AllLevels),
+            "{ticks} ticks"
+        );
+        // Six lanes of 1 km, three per vehicle, and the turns: about 3.4 km
+        // each at 1.5 m/s is about 4,500 ticks of 0.5 s.
+        assert!(ticks < 6000, "{ticks} ticks");
+        assert!(
+            lanes.progress(1).path > 6000.0,
+            "{}",
+            lanes.progress(1).path
+        );
     }
 }

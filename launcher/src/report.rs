@@ -116,7 +116,10 @@ pub fn print_table(s: &Summary, dir: &Path) {
         s.scenario, s.terrain, s.mode, s.strategy
     );
     println!("  ───────────────────────────────────────────────");
-    print_tracking(s);
+    match &s.survey {
+        Some(survey) => print_survey(survey, s.formation_radius),
+        None => print_tracking(s),
+    }
     print_fleet(s);
     print_status(s);
     print_run(s);
@@ -166,6 +169,58 @@ fn print_tracking(s: &Summary) {
         "  first contact / loop        {:>8} s / {} s",
         two(t.first_contact_s),
         two(t.loop_time_s)
+    );
+}
+
+/// A survey: each level's chart, the map and the path.
+fn print_survey(v: &fleet_common::rundir::SurveySummary, r: f64) {
+    match v.lane_spacing {
+        Some(d) => println!(
+            "  survey (lawnmower)          lanes {:.1} apart, ended: {}",
+            d, v.ended
+        ),
+        None => println!(
+            "  survey (isoclines)          {} of {} levels, ended: {}",
+            v.levels_done, v.levels_total, v.ended
+        ),
+    }
+    println!("  level      chart mean  Hausdorff  charted  (of all)  tracking RMS  coverage");
+    for l in &v.levels {
+        let pct = |x: Option<f64>| {
+            x.map(|c| format!("{:.1} %", 100.0 * c))
+                .unwrap_or("—".into())
+        };
+        println!(
+            "  {:<9} {:>11} {:>10} {:>8} {:>9} {:>13} {:>9}",
+            fleet_common::decimal::readable(l.level).to_string(),
+            of_radius(l.mean_error, r),
+            of_radius(l.hausdorff, r),
+            pct(l.reachable_charted_fraction),
+            pct(l.charted_fraction),
+            of_radius(l.tracking_rms, r),
+            pct(l.coverage),
+        );
+    }
+    let rel = |x: Option<f64>| {
+        x.map(|c| format!("{:.2} % of range", 100.0 * c))
+            .unwrap_or("—".into())
+    };
+    println!(
+        "  map RMSE (natural neighbour) {:>8}  ({})",
+        two(v.map_rmse),
+        rel(v.map_rmse_rel)
+    );
+    if let Some(g) = &v.gradient_map {
+        println!(
+            "  map RMSE (Sibson C1)         {:>8}  ({})",
+            two(g.map_rmse),
+            rel(g.map_rmse_rel)
+        );
+    }
+    println!("  map at the readings RMSE     {:>8}", two(v.readings_rmse));
+    println!(
+        "  path, summed over vehicles   {:>8.2} km, {} readings",
+        v.path_km, v.readings
     );
 }
 

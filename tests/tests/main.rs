@@ -25,4 +25,5 @@ mod recording;
 mod run_directory;
 mod signals;
 mod supervision;
+mod survey;
 mod sweep;

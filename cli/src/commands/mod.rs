@@ -5,6 +5,7 @@
 pub(crate) mod bench;
 pub(crate) mod campaign;
 pub(crate) mod run;
+pub(crate) mod survey;
 pub(crate) mod watch;
 
 /// Parses the command line; `--help` and `--version` print and exit 0, a

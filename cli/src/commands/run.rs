@@ -8,13 +8,36 @@ use fleet_launcher::{execute, plan, Outcome, Plan};
 
 /// Runs the fleet as `a` says; the exit status of the run.
 pub(crate) fn run(a: &RunArgs) -> i32 {
-    let plan = match plan(a) {
-        Ok(p) => p,
+    match plan(a) {
+        Ok(p) => run_planned(a, p),
         Err(e) => {
             eprintln!("error: {e}");
-            return 2;
+            2
         }
-    };
+    }
+}
+
+/// Runs a survey: as [`run`], but a scenario without a `[survey]` section
+/// is a usage error.
+pub(crate) fn run_survey(a: &RunArgs) -> i32 {
+    match plan(a) {
+        Ok(p) if p.sc.survey.is_some() => run_planned(a, p),
+        Ok(p) => {
+            eprintln!(
+                "error: scenario {} has no [survey] section: add one (docs/survey.md) or give --levels A,B,C",
+                p.sc.name
+            );
+            2
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            2
+        }
+    }
+}
+
+/// Runs a planned run; the exit status.
+fn run_planned(a: &RunArgs, plan: Plan) -> i32 {
     let out = plan.out.clone();
     // `--live`: the bridge listens before the fleet starts (a bad address
     // or a port in use stops here, before anything is created).

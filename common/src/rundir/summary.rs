@@ -248,6 +248,12 @@ pub struct SurveySummary {
     pub gradient_map: Option<MapFigures>,
     /// Readings the map was built from.
     pub readings: usize,
+    /// RMS difference between the chart's map (natural neighbour) at the
+    /// readings' own positions (a sample of at most 20,000) and the true
+    /// field there: no more than the sensor noise when the map is
+    /// faithful to its data (field units).
+    #[serde(default)]
+    pub readings_rmse: Option<f64>,
     /// Each level's chart.
     pub levels: Vec<LevelChart>,
 }
@@ -267,27 +273,42 @@ pub struct MapFigures {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct LevelChart {
     pub level: f64,
-    /// Mean distance of the charted isoline to the true one, field units,
-    /// and as a fraction of r_P.
+    /// Mean distance of the charted isoline to the true one, in the map's
+    /// units (metres for bathymetry), and as a fraction of r_P.
     pub mean_error: Option<f64>,
     pub mean_error_rel: Option<f64>,
-    /// Hausdorff distance between the two, field units and of r_P.
+    /// Hausdorff distance between the two, map units and of r_P.
     pub hausdorff: Option<f64>,
     pub hausdorff_rel: Option<f64>,
     /// The fraction of the true isoline's length (in the region) that lies
     /// within r_P / 10 of the charted one.
     pub charted_fraction: Option<f64>,
-    /// Length of the true isoline in the region, field units.
+    /// Length of the true isoline in the region, map units.
     pub true_length: f64,
-    /// Isoclines: the fraction of the true isoline within r_P of the
-    /// centre's path while the fleet tracked this level, and when it
-    /// started and stopped tracking it, s.
+    /// The connected pieces of the true isoline the survey could reach (an
+    /// isocline survey: those its track touched; a lawnmower: all), their
+    /// length in the region, and the fraction of it charted within r_P /
+    /// 10. The mean and Hausdorff distances are to these pieces.
+    #[serde(default)]
+    pub reachable_length: f64,
+    #[serde(default)]
+    pub reachable_charted_fraction: Option<f64>,
+    /// Isoclines: the fraction of the piece of the true isoline the fleet
+    /// reached (see `reachable_length`) within r_P of the centre's path
+    /// while it tracked this level, and when it started and stopped
+    /// tracking it, s.
     #[serde(default)]
     pub coverage: Option<f64>,
     #[serde(default)]
     pub tracked_from_s: Option<f64>,
     #[serde(default)]
     pub tracked_to_s: Option<f64>,
+    /// Isoclines: RMS distance of the formation's centre to the true
+    /// isoline while the fleet tracked this level, map units and of r_P.
+    #[serde(default)]
+    pub tracking_rms: Option<f64>,
+    #[serde(default)]
+    pub tracking_rms_rel: Option<f64>,
 }
 
 /// How a run ended: the `status` of `summary.json` and the launcher's

@@ -5,11 +5,15 @@
 //! (`map.png`), the mission's checkpoints (`survey.csv`) and the summary's
 //! `survey` object.
 
+mod charting;
 mod files;
 pub(crate) mod plan;
 mod products;
 
-use fleet_common::rundir::{FormationRecord, RunDir, Summary, SurveySummary};
+use fleet_common::geom::Vec2;
+use fleet_common::rundir::{
+    FormationFigures, FormationRecord, RunDir, Summary, SurveySummary, Tracking,
+};
 use fleet_common::scenario::{LevelsConfig, Pattern, Scenario};
 use fleet_survey::map::{Method, Reading};
 use fleet_world::Terrain;
@@ -48,22 +52,50 @@ pub(crate) fn finish(
     let gradient = products::figures(&products::errors(&grid, &smooth, depth));
     let last = rows.last().and_then(|r| r.survey);
     let done = last.map_or(0, |l| l.levels_done as usize);
+    let cell = survey.map_cell.unwrap_or(r_p / 5.0);
+    let track: Vec<Vec2> = rows
+        .iter()
+        .filter(|r| r.phase == 2)
+        .map(|r| Vec2::new(r.centroid.0, r.centroid.1))
+        .collect();
+    let swath = (survey.pattern == Pattern::Isoclines).then_some((&track[..], 1.5 * r_p));
+    let chart = products::chart_map(region, cell, &readings, swath)?;
+    let judge = charting::Judge {
+        out: &grid,
+        chart: &chart,
+        terrain,
+        region,
+        r_p,
+        rows,
+    };
     let mut charts = Vec::with_capacity(levels.len());
     let mut lines = Vec::with_capacity(levels.len());
     for (k, &level) in levels.iter().enumerate() {
-        let (file_lines, acc, _) = products::chart_level(&grid, &map, terrain, level, region, r_p);
-        let tracked = survey.pattern == Pattern::Isoclines && k <= done;
-        charts.push(products::level_chart(
-            level, &acc, rows, terrain, r_p, tracked,
-        ));
+        let tracked = (survey.pattern == Pattern::Isoclines).then_some(k <= done);
+        let (file_lines, level_chart) = charting::chart_level(&judge, level, tracked);
+        charts.push(level_chart);
         lines.push((level, file_lines));
     }
     let path_km = files::path_km(&dir).map_err(|e| e.to_string())?;
+    // The world measures the distance to one level (the first); a survey's
+    // tracking figures are per level, in `survey.levels[]`.
+    let t = &s.tracking;
+    s.tracking = Tracking {
+        first_contact_s: t.first_contact_s,
+        closest_distance: t.closest_distance,
+        closest_at_s: t.closest_at_s,
+        ..Tracking::default()
+    };
+    // A lawnmower's vehicles fly apart: there is no polygon to measure.
+    if survey.pattern == Pattern::Lawnmower {
+        s.formation = FormationFigures::default();
+    }
     s.survey = Some(SurveySummary {
         pattern: survey.pattern.as_str().to_string(),
         levels_done: done,
         levels_total: levels.len(),
         ended: match last.map(|l| l.state) {
+            Some(2) if survey.pattern == Pattern::Lawnmower => "all-lanes",
             Some(2) => "all-levels",
             Some(3) => "budget",
             _ => "duration",
@@ -83,6 +115,7 @@ pub(crate) fn finish(
         iho_1a_fraction: errors.iho_1a_fraction,
         gradient_map: Some(gradient),
         readings: readings.len(),
+        readings_rmse: products::rmse_at_readings(&readings, terrain, cell)?,
         levels: charts,
     });
     let products = files::Products {

@@ -4,10 +4,8 @@
 //! one, and the summary of it all.
 
 use fleet_common::geom::Vec2;
-use fleet_common::rundir::{FormationRecord, LevelChart, MapFigures, RunDir, RunDirError};
+use fleet_common::rundir::{MapFigures, RunDir, RunDirError};
 use fleet_common::scenario::{Pattern, Scenario, TerrainKind};
-use fleet_survey::chart::{self, ChartAccuracy};
-use fleet_survey::contour::contour;
 use fleet_survey::grid::{Grid, GridSpec};
 use fleet_survey::map::{self, MapOptions, Method, Reading};
 use fleet_survey::metrics::{self, MapErrors};
@@ -113,21 +111,6 @@ impl OutputGrid {
         Grid::new(spec, self.south_first(values)).expect("the values fill the grid")
     }
 
-    /// The same in the file's own units (degrees for a grid in degrees),
-    /// for contouring.
-    fn file_grid(&self, values: &[Option<f64>]) -> Grid {
-        let g = &self.georef;
-        let spec = GridSpec {
-            ncols: g.ncols,
-            nrows: g.nrows,
-            x0: g.west,
-            y0: g.north - g.nrows as f64 * g.dy,
-            dx: g.dx,
-            dy: g.dy,
-        };
-        Grid::new(spec, self.south_first(values)).expect("the values fill the grid")
-    }
-
     /// Rows from the north turned into rows from the south.
     fn south_first(&self, values: &[Option<f64>]) -> Vec<Option<f64>> {
         let n = self.georef.ncols;
@@ -138,14 +121,15 @@ impl OutputGrid {
         out
     }
 
-    /// A point of the file's units in the fleet's metres.
-    fn to_metres(&self, p: [f64; 2]) -> [f64; 2] {
+    /// A line in the fleet's metres in the file's units (degrees for a
+    /// grid in degrees, `[lon, lat]`).
+    pub(crate) fn to_file(&self, line: &[[f64; 2]]) -> Vec<[f64; 2]> {
         match self.plane {
-            Some(pl) => {
-                let (x, y) = pl.to_xy(p[1], p[0]);
-                [x, y]
-            }
-            None => p,
+            Some(pl) => line
+                .iter()
+                .filter_map(|p| pl.to_lat_lon(p[0], p[1]).map(|(lat, lon)| [lon, lat]))
+                .collect(),
+            None => line.to_vec(),
         }
     }
 }
@@ -249,101 +233,114 @@ pub(crate) fn is_depth(sc: &Scenario) -> bool {
     sc.terrain.kind == TerrainKind::Grid || sc.terrain.scale != 1.0 || sc.terrain.offset != 0.0
 }
 
-/// Level `level`'s charted isoline (the contour of the map, in the file's
-/// units and in metres) and its accuracy against the true isoline over the
-/// region; the fraction charted is of the true isoline within r_P / 10.
-pub(crate) fn chart_level(
-    out: &OutputGrid,
-    values: &[Option<f64>],
-    terrain: &Terrain,
-    level: f64,
-    region: [f64; 4],
-    r_p: f64,
-) -> (Vec<Vec<[f64; 2]>>, ChartAccuracy, f64) {
-    let file_lines = contour(&out.file_grid(values), level);
-    let charted: Vec<Vec<[f64; 2]>> = file_lines
-        .iter()
-        .map(|l| l.iter().map(|&p| out.to_metres(p)).collect())
-        .collect();
-    let truth = true_lines(terrain, level);
-    let [x0, y0, x1, y1] = region;
-    let inside = |x: f64, y: f64| x >= x0 && x <= x1 && y >= y0 && y <= y1;
-    let step = (out.cell_m / 2.0).max(r_p / 50.0);
-    let acc =
-        chart::accuracy(&charted, &truth, step, r_p / 10.0, inside).unwrap_or(ChartAccuracy {
-            mean_error: None,
-            hausdorff: None,
-            charted_fraction: None,
-            charted_length: 0.0,
-            true_length: 0.0,
-        });
-    let true_length = acc.true_length;
-    (file_lines, acc, true_length)
-}
-
 /// The true isoline of `level`, closed polylines repeating their first
 /// point.
 pub(crate) fn true_lines(terrain: &Terrain, level: f64) -> Vec<Vec<[f64; 2]>> {
-    let truth = TrueIsocline::extract(terrain, level);
-    truth
-        .index
-        .lines()
-        .iter()
-        .map(|l| {
-            let mut v: Vec<[f64; 2]> = l.points.iter().map(|p| [p.x, p.y]).collect();
-            if l.closed {
-                if let Some(&first) = v.first() {
-                    v.push(first);
-                }
-            }
-            v
-        })
-        .collect()
+    super::charting::lines_of(&TrueIsocline::extract(terrain, level), |_| true)
 }
 
-/// One level's row of the summary: its chart, and (isoclines) the share of
-/// its true isoline within r_P of the centre's path while the fleet tracked
-/// it, and when that was.
-pub(crate) fn level_chart(
-    level: f64,
-    acc: &ChartAccuracy,
-    rows: &[FormationRecord],
-    terrain: &Terrain,
-    r_p: f64,
-    tracked: bool,
-) -> LevelChart {
-    let own: Vec<&FormationRecord> = rows
+/// The map the charts are drawn from: natural neighbour on cells of
+/// `cell` metres over the region (readings merged within a quarter of a
+/// cell), so that a chart is not limited by the terrain file's cells; with
+/// a `swath` (an isocline survey's track) only the cells within `reach` of
+/// it are evaluated, the others are NODATA.
+pub(crate) fn chart_map(
+    region: [f64; 4],
+    cell: f64,
+    readings: &[Reading],
+    swath: Option<(&[Vec2], f64)>,
+) -> Result<Grid, String> {
+    let [x0, y0, x1, y1] = region;
+    let spec = GridSpec {
+        ncols: ((x1 - x0) / cell).ceil().max(1.0) as usize,
+        nrows: ((y1 - y0) / cell).ceil().max(1.0) as usize,
+        x0,
+        y0,
+        dx: cell,
+        dy: cell,
+    };
+    spec.validate()
+        .map_err(|e| format!("the chart's grid: {e}"))?;
+    let wanted = match swath {
+        None => vec![true; spec.len()],
+        Some((path, reach)) => near(&spec, path, reach),
+    };
+    let cells: Vec<usize> = (0..spec.len()).filter(|&k| wanted[k]).collect();
+    let centres: Vec<[f64; 2]> = cells
         .iter()
-        .filter(|r| r.survey.is_some_and(|s| s.level == level) && r.phase == 2)
+        .map(|&k| spec.centre(k % spec.ncols, k / spec.ncols))
         .collect();
-    let coverage = (tracked && !own.is_empty()).then(|| {
-        let path: Vec<Vec2> = own
-            .iter()
-            .map(|r| Vec2::new(r.centroid.0, r.centroid.1))
-            .collect();
-        let truth = TrueIsocline::extract(terrain, level);
-        let (mut covered, mut total) = (0.0, 0.0);
-        for line in truth.index.lines() {
-            let len = line.length();
-            covered += len * fleet_world::contour::coverage(line, &path, r_p);
-            total += len;
-        }
-        if total > 0.0 {
-            covered / total
-        } else {
-            0.0
-        }
-    });
-    LevelChart {
-        level,
-        mean_error: acc.mean_error,
-        mean_error_rel: acc.mean_error.map(|e| e / r_p),
-        hausdorff: acc.hausdorff,
-        hausdorff_rel: acc.hausdorff.map(|e| e / r_p),
-        charted_fraction: acc.charted_fraction,
-        true_length: acc.true_length,
-        coverage,
-        tracked_from_s: tracked.then(|| own.first().map(|r| r.t)).flatten(),
-        tracked_to_s: tracked.then(|| own.last().map(|r| r.t)).flatten(),
+    let opts = MapOptions {
+        merge_radius: (cell / 4.0).max(map::MERGE_RADIUS),
+    };
+    let (v, _) = map::reconstruct_points(readings, &centres, Method::NaturalNeighbour, &opts)
+        .map_err(|e| e.to_string())?;
+    let mut values = vec![None; spec.len()];
+    for (&k, v) in cells.iter().zip(v) {
+        values[k] = v;
     }
+    Grid::new(spec, values).map_err(|e| e.to_string())
+}
+
+/// The cells of `spec` whose centre is within `reach` of a point of
+/// `path` (points closer together than a cell, as a track at a tick's
+/// step is, cover every cell between them).
+fn near(spec: &GridSpec, path: &[Vec2], reach: f64) -> Vec<bool> {
+    let mut wanted = vec![false; spec.len()];
+    let span = (reach / spec.dx.min(spec.dy)).ceil() as i64 + 1;
+    let mut last: Option<(usize, usize)> = None;
+    for p in path {
+        let Some((c, r)) = spec.cell_of(p.x, p.y) else {
+            continue;
+        };
+        if last == Some((c, r)) {
+            continue;
+        }
+        last = Some((c, r));
+        for dr in -span..=span {
+            for dc in -span..=span {
+                let (cc, rr) = (c as i64 + dc, r as i64 + dr);
+                if cc < 0 || rr < 0 || cc >= spec.ncols as i64 || rr >= spec.nrows as i64 {
+                    continue;
+                }
+                let q = spec.centre(cc as usize, rr as usize);
+                if (q[0] - p.x).hypot(q[1] - p.y) <= reach {
+                    wanted[spec.index(cc as usize, rr as usize)] = true;
+                }
+            }
+        }
+    }
+    wanted
+}
+
+/// The most readings [`rmse_at_readings`] samples.
+const AT_READINGS: usize = 20_000;
+
+/// RMS of (map − truth) at a sample of the readings' own positions, the
+/// map merging readings within a quarter of `cell`: `None` without
+/// readings where the truth is known.
+pub(crate) fn rmse_at_readings(
+    readings: &[Reading],
+    terrain: &Terrain,
+    cell: f64,
+) -> Result<Option<f64>, String> {
+    let stride = readings.len().div_ceil(AT_READINGS).max(1);
+    let points: Vec<[f64; 2]> = readings
+        .iter()
+        .step_by(stride)
+        .map(|r| [r.x, r.y])
+        .collect();
+    let opts = MapOptions {
+        merge_radius: (cell / 4.0).max(map::MERGE_RADIUS),
+    };
+    let (v, _) = map::reconstruct_points(readings, &points, Method::NaturalNeighbour, &opts)
+        .map_err(|e| e.to_string())?;
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (p, m) in points.iter().zip(v) {
+        if let (Some(m), Some(t)) = (m, terrain.truth_value(Vec2::new(p[0], p[1]))) {
+            sum += (m - t).powi(2);
+            n += 1;
+        }
+    }
+    Ok((n > 0).then(|| (sum / n as f64).sqrt()))
 }
