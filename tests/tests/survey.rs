@@ -185,11 +185,14 @@ fn a_vehicle_killed_in_a_transit_is_survived_and_the_survey_completes() {
 
 /// A budget of 60 km (a third of the ladder's path) ends the survey
 /// during its first levels: `ended = "budget"`, the run `completed` (it
-/// did what it was asked) with the levels it reached. In lockstep the run
-/// stops at the tick the budget is spent (within a tick's travel of the
-/// five vehicles); in realtime the world stops once the coordinator's
-/// status says so, and the vehicles travelled no more after that than
-/// their top speed allows.
+/// did what it was asked) with the levels it reached. The coordinator's
+/// odometer stops within a tick's travel of the five vehicles past the
+/// budget. In lockstep the run stops at that tick, so the true path is as
+/// long. In realtime the world stops at the first status that says so,
+/// and the true path is no shorter than the odometer: the odometer sums
+/// the reported positions in the order of their ticks, whose chords are
+/// never longer than the path flown (a late vehicle seen where it will be
+/// and then where it was would count its path twice).
 #[test]
 fn a_path_budget_ends_the_survey_with_its_status_in_lockstep_and_realtime() {
     // Five vehicles at up to v_max = 600 for one tick of 10 ms, in km.
@@ -214,24 +217,32 @@ fn a_path_budget_ends_the_survey_with_its_status_in_lockstep_and_realtime() {
                     .is_some_and(|c| c.state == fleet_bus::msg::StatusMsg::SURVEY_BUDGET)
             })
             .expect("the status says the budget is spent");
-        let after_s = rows.last().unwrap().t - rows[spent].t;
-        let slack = match mode {
-            "lockstep" => tick_km,
-            _ => tick_km * (1.0 + after_s / 0.01),
-        };
+        let odometer_km = rows[spent].survey.unwrap().path / 1000.0;
         println!(
-            "{mode}: {} km for a budget of 60 km, {after_s:.2} s of simulated time after it",
+            "{mode}: odometer {odometer_km} km, true path {} km for a budget of 60 km",
             v.path_km
         );
-        assert!(
-            v.path_km >= 60.0 && v.path_km <= 60.0 + slack,
-            "{mode}: path {} km, slack {slack} km",
-            v.path_km
+        assert_eq!(
+            spent,
+            rows.len() - 1,
+            "{mode}: the world stops at the status"
         );
         assert!(
-            rows[spent].survey.unwrap().path >= 60_000.0,
-            "{mode}: the coordinator's odometer"
+            (60.0..=60.0 + tick_km).contains(&odometer_km),
+            "{mode}: the coordinator's odometer {odometer_km} km"
         );
+        match mode {
+            "lockstep" => assert!(
+                (v.path_km - odometer_km).abs() < 1e-6,
+                "lockstep: path {} km against the odometer's {odometer_km} km",
+                v.path_km
+            ),
+            _ => assert!(
+                v.path_km >= odometer_km - 1e-6,
+                "realtime: path {} km is shorter than the odometer's {odometer_km} km",
+                v.path_km
+            ),
+        }
     }
 }
 

@@ -201,6 +201,10 @@ struct CoordinatorProcess<'a> {
     lost_at: Vec<Option<u64>>,
     pending: BTreeMap<u64, Vec<Option<Report>>>,
     latest: Vec<Option<(u64, Report)>>,
+    /// Each vehicle's report the last decision used, with its tick: a
+    /// vehicle whose report for a tick is missing while a newer one has
+    /// come is seen where it was then, not ahead of the tick decided.
+    used: Vec<Option<(u64, Report)>>,
     last_done: Option<u64>,
     first_seen: Option<Instant>,
     need_resume: bool,
@@ -274,6 +278,7 @@ impl<'a> CoordinatorProcess<'a> {
             lost_at: vec![None; n],
             pending: BTreeMap::new(),
             latest: vec![None; n],
+            used: vec![None; n],
             last_done: None,
             first_seen: None,
             need_resume: resume,
@@ -495,14 +500,23 @@ impl<'a> CoordinatorProcess<'a> {
         // late vehicle by its newest report while it is fresh).
         let mut seen = got.to_vec();
         if matches!(self.mode, TimeMode::Realtime { .. }) {
-            let (expected, latest) = (&self.expected, &self.latest);
+            let (expected, latest, used) = (&self.expected, &self.latest, &mut self.used);
             for i in 0..n {
-                if expected[i] && got[i].is_none() {
-                    if let Some((t, r)) = latest[i] {
-                        if (target.saturating_sub(t) as f64) * self.sc.dt <= 0.5 {
-                            reports.push(r);
-                            seen[i] = Some(r);
-                        }
+                if let Some(r) = got[i] {
+                    used[i] = Some((target, r));
+                    continue;
+                }
+                if !expected[i] {
+                    continue;
+                }
+                // The newest report up to this tick: a report from a later
+                // tick would have the vehicle jump ahead and back.
+                let last = latest[i].filter(|&(t, _)| t <= target).or(used[i]);
+                if let Some((t, r)) = last {
+                    if (target.saturating_sub(t) as f64) * self.sc.dt <= 0.5 {
+                        reports.push(r);
+                        seen[i] = Some(r);
+                        used[i] = last;
                     }
                 }
             }
