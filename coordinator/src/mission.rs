@@ -202,6 +202,9 @@ pub struct Lanes {
     /// end: the chased point stops there, and a point tracker only
     /// approaches a point that stands still.
     arrival: f64,
+    /// Ticks without progress before a vehicle's path skips to its next
+    /// waypoint (two minutes).
+    stall_limit: u32,
 }
 
 /// One vehicle's polyline, and its progress along it (arc length).
@@ -212,6 +215,10 @@ struct Path {
     at: Vec<f64>,
     /// The vehicle's projection, arc length (only ever grows).
     s: f64,
+    /// Where the projection was when it last moved on by a metre, and the
+    /// ticks since.
+    mark: f64,
+    stalled: u32,
 }
 
 impl Path {
@@ -224,7 +231,13 @@ impl Path {
             }
             at.push(s);
         }
-        Path { points, at, s: 0.0 }
+        Path {
+            points,
+            at,
+            s: 0.0,
+            mark: 0.0,
+            stalled: 0,
+        }
     }
 
     fn length(&self) -> f64 {
@@ -247,6 +260,24 @@ impl Path {
             Vec2::zeros()
         };
         (a + dir * (s - self.at[k - 1]), dir)
+    }
+
+    /// Counts a tick without a metre of progress; after `limit` of them
+    /// (a vehicle held by a coast the plan did not know, say) the
+    /// projection skips to the path's next waypoint.
+    fn watch_progress(&mut self, limit: u32) {
+        if self.s >= self.mark + 1.0 {
+            self.mark = self.s;
+            self.stalled = 0;
+            return;
+        }
+        self.stalled += 1;
+        if self.stalled > limit {
+            let k = self.at.partition_point(|&a| a <= self.s);
+            self.s = self.at.get(k).copied().unwrap_or(self.length());
+            self.mark = self.s;
+            self.stalled = 0;
+        }
     }
 
     /// Moves the projection forward to the point of the path nearest `q`
@@ -286,6 +317,7 @@ impl Lanes {
         speed: f64,
         k_v: f64,
         lookahead_floor: f64,
+        dt: f64,
     ) -> Result<Self, String> {
         let [x0, y0, x1, y1] = survey
             .region
@@ -304,15 +336,22 @@ impl Lanes {
             LaneLayout::OneLaneEach => Layout::OneLaneEach,
             LaneLayout::LineAbreast => Layout::LineAbreast,
         };
-        let plan =
-            lawnmower::plan(&region, starts.len(), spacing, layout).map_err(|e| e.to_string())?;
+        // The launcher's plan, cut to water; else the region's own.
+        let strips = match survey.lanes.is_empty() {
+            false => survey.lanes.clone(),
+            true => {
+                lawnmower::plan(&region, starts.len(), spacing, layout)
+                    .map_err(|e| e.to_string())?
+                    .paths
+            }
+        };
         // The strips go across the lanes in order; so do the vehicles, by
         // where they start across the lanes (the shortest transits).
         let across = |p: &Vec2| -survey.lane_angle.sin() * p.x + survey.lane_angle.cos() * p.y;
         let mut by_across: Vec<usize> = (0..starts.len()).collect();
         by_across.sort_by(|&a, &b| across(&starts[a]).total_cmp(&across(&starts[b])));
         let mut paths = vec![None; starts.len()];
-        for (lanes, &id) in plan.paths.iter().zip(&by_across) {
+        for (lanes, &id) in strips.iter().zip(&by_across) {
             let mut points = vec![starts[id]];
             points.extend(lanes.iter().map(|p| Vec2::new(p[0], p[1])));
             paths[id] = Some(Path::new(points));
@@ -325,6 +364,7 @@ impl Lanes {
             ended: None,
             spacing,
             arrival: lookahead_floor,
+            stall_limit: (120.0 / dt).ceil().min(f64::from(u32::MAX)) as u32,
         })
     }
 
@@ -362,6 +402,7 @@ impl Lanes {
                 continue;
             };
             path.advance(q, 4.0 * self.lookahead);
+            path.watch_progress(self.stall_limit);
             let done = path.s >= path.length() - self.arrival || self.ended.is_some();
             all_done &= done;
             if done {
@@ -410,6 +451,7 @@ impl Mission {
                 sc.tracking.beta2,
                 sc.vehicle.k_v,
                 sc.formation.radius / 10.0,
+                sc.dt,
             )?),
         }))
     }
@@ -490,7 +532,7 @@ mod tests {
         };
         let mut q = vec![Vec2::new(-50.0, -50.0), Vec2::new(1050.0, 650.0)];
         let (speed, k_v, dt) = (1.5, 0.02, 0.5);
-        let mut lanes = Lanes::new(&survey, &q, speed, k_v, 10.0).unwrap();
+        let mut lanes = Lanes::new(&survey, &q, speed, k_v, 10.0, dt).unwrap();
         let mut ticks = 0;
         while lanes.progress(1).ended.is_none() && ticks < 100_000 {
             let at: Vec<(usize, Vec2)> = q.iter().copied().enumerate().collect();

@@ -143,6 +143,12 @@ pub struct SurveyConfig {
     /// cells (an analytic field: a fifth of the formation radius).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub map_cell: Option<f64>,
+    /// Lawnmower: each strip's waypoints (lane ends and the coast where a
+    /// lane meets land), in order, field units; filled in before the run
+    /// from the region, the spacing and the terrain's water, so every
+    /// process flies the same lanes. Empty = planned from the region alone.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub lanes: Vec<Vec<[f64; 2]>>,
 }
 
 impl Default for SurveyConfig {
@@ -157,6 +163,7 @@ impl Default for SurveyConfig {
             layout: LaneLayout::OneLaneEach,
             region: None,
             map_cell: None,
+            lanes: Vec::new(),
         }
     }
 }
@@ -213,6 +220,15 @@ impl SurveyConfig {
         }
         if let Some(c) = self.map_cell {
             finite_positive("survey.map_cell", c)?;
+        }
+        if self
+            .lanes
+            .iter()
+            .flatten()
+            .flatten()
+            .any(|v| !v.is_finite())
+        {
+            return Err(invalid("survey.lanes", "must be finite coordinates"));
         }
         if !self.lane_angle.is_finite() {
             return Err(invalid("survey.lane_angle", "must be a finite angle, rad"));

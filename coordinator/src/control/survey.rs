@@ -116,7 +116,14 @@ impl Coordinator {
         }
         let k_v = self.sc.vehicle.k_v;
         let floor = self.sc.formation.radius / 10.0;
-        match Lanes::new(survey, &starts, self.sc.tracking.beta2, k_v, floor) {
+        match Lanes::new(
+            survey,
+            &starts,
+            self.sc.tracking.beta2,
+            k_v,
+            floor,
+            self.sc.dt,
+        ) {
             Ok(l) => Some(Mission::Lanes(l)),
             Err(e) => {
                 tracing::error!("survey: {e}; the vehicles hold");

@@ -7,6 +7,7 @@
 
 mod charting;
 mod files;
+mod lanes;
 pub(crate) mod plan;
 mod products;
 
@@ -59,7 +60,7 @@ pub(crate) fn finish(
         .map(|r| Vec2::new(r.centroid.0, r.centroid.1))
         .collect();
     let swath = (survey.pattern == Pattern::Isoclines).then_some((&track[..], 1.5 * r_p));
-    let chart = products::chart_map(region, cell, &readings, swath)?;
+    let chart = products::chart_map(region, cell, &readings, &levels, swath)?;
     let judge = charting::Judge {
         out: &grid,
         chart: &chart,

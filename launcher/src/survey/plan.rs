@@ -5,9 +5,8 @@
 
 use crate::options::UsageError;
 use fleet_common::geom::v2;
-use fleet_common::scenario::{LaneLayout, LevelsConfig, Pattern, Scenario, SurveyConfig};
+use fleet_common::scenario::{LevelsConfig, Pattern, Scenario};
 use fleet_survey::ladder::{self, Levels};
-use fleet_survey::lawnmower::{self, Layout, Region};
 use fleet_world::metrics::TrueIsocline;
 use fleet_world::Terrain;
 
@@ -44,8 +43,19 @@ pub(crate) fn plan(sc: &mut Scenario, terrain: &Terrain) -> Result<(), UsageErro
     if s.region.is_none() {
         s.region = Some(default_region(terrain, &ordered, r_p)?);
     }
-    if s.pattern == Pattern::Lawnmower && s.lane_spacing.is_none() {
-        s.lane_spacing = Some(lane_spacing(s, sc.vehicles, r_p)?);
+    if s.pattern == Pattern::Lawnmower {
+        // A vehicle keeps a fifth of r_P clear of land.
+        let margin = r_p / 5.0;
+        if s.lane_spacing.is_none() {
+            s.lane_spacing = Some(match s.match_path_km {
+                Some(km) => {
+                    super::lanes::spacing_for_path(s, sc.vehicles, terrain, margin, km * 1000.0)?
+                }
+                None => r_p,
+            });
+        }
+        let spacing = s.lane_spacing.expect("filled in above");
+        s.lanes = super::lanes::plan(s, sc.vehicles, spacing, terrain, margin)?;
     }
     Ok(())
 }
@@ -72,26 +82,4 @@ fn default_region(terrain: &Terrain, levels: &[f64], r_p: f64) -> Result<[f64; 4
         (x1 + r_p).min(t.max.x),
         (y1 + r_p).min(t.max.y),
     ])
-}
-
-/// A lawnmower's lane spacing: the one whose plan's path is `match_path_km`
-/// (summed over the vehicles), or else r_P.
-fn lane_spacing(s: &SurveyConfig, vehicles: usize, r_p: f64) -> Result<f64, UsageError> {
-    let Some(km) = s.match_path_km else {
-        return Ok(r_p);
-    };
-    let [x0, y0, x1, y1] = s.region.expect("filled in first");
-    let region = Region {
-        x0,
-        y0,
-        x1,
-        y1,
-        angle: s.lane_angle,
-    };
-    let layout = match s.layout {
-        LaneLayout::OneLaneEach => Layout::OneLaneEach,
-        LaneLayout::LineAbreast => Layout::LineAbreast,
-    };
-    lawnmower::spacing_for_path(&region, vehicles, layout, km * 1000.0)
-        .map_err(|e| UsageError(format!("survey.match_path_km: {e}")))
 }

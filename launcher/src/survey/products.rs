@@ -239,15 +239,24 @@ pub(crate) fn true_lines(terrain: &Terrain, level: f64) -> Vec<Vec<[f64; 2]>> {
     super::charting::lines_of(&TrueIsocline::extract(terrain, level), |_| true)
 }
 
+/// Fine cells per side of a block of [`chart_map`]'s first, coarse pass.
+const BLOCK: usize = 8;
+
 /// The map the charts are drawn from: natural neighbour on cells of
 /// `cell` metres over the region (readings merged within a quarter of a
-/// cell), so that a chart is not limited by the terrain file's cells; with
-/// a `swath` (an isocline survey's track) only the cells within `reach` of
-/// it are evaluated, the others are NODATA.
+/// cell), so that a chart is not limited by the terrain file's cells.
+/// Only the cells a chart of `levels` needs are evaluated, the others are
+/// NODATA: a first pass at the centres of blocks of [`BLOCK`]² cells finds
+/// the blocks where the map crosses a level (or meets the hull's edge),
+/// and the cells of those blocks and their neighbours are evaluated. With
+/// a `swath` (an isocline survey's track) only cells within `reach` of it
+/// count. (An isoline closed inside a single block, less than about
+/// `BLOCK` cells across, can be missed.)
 pub(crate) fn chart_map(
     region: [f64; 4],
     cell: f64,
     readings: &[Reading],
+    levels: &[f64],
     swath: Option<(&[Vec2], f64)>,
 ) -> Result<Grid, String> {
     let [x0, y0, x1, y1] = region;
@@ -261,20 +270,40 @@ pub(crate) fn chart_map(
     };
     spec.validate()
         .map_err(|e| format!("the chart's grid: {e}"))?;
-    let wanted = match swath {
-        None => vec![true; spec.len()],
-        Some((path, reach)) => near(&spec, path, reach),
-    };
-    let cells: Vec<usize> = (0..spec.len()).filter(|&k| wanted[k]).collect();
-    let centres: Vec<[f64; 2]> = cells
-        .iter()
-        .map(|&k| spec.centre(k % spec.ncols, k / spec.ncols))
-        .collect();
     let opts = MapOptions {
         merge_radius: (cell / 4.0).max(map::MERGE_RADIUS),
     };
-    let (v, _) = map::reconstruct_points(readings, &centres, Method::NaturalNeighbour, &opts)
-        .map_err(|e| e.to_string())?;
+    let map =
+        map::interpolant(readings, Method::NaturalNeighbour, &opts).map_err(|e| e.to_string())?;
+    let blocks = GridSpec {
+        ncols: spec.ncols.div_ceil(BLOCK),
+        nrows: spec.nrows.div_ceil(BLOCK),
+        dx: cell * BLOCK as f64,
+        dy: cell * BLOCK as f64,
+        ..spec
+    };
+    let centres: Vec<[f64; 2]> = (0..blocks.len())
+        .map(|k| blocks.centre(k % blocks.ncols, k / blocks.ncols))
+        .collect();
+    let (coarse, _) = map.at(&centres);
+    let needed = crossing_blocks(&blocks, &coarse, levels);
+    let mut wanted = vec![false; spec.len()];
+    for (k, w) in wanted.iter_mut().enumerate() {
+        let (c, r) = (k % spec.ncols, k / spec.ncols);
+        *w = needed[blocks.index(c / BLOCK, r / BLOCK)];
+    }
+    if let Some((path, reach)) = swath {
+        let near = near(&spec, path, reach);
+        for (w, n) in wanted.iter_mut().zip(near) {
+            *w &= n;
+        }
+    }
+    let cells: Vec<usize> = (0..spec.len()).filter(|&k| wanted[k]).collect();
+    let points: Vec<[f64; 2]> = cells
+        .iter()
+        .map(|&k| spec.centre(k % spec.ncols, k / spec.ncols))
+        .collect();
+    let (v, _) = map.at(&points);
     let mut values = vec![None; spec.len()];
     for (&k, v) in cells.iter().zip(v) {
         values[k] = v;
@@ -282,35 +311,52 @@ pub(crate) fn chart_map(
     Grid::new(spec, values).map_err(|e| e.to_string())
 }
 
-/// The cells of `spec` whose centre is within `reach` of a point of
-/// `path` (points closer together than a cell, as a track at a tick's
-/// step is, cover every cell between them).
-fn near(spec: &GridSpec, path: &[Vec2], reach: f64) -> Vec<bool> {
-    let mut wanted = vec![false; spec.len()];
-    let span = (reach / spec.dx.min(spec.dy)).ceil() as i64 + 1;
-    let mut last: Option<(usize, usize)> = None;
-    for p in path {
-        let Some((c, r)) = spec.cell_of(p.x, p.y) else {
-            continue;
-        };
-        if last == Some((c, r)) {
-            continue;
-        }
-        last = Some((c, r));
-        for dr in -span..=span {
-            for dc in -span..=span {
-                let (cc, rr) = (c as i64 + dc, r as i64 + dr);
-                if cc < 0 || rr < 0 || cc >= spec.ncols as i64 || rr >= spec.nrows as i64 {
-                    continue;
+/// The blocks whose own value and their eight neighbours' straddle a
+/// level, or that have a neighbour outside the hull while inside it
+/// themselves, and the blocks next to those.
+fn crossing_blocks(blocks: &GridSpec, coarse: &[Option<f64>], levels: &[f64]) -> Vec<bool> {
+    let (nc, nr) = (blocks.ncols as i64, blocks.nrows as i64);
+    let at = |c: i64, r: i64| -> Option<Option<f64>> {
+        (c >= 0 && r >= 0 && c < nc && r < nr).then(|| coarse[(r * nc + c) as usize])
+    };
+    let mut hit = vec![false; coarse.len()];
+    for r in 0..nr {
+        for c in 0..nc {
+            let (mut lo, mut hi, mut edge, mut any) =
+                (f64::INFINITY, f64::NEG_INFINITY, false, false);
+            for dr in -1..=1 {
+                for dc in -1..=1 {
+                    match at(c + dc, r + dr) {
+                        Some(Some(v)) => {
+                            lo = lo.min(v);
+                            hi = hi.max(v);
+                            any = true;
+                        }
+                        Some(None) => edge = true,
+                        None => {}
+                    }
                 }
-                let q = spec.centre(cc as usize, rr as usize);
-                if (q[0] - p.x).hypot(q[1] - p.y) <= reach {
-                    wanted[spec.index(cc as usize, rr as usize)] = true;
+            }
+            let crosses = levels.iter().any(|&l| lo <= l && l <= hi);
+            hit[(r * nc + c) as usize] = any && (crosses || edge);
+        }
+    }
+    // One more block round each, for isolines that bend between centres.
+    let mut grown = hit.clone();
+    for r in 0..nr {
+        for c in 0..nc {
+            if hit[(r * nc + c) as usize] {
+                for dr in -1..=1 {
+                    for dc in -1..=1 {
+                        if at(c + dc, r + dr).is_some() {
+                            grown[((r + dr) * nc + c + dc) as usize] = true;
+                        }
+                    }
                 }
             }
         }
     }
-    wanted
+    grown
 }
 
 /// The most readings [`rmse_at_readings`] samples.
@@ -343,4 +389,35 @@ pub(crate) fn rmse_at_readings(
         }
     }
     Ok((n > 0).then(|| (sum / n as f64).sqrt()))
+}
+
+/// The cells of `spec` whose centre is within `reach` of a point of
+/// `path` (points closer together than a cell, as a track at a tick's
+/// step is, cover every cell between them).
+fn near(spec: &GridSpec, path: &[Vec2], reach: f64) -> Vec<bool> {
+    let mut wanted = vec![false; spec.len()];
+    let span = (reach / spec.dx.min(spec.dy)).ceil() as i64 + 1;
+    let mut last: Option<(usize, usize)> = None;
+    for p in path {
+        let Some((c, r)) = spec.cell_of(p.x, p.y) else {
+            continue;
+        };
+        if last == Some((c, r)) {
+            continue;
+        }
+        last = Some((c, r));
+        for dr in -span..=span {
+            for dc in -span..=span {
+                let (cc, rr) = (c as i64 + dc, r as i64 + dr);
+                if cc < 0 || rr < 0 || cc >= spec.ncols as i64 || rr >= spec.nrows as i64 {
+                    continue;
+                }
+                let q = spec.centre(cc as usize, rr as usize);
+                if (q[0] - p.x).hypot(q[1] - p.y) <= reach {
+                    wanted[spec.index(cc as usize, rr as usize)] = true;
+                }
+            }
+        }
+    }
+    wanted
 }

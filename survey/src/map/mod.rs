@@ -263,8 +263,45 @@ pub fn reconstruct_points(
     method: Method,
     options: &MapOptions,
 ) -> Result<(Vec<Option<f64>>, usize), MapError> {
-    let p = prepare(readings, method, options)?;
-    Ok(query::evaluate_points(&p.tin, &p.gradients, points, method))
+    Ok(interpolant(readings, method, options)?.at(points))
+}
+
+/// The interpolant of the readings, triangulated once, to evaluate at as
+/// many sets of points as wanted ([`Interpolant::at`]).
+pub fn interpolant(
+    readings: &[Reading],
+    method: Method,
+    options: &MapOptions,
+) -> Result<Interpolant, MapError> {
+    Ok(Interpolant {
+        prepared: prepare(readings, method, options)?,
+        method,
+    })
+}
+
+/// The readings' interpolant ([`interpolant`]).
+pub struct Interpolant {
+    prepared: Prepared,
+    method: Method,
+}
+
+impl std::fmt::Debug for Interpolant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Interpolant")
+            .field("vertices", &self.prepared.tin.num_vertices())
+            .field("method", &self.method)
+            .finish()
+    }
+}
+
+impl Interpolant {
+    /// The interpolant at `points` (metres; in an order that keeps
+    /// neighbours together), `None` outside the hull, and how many came
+    /// out non-finite.
+    pub fn at(&self, points: &[[f64; 2]]) -> (Vec<Option<f64>>, usize) {
+        let p = &self.prepared;
+        query::evaluate_points(&p.tin, &p.gradients, points, self.method)
+    }
 }
 
 /// The triangulation of the readings, ready to interpolate.
