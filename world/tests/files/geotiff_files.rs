@@ -101,7 +101,19 @@ fn strait_of_georgia_as_f64_geotiff_is_the_same_grid() {
         .iter()
         .zip(asc.values())
         .all(|(a, b)| a.to_bits() == b.to_bits()));
-    assert_eq!(g.grid, asc); // every field, the name too
+    // Every field, the name too; a GeoTIFF also keeps its georeferencing
+    // (for writing a map back in it), which an `.asc` has none of.
+    let source = g.grid.source.expect("a GeoTIFF's georeferencing");
+    assert_eq!((source.ncols, source.nrows), (asc.ncols, asc.nrows));
+    assert_eq!((source.dx, source.dy), (asc.cellsize, asc.cellsize));
+    assert_eq!(
+        source.crs,
+        fleet_world::terrain::Crs::Projected { epsg: None }
+    );
+    assert_eq!(asc.source, None);
+    let mut without = g.grid.clone();
+    without.source = None;
+    assert_eq!(without, asc);
 
     // Through the scenario path: the extension picks the reader.
     let cfg = |file: &Path| TerrainConfig {
