@@ -5,10 +5,7 @@
 
 use crate::Onboard;
 use fleet_bus::gate::{Gate, Rule};
-use fleet_bus::ipc::{
-    self, Fleet, FleetNameError, FleetNode, NodeCreateError, PortCreateError, Pub, ReceiveError,
-    SendError, Sub, WaitError,
-};
+use fleet_bus::ipc::{self, Fleet, FleetNode, Pub, Sub};
 use fleet_bus::msg::{Bounds, Command, Report, SetpointFrame, TruthFrame, VehicleTruth};
 use fleet_bus::process::{
     self, LoadScenarioError, ProcessArgs, TimeMode, TimeModeError, EXIT_INTERRUPTED,
@@ -45,25 +42,13 @@ pub enum VehicleError {
     /// `--mode` / `--speed` name no time mode.
     #[error(transparent)]
     Mode(#[from] TimeModeError),
-    /// `--fleet` / `--host` name no fleet domain.
+    /// The bus: the fleet's domain, the node, a port, a send, a wait or
+    /// a receive failed.
     #[error(transparent)]
-    Fleet(#[from] FleetNameError),
-    /// The vehicle's node cannot be created.
-    #[error(transparent)]
-    Node(#[from] NodeCreateError),
-    /// A port cannot be created.
-    #[error(transparent)]
-    Port(#[from] PortCreateError),
-    /// A message cannot be sent.
-    #[error(transparent)]
-    Send(#[from] SendError),
-    /// Waiting on a service failed.
-    #[error(transparent)]
-    Wait(#[from] WaitError),
-    /// Receiving on a service failed.
-    #[error(transparent)]
-    Receive(#[from] ReceiveError),
+    Ipc(fleet_bus::ipc::IpcError),
 }
+
+fleet_bus::from_ipc_errors!(VehicleError);
 
 /// Runs vehicle `id` until the world says stop; returns the exit status.
 pub fn run(args: &ProcessArgs, id: usize) -> Result<i32, VehicleError> {

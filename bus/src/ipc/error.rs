@@ -223,3 +223,44 @@ pub struct ReceiveError {
     #[source]
     pub cause: iceoryx2::port::ReceiveError,
 }
+
+/// Any failure of the bus's operations, for a process's own error type to
+/// hold in one variant ([`crate::from_ipc_errors`] converts each
+/// per-operation error into it).
+#[derive(Debug, thiserror::Error)]
+pub enum IpcError {
+    /// `--fleet` / `--host` name no fleet domain.
+    #[error(transparent)]
+    Fleet(#[from] FleetNameError),
+    /// The process's node cannot be created.
+    #[error(transparent)]
+    Node(#[from] NodeCreateError),
+    /// A port cannot be created.
+    #[error(transparent)]
+    Port(#[from] PortCreateError),
+    /// A message cannot be sent.
+    #[error(transparent)]
+    Send(#[from] SendError),
+    /// Waiting on a service failed.
+    #[error(transparent)]
+    Wait(#[from] WaitError),
+    /// Receiving on a service failed.
+    #[error(transparent)]
+    Receive(#[from] ReceiveError),
+}
+
+/// `impl From<E> for $t` for every per-operation bus error `E`, through
+/// `$t::Ipc(IpcError)`, so that `?` works on each.
+#[macro_export]
+macro_rules! from_ipc_errors {
+    ($t:ty) => {
+        $crate::from_ipc_errors!($t: FleetNameError, NodeCreateError, PortCreateError, SendError, WaitError, ReceiveError);
+    };
+    ($t:ty: $($e:ident),*) => {
+        $(impl From<$crate::ipc::$e> for $t {
+            fn from(e: $crate::ipc::$e) -> Self {
+                Self::Ipc($crate::ipc::IpcError::from(e))
+            }
+        })*
+    };
+}

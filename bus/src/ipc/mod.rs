@@ -20,8 +20,8 @@ use iceoryx2::prelude::*;
 pub use iceoryx2::prelude::ZeroCopySend;
 
 pub use error::{
-    ConfigTomlError, FleetNameError, NodeCreateError, PortCreateError, ReceiveError, SendError,
-    ServiceOpenError, WaitCause, WaitError,
+    ConfigTomlError, FleetNameError, IpcError, NodeCreateError, PortCreateError, ReceiveError,
+    SendError, ServiceOpenError, WaitCause, WaitError,
 };
 pub use fleet::{Fleet, NodeInfo};
 pub use node::{FleetNode, HeldService};

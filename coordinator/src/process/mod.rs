@@ -10,10 +10,7 @@ pub mod replay;
 use crate::links::Links;
 use crate::{Coordinator, Report, Status};
 use fleet_bus::gate::{Gate, Rule};
-use fleet_bus::ipc::{
-    self, Fleet, FleetNameError, FleetNode, NodeCreateError, PortCreateError, Pub, ReceiveError,
-    SendError, Sub, WaitError,
-};
+use fleet_bus::ipc::{self, Fleet, FleetNode, Pub, Sub};
 use fleet_bus::msg::{self, Bounds, SetpointEntry, SetpointFrame, StatusMsg, TruthFrame};
 use fleet_bus::process::{
     self, LoadScenarioError, ProcessArgs, TimeMode, TimeModeError, EXIT_INTERRUPTED,
@@ -37,25 +34,13 @@ pub enum CoordinatorError {
     /// `--mode` / `--speed` name no time mode.
     #[error(transparent)]
     Mode(#[from] TimeModeError),
-    /// `--fleet` / `--host` name no fleet domain.
+    /// The bus: the fleet's domain, the node, a port, a send, a wait or
+    /// a receive failed.
     #[error(transparent)]
-    Fleet(#[from] FleetNameError),
-    /// The coordinator's node cannot be created.
-    #[error(transparent)]
-    Node(#[from] NodeCreateError),
-    /// A port cannot be created.
-    #[error(transparent)]
-    Port(#[from] PortCreateError),
-    /// A message cannot be sent.
-    #[error(transparent)]
-    Send(#[from] SendError),
-    /// Waiting on a service failed.
-    #[error(transparent)]
-    Wait(#[from] WaitError),
-    /// Receiving on a service failed.
-    #[error(transparent)]
-    Receive(#[from] ReceiveError),
+    Ipc(fleet_bus::ipc::IpcError),
 }
+
+fleet_bus::from_ipc_errors!(CoordinatorError);
 
 /// Reports further ahead of the newest tick than this are refused.
 const REPORT_AHEAD: u64 = 1000;

@@ -1,9 +1,6 @@
 //! Why the world process stops with an error.
 
 use super::bus::RecordingError;
-use fleet_bus::ipc::{
-    FleetNameError, NodeCreateError, PortCreateError, ReceiveError, SendError, WaitError,
-};
 use fleet_bus::process::{LoadScenarioError, TimeModeError};
 use fleet_common::scenario::ScenarioError;
 
@@ -25,24 +22,10 @@ pub enum WorldError {
     /// The vehicles do not start inside the terrain.
     #[error(transparent)]
     Start(#[from] ScenarioError),
-    /// `--fleet` / `--host` name no fleet domain.
+    /// The bus: the fleet's domain, the node, a port, a send, a wait or
+    /// a receive failed.
     #[error(transparent)]
-    Fleet(#[from] FleetNameError),
-    /// The world's node cannot be created.
-    #[error(transparent)]
-    Node(#[from] NodeCreateError),
-    /// A port cannot be created.
-    #[error(transparent)]
-    Port(#[from] PortCreateError),
-    /// A message cannot be sent.
-    #[error(transparent)]
-    Send(#[from] SendError),
-    /// Waiting on a service failed.
-    #[error(transparent)]
-    Wait(#[from] WaitError),
-    /// Receiving on a service failed.
-    #[error(transparent)]
-    Receive(#[from] ReceiveError),
+    Ipc(fleet_bus::ipc::IpcError),
     /// The bus recording failed.
     #[error(transparent)]
     Recording(#[from] RecordingError),
@@ -59,3 +42,5 @@ pub enum WorldError {
         tick: u64,
     },
 }
+
+fleet_bus::from_ipc_errors!(WorldError);
