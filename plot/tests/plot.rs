@@ -1,4 +1,4 @@
-//! Result plots (`fleet_launcher::plot`): from a hand-made run directory
+//! Result plots (`fleet_plot`): from a hand-made run directory
 //! (vehicles circling a centre that follows the level-4000 isocline of
 //! `hills`) `write_plots` writes plot.svg, plot.png and tracking.svg; bad
 //! input gives errors that name the file and line.

@@ -10,7 +10,7 @@
 //! installs the link tunnel into `.tools/` (about 5 minutes, once): that
 //! build alone would be a fifth of the suite's time, so these tests are
 //! left out of `cargo test --workspace` and run with
-//! `cargo test -p fleet-tests --test hosts -- --ignored`.
+//! `cargo test -p fleet-tests --test fleet -- --ignored hosts::`.
 //! The tests run one at a time: each is a realtime run of 13 processes on
 //! two cores.
 
@@ -171,7 +171,7 @@ fn tunnel_installed() {
 /// five others; the realtime single-host bounds (themselves 1.5× the
 /// lockstep ones) hold.
 #[test]
-#[ignore = "builds the link tunnel (Zenoh, about 5 minutes) on first use: cargo test -p fleet-tests --test hosts -- --ignored"]
+#[ignore = "builds the link tunnel (Zenoh, about 5 minutes) on first use: cargo test -p fleet-tests --test fleet -- --ignored hosts::"]
 fn fig5a_across_six_hosts_tracks_within_the_realtime_bounds() {
     needs_namespaces!();
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -191,7 +191,7 @@ fn fig5a_across_six_hosts_tracks_within_the_realtime_bounds() {
 /// reconnected at 14 s. The loss is detected within 1 s, the 4-gon forms
 /// and keeps tracking; the vehicle rejoins within 30 s of the reconnection.
 #[test]
-#[ignore = "builds the link tunnel (Zenoh, about 5 minutes) on first use: cargo test -p fleet-tests --test hosts -- --ignored"]
+#[ignore = "builds the link tunnel (Zenoh, about 5 minutes) on first use: cargo test -p fleet-tests --test fleet -- --ignored hosts::"]
 fn a_cut_host_is_lost_within_a_second_and_rejoins_after_reconnecting() {
     needs_namespaces!();
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -233,7 +233,7 @@ fn a_cut_host_is_lost_within_a_second_and_rejoins_after_reconnecting() {
 /// Point 5: Ctrl-C in the middle of a run across hosts stops everything
 /// and removes the namespaces, the tunnels and the shared memory.
 #[test]
-#[ignore = "builds the link tunnel (Zenoh, about 5 minutes) on first use: cargo test -p fleet-tests --test hosts -- --ignored"]
+#[ignore = "builds the link tunnel (Zenoh, about 5 minutes) on first use: cargo test -p fleet-tests --test fleet -- --ignored hosts::"]
 fn ctrl_c_across_hosts_leaves_nothing_behind() {
     needs_namespaces!();
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -251,7 +251,7 @@ fn ctrl_c_across_hosts_leaves_nothing_behind() {
 /// own, so its traffic with the vehicles is routed through the world's
 /// host. Runs everywhere (no root needed).
 #[test]
-#[ignore = "builds the link tunnel (Zenoh, about 5 minutes) on first use: cargo test -p fleet-tests --test hosts -- --ignored"]
+#[ignore = "builds the link tunnel (Zenoh, about 5 minutes) on first use: cargo test -p fleet-tests --test fleet -- --ignored hosts::"]
 fn on_loopback_with_the_coordinator_on_its_own_host_the_fleet_tracks() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     tunnel_installed();
@@ -270,7 +270,7 @@ fn on_loopback_with_the_coordinator_on_its_own_host_the_fleet_tracks() {
 /// Point 5 for a failed run: the world killed mid-run stops the run with
 /// an error, and the namespaces, tunnels and shared memory still go.
 #[test]
-#[ignore = "builds the link tunnel (Zenoh, about 5 minutes) on first use: cargo test -p fleet-tests --test hosts -- --ignored"]
+#[ignore = "builds the link tunnel (Zenoh, about 5 minutes) on first use: cargo test -p fleet-tests --test fleet -- --ignored hosts::"]
 fn a_failed_run_across_hosts_leaves_nothing_behind() {
     needs_namespaces!();
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -287,7 +287,7 @@ fn a_failed_run_across_hosts_leaves_nothing_behind() {
 /// the launcher stops its process at once instead of waiting out the 10 s
 /// grace, and the run completes with the 4-gon keeping.
 #[test]
-#[ignore = "builds the link tunnel (Zenoh, about 5 minutes) on first use: cargo test -p fleet-tests --test hosts -- --ignored"]
+#[ignore = "builds the link tunnel (Zenoh, about 5 minutes) on first use: cargo test -p fleet-tests --test fleet -- --ignored hosts::"]
 fn a_host_still_cut_at_the_end_does_not_hold_up_the_finish() {
     needs_namespaces!();
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());

@@ -78,19 +78,7 @@ pub(crate) fn finish(
         lines.push((level, file_lines));
     }
     let path_km = files::path_km(&dir).map_err(|e| e.to_string())?;
-    // The world measures the distance to one level (the first); a survey's
-    // tracking figures are per level, in `survey.levels[]`.
-    let t = &s.tracking;
-    s.tracking = Tracking {
-        first_contact_s: t.first_contact_s,
-        closest_distance: t.closest_distance,
-        closest_at_s: t.closest_at_s,
-        ..Tracking::default()
-    };
-    // A lawnmower's vehicles fly apart: there is no polygon to measure.
-    if survey.pattern == Pattern::Lawnmower {
-        s.formation = FormationFigures::default();
-    }
+    keep_survey_figures(s, survey.pattern);
     s.survey = Some(SurveySummary {
         pattern: survey.pattern.as_str().to_string(),
         levels_done: done,
@@ -129,4 +117,21 @@ pub(crate) fn finish(
         terrain,
     };
     products.write(&dir)
+}
+
+/// The run's figures that mean something for a survey. The world measures
+/// the distance to one level (the first); a survey's tracking figures are
+/// per level, in `survey.levels[]`, so only the contact is kept. A
+/// lawnmower's vehicles fly apart: there is no polygon to measure.
+fn keep_survey_figures(s: &mut Summary, pattern: Pattern) {
+    let t = &s.tracking;
+    s.tracking = Tracking {
+        first_contact_s: t.first_contact_s,
+        closest_distance: t.closest_distance,
+        closest_at_s: t.closest_at_s,
+        ..Tracking::default()
+    };
+    if pattern == Pattern::Lawnmower {
+        s.formation = FormationFigures::default();
+    }
 }

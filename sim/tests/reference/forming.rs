@@ -1,5 +1,4 @@
-//! Forming the polygon from random starts (issue: the paper's method as
-//! tested libraries, point 3): for N = 3..8, 20 seeds each, vehicles placed
+//! Forming the polygon from random starts: for N = 3..8, 20 seeds each, vehicles placed
 //! uniformly at random in a disc of radius 2·r_P with random headings.
 //! The formation must reach a regular N-gon in counter-clockwise order
 //! (RMS angle error < 0.02 rad, radius spread < 1 %) within 30 s of
