@@ -2,10 +2,12 @@
 //! run in parallel in the reference loop (or as fleets), resumed after an
 //! interruption, sliced into shards for a cluster and merged back
 //! ([`sweep`]); and every method compared on the same scenarios and seeds
-//! ([`compare`]).
+//! ([`compare`]); and the survey patterns against each other over seeds
+//! and terrains ([`survey`]).
 
 pub mod compare;
 mod seeded;
+pub mod survey;
 pub mod sweep;
 
 /// The mode a campaign's runs take: the in-process reference loop, or each

@@ -6,9 +6,29 @@ use std::time::Duration;
 /// `bench`'s options.
 #[derive(clap::Args, Debug)]
 pub(crate) struct BenchArgs {
-    /// A shorter run (under a minute).
+    /// What to measure: the fleet's speed (the default), or `survey`: the
+    /// isocline survey against the lawnmower over seeds and terrains
+    /// (docs/survey.md).
+    #[arg(value_enum)]
+    what: Option<What>,
+    /// A shorter run (speed: under a minute; survey: 3 seeds, no map-speed
+    /// measurement).
     #[arg(long)]
     quick: bool,
+    /// Survey: seeds a terrain.
+    #[arg(long, default_value_t = 20)]
+    seeds: usize,
+    /// Survey: the terrains, among hills, strait-of-georgia, bank
+    /// (default: all three).
+    #[arg(long, value_delimiter = ',')]
+    terrains: Vec<String>,
+    /// Survey: where the runs and the report go (default:
+    /// runs/bench-survey-<time>).
+    #[arg(long, value_name = "DIR")]
+    out: Option<std::path::PathBuf>,
+    /// Survey: runs at once.
+    #[arg(long, default_value_t = 2)]
+    jobs: usize,
     /// Compare the figures with their targets (docs/benchmarks.md);
     /// exit 1 if one is missed.
     #[arg(long)]
@@ -23,6 +43,13 @@ pub(crate) struct BenchArgs {
     /// The link tunnels to measure.
     #[arg(long, value_enum, default_value_t = Links::Isofl)]
     link: Links,
+}
+
+/// `bench WHAT`.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+enum What {
+    Speed,
+    Survey,
 }
 
 /// `bench --link`: one tunnel or both.
@@ -54,6 +81,9 @@ pub(crate) struct SkeletonArgs {
 
 /// Runs the benchmarks; 1 if `--check` found a target missed.
 pub(crate) fn run(a: &BenchArgs) -> i32 {
+    if a.what == Some(What::Survey) {
+        return survey(a);
+    }
     match &a.hosts {
         None => fleet_bench::run(a.quick, a.check),
         Some(spec) => {
@@ -63,6 +93,27 @@ pub(crate) fn run(a: &BenchArgs) -> i32 {
                 Links::Both => &[Link::Isofl, Link::Upstream],
             };
             fleet_bench::run_hosts(a.quick, a.check, spec, a.net, links)
+        }
+    }
+}
+
+/// `bench survey`: 0 once the report is written.
+fn survey(a: &BenchArgs) -> i32 {
+    use fleet_campaign::survey::{default_out, run, SurveyBench};
+    let root = fleet_launcher::hosts::project_root();
+    let b = SurveyBench {
+        seeds: if a.quick { 3 } else { a.seeds.max(1) },
+        terrains: a.terrains.clone(),
+        out: a.out.clone().unwrap_or_else(|| default_out(&root)),
+        root,
+        jobs: a.jobs.max(1),
+        skip_map_speed: a.quick,
+    };
+    match run(&b) {
+        Ok(_) => 0,
+        Err(e) => {
+            eprintln!("error: {e}");
+            1
         }
     }
 }
