@@ -22,6 +22,7 @@ use std::sync::Arc;
 pub const SCENE_EVERY: u64 = 10;
 
 /// Every channel of a fleet of `vehicles` vehicles on one context.
+#[derive(Debug)]
 pub struct Channels {
     pub terrain: Channel<Grid>,
     pub static_scene: Channel<SceneUpdate>,
@@ -73,6 +74,7 @@ impl Channels {
 }
 
 /// The static scene: the terrain grid and the true isocline.
+#[derive(Debug)]
 pub struct StaticScene {
     pub grid: Grid,
     pub scene: SceneUpdate,
@@ -98,6 +100,7 @@ impl StaticScene {
 
 /// Turns ticks into messages: keeps the centre's path and the vehicles'
 /// liveness (a vehicle that dies is a fault).
+#[derive(Debug)]
 pub struct Emitter {
     pub path: Vec<[f64; 2]>,
     alive: Vec<Option<bool>>,

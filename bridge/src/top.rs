@@ -58,6 +58,7 @@ pub struct Snapshot {
 }
 
 /// The monitor's state between snapshots.
+#[derive(Debug)]
 pub struct Monitor {
     fleet: Fleet,
     node: Option<FleetNode>,

@@ -113,6 +113,7 @@ impl fmt::Display for Reason<'_, '_> {
 }
 
 /// The gate of one process: who sent what, and what was refused.
+#[derive(Debug)]
 pub struct Gate {
     bounds: Bounds,
     senders: Senders,

@@ -187,6 +187,7 @@ pub fn crc32(bytes: &[u8]) -> u32 {
 }
 
 /// Appends records to a recording, buffered; [`Writer::flush`] once per tick.
+#[derive(Debug)]
 pub struct Writer {
     out: BufWriter<File>,
     buf: Vec<u8>,
@@ -234,6 +235,7 @@ impl Writer {
 }
 
 /// Reads a recording record by record (memory: one record).
+#[derive(Debug)]
 pub struct Reader {
     input: BufReader<File>,
     path: PathBuf,

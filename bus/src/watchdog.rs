@@ -19,6 +19,7 @@ pub const HEARTBEAT_PERIOD: Duration = Duration::from_millis(100);
 pub const MIN_HANG_TIMEOUT: Duration = Duration::from_millis(500);
 
 /// A process's heartbeat sender.
+#[derive(Debug)]
 pub struct Pulse {
     port: Pub<Heartbeat>,
     last: Option<Instant>,

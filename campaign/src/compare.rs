@@ -101,6 +101,7 @@ pub fn default_scenarios() -> Vec<String> {
 }
 
 /// One finished run.
+#[derive(Debug)]
 pub struct Row {
     pub scenario: String,
     pub method: Method,

@@ -23,7 +23,7 @@ struct Job {
 }
 
 /// Runs the seeded comparison into `out` (which exists and is empty).
-pub fn run_seeded(
+pub(crate) fn run_seeded(
     _a: &CompareArgs,
     methods: &[Method],
     scenarios: &[Scenario],

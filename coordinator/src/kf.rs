@@ -260,6 +260,7 @@ pub struct KfGains {
 }
 
 /// The level-curve tracking law on the filter's estimate.
+#[derive(Debug)]
 pub struct KfTracker;
 
 impl KfTracker {

@@ -93,6 +93,7 @@ pub struct LinkStats {
 }
 
 /// The links between the vehicles and the coordinator of one run.
+#[derive(Debug)]
 pub struct Links {
     pub link: Link,
     dt: f64,

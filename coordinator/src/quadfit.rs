@@ -476,6 +476,7 @@ impl QuadFit {
 
 /// The bias-corrected field `f̂ = f̃ - ½ Σ α_i (q_i - p)ᵀ H (q_i - p)` on a
 /// polygon (see the module doc), as a [`LevelField`] for the tracer.
+#[derive(Debug)]
 pub struct CorrectedField<'a> {
     pub interp: &'a Wachspress,
     /// Modified vertex values `g_i = f_i - ½ (q_i - c)ᵀ H (q_i - c)`.

@@ -9,6 +9,7 @@ use fleet_common::geom::{cross, unit, wrap_angle, Vec2};
 use fleet_common::scenario::{ControlForm, Strategy, TrackingConfig};
 
 /// What the strategies see.
+#[derive(Debug)]
 pub struct TrackInput<'a> {
     /// Formation centroid q̄.
     pub centroid: Vec2,
@@ -67,6 +68,7 @@ pub struct StrategyState {
 /// orientation). The
 /// gradient at Q itself is not used because near an edge it is the edge
 /// blend's (eq 49), which only has a component along the edge.
+#[derive(Debug)]
 pub struct CurveFrame {
     pub q: Vec2,
     pub segment: usize,

@@ -42,6 +42,7 @@ fn bridge_exe() -> Result<std::path::PathBuf, String> {
 }
 
 /// A running bridge process.
+#[derive(Debug)]
 pub struct Bridge {
     child: Child,
     /// Where it listens (the port the system gave for port 0).

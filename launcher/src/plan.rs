@@ -18,6 +18,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 /// Everything checked before a single process starts.
+#[derive(Debug)]
 pub struct Plan {
     pub sc: Scenario,
     pub terrain: Terrain,

@@ -3,7 +3,7 @@
 use std::io::Write;
 use std::time::Instant;
 
-pub struct Progress {
+pub(crate) struct Progress {
     show: bool,
     total: u64,
     dt: f64,
@@ -12,7 +12,7 @@ pub struct Progress {
 }
 
 impl Progress {
-    pub fn new(show: bool, total: u64, dt: f64) -> Self {
+    pub(crate) fn new(show: bool, total: u64, dt: f64) -> Self {
         Progress {
             show,
             total,
@@ -23,7 +23,13 @@ impl Progress {
     }
 
     /// Redraws at most 10 times a second.
-    pub fn update(&mut self, tick: u64, phase: &str, vehicles: usize, distance: Option<f64>) {
+    pub(crate) fn update(
+        &mut self,
+        tick: u64,
+        phase: &str,
+        vehicles: usize,
+        distance: Option<f64>,
+    ) {
         if !self.show
             || self
                 .last_draw
@@ -55,7 +61,7 @@ impl Progress {
         let _ = err.flush();
     }
 
-    pub fn finish(&mut self) {
+    pub(crate) fn finish(&mut self) {
         if self.show && self.last_draw.is_some() {
             let _ = writeln!(std::io::stderr());
         }

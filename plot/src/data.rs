@@ -63,7 +63,7 @@ pub(super) struct Run {
 }
 
 impl Run {
-    pub fn load(dir: &Path) -> Result<Run, PlotError> {
+    pub(crate) fn load(dir: &Path) -> Result<Run, PlotError> {
         let rd = RunDir::new(dir);
         let formation = read_formation(&rd)?;
         let ticks = formation.len().max(1);
@@ -87,13 +87,13 @@ impl Run {
     }
 
     /// Number of vehicles with a path.
-    pub fn vehicle_count(&self) -> usize {
+    pub(crate) fn vehicle_count(&self) -> usize {
         self.vehicles.len()
     }
 
     /// The formation radius: from `summary.json`, else the median over the
     /// snapshots of the mean vertex distance to the vertices' centroid.
-    pub fn radius(&self) -> Option<f64> {
+    pub(crate) fn radius(&self) -> Option<f64> {
         if let Some(r) = self.summary.formation_radius.filter(|r| *r > 0.0) {
             return Some(r);
         }
@@ -113,7 +113,7 @@ impl Run {
 
     /// First contact (s): from `summary.json`, else the first tick keeping
     /// (phase 2) within 5 % of the radius of the isocline.
-    pub fn first_contact(&self) -> Option<f64> {
+    pub(crate) fn first_contact(&self) -> Option<f64> {
         if self.summary.present {
             return self.summary.first_contact_s;
         }
@@ -125,7 +125,7 @@ impl Run {
     }
 
     /// RMS distance of the centre to the isocline after first contact.
-    pub fn rms_distance(&self) -> Option<f64> {
+    pub(crate) fn rms_distance(&self) -> Option<f64> {
         if self.summary.present {
             self.summary.first_contact_s?;
             return self.summary.rms_distance;
@@ -141,7 +141,7 @@ impl Run {
     }
 
     /// The centre's position at time `t` (nearest recorded tick).
-    pub fn centre_at(&self, t: f64) -> Option<P> {
+    pub(crate) fn centre_at(&self, t: f64) -> Option<P> {
         let i = self.formation.partition_point(|f| f.t < t);
         let i = i.min(self.formation.len().checked_sub(1)?);
         Some(self.formation[i].c)

@@ -171,7 +171,12 @@ impl Scene {
         }
     }
 
-    pub fn new(run: &Run, terrain: &Terrain, truth: &TrueIsocline, faults: &[FaultMark]) -> Self {
+    pub(crate) fn new(
+        run: &Run,
+        terrain: &Terrain,
+        truth: &TrueIsocline,
+        faults: &[FaultMark],
+    ) -> Self {
         let faults: Vec<(P, String)> = faults
             .iter()
             .filter_map(|f| {

@@ -140,7 +140,7 @@ pub(super) struct Png<'a> {
 }
 
 impl<'a> Png<'a> {
-    pub fn new(
+    pub(crate) fn new(
         path: &'a Path,
         size: (u32, u32),
         font: &'static [u8],

@@ -36,6 +36,7 @@ pub struct RefKill {
 }
 
 /// The whole fleet in one process.
+#[derive(Debug)]
 pub struct RefSim {
     pub world: World,
     pub vehicles: Vec<Onboard>,
@@ -213,7 +214,7 @@ pub fn formation_row(sc: &Scenario, status: &Status, rows: &[VehicleRow]) -> For
 }
 
 /// What the reference loop leaves on disk.
-#[derive(Clone, Copy)]
+#[derive(Debug, Clone, Copy)]
 pub enum Record<'a> {
     /// The run directory's per-tick CSVs and `metrics.json`; the function
     /// is asked every 64 ticks whether the run was interrupted (SIGINT or

@@ -6,6 +6,7 @@ use crate::terrain::Terrain;
 use fleet_common::geom::Vec2;
 
 /// The true isocline of a terrain at a level.
+#[derive(Debug)]
 pub struct TrueIsocline {
     pub index: DistanceIndex,
     pub level: f64,

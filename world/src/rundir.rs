@@ -92,6 +92,7 @@ pub struct RunInfo {
 /// Writes the world's files of the run directory and measures the run as
 /// it goes; or, made by [`RunRecorder::metrics_only`], only measures it
 /// (no file, no row formatted: what a campaign keeping summaries needs).
+#[derive(Debug)]
 pub struct RunRecorder {
     /// `None`: metrics only.
     files: Option<(RunDir, CsvWriters)>,

@@ -8,6 +8,7 @@ use iceoryx2::prelude::*;
 use std::fmt::Debug;
 
 /// A process's node in the fleet.
+#[derive(Debug)]
 pub struct FleetNode {
     pub(super) node: Node<ipc::Service>,
     pub(super) name: String,
@@ -198,6 +199,7 @@ impl FleetNode {
 }
 
 /// Services kept open by [`FleetNode::hold_service`].
+#[derive(Debug)]
 pub struct HeldService {
     _parts: Vec<Box<dyn std::any::Any>>,
 }

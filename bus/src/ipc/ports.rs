@@ -24,6 +24,7 @@ pub struct WireHeader {
 }
 
 /// Publisher + notifier of one service.
+#[derive(Debug)]
 pub struct Pub<T: Debug + ZeroCopySend + Copy + 'static> {
     pub(super) publisher: Publisher<ipc::Service, T, WireHeader>,
     pub(super) notifier: Notifier<ipc::Service>,
@@ -101,6 +102,7 @@ fn poll_readable(listener: &Listener<ipc::Service>, timeout: Duration) -> std::i
 pub const RELAY_GRACE: Duration = Duration::from_millis(2);
 
 /// Subscriber + listener of one service.
+#[derive(Debug)]
 pub struct Sub<T: Debug + ZeroCopySend + Copy + 'static> {
     pub(super) subscriber: Subscriber<ipc::Service, T, WireHeader>,
     pub(super) listener: Option<Listener<ipc::Service>>,

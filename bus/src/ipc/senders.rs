@@ -16,6 +16,7 @@ use std::time::Duration;
 /// that lives on another host is accepted only from a live link-tunnel
 /// node of this domain (recognised by its process's executable), and a
 /// local name never is.
+#[derive(Debug)]
 pub struct Senders {
     fleet: Fleet,
     /// Live nodes of link tunnels in this domain.

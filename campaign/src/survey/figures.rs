@@ -142,12 +142,12 @@ fn js(s: &Stats) -> serde_json::Value {
 }
 
 impl Results {
-    pub fn push(&mut self, terrain: &'static str, seeds: Vec<SeedResult>) {
+    pub(super) fn push(&mut self, terrain: &'static str, seeds: Vec<SeedResult>) {
         self.terrains.push((terrain, seeds));
     }
 
     /// Prints the last terrain's figures as JSON lines.
-    pub fn print_terrain(&self, name: &str) {
+    pub(super) fn print_terrain(&self, name: &str) {
         let Some((_, seeds)) = self.terrains.iter().find(|(n, _)| *n == name) else {
             return;
         };
@@ -176,7 +176,7 @@ impl Results {
     }
 
     /// Writes `report.md` and the figures into `out`; the report's path.
-    pub fn write(&self, out: &Path, seeds: usize) -> Result<PathBuf, String> {
+    pub(super) fn write(&self, out: &Path, seeds: usize) -> Result<PathBuf, String> {
         let figs: Vec<(&str, Figures)> = self
             .terrains
             .iter()

@@ -63,7 +63,7 @@ pub(crate) struct Isocline {
 
 impl Isocline {
     /// The path to chart the first `k` levels, when they all pass.
-    pub fn path_to(&self, k: usize) -> Option<f64> {
+    pub(crate) fn path_to(&self, k: usize) -> Option<f64> {
         (k >= 1 && self.pass.len() >= k && self.pass[..k].iter().all(|&p| p))
             .then(|| self.checkpoints.get(k - 1).copied())
             .flatten()
@@ -95,7 +95,7 @@ pub(crate) struct Runner {
 }
 
 impl Runner {
-    pub fn new(out: &Path) -> Result<Runner, String> {
+    pub(super) fn new(out: &Path) -> Result<Runner, String> {
         let exe = std::env::current_exe().map_err(|e| format!("the fleet binary: {e}"))?;
         let runs = out.join("runs");
         std::fs::create_dir_all(&runs).map_err(|e| format!("{}: {e}", runs.display()))?;
@@ -143,7 +143,7 @@ impl Runner {
 
     /// The scenario's start centre; a scenario without one starts where
     /// the launcher's `--start auto` puts it (read back from a short run).
-    pub fn base_start(&self, t: &Terrain) -> Result<[f64; 2], String> {
+    pub(super) fn base_start(&self, t: &Terrain) -> Result<[f64; 2], String> {
         let text = std::fs::read_to_string(&t.scenario)
             .map_err(|e| format!("{}: {e}", t.scenario.display()))?;
         if let Some(c) = start_of(&text) {
@@ -164,7 +164,12 @@ impl Runner {
         start_of(&text).ok_or_else(|| format!("{}: no start centre", dir.display()))
     }
 
-    pub fn isocline(&self, t: &Terrain, seed: u64, start: [f64; 2]) -> Result<Isocline, String> {
+    pub(super) fn isocline(
+        &self,
+        t: &Terrain,
+        seed: u64,
+        start: [f64; 2],
+    ) -> Result<Isocline, String> {
         let dir = self
             .runs
             .join(t.name)
@@ -234,7 +239,7 @@ impl Runner {
     /// orientation descends until a spacing charts every level; the second
     /// starts two steps coarser than where the first charted its first
     /// level (and climbs while it passes).
-    pub fn cheapest_lawnmowers(
+    pub(super) fn cheapest_lawnmowers(
         &self,
         t: &Terrain,
         seed: u64,
@@ -282,7 +287,7 @@ impl Runner {
     }
 
     /// The lawnmower whose lanes spend the isocline survey's path.
-    pub fn matched(
+    pub(super) fn matched(
         &self,
         t: &Terrain,
         seed: u64,

@@ -392,6 +392,7 @@ fn hms(s: f64) -> String {
 }
 
 /// One case as its directory holds it.
+#[derive(Debug)]
 pub enum CaseResult {
     /// The parsed `summary.json`.
     Done(serde_json::Value),

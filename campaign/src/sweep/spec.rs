@@ -107,6 +107,7 @@ pub struct Case {
 }
 
 /// A resolved sweep.
+#[derive(Debug)]
 pub struct Sweep {
     pub name: String,
     /// The base scenario with the fixed overrides (`set`) applied.
@@ -630,7 +631,7 @@ mod tests {
     }
 
     fn rejects(text: &str, needle: &str) {
-        let e = sweep(text).err().expect("an error").0;
+        let e = sweep(text).expect_err("an error").0;
         assert!(e.contains(needle), "{e:?} lacks {needle:?}");
     }
 

@@ -218,6 +218,16 @@ pub struct CsvWriters {
     pub(super) line: Vec<u8>,
 }
 
+impl std::fmt::Debug for CsvWriters {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CsvWriters")
+            .field("dir", &self.dir)
+            .field("ticks", &self.ticks)
+            .field("lat_lon", &self.lat_lon.is_some())
+            .finish_non_exhaustive()
+    }
+}
+
 impl CsvWriters {
     /// Ticks between flushes of the per-tick files.
     pub const FLUSH_TICKS: u64 = 256;

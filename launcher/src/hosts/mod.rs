@@ -51,6 +51,7 @@ pub struct Placement {
 }
 
 /// Everything a fleet across hosts sets up, torn down on drop.
+#[derive(Debug)]
 pub struct HostRun {
     pub layout: Layout,
     pub net: Net,

@@ -11,6 +11,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 /// One host's link tunnel.
+#[derive(Debug)]
 pub(super) struct Tunnel {
     pub(super) kind: TunnelKind,
     pub(super) child: Option<Child>,

@@ -123,7 +123,7 @@ fn parse(text: &str) -> Option<(String, f64, PlacementProbe)> {
 
 /// A measurement of a fleet of `vehicles` on `cpus` made in this boot
 /// at most `max_age_s` ago, with `reused_after_s` set to its age.
-pub fn load(vehicles: usize, cpus: &[usize], max_age_s: f64) -> Option<PlacementProbe> {
+pub(super) fn load(vehicles: usize, cpus: &[usize], max_age_s: f64) -> Option<PlacementProbe> {
     if max_age_s <= 0.0 {
         return None;
     }
@@ -139,7 +139,7 @@ pub fn load(vehicles: usize, cpus: &[usize], max_age_s: f64) -> Option<Placement
 
 /// Keeps `probe`, just measured for a fleet of `vehicles` on `cpus`, for
 /// the runs that follow. Failing to keep it only costs them a probe.
-pub fn store(vehicles: usize, cpus: &[usize], probe: &PlacementProbe) {
+pub(super) fn store(vehicles: usize, cpus: &[usize], probe: &PlacementProbe) {
     let (Some(dir), Some(boot), Some(at_s)) = (dir(), boot_id(), now_s()) else {
         return;
     };

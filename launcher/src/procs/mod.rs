@@ -25,6 +25,7 @@ pub fn bin_dir() -> PathBuf {
 }
 
 /// One child process and what we expect of it.
+#[derive(Debug)]
 pub struct Proc {
     pub target: Target,
     pub child: Child,
@@ -56,6 +57,7 @@ pub enum SpawnError {
 }
 
 /// How a fleet process is started.
+#[derive(Debug)]
 pub struct Spawner {
     pub bin_dir: PathBuf,
     pub fleet: String,
