@@ -9,9 +9,10 @@
 //! reference`, which writes byte for byte what the lockstep fleet writes, a
 //! test checks that; `--mode lockstep` runs the processes).
 
+pub use crate::method::{with_method, Method, ADAPTIVE_DEFAULT};
 use clap::Args;
 use fleet_common::rundir::{RunDir, Summary};
-use fleet_common::scenario::{Scenario, Strategy};
+use fleet_common::scenario::Scenario;
 use fleet_launcher::options::{RunArgs, UsageError};
 use fleet_launcher::resolve::{parse_adaptive_radius, resolve_scenario};
 use fleet_launcher::{execute, plan, Outcome};
@@ -51,38 +52,6 @@ pub struct CompareArgs {
     pub seeds: Option<u64>,
 }
 
-/// One row of the comparison.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Method {
-    Paper(Strategy),
-    BiasCorrected,
-    Adaptive,
-    GradientKf,
-}
-
-impl Method {
-    pub const ALL: [Method; 6] = [
-        Method::Paper(Strategy::NormalTangent),
-        Method::Paper(Strategy::Sigmoid),
-        Method::Paper(Strategy::Lookahead),
-        Method::BiasCorrected,
-        Method::Adaptive,
-        Method::GradientKf,
-    ];
-
-    pub fn label(self) -> &'static str {
-        match self {
-            Method::Paper(s) => s.as_str(),
-            Method::BiasCorrected => "bias-corrected",
-            Method::Adaptive => "adaptive-radius",
-            Method::GradientKf => "gradient-kf",
-        }
-    }
-}
-
-/// Default bounds of the adaptive method, × r_P.
-pub const ADAPTIVE_DEFAULT: [f64; 2] = [0.4, 1.5];
-
 /// The default scenarios: two paper runs and every real-terrain file.
 pub fn default_scenarios() -> Vec<String> {
     let mut v = vec!["paper-fig5a".to_string(), "paper-fig5b".to_string()];
@@ -108,28 +77,6 @@ pub struct Row {
     pub dir: PathBuf,
     pub summary: Option<Summary>,
     pub error: Option<String>,
-}
-
-/// `base` run with method `m` (`bounds`: the adaptive method's, if given).
-pub fn with_method(base: &Scenario, m: Method, bounds: Option<[f64; 2]>) -> Scenario {
-    let mut sc = base.clone();
-    sc.tracking.bias_correction = false;
-    sc.formation.adaptive_radius = None;
-    match m {
-        Method::Paper(s) => sc.tracking.strategy = s,
-        Method::BiasCorrected => {
-            sc.tracking.strategy = Strategy::NormalTangent;
-            sc.tracking.bias_correction = true;
-        }
-        Method::Adaptive => {
-            sc.tracking.strategy = Strategy::NormalTangent;
-            let r = sc.formation.radius;
-            sc.formation.adaptive_radius =
-                Some(bounds.unwrap_or([ADAPTIVE_DEFAULT[0] * r, ADAPTIVE_DEFAULT[1] * r]));
-        }
-        Method::GradientKf => sc.tracking.strategy = Strategy::GradientKf,
-    }
-    sc
 }
 
 /// Runs the comparison; prints the table and writes comparison.md/.svg.
@@ -179,7 +126,7 @@ pub fn run(a: &CompareArgs) -> Result<PathBuf, UsageError> {
     std::fs::create_dir_all(&out)
         .map_err(|e| UsageError(format!("--out {}: {e}", out.display())))?;
     if let Some(n) = a.seeds {
-        return crate::seeded::run_seeded(a, &methods, &resolved, bounds, &out, n).map(|_| out);
+        return crate::seeded::run_seeded(&methods, &resolved, bounds, &out, n).map(|_| out);
     }
     let mut rows = Vec::new();
     for base in &resolved {

@@ -6,6 +6,7 @@
 //! and terrains ([`survey`]).
 
 pub mod compare;
+mod method;
 mod seeded;
 pub mod survey;
 pub mod sweep;

@@ -3,7 +3,7 @@
 //! table gives each method's mean and 95 % interval, and says per scenario
 //! whether the best method's lead is larger than the intervals.
 
-use crate::compare::{with_method, CompareArgs, Method};
+use crate::method::{with_method, Method};
 use crate::sweep::{run_one, Keep};
 use fleet_common::rundir::{RunDir, Summary};
 use fleet_common::scenario::Scenario;
@@ -24,7 +24,6 @@ struct Job {
 
 /// Runs the seeded comparison into `out` (which exists and is empty).
 pub(crate) fn run_seeded(
-    _a: &CompareArgs,
     methods: &[Method],
     scenarios: &[Scenario],
     bounds: Option<[f64; 2]>,

@@ -6,6 +6,7 @@
 //! plots); placement on the CPUs, runs across hosts, the live bridge and
 //! the report.
 
+mod child;
 pub mod error;
 pub mod execute;
 pub mod fault;

@@ -119,7 +119,7 @@ pub struct RunArgs {
     /// Declare a process hung when it has neither sent a heartbeat nor
     /// died for this long (wall-clock seconds, at least 0.5); it is then
     /// killed and the fleet goes on as for a kill.
-    #[arg(long, value_name = "S", default_value_t = crate::supervisor::policy::DEFAULT_HANG_TIMEOUT_S)]
+    #[arg(long, value_name = "S", default_value_t = DEFAULT_HANG_TIMEOUT_S)]
     pub hang_timeout: f64,
     /// What happens to a vehicle or the coordinator that dies or hangs
     /// unasked: `never` (the fleet goes on without it; an exit with an
@@ -218,6 +218,9 @@ fn parse_strategy(s: &str) -> Result<Strategy, String> {
     Strategy::parse(s)
         .ok_or_else(|| "expected normal-tangent, sigmoid, lookahead or gradient-kf".to_string())
 }
+
+/// The default `--hang-timeout`, s.
+pub const DEFAULT_HANG_TIMEOUT_S: f64 = 2.0;
 
 /// What a user got wrong, in one line.
 #[derive(Debug, Clone, PartialEq)]

@@ -147,7 +147,7 @@ fn faults(a: &RunArgs, sc: &Scenario) -> Result<Vec<Fault>, UsageError> {
 fn supervision(a: &RunArgs) -> Result<(Duration, RestartPolicy), UsageError> {
     // Zero (a struct literal's default) means the default.
     let hang_s = match a.hang_timeout {
-        0.0 => crate::supervisor::policy::DEFAULT_HANG_TIMEOUT_S,
+        0.0 => crate::options::DEFAULT_HANG_TIMEOUT_S,
         t => t,
     };
     let min_hang = fleet_bus::watchdog::MIN_HANG_TIMEOUT.as_secs_f64();

@@ -35,7 +35,7 @@ pub fn project_root() -> PathBuf {
     if let Ok(p) = std::env::var("ISOFL_ROOT") {
         return PathBuf::from(p);
     }
-    let bin = super::procs::bin_dir();
+    let bin = crate::child::bin_dir();
     bin.parent()
         .and_then(Path::parent)
         .map(Path::to_path_buf)

@@ -170,7 +170,7 @@ impl Tunnel {
             return;
         };
         self.cpu_s += process_cpu_s(c.id());
-        crate::procs::stop_child(&mut c, Duration::from_secs(3));
+        crate::child::stop_child(&mut c, Duration::from_secs(3));
     }
 }
 

@@ -2,27 +2,15 @@
 
 mod tail;
 
+pub use crate::child::{bin_dir, stop_child, terminate, wait_child};
 use crate::fault::Target;
 use fleet_bus::ipc::Fleet;
 use fleet_bus::process;
 use std::fs::File;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 pub use tail::{failure_note, tee, LogTail, Tail};
-
-/// The binaries of the fleet: next to the launcher's own executable, or
-/// in `$FLEET_BIN_DIR` (a folder of other builds, or of wrappers that run
-/// a process under a debugger or a profiler).
-pub fn bin_dir() -> PathBuf {
-    if let Some(d) = std::env::var_os("FLEET_BIN_DIR").filter(|d| !d.is_empty()) {
-        return PathBuf::from(d);
-    }
-    std::env::current_exe()
-        .ok()
-        .and_then(|p| p.parent().map(Path::to_path_buf))
-        .unwrap_or_else(|| PathBuf::from("."))
-}
 
 /// One child process and what we expect of it.
 #[derive(Debug)]
@@ -173,14 +161,6 @@ impl Spawner {
     }
 }
 
-/// Sends SIGTERM (a polite stop: the process cleans up its resources).
-pub fn terminate(child: &Child) {
-    // SAFETY: kill(2) on a pid we own; no memory is touched.
-    unsafe {
-        libc::kill(child.id() as i32, libc::SIGTERM);
-    }
-}
-
 /// SIGKILL and reap (the node's file lock is released when this returns).
 pub fn kill_now(p: &mut Proc) {
     let _ = p.child.kill();
@@ -208,30 +188,6 @@ pub fn reap(procs: &mut [Proc]) {
         if let Ok(Some(st)) = p.child.try_wait() {
             p.exit = Some(st);
         }
-    }
-}
-
-/// Waits up to `grace` for `child` to end by itself (reaped if it did);
-/// whether it did.
-pub fn wait_child(child: &mut Child, grace: Duration) -> bool {
-    let end = Instant::now() + grace;
-    loop {
-        if let Ok(Some(_)) = child.try_wait() {
-            return true;
-        }
-        if Instant::now() >= end {
-            return false;
-        }
-        std::thread::sleep(Duration::from_millis(5)); // sync-ok: polling a child's exit, bounded by `grace`
-    }
-}
-
-/// SIGTERM, up to `grace` to exit, then SIGKILL; reaped either way.
-pub fn stop_child(child: &mut Child, grace: Duration) {
-    terminate(child);
-    if !wait_child(child, grace) {
-        let _ = child.kill();
-        let _ = child.wait();
     }
 }
 

@@ -5,9 +5,6 @@ use crate::options::UsageError;
 use std::collections::{HashMap, VecDeque};
 use std::time::{Duration, Instant};
 
-/// The default `--hang-timeout`.
-pub const DEFAULT_HANG_TIMEOUT_S: f64 = 2.0;
-
 /// `--restart-policy`: what happens to a vehicle or the coordinator that
 /// dies or hangs without having been told to.
 #[derive(Debug, Clone, Copy, PartialEq)]

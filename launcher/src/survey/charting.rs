@@ -137,6 +137,12 @@ fn keep(out: &mut Vec<Vec<[f64; 2]>>, piece: Vec<[f64; 2]>) {
 
 /// The true isoline's polylines that `pick` takes, closed ones repeating
 /// their first point.
+/// The true isoline of `level`, closed polylines repeating their first
+/// point.
+pub(crate) fn true_lines(terrain: &Terrain, level: f64) -> Vec<Vec<[f64; 2]>> {
+    lines_of(&TrueIsocline::extract(terrain, level), |_| true)
+}
+
 pub(crate) fn lines_of(
     truth: &TrueIsocline,
     pick: impl Fn(&Polyline) -> bool,

@@ -85,7 +85,7 @@ impl Products<'_> {
         let true_lines = self
             .lines
             .iter()
-            .flat_map(|(level, _)| products::true_lines(self.terrain, *level))
+            .flat_map(|(level, _)| super::charting::true_lines(self.terrain, *level))
             .map(|l| l.iter().map(|p| to_map(p[0], p[1])).collect())
             .collect();
         SurveyFigure {

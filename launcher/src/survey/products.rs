@@ -9,7 +9,6 @@ use fleet_common::scenario::{Pattern, Scenario, TerrainKind};
 use fleet_survey::grid::{Grid, GridSpec};
 use fleet_survey::map::{self, MapOptions, Method, Reading};
 use fleet_survey::metrics::{self, MapErrors};
-use fleet_world::metrics::TrueIsocline;
 use fleet_world::terrain::{Crs, GridGeoref, TangentPlane};
 use fleet_world::Terrain;
 
@@ -231,12 +230,6 @@ pub(crate) fn figures(e: &MapErrors) -> MapFigures {
 /// and `terrain.offset` (as `auv-hills` makes its seamount's depths).
 pub(crate) fn is_depth(sc: &Scenario) -> bool {
     sc.terrain.kind == TerrainKind::Grid || sc.terrain.scale != 1.0 || sc.terrain.offset != 0.0
-}
-
-/// The true isoline of `level`, closed polylines repeating their first
-/// point.
-pub(crate) fn true_lines(terrain: &Terrain, level: f64) -> Vec<Vec<[f64; 2]>> {
-    super::charting::lines_of(&TrueIsocline::extract(terrain, level), |_| true)
 }
 
 /// Fine cells per side of a block of [`chart_map`]'s first, coarse pass.
