@@ -53,10 +53,6 @@ pub enum BenchError {
     Peer(&'static str),
     #[error("the live bridge: {0}")]
     Bridge(String),
-    #[error("tick {0}: the skeleton peers stopped answering")]
-    Stalled(u64),
-    #[error("unknown role {0}")]
-    UnknownRole(String),
     #[error(transparent)]
     Floor(#[from] fleet_launcher::placement::floor::FloorError),
 }
