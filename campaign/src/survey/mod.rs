@@ -17,8 +17,11 @@
 //!
 //! Every run is a `survey` of the fleet binary in reference mode, two at a
 //! time; a run keeps only its `summary.json`, `survey.csv` and
-//! `scenario.toml`. Figures are printed as they come and written to
-//! `OUT/report.md` with SVG figures beside it (docs/survey.md).
+//! `scenario.toml` (and its arguments: started again with the same
+//! `--out`, the benchmark reads the runs it finished instead of running
+//! them again). Figures are printed as they come and written to
+//! `OUT/report.md` with SVG figures beside it after each terrain
+//! (docs/survey.md).
 
 mod bank;
 mod figures;

@@ -8,6 +8,9 @@ use std::f64::consts::FRAC_PI_2;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
+/// A finished run's arguments, beside its summary.
+const ARGS_FILE: &str = "bench-args.txt";
+
 /// The start is moved by up to this many metres from the scenario's, by
 /// seed.
 const START_JITTER_M: f64 = 200.0;
@@ -102,8 +105,17 @@ impl Runner {
         Ok(Runner { exe, runs })
     }
 
-    /// One `survey` run into `dir`; its summary's survey.
+    /// One `survey` run into `dir`; its summary's survey. A run already
+    /// there with the same arguments (an interrupted benchmark started
+    /// again with the same `--out`) is read, not run again.
     fn survey(&self, dir: &Path, args: &[String]) -> Result<SurveySummary, String> {
+        let stamp = dir.join(ARGS_FILE);
+        let wanted = args.join("\n");
+        if std::fs::read_to_string(&stamp).is_ok_and(|a| a == wanted) {
+            if let Ok(Some(s)) = RunDir::new(dir).read_summary().map(|s| s.survey) {
+                return Ok(s);
+            }
+        }
         let _ = std::fs::remove_dir_all(dir);
         let out = Command::new(&self.exe)
             .arg("survey")
@@ -117,6 +129,9 @@ impl Runner {
             .map_err(|e| format!("cannot start {}: {e}", self.exe.display()))?;
         let summary = RunDir::new(dir).read_summary();
         prune(dir);
+        if summary.is_ok() {
+            let _ = std::fs::write(&stamp, &wanted);
+        }
         let s = summary.map_err(|e| {
             let err = String::from_utf8_lossy(&out.stderr);
             let last = err
@@ -305,10 +320,11 @@ impl Runner {
 /// Keeps a run's summary, checkpoints and scenario; the rest (millions of
 /// rows of tracks, maps) goes.
 fn prune(dir: &Path) {
-    const KEEP: [&str; 3] = [
+    const KEEP: [&str; 4] = [
         fleet_common::rundir::SUMMARY,
         fleet_common::rundir::SCENARIO,
         "survey.csv",
+        ARGS_FILE,
     ];
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
