@@ -116,6 +116,9 @@ impl Runner {
                 return Ok(s);
             }
         }
+        if fleet_bus::ipc::termination_requested() {
+            return Err("interrupted".into());
+        }
         let _ = std::fs::remove_dir_all(dir);
         let out = Command::new(&self.exe)
             .arg("survey")
@@ -127,7 +130,18 @@ impl Runner {
             .stderr(Stdio::piped())
             .output()
             .map_err(|e| format!("cannot start {}: {e}", self.exe.display()))?;
-        let summary = RunDir::new(dir).read_summary();
+        // A run stopped by a signal or failed measured nothing: an error,
+        // not a figure (and not kept for a resumed benchmark).
+        let summary = RunDir::new(dir)
+            .read_summary()
+            .map_err(|e| e.to_string())
+            .and_then(|s| match s.status.as_str() {
+                "completed" | "degraded" | "no-contact" | "holding" => Ok(s),
+                other => Err(format!(
+                    "the run ended {other}: {}",
+                    s.reason.clone().unwrap_or_default()
+                )),
+            });
         prune(dir);
         if summary.is_ok() {
             let _ = std::fs::write(&stamp, &wanted);
