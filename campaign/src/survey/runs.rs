@@ -264,10 +264,11 @@ impl Runner {
 
     /// The cheapest lawnmower that charts the first 1, 2, 3 … levels, over
     /// a ladder of lane spacings from coarse to fine at lanes east-west
-    /// and north-south; and how many runs the search took. Each
-    /// orientation descends until a spacing charts every level; the second
-    /// starts two steps coarser than where the first charted its first
-    /// level (and climbs while it passes).
+    /// and north-south; and how many runs the search took. East-west
+    /// descends from the coarsest until a spacing charts every level.
+    /// North-south starts two steps coarser than where east-west first
+    /// charted its first level, climbs while that still charts the first
+    /// level, and descends from its start until a spacing charts them all.
     pub(super) fn cheapest_lawnmowers(
         &self,
         t: &Terrain,
@@ -275,44 +276,43 @@ impl Runner {
         start: [f64; 2],
         iso: &Isocline,
     ) -> Result<(Vec<Option<Lawnmower>>, usize), String> {
-        let [x0, y0, x1, y1] = iso.region;
-        let d0 = 0.25 * (x1 - x0).min(y1 - y0);
         let n = iso.levels.len();
-        let mut best: Vec<Option<Lawnmower>> = vec![None; n];
-        let mut runs = 0;
-        let mut first_pass: Option<usize> = None;
-        for (a, angle) in [0.0, FRAC_PI_2].into_iter().enumerate() {
-            let from = match (a, first_pass) {
-                (0, _) | (_, None) => 0,
-                (_, Some(j)) => j.saturating_sub(2),
-            };
-            for j in from..LADDER_STEPS {
-                let spacing = d0 / 2f64.powf(j as f64 / 2.0);
-                let extra = [
-                    "--lane-spacing".to_string(),
-                    format!("{spacing}"),
-                    "--set".into(),
-                    format!("survey.lane_angle={angle}"),
-                ];
-                let name = format!("lawnmower-{j}-{}", if a == 0 { "ew" } else { "ns" });
-                let lm = self.lawnmower(t, seed, start, iso, &name, &extra)?;
-                runs += 1;
-                for (k, slot) in best.iter_mut().enumerate() {
-                    if lm.charts_first(k + 1)
-                        && slot.as_ref().is_none_or(|b| lm.path_km < b.path_km)
-                    {
-                        *slot = Some(lm.clone());
-                    }
-                }
-                if a == 0 && first_pass.is_none() && lm.charts_first(1) {
-                    first_pass = Some(j);
-                }
-                if lm.charts_first(n) {
+        let mut ladder = Ladder {
+            runner: self,
+            t,
+            seed,
+            start,
+            iso,
+            best: vec![None; n],
+            runs: 0,
+        };
+        let mut first_pass = None;
+        for j in 0..LADDER_STEPS {
+            let lm = ladder.run(j, 0.0)?;
+            if first_pass.is_none() && lm.charts_first(1) {
+                first_pass = Some(j);
+            }
+            if lm.charts_first(n) {
+                break;
+            }
+        }
+        let from = first_pass.map_or(0, |j| j.saturating_sub(2));
+        let lm = ladder.run(from, FRAC_PI_2)?;
+        if lm.charts_first(1) {
+            for j in (0..from).rev() {
+                if !ladder.run(j, FRAC_PI_2)?.charts_first(1) {
                     break;
                 }
             }
         }
-        Ok((best, runs))
+        if !lm.charts_first(n) {
+            for j in from + 1..LADDER_STEPS {
+                if ladder.run(j, FRAC_PI_2)?.charts_first(n) {
+                    break;
+                }
+            }
+        }
+        Ok((ladder.best, ladder.runs))
     }
 
     /// The lawnmower whose lanes spend the isocline survey's path.
@@ -408,6 +408,44 @@ pub(crate) fn jittered(base: [f64; 2], seed: u64) -> [f64; 2] {
         std::f64::consts::TAU * next(),
     );
     [base[0] + r * a.cos(), base[1] + r * a.sin()]
+}
+
+/// One seed's lawnmower ladder: runs step `j` at an orientation and keeps
+/// the cheapest run that charts the first k levels, for every k.
+struct Ladder<'a> {
+    runner: &'a Runner,
+    t: &'a Terrain,
+    seed: u64,
+    start: [f64; 2],
+    iso: &'a Isocline,
+    best: Vec<Option<Lawnmower>>,
+    runs: usize,
+}
+
+impl Ladder<'_> {
+    /// Step `j` of the ladder: a quarter of the region's shorter side,
+    /// `j` steps of √2 finer.
+    fn run(&mut self, j: usize, angle: f64) -> Result<Lawnmower, String> {
+        let [x0, y0, x1, y1] = self.iso.region;
+        let spacing = 0.25 * (x1 - x0).min(y1 - y0) / 2f64.powf(j as f64 / 2.0);
+        let extra = [
+            "--lane-spacing".to_string(),
+            format!("{spacing}"),
+            "--set".into(),
+            format!("survey.lane_angle={angle}"),
+        ];
+        let name = format!("lawnmower-{j}-{}", if angle == 0.0 { "ew" } else { "ns" });
+        let lm = self
+            .runner
+            .lawnmower(self.t, self.seed, self.start, self.iso, &name, &extra)?;
+        self.runs += 1;
+        for (k, slot) in self.best.iter_mut().enumerate() {
+            if lm.charts_first(k + 1) && slot.as_ref().is_none_or(|b| lm.path_km < b.path_km) {
+                *slot = Some(lm.clone());
+            }
+        }
+        Ok(lm)
+    }
 }
 
 #[cfg(test)]
