@@ -54,6 +54,10 @@ pub struct SurveyBench {
     pub jobs: usize,
     /// Skip the map-speed measurement.
     pub skip_map_speed: bool,
+    /// The lawnmower ladder's first lane spacing (default: a quarter of
+    /// the region's shorter side; the search climbs from it while it
+    /// passes, so this only saves runs).
+    pub ladder_from: Option<f64>,
 }
 
 /// One terrain of the comparison.
@@ -86,7 +90,7 @@ pub fn run(b: &SurveyBench) -> Result<PathBuf, String> {
         map_speed::measure();
     }
     let terrains = terrains(b)?;
-    let runner = Runner::new(&b.out)?;
+    let runner = Runner::new(&b.out, b.ladder_from)?;
     let mut results = Results::default();
     let mut report = b.out.join("report.md");
     for t in &terrains {

@@ -95,14 +95,21 @@ impl Lawnmower {
 pub(crate) struct Runner {
     exe: PathBuf,
     runs: PathBuf,
+    /// The ladder's coarsest spacing (default: a quarter of the region's
+    /// shorter side).
+    ladder_from: Option<f64>,
 }
 
 impl Runner {
-    pub(super) fn new(out: &Path) -> Result<Runner, String> {
+    pub(super) fn new(out: &Path, ladder_from: Option<f64>) -> Result<Runner, String> {
         let exe = std::env::current_exe().map_err(|e| format!("the fleet binary: {e}"))?;
         let runs = out.join("runs");
         std::fs::create_dir_all(&runs).map_err(|e| format!("{}: {e}", runs.display()))?;
-        Ok(Runner { exe, runs })
+        Ok(Runner {
+            exe,
+            runs,
+            ladder_from,
+        })
     }
 
     /// One `survey` run into `dir`; its summary's survey. A run already
@@ -265,10 +272,10 @@ impl Runner {
     /// The cheapest lawnmower that charts the first 1, 2, 3 … levels, over
     /// a ladder of lane spacings from coarse to fine at lanes east-west
     /// and north-south; and how many runs the search took. East-west
-    /// descends from the coarsest until a spacing charts every level.
-    /// North-south starts two steps coarser than where east-west first
-    /// charted its first level, climbs while that still charts the first
-    /// level, and descends from its start until a spacing charts them all.
+    /// starts at the ladder's first step, north-south two steps coarser
+    /// than where east-west first charted its first level; each climbs
+    /// while its start still charts the first level, and descends from its
+    /// start until a spacing charts them all.
     pub(super) fn cheapest_lawnmowers(
         &self,
         t: &Terrain,
@@ -277,8 +284,10 @@ impl Runner {
         iso: &Isocline,
     ) -> Result<(Vec<Option<Lawnmower>>, usize), String> {
         let n = iso.levels.len();
+        let [x0, y0, x1, y1] = iso.region;
         let mut ladder = Ladder {
             runner: self,
+            first: self.ladder_from.unwrap_or(0.25 * (x1 - x0).min(y1 - y0)),
             t,
             seed,
             start,
@@ -286,32 +295,9 @@ impl Runner {
             best: vec![None; n],
             runs: 0,
         };
-        let mut first_pass = None;
-        for j in 0..LADDER_STEPS {
-            let lm = ladder.run(j, 0.0)?;
-            if first_pass.is_none() && lm.charts_first(1) {
-                first_pass = Some(j);
-            }
-            if lm.charts_first(n) {
-                break;
-            }
-        }
-        let from = first_pass.map_or(0, |j| j.saturating_sub(2));
-        let lm = ladder.run(from, FRAC_PI_2)?;
-        if lm.charts_first(1) {
-            for j in (0..from).rev() {
-                if !ladder.run(j, FRAC_PI_2)?.charts_first(1) {
-                    break;
-                }
-            }
-        }
-        if !lm.charts_first(n) {
-            for j in from + 1..LADDER_STEPS {
-                if ladder.run(j, FRAC_PI_2)?.charts_first(n) {
-                    break;
-                }
-            }
-        }
+        let east_west = ladder.climb_and_descend(0, 0.0)?;
+        let from = east_west.map_or(0, |j| j.saturating_sub(2));
+        ladder.climb_and_descend(from, FRAC_PI_2)?;
         Ok((ladder.best, ladder.runs))
     }
 
@@ -414,6 +400,8 @@ pub(crate) fn jittered(base: [f64; 2], seed: u64) -> [f64; 2] {
 /// the cheapest run that charts the first k levels, for every k.
 struct Ladder<'a> {
     runner: &'a Runner,
+    /// The spacing of step 0.
+    first: f64,
     t: &'a Terrain,
     seed: u64,
     start: [f64; 2],
@@ -423,11 +411,38 @@ struct Ladder<'a> {
 }
 
 impl Ladder<'_> {
-    /// Step `j` of the ladder: a quarter of the region's shorter side,
-    /// `j` steps of √2 finer.
-    fn run(&mut self, j: usize, angle: f64) -> Result<Lawnmower, String> {
-        let [x0, y0, x1, y1] = self.iso.region;
-        let spacing = 0.25 * (x1 - x0).min(y1 - y0) / 2f64.powf(j as f64 / 2.0);
+    /// From step `from` at `angle`: coarser while the first level is still
+    /// charted, then finer until every level is; the first step that
+    /// charted the first level.
+    fn climb_and_descend(&mut self, from: usize, angle: f64) -> Result<Option<usize>, String> {
+        let n = self.iso.levels.len();
+        let lm = self.run(from as i32, angle)?;
+        let mut first = lm.charts_first(1).then_some(from);
+        if first.is_some() {
+            for j in (-(LADDER_STEPS as i32)..from as i32).rev() {
+                if !self.run(j, angle)?.charts_first(1) {
+                    break;
+                }
+            }
+        }
+        if !lm.charts_first(n) {
+            for j in from + 1..LADDER_STEPS {
+                let lm = self.run(j as i32, angle)?;
+                if first.is_none() && lm.charts_first(1) {
+                    first = Some(j);
+                }
+                if lm.charts_first(n) {
+                    break;
+                }
+            }
+        }
+        Ok(first)
+    }
+
+    /// Step `j` of the ladder: the first spacing `j` steps of √2 finer
+    /// (coarser for a negative `j`).
+    fn run(&mut self, j: i32, angle: f64) -> Result<Lawnmower, String> {
+        let spacing = self.first / 2f64.powf(f64::from(j) / 2.0);
         let extra = [
             "--lane-spacing".to_string(),
             format!("{spacing}"),

@@ -26,6 +26,11 @@ pub(crate) struct BenchArgs {
     /// runs/bench-survey-<time>).
     #[arg(long, value_name = "DIR")]
     out: Option<std::path::PathBuf>,
+    /// Survey: the lawnmower ladder's first lane spacing (default: a
+    /// quarter of the region's shorter side; the search climbs from it
+    /// while it passes, so a finer start only saves runs).
+    #[arg(long, value_name = "D")]
+    ladder_from: Option<f64>,
     /// Survey: runs at once.
     #[arg(long, default_value_t = 2)]
     jobs: usize,
@@ -100,6 +105,10 @@ pub(crate) fn run(a: &BenchArgs) -> i32 {
 /// `bench survey`: 0 once the report is written.
 fn survey(a: &BenchArgs) -> i32 {
     use fleet_campaign::survey::{default_out, run, SurveyBench};
+    if let Some(d) = a.ladder_from.filter(|d| !(d.is_finite() && *d > 0.0)) {
+        eprintln!("error: --ladder-from {d}: expected a lane spacing > 0 (field units)");
+        return 2;
+    }
     let root = fleet_launcher::hosts::project_root();
     let b = SurveyBench {
         seeds: if a.quick { 3 } else { a.seeds.max(1) },
@@ -108,6 +117,7 @@ fn survey(a: &BenchArgs) -> i32 {
         root,
         jobs: a.jobs.max(1),
         skip_map_speed: a.quick,
+        ladder_from: a.ladder_from,
     };
     match run(&b) {
         Ok(_) => 0,
