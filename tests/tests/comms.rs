@@ -355,15 +355,18 @@ fn lockstep_over_ipc_equals_the_reference_loop_with_acoustic_links() {
 }
 
 /// A realtime fleet (×100) on the same TDMA links: the coordinator decides
-/// behind them on the reports that came in time, and the pentagon forms
-/// (it is keeping formation by the end of 1500 s, as in lockstep, where
-/// it forms at about 1100 s); nothing rejected, nothing left behind.
+/// behind them on the reports that came in time, and the pentagon forms:
+/// it is keeping formation by the end of 3000 s. Lockstep forms at about
+/// 1100 s; a realtime fleet on a host whose cores are busy with other
+/// work gets its reports later and forms later (at 1500 s it was still
+/// forming while two other fleets ran), so the run leaves it that margin.
+/// Nothing rejected, nothing left behind.
 #[test]
 fn a_realtime_fleet_forms_over_acoustic_links() {
     use fleet_tests::harness::Launch;
     let dir = Scratch::new("ac-rt");
     let mut sc = acoustic_auv(3);
-    sc.duration = 1500.0;
+    sc.duration = 3000.0;
     let file = dir.join("rt.toml");
     std::fs::write(&file, sc.to_toml()).unwrap();
     let r = run_short(
