@@ -433,12 +433,15 @@ fn a_fault_run_in_lockstep_is_reproducible() {
 }
 
 /// A vehicle killed by hand (`kill -9`, not through the launcher) is a
-/// fault like any other: the fleet goes on with four and completes.
+/// fault like any other: the fleet goes on with four and completes, a
+/// square again by the end. The kill comes at 15 s and the run ends at
+/// 60 s: on a host whose cores are busy with other work the realtime
+/// square was still 7.5 % off its radius at 40 s.
 #[test]
 fn a_vehicle_killed_by_hand_is_survived() {
     let launch = Launch::new("byhand")
         .mode("realtime")
-        .args(&["--speed", "4", "--duration", "40"])
+        .args(&["--speed", "4", "--duration", "60"])
         .deadline(Duration::from_secs(120));
     let fleet = launch.fleet_name().to_string();
     let launcher = std::thread::spawn(move || launch.run());
