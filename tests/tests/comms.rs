@@ -358,9 +358,9 @@ fn lockstep_over_ipc_equals_the_reference_loop_with_acoustic_links() {
 /// behind them on the reports that came in time, and the pentagon forms:
 /// it is keeping formation by the end of 3000 s. Lockstep forms at about
 /// 1100 s; a realtime fleet on a host whose cores are busy with other
-/// work gets its reports later and forms later (at 1500 s it was still
-/// forming while two other fleets ran), so the run leaves it that margin.
-/// Nothing rejected, nothing left behind.
+/// work gets its reports later and forms later (a run of 1500 s with
+/// another process on one of the two cores ended still forming), so the
+/// run leaves it that margin. Nothing rejected, nothing left behind.
 #[test]
 fn a_realtime_fleet_forms_over_acoustic_links() {
     use fleet_tests::harness::Launch;
