@@ -313,12 +313,7 @@ fn the_strait_of_georgia_survey_charts_its_isobaths_and_gdal_reads_its_map() {
     let info = gdalinfo(&r.file("map.tif"));
     let band = &info["bands"][0];
     assert_eq!(info["size"], serde_json::json!([grid.ncols, grid.nrows]));
-    let gt: Vec<f64> = info["geoTransform"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect();
+    let gt = geo_transform(&info);
     let expect = [west, grid.cellsize, 0.0, north, 0.0, -grid.cellsize];
     for (a, b) in gt.iter().zip(expect) {
         assert!(
@@ -429,12 +424,7 @@ fn map_tif_keeps_a_geotiffs_georeferencing_as_gdal_reads_it() {
     assert!(r.status.success(), "{}", r.stderr);
     let info = gdalinfo(&r.file("map.tif"));
     assert_eq!(info["size"], serde_json::json!([ncols, nrows]));
-    let gt: Vec<f64> = info["geoTransform"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect();
+    let gt = geo_transform(&info);
     assert_eq!(gt, vec![west, cell, 0.0, north, 0.0, -cell]);
     let wkt = info["coordinateSystem"]["wkt"].as_str().unwrap_or("");
     assert!(
@@ -446,6 +436,17 @@ fn map_tif_keeps_a_geotiffs_georeferencing_as_gdal_reads_it() {
 
 /// `gdalinfo -json FILE`, GDAL installed from Debian's packages when it is
 /// missing.
+/// `gdalinfo -json`'s geotransform: west, cell width, 0, north, 0, −cell
+/// height.
+fn geo_transform(info: &serde_json::Value) -> Vec<f64> {
+    info["geoTransform"]
+        .as_array()
+        .expect("gdalinfo gives a geoTransform")
+        .iter()
+        .map(|x| x.as_f64().expect("a number"))
+        .collect()
+}
+
 fn gdalinfo(file: &Path) -> serde_json::Value {
     ensure_gdal();
     let out = Command::new("gdalinfo")
