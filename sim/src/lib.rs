@@ -262,6 +262,18 @@ pub fn run_reference_to(
     kills: &[RefKill],
     mut watch: impl FnMut(u64, &Status, f64) -> bool,
 ) -> Result<Option<Metrics>, RunDirError> {
+    reference_loop(sc, terrain, record, kills, &mut watch)
+}
+
+/// The loop of [`run_reference_to`], not generic: it is built (and
+/// optimised) here, not in every caller.
+fn reference_loop(
+    sc: &Scenario,
+    terrain: Terrain,
+    record: Record<'_>,
+    kills: &[RefKill],
+    watch: &mut dyn FnMut(u64, &Status, f64) -> bool,
+) -> Result<Option<Metrics>, RunDirError> {
     let wall = Instant::now();
     let mut sim = RefSim::new(sc, terrain.clone());
     let mut rec = match record {

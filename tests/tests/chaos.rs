@@ -8,7 +8,8 @@
 //! policy included) must equal its replay, tick for tick.
 //!
 //! The campaign is seeded: `CHAOS_SEED` (default below) and `CHAOS_RUNS`
-//! (runs per mode, default 30) choose it; every schedule is printed with
+//! (runs per mode, default 12: the suite's size; the bigger campaigns are
+//! in docs/testing.md) choose it; every schedule is printed with
 //! its run's seed, so a failure can be run again alone with
 //! `CHAOS_SEED=<seed> CHAOS_RUNS=1`.
 
@@ -501,7 +502,7 @@ fn campaign(mode: Mode) {
     let runs: usize = std::env::var("CHAOS_RUNS")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(30);
+        .unwrap_or(12);
     println!("chaos campaign: seed {seed:#x}, {runs} runs in {mode:?}");
     let mut master = Rng::new(seed, mode as u64);
     // Vehicle restarts in the campaign, and of them those back in the fleet.

@@ -14,17 +14,21 @@ static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 /// (first contact at about 13 s).
 const STOP_TICK: u64 = 1500;
 
-/// A realtime `paper-fig5a` run of 35 s in which process `bin` (`id` for
-/// a vehicle) is stopped at 15 s, while tracking, for `stall` of wall
-/// time, then continued: the run completes with all five vehicles,
-/// nothing is declared hung, and from 3 s after the stall on the fleet
-/// tracks within 1.5× the realtime bounds. `extra` adds options.
+/// The stalled runs' speed-up: the stall is wall time, the run's clock
+/// goes [`SPEED`] simulated seconds per second.
+const SPEED: f64 = 2.0;
+
+/// A realtime `paper-fig5a` run of 35 s (at ×[`SPEED`]) in which process
+/// `bin` (`id` for a vehicle) is stopped at 15 s, while tracking, for
+/// `stall` of wall time, then continued: the run completes with all five
+/// vehicles, nothing is declared hung, and from 3 s after the stall on the
+/// fleet tracks within 1.5× the realtime bounds. `extra` adds options.
 fn stall_and_go_on(tag: &str, bin: &str, id: Option<usize>, stall: Duration, extra: &[&str]) {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let (child, run) = Launch::new(tag)
         .scenario("paper-fig5a")
         .mode("realtime")
-        .args(&["--duration", "35"])
+        .args(&["--duration", "35", "--speed", &SPEED.to_string()])
         .args(extra)
         .deadline(Duration::from_secs(90))
         .start_until_tick(STOP_TICK);
@@ -52,9 +56,9 @@ fn stall_and_go_on(tag: &str, bin: &str, id: Option<usize>, stall: Duration, ext
     let log = std::fs::read_to_string(out.join(format!("{name}.log"))).unwrap();
     assert!(!log.contains("InterruptSignal"), "{log}");
     // The stop began at 15 s or a few ticks later (the status of its tick
-    // had to be seen first); the run's clock is the wall clock.
+    // had to be seen first); the run's clock is the wall clock sped up.
     let stop_from = STOP_TICK as f64 * 0.01;
-    let stop_to = stop_from + stall.as_secs_f64();
+    let stop_to = stop_from + SPEED * stall.as_secs_f64();
     let rundir = fleet_common::rundir::RunDir::new(out);
     if bin == "coordinator" && stall >= Duration::from_secs(2) {
         // Without setpoints for over a second the vehicles hold station:

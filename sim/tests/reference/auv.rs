@@ -5,11 +5,23 @@
 //! and goes all the way round it: RMS distance of the centre to the true
 //! isobath ≤ 5 % of r_P after first contact, coverage ≥ 0.98.
 
+use fleet_common::rundir::Metrics;
 use fleet_common::scenario::{LinkModelKind, Scenario};
-use fleet_sim::run_reference;
-use fleet_tests::scratch::Scratch;
-use fleet_world::terrain::load_terrain;
+use fleet_coordinator::Status;
+use fleet_sim::{run_reference_to, Record};
+use fleet_world::terrain::{load_terrain, Terrain};
 use std::path::Path;
+
+/// One reference run of hours of simulated time, measured as a run with
+/// files is but with no row formatted: these tests read only its metrics.
+fn metrics(sc: &Scenario, terrain: Terrain, mut watch: impl FnMut(&Status)) -> Metrics {
+    run_reference_to(sc, terrain, Record::MetricsOnly(None), &[], |_, s, _| {
+        watch(s);
+        true
+    })
+    .expect("run")
+    .expect("never stopped")
+}
 
 #[test]
 fn auv_hills_forms_reaches_and_loops_the_isobath_with_ideal_links() {
@@ -23,12 +35,10 @@ fn auv_hills_forms_reaches_and_loops_the_isobath_with_ideal_links() {
         (2.0, 0.3, 0.1)
     );
     let terrain = load_terrain(&sc.terrain, path.parent().unwrap()).expect("terrain");
-    let dir = Scratch::new("auv-hills");
     let mut phases_seen = [false; 4];
-    let m = run_reference(&sc, terrain, dir.path(), &[], |_, status, _| {
+    let m = metrics(&sc, terrain, |status| {
         phases_seen[status.phase as usize] = true;
-    })
-    .expect("run");
+    });
     let t = &m.tracking;
     println!(
         "auv-hills: rms {:.4} r_P, p95 {:.4} r_P, max {:.2} m, coverage {:.4}, first contact {:.0} s, \
@@ -77,9 +87,20 @@ fn auv_strait_of_georgia_goes_round_the_real_isobath_over_ideal_and_acoustic_lin
     acoustic.comms.loss_max = 0.1;
     acoustic.validate().unwrap();
     let terrain = load_terrain(&ideal.terrain, path.parent().unwrap()).expect("terrain");
-    for (name, sc) in [("ideal", &ideal), ("acoustic", &acoustic)] {
-        let dir = Scratch::new(&format!("auv-strait-{name}"));
-        let m = run_reference(sc, terrain.clone(), dir.path(), &[], |_, _, _| {}).expect("run");
+    // The two missions of 21 h on the suite's two cores at once.
+    let runs: Vec<(&str, Metrics)> = std::thread::scope(|s| {
+        let runs: Vec<_> = [("ideal", &ideal), ("acoustic", &acoustic)]
+            .map(|(name, sc)| {
+                let terrain = terrain.clone();
+                (name, s.spawn(move || metrics(sc, terrain, |_| {})))
+            })
+            .into_iter()
+            .collect();
+        runs.into_iter()
+            .map(|(name, h)| (name, h.join().expect("a run panicked")))
+            .collect()
+    });
+    for (name, m) in runs {
         let t = &m.tracking;
         let rms = t.rms_distance_rel.unwrap_or(f64::NAN);
         let cov = t.coverage.unwrap_or(f64::NAN);
@@ -156,15 +177,13 @@ fn auv_hills_keeps_tracking_in_a_current_from_any_direction_and_in_a_tide() {
         for _ in 0..2 {
             s.spawn(|| loop {
                 let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let Some((name, current)) = cases.get(i) else {
+                let Some((_, current)) = cases.get(i) else {
                     break;
                 };
                 let mut sc = base.clone();
                 sc.current = current.clone();
                 sc.onboard.current_estimate = current.is_some();
-                let dir = Scratch::new(&format!("auv-current-{i}"));
-                let m = run_reference(&sc, terrain.clone(), dir.path(), &[], |_, _, _| {})
-                    .unwrap_or_else(|e| panic!("{name}: {e}"));
+                let m = metrics(&sc, terrain.clone(), |_| {});
                 let fig = (
                     m.tracking.rms_distance_rel.unwrap_or(f64::INFINITY),
                     m.tracking.coverage.unwrap_or(0.0),
