@@ -367,6 +367,9 @@ fn the_map_is_within_the_sensor_noise_and_a_lawnmower_matches_the_path() {
     let w = survey_of(&m);
     assert_eq!(w.pattern, "lawnmower");
     assert_eq!(w.ended, "all-lanes");
+    // The lanes' direction is the scenario's (east-west unless it says),
+    // and only a lawnmower has one.
+    assert_eq!((w.lane_angle, v.lane_angle), (Some(0.0), None));
     let ratio = w.path_km / v.path_km;
     println!(
         "lawnmower: {:.1} km at lanes {:.1} m apart against {:.1} km ({ratio:.3})",

@@ -259,11 +259,7 @@ impl Runner {
         Ok(Lawnmower {
             path_km: s.path_km,
             spacing: s.lane_spacing.unwrap_or(f64::NAN),
-            angle: extra
-                .iter()
-                .find_map(|a| a.strip_prefix("survey.lane_angle="))
-                .and_then(|a| a.parse().ok())
-                .unwrap_or(0.0),
+            angle: s.lane_angle.unwrap_or(0.0),
             pass,
             maps: Maps::of(&s),
         })

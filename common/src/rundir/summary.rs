@@ -227,6 +227,9 @@ pub struct SurveySummary {
     /// Lawnmower: the lane spacing flown, field units.
     #[serde(default)]
     pub lane_spacing: Option<f64>,
+    /// Lawnmower: the lanes' direction, rad counter-clockwise from east.
+    #[serde(default)]
+    pub lane_angle: Option<f64>,
     /// The region `[x0, y0, x1, y1]` the map and the chart are judged over.
     pub region: [f64; 4],
     /// Cells of the region (in water), and the fraction the map covers

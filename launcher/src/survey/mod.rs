@@ -94,6 +94,7 @@ pub(crate) fn finish(
         lane_spacing: survey
             .lane_spacing
             .filter(|_| survey.pattern == Pattern::Lawnmower),
+        lane_angle: (survey.pattern == Pattern::Lawnmower).then_some(survey.lane_angle),
         region,
         region_cells: errors.region_cells,
         covered_fraction: errors.covered_fraction.unwrap_or(0.0),
