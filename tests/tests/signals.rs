@@ -14,21 +14,29 @@ static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 /// (first contact at about 13 s).
 const STOP_TICK: u64 = 1500;
 
-/// The stalled runs' speed-up: the stall is wall time, the run's clock
-/// goes [`SPEED`] simulated seconds per second.
-const SPEED: f64 = 2.0;
-
-/// A realtime `paper-fig5a` run of 35 s (at ×[`SPEED`]) in which process
+/// A realtime `paper-fig5a` run of 35 s at ×`speed` in which process
 /// `bin` (`id` for a vehicle) is stopped at 15 s, while tracking, for
 /// `stall` of wall time, then continued: the run completes with all five
 /// vehicles, nothing is declared hung, and from 3 s after the stall on the
 /// fleet tracks within 1.5× the realtime bounds. `extra` adds options.
-fn stall_and_go_on(tag: &str, bin: &str, id: Option<usize>, stall: Duration, extra: &[&str]) {
+///
+/// The stall's end in simulated time is taken as `speed × stall` after
+/// its start, which holds only while the world keeps up with the wall
+/// clock: a run that checks what happens up to the stall's end (the
+/// coordinator's, whose vehicles must hold station) runs at ×1, where a
+/// world that falls behind under load still has a margin.
+fn stall_and_go_on(
+    tag: &str,
+    (bin, id): (&str, Option<usize>),
+    speed: f64,
+    stall: Duration,
+    extra: &[&str],
+) {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let (child, run) = Launch::new(tag)
         .scenario("paper-fig5a")
         .mode("realtime")
-        .args(&["--duration", "35", "--speed", &SPEED.to_string()])
+        .args(&["--duration", "35", "--speed", &speed.to_string()])
         .args(extra)
         .deadline(Duration::from_secs(90))
         .start_until_tick(STOP_TICK);
@@ -58,7 +66,7 @@ fn stall_and_go_on(tag: &str, bin: &str, id: Option<usize>, stall: Duration, ext
     // The stop began at 15 s or a few ticks later (the status of its tick
     // had to be seen first); the run's clock is the wall clock sped up.
     let stop_from = STOP_TICK as f64 * 0.01;
-    let stop_to = stop_from + SPEED * stall.as_secs_f64();
+    let stop_to = stop_from + speed * stall.as_secs_f64();
     let rundir = fleet_common::rundir::RunDir::new(out);
     if bin == "coordinator" && stall >= Duration::from_secs(2) {
         // Without setpoints for over a second the vehicles hold station:
@@ -106,8 +114,8 @@ fn a_coordinator_stopped_for_4_s_and_continued_goes_on() {
     // Not a hang for a watchdog of 6 s: the fleet waits it out.
     stall_and_go_on(
         "sigcoord",
-        "coordinator",
-        None,
+        ("coordinator", None),
+        1.0,
         Duration::from_secs(4),
         &["--hang-timeout", "6"],
     );
@@ -117,8 +125,8 @@ fn a_coordinator_stopped_for_4_s_and_continued_goes_on() {
 fn a_vehicle_stopped_for_half_a_second_is_not_hung() {
     stall_and_go_on(
         "sigveh",
-        "vehicle",
-        Some(2),
+        ("vehicle", Some(2)),
+        2.0,
         Duration::from_millis(500),
         &[],
     );
@@ -126,5 +134,11 @@ fn a_vehicle_stopped_for_half_a_second_is_not_hung() {
 
 #[test]
 fn a_world_stopped_for_1_s_and_continued_goes_on() {
-    stall_and_go_on("sigworld", "world", None, Duration::from_secs(1), &[]);
+    stall_and_go_on(
+        "sigworld",
+        ("world", None),
+        2.0,
+        Duration::from_secs(1),
+        &[],
+    );
 }
