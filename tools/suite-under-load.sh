@@ -27,7 +27,8 @@ stop_hogs() {
     done
     hog_pids=()
 }
-trap stop_hogs EXIT INT TERM
+trap stop_hogs EXIT
+trap 'stop_hogs; exit 130' INT TERM
 
 echo "building the suite"
 cargo test --workspace --no-run --quiet

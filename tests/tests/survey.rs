@@ -437,8 +437,6 @@ fn map_tif_keeps_a_geotiffs_georeferencing_as_gdal_reads_it() {
     assert!(info["bands"][0]["noDataValue"].as_f64().is_some());
 }
 
-/// `gdalinfo -json FILE`, GDAL installed from Debian's packages when it is
-/// missing.
 /// `gdalinfo -json`'s geotransform: west, cell width, 0, north, 0, −cell
 /// height.
 fn geo_transform(info: &serde_json::Value) -> Vec<f64> {
@@ -450,6 +448,8 @@ fn geo_transform(info: &serde_json::Value) -> Vec<f64> {
         .collect()
 }
 
+/// `gdalinfo -json FILE`, GDAL installed from Debian's packages when it is
+/// missing.
 fn gdalinfo(file: &Path) -> serde_json::Value {
     ensure_gdal();
     let out = Command::new("gdalinfo")
