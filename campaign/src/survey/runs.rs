@@ -369,7 +369,8 @@ fn read_checkpoints(dir: &Path) -> Result<Vec<f64>, String> {
 
 /// `[start] centre` of a scenario's text.
 fn start_of(text: &str) -> Option<[f64; 2]> {
-    let v: toml::Value = text.parse().ok()?;
+    // A document is a table: `toml::Value` parses a single value only.
+    let v: toml::Table = text.parse().ok()?;
     let c = v.get("start")?.get("centre")?.as_array()?;
     Some([c.first()?.as_float()?, c.get(1)?.as_float()?])
 }
@@ -462,6 +463,14 @@ impl Ladder<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_start_centre_is_read_from_a_scenario_document() {
+        let text = "name = \"x\"\nseed = 1\n\n[start]\ncentre = [-49.5, 2188.25]\nspread = 200.0\n";
+        assert_eq!(start_of(text), Some([-49.5, 2188.25]));
+        assert_eq!(start_of("name = \"x\"\n[start]\nspread = 200.0\n"), None);
+        assert_eq!(start_of("not toml ["), None);
+    }
 
     #[test]
     fn starts_move_by_at_most_the_jitter_and_differ_by_seed() {
