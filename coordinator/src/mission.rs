@@ -6,9 +6,14 @@
 //! A level of the ladder is done when its isocline has been covered: the
 //! formation's centre came within the contact distance (5 % of r_P) of the
 //! reconstructed isocline, went away from that point by more than two
-//! radii, and came back within half a radius of it (a closed loop); or the
-//! fleet turned round at both ends of an open isoline (its second turn
-//! after contact). Then the next level of the ladder becomes the target:
+//! radii and came back within half a radius of it, heading the way it
+//! left (a closed loop); or its track since contact closed on itself
+//! anywhere (within half a radius of a point it had passed at least six
+//! radii of travel before, heading the same way: a loop whose contact was
+//! made off it); or the fleet turned round at both ends of an open
+//! isoline (its second turn after contact). An open isoline retraced
+//! after a turn passes its own track heading the other way, so it does not
+//! close. Then the next level of the ladder becomes the target:
 //! the tracking strategy climbs or descends to it along the reconstructed
 //! gradient (the level climb of eq 58), the formation kept as it is.
 
@@ -19,9 +24,19 @@ use fleet_survey::lawnmower::{self, Layout, Region};
 /// The contact distance as a fraction of r_P (docs/method.md §10).
 const CONTACT: f64 = 0.05;
 /// A loop closes when the centre, having been farther than `LEAVE` radii
-/// from where it made contact, comes back within `RETURN` radii of it.
+/// from where it made contact, comes back within `RETURN` radii of it, or
+/// comes back within `RETURN` radii of its own track (below).
 const LEAVE: f64 = 2.0;
 const RETURN: f64 = 0.5;
+/// The centre's track since contact keeps a point every `TRACK_STEP` radii
+/// of travel; it closes on itself when the centre comes within `RETURN`
+/// radii of a point at least `LOOP_MIN` radii of travel behind, heading
+/// within 45° of the way it headed there (so that an open isoline
+/// retraced after a turn at its end, which passes its points heading the
+/// other way, does not close).
+const TRACK_STEP: f64 = 0.25;
+const LOOP_MIN: f64 = 6.0;
+const SAME_WAY: f64 = std::f64::consts::FRAC_1_SQRT_2;
 
 /// Why a survey ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -91,13 +106,62 @@ impl Odometer {
 }
 
 /// The contact with the current level, and what the centre did since.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 struct Contact {
-    at: Vec2,
-    /// The centre went farther than [`LEAVE`] radii from `at`.
-    left: bool,
     /// Turns at an end the fleet had made when contact was made.
     turns: u32,
+    track: Track,
+}
+
+/// The centre's track since contact, a point every [`TRACK_STEP`] radii.
+#[derive(Debug, Clone)]
+struct Track {
+    /// Each kept point: where, the travel to it, the unit direction of the
+    /// step that reached it (the first, the contact point, has none).
+    points: Vec<(Vec2, f64, Vec2)>,
+    /// The centre went farther than [`LEAVE`] radii from the contact point.
+    left: bool,
+}
+
+impl Track {
+    fn new(at: Vec2) -> Self {
+        Track {
+            points: vec![(at, 0.0, Vec2::zeros())],
+            left: false,
+        }
+    }
+
+    /// The centre is at `c`; true when the track has closed: back within
+    /// [`RETURN`] radii of the contact point after leaving it by [`LEAVE`],
+    /// or of a later point of the track (checked as each point is kept),
+    /// heading the same way both times (see [`TRACK_STEP`]).
+    fn closes(&mut self, c: Vec2, r_p: f64) -> bool {
+        let (contact, _, _) = self.points[0];
+        let away = (c - contact).norm();
+        self.left |= away > LEAVE * r_p;
+        let heading = |k: usize| self.points.get(k).map(|p| p.2);
+        if let (true, Some(first), Some(now)) =
+            (self.left, heading(1), heading(self.points.len() - 1))
+        {
+            if away < RETURN * r_p && first.dot(&now) >= SAME_WAY {
+                return true;
+            }
+        }
+        let &(last, travel, _) = self.points.last().expect("the contact point");
+        let step = (c - last).norm();
+        if !(step.is_finite() && step >= TRACK_STEP * r_p) {
+            return false;
+        }
+        let dir = (c - last) / step;
+        let travel = travel + step;
+        let closed = self.points[1..].iter().any(|&(p, at, d)| {
+            travel - at >= LOOP_MIN * r_p
+                && (c - p).norm() < RETURN * r_p
+                && d.dot(&dir) >= SAME_WAY
+        });
+        self.points.push((c, travel, dir));
+        closed
+    }
 }
 
 /// The levels, in the order they are visited, and the one tracked now.
@@ -159,16 +223,13 @@ impl Ladder {
         let Some(contact) = &mut self.contact else {
             if distance.is_some_and(|d| d <= CONTACT * r_p) {
                 self.contact = Some(Contact {
-                    at: c,
-                    left: false,
                     turns,
+                    track: Track::new(c),
                 });
             }
             return false;
         };
-        let away = (c - contact.at).norm();
-        contact.left |= away > LEAVE * r_p;
-        let closed = contact.left && away < RETURN * r_p;
+        let closed = contact.track.closes(c, r_p);
         let both_ends = turns >= contact.turns + 2;
         if !(closed || both_ends) {
             return false;
@@ -475,7 +536,8 @@ mod tests {
             }
         }
         // Contact at k = 0, left after 2 radii, back within half a radius
-        // of the start at about k = 357 (2.9° short of the full turn).
+        // of the start at about k = 357 (2.9° short of the full turn),
+        // heading the way it left.
         let k = switched.expect("the loop closed");
         assert!((355..=360).contains(&k), "{k}");
         assert_eq!(l.level(), 2.0);
@@ -494,6 +556,54 @@ mod tests {
         }
         assert_eq!(b.progress().ended, Some(Ended::Budget));
         assert!((b.progress().path - 1000.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_loop_closes_on_the_track_when_the_contact_was_made_off_it() {
+        let r = 100.0;
+        let mut l = Ladder::new(vec![1.0, 2.0], 1, None);
+        // Contact one radius outside the loop (the reconstruction was off
+        // there), then round the circle of radius 1000 twice: the centre
+        // never comes back within half a radius of the contact point.
+        let contact = Vec2::new(1100.0, 0.0);
+        assert!(!l.observe(&[(0, contact)], contact, Some(1.0), 0, r));
+        let at = |a: f64| Vec2::new(1000.0 * a.cos(), 1000.0 * a.sin());
+        let mut switched = None;
+        for k in 1..=720 {
+            let c = at(k as f64 * std::f64::consts::TAU / 360.0);
+            if l.observe(&[(0, c)], c, Some(1.0), 0, r) {
+                switched.get_or_insert(k);
+            }
+        }
+        // The track's first points on the circle (at k = 1, heading in
+        // from the contact, and k = 3, heading round) are passed again
+        // after one turn, the second one heading the same way.
+        let k = switched.expect("the track closed");
+        assert!((355..=366).contains(&k), "{k}");
+        assert_eq!(l.level(), 2.0);
+    }
+
+    #[test]
+    fn an_open_isoline_retraced_after_a_turn_does_not_close() {
+        let r = 100.0;
+        let mut l = Ladder::new(vec![1.0, 2.0], 1, None);
+        // Out along a line 3 km, a U-turn of 40 m radius, and back along
+        // the same line (20 m aside): the track passes its own points,
+        // heading the other way.
+        let mut path: Vec<Vec2> = (0..=300).map(|k| Vec2::new(10.0 * k as f64, 0.0)).collect();
+        for k in 1..=18 {
+            let a = -std::f64::consts::FRAC_PI_2 + k as f64 * std::f64::consts::PI / 18.0;
+            path.push(Vec2::new(3000.0 + 20.0 * a.cos(), 20.0 + 20.0 * a.sin()));
+        }
+        path.extend((0..=300).rev().map(|k| Vec2::new(10.0 * k as f64, 40.0)));
+        for c in path {
+            assert!(!l.observe(&[(0, c)], c, Some(1.0), 0, r), "closed at {c:?}");
+        }
+        assert_eq!(l.level(), 1.0);
+        // A second turn at an end after contact is what ends it.
+        let c = Vec2::new(0.0, 40.0);
+        assert!(l.observe(&[(0, c)], c, Some(1.0), 2, r));
+        assert_eq!(l.level(), 2.0);
     }
 
     #[test]
