@@ -164,6 +164,12 @@ pub fn run(args: &ProcessArgs, resume: bool) -> Result<i32, CoordinatorError> {
         }
     };
     c.write_stats();
+    if c.older_truths > 0 {
+        info!(
+            ticks = c.older_truths,
+            "ticks decided on an older truth frame than their own (the world's came late)"
+        );
+    }
     info!(code, "coordinator down");
     Ok(code)
 }
@@ -211,8 +217,12 @@ struct CoordinatorProcess<'a> {
     acoustic: bool,
     links: Option<Links>,
     /// The world's truth frames not yet decided (acoustic links only: the
-    /// model's ranges and the vehicles' applied motion).
+    /// model's ranges and the vehicles' applied motion), and the newest one
+    /// decided on, for a tick whose own frame is late.
     truths: BTreeMap<u64, TruthFrame>,
+    /// Realtime: ticks decided on an older truth frame than their own
+    /// (the world's frame came late on a busy host).
+    older_truths: u64,
 }
 
 impl<'a> CoordinatorProcess<'a> {
@@ -276,6 +286,7 @@ impl<'a> CoordinatorProcess<'a> {
             acoustic: sc.comms.model == fleet_common::scenario::LinkModelKind::Acoustic,
             links: None,
             truths: BTreeMap::new(),
+            older_truths: 0,
             sc,
         })
     }
@@ -532,7 +543,10 @@ impl<'a> CoordinatorProcess<'a> {
         self.pulse.at_tick(target);
         self.first_seen = None;
         self.pending = self.pending.split_off(&(target + 1));
-        self.truths = self.truths.split_off(&(target + 1));
+        // The newest frame decided on stays: a tick whose own frame is late
+        // (realtime on a busy host) is decided on it, not on ideal links.
+        let keep = self.truths.range(..=target).next_back().map(|(&t, _)| t);
+        self.truths = self.truths.split_off(&keep.unwrap_or(target + 1));
         Ok(())
     }
 
@@ -552,11 +566,15 @@ impl<'a> CoordinatorProcess<'a> {
         let frame = match self.truths.range(..=target).next_back() {
             Some((&t, f)) => {
                 if t != target {
-                    warn!(
-                        tick = target,
-                        truth = t,
-                        "no truth of this tick: the links use an older one"
-                    );
+                    self.older_truths += 1;
+                    if self.older_truths == 1 {
+                        warn!(
+                            tick = target,
+                            truth = t,
+                            "no truth of this tick yet: the links use the newest one \
+                             (counted; the total is logged at the end)"
+                        );
+                    }
                 }
                 *f
             }
