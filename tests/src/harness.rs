@@ -45,6 +45,17 @@ pub fn fleet_exe() -> &'static str {
     })
 }
 
+/// The wall clock's turn: held by a test for as long as it runs fleets
+/// whose checks depend on the wall clock (realtime runs whose tracking,
+/// timing or liveness is measured), so that no two such fleets share the
+/// cores, whichever file their tests are in. Lockstep and reference runs
+/// do not take it: they may run beside it, being deterministic. A test
+/// that failed while holding it passes it on all the same.
+pub fn wall_clock_turn() -> std::sync::MutexGuard<'static, ()> {
+    static TURN: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    TURN.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// A fleet name unique to this test process and tag.
 pub fn fleet_name(tag: &str) -> String {
     format!("{tag}-{}", std::process::id())

@@ -492,6 +492,10 @@ static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn campaign(mode: Mode) {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    // Realtime runs are checked against the wall clock: no other realtime
+    // fleet beside them (taken after the campaigns' own lock, so that a
+    // realtime campaign waiting for the lockstep one holds up nobody).
+    let _turn = matches!(mode, Mode::Realtime).then(fleet_tests::harness::wall_clock_turn);
     let seed = std::env::var("CHAOS_SEED")
         .ok()
         .and_then(|s| {

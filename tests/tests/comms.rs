@@ -363,6 +363,8 @@ fn lockstep_over_ipc_equals_the_reference_loop_with_acoustic_links() {
 /// run leaves it that margin. Nothing rejected, nothing left behind.
 #[test]
 fn a_realtime_fleet_forms_over_acoustic_links() {
+    // A wall-clock run whose timing is checked: one such fleet at a time.
+    let _turn = fleet_tests::harness::wall_clock_turn();
     use fleet_tests::harness::Launch;
     let dir = Scratch::new("ac-rt");
     let mut sc = acoustic_auv(3);

@@ -439,6 +439,8 @@ fn a_fault_run_in_lockstep_is_reproducible() {
 /// square was still 7.5 % off its radius at 40 s.
 #[test]
 fn a_vehicle_killed_by_hand_is_survived() {
+    // A wall-clock run whose timing is checked: one such fleet at a time.
+    let _turn = fleet_tests::harness::wall_clock_turn();
     let launch = Launch::new("byhand")
         .mode("realtime")
         .args(&["--speed", "4", "--duration", "60"])

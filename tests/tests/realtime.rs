@@ -1,15 +1,13 @@
 //! Realtime mode (the world on the wall clock): tracking within 1.5× of
 //! the lockstep bounds at 1× and sped up, and a complete run at 1× with
 //! every process's counters (the CPU share is printed; its bound is
-//! checked by `./launch.sh bench --check`). These tests run one at a
-//! time: each is a wall-clock run that concurrent fleets would disturb.
+//! checked by `./launch.sh bench --check`). Each test holds the wall
+//! clock's turn ([`wall_clock_turn`]): a wall-clock run that concurrent
+//! realtime fleets would disturb.
 
 use fleet_common::rundir::Summary;
-use fleet_tests::harness::{Launch, Ran};
-use std::sync::Mutex;
+use fleet_tests::harness::{wall_clock_turn, Launch, Ran};
 use std::time::Duration;
-
-static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// CPU time (user + system) of every reaped descendant so far, s.
 fn children_cpu_s() -> f64 {
@@ -43,7 +41,7 @@ fn realtime_run(speed: &str, duration: &str, tag: &str) -> (Summary, f64, f64) {
 }
 
 fn check_bounds(speed: &str) {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _turn = wall_clock_turn();
     let (s, _, wall) = realtime_run(speed, "45", &format!("rt{speed}"));
     let t = &s.tracking;
     let rms = t.rms_distance_rel.unwrap();
@@ -83,7 +81,7 @@ fn realtime_sped_up_4x_within_bounds() {
 /// checked by `./launch.sh bench --check`, not by the test suite.
 #[test]
 fn realtime_fleet_completes_and_every_process_reports() {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _turn = wall_clock_turn();
     let (s, tree_cpu, wall) = realtime_run("1", "20", "rtfull");
     let ipc = s.ipc.as_ref().expect("summary.json has the IPC figures");
     let procs = ipc.processes.len();
@@ -107,7 +105,7 @@ fn realtime_fleet_completes_and_every_process_reports() {
 /// hang: all three ticks run, nothing is killed, and nothing is left over.
 #[test]
 fn slow_motion_ticks_longer_than_the_hang_timeout_are_not_a_hang() {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _turn = wall_clock_turn();
     let f = launch_realtime("rtslow", "0.004", "0.03", &["--hang-timeout", "0.5"]);
     // Three ticks are far too short to reach the isocline: the run ends
     // as `no-contact` (exit 3), not as `failed` (exit 1, the world hung).

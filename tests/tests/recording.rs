@@ -408,6 +408,8 @@ fn a_fault_run_replays_exactly_through_a_kill_and_a_coordinator_restart() {
 
 #[test]
 fn a_realtime_recording_reads_back_and_replay_says_it_needs_lockstep() {
+    // A wall-clock run whose timing is checked: one such fleet at a time.
+    let _turn = fleet_tests::harness::wall_clock_turn();
     let f = launch_recording(
         "recrt",
         &["--mode", "realtime", "--speed", "4", "--duration", "14"],

@@ -3,12 +3,10 @@
 //! and must take that for a wake-up and go on. Only SIGINT and SIGTERM
 //! stop the fleet.
 
-use fleet_tests::harness::{assert_nothing_left, pid_of, signal, wait_exit, Launch};
+use fleet_tests::harness::{
+    assert_nothing_left, pid_of, signal, wait_exit, wall_clock_turn, Launch,
+};
 use std::time::Duration;
-
-/// Runs one stall at a time: each is a wall-clock run whose tracking is
-/// measured.
-static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// Tick at which the stall begins: the fleet is on the isocline by then
 /// (first contact at about 13 s).
@@ -32,7 +30,8 @@ fn stall_and_go_on(
     stall: Duration,
     extra: &[&str],
 ) {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    // A wall-clock run whose tracking is measured.
+    let _turn = wall_clock_turn();
     let (child, run) = Launch::new(tag)
         .scenario("paper-fig5a")
         .mode("realtime")

@@ -67,6 +67,8 @@ fn coordinator_killed_at_tick_2000(tag: &str, extra: &[&str]) -> (Ran, std::proc
 /// at 20 s is back within 2 s, and the fleet tracks again.
 #[test]
 fn on_failure_a_killed_coordinator_is_back_within_2_s_and_tracking_resumes() {
+    // A wall-clock run whose timing is checked: one such fleet at a time.
+    let _turn = fleet_tests::harness::wall_clock_turn();
     let (run, child, old) =
         coordinator_killed_at_tick_2000("policy", &["--mode", "realtime", "--duration", "30"]);
     let killed = Instant::now();

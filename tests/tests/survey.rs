@@ -195,6 +195,8 @@ fn a_vehicle_killed_in_a_transit_is_survived_and_the_survey_completes() {
 /// and then where it was would count its path twice).
 #[test]
 fn a_path_budget_ends_the_survey_with_its_status_in_lockstep_and_realtime() {
+    // A wall-clock run whose timing is checked: one such fleet at a time.
+    let _turn = fleet_tests::harness::wall_clock_turn();
     // Five vehicles at up to v_max = 600 for one tick of 10 ms, in km.
     let tick_km = 5.0 * 600.0 * 0.01 / 1000.0;
     for mode in ["lockstep", "realtime"] {
