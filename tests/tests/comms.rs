@@ -354,13 +354,17 @@ fn lockstep_over_ipc_equals_the_reference_loop_with_acoustic_links() {
     }
 }
 
-/// A realtime fleet (×100) on the same TDMA links: the coordinator decides
+/// A realtime fleet (×50) on the same TDMA links: the coordinator decides
 /// behind them on the reports that came in time, and the pentagon forms:
-/// it is keeping formation by the end of 3000 s. Lockstep forms at about
-/// 1100 s; a realtime fleet on a host whose cores are busy with other
-/// work gets its reports later and forms later (a run of 1500 s with
-/// another process on one of the two cores ended still forming), so the
-/// run leaves it that margin. Nothing rejected, nothing left behind.
+/// it is keeping formation by the end of 2400 s. Lockstep forms at about
+/// 1100 s. A realtime fleet on a busy host gets its reports later: a
+/// vehicle not scheduled for three TDMA cycles of wall time is dropped
+/// for silence until it reports again, and a report 50 ticks late is
+/// refused. At ×100 those are 180 ms and 50 ms of wall time, which a CPU
+/// hog beside the suite's other tests exceeded (two reports refused, the
+/// pentagon still forming at 1500 s); at ×50 they are twice that, and the
+/// run leaves the formation 1300 s of margin. Nothing rejected, nothing
+/// left behind.
 #[test]
 fn a_realtime_fleet_forms_over_acoustic_links() {
     // A wall-clock run whose timing is checked: one such fleet at a time.
@@ -368,14 +372,14 @@ fn a_realtime_fleet_forms_over_acoustic_links() {
     use fleet_tests::harness::Launch;
     let dir = Scratch::new("ac-rt");
     let mut sc = acoustic_auv(3);
-    sc.duration = 3000.0;
+    sc.duration = 2400.0;
     let file = dir.join("rt.toml");
     std::fs::write(&file, sc.to_toml()).unwrap();
     let r = run_short(
         Launch::new("ac-rt")
             .scenario(&file)
             .mode("realtime")
-            .args(&["--speed", "100"]),
+            .args(&["--speed", "50"]),
     );
     let out = &r.out;
     let s = r.summary();

@@ -229,10 +229,27 @@ fn a_path_budget_ends_the_survey_with_its_status_in_lockstep_and_realtime() {
             rows.len() - 1,
             "{mode}: the world stops at the status"
         );
+        // The budget ends at the first decision whose odometer reaches it:
+        // the one before had not.
+        let before_km = spent
+            .checked_sub(1)
+            .and_then(|k| rows[k].survey)
+            .map(|c| c.path / 1000.0)
+            .expect("a decision before the budget's");
         assert!(
-            (60.0..=60.0 + tick_km).contains(&odometer_km),
-            "{mode}: the coordinator's odometer {odometer_km} km"
+            before_km < 60.0 && odometer_km >= 60.0,
+            "{mode}: the odometer went from {before_km} km to {odometer_km} km"
         );
+        // In lockstep every vehicle reports every tick, so that decision
+        // adds one tick's travel at most. (In realtime a vehicle whose
+        // reports came late adds its travel since its last one used, which
+        // no fixed number of ticks bounds.)
+        if mode == "lockstep" {
+            assert!(
+                odometer_km <= 60.0 + tick_km,
+                "lockstep: the coordinator's odometer {odometer_km} km"
+            );
+        }
         match mode {
             "lockstep" => assert!(
                 (v.path_km - odometer_km).abs() < 1e-6,
