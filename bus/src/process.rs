@@ -77,6 +77,26 @@ impl TimeMode {
         }
     }
 
+    /// How many ticks behind the newest a message may be and still pass
+    /// the gate (to be used, or dropped as late, by the rules of its
+    /// service): `floor` in lockstep, where a message that old can only be
+    /// a replay; in realtime also one second of wall time, since a process
+    /// that a busy host did not schedule for that long is slow, not
+    /// hostile (at ×100 and dt = 0.1 s, 1,000 ticks).
+    pub fn late_window(&self, floor: u64, dt: f64) -> u64 {
+        match self {
+            TimeMode::Lockstep => floor,
+            TimeMode::Realtime { speed } => {
+                let per_s = speed / dt;
+                if per_s.is_finite() && per_s > 0.0 {
+                    floor.max(per_s.min(1e12).ceil() as u64)
+                } else {
+                    floor
+                }
+            }
+        }
+    }
+
     /// How long a vehicle waits for the setpoint answering its report
     /// before acting without it: generous in lockstep (only a dead or
     /// overloaded coordinator makes it expire); in realtime two ticks but at
@@ -323,5 +343,27 @@ impl CpuMeter {
             stats.wakeups_per_tick =
                 (ticks > 0).then(|| s.switches.saturating_sub(m.switches) as f64 / ticks as f64);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_late_message_passes_for_a_second_of_wall_time_in_realtime_only() {
+        assert_eq!(TimeMode::Lockstep.late_window(50, 0.1), 50);
+        // ×100 at dt = 0.1 s: 1,000 ticks a wall second.
+        assert_eq!(
+            TimeMode::Realtime { speed: 100.0 }.late_window(50, 0.1),
+            1000
+        );
+        // ×1 at dt = 0.1 s: 10 ticks a second, under the floor.
+        assert_eq!(TimeMode::Realtime { speed: 1.0 }.late_window(50, 0.1), 50);
+        assert_eq!(TimeMode::Realtime { speed: 4.0 }.late_window(50, 0.0), 50);
+        assert_eq!(
+            TimeMode::Realtime { speed: 4.0 }.late_window(50, f64::NAN),
+            50
+        );
     }
 }

@@ -44,7 +44,10 @@ fleet_bus::from_ipc_errors!(CoordinatorError);
 
 /// Reports further ahead of the newest tick than this are refused.
 const REPORT_AHEAD: u64 = 1000;
-/// Reports further behind the newest tick than this are refused.
+/// Reports further behind the newest tick than this are refused (in
+/// realtime, than this or a second of wall time: see
+/// [`TimeMode::late_window`]; a late report passes and is dropped as
+/// already decided).
 const REPORT_BEHIND: u64 = 50;
 /// Realtime: how long the first decision waits for every vehicle's first
 /// report (one that never comes, a vehicle dead at the start, is left out
@@ -339,6 +342,7 @@ impl<'a> CoordinatorProcess<'a> {
             return Ok(());
         }
         let n = self.sc.vehicles;
+        let behind = self.mode.late_window(REPORT_BEHIND, self.sc.dt);
         let horizon = self
             .last_done
             .map_or(self.world_tick, |t| t.max(self.world_tick));
@@ -355,7 +359,7 @@ impl<'a> CoordinatorProcess<'a> {
             let id = r.vehicle as usize;
             let from = process::vehicle_node(id);
             let rule = Rule::new(ipc::REPORT.name, &from)
-                .ticks(r.tick, horizon, REPORT_BEHIND, REPORT_AHEAD)
+                .ticks(r.tick, horizon, behind, REPORT_AHEAD)
                 .impostor(r.vehicle);
             if !gate.admit(r, publisher, &rule) {
                 return;

@@ -16,11 +16,19 @@ pub(crate) const STALE_TICKS: u64 = 50;
 const SKIPPED_TICKS: u64 = 10;
 
 /// The world's rule for a message of `service` from node `from`: fields,
-/// then a tick at most [`STALE_TICKS`] old and never ahead of the world's
-/// `tick`, then the sender.
-pub(crate) fn rule<'a>(service: Service, from: &'a str, msg_tick: u64, tick: u64) -> Rule<'a> {
+/// then a tick at most `behind` old (the mode's
+/// [`TimeMode::late_window`] of [`STALE_TICKS`]: a late message passes,
+/// and a command older than [`STALE_TICKS`] is not applied) and never
+/// ahead of the world's `tick`, then the sender.
+pub(crate) fn rule<'a>(
+    service: Service,
+    from: &'a str,
+    msg_tick: u64,
+    tick: u64,
+    behind: u64,
+) -> Rule<'a> {
     Rule::new(service.name(), from)
-        .ticks(msg_tick, tick, STALE_TICKS, 0)
+        .ticks(msg_tick, tick, behind, 0)
         .impostor(u32::MAX)
 }
 

@@ -440,6 +440,7 @@ impl<'a> WorldProcess<'a> {
 
     /// Everything waiting on the world's inputs, through the gate.
     fn drain_inputs(&mut self, tick: u64) -> Result<(), WorldError> {
+        let behind = self.mode.late_window(STALE_TICKS, self.sc.dt);
         let WorldProcess {
             p,
             gate,
@@ -453,7 +454,7 @@ impl<'a> WorldProcess<'a> {
         } = self;
         p.command.drain(|c, sender| {
             let from = process::vehicle_node(c.vehicle as usize);
-            let rule = rule(Service::Command, &from, c.tick, tick);
+            let rule = rule(Service::Command, &from, c.tick, tick, behind);
             if !bus::pass(gate, &mut p.bus, tick, c, sender, &rule, || {
                 Payload::Command(*c)
             }) {
@@ -463,7 +464,7 @@ impl<'a> WorldProcess<'a> {
         })?;
         p.report.drain(|r, sender| {
             let from = process::vehicle_node(r.vehicle as usize);
-            let rule = rule(Service::Report, &from, r.tick, tick);
+            let rule = rule(Service::Report, &from, r.tick, tick, behind);
             if bus::pass(gate, &mut p.bus, tick, r, sender, &rule, || {
                 Payload::Report(*r)
             }) {
@@ -475,7 +476,13 @@ impl<'a> WorldProcess<'a> {
             }
         })?;
         p.status.drain(|s, sender| {
-            let rule = rule(Service::Status, process::COORDINATOR_NODE, s.tick, tick);
+            let rule = rule(
+                Service::Status,
+                process::COORDINATOR_NODE,
+                s.tick,
+                tick,
+                behind,
+            );
             if bus::pass(gate, &mut p.bus, tick, s, sender, &rule, || {
                 Payload::Status(*s)
             }) && status_of.is_none_or(|o| s.tick >= o.tick)
@@ -486,8 +493,14 @@ impl<'a> WorldProcess<'a> {
         if let Some(sp) = &mut p.setpoint {
             sp.drain(|f, sender| {
                 // Setpoints are drained only to be recorded.
-                let rule =
-                    rule(Service::Setpoint, process::COORDINATOR_NODE, f.tick, tick).uncounted();
+                let rule = rule(
+                    Service::Setpoint,
+                    process::COORDINATOR_NODE,
+                    f.tick,
+                    tick,
+                    behind,
+                )
+                .uncounted();
                 bus::pass(gate, &mut p.bus, tick, f, sender, &rule, || {
                     Payload::Setpoint(*f)
                 });
