@@ -522,19 +522,31 @@ impl Mission {
 mod tests {
     use super::*;
 
+    /// A point of the circle of radius 1000 about the origin, at `a` rad.
+    fn on_circle(a: f64) -> Vec2 {
+        Vec2::new(1000.0 * a.cos(), 1000.0 * a.sin())
+    }
+
+    /// Feeds `l` the centre going round that circle a degree a tick, in
+    /// contact, for `ks`; the first `k` at which the ladder moved on.
+    fn first_switch(l: &mut Ladder, ks: std::ops::RangeInclusive<u32>, r: f64) -> Option<u32> {
+        let mut switched = None;
+        for k in ks {
+            let c = on_circle(k as f64 * std::f64::consts::TAU / 360.0);
+            if l.observe(&[(0, c)], c, Some(1.0), 0, r) {
+                switched.get_or_insert(k);
+            }
+        }
+        switched
+    }
+
     #[test]
     fn a_level_is_done_when_its_loop_closes_and_the_budget_ends_the_ladder() {
         let r = 100.0;
         let mut l = Ladder::new(vec![1.0, 2.0], 1, None);
         // Round a circle of radius 1000 about the origin, in contact.
-        let at = |a: f64| Vec2::new(1000.0 * a.cos(), 1000.0 * a.sin());
-        let mut switched = None;
-        for k in 0..=400 {
-            let c = at(k as f64 * std::f64::consts::TAU / 360.0);
-            if l.observe(&[(0, c)], c, Some(1.0), 0, r) {
-                switched.get_or_insert(k);
-            }
-        }
+        let switched = first_switch(&mut l, 0..=400, r);
+        let at = on_circle;
         // Contact at k = 0, left after 2 radii, back within half a radius
         // of the start at about k = 357 (2.9° short of the full turn),
         // heading the way it left.
@@ -567,14 +579,7 @@ mod tests {
         // never comes back within half a radius of the contact point.
         let contact = Vec2::new(1100.0, 0.0);
         assert!(!l.observe(&[(0, contact)], contact, Some(1.0), 0, r));
-        let at = |a: f64| Vec2::new(1000.0 * a.cos(), 1000.0 * a.sin());
-        let mut switched = None;
-        for k in 1..=720 {
-            let c = at(k as f64 * std::f64::consts::TAU / 360.0);
-            if l.observe(&[(0, c)], c, Some(1.0), 0, r) {
-                switched.get_or_insert(k);
-            }
-        }
+        let switched = first_switch(&mut l, 1..=720, r);
         // The track's first points on the circle (at k = 1, heading in
         // from the contact, and k = 3, heading round) are passed again
         // after one turn, the second one heading the same way.
