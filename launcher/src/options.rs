@@ -79,6 +79,17 @@ pub struct RunArgs {
     /// (replay it with `coordinator --replay RUN_DIR/bus.rec`).
     #[arg(long)]
     pub record: bool,
+    /// Write the rows of `vehicles.csv` and `formation.csv` (and the
+    /// recording's accepted messages) every S simulated seconds, a whole
+    /// number of ticks; the metrics still see every tick. Default: every
+    /// tick for runs of up to 200,000 ticks, then about 200,000 ticks' rows
+    /// (docs/long-missions.md). Sets `output.row_period`.
+    #[arg(long, value_name = "S")]
+    pub row_period: Option<f64>,
+    /// Keep every tick's rows and recording, however long the run
+    /// (`output.row_period = 0`, `output.record_period = 0`).
+    #[arg(long, conflicts_with = "row_period")]
+    pub every_tick: bool,
     /// Serve the fleet live to Foxglove over WebSocket at ADDR (HOST:PORT
     /// or PORT; default 127.0.0.1:8765): a bridge process that only reads
     /// the fleet (docs/live.md).

@@ -168,6 +168,13 @@ fn apply_options(sc: &mut Scenario, a: &RunArgs) -> Result<(), UsageError> {
     if let Some(s) = a.seed {
         sc.seed = s;
     }
+    if let Some(p) = a.row_period {
+        sc.output.row_period = Some(p);
+    }
+    if a.every_tick {
+        sc.output.row_period = Some(0.0);
+        sc.output.record_period = Some(0.0);
+    }
     if let Some(s) = a.strategy {
         sc.tracking.strategy = s;
     }

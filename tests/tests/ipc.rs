@@ -155,6 +155,16 @@ fn bad_input_gets_one_clear_line_and_leaves_nothing() {
         (args(&["--strategy", "zigzag"]), "zigzag"),
         (args(&["--mode", "warp"]), "warp"),
         (args(&["--duration", "-1"]), "duration"),
+        (
+            args(&["--row-period", "0.005"]),
+            "not a whole number of ticks",
+        ),
+        (args(&["--row-period", "-1"]), "output.row_period"),
+        (
+            args(&["--row-period", "1", "--every-tick"]),
+            "cannot be used with",
+        ),
+        (args(&["--set", "output.rows=3"]), "rows"),
         (args(&["--fleet", "no spaces allowed"]), "fleet name"),
         (args(&["--frobnicate"]), "--frobnicate"),
         // Across hosts.

@@ -462,3 +462,62 @@ fn record_needs_a_bus() {
     assert_eq!(f.status.code(), Some(2), "{}", f.stderr);
     assert!(f.stderr.contains("--record"), "{}", f.stderr);
 }
+
+/// `--row-period`: a lockstep run keeping one tick in 37 writes the same
+/// files as the reference loop with the same option, byte for byte; its
+/// recording keeps the accepted messages of those ticks only, and the
+/// replay refuses it in one clear line (it needs every tick).
+#[test]
+fn a_thinned_run_is_the_reference_loops_and_its_recording_is_refused_by_replay() {
+    let thin = [
+        "--scenario",
+        "paper-fig5a",
+        "--duration",
+        "20",
+        "--row-period",
+        "0.37",
+    ];
+    let lockstep = record("recthin", &thin);
+    let reference = Launch::new("recthin-ref")
+        .args(&thin)
+        .mode("reference")
+        .run();
+    assert!(reference.status.success(), "{}", reference.stderr);
+    for file in ["vehicles.csv", "formation.csv"] {
+        let a = std::fs::read(lockstep.out.join(file)).unwrap();
+        let b = std::fs::read(reference.out.join(file)).unwrap();
+        assert!(
+            a == b,
+            "{file}: lockstep and reference differ with --row-period"
+        );
+    }
+    // 2,000 ticks: 0, 37, ..., 1,998 and the last, 1,999.
+    let rows = std::fs::read_to_string(lockstep.out.join("formation.csv")).unwrap();
+    assert_eq!(
+        rows.lines().count(),
+        1 + 55 + 1,
+        "header, 55 rows and the last"
+    );
+    let rec = lockstep.out.join("bus.rec");
+    let (_, all) = frames(&rec);
+    let accepted: Vec<&Frame> = all.iter().filter(|f| f.accepted).collect();
+    assert!(!accepted.is_empty());
+    let off: Vec<u64> = accepted
+        .iter()
+        .map(|f| f.tick)
+        .filter(|t| t % 37 != 0)
+        .collect();
+    assert!(off.is_empty(), "accepted messages of ticks {off:?} kept");
+    assert!(
+        accepted.iter().any(|f| f.tick == 37 * 54),
+        "the last kept tick has no message"
+    );
+    let r = replay(&rec);
+    assert_eq!(r.status.code(), Some(2), "{}\n{}", r.stdout, r.stderr);
+    assert!(
+        r.stderr.contains("keeps one tick in 37") && r.stderr.contains("--every-tick"),
+        "{}",
+        r.stderr
+    );
+    assert_eq!(r.stderr.trim().lines().count(), 1, "{}", r.stderr);
+}

@@ -102,6 +102,12 @@ pub struct RunRecorder {
     ticks: u64,
     dt: f64,
     motion: Option<crate::motion::FieldMotion>,
+    /// Rows are written for ticks 0, `row_every`, 2 `row_every`, ... and
+    /// for the last tick (`[output]`); the metrics see every tick.
+    row_every: u64,
+    /// The newest tick's rows while they are not on file (thinned rows
+    /// only): written at the end, so the file holds the final state.
+    unwritten: Option<(f64, Vec<VehicleRow>, FormationRecord)>,
 }
 
 impl RunRecorder {
@@ -147,6 +153,8 @@ impl RunRecorder {
                 .field_motion
                 .as_ref()
                 .map(crate::motion::FieldMotion::new),
+            row_every: sc.row_every(),
+            unwritten: None,
         }
     }
 
@@ -159,9 +167,6 @@ impl RunRecorder {
         f: &FormationRow,
     ) -> Result<f64, RunDirError> {
         let t = tick as f64 * self.dt;
-        if let Some((_, csv)) = &mut self.files {
-            csv.vehicles(t, vehicles)?;
-        }
         let keeping = f.phase == fleet_common::control::Phase::Keeping as u32;
         // A moving field: the centre in the field's own frame.
         let centre = match &self.motion {
@@ -180,7 +185,7 @@ impl RunRecorder {
         self.metrics
             .omegas(vehicles.iter().filter(|r| r.alive).map(|r| r.omega));
         if let Some((_, csv)) = &mut self.files {
-            csv.formation(&FormationRecord {
+            let row = FormationRecord {
                 t,
                 centroid: (f.centroid.x, f.centroid.y),
                 desired_centre: (f.desired_centre.x, f.desired_centre.y),
@@ -193,10 +198,29 @@ impl RunRecorder {
                 angle_error: f.angle_error,
                 joining: f.joining,
                 survey: f.survey,
-            })?;
+            };
+            if tick.is_multiple_of(self.row_every) {
+                csv.vehicles(t, vehicles)?;
+                csv.formation(&row)?;
+                self.unwritten = None;
+            } else {
+                let mut rows = self.unwritten.take().map(|u| u.1).unwrap_or_default();
+                rows.clear();
+                rows.extend_from_slice(vehicles);
+                self.unwritten = Some((t, rows, row));
+            }
         }
         self.ticks = tick + 1;
         Ok(d)
+    }
+
+    /// Writes the newest tick's rows if thinning left them out.
+    fn write_unwritten(&mut self) -> Result<(), RunDirError> {
+        if let (Some((_, csv)), Some((t, rows, row))) = (&mut self.files, self.unwritten.take()) {
+            csv.vehicles(t, &rows)?;
+            csv.formation(&row)?;
+        }
+        Ok(())
     }
 
     /// Figures so far.
@@ -207,6 +231,7 @@ impl RunRecorder {
     /// Flushes the CSVs and writes `metrics.json` (nothing for a
     /// metrics-only recorder); returns the metrics.
     pub fn finish(mut self, sc: &Scenario, info: &RunInfo) -> Result<Metrics, RunDirError> {
+        self.write_unwritten()?;
         if let Some((_, csv)) = &mut self.files {
             csv.flush()?;
         }
@@ -228,8 +253,8 @@ impl RunRecorder {
 /// The figures of a run whose world could not write `metrics.json` (it
 /// was killed or failed), from the `formation.csv` it left: the tracking
 /// and formation figures are those the world would have computed for the
-/// ticks on file; the turn rates (smoothness) are not on file and stay
-/// `null`.
+/// ticks on file (of a thinned file, for its rows only); the turn rates
+/// (smoothness) are not on file and stay `null`.
 pub fn metrics_from_formation(
     sc: &Scenario,
     terrain: &Terrain,
@@ -251,7 +276,8 @@ pub fn metrics_from_formation(
     }
     let mut f = acc.finish(&truth);
     f.rms_omega = f64::NAN;
-    let ticks = rows.len() as u64;
+    // The rows may be thinned (`[output]`): the ticks run to the last one.
+    let ticks = rows.last().map_or(0, |r| (r.t / sc.dt).round() as u64 + 1);
     metrics(sc, info, &f, ticks, ticks as f64 * sc.dt, terrain)
 }
 

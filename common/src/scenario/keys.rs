@@ -23,13 +23,15 @@ pub fn parse_value(key: &str, value: &str) -> Result<toml::Value, ScenarioError>
 }
 
 /// The scenario as a TOML table with every section in it, also those its
-/// TOML leaves out while they hold their defaults (`comms`, `onboard`).
+/// TOML leaves out while they hold their defaults (`comms`, `onboard`, `output`).
 pub(super) fn to_table(sc: &Scenario) -> toml::Table {
     let mut t = toml::Table::try_from(sc).expect("a scenario always serialises");
     t.entry("comms")
         .or_insert_with(|| toml::Value::try_from(&sc.comms).expect("a section serialises"));
     t.entry("onboard")
         .or_insert_with(|| toml::Value::try_from(&sc.onboard).expect("a section serialises"));
+    t.entry("output")
+        .or_insert_with(|| toml::Value::try_from(&sc.output).expect("a section serialises"));
     t
 }
 

@@ -16,6 +16,7 @@ mod formation;
 mod keys;
 mod navigation;
 mod onboard;
+mod output;
 mod sensor;
 mod start;
 mod survey;
@@ -37,6 +38,7 @@ pub use formation::{FormationConfig, Forming};
 pub use keys::parse_value;
 pub use navigation::NavigationConfig;
 pub use onboard::OnboardConfig;
+pub use output::{OutputConfig, AUTO_ROW_TICKS};
 pub use sensor::{NoiseKind, SensorConfig};
 pub use start::StartConfig;
 pub use survey::{LaneLayout, LevelsConfig, Pattern, SurveyConfig};
@@ -94,6 +96,10 @@ pub struct Scenario {
     /// of `level`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub survey: Option<SurveyConfig>,
+    /// How many ticks the run directory keeps (docs/long-missions.md);
+    /// absent = every tick of a run of up to 200,000 ticks.
+    #[serde(skip_serializing_if = "OutputConfig::is_default")]
+    pub output: OutputConfig,
 }
 
 impl Default for Scenario {
@@ -117,6 +123,7 @@ impl Default for Scenario {
             field_motion: None,
             comms: CommsConfig::default(),
             survey: None,
+            output: OutputConfig::default(),
         }
     }
 }
@@ -187,6 +194,19 @@ impl Scenario {
         (self.duration / self.dt).round() as u64
     }
 
+    /// Ticks between two ticks whose rows the run directory keeps (1:
+    /// every tick; `[output]`).
+    pub fn row_every(&self) -> u64 {
+        self.output
+            .row_every(self.ticks(), self.dt, self.survey.is_some())
+    }
+
+    /// Ticks between two ticks whose accepted messages `bus.rec` keeps.
+    pub fn record_every(&self) -> u64 {
+        self.output
+            .record_every(self.ticks(), self.dt, self.survey.is_some())
+    }
+
     /// Checks every value that a run depends on; the error names the key.
     /// The top-level keys first, then each section in the file's order,
     /// each given the keys of other sections it depends on.
@@ -230,6 +250,7 @@ impl Scenario {
         if let Some(s) = &self.survey {
             s.validate()?;
         }
+        self.output.validate(self.dt)?;
         Ok(())
     }
 }

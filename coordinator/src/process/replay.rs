@@ -492,6 +492,15 @@ fn open(path: &Path) -> Result<(Reader, Scenario), ReplayError> {
     }
     let sc = Scenario::from_toml(&header.scenario_toml)
         .map_err(|e| ReplayError::Unusable(format!("the recorded scenario does not load: {e}")))?;
+    let every = sc.record_every();
+    if every > 1 {
+        return Err(ReplayError::Unusable(format!(
+            "{}: the recording keeps one tick in {every} only (output.record_period, or the \
+             default for a run of {} ticks); replay needs every tick: record with --every-tick",
+            path.display(),
+            sc.ticks()
+        )));
+    }
     Ok((reader, sc))
 }
 

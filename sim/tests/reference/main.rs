@@ -4,6 +4,7 @@
 
 mod auv;
 mod forming;
+mod output;
 mod paper_scenarios;
 mod real_terrain;
 mod units;

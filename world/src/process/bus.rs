@@ -1,5 +1,7 @@
 //! The bus recording (`--record`): every message the world sends or
-//! receives, with the gate's verdict, flushed once per tick.
+//! receives, with the gate's verdict, flushed once per tick. A long
+//! mission keeps the accepted messages of every k-th tick only
+//! (`output.record_period`); a refused message is always kept.
 
 use fleet_bus::gate::{Gate, Rule};
 use fleet_bus::ipc;
@@ -37,23 +39,36 @@ pub(crate) struct Bus {
     w: record::Writer,
     err: Option<std::io::Error>,
     failed: bool,
+    /// Accepted messages are kept for ticks 0, `every`, 2 `every`, ...
+    every: u64,
 }
 
 impl Bus {
-    /// Creates `path` with `header`.
-    pub(crate) fn create(path: PathBuf, header: &record::Header) -> Result<Bus, RecordingError> {
+    /// Creates `path` with `header`, keeping the accepted messages of
+    /// every `every`-th tick.
+    pub(crate) fn create(
+        path: PathBuf,
+        header: &record::Header,
+        every: u64,
+    ) -> Result<Bus, RecordingError> {
         let w = record::Writer::create(&path, header)
             .map_err(|source| RecordingError::Create { path, source })?;
         Ok(Bus {
             w,
             err: None,
             failed: false,
+            every: every.max(1),
         })
+    }
+
+    /// Whether a message of tick `tick` is kept.
+    fn keeps(&self, tick: u64, accepted: bool) -> bool {
+        !self.failed && (!accepted || tick.is_multiple_of(self.every))
     }
 
     /// Records one message of tick `tick`.
     pub(crate) fn put(&mut self, tick: u64, sender: u128, accepted: bool, payload: Payload) {
-        if self.failed {
+        if !self.keeps(tick, accepted) {
             return;
         }
         let frame = Frame {
@@ -92,7 +107,7 @@ impl Bus {
 /// Records a message the world itself sends (built only when recording:
 /// a truth frame is 2.6 kB).
 pub(crate) fn put_own(bus: &mut Option<Bus>, tick: u64, payload: impl FnOnce() -> Payload) {
-    if let Some(b) = bus {
+    if let Some(b) = bus.as_mut().filter(|b| b.keeps(tick, true)) {
         b.put(tick, 0, true, payload());
     }
 }
@@ -109,7 +124,7 @@ pub(crate) fn pass<M: Validate>(
     payload: impl FnOnce() -> Payload,
 ) -> bool {
     gate.admit_with(m, sender, rule, |accepted| {
-        if let Some(b) = bus {
+        if let Some(b) = bus.as_mut().filter(|b| b.keeps(tick, accepted)) {
             b.put(tick, sender, accepted, payload());
         }
     })

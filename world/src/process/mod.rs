@@ -168,7 +168,7 @@ impl<'a> WorldProcess<'a> {
                 None
             },
             bus: if opts.record {
-                Some(open_recording(args, mode)?)
+                Some(open_recording(args, mode, sc.record_every())?)
             } else {
                 None
             },
@@ -689,8 +689,9 @@ impl<'a> WorldProcess<'a> {
     }
 }
 
-/// Opens `bus.rec` in the run directory, its header naming the run.
-fn open_recording(args: &ProcessArgs, mode: TimeMode) -> Result<Bus, RecordingError> {
+/// Opens `bus.rec` in the run directory, its header naming the run,
+/// keeping the accepted messages of every `every`-th tick.
+fn open_recording(args: &ProcessArgs, mode: TimeMode, every: u64) -> Result<Bus, RecordingError> {
     let header = record::Header {
         version: record::VERSION,
         mode: mode.name().into(),
@@ -703,5 +704,9 @@ fn open_recording(args: &ProcessArgs, mode: TimeMode) -> Result<Bus, RecordingEr
             }
         })?,
     };
-    Bus::create(args.out.join(fleet_common::rundir::BUS_RECORDING), &header)
+    Bus::create(
+        args.out.join(fleet_common::rundir::BUS_RECORDING),
+        &header,
+        every,
+    )
 }
