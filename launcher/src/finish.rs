@@ -158,6 +158,61 @@ fn judge(s: &mut Summary, plan: &Plan, rows: &[FormationRecord], ended: &Ended) 
         }
         Ended::Ran => {}
     }
+    let Some(contact) = s.tracking.first_contact_s else {
+        return;
+    };
+    let lost = without_coordinator_since(rows, contact);
+    if let (Ended::Ran, None, Some(since)) = (ended, &plan.sc.survey, lost) {
+        let end = rows.last().map_or(s.sim_time_s, |r| r.t);
+        let share = (end - since) / (end - contact).max(f64::MIN_POSITIVE);
+        s.status = RunStatus::Degraded.as_str().into();
+        s.reason = Some(format!(
+            "the fleet was without its coordinator from t = {since:.2} s{} to the end (t = {end:.2} s), \
+             {:.0} % of the time after first contact; it tracked for {:.0} % of that time ({})",
+            lost_how(s, since).0,
+            100.0 * share,
+            100.0 * s.tracking_fraction.unwrap_or(f64::NAN),
+            lost_how(s, since).1,
+        ));
+    }
+}
+
+/// How the coordinator was lost at `since`: its first fault from then on
+/// (a hang is declared `--hang-timeout` after its last status; a death is
+/// found up to a moment after it), and what would have brought it back.
+fn lost_how(s: &Summary, since: f64) -> (&'static str, &'static str) {
+    let kind = s
+        .faults
+        .iter()
+        .filter(|f| f.target == "coordinator" && f.at_s >= since - 1.0)
+        .find(|f| ["kill", "died", "hung"].contains(&f.kind.as_str()))
+        .map(|f| f.kind.as_str());
+    match kind {
+        Some("kill") => (
+            " (--kill)",
+            "--restart-policy on-failure restarts a coordinator --kill killed",
+        ),
+        Some("died") => (
+            " (it died)",
+            "--restart-policy on-failure restarts a coordinator that dies",
+        ),
+        Some("hung") => (
+            " (hung, killed by the watchdog)",
+            "--restart-policy on-hang, the default, restarts a hung coordinator",
+        ),
+        _ => ("", "its process was running: see coordinator.log"),
+    }
+}
+
+/// Since when the fleet has been without a coordinator's status at the end
+/// of the run, after first contact (the world writes phase 0 on a tick
+/// without a fresh one); `None` if the last row has one.
+fn without_coordinator_since(rows: &[FormationRecord], contact: f64) -> Option<f64> {
+    rows.iter()
+        .rev()
+        .take_while(|r| r.t >= contact && Phase::from_u32(r.phase).is_none())
+        .last()
+        .map(|r| r.t)
 }
 
 /// A survey that ran to its end is `completed` when it charted its last

@@ -132,14 +132,17 @@ pub struct RunArgs {
     /// killed and the fleet goes on as for a kill.
     #[arg(long, value_name = "S", default_value_t = DEFAULT_HANG_TIMEOUT_S)]
     pub hang_timeout: f64,
-    /// What happens to a vehicle or the coordinator that dies or hangs
-    /// unasked: `never` (the fleet goes on without it; an exit with an
-    /// error fails the run) or `on-failure[:MAX[/WINDOW]]` (restarted with
-    /// backoff, at most MAX times within WINDOW s; default 5 in 60 s).
+    /// What happens to a vehicle or the coordinator that hangs, dies
+    /// unasked or is killed by `--kill`: `on-hang` (the default: one the
+    /// watchdog killed for hanging is restarted, deaths and `--kill` stay
+    /// as they are), `never` (nothing is restarted; an exit with an error
+    /// fails the run) or `on-failure` (all three are restarted). Restarts
+    /// back off and stop at MAX within WINDOW s (`on-hang:MAX/WINDOW`,
+    /// `on-failure:MAX/WINDOW`; default 5 in 60 s).
     #[arg(
         long,
-        default_value = "never",
-        value_name = "never|on-failure[:MAX[/WINDOW]]"
+        default_value = "on-hang",
+        value_name = "on-hang|never|on-failure[:MAX[/WINDOW]]"
     )]
     pub restart_policy: String,
 }

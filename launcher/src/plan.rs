@@ -158,8 +158,10 @@ fn supervision(a: &RunArgs) -> Result<(Duration, RestartPolicy), UsageError> {
             fleet_bus::watchdog::HEARTBEAT_PERIOD.as_millis()
         )));
     }
+    // Options built in code (campaigns, benchmarks) without a policy get
+    // the command line's default.
     let restart_policy = match a.restart_policy.as_str() {
-        "" => RestartPolicy::Never,
+        "" => RestartPolicy::parse("on-hang")?,
         p => RestartPolicy::parse(p)?,
     };
     Ok((Duration::from_secs_f64(hang_s), restart_policy))

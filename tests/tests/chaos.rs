@@ -189,6 +189,9 @@ struct Done {
     lost_planned: Vec<String>,
     /// Targets whose restart the run's end may have overtaken.
     unsure: Vec<String>,
+    /// Vehicles killed by the launcher's schedule under `on-failure`, which
+    /// restarts each at once if it was running.
+    planned_restarts: Vec<String>,
     /// Targets killed as the run ended (the world gone by the time the
     /// victim was): the launcher may or may not have seen the death.
     overtaken: Vec<String>,
@@ -268,11 +271,17 @@ fn run(s: &Schedule, k: usize) -> Summary {
     let until = started + deadline;
     let mut done = Done::default();
     // Scheduled kills are the launcher's, each at its tick (recorded even
-    // when the vehicle was already gone); they are never restarted.
+    // when the vehicle was already gone). `never` leaves them dead;
+    // `on-failure` restarts each at once, within the kill's hold: a
+    // restart the campaign does not wait for (a vehicle gone already has
+    // none, and another op may kill it again).
     for op in s.ops.iter().filter(|o| o.act == Act::PlannedKill) {
         let name = op.who.label();
         done.expected_faults.push((name.clone(), "kill"));
-        done.lost_planned.push(name);
+        match s.on_failure {
+            true => done.planned_restarts.push(name),
+            false => done.lost_planned.push(name),
+        }
     }
     let mut dead: Vec<String> = Vec::new();
     for op in &s.ops {
@@ -372,11 +381,16 @@ fn run(s: &Schedule, k: usize) -> Summary {
     let ctx = || format!("run {k} {s:?}: done {done:?}, faults {:?}", sum.faults);
     // Fewer than three vehicles cannot keep a polygon: the run says so.
     let left = VEHICLES - done.lost.len();
-    // A run whose faults kept it from the isocline says so (exit 3).
-    let status = if left < 3 {
-        RunStatus::Holding
-    } else if sum.tracking.first_contact_s.is_none() {
+    // A coordinator lost for good (killed or hung under `never`).
+    let no_coordinator = dead.iter().any(|n| n == "coordinator");
+    // A run whose faults kept it from the isocline says so (exit 3); one
+    // that lost its coordinator after contact is degraded (exit 4).
+    let status = if sum.tracking.first_contact_s.is_none() && (left >= 3 || no_coordinator) {
         RunStatus::NoContact
+    } else if no_coordinator {
+        RunStatus::Degraded
+    } else if left < 3 {
+        RunStatus::Holding
     } else {
         RunStatus::Completed
     };
@@ -384,7 +398,12 @@ fn run(s: &Schedule, k: usize) -> Summary {
     assert!(
         matches!(
             ended,
-            Some(RunStatus::Completed | RunStatus::Holding | RunStatus::NoContact)
+            Some(
+                RunStatus::Completed
+                    | RunStatus::Holding
+                    | RunStatus::NoContact
+                    | RunStatus::Degraded
+            )
         ),
         "{}",
         ctx()
@@ -404,6 +423,7 @@ fn run(s: &Schedule, k: usize) -> Summary {
         .unsure
         .iter()
         .chain(&done.overtaken)
+        .chain(&done.planned_restarts)
         .filter(|n| n.starts_with("vehicle-"))
         .count();
     // A restarted vehicle rejoins a lockstep fleet at the first tick it
@@ -442,7 +462,7 @@ fn run(s: &Schedule, k: usize) -> Summary {
     };
     // At most one restart per overtaken one may be there, beyond the
     // restarts the campaign saw come back.
-    for n in &done.unsure {
+    for n in done.unsure.iter().chain(&done.planned_restarts) {
         drop_one_extra(&mut recorded, n, "restart");
     }
     // A kill as the run ended: its death may be there, and after it at

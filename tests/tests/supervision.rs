@@ -15,12 +15,14 @@ fn fig5a(tag: &str, extra: &[&str]) -> Launch {
     Launch::new(tag).scenario("paper-fig5a").args(extra)
 }
 
-/// Lockstep, one vehicle stopped for good: declared hung within
-/// `--hang-timeout` + 1 s; the run completes with four vehicles keeping
-/// formation on the isocline, the fault recorded as `hung`.
+/// Lockstep, one vehicle stopped for good, `--restart-policy never`:
+/// declared hung within `--hang-timeout` + 1 s; the run completes with
+/// four vehicles keeping formation on the isocline, the fault recorded as
+/// `hung`.
 #[test]
 fn lockstep_a_vehicle_stopped_for_good_is_declared_hung_and_the_fleet_goes_on() {
-    let (child, run) = fig5a("hung", &["--duration", "100"])
+    // `never`: the hung vehicle stays out (the default restarts it).
+    let (child, run) = fig5a("hung", &["--duration", "100", "--restart-policy", "never"])
         .deadline(Duration::from_secs(120))
         .start_until_tick(2000);
     let fleet = &run.fleet;
@@ -326,4 +328,137 @@ fn lockstep_a_vehicle_killed_from_outside_is_dated_by_the_world() {
     );
     assert!(died.reformed_s.is_some(), "{died:?}");
     assert_nothing_left(&run.fleet);
+}
+
+/// A realtime fleet (×2) whose coordinator is stopped (SIGSTOP) for 4 s at
+/// 20 s and then continued, with `extra`: the launcher's exit and the run.
+fn coordinator_stopped_for_4_s(tag: &str, extra: &[&str]) -> (std::process::ExitStatus, Ran) {
+    let _turn = fleet_tests::harness::wall_clock_turn();
+    let mut a = vec!["--mode", "realtime", "--speed", "2"];
+    a.extend_from_slice(extra);
+    let (child, run) = fig5a(tag, &a)
+        .deadline(Duration::from_secs(90))
+        .start_until_tick(2000);
+    let pid = pid_of(&run.fleet, "coordinator", None);
+    signal(pid, libc::SIGSTOP);
+    std::thread::sleep(Duration::from_secs(4)); // sync-ok: the length of the stop is the stimulus
+    signal(pid, libc::SIGCONT);
+    let st = wait_exit(child, Duration::from_secs(90));
+    assert_nothing_left(&run.fleet);
+    (st, run)
+}
+
+/// The kinds of `target`'s faults in the summary, in order.
+fn fault_kinds<'a>(s: &'a fleet_common::rundir::Summary, target: &str) -> Vec<&'a str> {
+    s.faults
+        .iter()
+        .filter(|f| f.target == target)
+        .map(|f| f.kind.as_str())
+        .collect()
+}
+
+/// By default a coordinator the watchdog kills for hanging (stopped 4 s,
+/// past the 2 s `--hang-timeout`) is restarted: the stall costs a few
+/// seconds, not the mission. The run completes and covers the loop.
+#[test]
+fn by_default_a_coordinator_stopped_for_4_s_is_restarted_and_the_loop_closed() {
+    let (st, run) = coordinator_stopped_for_4_s("stallon", &[]);
+    let s = run.summary();
+    assert!(st.success(), "{st}: {} {:?}", s.status, s.reason);
+    assert_eq!(s.status, "completed", "{:?}", s.reason);
+    assert_eq!(
+        fault_kinds(&s, "coordinator"),
+        ["hung", "restart"],
+        "{:?}",
+        s.faults
+    );
+    let cov = s.tracking.coverage.unwrap_or(0.0);
+    let frac = s.tracking_fraction.unwrap_or(0.0);
+    println!("stalled coordinator restarted: coverage {cov:.3}, tracking {frac:.3} of the time after contact");
+    assert!(cov >= 0.9, "coverage {cov}");
+    assert!(
+        frac < 1.0,
+        "the stall is not in the tracking fraction: {frac}"
+    );
+}
+
+/// The same stall under `--restart-policy never`: the hung coordinator is
+/// not replaced and the vehicles hold station to the end, so the run is
+/// `degraded` (exit 4), its reason saying since when and why.
+#[test]
+fn never_a_coordinator_stopped_for_4_s_leaves_the_run_degraded() {
+    let (st, run) = coordinator_stopped_for_4_s(
+        "stalloff",
+        &["--restart-policy", "never", "--duration", "30"],
+    );
+    let s = run.summary();
+    assert_eq!(s.status, "degraded", "{:?}", s.reason);
+    assert_eq!(st.code(), Some(4), "{st}");
+    let why = s.reason.clone().unwrap_or_default();
+    assert!(
+        why.contains("without its coordinator from t = ") && why.contains("hung"),
+        "{why}"
+    );
+    assert_eq!(fault_kinds(&s, "coordinator"), ["hung"], "{:?}", s.faults);
+    let frac = s.tracking_fraction.expect("contact was made");
+    assert!(frac < 0.8, "tracking fraction {frac}");
+    println!("degraded: {why}");
+}
+
+/// Lockstep, `--kill coordinator@20`: by default the kill is a fault the
+/// run must survive without its coordinator, so it ends `degraded` (exit
+/// 4) with the reason naming the kill; with `--restart-policy on-failure`
+/// the killed coordinator is restarted at once, within the kill's hold,
+/// and the run closes the loop and completes, deterministically.
+#[test]
+fn a_killed_coordinator_degrades_the_run_unless_the_policy_restarts_it() {
+    let lost = fig5a("killcoord", &["--kill", "coordinator@20"]).run();
+    let s = lost.summary();
+    assert_eq!(lost.status.code(), Some(4), "{}", lost.stderr);
+    assert_eq!(s.status, "degraded");
+    let why = s.reason.clone().unwrap_or_default();
+    assert!(
+        why.contains("from t = 20.00 s (--kill)") && why.contains("on-failure"),
+        "{why}"
+    );
+    assert!(
+        lost.stderr
+            .contains("degraded: the fleet was without its coordinator"),
+        "{}",
+        lost.stderr
+    );
+    let kept = fig5a(
+        "killcoordpol",
+        &["--kill", "coordinator@20", "--restart-policy", "on-failure"],
+    )
+    .run();
+    let k = kept.summary();
+    assert!(kept.status.success(), "{}", kept.stderr);
+    assert_eq!(k.status, "completed", "{:?}", k.reason);
+    assert_eq!(
+        fault_kinds(&k, "coordinator"),
+        ["kill", "restart"],
+        "{:?}",
+        k.faults
+    );
+    assert!(k.faults.iter().all(|f| f.at_s == 20.0), "{:?}", k.faults);
+    let cov = k.tracking.coverage.unwrap_or(0.0);
+    assert!(cov >= 0.95, "coverage {cov}");
+    // Made within the kill's hold, the restart keeps lockstep
+    // deterministic: the same run again writes the same bytes.
+    let again = fig5a(
+        "killcoordpol2",
+        &["--kill", "coordinator@20", "--restart-policy", "on-failure"],
+    )
+    .run();
+    assert!(again.status.success(), "{}", again.stderr);
+    assert!(
+        std::fs::read(kept.file("vehicles.csv")).unwrap()
+            == std::fs::read(again.file("vehicles.csv")).unwrap(),
+        "two lockstep runs with the policy's restart differ"
+    );
+    println!(
+        "killed coordinator: degraded at tracking {:.3}; restarted by the policy: coverage {cov:.3}",
+        s.tracking_fraction.unwrap_or(f64::NAN)
+    );
 }

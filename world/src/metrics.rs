@@ -79,6 +79,9 @@ pub struct Figures {
     pub reachable_length: Option<f64>,
     /// Turns of the centre's direction along that stretch (at its ends).
     pub turns: Option<u32>,
+    /// The share of the ticks from first contact on in which the fleet
+    /// kept its polygon (phase `keeping`); NaN without contact.
+    pub tracking_fraction: f64,
     pub rms_radius_error_rel: f64,
     pub rms_angle_error_rad: f64,
     pub rms_path_curvature: f64,
@@ -171,6 +174,7 @@ impl MetricsAccumulator {
             fig.rms_angle_error_rad = nan;
             fig.rms_path_curvature = nan;
             fig.rms_omega = nan;
+            fig.tracking_fraction = nan;
             return fig;
         };
         let after = &self.ticks[k0..];
@@ -189,6 +193,7 @@ impl MetricsAccumulator {
             .collect();
         fig.mean_level_error = le.iter().sum::<f64>() / le.len().max(1) as f64;
         let keep: Vec<&TickSample> = after.iter().filter(|s| s.keeping).collect();
+        fig.tracking_fraction = keep.len() as f64 / n;
         let kn = keep.len().max(1) as f64;
         fig.rms_radius_error_rel =
             (keep.iter().map(|s| s.radius_error.powi(2)).sum::<f64>() / kn).sqrt();

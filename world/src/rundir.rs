@@ -300,6 +300,7 @@ pub fn metrics(
         wall_time_s: info.wall_time_s,
         tick_loop_s: info.tick_loop_s,
         guard_stops: info.guard_stops,
+        tracking_fraction: finite(f.tracking_fraction),
         tracking: Tracking {
             rms_distance: finite(f.rms_distance),
             p95_distance: finite(f.p95_distance),

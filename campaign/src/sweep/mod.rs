@@ -158,7 +158,7 @@ pub const STAT_METRICS: [&str; 5] = [
 ];
 
 /// The classes of a run's end, the columns of failures in `summary.csv`.
-pub const STATUSES: [&str; 4] = ["completed", "no-contact", "holding", "failed"];
+pub const STATUSES: [&str; 5] = ["completed", "no-contact", "holding", "degraded", "failed"];
 
 /// Exit status of a bad spec or option.
 pub const EXIT_USAGE: i32 = 2;

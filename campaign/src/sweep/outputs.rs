@@ -87,13 +87,15 @@ fn csv_line(fields: impl IntoIterator<Item = String>) -> String {
 }
 
 /// The class of a summary: `completed`, `no-contact` (never reached the
-/// isocline) or `holding` (fewer than three vehicles left).
+/// isocline), `holding` (fewer than three vehicles left), `degraded` (did
+/// not do what it was for: docs/architecture.md) or `failed`.
 pub fn status_class(summary: &serde_json::Value) -> &'static str {
     let status = summary["status"].as_str().unwrap_or("");
     let contact = !summary["tracking"]["first_contact_s"].is_null();
     match status {
         s if s.starts_with("holding") => "holding",
         "no-contact" => "no-contact",
+        "degraded" => "degraded",
         "completed" if contact => "completed",
         "completed" => "no-contact",
         _ => "failed",
@@ -129,7 +131,7 @@ pub(super) fn write_outputs(out: &Path, s: &Sweep, cases: &[&Case]) -> Result<us
 struct Setting {
     combo: Vec<usize>,
     runs: usize,
-    counts: [usize; 4],
+    counts: [usize; STATUSES.len()],
     samples: Vec<Vec<f64>>,
 }
 
@@ -190,7 +192,7 @@ fn read_runs(cases_dir: &Path, s: &Sweep, cases: &[&Case]) -> Runs {
                 runs.settings.push(Setting {
                     combo: c.combo.clone(),
                     runs: 0,
-                    counts: [0; 4],
+                    counts: [0; STATUSES.len()],
                     samples: vec![Vec::new(); STAT_METRICS.len()],
                 });
                 runs.settings.last_mut().expect("pushed")
@@ -257,7 +259,7 @@ fn summary_csv(s: &Sweep, settings: &[Setting]) -> (String, Vec<SettingRow>) {
 pub(crate) type SettingRow = (
     Vec<String>,
     usize,
-    [usize; 4],
+    [usize; STATUSES.len()],
     Vec<fleet_common::stats::Stats>,
 );
 
@@ -292,15 +294,15 @@ fn report(s: &Sweep, runs: usize, missing: usize, wall_total: f64, table: &[Sett
     }
     let _ = writeln!(
         o,
-        "\nRMS and p95: distance of the formation's centre to the true isocline from first contact on, % of r_P; mean with its 95 % confidence interval (Student's t) over the runs that reached the isocline. Failed, no-contact and holding runs are counted, not dropped.\n"
+        "\nRMS and p95: distance of the formation's centre to the true isocline from first contact on, % of r_P; mean with its 95 % confidence interval (Student's t) over the runs that reached the isocline. Failed, no-contact, holding and degraded runs are counted, not dropped.\n"
     );
     let axes: Vec<&str> = s.axes.iter().map(|a| a.key.as_str()).collect();
     let _ = writeln!(
         o,
-        "| {}runs | no contact | holding | failed | RMS % | median RMS % | p95 RMS % | p95 distance % | coverage | loop s |",
+        "| {}runs | no contact | holding | degraded | failed | RMS % | median RMS % | p95 RMS % | p95 distance % | coverage | loop s |",
         axes.iter().map(|a| format!("{a} | ")).collect::<String>()
     );
-    let _ = writeln!(o, "|{}", "---|".repeat(axes.len() + 10));
+    let _ = writeln!(o, "|{}", "---|".repeat(axes.len() + 11));
     let pct = |x: Option<f64>| x.map(|v| format!("{:.2}", 100.0 * v)).unwrap_or("—".into());
     let mean_ci = |f: &fleet_common::stats::Stats, scale: f64, d: usize| match (f.mean, f.ci95) {
         (Some(m), Some((lo, hi))) => format!("{:.d$} ± {:.d$}", scale * m, scale * (hi - lo) / 2.0),
@@ -310,11 +312,12 @@ fn report(s: &Sweep, runs: usize, missing: usize, wall_total: f64, table: &[Sett
     for (labels, n, counts, figs) in table {
         let _ = writeln!(
             o,
-            "| {}{n} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {}{n} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             labels.iter().map(|l| format!("{l} | ")).collect::<String>(),
             counts[1],
             counts[2],
             counts[3],
+            counts[4],
             mean_ci(&figs[0], 100.0, 2),
             pct(figs[0].median),
             pct(figs[0].p95),

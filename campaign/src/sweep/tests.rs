@@ -24,6 +24,7 @@ fn a_run_that_never_reached_the_isocline_is_no_contact_not_failed() {
     assert_eq!(of("completed", None), "no-contact");
     assert_eq!(of("completed", Some(12.8)), "completed");
     assert_eq!(of("holding", Some(3.0)), "holding");
+    assert_eq!(of("degraded", Some(3.0)), "degraded");
     assert_eq!(of("failed", None), "failed");
     assert_eq!(of("interrupted", Some(1.0)), "failed");
 }

@@ -83,6 +83,11 @@ pub struct Metrics {
     /// ended on land or off the field (it stayed where it was).
     #[serde(default)]
     pub guard_stops: u64,
+    /// The share of the ticks from first contact on in which the fleet
+    /// kept its polygon on the isocline (phase `keeping`); `None` without
+    /// contact.
+    #[serde(default)]
+    pub tracking_fraction: Option<f64>,
     pub tracking: Tracking,
     pub formation: FormationFigures,
     pub smoothness: Smoothness,
@@ -157,6 +162,11 @@ pub struct Summary {
     pub final_phase: Option<String>,
     /// Since when the fleet held its centre with fewer than three vehicles.
     pub holding_since_s: Option<f64>,
+    /// The share of the ticks from first contact on in which the fleet
+    /// kept its polygon on the isocline (phase `keeping`), from every tick
+    /// (`Metrics::tracking_fraction`); `null` without contact.
+    #[serde(default)]
+    pub tracking_fraction: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ipc: Option<IpcSummary>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -199,6 +209,7 @@ impl Summary {
             faults: Vec::new(),
             final_phase: None,
             holding_since_s: None,
+            tracking_fraction: m.tracking_fraction,
             ipc: None,
             hosts: None,
             placement: None,
@@ -330,8 +341,10 @@ pub enum RunStatus {
     Interrupted,
     /// A process the fleet cannot do without failed (exit 1).
     Failed,
-    /// Ran to its end without doing what it was for (a survey that did not
-    /// chart its last level, say); `reason` says what was missing (exit 4).
+    /// Ran to its end without doing what it was for: a survey that did not
+    /// chart its last level, or a fleet that lost its coordinator after
+    /// first contact and was without one at the end; `reason` says what
+    /// was missing (exit 4).
     Degraded,
 }
 

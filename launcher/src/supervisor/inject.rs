@@ -2,13 +2,15 @@
 //! the world holds for them (its fault signal, acknowledged once done), in
 //! realtime when the fleet's tick passes theirs.
 
+use super::policy::{Gone, Verdict};
+use super::watch::note_restart;
 use super::{ipc_err, Supervisor};
 use crate::error::RunError;
 use crate::fault::{Fault, FaultKind, Target};
 use crate::procs::{kill_now, wait_node};
 use fleet_bus::msg::FaultSignal;
 use fleet_bus::process;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// A fault of the command line, and whether it was injected.
 pub(super) struct Injected {
@@ -82,15 +84,19 @@ impl Supervisor<'_> {
             // Found, never scheduled.
             FaultKind::Hung | FaultKind::Died => Ok(()),
             FaultKind::Kill => {
-                self.kill(f.target);
-                Ok(())
+                match self.kill(f.target) {
+                    true => self.restart_killed(f),
+                    // Gone already (its own death, which the watch judges).
+                    false => Ok(()),
+                }
             }
             FaultKind::Restart => self.restart(f),
         }
     }
 
-    /// SIGKILLs every live process of `target`.
-    fn kill(&mut self, target: Target) {
+    /// SIGKILLs every live process of `target`; whether there was one.
+    fn kill(&mut self, target: Target) -> bool {
+        let mut killed = false;
         for p in self
             .procs
             .iter_mut()
@@ -105,7 +111,34 @@ impl Supervisor<'_> {
             }
             p.expected_death = true;
             kill_now(p);
+            killed = true;
         }
+        killed
+    }
+
+    /// `--restart-policy on-failure` restarts a process `--kill` killed, as
+    /// any other death: that is how a user tries the policy. The restart is
+    /// made at once, within the fault's hold in lockstep, so the run stays
+    /// deterministic (a `--restart` at the same tick does the same). The
+    /// world is never restarted: its kill ends the run.
+    fn restart_killed(&mut self, f: &Fault) -> Result<(), RunError> {
+        if f.target == Target::World {
+            return Ok(());
+        }
+        let name = f.target.label();
+        if let Verdict::Restart { n, .. } =
+            self.restarts.failed(&name, Instant::now(), Gone::Killed)
+        {
+            note_restart(self.show, &name, n, Duration::ZERO, "killed by --kill");
+            self.fleet.cleanup_dead_nodes();
+            let again = Fault {
+                kind: FaultKind::Restart,
+                ..*f
+            };
+            self.restart(&again)?;
+            self.unplanned.push(again);
+        }
+        Ok(())
     }
 
     /// Starts a fresh process for the target of `f`, and waits for its node.

@@ -6,16 +6,32 @@ use std::collections::{HashMap, VecDeque};
 use std::time::{Duration, Instant};
 
 /// `--restart-policy`: what happens to a vehicle or the coordinator that
-/// dies or hangs without having been told to.
+/// dies or hangs without having been told to, or is killed by `--kill`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum RestartPolicy {
     /// Nothing: a process killed from outside or hung is a fault the
     /// fleet survives; one that exits with an error fails the run.
     Never,
-    /// Restart it, at most `max` times within any `window` (systemd's
-    /// `StartLimitBurst` / `StartLimitIntervalSec`); beyond that, as
-    /// [`RestartPolicy::Never`].
+    /// The default: a process the watchdog killed for hanging is
+    /// restarted (a stall it would otherwise have come back from is not
+    /// made a loss), within the same limits as `on-failure`; deaths and
+    /// `--kill` as with [`RestartPolicy::Never`].
+    OnHang { max: u32, window: Duration },
+    /// Restart it, whether it hung, died or was killed by `--kill`, at most
+    /// `max` times within any `window` (systemd's `StartLimitBurst` /
+    /// `StartLimitIntervalSec`); beyond that, as [`RestartPolicy::Never`].
     OnFailure { max: u32, window: Duration },
+}
+
+/// Why a process is gone, for the policy to judge.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Gone {
+    /// The watchdog killed it: no heartbeat within `--hang-timeout`.
+    Hung,
+    /// It died unasked: a crash, an error exit, a kill from outside.
+    Died,
+    /// `--kill` killed it.
+    Killed,
 }
 
 impl RestartPolicy {
@@ -24,21 +40,21 @@ impl RestartPolicy {
     /// The window when `on-failure` names none, s.
     pub const DEFAULT_WINDOW_S: f64 = 60.0;
 
-    /// Parses `never`, `on-failure`, `on-failure:MAX` or
-    /// `on-failure:MAX/WINDOW` (WINDOW in seconds).
+    /// Parses `never`, `on-hang` or `on-failure`, each of the last two
+    /// optionally with `:MAX` or `:MAX/WINDOW` (WINDOW in seconds).
     pub fn parse(s: &str) -> Result<RestartPolicy, UsageError> {
         let bad = || {
             UsageError(format!(
-                "--restart-policy {s}: expected never, on-failure, on-failure:MAX or on-failure:MAX/WINDOW (e.g. on-failure:3/30)"
+                "--restart-policy {s}: expected never, on-hang, on-failure, or on-hang/on-failure:MAX or :MAX/WINDOW (e.g. on-failure:3/30)"
             ))
         };
-        match s.split_once(':') {
-            None if s == "never" => Ok(RestartPolicy::Never),
-            None if s == "on-failure" => Ok(RestartPolicy::OnFailure {
-                max: Self::DEFAULT_MAX,
-                window: Duration::from_secs_f64(Self::DEFAULT_WINDOW_S),
-            }),
-            Some(("on-failure", limit)) => {
+        let (name, limit) = match s.split_once(':') {
+            Some((n, l)) => (n, Some(l)),
+            None => (s, None),
+        };
+        let (max, window) = match limit {
+            None => (Self::DEFAULT_MAX, Self::DEFAULT_WINDOW_S),
+            Some(limit) => {
                 let (max, window) = match limit.split_once('/') {
                     Some((m, w)) => (m, Some(w)),
                     None => (limit, None),
@@ -48,14 +64,17 @@ impl RestartPolicy {
                     Some(w) => w.trim().parse::<f64>().map_err(|_| bad())?,
                     None => Self::DEFAULT_WINDOW_S,
                 };
-                if !(window.is_finite() && window > 0.0 && window <= 1e6) {
-                    return Err(bad());
-                }
-                Ok(RestartPolicy::OnFailure {
-                    max,
-                    window: Duration::from_secs_f64(window),
-                })
+                (max, window)
             }
+        };
+        if !(window.is_finite() && window > 0.0 && window <= 1e6) {
+            return Err(bad());
+        }
+        let window = Duration::from_secs_f64(window);
+        match name {
+            "never" if limit.is_none() => Ok(RestartPolicy::Never),
+            "on-hang" => Ok(RestartPolicy::OnHang { max, window }),
+            "on-failure" => Ok(RestartPolicy::OnFailure { max, window }),
             _ => Err(bad()),
         }
     }
@@ -63,9 +82,21 @@ impl RestartPolicy {
     pub fn describe(&self) -> String {
         match self {
             RestartPolicy::Never => "never".into(),
+            RestartPolicy::OnHang { max, window } => {
+                format!("on-hang:{max}/{}", window.as_secs_f64())
+            }
             RestartPolicy::OnFailure { max, window } => {
                 format!("on-failure:{max}/{}", window.as_secs_f64())
             }
+        }
+    }
+
+    /// The limits of a policy that restarts a process gone as `why`.
+    fn limits(&self, why: Gone) -> Option<(u32, Duration)> {
+        match (*self, why) {
+            (RestartPolicy::OnFailure { max, window }, _)
+            | (RestartPolicy::OnHang { max, window }, Gone::Hung) => Some((max, window)),
+            _ => None,
         }
     }
 }
@@ -83,7 +114,7 @@ pub struct Restarts {
 pub enum Verdict {
     /// Restart it after this backoff; it is restart number `n` in the window.
     Restart { after: Duration, n: u32 },
-    /// The policy is `never`.
+    /// The policy does not restart a process gone this way.
     No,
     /// The limit is reached: `n` restarts within the window already.
     LimitReached { n: u32 },
@@ -102,10 +133,10 @@ impl Restarts {
         }
     }
 
-    /// Decides on process `name`, failed at `now`, and counts the restart
-    /// if there is one.
-    pub fn failed(&mut self, name: &str, now: Instant) -> Verdict {
-        let RestartPolicy::OnFailure { max, window } = self.policy else {
+    /// Decides on process `name`, gone at `now` as `why`, and counts the
+    /// restart if there is one.
+    pub fn failed(&mut self, name: &str, now: Instant, why: Gone) -> Verdict {
+        let Some((max, window)) = self.policy.limits(why) else {
             return Verdict::No;
         };
         let past = self.done.entry(name.to_string()).or_default();
@@ -149,6 +180,13 @@ mod tests {
             }
         );
         assert_eq!(
+            RestartPolicy::parse("on-hang:4/20").unwrap(),
+            RestartPolicy::OnHang {
+                max: 4,
+                window: Duration::from_secs(20)
+            }
+        );
+        assert_eq!(
             RestartPolicy::parse("on-failure:2").unwrap(),
             RestartPolicy::OnFailure {
                 max: 2,
@@ -164,9 +202,14 @@ mod tests {
             "on-failure:3/-1",
             "on-failure:3/nan",
             "on-failure:-1",
+            "never:3",
+            "on-hang:x",
         ] {
             let e = RestartPolicy::parse(bad).unwrap_err().0;
-            assert!(e.contains("expected never, on-failure"), "{bad}: {e}");
+            assert!(
+                e.contains("expected never, on-hang, on-failure"),
+                "{bad}: {e}"
+            );
         }
     }
 
@@ -178,7 +221,7 @@ mod tests {
         });
         let t0 = Instant::now();
         let v: Vec<Verdict> = (0..4)
-            .map(|k| r.failed("vehicle-2", t0 + Duration::from_secs(k)))
+            .map(|k| r.failed("vehicle-2", t0 + Duration::from_secs(k), Gone::Died))
             .collect();
         assert_eq!(
             v,
@@ -201,14 +244,24 @@ mod tests {
         // Another process has its own count; past the window the count
         // starts again.
         assert!(matches!(
-            r.failed("coordinator", t0),
+            r.failed("coordinator", t0, Gone::Killed),
             Verdict::Restart { n: 1, .. }
         ));
         assert!(matches!(
-            r.failed("vehicle-2", t0 + Duration::from_secs(30)),
+            r.failed("vehicle-2", t0 + Duration::from_secs(30), Gone::Hung),
             Verdict::Restart { n: 1, .. }
         ));
         let mut never = Restarts::new(RestartPolicy::Never);
-        assert_eq!(never.failed("vehicle-0", t0), Verdict::No);
+        for why in [Gone::Hung, Gone::Died, Gone::Killed] {
+            assert_eq!(never.failed("vehicle-0", t0, why), Verdict::No);
+        }
+        // The default restarts a hung process only.
+        let mut on_hang = Restarts::new(RestartPolicy::parse("on-hang").unwrap());
+        assert_eq!(on_hang.failed("vehicle-0", t0, Gone::Died), Verdict::No);
+        assert_eq!(on_hang.failed("vehicle-0", t0, Gone::Killed), Verdict::No);
+        assert!(matches!(
+            on_hang.failed("vehicle-0", t0, Gone::Hung),
+            Verdict::Restart { n: 1, .. }
+        ));
     }
 }

@@ -2,7 +2,7 @@
 //! answers nor dies, the deaths nobody asked for, and the restarts the
 //! policy schedules for both.
 
-use super::policy::Verdict;
+use super::policy::{Gone, Verdict};
 use super::{ipc_err, Supervisor};
 use crate::error::RunError;
 use crate::fault::{Fault, FaultKind, Target};
@@ -77,7 +77,9 @@ impl Supervisor<'_> {
         self.unplanned.push(fault);
         if target == Target::World {
             self.world_hung = Some(silence.as_secs_f64());
-        } else if let Verdict::Restart { after, n } = self.restarts.failed(name, Instant::now()) {
+        } else if let Verdict::Restart { after, n } =
+            self.restarts.failed(name, Instant::now(), Gone::Hung)
+        {
             note_restart(self.show, name, n, after, "hung");
             self.due.push((Instant::now() + after, target));
         }
@@ -104,7 +106,7 @@ impl Supervisor<'_> {
             p.expected_death = true;
             self.unplanned
                 .push(Fault::at_tick(p.target, FaultKind::Died, tick, dt));
-            let verdict = self.restarts.failed(&name, Instant::now());
+            let verdict = self.restarts.failed(&name, Instant::now(), Gone::Died);
             tracing::warn!(process = name, status = %st, ?verdict, "died unasked");
             match verdict {
                 Verdict::Restart { after, n } => {
@@ -164,7 +166,7 @@ impl Supervisor<'_> {
 
 /// Says that the restart policy restarts `name` (its `n`-th restart in the
 /// window) after `after`, because of `why`.
-fn note_restart(show: bool, name: &str, n: u32, after: Duration, why: &str) {
+pub(super) fn note_restart(show: bool, name: &str, n: u32, after: Duration, why: &str) {
     tracing::warn!(
         process = name,
         n,
