@@ -9,10 +9,12 @@ mod costs;
 mod echo;
 mod hosts;
 mod lockstep;
+mod month;
 pub mod targets;
 
 pub use echo::echo;
 pub use hosts::run_hosts;
+pub use month::run_month;
 
 use campaign::campaign_speed;
 use costs::{acoustic_cost, live_cost, recording_cost, VIEWER_PAIRS};
@@ -34,6 +36,8 @@ use std::time::{Duration, Instant};
 pub enum BenchError {
     #[error("{0}")]
     Plan(#[from] UsageError),
+    #[error("{0}")]
+    Scenario(String),
     #[error(transparent)]
     Run(#[from] RunError),
     #[error(transparent)]

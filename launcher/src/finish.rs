@@ -6,6 +6,7 @@ use crate::fault::{Fault, FaultKind, Target};
 use crate::placement;
 use crate::plan::Plan;
 use crate::report;
+use crate::supervisor::policy::RestartPolicy;
 use fleet_common::control::Phase;
 use fleet_common::rundir::{
     FormationRecord, HostsSummary, IpcSummary, Metrics, Placement, RunDir, RunStatus, Summary,
@@ -165,14 +166,15 @@ fn judge(s: &mut Summary, plan: &Plan, rows: &[FormationRecord], ended: &Ended) 
     if let (Ended::Ran, None, Some(since)) = (ended, &plan.sc.survey, lost) {
         let end = rows.last().map_or(s.sim_time_s, |r| r.t);
         let share = (end - since) / (end - contact).max(f64::MIN_POSITIVE);
+        let (how, cure) = lost_how(s, since, plan.restart_policy);
         s.status = RunStatus::Degraded.as_str().into();
         s.reason = Some(format!(
             "the fleet was without its coordinator from t = {since:.2} s{} to the end (t = {end:.2} s), \
              {:.0} % of the time after first contact; it tracked for {:.0} % of that time ({})",
-            lost_how(s, since).0,
+            how,
             100.0 * share,
             100.0 * s.tracking_fraction.unwrap_or(f64::NAN),
-            lost_how(s, since).1,
+            cure,
         ));
     }
 }
@@ -180,28 +182,34 @@ fn judge(s: &mut Summary, plan: &Plan, rows: &[FormationRecord], ended: &Ended) 
 /// How the coordinator was lost at `since`: its first fault from then on
 /// (a hang is declared `--hang-timeout` after its last status; a death is
 /// found up to a moment after it), and what would have brought it back.
-fn lost_how(s: &Summary, since: f64) -> (&'static str, &'static str) {
+fn lost_how(s: &Summary, since: f64, policy: RestartPolicy) -> (&'static str, String) {
     let kind = s
         .faults
         .iter()
         .filter(|f| f.target == "coordinator" && f.at_s >= since - 1.0)
         .find(|f| ["kill", "died", "hung"].contains(&f.kind.as_str()))
         .map(|f| f.kind.as_str());
-    match kind {
-        Some("kill") => (
-            " (--kill)",
-            "--restart-policy on-failure restarts a coordinator --kill killed",
+    let restarts = matches!(
+        (kind, policy),
+        (_, RestartPolicy::OnFailure { .. }) | (Some("hung"), RestartPolicy::OnHang { .. })
+    );
+    let cure = match kind {
+        _ if restarts => format!(
+            "--restart-policy {}: the restart limit was reached",
+            policy.describe()
         ),
-        Some("died") => (
-            " (it died)",
-            "--restart-policy on-failure restarts a coordinator that dies",
-        ),
-        Some("hung") => (
-            " (hung, killed by the watchdog)",
-            "--restart-policy on-hang, the default, restarts a hung coordinator",
-        ),
-        _ => ("", "its process was running: see coordinator.log"),
-    }
+        Some("kill") => "--restart-policy on-failure restarts a coordinator --kill killed".into(),
+        Some("died") => "--restart-policy on-failure restarts a coordinator that dies".into(),
+        Some("hung") => "--restart-policy on-hang, the default, restarts a hung coordinator".into(),
+        _ => "its process was running: see coordinator.log".into(),
+    };
+    let how = match kind {
+        Some("kill") => " (--kill)",
+        Some("died") => " (it died)",
+        Some("hung") => " (hung, killed by the watchdog)",
+        _ => "",
+    };
+    (how, cure)
 }
 
 /// Since when the fleet has been without a coordinator's status at the end

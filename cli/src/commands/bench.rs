@@ -6,13 +6,15 @@ use std::time::Duration;
 /// `bench`'s options.
 #[derive(clap::Args, Debug)]
 pub(crate) struct BenchArgs {
-    /// What to measure: the fleet's speed (the default), or `survey`: the
+    /// What to measure: the fleet's speed (the default); `survey`: the
     /// isocline survey against the lawnmower over seeds and terrains
-    /// (docs/survey.md).
+    /// (docs/survey.md); `month`: 24 simulated days of 6 vehicles in
+    /// lockstep over acoustic links, recorded, a vehicle killed and
+    /// restarted: wall time and run-directory size (docs/long-missions.md).
     #[arg(value_enum)]
     what: Option<What>,
     /// A shorter run (speed: under a minute; survey: 3 seeds, no map-speed
-    /// measurement).
+    /// measurement; month: its first day).
     #[arg(long)]
     quick: bool,
     /// Survey: seeds a terrain.
@@ -22,8 +24,8 @@ pub(crate) struct BenchArgs {
     /// (default: all three).
     #[arg(long, value_delimiter = ',')]
     terrains: Vec<String>,
-    /// Survey: where the runs and the report go (default:
-    /// runs/bench-survey-<time>).
+    /// Survey and month: where the runs and the report go (default:
+    /// runs/bench-survey-<time>, runs/bench-month-<time>).
     #[arg(long, value_name = "DIR")]
     out: Option<std::path::PathBuf>,
     /// Survey: the lawnmower ladder's first lane spacing (default: a
@@ -55,6 +57,7 @@ pub(crate) struct BenchArgs {
 enum What {
     Speed,
     Survey,
+    Month,
 }
 
 /// `bench --link`: one tunnel or both.
@@ -86,8 +89,10 @@ pub(crate) struct SkeletonArgs {
 
 /// Runs the benchmarks; 1 if `--check` found a target missed.
 pub(crate) fn run(a: &BenchArgs) -> i32 {
-    if a.what == Some(What::Survey) {
-        return survey(a);
+    match a.what {
+        Some(What::Survey) => return survey(a),
+        Some(What::Month) => return month(a),
+        _ => {}
     }
     match &a.hosts {
         None => fleet_bench::run(a.quick, a.check),
@@ -121,6 +126,24 @@ fn survey(a: &BenchArgs) -> i32 {
     };
     match run(&b) {
         Ok(_) => 0,
+        Err(e) => {
+            eprintln!("error: {e}");
+            1
+        }
+    }
+}
+
+/// `bench month`: 0 once the run is measured.
+fn month(a: &BenchArgs) -> i32 {
+    let root = fleet_launcher::hosts::project_root();
+    let out = a.out.clone().unwrap_or_else(|| {
+        let t = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        root.join("runs").join(format!("bench-month-{t}"))
+    });
+    match fleet_bench::run_month(&root, &out, a.quick) {
+        Ok(()) => 0,
         Err(e) => {
             eprintln!("error: {e}");
             1
