@@ -78,6 +78,19 @@ pub fn run_month(root: &Path, out: &Path, quick: bool) -> Result<(), BenchError>
     if let Some(r) = s.ticks_per_s {
         line("month_ticks_per_s", n, r, "ticks/s");
     }
+    // The world measures the run on every tick, and keeps what it needs
+    // for that in memory: its peak is the mission's memory cost.
+    let rd = RunDir::new(&dir);
+    for st in rd.read_ipc_stats()? {
+        if st.node == "world" || st.node == "coordinator" {
+            line(
+                &format!("month_peak_rss_{}", st.node),
+                n,
+                st.max_rss_kb as f64 / 1024.0,
+                "MB",
+            );
+        }
+    }
     for (name, bytes) in sizes(&dir)? {
         line(&format!("month_size_{name}"), n, bytes as f64 / 1e6, "MB");
     }

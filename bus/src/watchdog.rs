@@ -44,6 +44,15 @@ impl Pulse {
         self.beat();
     }
 
+    /// Sends a heartbeat now, whenever the last one was: the last word
+    /// before a stretch of work that does not beat (the world's end of
+    /// run, which the launcher gives a grace once the beat says the last
+    /// tick is done).
+    pub fn beat_now(&mut self) {
+        self.last = None;
+        self.beat();
+    }
+
     /// Sends a heartbeat if [`HEARTBEAT_PERIOD`] passed since the last one.
     /// A heartbeat that cannot be sent is logged once and otherwise
     /// ignored: it is advice to the launcher, never a reason to stop.

@@ -30,12 +30,22 @@ impl Supervisor<'_> {
             &mut self.watchdog,
             &mut self.newest_tick,
         );
+        // The world at its last tick measures the whole run before it
+        // exits: it has a grace that grows with the run.
+        let ticks = self.plan.sc.ticks();
+        let finishing = super::watchdog::FINISH_GRACE
+            + super::watchdog::FINISH_GRACE_PER_TICK
+                .saturating_mul(ticks.min(u32::MAX as u64) as u32);
         self.ports
             .heartbeats
             .drain(|hb, sender| {
                 if let Some(name) = senders.name_of(sender) {
                     if name == process::WORLD_NODE {
                         *newest = (*newest).max(hb.tick);
+                        if hb.tick + 1 >= ticks {
+                            watchdog.heard_finishing(&name, finishing);
+                            return;
+                        }
                     }
                     watchdog.heard(&name);
                 }

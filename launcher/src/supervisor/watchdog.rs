@@ -9,6 +9,15 @@ use std::time::{Duration, Instant};
 /// terrain; tens of processes at once on a loaded machine).
 pub const STARTUP_GRACE: Duration = Duration::from_secs(10);
 
+/// How long the world has, past `--hang-timeout`, once its heartbeat says
+/// it is at its last tick: it then measures the whole run (the metrics keep
+/// every tick's sample) and writes its files without beating. A fixed part,
+/// and a part per tick of the run: 24 days at dt = 0.1 s (20.7 M ticks)
+/// get 114 s.
+pub const FINISH_GRACE: Duration = Duration::from_secs(10);
+/// See [`FINISH_GRACE`].
+pub const FINISH_GRACE_PER_TICK: Duration = Duration::from_micros(5);
+
 /// The launcher's side of the watchdog: when each watched process last
 /// showed it was alive.
 #[derive(Debug)]
@@ -39,6 +48,14 @@ impl Watchdog {
     pub fn heard(&mut self, name: &str) {
         if let Some(t) = self.last.get_mut(name) {
             *t = Instant::now();
+        }
+    }
+
+    /// A heartbeat of `name` that says it is finishing: its next one is due
+    /// within the timeout plus `grace`.
+    pub fn heard_finishing(&mut self, name: &str, grace: Duration) {
+        if let Some(t) = self.last.get_mut(name) {
+            *t = Instant::now() + grace;
         }
     }
 
@@ -89,5 +106,8 @@ mod tests {
             .insert("vehicle-2".into(), Instant::now() + Duration::from_secs(60));
         let hung: Vec<String> = w.hung().into_iter().map(|(n, _)| n).collect();
         assert_eq!(hung, ["vehicle-1"]);
+        // A process that said it is finishing has its grace.
+        w.heard_finishing("vehicle-1", Duration::from_secs(60));
+        assert!(w.hung().is_empty());
     }
 }

@@ -84,6 +84,9 @@ pub fn run(args: &ProcessArgs, opts: &WorldOptions) -> Result<i32, WorldError> {
     w.write_rows_due()?;
     w.cpu.stop();
     w.stop_fleet()?;
+    // Measuring a long run takes a while and does not beat: say where the
+    // world is first (at its last tick, the launcher waits longer).
+    w.pulse.beat_now();
     w.finish(wall, interrupted)
 }
 
