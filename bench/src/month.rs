@@ -5,11 +5,10 @@
 //! directory with the default rows kept (docs/long-missions.md). The run
 //! directory is kept (`--out`, default `runs/bench-month-<time>`).
 
-use crate::{line, BenchError};
+use crate::{line, run_one, BenchError};
 use fleet_common::rundir::RunDir;
 use fleet_common::scenario::{resolve_file, Scenario};
-use fleet_launcher::options::{Mode, RunArgs};
-use fleet_launcher::{execute, plan, Outcome};
+use fleet_launcher::options::Mode;
 use std::path::{Path, PathBuf};
 
 /// The scenario file, under the project's `scenarios/`.
@@ -39,23 +38,6 @@ pub fn run_month(root: &Path, out: &Path, quick: bool) -> Result<(), BenchError>
         path: out.to_path_buf(),
         source,
     })?;
-    let scenario = out.join(SCENARIO);
-    std::fs::write(&scenario, sc.to_toml()).map_err(|source| BenchError::File {
-        path: scenario.clone(),
-        source,
-    })?;
-    let run = out.join("run");
-    let a = RunArgs {
-        scenario: Some(scenario.to_string_lossy().into()),
-        out: Some(run.clone()),
-        mode: Mode::Lockstep,
-        speed: 1.0,
-        fleet: format!("bench-month-{}", std::process::id()),
-        record: true,
-        kill: vec![format!("3@{kill_s}")],
-        restart: vec![format!("3@{}", kill_s + 3600.0)],
-        ..Default::default()
-    };
     eprintln!(
         "bench month: {} vehicles, {:.0} simulated days ({} ticks), lockstep, acoustic links, \
          --record, vehicle 3 killed at {:.0} h and restarted an hour later; rows of one tick in {}",
@@ -65,13 +47,14 @@ pub fn run_month(root: &Path, out: &Path, quick: bool) -> Result<(), BenchError>
         kill_s / 3600.0,
         sc.row_every()
     );
-    let p = plan(&a)?;
-    let dir = match execute(&a, p) {
-        Outcome::Completed(d) => d,
-        Outcome::Failed(e) => return Err(e.into()),
-        Outcome::Interrupted => return Err(BenchError::Interrupted),
-    };
-    let s = RunDir::new(&dir).read_summary()?;
+    // `out/run.toml` and the run directory `out/run`, with a progress line.
+    let s = run_one(out, "run", &sc, Mode::Lockstep, |a| {
+        a.quiet = false;
+        a.record = true;
+        a.kill = vec![format!("3@{kill_s}")];
+        a.restart = vec![format!("3@{}", kill_s + 3600.0)];
+    })?;
+    let dir = out.join("run");
     let n = Some(sc.vehicles);
     line("month_sim_days", n, s.sim_time_s / DAY, "days");
     line("month_wall_time", n, s.wall_time_s, "s");
@@ -80,8 +63,7 @@ pub fn run_month(root: &Path, out: &Path, quick: bool) -> Result<(), BenchError>
     }
     // The world measures the run on every tick, and keeps what it needs
     // for that in memory: its peak is the mission's memory cost.
-    let rd = RunDir::new(&dir);
-    for st in rd.read_ipc_stats()? {
+    for st in RunDir::new(&dir).read_ipc_stats()? {
         if st.node == "world" || st.node == "coordinator" {
             line(
                 &format!("month_peak_rss_{}", st.node),

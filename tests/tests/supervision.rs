@@ -427,11 +427,14 @@ fn a_killed_coordinator_degrades_the_run_unless_the_policy_restarts_it() {
         "{}",
         lost.stderr
     );
-    let kept = fig5a(
-        "killcoordpol",
-        &["--kill", "coordinator@20", "--restart-policy", "on-failure"],
-    )
-    .run();
+    let restarted = |tag: &str| {
+        fig5a(
+            tag,
+            &["--kill", "coordinator@20", "--restart-policy", "on-failure"],
+        )
+        .run()
+    };
+    let kept = restarted("killcoordpol");
     let k = kept.summary();
     assert!(kept.status.success(), "{}", kept.stderr);
     assert_eq!(k.status, "completed", "{:?}", k.reason);
@@ -446,11 +449,7 @@ fn a_killed_coordinator_degrades_the_run_unless_the_policy_restarts_it() {
     assert!(cov >= 0.95, "coverage {cov}");
     // Made within the kill's hold, the restart keeps lockstep
     // deterministic: the same run again writes the same bytes.
-    let again = fig5a(
-        "killcoordpol2",
-        &["--kill", "coordinator@20", "--restart-policy", "on-failure"],
-    )
-    .run();
+    let again = restarted("killcoordpol2");
     assert!(again.status.success(), "{}", again.stderr);
     assert!(
         std::fs::read(kept.file("vehicles.csv")).unwrap()

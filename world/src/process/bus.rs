@@ -66,8 +66,15 @@ impl Bus {
         !self.failed && (!accepted || tick.is_multiple_of(self.every))
     }
 
-    /// Records one message of tick `tick`.
-    pub(crate) fn put(&mut self, tick: u64, sender: u128, accepted: bool, payload: Payload) {
+    /// Records one message of tick `tick` if it is kept; `payload` is
+    /// built only then.
+    pub(crate) fn put(
+        &mut self,
+        tick: u64,
+        sender: u128,
+        accepted: bool,
+        payload: impl FnOnce() -> Payload,
+    ) {
         if !self.keeps(tick, accepted) {
             return;
         }
@@ -76,7 +83,7 @@ impl Bus {
             recv_ns: ipc::monotonic_ns(),
             sender,
             accepted,
-            payload,
+            payload: payload(),
         };
         if let Err(e) = self.w.write(&frame) {
             self.err = Some(e);
@@ -107,8 +114,8 @@ impl Bus {
 /// Records a message the world itself sends (built only when recording:
 /// a truth frame is 2.6 kB).
 pub(crate) fn put_own(bus: &mut Option<Bus>, tick: u64, payload: impl FnOnce() -> Payload) {
-    if let Some(b) = bus.as_mut().filter(|b| b.keeps(tick, true)) {
-        b.put(tick, 0, true, payload());
+    if let Some(b) = bus {
+        b.put(tick, 0, true, payload);
     }
 }
 
@@ -124,8 +131,8 @@ pub(crate) fn pass<M: Validate>(
     payload: impl FnOnce() -> Payload,
 ) -> bool {
     gate.admit_with(m, sender, rule, |accepted| {
-        if let Some(b) = bus.as_mut().filter(|b| b.keeps(tick, accepted)) {
-            b.put(tick, sender, accepted, payload());
+        if let Some(b) = bus {
+            b.put(tick, sender, accepted, payload);
         }
     })
 }

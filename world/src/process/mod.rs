@@ -294,7 +294,7 @@ impl<'a> WorldProcess<'a> {
                 let mine = a.tick == tick && a.index == index;
                 acked |= mine;
                 if let Some(b) = bus {
-                    b.put(tick, sender, mine, Payload::FaultAck(*a));
+                    b.put(tick, sender, mine, || Payload::FaultAck(*a));
                 }
             })?;
             if acked {
