@@ -11,6 +11,7 @@ use crate::kf::Kf;
 use crate::mission::{Mission, Progress};
 use crate::quadfit::{FieldRate, QuadFit, Quadratic};
 use crate::strategy::{orientation, StrategyState};
+use crate::water::{WaterFit, WaterParams};
 use fleet_common::control::{Phase, Setpoint};
 use fleet_common::geom::{centroid, unit, Vec2};
 use fleet_common::scenario::{ControlForm, Forming, Pattern, Scenario, Strategy, MAX_VEHICLES};
@@ -89,6 +90,8 @@ pub struct Coordinator {
     radius: f64,
     /// Adaptive radius controller, if `formation.adaptive_radius` is set.
     radius_ctl: Option<RadiusControl>,
+    /// The radius cap that fits narrow water (`formation.fit_water`).
+    water: Option<WaterFit>,
     /// Window of readings for the quadratic fit (bias correction, adaptive
     /// radius); `None` when neither is on.
     fit: Option<QuadFit>,
@@ -108,6 +111,9 @@ pub struct Coordinator {
     /// the strategy nothing to work on.
     tracked: bool,
     intent: Vec2,
+    /// After a turn round: how far (units) the fleet may still back out
+    /// along its reversed intent while its polygon cannot be interpolated.
+    backing: f64,
     /// The level tracked now: the scenario's, or the survey's current rung.
     level: f64,
     /// The survey, if the scenario has one (a lawnmower's lanes are planned
@@ -149,6 +155,21 @@ impl Coordinator {
                     sc.formation.adaptive_noise,
                 )
             }),
+            water: sc.fits_water().then(|| {
+                let r = sc.formation.radius;
+                WaterFit::new(
+                    WaterParams {
+                        nominal: r,
+                        min: (sc.formation.water_min_radius * r)
+                            .max(2.0 * sc.tracking.safety_margin)
+                            .min(r),
+                        v_max: sc.vehicle.v_max,
+                        k_v: sc.vehicle.k_v,
+                        dt: sc.dt,
+                    },
+                    MAX_VEHICLES,
+                )
+            }),
             fit: (sc.tracking.bias_correction
                 || sc.formation.adaptive_radius.is_some()
                 || sc.tracking.field_rate)
@@ -170,6 +191,7 @@ impl Coordinator {
             ends: EndWatch::default(),
             tracked: false,
             intent: Vec2::zeros(),
+            backing: 0.0,
             level: sc.level,
             mission: match sc.survey.as_ref().map(|s| s.pattern) {
                 Some(Pattern::Isoclines) => Mission::of(sc, &[]).unwrap_or_else(|e| {
@@ -248,6 +270,9 @@ impl Coordinator {
         self.centre_d = centroid(&pts).unwrap_or_else(Vec2::zeros);
         for r in reports {
             self.leaders[r.id] = Some(r.pos);
+        }
+        if let Some(w) = &mut self.water {
+            w.forget();
         }
     }
 

@@ -7,7 +7,9 @@
 //! it stopped. [`EndWatch`] compares the path the strategy commanded with the
 //! distance the formation's centroid actually moved: once the strategy has
 //! asked for one formation radius of travel, a net displacement below
-//! `stall · commanded` means the way is blocked, and the fleet turns round
+//! `stall · commanded`, measured along the displacement it asked for (a
+//! fleet sliding along the coast sideways is not getting through), means
+//! the way is blocked, and the fleet turns round
 //! (the direction of travel along the isocline is reversed). After a turn
 //! the watch rests until the fleet has left the turning point by a radius:
 //! its vehicles first turn round on their circles.
@@ -20,15 +22,17 @@
 //! vehicles changes or a joiner is on its way (the formation then waits by
 //! design, eq 30).
 
-use fleet_common::geom::Vec2;
+use fleet_common::geom::{unit, Vec2};
 
 /// Watches the formation's progress against what the strategy commanded.
 #[derive(Debug, Clone, Default)]
 pub struct EndWatch {
     /// Centroid where the current window began.
     anchor: Option<Vec2>,
-    /// Path length the strategy commanded since then.
+    /// Path length the strategy commanded since then, and the sum of its
+    /// velocities × dt (the displacement it asked for).
     commanded: f64,
+    asked: Vec2,
     /// Turns made so far.
     turns: u32,
     /// Centroid at the last turn: the watch rests until the fleet has left
@@ -43,6 +47,7 @@ impl EndWatch {
     pub fn restart(&mut self) {
         self.anchor = None;
         self.commanded = 0.0;
+        self.asked = Vec2::zeros();
     }
 
     /// One tick of tracking: `c` the centroid, `v` the strategy's velocity
@@ -60,8 +65,8 @@ impl EndWatch {
             self.restart();
         }
         let Some(anchor) = self.anchor else {
+            self.restart();
             self.anchor = Some(c);
-            self.commanded = 0.0;
             return false;
         };
         let speed = v.norm();
@@ -70,10 +75,19 @@ impl EndWatch {
             return false;
         }
         self.commanded += speed * dt;
+        self.asked += v * dt;
         if self.commanded < r_p {
             return false;
         }
-        let stuck = (c - anchor).norm() < stall * self.commanded;
+        // Progress is measured along the displacement asked for, so that a
+        // fleet sliding along the coast or the grid's edge, sideways to
+        // where it is going, is not taken for one that gets through.
+        let moved = c - anchor;
+        let progress = match unit(self.asked, 1e-12) {
+            Some(u) if self.asked.norm() >= 0.5 * self.commanded => moved.dot(&u),
+            _ => moved.norm(),
+        };
+        let stuck = progress < stall * self.commanded;
         self.restart();
         self.anchor = Some(c);
         if stuck {
@@ -98,9 +112,18 @@ mod tests {
     /// Drives the watch with a centroid path `c(k)` and a constant
     /// commanded velocity; returns the ticks at which it fired.
     fn fire_ticks(path: impl Fn(usize) -> Vec2, v: Vec2, ticks: usize) -> Vec<usize> {
+        fire_ticks_with(path, |_| v, ticks)
+    }
+
+    /// The same with a commanded velocity `v(k)`.
+    fn fire_ticks_with(
+        path: impl Fn(usize) -> Vec2,
+        v: impl Fn(usize) -> Vec2,
+        ticks: usize,
+    ) -> Vec<usize> {
         let mut w = EndWatch::default();
         (0..ticks)
-            .filter(|&k| w.blocked(path(k), v, DT, 100.0, 0.2))
+            .filter(|&k| w.blocked(path(k), v(k), DT, 100.0, 0.2))
             .collect()
     }
 
@@ -109,13 +132,18 @@ mod tests {
         // Straight at 400 units/s, commanded 400.
         let v = Vec2::new(400.0, 0.0);
         assert!(fire_ticks(|k| Vec2::new(4.0 * k as f64, 0.0), v, 5000).is_empty());
-        // Round a small circle (radius r_P/2) at the commanded speed.
+        // Round a small circle (radius r_P/2) at the commanded speed and
+        // heading.
         let r = 50.0;
         let circle = |k: usize| {
             let a = 4.0 * k as f64 / r;
             Vec2::new(r * a.cos(), r * a.sin())
         };
-        assert!(fire_ticks(circle, v, 5000).is_empty());
+        let along = |k: usize| {
+            let a = 4.0 * k as f64 / r;
+            Vec2::new(-a.sin(), a.cos()) * 400.0
+        };
+        assert!(fire_ticks_with(circle, along, 5000).is_empty());
         // Half the commanded speed (a formation slowed by eq 30).
         assert!(fire_ticks(|k| Vec2::new(2.0 * k as f64, 0.0), v, 5000).is_empty());
     }
@@ -134,6 +162,15 @@ mod tests {
         assert_eq!(fire_ticks(path, v, 300), vec![25, 126]);
         // Creeping at a tenth of the commanded speed is blocked too.
         let fired = fire_ticks(|k| Vec2::new(0.4 * k as f64, 0.0), v, 30);
+        assert_eq!(fired, vec![25]);
+    }
+
+    #[test]
+    fn a_fleet_sliding_sideways_along_the_coast_is_blocked() {
+        // Commanded east at 400 units/s; the guard lets it slide north at
+        // 2 units a tick: it moves, but not where it is going.
+        let v = Vec2::new(400.0, 0.0);
+        let fired = fire_ticks(|k| Vec2::new(0.0, 2.0 * k as f64), v, 30);
         assert_eq!(fired, vec![25]);
     }
 

@@ -18,5 +18,6 @@ pub mod mission;
 pub mod process;
 pub mod quadfit;
 pub mod strategy;
+pub mod water;
 
 pub use control::{Coordinator, Report, Status};

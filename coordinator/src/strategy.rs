@@ -30,6 +30,10 @@ pub struct TrackInput<'a> {
     /// unit-free form the sign that puts the side the fleet came from on
     /// the right ([`orientation`], docs/method.md §12).
     pub orientation: f64,
+    /// Slowing in bends ([`bend_slowdown`], normal-tangent only): the
+    /// power (0 = off) and how far ahead along γ the bend is measured.
+    pub bend_power: f64,
+    pub bend_length: f64,
 }
 
 /// The unit-free direction of travel (docs/method.md §12): +1 when the
@@ -198,7 +202,8 @@ impl StrategyState {
                 } else {
                     1.0
                 };
-                f.normal * (cfg.beta1 * k) + f.tangent * cfg.beta2
+                let slow = bend_slowdown(curve, &f, inp.bend_length, inp.bend_power);
+                f.normal * (cfg.beta1 * k) + f.tangent * (cfg.beta2 * slow)
             }
             Strategy::Sigmoid => {
                 // Eqs 61-64.
@@ -264,6 +269,32 @@ impl StrategyState {
         Vec2::new(phi_new.cos(), phi_new.sin()) * v
     }
 }
+
+/// The share of the tangent speed kept where γ bends ahead of the
+/// closest point: `max(cos(θ)^power, BEND_MIN)` with θ the turn of γ from
+/// Q to the point `length` further along it (twice the angle between the
+/// tangent at Q and the chord to that point: exact on a circular arc), 0
+/// when γ bends by a right angle or more. 1 with `power = 0`.
+pub fn bend_slowdown(curve: &[Vec2], f: &CurveFrame, length: f64, power: f64) -> f64 {
+    if power <= 0.0 {
+        return 1.0;
+    }
+    let seg = curve[(f.segment + 1).min(curve.len() - 1)] - curve[f.segment];
+    let dir = if seg.dot(&f.tangent) >= 0.0 {
+        1.0
+    } else {
+        -1.0
+    };
+    let ahead = point_along(curve, f.segment, f.t, dir * length);
+    let Some(chord) = unit(ahead - f.q, 1e-9) else {
+        return 1.0;
+    };
+    let theta = 2.0 * chord.dot(&f.tangent).clamp(-1.0, 1.0).acos();
+    theta.cos().max(0.0).powf(power).max(BEND_MIN)
+}
+
+/// The least share of the tangent speed [`bend_slowdown`] keeps.
+pub const BEND_MIN: f64 = 0.1;
 
 /// The point at signed arclength `ds` from the point at parameter `t` of
 /// segment `k` of the polyline, clamped to its ends.
@@ -347,6 +378,8 @@ mod tests {
                 level: a * 102.0 + b,
                 dt: 0.01,
                 orientation: 1.0,
+                bend_power: 0.0,
+                bend_length: 100.0,
             };
             let v = climb(&cfg, &inp);
             assert!((v - v2(100.0, 0.0)).norm() < 1e-6, "a = {a}: {v:?}");
@@ -366,6 +399,8 @@ mod tests {
             level: 10.0,
             dt: 0.01,
             orientation: 1.0,
+            bend_power: 0.0,
+            bend_length: 100.0,
         };
         assert_eq!(climb(&cfg, &inp), v2(0.0, 0.0));
         // The paper's form goes with the square of the units.
@@ -392,6 +427,39 @@ mod tests {
         let o1 = orientation(1.0, 2.0).unwrap();
         let o2 = orientation(-1.0, -2.0).unwrap();
         assert_eq!(g * o1, -g * o2);
+    }
+
+    #[test]
+    fn bends_ahead_slow_the_tangent_speed() {
+        let frame = |curve: &[Vec2]| CurveFrame {
+            q: curve[0],
+            segment: 0,
+            t: 0.0,
+            distance: 0.0,
+            tangent: unit(curve[1] - curve[0], 1e-12).unwrap(),
+            normal: v2(0.0, 0.0),
+        };
+        let straight = [v2(0.0, 0.0), v2(50.0, 0.0), v2(100.0, 0.0)];
+        assert_eq!(bend_slowdown(&straight, &frame(&straight), 100.0, 2.0), 1.0);
+        // A quarter circle of radius 100 ahead: θ = π/2 over its arc.
+        let arc: Vec<Vec2> = (0..=64)
+            .map(|k| {
+                let a = std::f64::consts::FRAC_PI_2 * k as f64 / 64.0;
+                v2(100.0 * a.sin(), 100.0 * (1.0 - a.cos()))
+            })
+            .collect();
+        let len = 100.0 * std::f64::consts::FRAC_PI_4; // half the arc: θ = π/4
+        let s = bend_slowdown(&arc, &frame(&arc), len, 2.0);
+        // cos²(π/4), less the half-segment the polyline's first chord
+        // turns from the true tangent.
+        assert!((s - 0.5).abs() < 0.03, "{s}");
+        // A right-angle corner keeps only the floor; power 0 is off.
+        let corner = [v2(0.0, 0.0), v2(10.0, 0.0), v2(10.0, 90.0)];
+        assert_eq!(
+            bend_slowdown(&corner, &frame(&corner), 100.0, 2.0),
+            BEND_MIN
+        );
+        assert_eq!(bend_slowdown(&corner, &frame(&corner), 100.0, 0.0), 1.0);
     }
 
     #[test]

@@ -17,6 +17,7 @@ mod hosts;
 mod ipc;
 mod layers;
 mod live;
+mod narrow_water;
 mod open_isobaths;
 mod outcomes;
 mod placement;

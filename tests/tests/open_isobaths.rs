@@ -27,7 +27,7 @@ const NODATA: f64 = -99999.0;
 
 /// A grid of `nx × ny` cells of `h` metres centred on the origin, `None`
 /// for land.
-struct Grid {
+pub(crate) struct Grid {
     nx: usize,
     ny: usize,
     h: f64,
@@ -35,7 +35,7 @@ struct Grid {
 }
 
 impl Grid {
-    fn new(nx: usize, ny: usize, h: f64, f: impl Fn(Vec2) -> Option<f64>) -> Grid {
+    pub(crate) fn new(nx: usize, ny: usize, h: f64, f: impl Fn(Vec2) -> Option<f64>) -> Grid {
         let mut values = Vec::with_capacity(nx * ny);
         // Rows from the north, as both formats store them.
         for row in (0..ny).rev() {
@@ -49,11 +49,11 @@ impl Grid {
         Grid { nx, ny, h, values }
     }
 
-    fn corner(n: usize, h: f64) -> f64 {
+    pub(crate) fn corner(n: usize, h: f64) -> f64 {
         -0.5 * n as f64 * h
     }
 
-    fn write_asc(&self, path: &Path) {
+    pub(crate) fn write_asc(&self, path: &Path) {
         let (x0, y0) = (Self::corner(self.nx, self.h), Self::corner(self.ny, self.h));
         let mut text = format!(
             "ncols {}\nnrows {}\nxllcorner {x0}\nyllcorner {y0}\ncellsize {}\nNODATA_value {NODATA}\n",
@@ -120,7 +120,7 @@ fn coast(p: Vec2) -> Option<f64> {
 }
 
 /// The default scenario on `file` at `level`, from `--start auto`.
-fn scenario_on(file: &Path, level: f64, duration: f64) -> Scenario {
+pub(crate) fn scenario_on(file: &Path, level: f64, duration: f64) -> Scenario {
     let mut sc = Scenario {
         name: "open-isobath".into(),
         ..Scenario::default()

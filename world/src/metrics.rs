@@ -4,6 +4,7 @@
 use crate::contour::{coverage, marching_squares, DistanceIndex, Polyline};
 use crate::terrain::Terrain;
 use fleet_common::geom::Vec2;
+use fleet_common::scenario::Scenario;
 
 /// The true isocline of a terrain at a level.
 #[derive(Debug)]
@@ -33,6 +34,8 @@ impl TrueIsocline {
 #[derive(Debug, Clone, Default)]
 pub struct MetricsAccumulator {
     r_p: f64,
+    /// The radius that measures the reachable stretch.
+    reach_r: f64,
     contact_distance: f64,
     /// Per tick: (t, centroid, distance, level error, radius err, angle err, keeping).
     ticks: Vec<TickSample>,
@@ -93,8 +96,20 @@ impl MetricsAccumulator {
     pub fn new(r_p: f64) -> Self {
         MetricsAccumulator {
             r_p,
+            reach_r: r_p,
             contact_distance: 0.05 * r_p,
             ..Default::default()
+        }
+    }
+
+    /// The accumulator for a run of `sc`: r_P its nominal radius, and the
+    /// reachable stretch of an open isocline that of its smallest
+    /// formation ([`Scenario::reach_radius`]: a fleet that fits the water
+    /// reaches farther along a narrow shelf).
+    pub fn for_scenario(sc: &Scenario) -> Self {
+        MetricsAccumulator {
+            reach_r: sc.reach_radius(),
+            ..Self::new(sc.formation.radius)
         }
     }
 
@@ -118,10 +133,9 @@ impl MetricsAccumulator {
             .unwrap_or(f64::NAN);
         if self.first_contact.is_none() && keeping && distance <= self.contact_distance {
             self.first_contact = Some(self.ticks.len());
-            self.reachable = truth
-                .index
-                .nearest(c)
-                .and_then(|(_, li, _)| reachable_stretch(&truth.lines()[li], terrain, self.r_p, c));
+            self.reachable = truth.index.nearest(c).and_then(|(_, li, _)| {
+                reachable_stretch(&truth.lines()[li], terrain, self.reach_r, c)
+            });
         }
         self.ticks.push(TickSample {
             t,

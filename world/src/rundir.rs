@@ -146,7 +146,7 @@ impl RunRecorder {
             files: None,
             truth,
             terrain: terrain.clone(),
-            metrics: MetricsAccumulator::new(sc.formation.radius),
+            metrics: MetricsAccumulator::for_scenario(sc),
             ticks: 0,
             dt: sc.dt,
             motion: sc
@@ -262,7 +262,7 @@ pub fn metrics_from_formation(
     info: &RunInfo,
 ) -> Metrics {
     let truth = TrueIsocline::extract(terrain, sc.level);
-    let mut acc = MetricsAccumulator::new(sc.formation.radius);
+    let mut acc = MetricsAccumulator::for_scenario(sc);
     for r in rows {
         acc.tick(
             &truth,

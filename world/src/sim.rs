@@ -119,6 +119,7 @@ pub fn auto_start(sc: &Scenario, terrain: &Terrain) -> Result<[f64; 2], Scenario
     use crate::metrics::{clearance, formation_fits};
     let truth = crate::metrics::TrueIsocline::extract(terrain, sc.level);
     let r = sc.formation.radius;
+    let r_reach = sc.reach_radius();
     let off = 3.0 * r + sc.start.spread;
     let mut lines: Vec<_> = truth.lines().iter().collect();
     lines.sort_by(|a, b| b.length().total_cmp(&a.length()));
@@ -137,8 +138,13 @@ pub fn auto_start(sc: &Scenario, terrain: &Terrain) -> Result<[f64; 2], Scenario
                 let c = foot + normal * (side * off);
                 let mut cand = sc.clone();
                 cand.start.centre = [c.x, c.y];
-                let room = (0..=8)
-                    .all(|j| formation_fits(terrain, foot + (c - foot) * (j as f64 / 8.0), r));
+                // The full polygon at the start; on the way in, the
+                // smallest the fleet flies (one that fits the water
+                // shrinks near the coast).
+                let room = formation_fits(terrain, c, r)
+                    && (0..8).all(|j| {
+                        formation_fits(terrain, foot + (c - foot) * (j as f64 / 8.0), r_reach)
+                    });
                 if !(room
                     && check_start(&cand, terrain).is_ok()
                     && truth.index.distance(c) >= 2.0 * r)

@@ -19,6 +19,18 @@ pub enum Forming {
     /// regulated through the gain k_v.
     Pursuit,
 }
+/// Whether the polygon shrinks to fit narrow water (beyond the paper; see
+/// `fleet_coordinator::water`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FitWater {
+    /// On for gridded terrain, which has edges and may have land; off on
+    /// the analytic fields (the paper's runs).
+    Auto,
+    On,
+    Off,
+}
+
 /// Forming (phase 1) and keeping (phase 2) the polygon.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -67,6 +79,12 @@ pub struct FormationConfig {
     /// Weight of the readings' scatter in the adaptive radius (see
     /// `fleet_coordinator::adaptive`); 0 sizes for the bias alone.
     pub adaptive_noise: f64,
+    /// Shrink the polygon where the coast or the grid's edge holds a
+    /// vehicle back, and grow it back where there is room: `auto` (on for
+    /// gridded terrain), `on`, `off`.
+    pub fit_water: FitWater,
+    /// The smallest radius fitting the water shrinks to, × `radius`.
+    pub water_min_radius: f64,
 }
 
 impl FormationConfig {
@@ -98,6 +116,8 @@ impl Default for FormationConfig {
             adaptive_error: 0.005,
             adaptive_rate: 0.2,
             adaptive_noise: 0.16,
+            fit_water: FitWater::Auto,
+            water_min_radius: 0.25,
         }
     }
 }
@@ -135,7 +155,20 @@ impl FormationConfig {
             ],
             finite,
         )?;
-        self.validate_adaptive(tracking)
+        self.validate_adaptive(tracking)?;
+        self.validate_water()
+    }
+
+    /// `water_min_radius`: in (0, 1].
+    fn validate_water(&self) -> Result<(), ScenarioError> {
+        let m = self.water_min_radius;
+        if !(m.is_finite() && m > 0.0 && m <= 1.0) {
+            return Err(invalid(
+                "formation.water_min_radius",
+                format!("must be in (0, 1] (a fraction of formation.radius), got {m}"),
+            ));
+        }
+        Ok(())
     }
 
     /// The keys of the adaptive radius (beyond the paper).

@@ -34,7 +34,7 @@ pub use comms::{
 pub use current::{CurrentConfig, GridCurrent, ShearCurrent, TidalCurrent, VortexCurrent};
 pub use error::ScenarioError;
 pub use field_motion::FieldMotionConfig;
-pub use formation::{FormationConfig, Forming};
+pub use formation::{FitWater, FormationConfig, Forming};
 pub use keys::parse_value;
 pub use navigation::NavigationConfig;
 pub use onboard::OnboardConfig;
@@ -129,6 +129,28 @@ impl Default for Scenario {
 }
 
 impl Scenario {
+    /// Whether the formation shrinks to fit narrow water
+    /// (`formation.fit_water`; `auto` is on for gridded terrain).
+    pub fn fits_water(&self) -> bool {
+        match self.formation.fit_water {
+            FitWater::On => true,
+            FitWater::Off => false,
+            FitWater::Auto => self.terrain.kind == TerrainKind::Grid,
+        }
+    }
+
+    /// The radius of the smallest formation the fleet flies: the one that
+    /// measures which stretch of an open isocline it can reach. The
+    /// nominal radius, or its `water_min_radius` share when it fits the
+    /// water.
+    pub fn reach_radius(&self) -> f64 {
+        if self.fits_water() {
+            self.formation.radius * self.formation.water_min_radius
+        } else {
+            self.formation.radius
+        }
+    }
+
     /// Parses a scenario from TOML text; unknown keys are errors. Keys left
     /// out take the defaults of `paper-fig5a`. The result is validated.
     pub fn from_toml(text: &str) -> Result<Scenario, ScenarioError> {

@@ -516,3 +516,29 @@ fn survey_levels_in_three_forms_and_bad_ones_named() {
         LevelsConfig::List(vec![3000.0, 4000.0])
     );
 }
+
+#[test]
+fn fitting_the_water_is_on_for_grids_unless_asked_otherwise() {
+    let sc = Scenario::builtin("paper-fig5a").unwrap();
+    assert_eq!(sc.formation.fit_water, FitWater::Auto);
+    assert!(!sc.fits_water(), "the paper's analytic field");
+    assert_eq!(sc.reach_radius(), sc.formation.radius);
+    let mut grid = sc.clone();
+    grid.terrain.kind = TerrainKind::Grid;
+    grid.terrain.file = Some("any.asc".into());
+    assert!(grid.fits_water());
+    assert_eq!(grid.reach_radius(), 0.25 * grid.formation.radius);
+    let off = grid.with_value("formation.fit_water", "off").unwrap();
+    assert!(!off.fits_water());
+    let on = sc.with_value("formation.fit_water", "on").unwrap();
+    assert!(on.fits_water());
+    let e = sc
+        .with_value("formation.fit_water", "sometimes")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("formation.fit_water"), "{e}");
+    for bad in ["0", "-0.5", "1.5", "nan"] {
+        let e = sc.with_value("formation.water_min_radius", bad).unwrap_err();
+        assert_eq!(key_of(e), "formation.water_min_radius", "{bad}");
+    }
+}

@@ -8,11 +8,12 @@ use super::{
     blocked_at_an_end, isocline_feed_forward, orientation_now, Coordinator, Report, Status,
 };
 use crate::formation::formation_error;
-use crate::interp::Wachspress;
+use crate::interp::{PolygonError, Wachspress};
 use crate::isocline::{reconstruct, trace_field, TraceParams};
 use crate::kf::{KfGains, KfTracker};
 use crate::quadfit::{CorrectedField, FieldRate, Quadratic};
 use crate::strategy::{StrategyState, TrackInput};
+use crate::water::{WaterFit, BEND_POWER};
 use fleet_common::control::Setpoint;
 use fleet_common::geom::{unit, Vec2};
 use fleet_common::scenario::{ControlForm, Scenario};
@@ -30,16 +31,50 @@ impl Coordinator {
         let pts: Vec<Vec2> = ordered.iter().map(|r| r.pos).collect();
         let (model, rate) = self.local_model(c);
         let (mut v_c, orient) = self.track(ordered, &pts, c, model, status);
+        self.untangle(ordered, status);
         if let Some(v) = self.kf_velocity(c, orient, status) {
             v_c = v;
         }
-        let r_dot = self.step_radius(model.as_ref(), &pts, status);
+        let (r_dot, squeeze) = self.step_radius(model.as_ref(), ordered, &pts, status);
         let r_p = self.radius;
+        // A polygon the water holds in senses a shorter stretch of the
+        // curve and turns on a smaller circle: it goes along the curve
+        // slower in proportion (the climb to it is already in proportion to
+        // the distance).
+        if status.isocline_found {
+            v_c *= squeeze;
+        }
+        if self.water.is_some() && status.polygon_error.is_some() && self.backing > 0.0 {
+            // Turned round while squeezed against the coast, the polygon
+            // cannot be interpolated: the fleet backs out the way it came,
+            // for up to one radius, until it has room again.
+            v_c = self.intent;
+            self.backing -= v_c.norm() * self.sc.dt;
+        }
         let v_c = self.guard_at_ends(ordered, c, orient, r_p, v_c, status.isocline_found);
         let v_c = self.centre_velocity(ordered, all, v_c, model.as_ref(), rate.as_ref());
         self.last_vc = v_c;
         self.centre_d += v_c * self.sc.dt;
         self.leader_setpoints(ordered, &pts, c, r_p, r_dot, v_c)
+    }
+
+    /// A polygon whose vertices are out of their cyclic order (a vehicle
+    /// held back by the coast while the others moved past it) cannot be
+    /// interpolated, and the formation's terms, which keep each vehicle's
+    /// place in the order, never mend it: the fleet would stand still.
+    /// The order is taken again from the vehicles' angles about their
+    /// centroid, and the shape keeping goes on from there.
+    fn untangle(&mut self, ordered: &[Report], status: &Status) {
+        if matches!(
+            status.polygon_error,
+            Some(PolygonError::Clockwise | PolygonError::NonConvex { .. })
+        ) {
+            let before = self.order.clone();
+            self.set_order_from(ordered);
+            if self.order != before {
+                tracing::debug!(order = ?self.order, "the polygon's order was tangled: re-sorted");
+            }
+        }
     }
 
     /// The local quadratic model of the field about the centroid `c` and,
@@ -107,6 +142,7 @@ impl Coordinator {
         status: &mut Status,
     ) -> Vec2 {
         let sc = &self.sc;
+        let squeezed = self.water.as_ref().is_some_and(WaterFit::squeezing);
         let params = TraceParams {
             level: self.level,
             step: sc.tracking.trace_step,
@@ -136,6 +172,8 @@ impl Coordinator {
             level: self.level,
             dt: sc.dt,
             orientation: orient,
+            bend_power: if squeezed { BEND_POWER } else { 0.0 },
+            bend_length: sc.formation.radius,
         };
         let v_c = self.strategy.velocity(&sc.tracking, &inp);
         if let Some(iso) = iso {
@@ -179,21 +217,40 @@ impl Coordinator {
         Some(v)
     }
 
-    /// Adaptive radius: steps the commanded radius (rate-limited) from the
-    /// local model; returns its rate ṙ (units/s, 0 without the adaptive
-    /// radius), which is fed forward to every leader along its radial
-    /// direction. The status reports the new radius and the formation
-    /// error against it.
-    fn step_radius(&mut self, model: Option<&Quadratic>, pts: &[Vec2], status: &mut Status) -> f64 {
-        let mut r_dot = 0.0;
-        if let Some(rc) = &mut self.radius_ctl {
-            self.radius = rc.step(model, self.sc.dt);
-            r_dot = rc.rate_now();
+    /// The formation's radius this tick: the adaptive radius stepped
+    /// (rate-limited) from the local model, or the nominal r_P; then capped
+    /// by the water where the coast or the grid's edge holds a vehicle back
+    /// (crate::water). Returns its rate ṙ (units/s, 0 for a fixed radius),
+    /// which is fed forward to every leader along its radial direction, and
+    /// the share of the wanted radius the water leaves (1 when it leaves
+    /// all of it). The status reports the new radius and the formation error against
+    /// it.
+    fn step_radius(
+        &mut self,
+        model: Option<&Quadratic>,
+        ordered: &[Report],
+        pts: &[Vec2],
+        status: &mut Status,
+    ) -> (f64, f64) {
+        let (wanted, mut r_dot) = match &mut self.radius_ctl {
+            Some(rc) => (rc.step(model, self.sc.dt), rc.rate_now()),
+            None => (self.sc.formation.radius, 0.0),
+        };
+        self.radius = wanted;
+        if let Some(w) = &mut self.water {
+            let c = fleet_common::geom::centroid(pts).unwrap_or_else(Vec2::zeros);
+            let (cap, rate) = w.step(ordered, &self.leaders, c, wanted);
+            if cap < wanted || rate > 0.0 {
+                self.radius = cap;
+                r_dot = rate;
+            }
+        }
+        if self.radius_ctl.is_some() || self.water.is_some() {
             status.radius = self.radius;
             // Reported against the radius reported with it.
             status.error = formation_error(pts, self.radius);
         }
-        r_dot
+        (r_dot, (self.radius / wanted).min(1.0))
     }
 
     /// The centre's velocity `v_c` made safe: zero if not finite, and zero
@@ -218,18 +275,19 @@ impl Coordinator {
             self.intent = v_c;
         }
         if blocked_at_an_end(&mut self.ends, &self.sc, r_p, c, self.intent, self.tracked) {
-            self.turn_round(ordered, c, orient, r_p);
+            self.turn_round(ordered, c, orient);
             v_c = Vec2::zeros();
         }
         v_c
     }
 
-    /// Reverses the direction of travel, and restarts the shape keeping
-    /// about a centre one radius `r_p` back from the end, where the polygon
-    /// has room to form again: every leader point (they ran ahead, onto
-    /// land, while the guard held the vehicles) goes to the circle round
-    /// that centre, in its vehicle's direction.
-    fn turn_round(&mut self, ordered: &[Report], c: Vec2, orient: f64, r_p: f64) {
+    /// Reverses the direction of travel, in place: the virtual centre
+    /// stops at the centroid `c` and every leader point at its vehicle
+    /// (they ran ahead, onto land, while the guard held the vehicles); the
+    /// formation's own terms then restore the polygon about the centre as
+    /// it sets off the other way (a polygon too large for the water there
+    /// shrinks, crate::water).
+    fn turn_round(&mut self, ordered: &[Report], c: Vec2, orient: f64) {
         tracing::info!(
             centre_x = c.x,
             centre_y = c.y,
@@ -238,12 +296,15 @@ impl Coordinator {
         );
         self.orientation = Some(-orient);
         self.strategy = StrategyState::default();
-        self.centre_d = c - unit(self.intent, 1e-12).unwrap_or_else(Vec2::zeros) * r_p;
+        self.centre_d = c;
         for r in ordered {
-            let out = unit(r.pos - c, 1e-9).unwrap_or_else(|| Vec2::new(1.0, 0.0));
-            self.leaders[r.id] = Some(self.centre_d + out * r_p);
+            self.leaders[r.id] = Some(r.pos);
         }
-        self.intent = Vec2::zeros();
+        if let Some(w) = &mut self.water {
+            w.forget();
+        }
+        self.intent = -self.intent;
+        self.backing = self.sc.formation.radius;
     }
 
     /// Eq 30: the centre's velocity `v_c` slowed down while the formation
@@ -308,6 +369,13 @@ impl Coordinator {
             .map(|u| u * (f.beta_centre * eta(to_centre.norm())))
             .unwrap_or_else(Vec2::zeros);
         let side = |a: usize, b: usize| (pts[a % n] - pts[b % n]).norm();
+        // Fitting the water, a leader stays within the distance at which
+        // its vehicle's tracking law saturates (v_max / k_v): farther, it
+        // asks for nothing more.
+        let leash = self
+            .water
+            .is_some()
+            .then(|| self.sc.vehicle.v_max / self.sc.vehicle.k_v);
         let mut out = Vec::with_capacity(n);
         for k in 0..n {
             let id = ordered[k].id;
@@ -327,7 +395,15 @@ impl Coordinator {
             if f.feed_forward {
                 vel += v_c;
             }
-            let next = leader + vel * dt;
+            let mut next = leader + vel * dt;
+            if let Some(reach) = leash {
+                // Anti-windup: a vehicle the coast holds back would let its
+                // leader's radial term run it off without bound.
+                let d = next - q;
+                if d.norm() > reach {
+                    next = q + d * (reach / d.norm());
+                }
+            }
             self.leaders[id] = Some(next);
             out.push((
                 id,
