@@ -409,7 +409,8 @@ fn never_a_coordinator_stopped_for_4_s_leaves_the_run_degraded() {
 /// run must survive without its coordinator, so it ends `degraded` (exit
 /// 4) with the reason naming the kill; with `--restart-policy on-failure`
 /// the killed coordinator is restarted at once, within the kill's hold,
-/// and the run closes the loop and completes, deterministically.
+/// and the run closes the loop and completes, deterministically; a
+/// `--restart coordinator@20` at the kill's own tick does the same.
 #[test]
 fn a_killed_coordinator_degrades_the_run_unless_the_policy_restarts_it() {
     let lost = fig5a("killcoord", &["--kill", "coordinator@20"]).run();
@@ -455,6 +456,20 @@ fn a_killed_coordinator_degrades_the_run_unless_the_policy_restarts_it() {
         std::fs::read(kept.file("vehicles.csv")).unwrap()
             == std::fs::read(again.file("vehicles.csv")).unwrap(),
         "two lockstep runs with the policy's restart differ"
+    );
+    // A planned restart at the kill's own tick is held for too (the world
+    // holds for every fault of a tick) and does what the policy does.
+    let planned = fig5a(
+        "killcoordsame",
+        &["--kill", "coordinator@20", "--restart", "coordinator@20"],
+    )
+    .run();
+    assert!(planned.status.success(), "{}", planned.stderr);
+    assert_eq!(planned.summary().status, "completed");
+    assert!(
+        std::fs::read(kept.file("vehicles.csv")).unwrap()
+            == std::fs::read(planned.file("vehicles.csv")).unwrap(),
+        "a --restart at the kill's tick differs from the policy's restart"
     );
     println!(
         "killed coordinator: degraded at tracking {:.3}; restarted by the policy: coverage {cov:.3}",

@@ -261,16 +261,25 @@ impl<'a> WorldProcess<'a> {
 
     /// Lockstep, before a fault's tick: hold until the launcher injected it
     /// (the tick before on disk first, as a world killed during the hold
-    /// would leave it).
+    /// would leave it). Several faults at one tick (a kill and a restart,
+    /// say) are held for one after the other, in the launcher's order.
     fn hold_for_fault_if_due(&mut self, tick: u64) -> Result<(), WorldError> {
-        if let Some(index) = self.opts.hold_ticks.iter().position(|&t| t == tick) {
-            if matches!(self.mode, TimeMode::Lockstep) {
-                self.write_rows_due()?;
-                self.hold_for_fault(tick, index as u32)?;
-                self.refresh_alive();
-                self.held_at = Some(tick);
-            }
+        if !matches!(self.mode, TimeMode::Lockstep) {
+            return Ok(());
         }
+        let due: Vec<u32> = (0..self.opts.hold_ticks.len())
+            .filter(|&k| self.opts.hold_ticks[k] == tick)
+            .map(|k| k as u32)
+            .collect();
+        if due.is_empty() {
+            return Ok(());
+        }
+        self.write_rows_due()?;
+        for index in due {
+            self.hold_for_fault(tick, index)?;
+        }
+        self.refresh_alive();
+        self.held_at = Some(tick);
         Ok(())
     }
 
