@@ -31,30 +31,48 @@ impl TrueIsocline {
 }
 
 /// Accumulates per-tick measurements; `finish` turns them into numbers.
+///
+/// A month at sea is tens of millions of ticks, so only what needs the
+/// sequence is kept per tick, and only from first contact on: the
+/// centroid and its distance (24 bytes a tick, and every fifth tick's
+/// time). The sums behind the means and RMS figures are added up as the
+/// ticks come, in the order the figures were always summed, so they are
+/// the same numbers to the bit.
 #[derive(Debug, Clone, Default)]
 pub struct MetricsAccumulator {
     r_p: f64,
     /// The radius that measures the reachable stretch.
     reach_r: f64,
     contact_distance: f64,
-    /// Per tick: (t, centroid, distance, level error, radius err, angle err, keeping).
-    ticks: Vec<TickSample>,
-    omegas_sq: Vec<(f64, f64)>,
+    /// Ticks seen.
+    ticks: usize,
+    /// The smallest finite distance over the whole run, and when.
+    closest: Option<(f64, f64)>,
     first_contact: Option<usize>,
+    /// From first contact on: every tick's centroid and distance, and the
+    /// time of every fifth tick (the loop time's stride).
+    path: Vec<Vec2>,
+    distances: Vec<f64>,
+    times5: Vec<f64>,
+    /// Running sums from first contact on.
+    sums: Sums,
     /// The stretch of the isocline the formation can reach, found at first
     /// contact, when it is not the whole closed curve.
     reachable: Option<Polyline>,
 }
 
-#[derive(Debug, Clone, Copy)]
-struct TickSample {
-    t: f64,
-    c: Vec2,
+/// The running sums of [`MetricsAccumulator`].
+#[derive(Debug, Clone, Copy, Default)]
+struct Sums {
     distance: f64,
+    distance_sq: f64,
     level_error: f64,
-    radius_error: f64,
-    angle_error: f64,
-    keeping: bool,
+    level_errors: usize,
+    keeping: usize,
+    radius_sq: f64,
+    angle_sq: f64,
+    omega_sq: f64,
+    omegas: f64,
 }
 
 /// The numbers of `summary.json`'s `tracking`, `formation` and
@@ -131,21 +149,35 @@ impl MetricsAccumulator {
             .truth_value(c)
             .map(|f| (f - truth.level).abs())
             .unwrap_or(f64::NAN);
+        if distance.is_finite() && self.closest.is_none_or(|(d, _)| distance < d) {
+            self.closest = Some((distance, t));
+        }
         if self.first_contact.is_none() && keeping && distance <= self.contact_distance {
-            self.first_contact = Some(self.ticks.len());
+            self.first_contact = Some(self.ticks);
             self.reachable = truth.index.nearest(c).and_then(|(_, li, _)| {
                 reachable_stretch(&truth.lines()[li], terrain, self.reach_r, c)
             });
         }
-        self.ticks.push(TickSample {
-            t,
-            c,
-            distance,
-            level_error,
-            radius_error,
-            angle_error,
-            keeping,
-        });
+        if let Some(k0) = self.first_contact {
+            if (self.ticks - k0) % 5 == 0 {
+                self.times5.push(t);
+            }
+            self.path.push(c);
+            self.distances.push(distance);
+            let s = &mut self.sums;
+            s.distance += distance;
+            s.distance_sq += distance * distance;
+            if level_error.is_finite() {
+                s.level_error += level_error;
+                s.level_errors += 1;
+            }
+            if keeping {
+                s.keeping += 1;
+                s.radius_sq += radius_error.powi(2);
+                s.angle_sq += angle_error.powi(2);
+            }
+        }
+        self.ticks += 1;
         (distance, level_error)
     }
 
@@ -157,24 +189,21 @@ impl MetricsAccumulator {
                 s += w * w;
                 n += 1.0;
             }
-            self.omegas_sq.push((s, n));
+            self.sums.omega_sq += s;
+            self.sums.omegas += n;
         }
     }
 
     pub fn finish(&self, truth: &TrueIsocline) -> Figures {
         let mut fig = Figures::default();
-        if let Some(c) = self
-            .ticks
-            .iter()
-            .filter(|s| s.distance.is_finite())
-            .min_by(|a, b| a.distance.total_cmp(&b.distance))
-        {
-            fig.closest_distance = c.distance;
-            fig.closest_at_s = Some(c.t);
-        } else {
-            fig.closest_distance = f64::NAN;
+        match self.closest {
+            Some((d, t)) => {
+                fig.closest_distance = d;
+                fig.closest_at_s = Some(t);
+            }
+            None => fig.closest_distance = f64::NAN,
         }
-        let Some(k0) = self.first_contact else {
+        let (Some(_), Some(&t0)) = (self.first_contact, self.times5.first()) else {
             // No contact: the figures measured from first contact do not
             // exist (null in the summary, never 0); nothing was covered.
             let nan = f64::NAN;
@@ -191,50 +220,43 @@ impl MetricsAccumulator {
             fig.tracking_fraction = nan;
             return fig;
         };
-        let after = &self.ticks[k0..];
-        fig.first_contact_s = Some(after[0].t);
-        let n = after.len() as f64;
-        let mut d: Vec<f64> = after.iter().map(|s| s.distance).collect();
-        fig.mean_distance = d.iter().sum::<f64>() / n;
-        fig.rms_distance = (d.iter().map(|x| x * x).sum::<f64>() / n).sqrt();
+        fig.first_contact_s = Some(t0);
+        let s = &self.sums;
+        let n = self.distances.len() as f64;
+        fig.mean_distance = s.distance / n;
+        fig.rms_distance = (s.distance_sq / n).sqrt();
+        let mut d = self.distances.clone();
         d.sort_by(|a, b| a.total_cmp(b));
         fig.max_distance = *d.last().unwrap_or(&0.0);
         fig.p95_distance = d[((0.95 * (n - 1.0)).round() as usize).min(d.len() - 1)];
-        let le: Vec<f64> = after
-            .iter()
-            .map(|s| s.level_error)
-            .filter(|x| x.is_finite())
-            .collect();
-        fig.mean_level_error = le.iter().sum::<f64>() / le.len().max(1) as f64;
-        let keep: Vec<&TickSample> = after.iter().filter(|s| s.keeping).collect();
-        fig.tracking_fraction = keep.len() as f64 / n;
-        let kn = keep.len().max(1) as f64;
-        fig.rms_radius_error_rel =
-            (keep.iter().map(|s| s.radius_error.powi(2)).sum::<f64>() / kn).sqrt();
-        fig.rms_angle_error_rad =
-            (keep.iter().map(|s| s.angle_error.powi(2)).sum::<f64>() / kn).sqrt();
-        let path: Vec<Vec2> = after.iter().map(|s| s.c).collect();
-        if let Some((_, line_idx, s0)) = truth.index.nearest(after[0].c) {
+        drop(d);
+        fig.mean_level_error = s.level_error / s.level_errors.max(1) as f64;
+        fig.tracking_fraction = s.keeping as f64 / n;
+        let kn = s.keeping.max(1) as f64;
+        fig.rms_radius_error_rel = (s.radius_sq / kn).sqrt();
+        fig.rms_angle_error_rad = (s.angle_sq / kn).sqrt();
+        let path = &self.path;
+        if let Some((_, line_idx, s0)) = truth.index.nearest(path[0]) {
             let line = &truth.lines()[line_idx];
             fig.isocline_length = line.length();
             match &self.reachable {
                 None => {
-                    fig.coverage = coverage(line, &path, self.r_p);
-                    fig.loop_time_s = loop_time(truth, line_idx, s0, after);
+                    fig.coverage = coverage(line, path, self.r_p);
+                    fig.loop_time_s = loop_time(truth, line_idx, s0, path, &self.times5);
                 }
                 Some(stretch) => {
                     fig.reachable_length = Some(stretch.length());
-                    fig.coverage = coverage(stretch, &path, self.r_p);
-                    fig.turns = Some(turns_along(stretch, &path, self.r_p));
+                    fig.coverage = coverage(stretch, path, self.r_p);
+                    fig.turns = Some(turns_along(stretch, path, self.r_p));
                 }
             }
         }
-        fig.rms_path_curvature = rms_curvature(&path, 10);
-        let (s, c) = self
-            .omegas_sq
-            .iter()
-            .fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
-        fig.rms_omega = if c > 0.0 { (s / c).sqrt() } else { 0.0 };
+        fig.rms_path_curvature = rms_curvature(path, 10);
+        fig.rms_omega = if s.omegas > 0.0 {
+            (s.omega_sq / s.omegas).sqrt()
+        } else {
+            0.0
+        };
         fig
     }
 }
@@ -374,16 +396,23 @@ fn turns_along(stretch: &Polyline, path: &[Vec2], r_p: f64) -> u32 {
 }
 
 /// First time the unwrapped progress of the centre's nearest point along a
-/// closed true isocline reaches its length.
-fn loop_time(truth: &TrueIsocline, line_idx: usize, s0: f64, after: &[TickSample]) -> Option<f64> {
+/// closed true isocline reaches its length, measured every fifth tick of
+/// `path` (whose times are `times5`).
+fn loop_time(
+    truth: &TrueIsocline,
+    line_idx: usize,
+    s0: f64,
+    path: &[Vec2],
+    times5: &[f64],
+) -> Option<f64> {
     let line = &truth.lines()[line_idx];
     if !line.closed {
         return None;
     }
     let len = line.length();
     let (mut prev, mut progress) = (s0, 0.0f64);
-    for s in after.iter().step_by(5) {
-        let Some((_, li, pos)) = truth.index.nearest(s.c) else {
+    for (c, t) in path.iter().step_by(5).zip(times5) {
+        let Some((_, li, pos)) = truth.index.nearest(*c) else {
             continue;
         };
         if li != line_idx {
@@ -398,7 +427,7 @@ fn loop_time(truth: &TrueIsocline, line_idx: usize, s0: f64, after: &[TickSample
         progress += ds;
         prev = pos;
         if progress.abs() >= len {
-            return Some(s.t - after[0].t);
+            return Some(t - times5[0]);
         }
     }
     None
