@@ -159,7 +159,7 @@ impl MetricsAccumulator {
             });
         }
         if let Some(k0) = self.first_contact {
-            if (self.ticks - k0) % 5 == 0 {
+            if (self.ticks - k0).is_multiple_of(5) {
                 self.times5.push(t);
             }
             self.path.push(c);

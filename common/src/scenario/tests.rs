@@ -538,7 +538,9 @@ fn fitting_the_water_is_on_for_grids_unless_asked_otherwise() {
         .to_string();
     assert!(e.contains("formation.fit_water"), "{e}");
     for bad in ["0", "-0.5", "1.5", "nan"] {
-        let e = sc.with_value("formation.water_min_radius", bad).unwrap_err();
+        let e = sc
+            .with_value("formation.water_min_radius", bad)
+            .unwrap_err();
         assert_eq!(key_of(e), "formation.water_min_radius", "{bad}");
     }
 }
