@@ -22,8 +22,10 @@
 //! scaled about its centre, as by the adaptive radius (the same radial
 //! feed-forward of ṙ), so it stays regular and convex and its vehicles
 //! apart. Rates and distances are in the vehicles' own terms (their top
-//! speed, the formation radius), so the same constants serve the paper's
-//! scale and an AUV's.
+//! speed, the formation radius). Tuned at the paper's scale: at an AUV's,
+//! where a vehicle trails its leader by tens of metres along the track, a
+//! vehicle sliding along a straight coast still makes most of its headway
+//! and is not seen as held (docs/method.md §15).
 //!
 //! The watch uses the positions the coordinator is given: on acoustic
 //! links, a vehicle's position between its reports is propagated from its
