@@ -35,7 +35,7 @@ impl Coordinator {
         if let Some(v) = self.kf_velocity(c, orient, status) {
             v_c = v;
         }
-        let (r_dot, squeeze) = self.step_radius(model.as_ref(), ordered, &pts, status);
+        let (r_dot, squeeze) = self.step_radius(model.as_ref(), ordered, (&pts, c), status);
         let r_p = self.radius;
         // A polygon the water holds in senses a shorter stretch of the
         // curve and turns on a smaller circle: it goes along the curve
@@ -220,16 +220,16 @@ impl Coordinator {
     /// The formation's radius this tick: the adaptive radius stepped
     /// (rate-limited) from the local model, or the nominal r_P; then capped
     /// by the water where the coast or the grid's edge holds a vehicle back
-    /// (crate::water). Returns its rate ṙ (units/s, 0 for a fixed radius),
-    /// which is fed forward to every leader along its radial direction, and
-    /// the share of the wanted radius the water leaves (1 when it leaves
-    /// all of it). The status reports the new radius and the formation error against
-    /// it.
+    /// (crate::water; `c` the centroid of `pts`). Returns its rate ṙ
+    /// (units/s, 0 for a fixed radius), which is fed forward to every
+    /// leader along its radial direction, and the share of the wanted
+    /// radius the water leaves (1 when it leaves all of it). The status
+    /// reports the new radius and the formation error against it.
     fn step_radius(
         &mut self,
         model: Option<&Quadratic>,
         ordered: &[Report],
-        pts: &[Vec2],
+        (pts, c): (&[Vec2], Vec2),
         status: &mut Status,
     ) -> (f64, f64) {
         let (wanted, mut r_dot) = match &mut self.radius_ctl {
@@ -238,7 +238,6 @@ impl Coordinator {
         };
         self.radius = wanted;
         if let Some(w) = &mut self.water {
-            let c = fleet_common::geom::centroid(pts).unwrap_or_else(Vec2::zeros);
             let (cap, rate) = w.step(ordered, &self.leaders, c, wanted);
             if cap < wanted || rate > 0.0 {
                 self.radius = cap;
