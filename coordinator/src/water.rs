@@ -79,7 +79,6 @@ pub struct WaterParams {
 pub struct WaterFit {
     p: WaterParams,
     cap: f64,
-    rate_now: f64,
     /// Where vehicles were held back.
     blocked: Vec<Vec2>,
     /// The radius wanted at the last tick.
@@ -94,7 +93,6 @@ impl WaterFit {
         WaterFit {
             p,
             cap: p.nominal,
-            rate_now: 0.0,
             blocked: Vec::new(),
             wanted: p.nominal,
             last: vec![None; vehicles],
@@ -173,8 +171,7 @@ impl WaterFit {
             (self.cap + GROW_RATE * v * dt).min(target)
         };
         self.cap = self.cap.clamp(self.p.min, top);
-        self.rate_now = (self.cap - before) / dt;
-        (self.cap, self.rate_now)
+        (self.cap, (self.cap - before) / dt)
     }
 
     /// Remembers `p` where a vehicle was held back.

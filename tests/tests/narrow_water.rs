@@ -21,16 +21,15 @@
 //!
 //! Each run prints its numbers.
 
-use super::open_isobaths::Grid;
+use super::open_isobaths::{lockstep_and_reference, Grid};
 use fleet_common::geom::Vec2;
 use fleet_common::rundir::Metrics;
 use fleet_common::scenario::{Scenario, TerrainKind};
 use fleet_sim::run_reference;
-use fleet_tests::harness::{assert_always_in_water, assert_nothing_left, Launch};
+use fleet_tests::harness::{assert_always_in_water, assert_nothing_left};
 use fleet_tests::scratch::Scratch;
 use fleet_world::terrain::load_terrain;
 use std::path::Path;
-use std::time::Duration;
 
 /// A grid of 150 × 60 cells of 20 m, land where `land` says, and in water
 /// a depth that grows with the distance `d` to the nearest land cell's
@@ -171,36 +170,7 @@ fn lockstep_equals_reference_in_the_bay() {
     let scratch = Scratch::new("bay-lockstep");
     let file = scratch.join("bay.asc");
     coast_grid(bay).write_asc(&file);
-    let common = |tag: &str| {
-        Launch::new(tag).args(&[
-            "--terrain",
-            file.to_str().unwrap(),
-            "--level",
-            "-150",
-            "--start",
-            "300,-250",
-            "--duration",
-            "30",
-        ])
-    };
-    let lockstep = common("baylock").mode("lockstep").run();
-    assert!(
-        lockstep.status.success(),
-        "lockstep: {}\n{}",
-        lockstep.status,
-        lockstep.stderr
-    );
-    let reference = common("baylock-reference")
-        .mode("reference")
-        .no_fleet_arg()
-        .deadline(Duration::from_secs(120))
-        .run();
-    assert!(
-        reference.status.success(),
-        "reference: {}\n{}",
-        reference.status,
-        reference.stderr
-    );
+    let (lockstep, reference) = lockstep_and_reference("baylock", &file, "300,-250");
     let va = std::fs::read(lockstep.file("vehicles.csv")).unwrap();
     let vb = std::fs::read(reference.file("vehicles.csv")).unwrap();
     let s = lockstep.summary();

@@ -16,7 +16,7 @@ use fleet_common::geom::Vec2;
 use fleet_common::rundir::Metrics;
 use fleet_common::scenario::{Scenario, TerrainKind};
 use fleet_sim::run_reference;
-use fleet_tests::harness::{assert_nothing_left, Launch};
+use fleet_tests::harness::{assert_nothing_left, Launch, Ran};
 use fleet_tests::scratch::Scratch;
 use fleet_world::sim::auto_start;
 use fleet_world::terrain::load_terrain;
@@ -190,34 +190,30 @@ fn an_isobath_into_the_coast_is_followed_to_the_coast_and_back() {
     follows_to_both_ends_and_back(&sc, "coast");
 }
 
-/// The coast as a GeoTIFF, run as a lockstep fleet over iceoryx2 and by
-/// the reference loop: the same vehicles.csv, byte for byte, turns
-/// included.
-#[test]
-fn lockstep_equals_reference_on_a_geotiff_coast() {
-    let scratch = Scratch::new("coast-tif");
-    let tif = scratch.join("coast.tif");
-    Grid::new(160, 100, 50.0, coast).write_geotiff(&tif);
+/// Runs the default scenario on the grid `file` at the -150 m level for
+/// 30 s from `start`, as a lockstep fleet over iceoryx2 (fleet `tag`) and
+/// through the reference loop; both must succeed.
+pub(crate) fn lockstep_and_reference(tag: &str, file: &Path, start: &str) -> (Ran, Ran) {
     let common = |tag: &str| {
         Launch::new(tag).args(&[
             "--terrain",
-            tif.to_str().unwrap(),
+            file.to_str().unwrap(),
             "--level",
             "-150",
             "--start",
-            "auto",
+            start,
             "--duration",
             "30",
         ])
     };
-    let lockstep = common("coasttif").mode("lockstep").run();
+    let lockstep = common(tag).mode("lockstep").run();
     assert!(
         lockstep.status.success(),
         "lockstep: {}\n{}",
         lockstep.status,
         lockstep.stderr
     );
-    let reference = common("coasttif-reference")
+    let reference = common(&format!("{tag}-reference"))
         .mode("reference")
         .no_fleet_arg()
         .deadline(Duration::from_secs(120))
@@ -228,6 +224,18 @@ fn lockstep_equals_reference_on_a_geotiff_coast() {
         reference.status,
         reference.stderr
     );
+    (lockstep, reference)
+}
+
+/// The coast as a GeoTIFF, run as a lockstep fleet over iceoryx2 and by
+/// the reference loop: the same vehicles.csv, byte for byte, turns
+/// included.
+#[test]
+fn lockstep_equals_reference_on_a_geotiff_coast() {
+    let scratch = Scratch::new("coast-tif");
+    let tif = scratch.join("coast.tif");
+    Grid::new(160, 100, 50.0, coast).write_geotiff(&tif);
+    let (lockstep, reference) = lockstep_and_reference("coasttif", &tif, "auto");
     let va = std::fs::read(lockstep.file("vehicles.csv")).unwrap();
     let vb = std::fs::read(reference.file("vehicles.csv")).unwrap();
     let s = lockstep.summary();

@@ -203,7 +203,8 @@ impl MetricsAccumulator {
             }
             None => fig.closest_distance = f64::NAN,
         }
-        let (Some(_), Some(&t0)) = (self.first_contact, self.times5.first()) else {
+        // The first contact's tick is the first of every fifth.
+        let Some(&t0) = self.times5.first() else {
             // No contact: the figures measured from first contact do not
             // exist (null in the summary, never 0); nothing was covered.
             let nan = f64::NAN;
