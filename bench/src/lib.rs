@@ -10,11 +10,13 @@ mod echo;
 mod hosts;
 mod lockstep;
 mod month;
+mod step;
 pub mod targets;
 
 pub use echo::echo;
 pub use hosts::run_hosts;
 pub use month::run_month;
+pub use step::run_step;
 
 use campaign::campaign_speed;
 use costs::{acoustic_cost, live_cost, recording_cost, VIEWER_PAIRS};

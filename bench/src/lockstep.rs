@@ -255,6 +255,14 @@ pub(crate) fn timed_reference_loop(
     sc: &Scenario,
     terrain: &fleet_world::Terrain,
 ) -> Result<(Duration, Duration), BenchError> {
+    timed_reference_figures(sc, terrain).map(|(all, step, _)| (all, step))
+}
+
+/// [`timed_reference_loop`], with the run's tracking figures.
+pub(crate) fn timed_reference_figures(
+    sc: &Scenario,
+    terrain: &fleet_world::Terrain,
+) -> Result<(Duration, Duration, fleet_world::metrics::Figures), BenchError> {
     use fleet_sim::{formation_row, RefSim};
     use fleet_world::rundir::RunRecorder;
     let truth = std::sync::Arc::new(fleet_world::metrics::TrueIsocline::extract(
@@ -270,7 +278,12 @@ pub(crate) fn timed_reference_loop(
             .map_err(|e| UsageError(format!("reference loop: {e}")))?;
         sim.advance();
     }
-    Ok((t0.elapsed(), sim.coordinator_time.unwrap_or_default()))
+    let wall = t0.elapsed();
+    Ok((
+        wall,
+        sim.coordinator_time.unwrap_or_default(),
+        rec.figures(),
+    ))
 }
 
 /// The coordinator's step per tick in `sc`, averaged over the run: the

@@ -114,6 +114,9 @@ pub struct Coordinator {
     /// After a turn round: how far (units) the fleet may still back out
     /// along its reversed intent while its polygon cannot be interpolated.
     backing: f64,
+    /// With `tracking.trace_reach`: the closest point of the last tick's
+    /// curve to the centre, where this tick's trace starts.
+    trace_seed: Option<Vec2>,
     /// The level tracked now: the scenario's, or the survey's current rung.
     level: f64,
     /// The survey, if the scenario has one (a lawnmower's lanes are planned
@@ -192,6 +195,7 @@ impl Coordinator {
             tracked: false,
             intent: Vec2::zeros(),
             backing: 0.0,
+            trace_seed: None,
             level: sc.level,
             mission: match sc.survey.as_ref().map(|s| s.pattern) {
                 Some(Pattern::Isoclines) => Mission::of(sc, &[]).unwrap_or_else(|e| {

@@ -24,6 +24,16 @@ use fleet_common::geom::{centroid, perp, Vec2};
 pub trait LevelField {
     /// `(f(p), ∇f(p))`, or `None` where the field is undefined.
     fn value_gradient(&self, p: Vec2) -> Option<(f64, Vec2)>;
+
+    /// The field at each vertex of `boundary`: by default one evaluation
+    /// per vertex (each O(N), so O(N²) in all).
+    fn at_vertices(&self, boundary: &Wachspress) -> Vec<Option<f64>> {
+        boundary
+            .vertices()
+            .iter()
+            .map(|q| self.value_gradient(*q).map(|x| x.0))
+            .collect()
+    }
 }
 
 /// The Wachspress interpolant of the vertex values.
@@ -32,12 +42,30 @@ impl LevelField for (&Wachspress, &[f64]) {
     fn value_gradient(&self, p: Vec2) -> Option<(f64, Vec2)> {
         self.0.value_gradient(self.1, p)
     }
+
+    /// The values themselves when `boundary` is the interpolant's own
+    /// polygon: it interpolates them.
+    fn at_vertices(&self, boundary: &Wachspress) -> Vec<Option<f64>> {
+        if std::ptr::eq(self.0, boundary) && self.1.len() == boundary.vertices().len() {
+            self.1.iter().map(|v| Some(*v)).collect()
+        } else {
+            boundary
+                .vertices()
+                .iter()
+                .map(|q| self.value_gradient(*q).map(|x| x.0))
+                .collect()
+        }
+    }
 }
 
 impl<T: LevelField + ?Sized> LevelField for &T {
     #[inline]
     fn value_gradient(&self, p: Vec2) -> Option<(f64, Vec2)> {
         (**self).value_gradient(p)
+    }
+
+    fn at_vertices(&self, boundary: &Wachspress) -> Vec<Option<f64>> {
+        (**self).at_vertices(boundary)
     }
 }
 
@@ -229,6 +257,32 @@ pub fn trace_field_from<F: LevelField + ?Sized>(
     Some(finish(piece, boundary, qbar, params, 1))
 }
 
+/// `tracking.trace_reach` (beyond the paper, for large polygons): only the
+/// stretch of the level set within `reach` of arclength either side of
+/// `c`'s projection onto it, traced by [`trace_field_from`] from `c` with
+/// as many steps as `reach` takes; the whole trace ([`trace_field`]) when
+/// that fails (no projection from `c`, or it leaves the polygon). The
+/// strategies read the curve near its closest point to the centre, so the
+/// work per tick no longer grows with the polygon's size.
+pub fn trace_near<F: LevelField + ?Sized>(
+    field: &F,
+    boundary: &Wachspress,
+    c: Vec2,
+    params: &TraceParams,
+    reach: f64,
+) -> Option<Isocline> {
+    let steps = (reach / params.step).ceil();
+    let local = TraceParams {
+        max_steps: if steps.is_finite() {
+            (steps as usize).clamp(1, params.max_steps)
+        } else {
+            params.max_steps
+        },
+        ..*params
+    };
+    trace_field_from(field, boundary, c, &local).or_else(|| trace_field(field, boundary, params))
+}
+
 /// Closest point of the polyline `pts` to `p`: `(Q, k, t, ‖Q - p‖)` with
 /// `Q = pts[k] + t (pts[k+1] - pts[k])`, `t ∈ [0, 1]` (the first such segment
 /// on ties). A single point gives `(pts[0], 0, 0, dist)`; empty gives `None`.
@@ -282,6 +336,9 @@ struct Ctx<'a, F: ?Sized> {
     merge: f64,
     /// How far inside a boundary start the first gradient is sampled.
     probe_dist: f64,
+    /// The field at the boundary's vertices (evaluated once: each
+    /// evaluation costs O(N), so N of them are O(N²)).
+    at_vertices: Vec<Option<f64>>,
 }
 
 impl<'a, F: LevelField + ?Sized> Ctx<'a, F> {
@@ -289,11 +346,12 @@ impl<'a, F: LevelField + ?Sized> Ctx<'a, F> {
         let v = boundary.vertices();
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
         let mut perimeter = 0.0;
-        for (i, q) in v.iter().enumerate() {
+        let at_vertices = field.at_vertices(boundary);
+        for (i, (q, f)) in v.iter().zip(&at_vertices).enumerate() {
             perimeter += (v[(i + 1) % v.len()] - q).norm();
-            if let Some((f, _)) = field.value_gradient(*q) {
-                lo = lo.min(f);
-                hi = hi.max(f);
+            if let Some(f) = f {
+                lo = lo.min(*f);
+                hi = hi.max(*f);
             }
         }
         let range = if hi > lo { hi - lo } else { 0.0 };
@@ -304,6 +362,7 @@ impl<'a, F: LevelField + ?Sized> Ctx<'a, F> {
             g_tiny: 1e-13 * range / perimeter,
             merge: boundary.edge_eps().max(1e-9 * perimeter),
             probe_dist: (100.0 * boundary.edge_eps()).max(1e-6 * p.step),
+            at_vertices,
         }
     }
 
@@ -318,10 +377,7 @@ impl<'a, F: LevelField + ?Sized> Ctx<'a, F> {
         let v = self.boundary.vertices();
         let n = v.len();
         let c = self.p.level;
-        let vals: Vec<Option<f64>> = v
-            .iter()
-            .map(|q| self.field.value_gradient(*q).map(|x| x.0))
-            .collect();
+        let vals = &self.at_vertices;
         let mut out: Vec<Crossing> = Vec::new();
         for i in 0..n {
             let j = (i + 1) % n;

@@ -281,6 +281,46 @@ fn bias_correction_and_adaptive_radius_run_in_the_fleet() {
     assert!(s.tracking.rms_distance_rel.unwrap() < 0.01);
 }
 
+/// `tracking.trace_reach` through the real fleet, on a 12-vehicle polygon
+/// of radius 240 with bias correction (both traces, of the interpolant
+/// and of the corrected field, go local): the coordinator process stays
+/// deterministic, and the fleet tracks as closely as with the whole trace.
+#[test]
+fn a_trace_within_reach_runs_in_the_fleet() {
+    let big = [
+        "--vehicles",
+        "12",
+        "--set",
+        "formation.radius=240",
+        "--set",
+        "start.spread=480",
+        "--bias-correction",
+        "on",
+    ];
+    let reach: Vec<&str> = big
+        .iter()
+        .copied()
+        .chain(["--set", "tracking.trace_reach=50"])
+        .collect();
+    let (s, toml) = fleet_equals_reference("reach", &reach);
+    assert!(toml.contains("trace_reach = 50.0"), "{toml}");
+    let whole = Launch::new("reach-whole")
+        .scenario("paper-fig5a")
+        .args(&["--duration", "25"])
+        .args(&big)
+        .mode("reference")
+        .no_fleet_arg()
+        .deadline(Duration::from_secs(120))
+        .run();
+    assert!(whole.status.success(), "{}", whole.stderr);
+    let (near, all) = (
+        s.tracking.rms_distance_rel.unwrap(),
+        whole.summary().tracking.rms_distance_rel.unwrap(),
+    );
+    println!("RMS with the reach {near:.5} r_P, with the whole trace {all:.5} r_P");
+    assert!((near - all).abs() <= 0.02 * all, "{near} against {all}");
+}
+
 /// The new options reach the scenario, and bad values name the option.
 #[test]
 fn options_parse_and_bad_values_name_the_option() {

@@ -544,3 +544,24 @@ fn fitting_the_water_is_on_for_grids_unless_asked_otherwise() {
         assert_eq!(key_of(e), "formation.water_min_radius", "{bad}");
     }
 }
+
+/// `tracking.trace_reach`: 0 by default (the whole trace); negative,
+/// not finite, or shorter than the lookahead the lookahead strategy reads
+/// is refused, naming the key; the value round-trips.
+#[test]
+fn trace_reach_is_checked_and_round_trips() {
+    assert_eq!(Scenario::default().tracking.trace_reach, 0.0);
+    for bad in [
+        "[tracking]\ntrace_reach = -1.0\n",
+        "[tracking]\ntrace_reach = nan\n",
+        "[tracking]\nstrategy = \"lookahead\"\nlookahead_length = 80.0\ntrace_reach = 40.0\n",
+    ] {
+        match Scenario::from_toml(bad) {
+            Err(ScenarioError::Invalid { key, .. }) => assert_eq!(key, "tracking.trace_reach"),
+            other => panic!("{bad:?}: {other:?}"),
+        }
+    }
+    let s = Scenario::from_toml("[tracking]\ntrace_reach = 40.0\n").unwrap();
+    assert_eq!(s.tracking.trace_reach, 40.0);
+    assert_eq!(Scenario::from_toml(&s.to_toml()).unwrap(), s);
+}

@@ -51,6 +51,12 @@ pub struct TrackingConfig {
     pub safety_margin: f64,
     /// ε of eq 41, units.
     pub edge_eps: f64,
+    /// Beyond the paper, for large polygons: trace only the stretch of the
+    /// isocline within this arclength (units) either side of the centre's
+    /// projection onto it, the stretch the strategies read, instead of the
+    /// whole curve across the polygon. 0 (the default): the whole curve,
+    /// as the paper. docs/long-missions.md.
+    pub trace_reach: f64,
     /// Bias-corrected tracking (beyond the paper): trace the level set of
     /// f̃ minus the interpolation bias predicted by a local quadratic fit
     /// (see `fleet_coordinator::quadfit`). Usable with every strategy.
@@ -196,6 +202,7 @@ impl Default for TrackingConfig {
             trace_max_steps: 4000,
             safety_margin: 10.0,
             edge_eps: 1e-6,
+            trace_reach: 0.0,
             bias_correction: true,
             fit_window: 0.5,
             fit_reach: 3.0,
@@ -269,6 +276,16 @@ impl TrackingConfig {
         positive("tracking.trace_step", self.trace_step)?;
         finite("tracking.safety_margin", self.safety_margin)?;
         non_negative("tracking.edge_eps", self.edge_eps)?;
+        non_negative("tracking.trace_reach", self.trace_reach)?;
+        if self.strategy == Strategy::Lookahead
+            && self.trace_reach > 0.0
+            && self.trace_reach < self.lookahead_length
+        {
+            return Err(invalid(
+                "tracking.trace_reach",
+                "must be 0 or at least tracking.lookahead_length with the lookahead strategy (the stretch it reads)",
+            ));
+        }
         if self.trace_newton_iters > 20 {
             return Err(invalid("tracking.trace_newton_iters", "must be ≤ 20"));
         }

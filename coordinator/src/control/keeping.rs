@@ -9,7 +9,7 @@ use super::{
 };
 use crate::formation::formation_error;
 use crate::interp::{PolygonError, Wachspress};
-use crate::isocline::{reconstruct, trace_field, TraceParams};
+use crate::isocline::{closest_point, reconstruct, trace_field, trace_near, TraceParams};
 use crate::kf::{KfGains, KfTracker};
 use crate::quadfit::{CorrectedField, FieldRate, Quadratic};
 use crate::strategy::{StrategyState, TrackInput};
@@ -150,18 +150,35 @@ impl Coordinator {
             max_steps: sc.tracking.trace_max_steps,
             safety_margin: sc.tracking.safety_margin,
         };
+        let reach = sc.tracking.trace_reach;
+        // The last tick's closest point, while it is in the polygon, else
+        // the centre: near the level, so the projection is one step.
+        let seed = self.trace_seed.filter(|q| w.contains(*q)).unwrap_or(c);
         let (iso, track_vals) = match corrected {
             Some(cf) => {
                 status.correction = status
                     .field_at_centre
                     .and_then(|f| w.value(&cf.g, c).map(|g| f - g));
-                (trace_field(cf, w, &params), cf.g.as_slice())
+                let iso = match reach > 0.0 {
+                    true => trace_near(cf, w, seed, &params, reach),
+                    false => trace_field(cf, w, &params),
+                };
+                (iso, cf.g.as_slice())
             }
-            None => (reconstruct(w, vals, &params), vals),
+            None => match reach > 0.0 {
+                true => (trace_near(&(w, vals), w, seed, &params, reach), vals),
+                false => (reconstruct(w, vals, &params), vals),
+            },
         };
         if let Some(iso) = &iso {
             status.isocline_found = true;
             status.pieces = iso.pieces;
+        }
+        if reach > 0.0 {
+            self.trace_seed = iso
+                .as_ref()
+                .and_then(|i| closest_point(&i.points, c))
+                .map(|q| q.0);
         }
         let inp = TrackInput {
             centroid: c,

@@ -5,8 +5,8 @@
 use fleet_common::geom::{cross, v2, wrap_angle, Vec2};
 use fleet_coordinator::interp::Wachspress;
 use fleet_coordinator::isocline::{
-    closest_point, reconstruct, trace_field, trace_field_from, LevelField, TraceOutcome,
-    TraceParams,
+    closest_point, reconstruct, trace_field, trace_field_from, trace_near, LevelField,
+    TraceOutcome, TraceParams,
 };
 use proptest::prelude::*;
 use std::f64::consts::TAU;
@@ -440,4 +440,76 @@ fn linear_field_entering_near_a_vertex() {
     let th: f64 = 5.563417122614685;
     let b = v2(th.cos(), th.sin()) * 0.001;
     check_linear(&v, 0.0, b, b.dot(&p0)).unwrap();
+}
+
+/// Arclength of a polyline.
+fn length(pts: &[Vec2]) -> f64 {
+    pts.windows(2).map(|s| (s[1] - s[0]).norm()).sum()
+}
+
+/// `tracking.trace_reach`: on a curved field in a large polygon (32
+/// vertices, radius 640), the local trace from a point near the curve is
+/// the stretch of the whole trace about that point, at most `reach` either
+/// side (plus a step); its closest point to the centre is the whole
+/// trace's (to 0.01 in distance, a tenth of a step along the curve: the
+/// two are sampled at different points); on the interpolant of vertex values too. A seed whose
+/// projection fails falls back to the whole trace.
+#[test]
+fn a_trace_within_reach_is_the_stretch_of_the_whole_trace_the_strategy_reads() {
+    let v = regular(32, 640.0, 0.1);
+    let w = polygon(&v);
+    let field = Paraboloid {
+        c: v2(900.0, 150.0),
+    };
+    let params = TraceParams {
+        level: 800.0_f64.powi(2),
+        ..TraceParams::default()
+    };
+    let whole = trace_field(&field, &w, &params).expect("the arc crosses the polygon");
+    let centre = vertex_centroid(&v);
+    let q_whole = closest_point(&whole.points, centre).unwrap();
+    for reach in [20.0, 50.0, 200.0] {
+        for seed in [centre, q_whole.0, q_whole.0 + v2(3.0, -4.0)] {
+            let near = trace_near(&field, &w, seed, &params, reach).expect("a stretch");
+            let span = length(&near.points);
+            assert!(
+                span <= 2.0 * reach + 2.0 * params.step + TOL,
+                "reach {reach}: {span} long"
+            );
+            assert!(span < length(&whole.points));
+            for p in &near.points {
+                let off = closest_point(&whole.points, *p).unwrap().3;
+                assert!(off <= 0.05, "reach {reach}: {off} off the whole trace");
+            }
+            let q = closest_point(&near.points, centre).unwrap();
+            assert!(
+                (q.0 - q_whole.0).norm() <= 0.1 * params.step && (q.3 - q_whole.3).abs() <= 0.01,
+                "reach {reach}: closest point {:?} against {:?}",
+                q.0,
+                q_whole.0
+            );
+        }
+    }
+    // The interpolant of vertex values (the paper's reconstruction).
+    let vals: Vec<f64> = v
+        .iter()
+        .map(|q| field.value_gradient(*q).unwrap().0)
+        .collect();
+    let whole = reconstruct(&w, &vals, &params).expect("a curve");
+    let q_whole = closest_point(&whole.points, centre).unwrap();
+    let near = trace_near(&(&w, vals.as_slice()), &w, q_whole.0, &params, 50.0).unwrap();
+    let q = closest_point(&near.points, centre).unwrap();
+    assert!(
+        (q.0 - q_whole.0).norm() <= 0.1 * params.step && (q.3 - q_whole.3).abs() <= 0.01,
+        "{:?} against {:?}",
+        q.0,
+        q_whole.0
+    );
+    assert!(length(&near.points) <= 2.0 * 50.0 + 2.0 * params.step + TOL);
+    // A seed outside the polygon cannot be projected: the whole trace.
+    let fallback = trace_near(&field, &w, v2(5000.0, 0.0), &params, 50.0).unwrap();
+    assert_eq!(
+        fallback.points,
+        trace_field(&field, &w, &params).unwrap().points
+    );
 }
