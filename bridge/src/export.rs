@@ -8,6 +8,7 @@ use crate::scene::{self, Status, VehicleState};
 use crate::{Channels, Emitter, StaticScene, SCENE_EVERY};
 use fleet_common::rundir::{self, RunDir};
 use fleet_common::scenario::Scenario;
+use fleet_world::terrain::Terrain;
 use foxglove::messages::log;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -67,18 +68,70 @@ impl std::str::FromStr for Source {
     }
 }
 
+/// What an export does with a run: it gets the scenario and terrain, then
+/// every exported tick in order, then the run's end.
+pub trait Sink {
+    fn begin(&mut self, sc: &Scenario, terrain: &Terrain) -> Result<(), ExportError>;
+    fn tick(&mut self, tick: u64, t: f64, vehicles: &[VehicleState], status: Option<&Status>);
+    /// `t`: the last tick's time, if there was one.
+    fn end(&mut self, rd: &RunDir, t: Option<f64>);
+}
+
+/// Reads `dir`'s ticks from `source` into `sink`.
+pub fn read_ticks(dir: &Path, source: Source, sink: &mut dyn Sink) -> Result<(), ExportError> {
+    let bus = dir.join(rundir::BUS_RECORDING);
+    match source {
+        Source::Csv => ticks_csv(dir, sink),
+        Source::Bus => ticks_bus(dir, &bus, sink),
+        Source::Auto if !dir.join(rundir::VEHICLES).exists() && bus.exists() => {
+            ticks_bus(dir, &bus, sink)
+        }
+        Source::Auto => ticks_csv(dir, sink),
+    }
+}
+
 /// Exports `dir` into `out` (usually `<dir>/run.mcap`, replacing an
 /// earlier one) from `source`. The file is written beside its final name
 /// and renamed at the end: a reader never sees half a file.
 pub fn export_from(dir: &Path, out: &Path, source: Source) -> Result<Exported, ExportError> {
-    let bus = dir.join(rundir::BUS_RECORDING);
-    match source {
-        Source::Csv => export_csv(dir, out),
-        Source::Bus => export_bus(dir, &bus, out),
-        Source::Auto if !dir.join(rundir::VEHICLES).exists() && bus.exists() => {
-            export_bus(dir, &bus, out)
+    let mut sink = McapSink {
+        out: out.to_path_buf(),
+        ctx: foxglove::Context::new(),
+        open: None,
+    };
+    read_ticks(dir, source, &mut sink)?;
+    let (ch, w, em) = sink.open.take().expect("begun");
+    drop(ch);
+    finish(w, out, &em)
+}
+
+/// The Foxglove MCAP file as a [`Sink`].
+struct McapSink {
+    out: PathBuf,
+    ctx: Arc<foxglove::Context>,
+    open: Option<(Channels, McapWriter, Emitter)>,
+}
+
+impl Sink for McapSink {
+    fn begin(&mut self, sc: &Scenario, terrain: &Terrain) -> Result<(), ExportError> {
+        let ch = Channels::new(&self.ctx, sc.vehicles);
+        let w = create(&self.ctx, &self.out)?;
+        StaticScene::new(terrain, sc.level).send(&ch, 0, None);
+        let em = Emitter::new(sc.vehicles, sc.formation.radius);
+        self.open = Some((ch, w, em));
+        Ok(())
+    }
+
+    fn tick(&mut self, tick: u64, t: f64, vehicles: &[VehicleState], status: Option<&Status>) {
+        if let Some((ch, _, em)) = &mut self.open {
+            em.tick(ch, tick, t, vehicles, status, SCENE_EVERY);
         }
-        Source::Auto => export_csv(dir, out),
+    }
+
+    fn end(&mut self, rd: &RunDir, t: Option<f64>) {
+        if let Some((ch, _, _)) = &self.open {
+            log_end(ch, rd, t);
+        }
     }
 }
 
@@ -132,7 +185,7 @@ fn log_end(ch: &Channels, rd: &RunDir, t: Option<f64>) {
 /// From `bus.rec`: every tick's truth frame (the world's own) with the
 /// newest status of the coordinator up to that tick, as the live bridge
 /// shows them. The recording's header holds the scenario.
-fn export_bus(dir: &Path, bus: &Path, out: &Path) -> Result<Exported, ExportError> {
+fn ticks_bus(dir: &Path, bus: &Path, sink: &mut dyn Sink) -> Result<(), ExportError> {
     use fleet_bus::msg::{StatusMsg, TruthFrame};
     use fleet_bus::record::{Payload, Reader};
     let (mut reader, header) = Reader::open(bus).map_err(|e| ExportError(e.to_string()))?;
@@ -145,34 +198,23 @@ fn export_bus(dir: &Path, bus: &Path, out: &Path) -> Result<Exported, ExportErro
     let terrain = fleet_world::terrain::load_terrain(&sc.terrain, dir)
         .map_err(|e| ExportError(format!("terrain: {e}")))?;
     let truth = fleet_world::metrics::TrueIsocline::extract(&terrain, sc.level);
-    let ctx = foxglove::Context::new();
-    let ch = Channels::new(&ctx, sc.vehicles);
-    let w = create(&ctx, out)?;
-    StaticScene::new(&terrain, sc.level).send(&ch, 0, None);
-    let mut em = Emitter::new(sc.vehicles, sc.formation.radius);
+    sink.begin(&sc, &terrain)?;
     // A tick is sent once its status has come, or when the next tick's
     // truth does (a tick without a status keeps the last one).
     let mut pending: Option<TruthFrame> = None;
     let mut status: Option<StatusMsg> = None;
     let mut last: Option<u64> = None;
-    let send = |f: &TruthFrame, s: Option<&StatusMsg>, em: &mut Emitter| {
+    let send = |f: &TruthFrame, s: Option<&StatusMsg>, sink: &mut dyn Sink| {
         let t = f.tick as f64 * sc.dt;
         let st = s.map(|s| crate::status_of(s, sc.dt, &truth));
-        em.tick(
-            &ch,
-            f.tick,
-            t,
-            &crate::vehicles_of(f),
-            st.as_ref(),
-            SCENE_EVERY,
-        );
+        sink.tick(f.tick, t, &crate::vehicles_of(f), st.as_ref());
     };
     loop {
         let frame = match reader.next_frame() {
             Ok(Some(f)) => f,
             Ok(None) => break,
             // A recording cut short by a crash: export what it holds.
-            Err(e) if em.ticks > 0 => {
+            Err(e) if last.is_some() => {
                 eprintln!("warning: {}: {e}; exported up to there", bus.display());
                 break;
             }
@@ -187,7 +229,7 @@ fn export_bus(dir: &Path, bus: &Path, out: &Path) -> Result<Exported, ExportErro
                     continue;
                 }
                 if let Some(p) = pending.take() {
-                    send(&p, status.as_ref(), &mut em);
+                    send(&p, status.as_ref(), sink);
                 }
                 last = Some(f.tick);
                 pending = Some(f);
@@ -196,21 +238,21 @@ fn export_bus(dir: &Path, bus: &Path, out: &Path) -> Result<Exported, ExportErro
                 let tick = s.tick;
                 status = Some(s);
                 if let Some(p) = pending.take_if(|p| p.tick == tick) {
-                    send(&p, status.as_ref(), &mut em);
+                    send(&p, status.as_ref(), sink);
                 }
             }
             _ => {}
         }
     }
     if let Some(p) = pending.take() {
-        send(&p, status.as_ref(), &mut em);
+        send(&p, status.as_ref(), sink);
     }
-    log_end(&ch, &RunDir::new(dir), last.map(|l| l as f64 * sc.dt));
-    finish(w, out, &em)
+    sink.end(&RunDir::new(dir), last.map(|l| l as f64 * sc.dt));
+    Ok(())
 }
 
 /// From the CSVs.
-fn export_csv(dir: &Path, out: &Path) -> Result<Exported, ExportError> {
+fn ticks_csv(dir: &Path, sink: &mut dyn Sink) -> Result<(), ExportError> {
     let sc = read_scenario(dir)?;
     let terrain = fleet_world::terrain::load_terrain(&sc.terrain, dir)
         .map_err(|e| ExportError(format!("terrain: {e}")))?;
@@ -221,15 +263,11 @@ fn export_csv(dir: &Path, out: &Path) -> Result<Exported, ExportError> {
     // formation.csv: one row a tick, keyed by its time.
     let by_t: HashMap<u64, &rundir::FormationRecord> =
         formation.iter().map(|r| (scene::nanos(r.t), r)).collect();
-    let ctx = foxglove::Context::new();
-    let ch = Channels::new(&ctx, sc.vehicles);
-    let w = create(&ctx, out)?;
-    StaticScene::new(&terrain, sc.level).send(&ch, 0, None);
-    let mut em = Emitter::new(sc.vehicles, sc.formation.radius);
+    sink.begin(&sc, &terrain)?;
     let mut rows: Vec<VehicleState> = Vec::new();
     let mut cur_t: Option<f64> = None;
     let dt = sc.dt;
-    let flush = |t: f64, rows: &mut Vec<VehicleState>, em: &mut Emitter| {
+    let flush = |t: f64, rows: &mut Vec<VehicleState>, sink: &mut dyn Sink| {
         let tick = (t / dt).round() as u64;
         let status = by_t.get(&scene::nanos(t)).map(|r| Status {
             tick,
@@ -248,12 +286,12 @@ fn export_csv(dir: &Path, out: &Path) -> Result<Exported, ExportError> {
             isocline_found: r.isocline_found,
             curve: Vec::new(),
         });
-        em.tick(&ch, tick, t, rows, status.as_ref(), SCENE_EVERY);
+        sink.tick(tick, t, rows, status.as_ref());
         rows.clear();
     };
     rd.for_each_vehicle(|rec| {
         if cur_t.is_some_and(|t| t != rec.t) {
-            flush(cur_t.expect("checked"), &mut rows, &mut em);
+            flush(cur_t.expect("checked"), &mut rows, sink);
         }
         cur_t = Some(rec.t);
         rows.push(VehicleState {
@@ -261,14 +299,16 @@ fn export_csv(dir: &Path, out: &Path) -> Result<Exported, ExportError> {
             x: rec.row.x,
             y: rec.row.y,
             theta: rec.row.theta,
+            v: rec.row.v,
+            omega: rec.row.omega,
             reading: rec.row.measured,
             alive: rec.row.alive,
         });
     })
     .map_err(|e| ExportError(format!("{}: {e}", dir.join(rundir::VEHICLES).display())))?;
     if let Some(t) = cur_t {
-        flush(t, &mut rows, &mut em);
+        flush(t, &mut rows, sink);
     }
-    log_end(&ch, &rd, cur_t);
-    finish(w, out, &em)
+    sink.end(&rd, cur_t);
+    Ok(())
 }

@@ -1,10 +1,12 @@
 //! Watching a fleet: the Foxglove channels of a run ([`scene`]), written to
 //! an MCAP file ([`export`]) or served live over the Foxglove WebSocket
-//! protocol ([`live`]), and a terminal monitor ([`top`]). Everything here
+//! protocol ([`live`]), the same run as ROS 2 messages in a rosbag2
+//! directory ([`ros2`]), and a terminal monitor ([`top`]). Everything here
 //! only reads the fleet (docs/live.md).
 
 pub mod export;
 pub mod live;
+pub mod ros2;
 pub mod scene;
 pub mod top;
 pub mod viewer;
@@ -203,6 +205,8 @@ pub fn vehicles_of(f: &fleet_bus::msg::TruthFrame) -> Vec<VehicleState> {
             x: v.x,
             y: v.y,
             theta: v.theta,
+            v: v.v,
+            omega: v.omega,
             reading: v.value(),
             alive: v.alive(),
         })

@@ -1,5 +1,6 @@
 //! `fleet-bridge`: watching a fleet (docs/live.md). The launcher runs it
-//! for `--live`, `--mcap`, `export-mcap` and `top`.
+//! for `--live`, `--mcap`, `export-mcap`, `--rosbag`, `export-rosbag` and
+//! `top`.
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -36,6 +37,17 @@ enum Cmd {
     ExportMcap {
         run_dir: PathBuf,
         /// Another output file.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The files to read: auto (the CSVs, else bus.rec), csv or bus.
+        #[arg(long, default_value = "auto")]
+        from: fleet_bridge::export::Source,
+    },
+    /// Write a rosbag2 directory (default RUN_DIR/rosbag) from the run's
+    /// files.
+    ExportRosbag {
+        run_dir: PathBuf,
+        /// The bag's directory (must not exist).
         #[arg(long)]
         out: Option<PathBuf>,
         /// The files to read: auto (the CSVs, else bus.rec), csv or bus.
@@ -106,6 +118,25 @@ fn main() {
                         e.path.display(),
                         e.ticks,
                         e.scenes
+                    );
+                    0
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    2
+                }
+            }
+        }
+        Cmd::ExportRosbag { run_dir, out, from } => {
+            use fleet_bridge::ros2::bag;
+            let out = out.unwrap_or_else(|| run_dir.join(bag::BAG_DIR));
+            match bag::export_rosbag(&run_dir, &out, from) {
+                Ok(w) => {
+                    println!(
+                        "{} ({} ticks, {} messages)",
+                        w.dir.display(),
+                        w.ticks,
+                        w.messages
                     );
                     0
                 }

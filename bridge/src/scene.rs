@@ -47,6 +47,9 @@ pub struct VehicleState {
     pub x: f64,
     pub y: f64,
     pub theta: f64,
+    /// Speed along the heading and turn rate over the last tick.
+    pub v: f64,
+    pub omega: f64,
     /// The field value it read, if any.
     pub reading: Option<f64>,
     pub alive: bool,
@@ -111,32 +114,58 @@ fn identity() -> Option<Pose> {
     pose_at(0.0, 0.0, 0.0, 0.0)
 }
 
-/// The terrain sampled on at most [`GRID_CELLS`] cells a side, one
-/// `float32` field `value` (NaN on land or off the field).
-pub fn terrain_grid(terrain: &Terrain) -> Grid {
+/// The terrain sampled on at most [`GRID_CELLS`] cells a side: row-major
+/// from the cell at `origin` (the lower left corner), x along a row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Samples {
+    pub cols: usize,
+    pub rows: usize,
+    pub cell: f64,
+    pub origin: [f64; 2],
+    /// NaN on land or off the field.
+    pub values: Vec<f32>,
+}
+
+pub fn terrain_samples(terrain: &Terrain) -> Samples {
     let b = terrain.bounds();
     let (w, h) = (b.max.x - b.min.x, b.max.y - b.min.y);
     let cell = (w.max(h) / GRID_CELLS as f64).max(1e-9);
     let cols = ((w / cell).ceil() as usize).max(1);
     let rows = ((h / cell).ceil() as usize).max(1);
-    let mut data = Vec::with_capacity(cols * rows * 4);
+    let mut values = Vec::with_capacity(cols * rows);
     for r in 0..rows {
         for c in 0..cols {
             let p = fleet_common::geom::v2(
                 b.min.x + (c as f64 + 0.5) * cell,
                 b.min.y + (r as f64 + 0.5) * cell,
             );
-            let v = terrain.value(p).map(|v| v as f32).unwrap_or(f32::NAN);
-            data.extend_from_slice(&v.to_le_bytes());
+            values.push(terrain.value(p).map(|v| v as f32).unwrap_or(f32::NAN));
         }
     }
+    Samples {
+        cols,
+        rows,
+        cell,
+        origin: [b.min.x, b.min.y],
+        values,
+    }
+}
+
+/// The terrain as a grid, one `float32` field `value` (NaN on land or off
+/// the field).
+pub fn terrain_grid(terrain: &Terrain) -> Grid {
+    let s = terrain_samples(terrain);
+    let data: Vec<u8> = s.values.iter().flat_map(|v| v.to_le_bytes()).collect();
     Grid {
         timestamp: Some(stamp(0.0)),
         frame_id: FRAME.into(),
-        pose: pose_at(b.min.x, b.min.y, 0.0, 0.0),
-        column_count: cols as u32,
-        cell_size: Some(Vector2 { x: cell, y: cell }),
-        row_stride: (cols * 4) as u32,
+        pose: pose_at(s.origin[0], s.origin[1], 0.0, 0.0),
+        column_count: s.cols as u32,
+        cell_size: Some(Vector2 {
+            x: s.cell,
+            y: s.cell,
+        }),
+        row_stride: (s.cols * 4) as u32,
         cell_stride: 4,
         fields: vec![PackedElementField {
             name: "value".into(),
@@ -402,6 +431,8 @@ mod tests {
             x: id as f64 * 10.0,
             y: 5.0,
             theta: 0.5,
+            v: 1.0,
+            omega: 0.0,
             reading: Some(3.0),
             alive,
         }

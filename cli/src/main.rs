@@ -42,6 +42,10 @@ enum Sub {
     /// Write RUN_DIR/run.mcap (for Foxglove) from a run directory's files
     /// (docs/live.md).
     ExportMcap(commands::watch::ExportMcapArgs),
+    /// Write a rosbag2 directory (metadata.yaml + MCAP, CDR; default
+    /// RUN_DIR/rosbag) of standard ROS 2 messages from a run directory's
+    /// files (docs/ros2.md).
+    ExportRosbag(commands::watch::ExportRosbagArgs),
     /// A terminal monitor of a running fleet: its processes, the tick
     /// rate, the vehicles; exits when the fleet ends (docs/live.md).
     Top(commands::watch::TopArgs),
@@ -70,6 +74,7 @@ fn main() {
         Some(Sub::Compare(c)) => commands::campaign::compare(&c),
         Some(Sub::Sweep(a)) => fleet_campaign::sweep::main(&a),
         Some(Sub::ExportMcap(a)) => commands::watch::export_mcap(&a),
+        Some(Sub::ExportRosbag(a)) => commands::watch::export_rosbag(&a),
         Some(Sub::Top(a)) => commands::watch::top(&a),
     };
     std::process::exit(code);

@@ -98,6 +98,15 @@ pub struct RunArgs {
     /// Also write RUN_DIR/run.mcap (for Foxglove) at the end of the run.
     #[arg(long)]
     pub mcap: bool,
+    /// Publish the fleet on ROS 2 over DDS on domain DOMAIN (0-232;
+    /// default ROS_DOMAIN_ID, else 0): a bridge process `fleet-ros2` that
+    /// only reads the fleet (docs/ros2.md).
+    #[arg(long, value_name = "DOMAIN", num_args = 0..=1, default_missing_value = "")]
+    pub ros2: Option<String>,
+    /// Also write RUN_DIR/rosbag (a rosbag2 directory of ROS 2 messages,
+    /// docs/ros2.md) at the end of the run.
+    #[arg(long)]
+    pub rosbag: bool,
     /// Split the fleet across hosts bridged by the iceoryx2 link over Zenoh:
     /// `split` (world and coordinator on one host, each vehicle on its own)
     /// or groups like `world+coordinator/0+1/2/each` (`/` between hosts,

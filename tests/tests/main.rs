@@ -23,6 +23,7 @@ mod outcomes;
 mod placement;
 mod realtime;
 mod recording;
+mod ros2;
 mod run_directory;
 mod signals;
 mod supervision;

@@ -48,9 +48,22 @@ fn run_planned(a: &RunArgs, plan: Plan) -> i32 {
             return 2;
         }
     };
+    let ros2 = match ros2_bridge(a, &plan) {
+        Ok(b) => b,
+        Err(e) => {
+            if let Some(b) = bridge {
+                b.stop();
+            }
+            eprintln!("error: {e}");
+            return 2;
+        }
+    };
     let outcome = execute(a, plan);
-    if let Some(b) = bridge {
+    let watched = bridge.is_some() || ros2.is_some();
+    for b in [bridge, ros2].into_iter().flatten() {
         b.stop();
+    }
+    if watched {
         // The fleet's domain outlived the launcher's own clean-up while the
         // bridge's node was in it.
         if let Ok(f) = fleet_bus::ipc::Fleet::new(&a.fleet) {
@@ -60,6 +73,11 @@ fn run_planned(a: &RunArgs, plan: Plan) -> i32 {
     if a.mcap && out.join(fleet_common::rundir::VEHICLES).is_file() {
         if let Err(e) = fleet_launcher::live::write_mcap(&out) {
             eprintln!("error: --mcap: {e}");
+        }
+    }
+    if a.rosbag && out.join(fleet_common::rundir::VEHICLES).is_file() {
+        if let Err(e) = fleet_launcher::live::write_rosbag(&out) {
+            eprintln!("error: --rosbag: {e}");
         }
     }
     report(outcome, &out)
@@ -83,6 +101,25 @@ fn live_bridge(a: &RunArgs, plan: &Plan) -> Result<Option<Bridge>, String> {
             "live: ws://{} (Foxglove: open connection, Foxglove WebSocket)",
             b.addr
         );
+    }
+    Ok(Some(b))
+}
+
+/// Starts the `--ros2` bridge for a planned run.
+fn ros2_bridge(a: &RunArgs, plan: &Plan) -> Result<Option<Bridge>, String> {
+    let Some(domain) = &a.ros2 else {
+        return Ok(None);
+    };
+    if plan.time_mode.is_none() {
+        return Err("--ros2 publishes the fleet's bus: use --mode lockstep or realtime".into());
+    }
+    if plan.layout.is_some() {
+        return Err("--ros2 with --hosts is not supported: the bridge reads one host's bus".into());
+    }
+    let domain = Some(domain.as_str()).filter(|d| !d.is_empty());
+    let b = Bridge::start_ros2(&a.fleet, domain, &plan.out)?;
+    if !a.quiet {
+        eprintln!("ros2: publishing on ROS 2 domain {} (docs/ros2.md)", b.addr);
     }
     Ok(Some(b))
 }

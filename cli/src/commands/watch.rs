@@ -1,5 +1,5 @@
 //! Watching a fleet, done by the bridge's binary (`fleet-bridge`): an MCAP
-//! file of a run, and the terminal monitor.
+//! file or a rosbag2 directory of a run, and the terminal monitor.
 
 use std::path::PathBuf;
 
@@ -15,7 +15,20 @@ pub(crate) struct ExportMcapArgs {
     from: From,
 }
 
-/// The files `export-mcap` reads.
+/// `export-rosbag`'s options.
+#[derive(clap::Args, Debug)]
+pub(crate) struct ExportRosbagArgs {
+    #[arg(value_name = "RUN_DIR")]
+    run_dir: PathBuf,
+    /// The bag's directory, which must not exist (default RUN_DIR/rosbag).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// The files to read, as for export-mcap.
+    #[arg(long, value_enum, default_value_t = From::Auto)]
+    from: From,
+}
+
+/// The files `export-mcap` and `export-rosbag` read.
 #[derive(clap::ValueEnum, Debug, Clone, Copy)]
 enum From {
     Auto,
@@ -51,6 +64,19 @@ pub(crate) fn export_mcap(a: &ExportMcapArgs) -> i32 {
         "--from".as_ref(),
         a.from.as_str().as_ref(),
     ])
+}
+
+pub(crate) fn export_rosbag(a: &ExportRosbagArgs) -> i32 {
+    let mut args: Vec<&std::ffi::OsStr> = vec![
+        "export-rosbag".as_ref(),
+        a.run_dir.as_os_str(),
+        "--from".as_ref(),
+        a.from.as_str().as_ref(),
+    ];
+    if let Some(out) = &a.out {
+        args.extend(["--out".as_ref(), out.as_os_str()]);
+    }
+    fleet_launcher::live::run_bridge(&args)
 }
 
 pub(crate) fn top(a: &TopArgs) -> i32 {
