@@ -319,3 +319,193 @@ fn export_rosbag_refuses_bad_input_in_one_line() {
     assert!(std::fs::read_dir(&empty).unwrap().next().is_none());
     assert!(std::fs::read_dir(&existing).unwrap().next().is_none());
 }
+
+/// The Python package `cyclonedds` (Eclipse Cyclone DDS, with its own
+/// library in the wheel), installed with pip when it is missing; otherwise
+/// the test says what to install.
+fn ensure_cyclonedds() {
+    static ONCE: std::sync::Mutex<bool> = std::sync::Mutex::new(false);
+    let mut ok = ONCE.lock().unwrap_or_else(|e| e.into_inner());
+    if *ok {
+        return;
+    }
+    let have = || {
+        Command::new("python3")
+            .args(["-c", "import cyclonedds.domain"])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    let mut why = String::new();
+    if !have() {
+        match Command::new("python3")
+            .args(["-m", "pip", "install", "--quiet", "cyclonedds"])
+            .output()
+        {
+            Ok(o) => why = String::from_utf8_lossy(&o.stderr).into_owned(),
+            Err(e) => why = e.to_string(),
+        }
+    }
+    assert!(
+        have(),
+        "the Python package cyclonedds is needed as an independent DDS subscriber and could not \
+         be installed (python3 -m pip install cyclonedds): {why}"
+    );
+    *ok = true;
+}
+
+/// A ROS 2 domain of this test process's own for its test `k` (0-2),
+/// 10 to 207: two tests publishing on one domain would mix their poses.
+fn domain(k: u32) -> String {
+    (10 + 3 * (std::process::id() % 66) + k).to_string()
+}
+
+/// `tests/scripts/dds_listen.py` on `domain` for `n` vehicles, once its
+/// readers exist; its stdout after the `ready` line comes from
+/// [`stop_listener`].
+fn start_listener(
+    domain: &str,
+    n: usize,
+) -> (std::process::Child, std::sync::mpsc::Receiver<String>) {
+    use std::io::{BufRead, BufReader, Read};
+    ensure_cyclonedds();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/dds_listen.py");
+    let mut child = Command::new("python3")
+        .arg(&script)
+        .args([domain, &n.to_string()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::inherit())
+        .spawn()
+        .expect("python3 runs");
+    let stdout = child.stdout.take().unwrap();
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let mut r = BufReader::new(stdout);
+        let mut first = String::new();
+        let _ = r.read_line(&mut first);
+        let _ = ready_tx.send(first);
+        let mut rest = String::new();
+        let _ = r.read_to_string(&mut rest);
+        let _ = tx.send(rest);
+    });
+    let first = ready_rx.recv_timeout(Duration::from_secs(60));
+    assert_eq!(
+        first.as_deref().map(str::trim),
+        Ok("ready"),
+        "the DDS listener did not start"
+    );
+    (child, rx)
+}
+
+/// SIGTERM to the listener, and what it received.
+fn stop_listener(child: std::process::Child, rx: std::sync::mpsc::Receiver<String>) -> Value {
+    fleet_tests::harness::signal(child.id() as i32, libc::SIGTERM);
+    let status = fleet_tests::harness::wait_exit(child, Duration::from_secs(30));
+    assert!(status.success(), "the DDS listener failed: {status}");
+    let text = rx
+        .recv_timeout(Duration::from_secs(30))
+        .expect("its output");
+    serde_json::from_str(&text).expect("the listener's JSON")
+}
+
+/// Point 2: a 30 s realtime run with `--ros2 DOMAIN` publishes every
+/// vehicle's pose on DDS; an independent subscriber (Cyclone DDS, with the
+/// QoS a ROS 2 subscriber has by default) receives them at the run's tick
+/// rate, each equal to the run's vehicles.csv at its stamp.
+#[test]
+fn a_cyclone_dds_subscriber_receives_the_poses_of_a_live_run() {
+    let d = domain(0);
+    let n = 5;
+    let (listener, rx) = start_listener(&d, n);
+    let ran = {
+        let _turn = fleet_tests::harness::wall_clock_turn();
+        Launch::new("r2live")
+            .mode("realtime")
+            .args(&["--duration", "30", "--seed", "7", "--ros2", &d])
+            .deadline(DEADLINE)
+            .run()
+    };
+    let got = stop_listener(listener, rx);
+    assert!(
+        ran.status.code().is_some_and(|c| c == 0 || c == 3),
+        "{}",
+        ran.stderr
+    );
+    let rows = rows(&ran.out);
+    let at: std::collections::HashMap<(usize, u64), &VehicleRecord> =
+        rows.iter().map(|r| ((r.row.id, nanos(r.t)), r)).collect();
+    let ticks = rows.iter().filter(|r| r.row.id == 0).count();
+    for i in 0..n {
+        let poses = got[format!("/{}/pose", ros2::vehicle_ns(i))]
+            .as_array()
+            .unwrap();
+        let mut stamps: Vec<u64> = poses.iter().map(|p| p[0].as_u64().unwrap()).collect();
+        stamps.dedup();
+        let share = stamps.len() as f64 / ticks as f64;
+        eprintln!(
+            "vehicle {i}: {} poses of {ticks} ticks ({:.1} %)",
+            stamps.len(),
+            100.0 * share
+        );
+        assert!(
+            share >= 0.8,
+            "vehicle {i}: {} poses of {ticks} ticks",
+            stamps.len()
+        );
+        for p in poses {
+            let r = at[&(i, p[0].as_u64().unwrap())];
+            assert_eq!(p[1], "map");
+            assert!((f(&p[2]) - r.row.x).abs() <= 1e-9, "x of {i} at {}", r.t);
+            assert!((f(&p[3]) - r.row.y).abs() <= 1e-9, "y of {i} at {}", r.t);
+            let yaw = 2.0 * f(&p[5]).atan2(f(&p[6]));
+            assert!(
+                angle_diff(yaw, r.row.theta) <= 1e-9,
+                "yaw of {i} at {}",
+                r.t
+            );
+        }
+    }
+}
+
+/// A lockstep run with `--ros2` has the same files as one without, byte
+/// for byte: the bridge only reads the bus.
+#[test]
+fn a_run_is_the_same_with_the_ros2_bridge() {
+    let d = domain(1);
+    let plain = lockstep("r2lsplain", "12", &[]);
+    let bridged = lockstep("r2lsdds", "12", &["--ros2", &d]);
+    for f in [rundir::VEHICLES, rundir::FORMATION] {
+        let a = std::fs::read(plain.file(f)).unwrap();
+        let b = std::fs::read(bridged.file(f)).unwrap();
+        assert!(a == b, "{f} differs with --ros2");
+    }
+}
+
+/// A domain outside 0-232, from the flag or ROS_DOMAIN_ID, is one line and
+/// exit 2 before the fleet starts.
+#[test]
+fn a_bad_ros2_domain_is_refused_in_one_line() {
+    for (args, env, want) in [
+        (&["--ros2", "233"][..], None, "--ros2 233"),
+        (&["--ros2", "x"], None, "--ros2 x"),
+        (&["--ros2"], Some("nine"), "ROS_DOMAIN_ID nine"),
+    ] {
+        let mut l = Launch::new("r2baddom")
+            .mode("lockstep")
+            .args(&["--duration", "1"])
+            .args(args);
+        if let Some(e) = env {
+            l = l.env("ROS_DOMAIN_ID", e);
+        }
+        let out = l.run();
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", out.stderr);
+        let lines: Vec<&str> = out.stderr.lines().collect();
+        assert_eq!(lines.len(), 1, "{args:?}: {}", out.stderr);
+        assert!(
+            lines[0].contains(want) && lines[0].contains("0 to 232"),
+            "{}",
+            lines[0]
+        );
+        assert!(!out.file(rundir::VEHICLES).exists());
+    }
+}

@@ -1,0 +1,216 @@
+//! Reading the bus and publishing on DDS. Each topic of
+//! `fleet_bridge::ros2::topics` gets a ROS 2 publisher (DDS topic
+//! `rt<name>`, type `pkg::msg::dds_::Type_`) with the topic's QoS; each
+//! message is the CDR of the rosbag2 export, handed to the DDS writer as it
+//! is.
+
+use fleet_bridge::ros2::{self, Out, Qos, Ros2Scene};
+use fleet_bus::ipc::{self, Fleet};
+use fleet_bus::msg::{StatusMsg, TruthFrame};
+use ros2_client::{Context, ContextOptions, MessageTypeName, Name, NodeName, NodeOptions};
+use ros2_client::{Publisher, QosProfile};
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// How often the bridge reads the fleet (the truth service keeps four
+/// ticks for it: at 100 ticks a second it reads every tick).
+pub(crate) const POLL: Duration = Duration::from_millis(5);
+
+/// The bridge's node name in the fleet's bus and on ROS 2.
+pub(crate) const NODE: &str = "ros2_bridge";
+
+/// The line printed once the publishers exist (the launcher waits for it).
+pub(crate) const READY: &str = "publishing on ROS 2 domain";
+
+#[derive(Debug, Clone)]
+pub(crate) struct Options {
+    pub(crate) fleet: String,
+    pub(crate) run_dir: PathBuf,
+    pub(crate) domain: u16,
+    pub(crate) parent: Option<u32>,
+}
+
+/// A message already in CDR: serialised as its bytes, nothing added (a
+/// tuple of bytes has no length in CDR, and its alignment is 1).
+#[derive(Debug, Clone)]
+pub(crate) struct Raw(pub(crate) Vec<u8>);
+
+impl serde::Serialize for Raw {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeTuple;
+        let mut t = s.serialize_tuple(self.0.len())?;
+        for b in &self.0 {
+            t.serialize_element(b)?;
+        }
+        t.end()
+    }
+}
+
+fn profile(q: Qos) -> QosProfile {
+    let durability = if q.latched {
+        ros2_client::qos::Durability::TransientLocal
+    } else {
+        ros2_client::qos::Durability::Volatile
+    };
+    QosProfile::publisher_default()
+        .reliability_reliable(ros2_client::qos::WhenFull::Fail)
+        .durability(durability)
+        .history(ros2_client::qos::History::KeepLast {
+            depth: q.depth as usize,
+        })
+}
+
+/// `pkg/msg/Type` as ros2-client names it.
+fn type_name(ty: &str) -> MessageTypeName {
+    let mut p = ty.split('/');
+    let pkg = p.next().unwrap_or_default();
+    let name = p.last().unwrap_or_default();
+    MessageTypeName::new(pkg, name)
+}
+
+/// Every topic's publisher on `node`.
+fn publishers(
+    node: &mut ros2_client::Node,
+    topics: &[ros2::Topic],
+) -> Result<Vec<Publisher<Raw>>, String> {
+    topics
+        .iter()
+        .map(|t| {
+            let name = t.name.trim_start_matches('/');
+            let (ns, base) = match name.rsplit_once('/') {
+                Some((ns, base)) => (format!("/{ns}"), base),
+                None => ("/".to_string(), name),
+            };
+            let n = Name::new(&ns, base).map_err(|e| format!("{}: {e:?}", t.name))?;
+            let qos = profile(t.qos);
+            let topic = node
+                .create_topic(&n, type_name(t.ty), &qos)
+                .map_err(|e| format!("{}: {e:?}", t.name))?;
+            node.create_publisher::<Raw>(&topic, Some(qos))
+                .map_err(|e| format!("{}: {e:?}", t.name))
+        })
+        .collect()
+}
+
+fn alive(pid: u32) -> bool {
+    // SAFETY: kill(2) with signal 0 only checks that the process exists.
+    unsafe { libc::kill(pid as i32, 0) == 0 }
+}
+
+/// Counts of what was published and dropped.
+#[derive(Debug, Default)]
+struct Counts {
+    ticks: u64,
+    sent: u64,
+    failed: u64,
+}
+
+fn send(pubs: &[Publisher<Raw>], msgs: Vec<Out>, c: &mut Counts) {
+    for m in msgs {
+        // The CDR without its 4-byte encapsulation header, which the DDS
+        // writer adds (CDR_LE).
+        let body = m.data[fleet_bridge::ros2::cdr::CDR_LE.len()..].to_vec();
+        match pubs[m.topic].publish(Raw(body)) {
+            Ok(()) => c.sent += 1,
+            Err(_) => c.failed += 1,
+        }
+    }
+}
+
+/// Waits for the run's scenario (the launcher writes it when the run
+/// starts); `None` when the parent went away or a stop was asked first.
+fn wait_scenario(o: &Options) -> Option<fleet_common::scenario::Scenario> {
+    loop {
+        if ipc::termination_requested() || o.parent.is_some_and(|p| !alive(p)) {
+            return None;
+        }
+        if let Ok(sc) = fleet_bridge::export::read_scenario(&o.run_dir) {
+            return Some(sc);
+        }
+        std::thread::sleep(POLL); // sync-ok: polling for a file another process writes, until told to stop
+    }
+}
+
+/// Runs until SIGTERM or SIGINT, or until the parent is gone.
+pub(crate) fn run(o: &Options, ready: impl FnOnce()) -> Result<(), String> {
+    let fleet = Fleet::new(&o.fleet).map_err(|e| e.to_string())?;
+    let ctx = Context::with_options(ContextOptions::new().domain_id(o.domain))
+        .map_err(|e| format!("ROS 2 domain {}: {e:?}", o.domain))?;
+    let name = NodeName::new("/", NODE).map_err(|e| format!("{e:?}"))?;
+    let mut ros = ctx
+        .new_node(name, NodeOptions::new())
+        .map_err(|e| format!("ROS 2 node: {e:?}"))?;
+    let node = fleet.node(NODE).map_err(|e| e.to_string())?;
+    // Ready before the run's scenario exists: the launcher starts the
+    // fleet (which writes it) once the bridge is up.
+    ready();
+    let result = serve(o, &mut ros, &node);
+    drop(node);
+    fleet.remove_domain_if_unused();
+    result
+}
+
+fn serve(o: &Options, ros: &mut ros2_client::Node, node: &ipc::FleetNode) -> Result<(), String> {
+    let Some(sc) = wait_scenario(o) else {
+        return Ok(());
+    };
+    let terrain = fleet_world::terrain::load_terrain(&sc.terrain, &o.run_dir)
+        .map_err(|e| format!("terrain: {e}"))?;
+    let truth = fleet_world::metrics::TrueIsocline::extract(&terrain, sc.level);
+    let pubs = publishers(ros, &ros2::topics(sc.vehicles))?;
+    let mut truth_sub = node
+        .quiet_subscriber::<TruthFrame>(&ipc::TRUTH)
+        .map_err(|e| e.to_string())?;
+    let mut status_sub = node
+        .quiet_subscriber::<StatusMsg>(&ipc::STATUS)
+        .map_err(|e| e.to_string())?;
+    let mut counts = Counts::default();
+    send(
+        &pubs,
+        ros2::static_messages(&terrain, sc.level),
+        &mut counts,
+    );
+    let mut scene = Ros2Scene::new(sc.formation.radius);
+    let mut last_tick: Option<u64> = None;
+    let mut last_status: Option<StatusMsg> = None;
+    while !ipc::termination_requested() && o.parent.is_none_or(alive) {
+        let mut frames: Vec<TruthFrame> = Vec::new();
+        let _ = truth_sub.drain(|f, _| {
+            if f.flags & TruthFrame::STOP == 0 && last_tick.is_none_or(|l| f.tick > l) {
+                frames.push(*f);
+            }
+        });
+        let _ = status_sub.drain(|s, _| {
+            if last_status.is_none_or(|l| s.tick >= l.tick) {
+                last_status = Some(*s);
+            }
+        });
+        frames.sort_by_key(|f| f.tick);
+        frames.dedup_by_key(|f| f.tick);
+        for f in &frames {
+            let t = f.tick as f64 * sc.dt;
+            let vehicles = fleet_bridge::vehicles_of(f);
+            let status = last_status
+                .as_ref()
+                .map(|s| fleet_bridge::status_of(s, sc.dt, &truth));
+            let msgs = scene.tick(
+                f.tick,
+                t,
+                &vehicles,
+                status.as_ref(),
+                fleet_bridge::SCENE_EVERY,
+            );
+            send(&pubs, msgs, &mut counts);
+            counts.ticks += 1;
+            last_tick = Some(f.tick);
+        }
+        std::thread::sleep(POLL); // sync-ok: the bridge reads at its own pace; the fleet never waits for it
+    }
+    tracing::info!(
+        ticks = counts.ticks,
+        sent = counts.sent,
+        failed = counts.failed,
+        "ROS 2 bridge stopped"
+    );
+    Ok(())
+}
