@@ -50,6 +50,93 @@ pub(crate) fn run_watched(
     r
 }
 
+/// `run_one` with the ROS 2 bridge (`fleet-ros2`) publishing the fleet on
+/// ROS 2 domain `domain` (no subscriber: what the fleet pays is the
+/// bridge's reading and its CPU).
+pub(crate) fn run_ros2(
+    dir: &Path,
+    tag: &str,
+    sc: &Scenario,
+    mode: Mode,
+    domain: &str,
+) -> Result<Summary, BenchError> {
+    let fleet = format!("bench-{}", std::process::id());
+    let bridge = fleet_launcher::live::Bridge::start_ros2(&fleet, Some(domain), &dir.join(tag))
+        .map_err(|e| BenchError::Bridge(e.to_string()))?;
+    let d = domain.to_string();
+    let r = run_one(dir, tag, sc, mode, |a| a.ros2 = Some(d));
+    bridge.stop();
+    if let Ok(f) = fleet_bus::ipc::Fleet::new(&fleet) {
+        f.remove_domain_if_unused();
+    }
+    r
+}
+
+/// The ROS 2 bridge's cost: lockstep N = 5 with and without it (the
+/// median of three alternated pairs' ratio of ticks/s), and realtime
+/// N = 5 with and without it in `pairs` alternated pairs (the median of
+/// the pairs' p99 latency ratios).
+pub(crate) fn ros2_cost(
+    dir: &Path,
+    duration: f64,
+    rt_secs: f64,
+    pairs: usize,
+) -> Result<(), BenchError> {
+    // A domain of this process's own, away from the default 0.
+    let domain = (100 + std::process::id() % 100).to_string();
+    let sc = lockstep_scenario(5, duration);
+    let (plain, with) = median_pair(|round| {
+        let p = run_one(dir, &format!("noros2-{round}"), &sc, Mode::Lockstep, |_| {})?;
+        let w = run_ros2(dir, &format!("ros2-{round}"), &sc, Mode::Lockstep, &domain)?;
+        Ok((rate(&p), rate(&w)))
+    })?;
+    line("lockstep_ros2_ticks_per_s", Some(5), with, "ticks/s");
+    line("lockstep_ros2_over_plain", Some(5), with / plain, "ratio");
+    let rt = scenario(5, rt_secs);
+    let p99 = |s: &Summary| latency(s).map_or(f64::NAN, |l| l.p99_us);
+    let mut ratios = Vec::new();
+    for round in 0..pairs {
+        let plain = |dir: &Path| {
+            let tag = format!("rt-noros2-{round}");
+            run_one(dir, &tag, &rt, Mode::Realtime, |_| {})
+        };
+        let with = |dir: &Path| {
+            let tag = format!("rt-ros2-{round}");
+            run_ros2(dir, &tag, &rt, Mode::Realtime, &domain)
+        };
+        let (p, w) = if round % 2 == 0 {
+            let p = plain(dir)?;
+            (p, with(dir)?)
+        } else {
+            let w = with(dir)?;
+            (plain(dir)?, w)
+        };
+        ratios.push(p99(&w) / p99(&p));
+    }
+    ratios.sort_by(f64::total_cmp);
+    let median = fleet_common::stats::quantile(&ratios, 0.5);
+    line(
+        "realtime_latency_p99_ros2_over_plain",
+        Some(5),
+        median,
+        "ratio",
+    );
+    line(
+        "realtime_latency_p99_ros2_over_plain_min",
+        Some(5),
+        ratios[0],
+        "ratio",
+    );
+    let max = ratios[ratios.len() - 1];
+    line(
+        "realtime_latency_p99_ros2_over_plain_max",
+        Some(5),
+        max,
+        "ratio",
+    );
+    Ok(())
+}
+
 /// Realtime runs the viewer's cost is measured over: alternated pairs, in
 /// the order plain-viewed, viewed-plain, … so that a drift of the host's
 /// load over the minutes favours neither. Two identical plain runs of this

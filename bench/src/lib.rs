@@ -17,7 +17,7 @@ pub use hosts::run_hosts;
 pub use month::run_month;
 
 use campaign::campaign_speed;
-use costs::{acoustic_cost, live_cost, recording_cost, VIEWER_PAIRS};
+use costs::{acoustic_cost, live_cost, recording_cost, ros2_cost, VIEWER_PAIRS};
 use echo::{event_round_trip, num_cpus, timer_oversleep};
 use lockstep::{floor_at, lockstep_placements, realtime_placements, reference_split, trace_share};
 
@@ -163,6 +163,31 @@ pub fn run(quick: bool, check: bool) -> i32 {
     let _ = std::fs::remove_dir_all(&dir);
     match res {
         Ok(()) if check => crate::targets::check(crate::targets::Run::Fleet),
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("bench: {e}");
+            1
+        }
+    }
+}
+
+/// `bench ros2`: the ROS 2 bridge's cost alone (lockstep ticks/s and
+/// realtime p99 with it over without, N = 5); returns the exit status.
+pub fn run_ros2(quick: bool) -> i32 {
+    let dir = std::env::temp_dir().join(format!("isocline-fleet-bench-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    if let Err(e) = std::fs::create_dir_all(&dir) {
+        eprintln!("bench: {e}");
+        return 2;
+    }
+    let (duration, rt_secs, pairs) = if quick {
+        (10.0, 10.0, 2)
+    } else {
+        (60.0, 20.0, VIEWER_PAIRS)
+    };
+    let res = ros2_cost(&dir, duration, rt_secs, pairs);
+    let _ = std::fs::remove_dir_all(&dir);
+    match res {
         Ok(()) => 0,
         Err(e) => {
             eprintln!("bench: {e}");

@@ -64,7 +64,7 @@ fn profile(q: Qos) -> QosProfile {
 fn type_name(ty: &str) -> MessageTypeName {
     let mut p = ty.split('/');
     let pkg = p.next().unwrap_or_default();
-    let name = p.last().unwrap_or_default();
+    let name = p.next_back().unwrap_or_default();
     MessageTypeName::new(pkg, name)
 }
 

@@ -123,9 +123,9 @@ fn release(a: &RunArgs, fleet: &Fleet) {
     let left = Fleet::new(&a.fleet)
         .map(|f| f.leftover_files())
         .unwrap_or_default();
-    // With --live the bridge's node still holds the domain: its caller
-    // clears it.
-    if !left.is_empty() && a.live.is_none() {
+    // With --live or --ros2 the bridge's node still holds the domain: its
+    // caller clears it.
+    if !left.is_empty() && a.live.is_none() && a.ros2.is_none() {
         tracing::warn!(files = ?left, "shared-memory resources of the fleet are left behind");
     }
     let netns_left = hosts::stale_namespaces(&a.fleet);
