@@ -45,8 +45,9 @@ fn domain_of(flag: Option<&str>, env: Option<&str>) -> Result<u16, String> {
 }
 
 fn main() {
-    fleet_bus::process::init_logging_with("warn");
-    fleet_bus::ipc::init_iceoryx_logging();
+    // ros2-client warns when ROS_DISTRO is unset, which it is without a
+    // ROS installation: that is the point, not a fault.
+    fleet_bus::process::init_logging_with("warn,ros2_client::distributions=error");
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) if !e.use_stderr() => e.exit(),

@@ -10,11 +10,46 @@ use fleet_bus::msg::{StatusMsg, TruthFrame};
 use ros2_client::{Context, ContextOptions, MessageTypeName, Name, NodeName, NodeOptions};
 use ros2_client::{Publisher, QosProfile};
 use std::path::PathBuf;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// How often the bridge reads the fleet (the truth service keeps four
-/// ticks for it: at 100 ticks a second it reads every tick).
-pub(crate) const POLL: Duration = Duration::from_millis(5);
+/// ticks for it: at 100 ticks a second it reads every tick while it is
+/// never more than 40 ms late).
+pub(crate) const POLL: Duration = Duration::from_millis(10);
+
+/// At most this many ticks a second of wall time are published: every
+/// tick of a realtime fleet at up to 2.5 times real time (10 ms ticks),
+/// samples of a faster one; a lockstep fleet is not slowed by a bridge
+/// busy with every one of its thousands of ticks a second.
+pub(crate) const MAX_TICKS_PER_S: f64 = 250.0;
+
+/// A token bucket of ticks: `rate` a second, at most one second's worth.
+#[derive(Debug)]
+struct Budget {
+    rate: f64,
+    tokens: f64,
+    at: Instant,
+}
+
+impl Budget {
+    fn new(rate: f64, now: Instant) -> Self {
+        Budget {
+            rate,
+            tokens: rate,
+            at: now,
+        }
+    }
+
+    /// How many of `n` ticks may go now (taking them).
+    fn take(&mut self, n: usize, now: Instant) -> usize {
+        let dt = now.saturating_duration_since(self.at).as_secs_f64();
+        self.at = now;
+        self.tokens = (self.tokens + dt * self.rate).min(self.rate);
+        let k = (self.tokens.floor().max(0.0) as usize).min(n);
+        self.tokens -= k as f64;
+        k
+    }
+}
 
 /// The bridge's node name in the fleet's bus and on ROS 2.
 pub(crate) const NODE: &str = "ros2_bridge";
@@ -90,6 +125,28 @@ fn publishers(
                 .map_err(|e| format!("{}: {e:?}", t.name))
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_budget_passes_its_rate_and_keeps_no_more_than_a_second() {
+        let t0 = Instant::now();
+        let mut b = Budget::new(100.0, t0);
+        assert_eq!(b.take(1000, t0), 100, "one second's worth at first");
+        assert_eq!(b.take(5, t0), 0);
+        assert_eq!(b.take(5, t0 + Duration::from_millis(30)), 3);
+        assert_eq!(b.take(1000, t0 + Duration::from_secs(60)), 100);
+        let mut b = Budget::new(100.0, t0);
+        b.take(100, t0);
+        let mut sent = 0;
+        for k in 1..=200 {
+            sent += b.take(1, t0 + Duration::from_millis(10 * k));
+        }
+        assert_eq!(sent, 200, "a tick every 10 ms all goes");
+    }
 }
 
 fn alive(pid: u32) -> bool {
@@ -173,6 +230,7 @@ fn serve(o: &Options, ros: &mut ros2_client::Node, node: &ipc::FleetNode) -> Res
     let mut scene = Ros2Scene::new(sc.formation.radius);
     let mut last_tick: Option<u64> = None;
     let mut last_status: Option<StatusMsg> = None;
+    let mut budget = Budget::new(MAX_TICKS_PER_S, Instant::now());
     while !ipc::termination_requested() && o.parent.is_none_or(alive) {
         let mut frames: Vec<TruthFrame> = Vec::new();
         let _ = truth_sub.drain(|f, _| {
@@ -187,7 +245,15 @@ fn serve(o: &Options, ros: &mut ros2_client::Node, node: &ipc::FleetNode) -> Res
         });
         frames.sort_by_key(|f| f.tick);
         frames.dedup_by_key(|f| f.tick);
-        for f in &frames {
+        // The newest ticks the budget allows; the rest are skipped, as the
+        // bus would have overwritten them.
+        let keep = budget.take(frames.len(), Instant::now());
+        if let Some(f) = frames.last() {
+            if keep < frames.len() {
+                last_tick = Some(f.tick);
+            }
+        }
+        for f in &frames[frames.len() - keep..] {
             let t = f.tick as f64 * sc.dt;
             let vehicles = fleet_bridge::vehicles_of(f);
             let status = last_status

@@ -10,7 +10,7 @@ use std::process::Command;
 /// layers only (its dev-dependencies too, but for the tests crate, which
 /// tests everything, and the reference loop's tests, which use its
 /// scratch folders).
-const LAYERS: [(&str, u32); 14] = [
+const LAYERS: [(&str, u32); 15] = [
     ("fleet-common", 0),
     ("fleet-survey", 0),
     ("fleet-bus", 1),
@@ -22,6 +22,7 @@ const LAYERS: [(&str, u32); 14] = [
     ("fleet-launcher", 4),
     ("fleet-bridge", 4),
     ("fleet-campaign", 5),
+    ("fleet-ros2", 5),
     ("fleet-bench", 6),
     ("fleet-cli", 7),
     ("fleet-tests", 8),

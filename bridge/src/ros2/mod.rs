@@ -285,6 +285,35 @@ mod tests {
         assert_eq!(topics(3)[pose_index(2) + 2].ty, FLOAT64);
     }
 
+    /// Every topic the RViz configuration in docs/ names is one the fleet
+    /// publishes, with the type its display reads.
+    #[test]
+    fn the_rviz_config_names_only_topics_of_the_fleet() {
+        let text = include_str!("../../../docs/ros2.rviz");
+        let known = topics(5);
+        let mut class = "";
+        let mut seen = 0;
+        for line in text.lines().map(str::trim) {
+            if let Some(c) = line.strip_prefix("- Class: rviz_default_plugins/") {
+                class = c;
+            }
+            if let Some(t) = line.strip_prefix("Value: /") {
+                let t = known.iter().find(|k| k.name[1..] == *t);
+                let t = t.unwrap_or_else(|| panic!("/{line} is not a topic of the fleet"));
+                let want = match class {
+                    "Map" => OCCUPANCY_GRID,
+                    "MarkerArray" => MARKER_ARRAY,
+                    "Path" => PATH,
+                    "Pose" => POSE_STAMPED,
+                    other => panic!("display {other} on {}", t.name),
+                };
+                assert_eq!(t.ty, want, "{}", t.name);
+                seen += 1;
+            }
+        }
+        assert_eq!(seen, 5);
+    }
+
     #[test]
     fn the_scene_comes_every_few_ticks_and_readings_only_when_read() {
         let v = |id, reading| VehicleState {
