@@ -12,7 +12,9 @@ pub(crate) struct BenchArgs {
     /// lockstep over acoustic links, recorded, a vehicle killed and
     /// restarted: wall time and run-directory size (docs/long-missions.md);
     /// `step`: the coordinator's step at N = 5, 32 and 64, with the whole
-    /// trace and with `tracking.trace_reach` (docs/long-missions.md).
+    /// trace and with `tracking.trace_reach` (docs/long-missions.md);
+    /// `ros2`: lockstep and realtime with the `--ros2` bridge over without
+    /// (docs/ros2.md).
     #[arg(value_enum)]
     what: Option<What>,
     /// A shorter run (speed: under a minute; survey: 3 seeds, no map-speed
@@ -61,6 +63,7 @@ enum What {
     Survey,
     Month,
     Step,
+    Ros2,
 }
 
 /// `bench --link`: one tunnel or both.
@@ -96,6 +99,7 @@ pub(crate) fn run(a: &BenchArgs) -> i32 {
         Some(What::Survey) => return survey(a),
         Some(What::Month) => return month(a),
         Some(What::Step) => return fleet_bench::run_step(a.quick),
+        Some(What::Ros2) => return fleet_bench::run_ros2(a.quick),
         _ => {}
     }
     match &a.hosts {
