@@ -22,9 +22,22 @@ pub struct RunArgs {
     /// Level c_d of the isocline to track.
     #[arg(long, value_name = "C")]
     pub level: Option<f64>,
-    /// An ESRI ASCII grid (.asc) or a GeoTIFF (.tif, .tiff) to use as the terrain.
-    #[arg(long, value_name = "FILE.asc")]
+    /// An ESRI ASCII grid (.asc), a GeoTIFF (.tif, .tiff) or a NetCDF
+    /// file (.nc) to use as the terrain.
+    #[arg(long, value_name = "FILE.asc|FILE.tif|FILE.nc")]
     pub terrain: Option<PathBuf>,
+    /// The variable of a NetCDF terrain that holds several.
+    #[arg(long, value_name = "NAME")]
+    pub var: Option<String>,
+    /// Read only this rectangle of a NetCDF terrain: `LAT0,LON0,LAT1,LON1`
+    /// in degrees on a grid in longitude and latitude, `X0,Y0,X1,Y1` in the
+    /// file's units on a projected one.
+    #[arg(long, value_name = "A,B,C,D", allow_hyphen_values = true)]
+    pub window: Option<String>,
+    /// The depth level of a NetCDF variable with several (the value of its
+    /// depth coordinate).
+    #[arg(long, value_name = "D", allow_hyphen_values = true)]
+    pub depth: Option<f64>,
     /// Start centre of the fleet: `X,Y` in the terrain's units; on a grid
     /// in longitude and latitude `LAT,LON` in degrees marked with
     /// hemispheres or degree signs (`49.25N,123.6W`, `49.25°,-123.6°`); or

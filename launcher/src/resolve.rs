@@ -48,6 +48,22 @@ pub fn parse_lat_lon(s: &str, plain: bool) -> Option<[f64; 2]> {
     ((-90.0..=90.0).contains(&lat) && (-180.0..=360.0).contains(&lon)).then_some([lat, lon])
 }
 
+/// `--window A,B,C,D`: four finite numbers.
+fn parse_window(w: &str) -> Result<[f64; 4], UsageError> {
+    let v: Vec<f64> = w
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .unwrap_or_default();
+    match v.as_slice() {
+        [a, b, c, d] if v.iter().all(|x| x.is_finite()) => Ok([*a, *b, *c, *d]),
+        _ => Err(UsageError(format!(
+            "--window {w}: expected LAT0,LON0,LAT1,LON1 in degrees (or X0,Y0,X1,Y1 on a \
+             projected grid), e.g. --window 49.0,-124.5,50.0,-123.5"
+        ))),
+    }
+}
+
 /// The run's scenario: `--scenario` (a file if it exists or ends in
 /// `.toml`, else a built-in name; your own `--terrain` without one gets the
 /// method's defaults), then every `--set`, then the other options;
@@ -183,6 +199,15 @@ fn apply_options(sc: &mut Scenario, a: &RunArgs) -> Result<(), UsageError> {
     }
     if let Some(r) = &a.adaptive_radius {
         sc.formation.adaptive_radius = Some(parse_adaptive_radius(r)?);
+    }
+    if let Some(v) = &a.var {
+        sc.terrain.var = Some(v.clone());
+    }
+    if let Some(w) = &a.window {
+        sc.terrain.window = Some(parse_window(w)?);
+    }
+    if let Some(d) = a.depth {
+        sc.terrain.depth = Some(d);
     }
     if let Some(o) = &a.origin {
         let ll = parse_lat_lon(o, true).ok_or_else(|| {

@@ -9,9 +9,10 @@ use serde::{Deserialize, Serialize};
 pub struct TerrainConfig {
     /// `hills`, `rugged` or `grid`.
     pub kind: TerrainKind,
-    /// Grid file for `grid`: an ESRI ASCII grid (`.asc`) or a GeoTIFF
-    /// (`.tif`, `.tiff`; docs/terrain.md) (relative paths are relative to the
-    /// scenario file, or to the working directory for command-line options).
+    /// Grid file for `grid`: an ESRI ASCII grid (`.asc`), a GeoTIFF
+    /// (`.tif`, `.tiff`) or a NetCDF file (`.nc`; docs/terrain.md) (relative
+    /// paths are relative to the scenario file, or to the working directory
+    /// for command-line options).
     pub file: Option<String>,
     /// Seed of the rugged lattice.
     pub rugged_seed: u64,
@@ -30,6 +31,19 @@ pub struct TerrainConfig {
     /// degrees; absent = the grid's centre (docs/terrain.md).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub origin: Option<[f64; 2]>,
+    /// For a NetCDF file: the variable to read (needed when it holds
+    /// several grids).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub var: Option<String>,
+    /// For a NetCDF file: read only the nodes inside this rectangle,
+    /// `[lat0, lon0, lat1, lon1]` in degrees on a grid in longitude and
+    /// latitude, `[x0, y0, x1, y1]` in the file's units on a projected one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub window: Option<[f64; 4]>,
+    /// For a NetCDF variable with depth levels: the level to read (the
+    /// value of its depth coordinate, e.g. 50 for 50 m).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub depth: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -50,6 +64,9 @@ impl Default for TerrainConfig {
             scale: 1.0,
             offset: 0.0,
             origin: None,
+            var: None,
+            window: None,
+            depth: None,
         }
     }
 }
@@ -74,10 +91,28 @@ impl TerrainConfig {
                 ));
             }
         }
+        if let Some(w) = self.window {
+            if w.iter().any(|v| !v.is_finite()) || w[0] == w[2] || w[1] == w[3] {
+                return Err(invalid(
+                    "terrain.window",
+                    format!(
+                        "{w:?} is not a rectangle: expected [lat0, lon0, lat1, lon1] (degrees) \
+                         or [x0, y0, x1, y1] with two different corners"
+                    ),
+                ));
+            }
+        }
+        if let Some(d) = self.depth {
+            finite("terrain.depth", d)?;
+        }
+        if self.var.as_deref().is_some_and(|v| v.trim().is_empty()) {
+            return Err(invalid("terrain.var", "must name a variable"));
+        }
         if self.kind == TerrainKind::Grid && self.file.is_none() {
             return Err(invalid(
                 "terrain.file",
-                "a `grid` terrain needs a file (an ESRI ASCII .asc grid or a GeoTIFF .tif/.tiff)",
+                "a `grid` terrain needs a file (an ESRI ASCII .asc grid, a GeoTIFF .tif/.tiff or a \
+                 NetCDF .nc)",
             ));
         }
         Ok(())

@@ -219,3 +219,58 @@ fn an_isobath_into_the_coast_never_puts_a_vehicle_on_land() {
     assert!(t.turns.unwrap_or(0) >= 1, "{line}: never turned round");
     assert!(t.coverage.unwrap_or(0.0) >= 0.95, "{line}");
 }
+
+/// The shipped grid as NetCDF runs exactly as the `.asc`: a NetCDF-3
+/// classic copy (written here, float64, x/y in metres, `_FillValue` for
+/// land) and the NetCDF-4 copy Python's netCDF4 wrote
+/// (`world/tests/fixtures/netcdf/strait_of_georgia_nc4.nc`, deflate and
+/// shuffle) each give the same `vehicles.csv`, byte for byte.
+#[test]
+fn strait_of_georgia_from_netcdf_equals_the_ascii_grid() {
+    let path = scenario_path();
+    let sc = Scenario::from_toml(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let dir = path.parent().unwrap();
+    let terrain = load_terrain(&sc.terrain, dir).expect("load the grid");
+    let Terrain::Grid(g) = &terrain else {
+        panic!("not a grid")
+    };
+    let nodata = g.nodata.expect("the shipped grid has NODATA");
+    let x: Vec<f64> = (0..g.ncols).map(|i| g.cell_center(i, 0).x).collect();
+    let y: Vec<f64> = (0..g.nrows).map(|j| g.cell_center(0, j).y).collect();
+    let values: Vec<f64> = (0..g.nrows)
+        .flat_map(|r| (0..g.ncols).map(move |c| (c, r)))
+        .map(|(c, r)| g.get(c, r).unwrap_or(nodata))
+        .collect();
+    let scratch = Scratch::new("netcdf-run");
+    let classic = scratch.join("strait_of_georgia.nc");
+    fleet_tests::cdf1::write(
+        &classic,
+        &fleet_tests::cdf1::Grid {
+            y_name: "y",
+            x_name: "x",
+            y: &y,
+            x: &x,
+            units: ("m", "m"),
+            var: "height",
+            values: &values,
+            fill: Some(nodata),
+        },
+    )
+    .unwrap();
+    let nc4 = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../world/tests/fixtures/netcdf/strait_of_georgia_nc4.nc");
+    let a = scratch.join("asc");
+    run_reference(&sc, terrain, &a, &[], |_, _, _| {}).unwrap();
+    let va = std::fs::read(a.join("vehicles.csv")).unwrap();
+    assert!(va.len() > 1_000_000, "{} bytes", va.len());
+    for (label, file) in [("classic", &classic), ("netcdf-4", &nc4)] {
+        let mut from_nc = sc.clone();
+        from_nc.terrain.file = Some(file.to_string_lossy().into_owned());
+        let nc_terrain = load_terrain(&from_nc.terrain, dir).expect("load the NetCDF copy");
+        let b = scratch.join(label);
+        let m = run_reference(&from_nc, nc_terrain, &b, &[], |_, _, _| {}).unwrap();
+        assert!(m.tracking.first_contact_s.is_some(), "{label}: never reached the isobath");
+        let vb = std::fs::read(b.join("vehicles.csv")).unwrap();
+        assert!(va == vb, "vehicles.csv from the {label} copy differs from the .asc run");
+    }
+}

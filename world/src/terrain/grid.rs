@@ -43,6 +43,11 @@ pub enum GridError {
     /// see [`super::geotiff`].
     #[error("GeoTIFF {path}: {reason}")]
     GeoTiff { path: String, reason: String },
+    /// A NetCDF file that could not be used (not NetCDF, no coordinate
+    /// variable, dimensions out of order, no such variable, several
+    /// candidates...), see `super::netcdf`.
+    #[error("NetCDF {path}: {reason}")]
+    NetCdf { path: String, reason: String },
     /// A grid in longitude and latitude (an `.asc` with a geographic `.prj`)
     /// that could not be projected, or a `.prj` that could not be used.
     #[error("{path}: {reason}")]

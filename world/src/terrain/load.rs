@@ -12,7 +12,8 @@ use std::sync::Arc;
 
 /// Builds the terrain a scenario names. A grid file path is taken relative
 /// to `base_dir` unless absolute; a `.tif`/`.tiff` file is read as a
-/// GeoTIFF, anything else as an ESRI ASCII grid. `terrain.scale` and
+/// GeoTIFF, a NetCDF file (`.nc`, or NetCDF's first bytes) as NetCDF,
+/// anything else as an ESRI ASCII grid. `terrain.scale` and
 /// `terrain.offset` are applied to its values (identity by default).
 pub fn load_terrain(cfg: &TerrainConfig, base_dir: &Path) -> Result<Terrain, GridError> {
     let t = match cfg.kind {
@@ -31,8 +32,12 @@ pub fn load_terrain(cfg: &TerrainConfig, base_dir: &Path) -> Result<Terrain, Gri
                 base_dir.join(p)
             };
             let grid = if geotiff::is_geotiff_path(&p) {
+                netcdf_only(cfg, &p)?;
                 geotiff::load_with_origin(&p, cfg.origin)?.grid
+            } else if is_netcdf(&p) {
+                load_netcdf(cfg, &p)?
             } else {
+                netcdf_only(cfg, &p)?;
                 load_asc(&p, cfg.origin)?
             };
             if cfg.origin.is_some() && grid.plane.is_none() {
@@ -47,6 +52,58 @@ pub fn load_terrain(cfg: &TerrainConfig, base_dir: &Path) -> Result<Terrain, Gri
         }
     };
     Ok(t.affine(cfg.scale, cfg.offset))
+}
+
+/// Whether `p` is a NetCDF file (by extension or first bytes).
+fn is_netcdf(p: &Path) -> bool {
+    #[cfg(feature = "netcdf")]
+    return super::netcdf::is_netcdf_path(p);
+    #[cfg(not(feature = "netcdf"))]
+    return p
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("nc"));
+}
+
+/// A NetCDF grid with the scenario's variable, window, depth and origin.
+fn load_netcdf(cfg: &TerrainConfig, p: &Path) -> Result<AscGrid, GridError> {
+    #[cfg(feature = "netcdf")]
+    {
+        let req = super::netcdf::NetcdfRequest {
+            var: cfg.var.clone(),
+            window: cfg.window,
+            depth: cfg.depth,
+            origin: cfg.origin,
+        };
+        Ok(super::netcdf::load(p, &req)?.grid)
+    }
+    #[cfg(not(feature = "netcdf"))]
+    {
+        let _ = cfg;
+        Err(GridError::NetCdf {
+            path: p.display().to_string(),
+            reason: "this build of the world has no NetCDF reader (cargo feature `netcdf`)".into(),
+        })
+    }
+}
+
+/// `terrain.var`, `terrain.window` and `terrain.depth` are for NetCDF files.
+fn netcdf_only(cfg: &TerrainConfig, p: &Path) -> Result<(), GridError> {
+    let given: Vec<&str> = [
+        ("terrain.var (--var)", cfg.var.is_some()),
+        ("terrain.window (--window)", cfg.window.is_some()),
+        ("terrain.depth (--depth)", cfg.depth.is_some()),
+    ]
+    .iter()
+    .filter(|(_, on)| *on)
+    .map(|(k, _)| *k)
+    .collect();
+    if given.is_empty() {
+        return Ok(());
+    }
+    Err(GridError::Geographic {
+        path: p.display().to_string(),
+        reason: format!("{} apply to NetCDF files only", given.join(", ")),
+    })
 }
 
 /// An ESRI ASCII grid; with a `.prj` beside it (same stem) whose CRS is

@@ -4,8 +4,8 @@
 //!
 //! The readers stand in a row with no circle: [`grid`] is the grid every
 //! file becomes, [`plane`] the tangent plane of a grid in degrees and
-//! [`reproject`] the resampling onto it, [`asc`] and [`geotiff`] the two
-//! file formats, [`load`] the choice between them for a scenario.
+//! [`reproject`] the resampling onto it, [`asc`], [`geotiff`] and `netcdf`
+//! the file formats, [`load`] the choice between them for a scenario.
 //!
 //! Units: positions in field units (metres for real terrain); field values
 //! in the field's own unit (depth or height, metres for real terrain).
@@ -16,6 +16,8 @@ pub mod georef;
 pub mod geotiff;
 mod grid;
 mod load;
+#[cfg(feature = "netcdf")]
+pub mod netcdf;
 mod plane;
 mod reproject;
 

@@ -369,7 +369,7 @@ fn to_f64(raw: DecodingResult, layout: Layout) -> Result<(Vec<f64>, bool), Strin
 /// Makes NODATA a finite marker: NaN and infinite samples (and a NaN
 /// `GDAL_NODATA`) become the marker, which is the given value if finite,
 /// otherwise -9999 or, if a sample holds that, a value below every sample.
-fn finite_nodata(mut values: Vec<f64>, nodata: Option<f64>) -> (Vec<f64>, Option<f64>) {
+pub(crate) fn finite_nodata(mut values: Vec<f64>, nodata: Option<f64>) -> (Vec<f64>, Option<f64>) {
     if let Some(v) = nodata.filter(|v| v.is_finite()) {
         if values.iter().all(|x| x.is_finite()) {
             return (values, Some(v));
