@@ -20,6 +20,9 @@ Layouts:
 - two_vars.nc           NetCDF-4, `elevation` and `tid` on the same grid
 - series.nc             NetCDF-4, `temp(time, depth, lat, lon)` and currents
                         `u`, `v` on the same axes, 3 times, 2 depth levels
+- hills_degrees.nc      NetCDF-4, the paper's `hills` field laid out in
+                        degrees at 45 N, 10 E (0.0014 x 0.001 degree, about
+                        110 m), packed int16, CF geographic coordinates
 - strait_of_georgia_nc4.nc  the shipped terrain/strait_of_georgia.asc as
                         NetCDF-4 (float64, deflate + shuffle), x/y in metres
 Bad files, each refused with one line:
@@ -182,6 +185,48 @@ def series():
                 v[k, di] = np.full((NLAT, NLON), -0.05 * k + 0.01 * di)
 
 
+R = 6_371_000.0  # the sphere the hills field is laid out on (as tests/tests/geographic.rs)
+HLAT0, HLON0 = 45.0, 10.0
+
+
+def hills(x, y):
+    """docs/method.md section 9, exactly."""
+    a = 5750.0 * np.exp(-(x * x + y * y) / (2.0 * 1650.0**2))
+    b = 1800.0 * np.exp(-((x - 2550.0) ** 2 + y * y) / (2.0 * 1270.0**2))
+    return a + b
+
+
+def hills_field(lat, lon):
+    """`hills` centred on (HLAT0, HLON0), its x offset by its domain's centre (1000, 0)."""
+    x = R * np.cos(np.radians(HLAT0)) * np.radians(lon - HLON0)
+    y = R * np.radians(lat - HLAT0)
+    return hills(x + 1000.0, y)
+
+
+def hills_degrees():
+    dlon, dlat = 0.0014, 0.001
+    span_lon = np.degrees(14_000.0 / (R * np.cos(np.radians(HLAT0))))
+    span_lat = np.degrees(12_000.0 / R)
+    w = int(np.floor(span_lon / dlon)) + 1
+    h = int(np.floor(span_lat / dlat)) + 1
+    lon = np.array([HLON0 + (i - 0.5 * (w - 1)) * dlon for i in range(w)])
+    lat = np.array([HLAT0 + (j - 0.5 * (h - 1)) * dlat for j in range(h)])
+    with Dataset(os.path.join(OUT, "hills_degrees.nc"), "w", format="NETCDF4") as ds:
+        ds.Conventions = "CF-1.8"
+        ds.title = "the paper's hills field in degrees at 45 N, 10 E"
+        geo_axes(ds, lat, lon)
+        e = ds.createVariable(
+            "elevation", "i2", ("lat", "lon"), zlib=True, shuffle=True, complevel=9,
+            fill_value=np.int16(-32767),
+        )
+        e.units = "m"
+        e.scale_factor = 0.25
+        e.add_offset = 0.0
+        e.set_auto_maskandscale(False)
+        vals = hills_field(lat[:, None], lon[None, :])
+        e[:] = np.round(vals / 0.25).astype(np.int16)
+
+
 def read_asc(path):
     with open(path) as f:
         head = {}
@@ -249,6 +294,7 @@ def main():
     nc4_projected()
     two_vars()
     series()
+    hills_degrees()
     strait_nc4()
     bad_files()
     for name in sorted(os.listdir(OUT)):

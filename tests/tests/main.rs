@@ -18,6 +18,7 @@ mod ipc;
 mod layers;
 mod live;
 mod narrow_water;
+mod netcdf;
 mod open_isobaths;
 mod outcomes;
 mod placement;

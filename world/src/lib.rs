@@ -9,6 +9,7 @@ pub mod current;
 pub mod dynamics;
 pub mod metrics;
 pub mod motion;
+pub mod moving_truth;
 #[cfg(feature = "process")]
 pub mod process;
 pub mod rundir;

@@ -30,6 +30,14 @@ impl TrueIsocline {
     }
 }
 
+/// A tick's distance from the formation centre to the true isocline and
+/// the true field's difference from the level there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measured {
+    pub distance: f64,
+    pub level_error: f64,
+}
+
 /// Accumulates per-tick measurements; `finish` turns them into numbers.
 ///
 /// A month at sea is tens of millions of ticks, so only what needs the
@@ -149,6 +157,34 @@ impl MetricsAccumulator {
             .truth_value(c)
             .map(|f| (f - truth.level).abs())
             .unwrap_or(f64::NAN);
+        let measured = Measured {
+            distance,
+            level_error,
+        };
+        self.tick_measured(truth, terrain, t, c, measured, radius_error, angle_error, keeping);
+        (distance, level_error)
+    }
+
+    /// [`MetricsAccumulator::tick`] with the distance and level error
+    /// measured by the caller (against a field that changes in time,
+    /// [`crate::moving_truth::SeriesTruth`]); `truth` and `terrain` are the
+    /// field near this tick's time, for the reachable stretch.
+    #[allow(clippy::too_many_arguments)]
+    pub fn tick_measured(
+        &mut self,
+        truth: &TrueIsocline,
+        terrain: &Terrain,
+        t: f64,
+        c: Vec2,
+        m: Measured,
+        radius_error: f64,
+        angle_error: f64,
+        keeping: bool,
+    ) {
+        let Measured {
+            distance,
+            level_error,
+        } = m;
         if distance.is_finite() && self.closest.is_none_or(|(d, _)| distance < d) {
             self.closest = Some((distance, t));
         }
@@ -178,7 +214,6 @@ impl MetricsAccumulator {
             }
         }
         self.ticks += 1;
-        (distance, level_error)
     }
 
     /// Turn rates of the live vehicles this tick (after `tick`).

@@ -102,6 +102,8 @@ pub struct RunRecorder {
     ticks: u64,
     dt: f64,
     motion: Option<crate::motion::FieldMotion>,
+    /// A field that changes in time: its isocline at each tick's time.
+    series_truth: Option<crate::moving_truth::SeriesTruth>,
     /// Rows are written for ticks 0, `row_every`, 2 `row_every`, ... and
     /// for the last tick (`[output]`); the metrics see every tick.
     row_every: u64,
@@ -153,6 +155,7 @@ impl RunRecorder {
                 .field_motion
                 .as_ref()
                 .map(crate::motion::FieldMotion::new),
+            series_truth: crate::moving_truth::SeriesTruth::new(terrain, sc.level),
             row_every: sc.row_every(),
             unwritten: None,
         }
@@ -173,15 +176,31 @@ impl RunRecorder {
             None => f.centroid,
             Some(m) => m.to_field(f.centroid, t),
         };
-        let (d, le) = self.metrics.tick(
-            &self.truth,
-            &self.terrain,
-            t,
-            centre,
-            f.radius_error,
-            f.angle_error,
-            keeping,
-        );
+        let (d, le) = match &mut self.series_truth {
+            None => self.metrics.tick(
+                &self.truth,
+                &self.terrain,
+                t,
+                centre,
+                f.radius_error,
+                f.angle_error,
+                keeping,
+            ),
+            Some(st) => {
+                let (m, truth, field) = st.measure(centre, t);
+                self.metrics.tick_measured(
+                    truth,
+                    field,
+                    t,
+                    centre,
+                    m,
+                    f.radius_error,
+                    f.angle_error,
+                    keeping,
+                );
+                (m.distance, m.level_error)
+            }
+        };
         self.metrics
             .omegas(vehicles.iter().filter(|r| r.alive).map(|r| r.omega));
         if let Some((_, csv)) = &mut self.files {
@@ -225,7 +244,14 @@ impl RunRecorder {
 
     /// Figures so far.
     pub fn figures(&self) -> Figures {
-        self.metrics.finish(&self.truth)
+        let mut f = self.metrics.finish(&self.truth);
+        if self.series_truth.is_some() {
+            // Along which isocline? It moves and changes shape: coverage
+            // and the loop time are not measured (null) for such a field.
+            f.coverage = f64::NAN;
+            f.loop_time_s = None;
+        }
+        f
     }
 
     /// Flushes the CSVs and writes `metrics.json` (nothing for a

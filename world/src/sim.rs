@@ -230,17 +230,18 @@ impl World {
     /// The field value at vehicle i (None on land or outside the terrain).
     pub fn reading(&self, i: usize) -> Option<f64> {
         let p = v2(self.poses[i].x, self.poses[i].y);
+        let t = self.time();
         match &self.motion {
-            None => self.terrain.value(p),
-            Some(m) => self.terrain.value(m.to_field(p, self.time())),
+            None => self.terrain.value_at(p, t),
+            Some(m) => self.terrain.value_at(m.to_field(p, t), t),
         }
     }
 
     /// Whether `p` is in water at time `t`: on the field and not on land.
     fn in_water(&self, p: Vec2, t: f64) -> bool {
         match &self.motion {
-            None => self.terrain.in_water(p),
-            Some(m) => self.terrain.in_water(m.to_field(p, t)),
+            None => self.terrain.in_water_at(p, t),
+            Some(m) => self.terrain.in_water_at(m.to_field(p, t), t),
         }
     }
 

@@ -174,6 +174,12 @@ impl AscGrid {
             })
     }
 
+    /// Replaces the values (the same count, row-major, row 0 = south).
+    pub(crate) fn set_values(&mut self, values: Vec<f64>) {
+        debug_assert_eq!(values.len(), self.values.len());
+        self.values = values;
+    }
+
     /// All values, row-major with row 0 = south (NODATA cells hold the marker).
     pub fn values(&self) -> &[f64] {
         &self.values

@@ -31,16 +31,16 @@ pub fn load_terrain(cfg: &TerrainConfig, base_dir: &Path) -> Result<Terrain, Gri
             } else {
                 base_dir.join(p)
             };
-            let grid = if geotiff::is_geotiff_path(&p) {
+            let t = if geotiff::is_geotiff_path(&p) {
                 netcdf_only(cfg, &p)?;
-                geotiff::load_with_origin(&p, cfg.origin)?.grid
+                Terrain::Grid(Arc::new(geotiff::load_with_origin(&p, cfg.origin)?.grid))
             } else if is_netcdf(&p) {
                 load_netcdf(cfg, &p)?
             } else {
                 netcdf_only(cfg, &p)?;
-                load_asc(&p, cfg.origin)?
+                Terrain::Grid(Arc::new(load_asc(&p, cfg.origin)?))
             };
-            if cfg.origin.is_some() && grid.plane.is_none() {
+            if cfg.origin.is_some() && t.tangent_plane().is_none() {
                 return Err(GridError::Geographic {
                     path: p.display().to_string(),
                     reason: "terrain.origin (--origin) is for grids in longitude and latitude; \
@@ -48,7 +48,7 @@ pub fn load_terrain(cfg: &TerrainConfig, base_dir: &Path) -> Result<Terrain, Gri
                         .into(),
                 });
             }
-            Terrain::Grid(Arc::new(grid))
+            t
         }
     };
     Ok(t.affine(cfg.scale, cfg.offset))
@@ -64,17 +64,38 @@ fn is_netcdf(p: &Path) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case("nc"));
 }
 
-/// A NetCDF grid with the scenario's variable, window, depth and origin.
-fn load_netcdf(cfg: &TerrainConfig, p: &Path) -> Result<AscGrid, GridError> {
+/// A NetCDF grid with the scenario's variable, window, depth and origin; a
+/// variable with several time steps is a [`Terrain::Series`].
+fn load_netcdf(cfg: &TerrainConfig, p: &Path) -> Result<Terrain, GridError> {
     #[cfg(feature = "netcdf")]
     {
-        let req = super::netcdf::NetcdfRequest {
+        use super::netcdf;
+        let req = netcdf::NetcdfRequest {
             var: cfg.var.clone(),
             window: cfg.window,
             depth: cfg.depth,
             origin: cfg.origin,
         };
-        Ok(super::netcdf::load(p, &req)?.grid)
+        let src = netcdf::read_source(p, &req)?;
+        let err = |reason: String| GridError::NetCdf {
+            path: p.display().to_string(),
+            reason,
+        };
+        let name = p
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "grid".into());
+        let mut grids = Vec::with_capacity(src.frames.len());
+        for frame in &src.frames {
+            grids.push(netcdf::to_world(&src, frame.clone(), &name, cfg.origin).map_err(err)?.grid);
+        }
+        if grids.len() == 1 {
+            return Ok(Terrain::Grid(Arc::new(grids.remove(0))));
+        }
+        Ok(Terrain::Series(Arc::new(super::FieldSeries::new(
+            grids,
+            src.times_s,
+        ))))
     }
     #[cfg(not(feature = "netcdf"))]
     {

@@ -20,12 +20,14 @@ mod load;
 pub mod netcdf;
 mod plane;
 mod reproject;
+mod series;
 
 pub use bounds::Bounds;
 pub use georef::{Crs, GridGeoref};
 pub use grid::{AscGrid, GridError, MAX_CELLS};
 pub use load::load_terrain;
 pub use plane::{TangentPlane, MAX_GEOGRAPHIC_SPAN_DEG};
+pub use series::FieldSeries;
 
 use std::sync::Arc;
 
@@ -185,6 +187,9 @@ pub enum Terrain {
     Rugged(Rugged),
     /// An ESRI ASCII grid, bilinear between cell centres; NODATA is land.
     Grid(Arc<AscGrid>),
+    /// A grid that changes in time ([`FieldSeries`]); every method without
+    /// a time sees its first frame, the `_at` methods the field at a time.
+    Series(Arc<FieldSeries>),
     /// Another terrain in other units: `scale · f + offset` for the values
     /// and the truth (`terrain.scale`, `terrain.offset`; docs/method.md §12).
     Affine {
@@ -203,6 +208,7 @@ impl Terrain {
             Terrain::Hills => HILLS_BOUNDS.contains(p).then(|| hills(p)),
             Terrain::Rugged(r) => HILLS_BOUNDS.contains(p).then(|| r.value(p)),
             Terrain::Grid(g) => g.sample(p),
+            Terrain::Series(s) => s.first().sample(p),
             Terrain::Affine {
                 inner,
                 scale,
@@ -217,6 +223,7 @@ impl Terrain {
         match self {
             Terrain::Hills | Terrain::Rugged(_) => HILLS_BOUNDS.contains(p),
             Terrain::Grid(g) => g.sample(p).is_some(),
+            Terrain::Series(s) => s.first().sample(p).is_some(),
             Terrain::Affine { inner, .. } => inner.in_water(p),
         }
     }
@@ -240,6 +247,7 @@ impl Terrain {
         match self {
             Terrain::Hills | Terrain::Rugged(_) => HILLS_BOUNDS,
             Terrain::Grid(g) => g.bounds(),
+            Terrain::Series(s) => s.first().bounds(),
             Terrain::Affine { inner, .. } => inner.bounds(),
         }
     }
@@ -251,6 +259,7 @@ impl Terrain {
         match self {
             Terrain::Hills | Terrain::Rugged(_) => Terrain::Hills.value(p),
             Terrain::Grid(g) => g.sample(p),
+            Terrain::Series(s) => s.first().sample(p),
             Terrain::Affine {
                 inner,
                 scale,
@@ -268,6 +277,7 @@ impl Terrain {
         match self {
             Terrain::Hills | Terrain::Rugged(_) => 10.0,
             Terrain::Grid(g) => g.cellsize,
+            Terrain::Series(s) => s.first().cellsize,
             Terrain::Affine { inner, .. } => inner.truth_spacing(),
         }
     }
@@ -278,6 +288,7 @@ impl Terrain {
         match self {
             Terrain::Hills | Terrain::Rugged(_) => None,
             Terrain::Grid(g) => g.plane,
+            Terrain::Series(s) => s.first().plane,
             Terrain::Affine { inner, .. } => inner.tangent_plane(),
         }
     }
@@ -288,6 +299,7 @@ impl Terrain {
         match self {
             Terrain::Hills | Terrain::Rugged(_) => None,
             Terrain::Grid(g) => g.source,
+            Terrain::Series(s) => s.first().source,
             Terrain::Affine { inner, .. } => inner.source(),
         }
     }
@@ -297,6 +309,7 @@ impl Terrain {
         match self {
             Terrain::Hills | Terrain::Rugged(_) => None,
             Terrain::Grid(g) => Some(g.cellsize),
+            Terrain::Series(s) => Some(s.first().cellsize),
             Terrain::Affine { inner, .. } => inner.cellsize(),
         }
     }
@@ -307,7 +320,54 @@ impl Terrain {
             Terrain::Hills => "hills".to_string(),
             Terrain::Rugged(_) => "rugged".to_string(),
             Terrain::Grid(g) => g.name.clone(),
+            Terrain::Series(s) => s.first().name.clone(),
             Terrain::Affine { inner, .. } => inner.name(),
+        }
+    }
+
+    /// The field at `p` at time `t`: [`Terrain::value`] for a field that
+    /// does not change in time.
+    pub fn value_at(&self, p: Vec2, t: f64) -> Option<f64> {
+        match self {
+            Terrain::Series(s) => s.value_at(p, t),
+            Terrain::Affine {
+                inner,
+                scale,
+                offset,
+            } => inner.value_at(p, t).map(|f| scale * f + offset),
+            _ => self.value(p),
+        }
+    }
+
+    /// Whether the field is defined at `p` at time `t`.
+    pub fn in_water_at(&self, p: Vec2, t: f64) -> bool {
+        match self {
+            Terrain::Series(s) => s.value_at(p, t).is_some(),
+            Terrain::Affine { inner, .. } => inner.in_water_at(p, t),
+            _ => self.in_water(p),
+        }
+    }
+
+    /// The series of a field that changes in time.
+    pub fn series(&self) -> Option<&FieldSeries> {
+        match self {
+            Terrain::Series(s) => Some(s),
+            Terrain::Affine { inner, .. } => inner.series(),
+            _ => None,
+        }
+    }
+
+    /// A field that changes in time as the grid it is at time `t` (in the
+    /// same units: `terrain.scale`, `offset` applied); `None` for any other.
+    pub fn snapshot_at(&self, t: f64) -> Option<Terrain> {
+        match self {
+            Terrain::Series(s) => Some(Terrain::Grid(Arc::new(s.snapshot(t)))),
+            Terrain::Affine {
+                inner,
+                scale,
+                offset,
+            } => inner.snapshot_at(t).map(|g| g.affine(*scale, *offset)),
+            _ => None,
         }
     }
 }

@@ -264,3 +264,60 @@ fn netcdf_keys_on_another_format_are_refused() {
     let e = load_terrain(&cfg, Path::new(env!("CARGO_MANIFEST_DIR"))).unwrap_err();
     assert!(e.to_string().contains("NetCDF files only"), "{e}");
 }
+
+/// The 3-step series (hourly, `temp` at 50 m) is a field linear in time
+/// between its frames; the metrics' truth moves with it: a point on the
+/// isocline of time t is at distance 0 from it at t, at every time, and far
+/// from the isocline of time 0 once the field has moved.
+#[test]
+fn a_time_series_is_linear_in_time_and_its_isocline_moves_with_it() {
+    use fleet_common::geom::v2;
+    use fleet_world::moving_truth::SeriesTruth;
+    let cfg = TerrainConfig {
+        kind: TerrainKind::Grid,
+        file: Some(fixture("series.nc").display().to_string()),
+        var: Some("temp".into()),
+        depth: Some(50.0),
+        ..TerrainConfig::default()
+    };
+    let terrain = load_terrain(&cfg, Path::new(".")).unwrap();
+    let series = terrain.series().expect("a time series");
+    assert_eq!(series.times(), &[0.0, 3600.0, 7200.0]);
+    let p = v2(120.0, -340.0);
+    let f = |t: f64| terrain.value_at(p, t).unwrap();
+    // Linear in time: 0.5 °C an hour at every point.
+    assert!((f(1800.0) - 0.5 * (f(0.0) + f(3600.0))).abs() < 1e-9);
+    assert!((f(3600.0) - f(0.0) - 0.5).abs() < 1e-5, "{}", f(3600.0) - f(0.0));
+    assert!((f(5400.0) - f(3600.0) - 0.25).abs() < 1e-5);
+    assert_eq!(f(9000.0), f(7200.0), "held after the last step");
+    assert_eq!(terrain.value(p), Some(f(0.0)), "the time-free value is the first frame");
+
+    let level = f(2000.0);
+    let mut truth = SeriesTruth::new(&terrain, level).unwrap();
+    assert_eq!(truth.step(), 180.0);
+    for t in [0.0, 450.0, 1999.0, 2000.0, 2001.0, 3600.0] {
+        let (m, _, _) = truth.measure(p, t);
+        // The point is on the isocline at t = 2000 s; the isocline moves
+        // about 0.5 / |∇f| ≈ 560 m an hour, so it is 0.16 m/s off at
+        // other times.
+        let want = (t - 2000.0).abs() * 0.5 / 3600.0;
+        let grad = {
+            let e = 10.0;
+            let gx = (terrain.value_at(p + v2(e, 0.0), t).unwrap()
+                - terrain.value_at(p - v2(e, 0.0), t).unwrap())
+                / (2.0 * e);
+            let gy = (terrain.value_at(p + v2(0.0, e), t).unwrap()
+                - terrain.value_at(p - v2(0.0, e), t).unwrap())
+                / (2.0 * e);
+            gx.hypot(gy)
+        };
+        let want_m = want / grad;
+        assert!(
+            (m.distance - want_m).abs() < 0.01 * want_m + 0.05,
+            "t {t}: distance {} m, expected {want_m} m",
+            m.distance
+        );
+        assert!((m.level_error - want).abs() < 1e-6, "t {t}: {m:?}");
+    }
+    assert!(truth.extractions <= 4 + 3600 / 180, "{}", truth.extractions);
+}
