@@ -10,11 +10,13 @@ mod echo;
 mod hosts;
 mod lockstep;
 mod month;
+mod netcdf;
 pub mod targets;
 
 pub use echo::echo;
 pub use hosts::run_hosts;
 pub use month::run_month;
+pub use netcdf::run_netcdf;
 
 use campaign::campaign_speed;
 use costs::{acoustic_cost, live_cost, recording_cost, VIEWER_PAIRS};

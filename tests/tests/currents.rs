@@ -168,6 +168,9 @@ fn lockstep_equals_the_reference_loop_in_a_current() {
         u: "u.asc".into(),
         v: "v.asc".into(),
         scale: 0.5,
+        u_var: None,
+        v_var: None,
+        depth: None,
     });
     let mut sc = coping(sc);
     sc.duration = 40.0;
@@ -234,6 +237,9 @@ fn current_grids_of_different_shapes_are_refused_with_one_line() {
         u: "u.asc".into(),
         v: "v.asc".into(),
         scale: 1.0,
+        u_var: None,
+        v_var: None,
+        depth: None,
     });
     let file = dir.join("bad.toml");
     std::fs::write(&file, sc.to_toml()).unwrap();

@@ -25,34 +25,58 @@ use std::sync::{Arc, Mutex};
 pub const LAMB_OSEEN_ALPHA: f64 = 1.256_431_208_626_17;
 
 /// A current given on a pair of grids (`[current.grid]`), loaded.
-#[derive(Debug, PartialEq)]
+#[derive(Debug)]
 pub struct CurrentGrids {
-    u: Arc<AscGrid>,
-    v: Arc<AscGrid>,
+    /// The east and north components: a grid each, or a series in time
+    /// each (NetCDF model output, docs/ocean.md "Model output").
+    u: Terrain,
+    v: Terrain,
     scale: f64,
 }
 
+impl PartialEq for CurrentGrids {
+    fn eq(&self, o: &Self) -> bool {
+        let times = |t: &Terrain| t.series().map(|s| s.times().to_vec());
+        self.scale == o.scale
+            && Self::frames(&self.u) == Self::frames(&o.u)
+            && Self::frames(&self.v) == Self::frames(&o.v)
+            && times(&self.u) == times(&o.u)
+    }
+}
+
 impl CurrentGrids {
-    /// The current at `p`, units/s: bilinear in each component; zero off
+    /// The current at `p` at time `t`, units/s: bilinear in each
+    /// component (and linear in time between a series' frames); zero off
     /// the grids and where a neighbour with weight is NODATA.
-    pub fn at(&self, p: Vec2) -> Vec2 {
+    pub fn at(&self, p: Vec2, t: f64) -> Vec2 {
         v2(
-            self.u.sample(p).unwrap_or(0.0),
-            self.v.sample(p).unwrap_or(0.0),
+            self.u.value_at(p, t).unwrap_or(0.0),
+            self.v.value_at(p, t).unwrap_or(0.0),
         ) * self.scale
     }
 
-    /// The fastest cell: its speed (units/s) and centre.
+    /// The frames of a component: one grid, or every frame of a series.
+    fn frames(t: &Terrain) -> Vec<&AscGrid> {
+        match (t, t.series()) {
+            (_, Some(s)) => s.frames().iter().map(|g| &**g).collect(),
+            (Terrain::Grid(g), None) => vec![&**g],
+            _ => Vec::new(),
+        }
+    }
+
+    /// The fastest cell over every frame: its speed (units/s) and centre.
     pub fn fastest(&self) -> (f64, Vec2) {
-        let mut best = (0.0, v2(self.u.x0, self.u.y0));
-        for j in 0..self.u.nrows {
-            for i in 0..self.u.ncols {
-                let (Some(a), Some(b)) = (self.u.get(i, j), self.v.get(i, j)) else {
-                    continue;
-                };
-                let speed = (a * a + b * b).sqrt() * self.scale.abs();
-                if speed > best.0 {
-                    best = (speed, self.u.cell_center(i, j));
+        let mut best = (0.0, Vec2::zeros());
+        for (u, v) in Self::frames(&self.u).into_iter().zip(Self::frames(&self.v)) {
+            for j in 0..u.nrows {
+                for i in 0..u.ncols {
+                    let (Some(a), Some(b)) = (u.get(i, j), v.get(i, j)) else {
+                        continue;
+                    };
+                    let speed = (a * a + b * b).sqrt() * self.scale.abs();
+                    if speed > best.0 {
+                        best = (speed, u.cell_center(i, j));
+                    }
                 }
             }
         }
@@ -90,9 +114,9 @@ pub enum CurrentGridError {
 /// is built, so that [`Current::new`] finds them here.
 static LOADED: Mutex<Vec<(GridCurrent, Arc<CurrentGrids>)>> = Mutex::new(Vec::new());
 
-fn shape(g: &AscGrid) -> String {
+fn shape(g: &AscGrid, frames: usize) -> String {
     format!(
-        "{} x {} cells of {} from ({}, {})",
+        "{} x {} cells of {} from ({}, {}), {frames} time step(s)",
         g.ncols, g.nrows, g.cellsize, g.x0, g.y0
     )
 }
@@ -111,15 +135,17 @@ pub fn load_grids(
     let Some(g) = &cfg.grid else {
         return Ok(None);
     };
-    let load = |component: &'static str, file: &str| {
+    let load = |component: &'static str, file: &str, var: &Option<String>| {
         let tc = TerrainConfig {
             kind: TerrainKind::Grid,
             file: Some(file.to_string()),
             origin,
+            var: var.clone(),
+            depth: g.depth,
             ..TerrainConfig::default()
         };
         match crate::terrain::load_terrain(&tc, base) {
-            Ok(Terrain::Grid(grid)) if grid.plane.is_some() && origin.is_none() => {
+            Ok(t) if t.tangent_plane().is_some() && origin.is_none() => {
                 Err(CurrentGridError::Load {
                     component,
                     source: GridError::Geographic {
@@ -130,21 +156,25 @@ pub fn load_grids(
                     },
                 })
             }
-            Ok(Terrain::Grid(grid)) => Ok(grid),
-            Ok(_) => unreachable!("a grid configuration loads a grid"),
+            Ok(t) => Ok(t),
             Err(source) => Err(CurrentGridError::Load { component, source }),
         }
     };
-    let (u, v) = (load("u", &g.u)?, load("v", &g.v)?);
-    let same = u.ncols == v.ncols
-        && u.nrows == v.nrows
-        && u.cellsize == v.cellsize
-        && u.x0 == v.x0
-        && u.y0 == v.y0;
+    let (u, v) = (load("u", &g.u, &g.u_var)?, load("v", &g.v, &g.v_var)?);
+    let (fu, fv) = (CurrentGrids::frames(&u), CurrentGrids::frames(&v));
+    let same = fu.len() == fv.len()
+        && u.series().map(|s| s.times()) == v.series().map(|s| s.times())
+        && fu.iter().zip(&fv).all(|(u, v)| {
+            u.ncols == v.ncols
+                && u.nrows == v.nrows
+                && u.cellsize == v.cellsize
+                && u.x0 == v.x0
+                && u.y0 == v.y0
+        });
     if !same {
         return Err(CurrentGridError::Shape {
-            u: shape(&u),
-            v: shape(&v),
+            u: shape(fu[0], fu.len()),
+            v: shape(fv[0], fv.len()),
         });
     }
     let grids = Arc::new(CurrentGrids {
@@ -252,7 +282,7 @@ impl Current {
         d
     }
 
-    /// The spatial part (vortex plus shear) at `p`.
+    /// The spatial part without the grids (vortex plus shear) at `p`.
     pub fn spatial_at(&self, p: Vec2) -> Vec2 {
         let mut c = Vec2::zeros();
         if let Some(w) = &self.cfg.vortex {
@@ -272,15 +302,16 @@ impl Current {
             let eta = (p - v2(s.centre[0], s.centre[1])).dot(&n);
             c += dir * (s.speed * (eta / s.width).tanh());
         }
-        if let Some(g) = &self.grids {
-            c += g.at(p);
-        }
         c
     }
 
     /// The current at `p`, time `t`.
     pub fn at(&self, p: Vec2, t: f64) -> Vec2 {
-        self.uniform_at(t) + self.spatial_at(p)
+        let mut s = self.spatial_at(p);
+        if let Some(g) = &self.grids {
+            s += g.at(p, t);
+        }
+        self.uniform_at(t) + s
     }
 
     /// One tick of `dt` from time `t` with `(v, ω)` held.

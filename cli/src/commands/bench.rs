@@ -10,7 +10,9 @@ pub(crate) struct BenchArgs {
     /// isocline survey against the lawnmower over seeds and terrains
     /// (docs/survey.md); `month`: 24 simulated days of 6 vehicles in
     /// lockstep over acoustic links, recorded, a vehicle killed and
-    /// restarted: wall time and run-directory size (docs/long-missions.md).
+    /// restarted: wall time and run-directory size (docs/long-missions.md);
+    /// `netcdf`: a 1° window of a file of GEBCO's shape loaded as terrain,
+    /// its time and peak memory (docs/terrain.md).
     #[arg(value_enum)]
     what: Option<What>,
     /// A shorter run (speed: under a minute; survey: 3 seeds, no map-speed
@@ -58,6 +60,7 @@ enum What {
     Speed,
     Survey,
     Month,
+    Netcdf,
 }
 
 /// `bench --link`: one tunnel or both.
@@ -92,6 +95,15 @@ pub(crate) fn run(a: &BenchArgs) -> i32 {
     match a.what {
         Some(What::Survey) => return survey(a),
         Some(What::Month) => return month(a),
+        Some(What::Netcdf) => {
+            return match fleet_bench::run_netcdf() {
+                Ok(()) => 0,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    1
+                }
+            }
+        }
         _ => {}
     }
     match &a.hosts {

@@ -49,6 +49,16 @@ pub struct GridCurrent {
     /// Multiplies both components into units/s (e.g. 0.01 for cm/s).
     #[serde(default = "one")]
     pub scale: f64,
+    /// For NetCDF files (`u` and `v` may name the same file): the
+    /// variables of the east and north components (e.g. `uo`, `vo`), and
+    /// the depth level; a variable with a `time` dimension is a current
+    /// that changes in time (docs/ocean.md "Model output").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub u_var: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub v_var: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth: Option<f64>,
 }
 
 fn one() -> f64 {

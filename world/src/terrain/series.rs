@@ -34,6 +34,11 @@ impl FieldSeries {
         &self.frames[0]
     }
 
+    /// The frames, in time order.
+    pub fn frames(&self) -> &[Arc<AscGrid>] {
+        &self.frames
+    }
+
     /// The frames' times, s.
     pub fn times(&self) -> &[f64] {
         &self.times_s

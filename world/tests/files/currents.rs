@@ -255,6 +255,9 @@ fn grid_current(dir: &std::path::Path, u: &str, v: &str) -> CurrentConfig {
             u: dir.join(u).to_string_lossy().into_owned(),
             v: dir.join(v).to_string_lossy().into_owned(),
             scale: 1.0,
+            u_var: None,
+            v_var: None,
+            depth: None,
         }),
         ..CurrentConfig::default()
     }
@@ -293,8 +296,8 @@ fn a_current_on_grids_drifts_like_the_current_it_holds() {
     let lin = grid_current(dir.path(), "lu.asc", "v.asc");
     let g = load_grids(&lin, dir.path(), None, 600.0).unwrap().unwrap();
     let p = v2(-1234.5, 2345.6);
-    assert!((g.at(p).x - (0.01 * p.x - 0.02 * p.y)).abs() < 1e-9);
-    assert_eq!(g.at(v2(20_000.0, 0.0)), Vec2::zeros());
+    assert!((g.at(p, 0.0).x - (0.01 * p.x - 0.02 * p.y)).abs() < 1e-9);
+    assert_eq!(g.at(v2(20_000.0, 0.0), 0.0), Vec2::zeros());
     assert!((grids.fastest().0 - (80.0f64.hypot(35.0))).abs() < 1e-9);
 }
 

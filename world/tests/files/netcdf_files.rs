@@ -321,3 +321,44 @@ fn a_time_series_is_linear_in_time_and_its_isocline_moves_with_it() {
     }
     assert!(truth.extractions <= 4 + 3600 / 180, "{}", truth.extractions);
 }
+
+/// `[current.grid]` from the series' `u` and `v` at 50 m: the current of
+/// each time, linear between the hourly steps (u = 0.1 (k + 1), v = 0.01 -
+/// 0.05 k m/s at step k).
+#[test]
+fn currents_from_a_model_file_change_in_time() {
+    use fleet_common::geom::v2;
+    use fleet_common::scenario::{CurrentConfig, GridCurrent};
+    use fleet_world::current::{load_grids, Current};
+    let file = fixture("series.nc").display().to_string();
+    let cfg = CurrentConfig {
+        grid: Some(GridCurrent {
+            u: file.clone(),
+            v: file,
+            scale: 1.0,
+            u_var: Some("u".into()),
+            v_var: Some("v".into()),
+            depth: Some(50.0),
+        }),
+        ..CurrentConfig::default()
+    };
+    let origin = Some([49.025, -123.465]);
+    let none = load_grids(&cfg, Path::new("."), None, 2.0).unwrap_err();
+    assert!(none.to_string().contains("needs terrain.origin"), "{none}");
+    load_grids(&cfg, Path::new("."), origin, 2.0).unwrap();
+    let c = Current::new(&cfg);
+    let p = v2(300.0, -200.0);
+    for (t, u, v) in [
+        (0.0, 0.1, 0.01),
+        (1800.0, 0.15, -0.015),
+        (3600.0, 0.2, -0.04),
+        (7200.0, 0.3, -0.09),
+        (9000.0, 0.3, -0.09),
+    ] {
+        let at = c.at(p, t);
+        // float32 storage: 10⁻⁷ m/s.
+        assert!((at.x - u).abs() < 1e-7 && (at.y - v).abs() < 1e-7, "t {t}: {at:?}");
+    }
+    let slow = load_grids(&cfg, Path::new("."), origin, 0.25).unwrap_err();
+    assert!(slow.to_string().contains("not slower"), "{slow}");
+}
