@@ -101,8 +101,10 @@ fn write(path: &Path) -> std::io::Result<u64> {
         f.write_all(&lon(i).to_be_bytes())?;
     }
     let total = b2 + 2 * (NLAT * NLON) as u64;
-    let rows = |a: f64, b: f64| ((a + 90.0) / STEP - 2.0) as usize..((b + 90.0) / STEP + 2.0) as usize;
-    let cols = ((WINDOW[1] + 180.0) / STEP - 2.0) as usize..((WINDOW[3] + 180.0) / STEP + 2.0) as usize;
+    let rows =
+        |a: f64, b: f64| ((a + 90.0) / STEP - 2.0) as usize..((b + 90.0) / STEP + 2.0) as usize;
+    let cols =
+        ((WINDOW[1] + 180.0) / STEP - 2.0) as usize..((WINDOW[3] + 180.0) / STEP + 2.0) as usize;
     for j in rows(WINDOW[0], WINDOW[2]) {
         f.seek(SeekFrom::Start(b2 + 2 * (j * NLON + cols.start) as u64))?;
         for i in cols.clone() {
@@ -149,7 +151,12 @@ pub fn run_netcdf() -> Result<(), BenchError> {
             return Err(BenchError::Scenario("the window is not a grid".into()));
         };
         line("netcdf_gebco_file_gb", None, size as f64 / 1e9, "GB");
-        line("netcdf_window_nodes", None, (src.ncols * src.nrows) as f64, "nodes");
+        line(
+            "netcdf_window_nodes",
+            None,
+            (src.ncols * src.nrows) as f64,
+            "nodes",
+        );
         line("netcdf_window_load_s", None, wall, "s");
         line("netcdf_window_peak_rss_mb", None, peak_rss_mb(), "MB");
         line("netcdf_peak_rss_before_load_mb", None, before, "MB");

@@ -64,7 +64,10 @@ fn bad_files_and_options_are_one_line_and_exit_2() {
         (vec![f("bad_no_coord.nc")], "no coordinate variable `lat`"),
         (vec![f("bad_lon_lat.nc")], "x before y"),
         (vec![f("bad_uneven.nc")], "not equally spaced"),
-        (vec![f("two_vars.nc")], "several variables could be the field"),
+        (
+            vec![f("two_vars.nc")],
+            "several variables could be the field",
+        ),
         (
             vec![f("two_vars.nc"), "--var".into(), "bathymetry".into()],
             "no grid variable `bathymetry`",

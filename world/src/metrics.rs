@@ -161,7 +161,16 @@ impl MetricsAccumulator {
             distance,
             level_error,
         };
-        self.tick_measured(truth, terrain, t, c, measured, radius_error, angle_error, keeping);
+        self.tick_measured(
+            truth,
+            terrain,
+            t,
+            c,
+            measured,
+            radius_error,
+            angle_error,
+            keeping,
+        );
         (distance, level_error)
     }
 

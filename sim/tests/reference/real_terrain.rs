@@ -269,8 +269,14 @@ fn strait_of_georgia_from_netcdf_equals_the_ascii_grid() {
         let nc_terrain = load_terrain(&from_nc.terrain, dir).expect("load the NetCDF copy");
         let b = scratch.join(label);
         let m = run_reference(&from_nc, nc_terrain, &b, &[], |_, _, _| {}).unwrap();
-        assert!(m.tracking.first_contact_s.is_some(), "{label}: never reached the isobath");
+        assert!(
+            m.tracking.first_contact_s.is_some(),
+            "{label}: never reached the isobath"
+        );
         let vb = std::fs::read(b.join("vehicles.csv")).unwrap();
-        assert!(va == vb, "vehicles.csv from the {label} copy differs from the .asc run");
+        assert!(
+            va == vb,
+            "vehicles.csv from the {label} copy differs from the .asc run"
+        );
     }
 }

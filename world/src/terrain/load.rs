@@ -59,9 +59,7 @@ fn is_netcdf(p: &Path) -> bool {
     #[cfg(feature = "netcdf")]
     return super::netcdf::is_netcdf_path(p);
     #[cfg(not(feature = "netcdf"))]
-    return p
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("nc"));
+    return p.extension().is_some_and(|e| e.eq_ignore_ascii_case("nc"));
 }
 
 /// A NetCDF grid with the scenario's variable, window, depth and origin; a
@@ -87,7 +85,11 @@ fn load_netcdf(cfg: &TerrainConfig, p: &Path) -> Result<Terrain, GridError> {
             .unwrap_or_else(|| "grid".into());
         let mut grids = Vec::with_capacity(src.frames.len());
         for frame in &src.frames {
-            grids.push(netcdf::to_world(&src, frame.clone(), &name, cfg.origin).map_err(err)?.grid);
+            grids.push(
+                netcdf::to_world(&src, frame.clone(), &name, cfg.origin)
+                    .map_err(err)?
+                    .grid,
+            );
         }
         if grids.len() == 1 {
             return Ok(Terrain::Grid(Arc::new(grids.remove(0))));

@@ -120,7 +120,10 @@ mod tests {
 
     #[test]
     fn linear_in_time_held_before_and_after() {
-        let s = FieldSeries::new(vec![frame(0.0), frame(10.0), frame(40.0)], vec![0.0, 60.0, 120.0]);
+        let s = FieldSeries::new(
+            vec![frame(0.0), frame(10.0), frame(40.0)],
+            vec![0.0, 60.0, 120.0],
+        );
         let p = v2(5.0, 5.0); // bilinear: 0.5 in every frame, plus the offset
         assert_eq!(s.value_at(p, -5.0), Some(0.5));
         assert_eq!(s.value_at(p, 0.0), Some(0.5));

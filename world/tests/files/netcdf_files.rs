@@ -76,7 +76,10 @@ fn offset64_descending_latitude_is_flipped_south_first_with_its_fill_value() {
         for col in 0..8 {
             let v = value(&s, col, row);
             if row == 5 && col < 2 {
-                assert!(v.is_nan(), "the north row's first nodes are _FillValue: {v}");
+                assert!(
+                    v.is_nan(),
+                    "the north row's first nodes are _FillValue: {v}"
+                );
             } else {
                 let (lat, lon) = node(col, row);
                 assert_eq!(v, field(lat, lon) as f32 as f64, "node ({col}, {row})");
@@ -93,7 +96,10 @@ fn nc4_deflate_shuffle_packed_shorts_are_unpacked_and_both_markers_masked() {
         for col in 0..8 {
             let v = value(&s, col, row);
             if (row, col) == (0, 7) || (row, col) == (5, 0) {
-                assert!(v.is_nan(), "({col}, {row}) is _FillValue/missing_value: {v}");
+                assert!(
+                    v.is_nan(),
+                    "({col}, {row}) is _FillValue/missing_value: {v}"
+                );
             } else {
                 let (lat, lon) = node(col, row);
                 let packed = ((field(lat, lon) + 1000.0) / 0.5).round();
@@ -109,7 +115,10 @@ fn a_projected_grid_is_used_in_its_own_metres() {
     assert_eq!(g.variable, "height");
     assert!(g.tangent_plane.is_none());
     let a: &AscGrid = &g.grid;
-    assert_eq!((a.ncols, a.nrows, a.cellsize, a.x0, a.y0), (7, 5, 50.0, 500.0, 1000.0));
+    assert_eq!(
+        (a.ncols, a.nrows, a.cellsize, a.x0, a.y0),
+        (7, 5, 50.0, 500.0, 1000.0)
+    );
     assert_eq!(a.nodata, None);
     for row in 0..5 {
         for col in 0..7 {
@@ -146,7 +155,10 @@ fn a_window_reads_only_its_nodes() {
     for name in ["classic_geo.nc", "offset64_desc.nc", "nc4_packed.nc"] {
         let s = source(name, &req);
         assert_eq!((s.ncols, s.nrows), (4, 3), "{name}");
-        assert!((s.x0 + 123.49).abs() < 1e-12 && (s.y0 - 49.01).abs() < 1e-12, "{name}");
+        assert!(
+            (s.x0 + 123.49).abs() < 1e-12 && (s.y0 - 49.01).abs() < 1e-12,
+            "{name}"
+        );
         let (lat, lon) = node(1, 1);
         assert!((value(&s, 0, 0) - field(lat, lon)).abs() < 0.5, "{name}");
     }
@@ -155,7 +167,10 @@ fn a_window_reads_only_its_nodes() {
         window: Some([49.01, 236.51, 49.03, 236.54]),
         ..NetcdfRequest::default()
     };
-    assert_eq!(source("classic_geo.nc", &east), source("classic_geo.nc", &req));
+    assert_eq!(
+        source("classic_geo.nc", &east),
+        source("classic_geo.nc", &req)
+    );
     let tiny = NetcdfRequest {
         window: Some([49.011, -123.49, 49.012, -123.46]),
         ..NetcdfRequest::default()
@@ -179,13 +194,18 @@ fn several_grids_need_var_and_a_missing_one_is_named() {
         var: Some("tid".into()),
         ..NetcdfRequest::default()
     };
-    assert!(source("two_vars.nc", &tid).frames[0].iter().all(|&v| v == 1.0));
+    assert!(source("two_vars.nc", &tid).frames[0]
+        .iter()
+        .all(|&v| v == 1.0));
     let nope = NetcdfRequest {
         var: Some("depth".into()),
         ..NetcdfRequest::default()
     };
     let e = refused("two_vars.nc", &nope);
-    assert!(e.contains("no grid variable `depth`") && e.contains("elevation, tid"), "{e}");
+    assert!(
+        e.contains("no grid variable `depth`") && e.contains("elevation, tid"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -198,7 +218,10 @@ fn bad_files_are_refused_each_with_its_reason() {
     let e = refused("bad_lon_lat.nc", &none);
     assert!(e.contains("x before y") && e.contains("(lon, lat)"), "{e}");
     let e = refused("bad_uneven.nc", &none);
-    assert!(e.contains("not equally spaced") && e.contains("value 3"), "{e}");
+    assert!(
+        e.contains("not equally spaced") && e.contains("value 3"),
+        "{e}"
+    );
     let depth = NetcdfRequest {
         depth: Some(50.0),
         ..NetcdfRequest::default()
@@ -219,7 +242,10 @@ fn a_time_series_reads_every_step_at_the_chosen_depth() {
         ..NetcdfRequest::default()
     };
     let e = refused("series.nc", &req(None));
-    assert!(e.contains("2 levels (0, 50)") && e.contains("--depth"), "{e}");
+    assert!(
+        e.contains("2 levels (0, 50)") && e.contains("--depth"),
+        "{e}"
+    );
     let e = refused("series.nc", &req(Some(20.0)));
     assert!(e.contains("no depth level 20"), "{e}");
     let s = source("series.nc", &req(Some(50.0)));
@@ -227,7 +253,8 @@ fn a_time_series_reads_every_step_at_the_chosen_depth() {
     assert_eq!(s.frames.len(), 3);
     for (k, f) in s.frames.iter().enumerate() {
         let (lat, lon) = node(3, 2);
-        let want = 12.0 + 0.5 * k as f64 - 0.02 * 50.0 + 100.0 * (lat - 49.0) - 30.0 * (lon + 123.5);
+        let want =
+            12.0 + 0.5 * k as f64 - 0.02 * 50.0 + 100.0 * (lat - 49.0) - 30.0 * (lon + 123.5);
         assert_eq!(f[2 * 8 + 3], want as f32 as f64, "step {k}");
     }
 }
@@ -287,10 +314,18 @@ fn a_time_series_is_linear_in_time_and_its_isocline_moves_with_it() {
     let f = |t: f64| terrain.value_at(p, t).unwrap();
     // Linear in time: 0.5 °C an hour at every point.
     assert!((f(1800.0) - 0.5 * (f(0.0) + f(3600.0))).abs() < 1e-9);
-    assert!((f(3600.0) - f(0.0) - 0.5).abs() < 1e-5, "{}", f(3600.0) - f(0.0));
+    assert!(
+        (f(3600.0) - f(0.0) - 0.5).abs() < 1e-5,
+        "{}",
+        f(3600.0) - f(0.0)
+    );
     assert!((f(5400.0) - f(3600.0) - 0.25).abs() < 1e-5);
     assert_eq!(f(9000.0), f(7200.0), "held after the last step");
-    assert_eq!(terrain.value(p), Some(f(0.0)), "the time-free value is the first frame");
+    assert_eq!(
+        terrain.value(p),
+        Some(f(0.0)),
+        "the time-free value is the first frame"
+    );
 
     let level = f(2000.0);
     let mut truth = SeriesTruth::new(&terrain, level).unwrap();
@@ -357,7 +392,10 @@ fn currents_from_a_model_file_change_in_time() {
     ] {
         let at = c.at(p, t);
         // float32 storage: 10⁻⁷ m/s.
-        assert!((at.x - u).abs() < 1e-7 && (at.y - v).abs() < 1e-7, "t {t}: {at:?}");
+        assert!(
+            (at.x - u).abs() < 1e-7 && (at.y - v).abs() < 1e-7,
+            "t {t}: {at:?}"
+        );
     }
     let slow = load_grids(&cfg, Path::new("."), origin, 0.25).unwrap_err();
     assert!(slow.to_string().contains("not slower"), "{slow}");

@@ -103,7 +103,9 @@ impl Regular {
         }
         let step = (c[n - 1] - c[0]) / (n - 1) as f64;
         if step == 0.0 || !step.is_finite() {
-            return Err(format!("coordinate `{name}` does not change along its axis"));
+            return Err(format!(
+                "coordinate `{name}` does not change along its axis"
+            ));
         }
         for (i, &v) in c.iter().enumerate() {
             let off = (v - (c[0] + i as f64 * step)) / step;
@@ -146,7 +148,8 @@ impl Regular {
         let start = (a - eps).ceil().max(0.0);
         let end = ((b + eps).floor() + 1.0).min(self.n as f64);
         let (rlo, rhi) = self.range();
-        if !(end - start >= 2.0) {
+        // (NaN bounds give NaN here: refused too.)
+        if end - start < 2.0 || (end - start).is_nan() {
             return Err(format!(
                 "the window's {name} from {lo} to {hi} holds {} node(s) of the grid's {name}s \
                  ({rlo} to {rhi}, every {}); it needs at least 2",

@@ -135,7 +135,10 @@ pub(crate) fn to_world(
 ) -> Result<NetcdfGrid, String> {
     let (values, nodata) = finite_nodata(frame, None);
     if nodata.is_some() && values.iter().all(|&v| Some(v) == nodata) {
-        return Err(format!("`{}` holds no value: every node is NODATA", src.variable));
+        return Err(format!(
+            "`{}` holds no value: every node is NODATA",
+            src.variable
+        ));
     }
     let (nc, nr) = (src.ncols, src.nrows);
     let source = GridGeoref {
@@ -218,7 +221,10 @@ fn read(path: &Path, req: &NetcdfRequest) -> Result<SourceGrid, String> {
     let nd = dims.len();
     let (ydim, xdim) = (&dims[nd - 2], &dims[nd - 1]);
     let vname = var.name().to_string();
-    let (yc, xc) = (coordinate(&file, ydim, &vname)?, coordinate(&file, xdim, &vname)?);
+    let (yc, xc) = (
+        coordinate(&file, ydim, &vname)?,
+        coordinate(&file, xdim, &vname)?,
+    );
     let roles = (
         role(ydim, file.variable(ydim).ok()),
         role(xdim, file.variable(xdim).ok()),
@@ -338,12 +344,16 @@ fn pick_variable<'f>(file: &'f NcFile, want: Option<&str>) -> Result<&'f NcVaria
         }
     };
     match want {
-        Some(w) => grids.iter().copied().find(|v| v.name() == w).ok_or_else(|| {
-            format!(
-                "no grid variable `{w}` (its grid variables: {}); name one with --var",
-                names()
-            )
-        }),
+        Some(w) => grids
+            .iter()
+            .copied()
+            .find(|v| v.name() == w)
+            .ok_or_else(|| {
+                format!(
+                    "no grid variable `{w}` (its grid variables: {}); name one with --var",
+                    names()
+                )
+            }),
         None => match grids.as_slice() {
             [one] => Ok(one),
             [] => Err("no variable of two or more dimensions (a grid) in the file".to_string()),
@@ -378,9 +388,7 @@ fn leading(file: &NcFile, var: &NcVariable, depth: Option<f64>) -> Result<Leadin
         match role(&d.name, cv) {
             Role::Time if out.time_pos.is_none() => {
                 let c = coordinate(file, &d.name, vname)?;
-                let unit = cv
-                    .and_then(|v| text_attr(v, "units"))
-                    .unwrap_or_default();
+                let unit = cv.and_then(|v| text_attr(v, "units")).unwrap_or_default();
                 out.times = seconds_after_first(&d.name, &c, &unit)?;
                 out.time_pos = Some(pos);
                 out.index.push(0);
@@ -453,7 +461,9 @@ fn seconds_after_first(dim: &str, c: &[f64], units: &str) -> Result<Vec<f64>, St
         }
     };
     if let Some(i) = c.iter().position(|v| !v.is_finite()) {
-        return Err(format!("time coordinate `{dim}`[{i}] is not a finite number"));
+        return Err(format!(
+            "time coordinate `{dim}`[{i}] is not a finite number"
+        ));
     }
     if let Some(i) = (1..c.len()).find(|&i| c[i] <= c[i - 1]) {
         return Err(format!(
@@ -465,6 +475,9 @@ fn seconds_after_first(dim: &str, c: &[f64], units: &str) -> Result<Vec<f64>, St
     Ok(c.iter().map(|&t| (t - c[0]) * scale).collect())
 }
 
+/// A node range `start..end` along an axis, in the file's order.
+type Span = (usize, usize);
+
 /// The window's node ranges `(y, x)` in the file's order (the whole axes
 /// without a window). A geographic window is `[lat0, lon0, lat1, lon1]`;
 /// its longitudes are shifted by 360° when that puts them on the grid.
@@ -473,7 +486,7 @@ fn window(
     geographic: bool,
     ya: &Regular,
     xa: &Regular,
-) -> Result<((usize, usize), (usize, usize)), String> {
+) -> Result<(Span, Span), String> {
     let Some(w) = w else {
         return Ok(((0, ya.n), (0, xa.n)));
     };
