@@ -20,6 +20,7 @@ impl FieldSeries {
     /// `frames[k]` is the field at `times_s[k]`. The caller guarantees at
     /// least two frames of the same shape, origin and cell size, and
     /// strictly increasing times.
+    #[cfg_attr(not(feature = "netcdf"), allow(dead_code))]
     pub(crate) fn new(frames: Vec<AscGrid>, times_s: Vec<f64>) -> Self {
         debug_assert!(frames.len() >= 2 && frames.len() == times_s.len());
         FieldSeries {
