@@ -1,5 +1,5 @@
-//! A NetCDF-3 classic (CDF-1) writer of one 2-D float64 grid and its two
-//! coordinate variables, for tests that need a classic copy of a grid too
+//! A NetCDF-3 classic (CDF-1) writer of one float64 grid, 2-D or with a
+//! leading `time` dimension, and its coordinate variables, for tests that need a classic copy of a grid too
 //! large to ship as a fixture. The format is Unidata's "NetCDF Classic
 //! Format Specification": big-endian, a header of dimension, attribute and
 //! variable lists, then each variable's data at the offset the header gives.
@@ -12,9 +12,13 @@ const NC_ATTRIBUTE: u32 = 0x0C;
 const NC_CHAR: u32 = 2;
 const NC_DOUBLE: u32 = 6;
 
-/// A grid to write: `values` row-major in the order of `y` (then `x`).
-#[derive(Debug)]
+/// A grid to write: `values` row-major in the order of `y` (then `x`),
+/// one such frame after the other for each of `times`.
+#[derive(Debug, Default)]
 pub struct Grid<'a> {
+    /// The times (and their CF `units`, e.g. "seconds since 2026-01-01")
+    /// of a grid that changes in time.
+    pub times: Option<(&'a [f64], &'a str)>,
     pub y_name: &'a str,
     pub x_name: &'a str,
     pub y: &'a [f64],
@@ -40,39 +44,53 @@ fn text_attr(out: &mut Vec<u8>, key: &str, value: &str) {
 
 /// Writes `g` to `path` as CDF-1.
 pub fn write(path: &Path, g: &Grid) -> std::io::Result<()> {
-    assert_eq!(g.values.len(), g.x.len() * g.y.len());
+    let nt = g.times.map_or(1, |(t, _)| t.len());
+    assert_eq!(g.values.len(), g.x.len() * g.y.len() * nt);
+    // (name, length) of each dimension; the variables: name, dimension
+    // ids, value count, units, data.
+    let mut dims = vec![(g.y_name, g.y.len()), (g.x_name, g.x.len())];
+    let (yd, xd) = match g.times {
+        Some(_) => (1u32, 2u32),
+        None => (0, 1),
+    };
+    let mut vars: Vec<(&str, Vec<u32>, Option<&str>, &[f64])> = vec![
+        (g.y_name, vec![yd], Some(g.units.1), g.y),
+        (g.x_name, vec![xd], Some(g.units.0), g.x),
+    ];
+    let mut grid_dims = vec![yd, xd];
+    if let Some((t, units)) = g.times {
+        dims.insert(0, ("time", t.len()));
+        vars.insert(0, ("time", vec![0], Some(units), t));
+        grid_dims.insert(0, 0);
+    }
+    vars.push((g.var, grid_dims, None, g.values));
     // The header's size does not depend on the offsets (4 bytes each), so
     // build it once with zero offsets, then again with the real ones.
-    let header = |begins: [u32; 3]| {
+    let header = |begins: &[u32]| {
         let mut h = b"CDF\x01".to_vec();
         h.extend(0u32.to_be_bytes()); // numrecs
         h.extend(NC_DIMENSION.to_be_bytes());
-        h.extend(2u32.to_be_bytes());
-        for (n, len) in [(g.y_name, g.y.len()), (g.x_name, g.x.len())] {
+        h.extend((dims.len() as u32).to_be_bytes());
+        for (n, len) in &dims {
             name(&mut h, n);
-            h.extend((len as u32).to_be_bytes());
+            h.extend((*len as u32).to_be_bytes());
         }
         h.extend([0u8; 8]); // no global attributes
         h.extend(NC_VARIABLE.to_be_bytes());
-        h.extend(3u32.to_be_bytes());
-        let vars: [(&str, Vec<u32>, usize); 3] = [
-            (g.y_name, vec![0], g.y.len()),
-            (g.x_name, vec![1], g.x.len()),
-            (g.var, vec![0, 1], g.values.len()),
-        ];
-        for (k, (n, dims, count)) in vars.iter().enumerate() {
+        h.extend((vars.len() as u32).to_be_bytes());
+        for (k, (n, ids, units, data)) in vars.iter().enumerate() {
             name(&mut h, n);
-            h.extend((dims.len() as u32).to_be_bytes());
-            for d in dims {
+            h.extend((ids.len() as u32).to_be_bytes());
+            for d in ids {
                 h.extend(d.to_be_bytes());
             }
-            match (k, g.fill) {
-                (0 | 1, _) => {
+            match (units, g.fill) {
+                (Some(u), _) => {
                     h.extend(NC_ATTRIBUTE.to_be_bytes());
                     h.extend(1u32.to_be_bytes());
-                    text_attr(&mut h, "units", if k == 0 { g.units.1 } else { g.units.0 });
+                    text_attr(&mut h, "units", u);
                 }
-                (_, Some(f)) => {
+                (None, Some(f)) => {
                     h.extend(NC_ATTRIBUTE.to_be_bytes());
                     h.extend(1u32.to_be_bytes());
                     name(&mut h, "_FillValue");
@@ -80,20 +98,25 @@ pub fn write(path: &Path, g: &Grid) -> std::io::Result<()> {
                     h.extend(1u32.to_be_bytes());
                     h.extend(f.to_be_bytes());
                 }
-                _ => h.extend([0u8; 8]),
+                (None, None) => h.extend([0u8; 8]),
             }
             h.extend(NC_DOUBLE.to_be_bytes());
-            h.extend(((count * 8) as u32).to_be_bytes());
+            h.extend(((data.len() * 8) as u32).to_be_bytes());
             h.extend(begins[k].to_be_bytes());
         }
         h
     };
-    let len = header([0; 3]).len() as u32;
-    let b1 = len + 8 * g.y.len() as u32;
-    let b2 = b1 + 8 * g.x.len() as u32;
-    let mut out = header([len, b1, b2]);
-    for v in g.y.iter().chain(g.x).chain(g.values) {
-        out.extend(v.to_be_bytes());
+    let mut begins = vec![0u32; vars.len()];
+    let mut at = header(&begins).len() as u32;
+    for (k, (_, _, _, data)) in vars.iter().enumerate() {
+        begins[k] = at;
+        at += 8 * data.len() as u32;
+    }
+    let mut out = header(&begins);
+    for (_, _, _, data) in &vars {
+        for v in data.iter() {
+            out.extend(v.to_be_bytes());
+        }
     }
     std::fs::write(path, out)
 }

@@ -4,6 +4,7 @@
 
 mod auv;
 mod forming;
+mod model_output;
 mod output;
 mod paper_scenarios;
 mod real_terrain;

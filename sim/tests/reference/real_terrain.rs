@@ -254,6 +254,7 @@ fn strait_of_georgia_from_netcdf_equals_the_ascii_grid() {
             var: "height",
             values: &values,
             fill: Some(nodata),
+            times: None,
         },
     )
     .unwrap();
