@@ -42,6 +42,9 @@ fn text_attr(out: &mut Vec<u8>, key: &str, value: &str) {
     name(out, value);
 }
 
+/// A variable: its name, dimension ids, `units` and values.
+type Var<'a> = (&'a str, Vec<u32>, Option<&'a str>, &'a [f64]);
+
 /// Writes `g` to `path` as CDF-1.
 pub fn write(path: &Path, g: &Grid) -> std::io::Result<()> {
     let nt = g.times.map_or(1, |(t, _)| t.len());
@@ -53,7 +56,7 @@ pub fn write(path: &Path, g: &Grid) -> std::io::Result<()> {
         Some(_) => (1u32, 2u32),
         None => (0, 1),
     };
-    let mut vars: Vec<(&str, Vec<u32>, Option<&str>, &[f64])> = vec![
+    let mut vars: Vec<Var> = vec![
         (g.y_name, vec![yd], Some(g.units.1), g.y),
         (g.x_name, vec![xd], Some(g.units.0), g.x),
     ];

@@ -90,6 +90,12 @@ fn a_translating_series_is_tracked_as_the_analytic_motion() {
         r_series / r_still,
         r_series / r_analytic
     );
-    assert!(r_series <= 1.5 * r_still, "{r_series} against still {r_still}");
-    assert!(r_series <= 1.2 * r_analytic, "{r_series} against analytic {r_analytic}");
+    assert!(
+        r_series <= 1.5 * r_still,
+        "{r_series} against still {r_still}"
+    );
+    assert!(
+        r_series <= 1.2 * r_analytic,
+        "{r_series} against analytic {r_analytic}"
+    );
 }
