@@ -2,7 +2,8 @@
 //! a file written by Python's netCDF4 with CF geographic coordinates (the
 //! paper's `hills` in degrees, packed shorts, deflate and shuffle) is read,
 //! projected and tracked with RMS ≤ 5 % of r_P in metres, alone and as a
-//! window; every bad file, and every bad option, is one line and exit 2.
+//! window; every bad file, and every bad option, is one line and exit 2;
+//! a field that changes in time runs in lockstep as in the reference loop.
 
 use fleet_tests::harness::Launch;
 use std::path::{Path, PathBuf};
@@ -99,4 +100,81 @@ fn bad_files_and_options_are_one_line_and_exit_2() {
         assert_eq!(lines.len(), 1, "{args:?}: {}", r.stderr);
         assert!(lines[0].contains(want), "{args:?}: {}", lines[0]);
     }
+}
+
+/// A field that changes in time through the real processes: `hills`
+/// translating at 40 units/s (`scenarios/moving-field.toml` without its
+/// `[field_motion]`), given as 13 NetCDF frames 5 s apart on 100 m cells.
+/// The world process serves the field of each tick: lockstep writes the
+/// reference loop's `vehicles.csv` byte for byte, the fleet tracks the
+/// moving isocline (RMS ≤ 5 % of r_P) and coverage, which has no fixed
+/// line on such a field, is null.
+#[test]
+fn a_time_series_runs_in_lockstep_as_in_the_reference_loop() {
+    use fleet_common::geom::v2;
+    use fleet_common::scenario::{Scenario, TerrainKind};
+    let dir = fleet_tests::scratch::Scratch::new("nc-series");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/moving-field.toml");
+    let mut sc = Scenario::from_toml(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let speed = sc.field_motion.take().expect("a moving field").velocity[0];
+    let times: Vec<f64> = (0..13).map(|k| 5.0 * k as f64).collect();
+    let cs = 100.0;
+    let x: Vec<f64> = (0..=(16_400.0 / cs) as usize)
+        .map(|i| -6000.0 + i as f64 * cs)
+        .collect();
+    let y: Vec<f64> = (0..=(12_000.0 / cs) as usize)
+        .map(|j| -6000.0 + j as f64 * cs)
+        .collect();
+    let mut values = Vec::new();
+    for &t in &times {
+        for &yy in &y {
+            for &xx in &x {
+                values.push(fleet_world::terrain::hills(v2(xx - speed * t, yy)));
+            }
+        }
+    }
+    let nc = dir.join("hills_moving.nc");
+    fleet_tests::cdf1::write(
+        &nc,
+        &fleet_tests::cdf1::Grid {
+            times: Some((&times, "seconds since 2026-01-01")),
+            y_name: "y",
+            x_name: "x",
+            y: &y,
+            x: &x,
+            units: ("m", "m"),
+            var: "height",
+            values: &values,
+            fill: None,
+        },
+    )
+    .unwrap();
+    sc.terrain.kind = TerrainKind::Grid;
+    sc.terrain.file = Some(nc.to_string_lossy().into_owned());
+    let file = dir.join("series.toml");
+    std::fs::write(&file, sc.to_toml()).unwrap();
+    let runs: Vec<_> = ["reference", "lockstep"]
+        .iter()
+        .map(|mode| {
+            let r = Launch::new(&format!("nc-series-{mode}"))
+                .scenario(&file)
+                .mode(mode)
+                .deadline(Duration::from_secs(180))
+                .run();
+            r.expect_code(0);
+            r
+        })
+        .collect();
+    let s = runs[0].summary();
+    let rms = s.tracking.rms_distance_rel.expect("contact");
+    println!("hills series in lockstep: RMS {rms:.4} r_P");
+    assert!(rms <= 0.05, "RMS {rms} r_P");
+    assert_eq!(s.tracking.coverage, None);
+    let a = std::fs::read(runs[0].file("vehicles.csv")).unwrap();
+    let b = std::fs::read(runs[1].file("vehicles.csv")).unwrap();
+    assert!(a.len() > 100_000, "{} bytes", a.len());
+    assert!(
+        a == b,
+        "lockstep's vehicles.csv differs from the reference loop's"
+    );
 }
