@@ -25,6 +25,10 @@ Layouts:
                         110 m), packed int16, CF geographic coordinates
 - strait_of_georgia_nc4.nc  the shipped terrain/strait_of_georgia.asc as
                         NetCDF-4 (float64, deflate + shuffle), x/y in metres
+Not a fixture: `--drifting OUT.nc` writes the example of docs/ocean.md
+"Model output" (`hills` drifting east at 40 units/s, 13 steps 5 s apart,
+100 m cells, NetCDF-4, 81 kB) and nothing else.
+
 Bad files, each refused with one line:
 - bad_not_netcdf.nc     text
 - bad_no_coord.nc       `elevation(lat, lon)` without a `lat` variable
@@ -286,7 +290,34 @@ def bad_files():
         ds.createVariable("elevation", "f8", ("lat", "lon"))[:] = grid_values(uneven, lon)
 
 
+def drifting(path):
+    cs, speed = 100.0, 40.0
+    t = np.arange(13) * 5.0
+    x = -6000.0 + np.arange(int(16_400 / cs) + 1) * cs
+    y = -6000.0 + np.arange(int(12_000 / cs) + 1) * cs
+    with Dataset(path, "w", format="NETCDF4") as ds:
+        ds.Conventions = "CF-1.8"
+        ds.createDimension("time", len(t))
+        ds.createDimension("y", len(y))
+        ds.createDimension("x", len(x))
+        v = ds.createVariable("time", "f8", ("time",))
+        v.units = "seconds since 2026-01-01"
+        v[:] = t
+        for name, vals in (("y", y), ("x", x)):
+            v = ds.createVariable(name, "f8", (name,))
+            v.units = "m"
+            v[:] = vals
+        h = ds.createVariable("height", "f4", ("time", "y", "x"), zlib=True, shuffle=True)
+        for k, tk in enumerate(t):
+            h[k] = hills(x[None, :] - speed * tk, y[:, None])
+
+
 def main():
+    import sys
+
+    if len(sys.argv) == 3 and sys.argv[1] == "--drifting":
+        drifting(sys.argv[2])
+        return
     os.makedirs(OUT, exist_ok=True)
     classic_geo()
     offset64_desc()
