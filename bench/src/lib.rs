@@ -11,12 +11,14 @@ mod hosts;
 mod lockstep;
 mod month;
 mod step;
+mod netcdf;
 pub mod targets;
 
 pub use echo::echo;
 pub use hosts::run_hosts;
 pub use month::run_month;
 pub use step::run_step;
+pub use netcdf::run_netcdf;
 
 use campaign::campaign_speed;
 use costs::{acoustic_cost, live_cost, recording_cost, ros2_cost, VIEWER_PAIRS};

@@ -14,7 +14,9 @@ pub(crate) struct BenchArgs {
     /// `step`: the coordinator's step at N = 5, 32 and 64, with the whole
     /// trace and with `tracking.trace_reach` (docs/long-missions.md);
     /// `ros2`: lockstep and realtime with the `--ros2` bridge over without
-    /// (docs/ros2.md).
+    /// (docs/ros2.md);
+    /// `netcdf`: a 1° window of a file of GEBCO's shape loaded as terrain,
+    /// its time and peak memory (docs/terrain.md).
     #[arg(value_enum)]
     what: Option<What>,
     /// A shorter run (speed: under a minute; survey: 3 seeds, no map-speed
@@ -64,6 +66,7 @@ enum What {
     Month,
     Step,
     Ros2,
+    Netcdf,
 }
 
 /// `bench --link`: one tunnel or both.
@@ -100,6 +103,15 @@ pub(crate) fn run(a: &BenchArgs) -> i32 {
         Some(What::Month) => return month(a),
         Some(What::Step) => return fleet_bench::run_step(a.quick),
         Some(What::Ros2) => return fleet_bench::run_ros2(a.quick),
+        Some(What::Netcdf) => {
+            return match fleet_bench::run_netcdf() {
+                Ok(()) => 0,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    1
+                }
+            }
+        }
         _ => {}
     }
     match &a.hosts {

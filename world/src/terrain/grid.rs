@@ -43,6 +43,11 @@ pub enum GridError {
     /// see [`super::geotiff`].
     #[error("GeoTIFF {path}: {reason}")]
     GeoTiff { path: String, reason: String },
+    /// A NetCDF file that could not be used (not NetCDF, no coordinate
+    /// variable, dimensions out of order, no such variable, several
+    /// candidates...), see `super::netcdf`.
+    #[error("NetCDF {path}: {reason}")]
+    NetCdf { path: String, reason: String },
     /// A grid in longitude and latitude (an `.asc` with a geographic `.prj`)
     /// that could not be projected, or a `.prj` that could not be used.
     #[error("{path}: {reason}")]
@@ -167,6 +172,12 @@ impl AscGrid {
                 None => Some((v, v)),
                 Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
             })
+    }
+
+    /// Replaces the values (the same count, row-major, row 0 = south).
+    pub(crate) fn set_values(&mut self, values: Vec<f64>) {
+        debug_assert_eq!(values.len(), self.values.len());
+        self.values = values;
     }
 
     /// All values, row-major with row 0 = south (NODATA cells hold the marker).

@@ -12,7 +12,8 @@ use std::sync::Arc;
 
 /// Builds the terrain a scenario names. A grid file path is taken relative
 /// to `base_dir` unless absolute; a `.tif`/`.tiff` file is read as a
-/// GeoTIFF, anything else as an ESRI ASCII grid. `terrain.scale` and
+/// GeoTIFF, a NetCDF file (`.nc`, or NetCDF's first bytes) as NetCDF,
+/// anything else as an ESRI ASCII grid. `terrain.scale` and
 /// `terrain.offset` are applied to its values (identity by default).
 pub fn load_terrain(cfg: &TerrainConfig, base_dir: &Path) -> Result<Terrain, GridError> {
     let t = match cfg.kind {
@@ -30,12 +31,16 @@ pub fn load_terrain(cfg: &TerrainConfig, base_dir: &Path) -> Result<Terrain, Gri
             } else {
                 base_dir.join(p)
             };
-            let grid = if geotiff::is_geotiff_path(&p) {
-                geotiff::load_with_origin(&p, cfg.origin)?.grid
+            let t = if geotiff::is_geotiff_path(&p) {
+                netcdf_only(cfg, &p)?;
+                Terrain::Grid(Arc::new(geotiff::load_with_origin(&p, cfg.origin)?.grid))
+            } else if is_netcdf(&p) {
+                load_netcdf(cfg, &p)?
             } else {
-                load_asc(&p, cfg.origin)?
+                netcdf_only(cfg, &p)?;
+                Terrain::Grid(Arc::new(load_asc(&p, cfg.origin)?))
             };
-            if cfg.origin.is_some() && grid.plane.is_none() {
+            if cfg.origin.is_some() && t.tangent_plane().is_none() {
                 return Err(GridError::Geographic {
                     path: p.display().to_string(),
                     reason: "terrain.origin (--origin) is for grids in longitude and latitude; \
@@ -43,10 +48,85 @@ pub fn load_terrain(cfg: &TerrainConfig, base_dir: &Path) -> Result<Terrain, Gri
                         .into(),
                 });
             }
-            Terrain::Grid(Arc::new(grid))
+            t
         }
     };
     Ok(t.affine(cfg.scale, cfg.offset))
+}
+
+/// Whether `p` is a NetCDF file (by extension or first bytes).
+fn is_netcdf(p: &Path) -> bool {
+    #[cfg(feature = "netcdf")]
+    return super::netcdf::is_netcdf_path(p);
+    #[cfg(not(feature = "netcdf"))]
+    return p.extension().is_some_and(|e| e.eq_ignore_ascii_case("nc"));
+}
+
+/// A NetCDF grid with the scenario's variable, window, depth and origin; a
+/// variable with several time steps is a [`Terrain::Series`].
+fn load_netcdf(cfg: &TerrainConfig, p: &Path) -> Result<Terrain, GridError> {
+    #[cfg(feature = "netcdf")]
+    {
+        use super::netcdf;
+        let req = netcdf::NetcdfRequest {
+            var: cfg.var.clone(),
+            window: cfg.window,
+            depth: cfg.depth,
+            origin: cfg.origin,
+        };
+        let src = netcdf::read_source(p, &req)?;
+        let err = |reason: String| GridError::NetCdf {
+            path: p.display().to_string(),
+            reason,
+        };
+        let name = p
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "grid".into());
+        let mut grids = Vec::with_capacity(src.frames.len());
+        for frame in &src.frames {
+            grids.push(
+                netcdf::to_world(&src, frame.clone(), &name, cfg.origin)
+                    .map_err(err)?
+                    .grid,
+            );
+        }
+        if grids.len() == 1 {
+            return Ok(Terrain::Grid(Arc::new(grids.remove(0))));
+        }
+        Ok(Terrain::Series(Arc::new(super::FieldSeries::new(
+            grids,
+            src.times_s,
+        ))))
+    }
+    #[cfg(not(feature = "netcdf"))]
+    {
+        let _ = cfg;
+        Err(GridError::NetCdf {
+            path: p.display().to_string(),
+            reason: "this build of the world has no NetCDF reader (cargo feature `netcdf`)".into(),
+        })
+    }
+}
+
+/// `terrain.var`, `terrain.window` and `terrain.depth` are for NetCDF files.
+fn netcdf_only(cfg: &TerrainConfig, p: &Path) -> Result<(), GridError> {
+    let given: Vec<&str> = [
+        ("terrain.var (--var)", cfg.var.is_some()),
+        ("terrain.window (--window)", cfg.window.is_some()),
+        ("terrain.depth (--depth)", cfg.depth.is_some()),
+    ]
+    .iter()
+    .filter(|(_, on)| *on)
+    .map(|(k, _)| *k)
+    .collect();
+    if given.is_empty() {
+        return Ok(());
+    }
+    Err(GridError::Geographic {
+        path: p.display().to_string(),
+        reason: format!("{} apply to NetCDF files only", given.join(", ")),
+    })
 }
 
 /// An ESRI ASCII grid; with a `.prj` beside it (same stem) whose CRS is
