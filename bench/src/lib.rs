@@ -10,15 +10,15 @@ mod echo;
 mod hosts;
 mod lockstep;
 mod month;
-mod step;
 mod netcdf;
+mod step;
 pub mod targets;
 
 pub use echo::echo;
 pub use hosts::run_hosts;
 pub use month::run_month;
-pub use step::run_step;
 pub use netcdf::run_netcdf;
+pub use step::run_step;
 
 use campaign::campaign_speed;
 use costs::{acoustic_cost, live_cost, recording_cost, ros2_cost, VIEWER_PAIRS};
