@@ -177,6 +177,14 @@ fn a_window_reads_only_its_nodes() {
     };
     let e = refused("classic_geo.nc", &tiny);
     assert!(e.contains("latitude") && e.contains("at least 2"), "{e}");
+    // Across the 180° meridian (179 to -179): refused, not read as the
+    // whole width between them.
+    let across = NetcdfRequest {
+        window: Some([49.01, 179.0, 49.03, -179.0]),
+        ..NetcdfRequest::default()
+    };
+    let e = refused("classic_geo.nc", &across);
+    assert!(e.contains("180° meridian") && e.contains("358"), "{e}");
     // A projected window is x0, y0, x1, y1.
     let req = NetcdfRequest {
         window: Some([550.0, 1000.0, 650.0, 1100.0]),

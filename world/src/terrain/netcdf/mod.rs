@@ -492,6 +492,19 @@ fn window(
     };
     let (ylo, yhi, xlo, xhi, yn, xn) = if geographic {
         let (lo, hi) = xa.range();
+        if (w[3] - w[1]).abs() > 180.0 {
+            // Corners may come in either order, so a window across the
+            // 180° meridian (179 to -179) would read as the grid's whole
+            // width (-179 to 179): refused rather than guessed.
+            return Err(format!(
+                "the window spans {}° of longitude ({} to {}); a window across the 180° \
+                 meridian is not supported: give its longitudes on the grid's own range \
+                 ({lo} to {hi}) or read the grid without a window",
+                (w[3] - w[1]).abs(),
+                w[1],
+                w[3]
+            ));
+        }
         let mut l = (w[1], w[3]);
         for shift in [360.0, -360.0] {
             let inside = |a: f64| a >= lo && a <= hi;
