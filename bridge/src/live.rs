@@ -151,23 +151,28 @@ fn level_of(line: &str) -> log::Level {
     }
 }
 
-fn alive(pid: u32) -> bool {
+/// Whether process `pid` exists (a bridge's launcher).
+pub fn alive(pid: u32) -> bool {
     // SAFETY: kill(2) with signal 0 only checks that the process exists.
     unsafe { libc::kill(pid as i32, 0) == 0 }
 }
 
-/// Waits for the run's scenario (the launcher writes it when the run
-/// starts); `None` when the parent went away or a stop was asked first.
-fn wait_scenario(o: &Options) -> Option<fleet_common::scenario::Scenario> {
+/// Waits for the scenario of the run in `run_dir` (the launcher writes it
+/// when the run starts); `None` when the `parent` went away or a stop was
+/// asked first. Every bridge (Foxglove, ROS 2) starts with it.
+pub fn wait_scenario(
+    run_dir: &Path,
+    parent: Option<u32>,
+) -> Option<fleet_common::scenario::Scenario> {
     let mut warned = false;
     loop {
-        if ipc::termination_requested() || o.parent.is_some_and(|p| !alive(p)) {
+        if ipc::termination_requested() || parent.is_some_and(|p| !alive(p)) {
             return None;
         }
-        match crate::export::read_scenario(&o.run_dir) {
+        match crate::export::read_scenario(run_dir) {
             Ok(sc) => return Some(sc),
             Err(e) => {
-                if !warned && o.run_dir.join(fleet_common::rundir::SCENARIO).exists() {
+                if !warned && run_dir.join(fleet_common::rundir::SCENARIO).exists() {
                     tracing::warn!(error = %e, "the run's scenario is not readable yet");
                     warned = true;
                 }
@@ -207,7 +212,7 @@ fn serve(
     node: &ipc::FleetNode,
     late: &Late,
 ) -> Result<(), String> {
-    let Some(sc) = wait_scenario(o) else {
+    let Some(sc) = wait_scenario(&o.run_dir, o.parent) else {
         return Ok(());
     };
     let terrain = fleet_world::terrain::load_terrain(&sc.terrain, &o.run_dir)

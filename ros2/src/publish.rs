@@ -4,6 +4,7 @@
 //! message is the CDR of the rosbag2 export, handed to the DDS writer as it
 //! is.
 
+use fleet_bridge::live::{alive, wait_scenario};
 use fleet_bridge::ros2::{self, Out, Qos, Ros2Scene};
 use fleet_bus::ipc::{self, Fleet};
 use fleet_bus::msg::{StatusMsg, TruthFrame};
@@ -149,11 +150,6 @@ mod tests {
     }
 }
 
-fn alive(pid: u32) -> bool {
-    // SAFETY: kill(2) with signal 0 only checks that the process exists.
-    unsafe { libc::kill(pid as i32, 0) == 0 }
-}
-
 /// Counts of what was published and dropped.
 #[derive(Debug, Default)]
 struct Counts {
@@ -171,20 +167,6 @@ fn send(pubs: &[Publisher<Raw>], msgs: Vec<Out>, c: &mut Counts) {
             Ok(()) => c.sent += 1,
             Err(_) => c.failed += 1,
         }
-    }
-}
-
-/// Waits for the run's scenario (the launcher writes it when the run
-/// starts); `None` when the parent went away or a stop was asked first.
-fn wait_scenario(o: &Options) -> Option<fleet_common::scenario::Scenario> {
-    loop {
-        if ipc::termination_requested() || o.parent.is_some_and(|p| !alive(p)) {
-            return None;
-        }
-        if let Ok(sc) = fleet_bridge::export::read_scenario(&o.run_dir) {
-            return Some(sc);
-        }
-        std::thread::sleep(POLL); // sync-ok: polling for a file another process writes, until told to stop
     }
 }
 
@@ -208,7 +190,7 @@ pub(crate) fn run(o: &Options, ready: impl FnOnce()) -> Result<(), String> {
 }
 
 fn serve(o: &Options, ros: &mut ros2_client::Node, node: &ipc::FleetNode) -> Result<(), String> {
-    let Some(sc) = wait_scenario(o) else {
+    let Some(sc) = wait_scenario(&o.run_dir, o.parent) else {
         return Ok(());
     };
     let terrain = fleet_world::terrain::load_terrain(&sc.terrain, &o.run_dir)
