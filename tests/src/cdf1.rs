@@ -123,3 +123,47 @@ pub fn write(path: &Path, g: &Grid) -> std::io::Result<()> {
     }
     std::fs::write(path, out)
 }
+
+/// Writes `field(x, y)` translated by `speed` (units/s, toward +x) at
+/// `times` as a CDF-1 series of `height` on nodes `cell` apart (metres)
+/// covering the paper's `hills` domain, x and y from −6000, and the
+/// distance the field moves: x up to 8000 plus that distance, y up to 6000.
+pub fn write_translating(
+    path: &Path,
+    field: impl Fn(f64, f64) -> f64,
+    times: &[f64],
+    speed: f64,
+    cell: f64,
+) -> std::io::Result<()> {
+    let shift = speed * times.last().copied().unwrap_or(0.0);
+    let x: Vec<f64> = (0..)
+        .map(|i| -6000.0 + i as f64 * cell)
+        .take_while(|&x| x <= 8000.0 + shift)
+        .collect();
+    let y: Vec<f64> = (0..)
+        .map(|j| -6000.0 + j as f64 * cell)
+        .take_while(|&y| y <= 6000.0)
+        .collect();
+    let mut values = Vec::with_capacity(times.len() * x.len() * y.len());
+    for &t in times {
+        for &yy in &y {
+            for &xx in &x {
+                values.push(field(xx - speed * t, yy));
+            }
+        }
+    }
+    write(
+        path,
+        &Grid {
+            times: Some((times, "seconds since 2026-01-01 00:00:00")),
+            y_name: "y",
+            x_name: "x",
+            y: &y,
+            x: &x,
+            units: ("m", "m"),
+            var: "height",
+            values: &values,
+            fill: None,
+        },
+    )
+}

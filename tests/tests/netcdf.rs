@@ -118,35 +118,14 @@ fn a_time_series_runs_in_lockstep_as_in_the_reference_loop() {
     let mut sc = Scenario::from_toml(&std::fs::read_to_string(&path).unwrap()).unwrap();
     let speed = sc.field_motion.take().expect("a moving field").velocity[0];
     let times: Vec<f64> = (0..13).map(|k| 5.0 * k as f64).collect();
-    let cs = 100.0;
-    let x: Vec<f64> = (0..=(16_400.0 / cs) as usize)
-        .map(|i| -6000.0 + i as f64 * cs)
-        .collect();
-    let y: Vec<f64> = (0..=(12_000.0 / cs) as usize)
-        .map(|j| -6000.0 + j as f64 * cs)
-        .collect();
-    let mut values = Vec::new();
-    for &t in &times {
-        for &yy in &y {
-            for &xx in &x {
-                values.push(fleet_world::terrain::hills(v2(xx - speed * t, yy)));
-            }
-        }
-    }
     let nc = dir.join("hills_moving.nc");
-    fleet_tests::cdf1::write(
+    // 100 m nodes over the hills domain and the 2,400 m the field moves.
+    fleet_tests::cdf1::write_translating(
         &nc,
-        &fleet_tests::cdf1::Grid {
-            times: Some((&times, "seconds since 2026-01-01")),
-            y_name: "y",
-            x_name: "x",
-            y: &y,
-            x: &x,
-            units: ("m", "m"),
-            var: "height",
-            values: &values,
-            fill: None,
-        },
+        |x, y| fleet_world::terrain::hills(v2(x, y)),
+        &times,
+        speed,
+        100.0,
     )
     .unwrap();
     sc.terrain.kind = TerrainKind::Grid;

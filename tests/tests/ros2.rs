@@ -44,24 +44,25 @@ fn export_rosbag(args: &[&str]) -> Ran {
         .run()
 }
 
-/// The Python `rosbags` package, installed with pip when it is missing;
-/// otherwise the test says what to install.
-fn ensure_rosbags() {
-    static ONCE: std::sync::Mutex<bool> = std::sync::Mutex::new(false);
-    let mut ok = ONCE.lock().unwrap_or_else(|e| e.into_inner());
-    if *ok {
+/// The Python package `package` (importing `module`), installed with pip
+/// when it is missing, once per test process; otherwise the test says what
+/// it is needed `for` and what to install.
+fn ensure_python(package: &str, module: &str, what_for: &str) {
+    static DONE: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
+    let mut done = DONE.lock().unwrap_or_else(|e| e.into_inner());
+    if done.iter().any(|p| p == package) {
         return;
     }
     let have = || {
         Command::new("python3")
-            .args(["-c", "import rosbags.highlevel"])
+            .args(["-c", &format!("import {module}")])
             .output()
             .is_ok_and(|o| o.status.success())
     };
     let mut why = String::new();
     if !have() {
         match Command::new("python3")
-            .args(["-m", "pip", "install", "--quiet", "rosbags"])
+            .args(["-m", "pip", "install", "--quiet", package])
             .output()
         {
             Ok(o) => why = String::from_utf8_lossy(&o.stderr).into_owned(),
@@ -70,10 +71,19 @@ fn ensure_rosbags() {
     }
     assert!(
         have(),
-        "the Python package rosbags is needed to read the bag independently and could not be \
-         installed (python3 -m pip install rosbags): {why}"
+        "the Python package {package} is needed {what_for} and could not be installed \
+         (python3 -m pip install {package}): {why}"
     );
-    *ok = true;
+    done.push(package.to_string());
+}
+
+/// The Python `rosbags` package, the bag's independent reader.
+fn ensure_rosbags() {
+    ensure_python(
+        "rosbags",
+        "rosbags.highlevel",
+        "to read the bag independently",
+    );
 }
 
 /// What `tests/scripts/read_rosbag.py` read of the bag at `bag`.
@@ -321,36 +331,13 @@ fn export_rosbag_refuses_bad_input_in_one_line() {
 }
 
 /// The Python package `cyclonedds` (Eclipse Cyclone DDS, with its own
-/// library in the wheel), installed with pip when it is missing; otherwise
-/// the test says what to install.
+/// library in the wheel), the independent DDS subscriber.
 fn ensure_cyclonedds() {
-    static ONCE: std::sync::Mutex<bool> = std::sync::Mutex::new(false);
-    let mut ok = ONCE.lock().unwrap_or_else(|e| e.into_inner());
-    if *ok {
-        return;
-    }
-    let have = || {
-        Command::new("python3")
-            .args(["-c", "import cyclonedds.domain"])
-            .output()
-            .is_ok_and(|o| o.status.success())
-    };
-    let mut why = String::new();
-    if !have() {
-        match Command::new("python3")
-            .args(["-m", "pip", "install", "--quiet", "cyclonedds"])
-            .output()
-        {
-            Ok(o) => why = String::from_utf8_lossy(&o.stderr).into_owned(),
-            Err(e) => why = e.to_string(),
-        }
-    }
-    assert!(
-        have(),
-        "the Python package cyclonedds is needed as an independent DDS subscriber and could not \
-         be installed (python3 -m pip install cyclonedds): {why}"
+    ensure_python(
+        "cyclonedds",
+        "cyclonedds.domain",
+        "as an independent DDS subscriber",
     );
-    *ok = true;
 }
 
 /// A ROS 2 domain of this test process's own for its test `k` (0-2),

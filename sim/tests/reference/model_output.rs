@@ -16,39 +16,7 @@ use std::path::Path;
 /// Writes hills translated by `speed` (units/s, toward +x) at `times` on
 /// 50 m nodes covering the hills domain and the distance it moves.
 fn write_series(path: &Path, times: &[f64], speed: f64) {
-    let cs = 50.0;
-    let shift = speed * times.last().copied().unwrap_or(0.0);
-    let x: Vec<f64> = (0..)
-        .map(|i| -6000.0 + i as f64 * cs)
-        .take_while(|&x| x <= 8000.0 + shift)
-        .collect();
-    let y: Vec<f64> = (0..)
-        .map(|j| -6000.0 + j as f64 * cs)
-        .take_while(|&y| y <= 6000.0)
-        .collect();
-    let mut values = Vec::with_capacity(times.len() * x.len() * y.len());
-    for &t in times {
-        for &yy in &y {
-            for &xx in &x {
-                values.push(hills(v2(xx - speed * t, yy)));
-            }
-        }
-    }
-    fleet_tests::cdf1::write(
-        path,
-        &fleet_tests::cdf1::Grid {
-            times: Some((times, "seconds since 2026-01-01 00:00:00")),
-            y_name: "y",
-            x_name: "x",
-            y: &y,
-            x: &x,
-            units: ("m", "m"),
-            var: "height",
-            values: &values,
-            fill: None,
-        },
-    )
-    .unwrap();
+    fleet_tests::cdf1::write_translating(path, |x, y| hills(v2(x, y)), times, speed, 50.0).unwrap();
 }
 
 #[test]

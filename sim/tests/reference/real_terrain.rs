@@ -14,11 +14,41 @@ use fleet_sim::run_reference;
 use fleet_tests::scratch::Scratch;
 use fleet_world::metrics::TrueIsocline;
 use fleet_world::terrain::load_terrain;
-use fleet_world::terrain::Terrain;
+use fleet_world::terrain::{AscGrid, Terrain};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 fn scenario_path() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/strait-of-georgia.toml")
+}
+
+/// The shipped strait scenario, its folder, its terrain, the grid and its
+/// NODATA value: what the copies of the grid in other formats start from.
+struct Shipped {
+    sc: Scenario,
+    dir: PathBuf,
+    terrain: Terrain,
+    g: Arc<AscGrid>,
+    nodata: f64,
+}
+
+fn shipped_grid() -> Shipped {
+    let path = scenario_path();
+    let sc = Scenario::from_toml(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let dir = path.parent().unwrap().to_path_buf();
+    let terrain = load_terrain(&sc.terrain, &dir).expect("load the grid");
+    let Terrain::Grid(g) = &terrain else {
+        panic!("not a grid")
+    };
+    let g = Arc::clone(g);
+    let nodata = g.nodata.expect("the shipped grid has NODATA");
+    Shipped {
+        sc,
+        dir,
+        terrain,
+        g,
+        nodata,
+    }
 }
 
 #[test]
@@ -114,14 +144,14 @@ fn strait_of_georgia_375m_isobath() {
 fn strait_of_georgia_from_a_geotiff_equals_the_ascii_grid() {
     use tiff::encoder::{colortype::Gray64Float, Compression, DeflateLevel, TiffEncoder};
     use tiff::tags::Tag;
-    let path = scenario_path();
-    let sc = Scenario::from_toml(&std::fs::read_to_string(&path).unwrap()).unwrap();
-    let dir = path.parent().unwrap();
-    let terrain = load_terrain(&sc.terrain, dir).expect("load the grid");
-    let Terrain::Grid(g) = &terrain else {
-        panic!("not a grid")
-    };
-    let nodata = g.nodata.expect("the shipped grid has NODATA");
+    let Shipped {
+        sc,
+        dir,
+        terrain,
+        g,
+        nodata,
+    } = shipped_grid();
+    let dir = dir.as_path();
     let (w, h) = (g.ncols, g.nrows);
     // GeoTIFF rows run north first.
     let mut data = Vec::with_capacity(w * h);
@@ -227,14 +257,14 @@ fn an_isobath_into_the_coast_never_puts_a_vehicle_on_land() {
 /// shuffle) each give the same `vehicles.csv`, byte for byte.
 #[test]
 fn strait_of_georgia_from_netcdf_equals_the_ascii_grid() {
-    let path = scenario_path();
-    let sc = Scenario::from_toml(&std::fs::read_to_string(&path).unwrap()).unwrap();
-    let dir = path.parent().unwrap();
-    let terrain = load_terrain(&sc.terrain, dir).expect("load the grid");
-    let Terrain::Grid(g) = &terrain else {
-        panic!("not a grid")
-    };
-    let nodata = g.nodata.expect("the shipped grid has NODATA");
+    let Shipped {
+        sc,
+        dir,
+        terrain,
+        g,
+        nodata,
+    } = shipped_grid();
+    let dir = dir.as_path();
     let x: Vec<f64> = (0..g.ncols).map(|i| g.cell_center(i, 0).x).collect();
     let y: Vec<f64> = (0..g.nrows).map(|j| g.cell_center(0, j).y).collect();
     let values: Vec<f64> = (0..g.nrows)
